@@ -1,0 +1,427 @@
+//! The decoded clip: header, frames, per-sample decode errors, container facts
+//! and the streams, from one MP4 file.
+
+use std::path::Path;
+
+use prost::Message as _;
+use serde::Serialize;
+
+use crate::container::{
+    BoxTree, DiscoveryRule, Movie, SampleRef, TelemetryCandidate, Track, find_telemetry_tracks,
+};
+use crate::schema::{FrameMetadata, Header, Main};
+use crate::source::{ByteSource, FileSource};
+use crate::streams::Streams;
+
+/// Why a file cannot be read as a clip at all.
+#[derive(Debug, thiserror::Error)]
+pub enum ClipError {
+    /// The file could not be opened or read.
+    #[error("cannot read {path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The file has no readable `moov`.
+    #[error("{0}")]
+    NotAMovie(String),
+    /// No track carries Gyroflow telemetry.
+    #[error("no Gyroflow telemetry track among {tracks} (looked for handler 'meta' with sample entry 'gyrf', 'gpmd' named 'GyroflowTelemetry', or a first sample starting with 'GyroflowProtobuf')")]
+    NoTelemetryTrack {
+        /// What tracks there are, e.g. "2 tracks: 1 vide/avc1, 2 soun/mp4a".
+        tracks: String,
+    },
+}
+
+/// What went wrong with one telemetry sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SampleErrorKind {
+    /// The sample has zero bytes.
+    Empty,
+    /// The sample's bytes lie (partly) past the end of the file.
+    PastEndOfFile,
+    /// The bytes are not a valid `Main` protobuf message.
+    Protobuf,
+}
+
+/// A telemetry sample that could not be decoded.
+#[derive(Debug, Clone, Serialize)]
+pub struct SampleError {
+    /// 0-based sample index in the telemetry track.
+    pub index: usize,
+    /// Byte offset of the sample in the file.
+    pub offset: u64,
+    /// Sample size in bytes.
+    pub size: u32,
+    /// What kind of failure.
+    pub kind: SampleErrorKind,
+    /// The decoder's (or reader's) message.
+    pub message: String,
+}
+
+/// A decoded telemetry sample.
+#[derive(Debug, Clone)]
+pub struct DecodedSample {
+    /// 0-based sample index in the telemetry track.
+    pub index: usize,
+    /// Byte offset in the file.
+    pub offset: u64,
+    /// Size in bytes.
+    pub size: u32,
+    /// Presentation time of the sample in the container, µs.
+    pub container_time_us: f64,
+    /// The decoded message, exactly as in the file.
+    pub message: Main,
+}
+
+/// A frame: a decoded sample that carries `FrameMetadata`.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct FrameRef {
+    /// Index into `Clip::samples`.
+    pub sample: usize,
+    /// Presentation time of the video frame with the same index, µs, when a video track exists.
+    pub video_time_us: Option<f64>,
+}
+
+/// Facts about the video track, needed to check the 1:1 sample-to-frame rule.
+#[derive(Debug, Clone, Serialize)]
+pub struct VideoInfo {
+    /// Index into `Movie::tracks`.
+    pub track_index: usize,
+    /// `tkhd` track id.
+    pub track_id: u32,
+    /// Codec fourcc of the first sample entry, e.g. `avc1`.
+    pub codec: String,
+    /// Coded width in px.
+    pub width: u32,
+    /// Coded height in px.
+    pub height: u32,
+    /// Number of frames (samples).
+    pub frame_count: usize,
+    /// Frame presentation times in µs, in display order.
+    pub frame_times_us: Vec<f64>,
+    /// Mean frame rate from the presentation times, fps.
+    pub frame_rate: Option<f64>,
+    /// Duration from the media header, µs.
+    pub duration_us: f64,
+}
+
+/// Facts about the telemetry track.
+#[derive(Debug, Clone, Serialize)]
+pub struct TelemetryInfo {
+    /// Index into `Movie::tracks`.
+    pub track_index: usize,
+    /// `tkhd` track id.
+    pub track_id: u32,
+    /// Which rule found it.
+    pub rule: DiscoveryRule,
+    /// Sample entry fourcc.
+    pub sample_entry: String,
+    /// Number of samples in the track.
+    pub sample_count: usize,
+    /// Total telemetry bytes.
+    pub total_bytes: u64,
+}
+
+/// Progress of a long decode, for progress bars.
+#[derive(Debug, Clone, Copy)]
+pub struct Progress {
+    /// Samples decoded so far.
+    pub done: usize,
+    /// Samples in all.
+    pub total: usize,
+}
+
+/// A whole decoded clip.
+#[derive(Debug, Clone)]
+pub struct Clip {
+    /// File name as given.
+    pub file_name: String,
+    /// File size in bytes.
+    pub file_size: u64,
+    /// The box tree (top level and containers).
+    pub tree: BoxTree,
+    /// The movie: tracks, timescales, sample tables, container problems.
+    pub movie: Movie,
+    /// Every track that looks like telemetry (the first is the one decoded).
+    pub telemetry_candidates: Vec<TelemetryCandidate>,
+    /// The decoded telemetry track.
+    pub telemetry: TelemetryInfo,
+    /// The video track, if any.
+    pub video: Option<VideoInfo>,
+    /// The decoded samples, in sample order.
+    pub samples: Vec<DecodedSample>,
+    /// Samples that could not be decoded.
+    pub decode_errors: Vec<SampleError>,
+    /// Index into `samples` of the first sample with a header.
+    pub header_sample: Option<usize>,
+    /// Samples that carry `FrameMetadata`, in sample order.
+    pub frames: Vec<FrameRef>,
+    /// The streams, flattened.
+    pub streams: Streams,
+}
+
+/// Largest run of adjacent samples read from the file in one go.
+const READ_RUN_BYTES: u64 = 8 << 20;
+/// Largest single sample accepted.
+const MAX_SAMPLE_BYTES: u32 = 256 << 20;
+
+impl Clip {
+    /// Opens and decodes a file.
+    pub fn open(path: &Path, progress: &mut dyn FnMut(Progress)) -> Result<Self, ClipError> {
+        let source = FileSource::open(path).map_err(|source| ClipError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Self::read(&path.display().to_string(), &source, progress)
+    }
+
+    /// Decodes a clip from any byte source.
+    pub fn read(
+        file_name: &str,
+        source: &dyn ByteSource,
+        progress: &mut dyn FnMut(Progress),
+    ) -> Result<Self, ClipError> {
+        let tree = BoxTree::read(source);
+        let movie = Movie::read(source, &tree);
+        if movie.moov_offset.is_none() {
+            return Err(ClipError::NotAMovie(format!(
+                "{file_name}: no moov box, so this is not a readable MP4/MOV movie ({} top-level boxes: {})",
+                tree.boxes.len(),
+                tree.boxes.iter().map(|b| b.fourcc.to_string()).collect::<Vec<_>>().join(", ")
+            )));
+        }
+        let telemetry_candidates = find_telemetry_tracks(source, &movie);
+        let Some(chosen) = telemetry_candidates.first().copied() else {
+            return Err(ClipError::NoTelemetryTrack {
+                tracks: describe_tracks(&movie.tracks),
+            });
+        };
+        let track = &movie.tracks[chosen.track_index];
+        let telemetry = TelemetryInfo {
+            track_index: chosen.track_index,
+            track_id: track.track_id,
+            rule: chosen.rule,
+            sample_entry: track.first_entry_fourcc().map(|f| f.to_string()).unwrap_or_default(),
+            sample_count: track.samples.len(),
+            total_bytes: track.samples.iter().map(|s| u64::from(s.size)).sum(),
+        };
+        let video = video_info(&movie);
+        let (samples, decode_errors) = decode_samples(source, track, movie.movie_timescale, progress);
+        let header_sample = samples.iter().position(|s| s.message.header.is_some());
+        let frame_times = video.as_ref().map(|v| &v.frame_times_us);
+        let frames: Vec<FrameRef> = samples
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s.message.frame.is_some())
+            .map(|(i, s)| FrameRef {
+                sample: i,
+                video_time_us: frame_times.and_then(|t| t.get(s.index).copied()),
+            })
+            .collect();
+        let clip_meta = header_sample
+            .and_then(|i| samples[i].message.header.as_ref())
+            .and_then(|h| h.clip.as_ref());
+        let mut streams = Streams::default();
+        for (n, f) in frames.iter().enumerate() {
+            if let Some(frame) = samples[f.sample].message.frame.as_ref() {
+                streams.push_frame(n as u32, frame, clip_meta);
+            }
+        }
+        Ok(Clip {
+            file_name: file_name.to_owned(),
+            file_size: source.len(),
+            tree,
+            movie,
+            telemetry_candidates,
+            telemetry,
+            video,
+            samples,
+            decode_errors,
+            header_sample,
+            frames,
+            streams,
+        })
+    }
+
+    /// The header of the first sample that has one.
+    pub fn header(&self) -> Option<&Header> {
+        self.header_sample.and_then(|i| self.samples[i].message.header.as_ref())
+    }
+
+    /// The `FrameMetadata` of frame `n` (0-based).
+    pub fn frame(&self, n: usize) -> Option<&FrameMetadata> {
+        let sample = self.frames.get(n)?.sample;
+        self.samples[sample].message.frame.as_ref()
+    }
+
+    /// The telemetry track.
+    pub fn telemetry_track(&self) -> &Track {
+        &self.movie.tracks[self.telemetry.track_index]
+    }
+
+    /// The raw messages in sample order (decode failures left out).
+    pub fn messages(&self) -> impl Iterator<Item = &Main> {
+        self.samples.iter().map(|s| &s.message)
+    }
+}
+
+/// "3 tracks: #1 vide/avc1, #2 soun/mp4a, #3 meta/mebx".
+pub fn describe_tracks(tracks: &[Track]) -> String {
+    if tracks.is_empty() {
+        return "0 tracks".to_owned();
+    }
+    let list: Vec<String> = tracks
+        .iter()
+        .map(|t| {
+            let entry = t.first_entry_fourcc().map(|f| f.to_string()).unwrap_or_else(|| "-".into());
+            format!("#{} {}/{}", t.track_id, t.handler_type, entry)
+        })
+        .collect();
+    format!("{} tracks: {}", tracks.len(), list.join(", "))
+}
+
+fn video_info(movie: &Movie) -> Option<VideoInfo> {
+    let (track_index, track) = movie
+        .tracks
+        .iter()
+        .enumerate()
+        .find(|(_, t)| &t.handler_type.0 == b"vide")?;
+    let entry = track.sample_entries.first();
+    let frame_times_us = track.sorted_presentation_times_us(movie.movie_timescale);
+    let frame_rate = match (frame_times_us.first(), frame_times_us.last()) {
+        (Some(first), Some(last)) if frame_times_us.len() > 1 && last > first => {
+            Some((frame_times_us.len() - 1) as f64 * 1e6 / (last - first))
+        }
+        _ => None,
+    };
+    Some(VideoInfo {
+        track_index,
+        track_id: track.track_id,
+        codec: entry.map(|e| e.fourcc.to_string()).unwrap_or_default(),
+        width: u32::from(entry.and_then(|e| e.width).unwrap_or(track.display_size.0)),
+        height: u32::from(entry.and_then(|e| e.height).unwrap_or(track.display_size.1)),
+        frame_count: track.samples.len(),
+        frame_times_us,
+        frame_rate,
+        duration_us: track.media_duration as f64 * 1e6 / f64::from(track.timescale.max(1)),
+    })
+}
+
+/// Reads and decodes every sample of the telemetry track, reading runs of
+/// adjacent samples at once and recording each failure without stopping.
+fn decode_samples(
+    source: &dyn ByteSource,
+    track: &Track,
+    movie_timescale: u32,
+    progress: &mut dyn FnMut(Progress),
+) -> (Vec<DecodedSample>, Vec<SampleError>) {
+    let total = track.samples.len();
+    let mut decoded = Vec::with_capacity(total);
+    let mut errors = Vec::new();
+    let mut buffer = Vec::new();
+    let mut i = 0;
+    while i < total {
+        let run = adjacent_run(&track.samples[i..], source.len());
+        if run == 0 {
+            let s = &track.samples[i];
+            errors.push(unreadable(i, s, source.len()));
+            i += 1;
+            continue;
+        }
+        let first = &track.samples[i];
+        let last = &track.samples[i + run - 1];
+        let run_len = last.offset + u64::from(last.size) - first.offset;
+        buffer.resize(run_len as usize, 0);
+        if let Err(e) = source.read_exact_at(first.offset, &mut buffer) {
+            for (k, s) in track.samples[i..i + run].iter().enumerate() {
+                errors.push(SampleError {
+                    index: i + k,
+                    offset: s.offset,
+                    size: s.size,
+                    kind: SampleErrorKind::PastEndOfFile,
+                    message: format!("cannot read the sample: {e}"),
+                });
+            }
+            i += run;
+            continue;
+        }
+        for (k, s) in track.samples[i..i + run].iter().enumerate() {
+            let index = i + k;
+            let start = (s.offset - first.offset) as usize;
+            let bytes = &buffer[start..start + s.size as usize];
+            if bytes.is_empty() {
+                errors.push(SampleError {
+                    index,
+                    offset: s.offset,
+                    size: 0,
+                    kind: SampleErrorKind::Empty,
+                    message: "empty sample (0 bytes)".into(),
+                });
+                continue;
+            }
+            match Main::decode(bytes) {
+                Ok(message) => decoded.push(DecodedSample {
+                    index,
+                    offset: s.offset,
+                    size: s.size,
+                    container_time_us: track.presentation_time_us(s, movie_timescale),
+                    message,
+                }),
+                Err(e) => errors.push(SampleError {
+                    index,
+                    offset: s.offset,
+                    size: s.size,
+                    kind: SampleErrorKind::Protobuf,
+                    message: format!("not a valid Main message: {e}"),
+                }),
+            }
+        }
+        i += run;
+        progress(Progress { done: i, total });
+    }
+    (decoded, errors)
+}
+
+/// How many samples from the start of `samples` are back to back in the file,
+/// inside it, and together no larger than one read.
+fn adjacent_run(samples: &[SampleRef], file_len: u64) -> usize {
+    let fits = |s: &SampleRef| {
+        s.size <= MAX_SAMPLE_BYTES
+            && s.offset.checked_add(u64::from(s.size)).is_some_and(|end| end <= file_len)
+    };
+    let Some(first) = samples.first().filter(|s| fits(s)) else {
+        return 0;
+    };
+    let mut end = first.offset + u64::from(first.size);
+    let mut n = 1;
+    for s in &samples[1..] {
+        if s.offset != end || !fits(s) || end + u64::from(s.size) - first.offset > READ_RUN_BYTES {
+            break;
+        }
+        end += u64::from(s.size);
+        n += 1;
+    }
+    n
+}
+
+fn unreadable(index: usize, s: &SampleRef, file_len: u64) -> SampleError {
+    let message = if s.size > MAX_SAMPLE_BYTES {
+        format!("sample claims {} bytes, more than the {MAX_SAMPLE_BYTES}-byte limit", s.size)
+    } else {
+        format!(
+            "sample at offset {} with {} bytes extends past the end of the file ({file_len} bytes)",
+            s.offset, s.size
+        )
+    };
+    SampleError {
+        index,
+        offset: s.offset,
+        size: s.size,
+        kind: SampleErrorKind::PastEndOfFile,
+        message,
+    }
+}

@@ -1,0 +1,464 @@
+//! Writing a spec-conforming telemetry track: `hdlr` = `meta`, sample entry
+//! `gyrf`, one sample per video frame, header in the first sample only, sample
+//! times equal to the video frames' presentation times.
+
+use std::io::{self, Write};
+use std::num::NonZeroU32;
+
+use prost::Message as _;
+use shiguredo_mp4::boxes::{
+    Brand, Co64Box, DinfBox, DrefBox, EdtsBox, ElstBox, ElstEntry, FtypBox, HdlrBox, MdhdBox,
+    MdiaBox, MediaHeader, MinfBox, MoovBox, MvhdBox, NmhdBox, SampleEntry, StblBox, StcoBox,
+    StscBox, StscEntry, StsdBox, StszBox, SttsBox, SttsEntry, TkhdBox, TrakBox, UnknownBox,
+    UrlBox,
+};
+use shiguredo_mp4::{BoxSize, BoxType, Decode, Either, Encode, FixedPointNumber, Mp4FileTime};
+
+use super::movie::Movie;
+use super::tree::BoxTree;
+use crate::schema::Main;
+use crate::source::ByteSource;
+
+/// Handler name written into the telemetry track's `hdlr` (the name upstream tools look for).
+pub const TELEMETRY_HANDLER_NAME: &str = "GyroflowTelemetry";
+
+/// Why telemetry could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum WriteError {
+    /// Reading the input or writing the output failed.
+    #[error("I/O error: {0}")]
+    Io(#[from] io::Error),
+    /// The input video cannot take a telemetry track.
+    #[error("{0}")]
+    UnsuitableVideo(String),
+    /// The number of messages differs from the number of video frames.
+    #[error("{messages} telemetry messages but the video has {frames} frames (the spec requires exactly one sample per frame; pass --force to write anyway)")]
+    CountMismatch {
+        /// Messages given.
+        messages: usize,
+        /// Video frames.
+        frames: usize,
+    },
+    /// A box could not be encoded.
+    #[error("cannot encode {what}: {reason}")]
+    Encode {
+        /// Which box.
+        what: &'static str,
+        /// The encoder's message.
+        reason: String,
+    },
+}
+
+/// What `inject` wrote.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct InjectReport {
+    /// Track id of the new telemetry track.
+    pub track_id: u32,
+    /// Number of telemetry samples written.
+    pub samples: usize,
+    /// Number of video frames in the input.
+    pub video_frames: usize,
+    /// Bytes of telemetry written.
+    pub telemetry_bytes: u64,
+    /// Total output size in bytes.
+    pub output_bytes: u64,
+}
+
+fn encode_err(what: &'static str) -> impl FnOnce(shiguredo_mp4::Error) -> WriteError {
+    move |e| WriteError::Encode {
+        what,
+        reason: e.to_string(),
+    }
+}
+
+/// Timing of the telemetry samples, in one media timescale.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SampleTiming {
+    /// Ticks per second.
+    pub timescale: u32,
+    /// Presentation time of the first sample (becomes an edit list when not 0).
+    pub start: i64,
+    /// Duration of each sample.
+    pub durations: Vec<u32>,
+}
+
+impl SampleTiming {
+    /// Evenly spaced samples at `fps`, starting at 0, in a timescale that represents
+    /// common NTSC rates exactly.
+    pub fn constant_rate(fps: f64, count: usize) -> Self {
+        let (timescale, delta) = if (fps * 1001.0 / 1000.0).fract().abs() < 1e-6 && fps.fract() != 0.0 {
+            ((fps * 1001.0).round() as u32, 1001)
+        } else {
+            let timescale = 90_000;
+            (timescale, (f64::from(timescale) / fps.max(1e-3)).round().max(1.0) as u32)
+        };
+        Self {
+            timescale,
+            start: 0,
+            durations: vec![delta; count],
+        }
+    }
+}
+
+fn stts_from(durations: &[u32]) -> SttsBox {
+    let mut entries: Vec<SttsEntry> = Vec::new();
+    for &d in durations {
+        match entries.last_mut() {
+            Some(last) if last.sample_delta == d => last.sample_count += 1,
+            _ => entries.push(SttsEntry {
+                sample_count: 1,
+                sample_delta: d,
+            }),
+        }
+    }
+    SttsBox { entries }
+}
+
+/// The telemetry `trak` for samples stored back to back at `data_offset`.
+fn telemetry_trak(
+    track_id: u32,
+    timing: &SampleTiming,
+    sizes: &[u32],
+    data_offset: u64,
+    movie_timescale: u32,
+) -> TrakBox {
+    let media_duration: u64 = timing.durations.iter().map(|&d| u64::from(d)).sum();
+    let to_movie = |ticks: u64| {
+        (u128::from(ticks) * u128::from(movie_timescale) / u128::from(timing.timescale.max(1))) as u64
+    };
+    let mut edits = Vec::new();
+    if timing.start > 0 {
+        edits.push(ElstEntry {
+            edit_duration: to_movie(timing.start as u64),
+            media_time: -1,
+            media_rate: FixedPointNumber::new(1, 0),
+        });
+    }
+    if timing.start != 0 {
+        edits.push(ElstEntry {
+            edit_duration: to_movie(media_duration.saturating_sub((-timing.start).max(0) as u64)),
+            media_time: (-timing.start).max(0),
+            media_rate: FixedPointNumber::new(1, 0),
+        });
+    }
+    let track_duration = edits.iter().map(|e| e.edit_duration).sum::<u64>().max(to_movie(media_duration));
+    let total: u64 = sizes.iter().map(|&s| u64::from(s)).sum();
+    let chunk_offsets = if data_offset + total > u64::from(u32::MAX) {
+        Either::B(Co64Box {
+            chunk_offsets: vec![data_offset],
+        })
+    } else {
+        Either::A(StcoBox {
+            chunk_offsets: vec![data_offset as u32],
+        })
+    };
+    // A plain SampleEntry: six reserved bytes and data_reference_index = 1.
+    let gyrf = SampleEntry::Unknown(UnknownBox {
+        box_type: BoxType::Normal(*b"gyrf"),
+        box_size: BoxSize::with_payload_size(BoxType::Normal(*b"gyrf"), 8),
+        payload: vec![0, 0, 0, 0, 0, 0, 0, 1],
+    });
+    let mut name = TELEMETRY_HANDLER_NAME.as_bytes().to_vec();
+    name.push(0);
+    TrakBox {
+        tkhd_box: TkhdBox {
+            flag_track_enabled: true,
+            flag_track_in_movie: true,
+            flag_track_in_preview: false,
+            flag_track_size_is_aspect_ratio: false,
+            creation_time: Mp4FileTime::default(),
+            modification_time: Mp4FileTime::default(),
+            track_id,
+            duration: track_duration,
+            layer: 0,
+            alternate_group: 0,
+            volume: FixedPointNumber::new(0, 0),
+            matrix: TkhdBox::DEFAULT_MATRIX,
+            width: FixedPointNumber::new(0, 0),
+            height: FixedPointNumber::new(0, 0),
+        },
+        edts_box: (!edits.is_empty()).then(|| EdtsBox {
+            elst_box: Some(ElstBox { entries: edits }),
+            unknown_boxes: Vec::new(),
+        }),
+        mdia_box: MdiaBox {
+            mdhd_box: MdhdBox {
+                creation_time: Mp4FileTime::default(),
+                modification_time: Mp4FileTime::default(),
+                timescale: NonZeroU32::new(timing.timescale).unwrap_or(NonZeroU32::MIN),
+                duration: media_duration,
+                language: Default::default(),
+            },
+            hdlr_box: HdlrBox {
+                handler_type: *b"meta",
+                name,
+            },
+            minf_box: MinfBox {
+                media_header: Some(MediaHeader::Nmhd(NmhdBox)),
+                dinf_box: DinfBox {
+                    dref_box: DrefBox {
+                        url_box: Some(UrlBox { location: None }),
+                        unknown_boxes: Vec::new(),
+                    },
+                    unknown_boxes: Vec::new(),
+                },
+                stbl_box: StblBox {
+                    stsd_box: StsdBox {
+                        entries: vec![gyrf],
+                    },
+                    stts_box: stts_from(&timing.durations),
+                    ctts_box: None,
+                    cslg_box: None,
+                    stsc_box: StscBox {
+                        entries: vec![StscEntry {
+                            first_chunk: NonZeroU32::MIN,
+                            sample_per_chunk: sizes.len() as u32,
+                            sample_description_index: NonZeroU32::MIN,
+                        }],
+                    },
+                    stsz_box: StszBox::Variable {
+                        entry_sizes: sizes.to_vec(),
+                    },
+                    stco_or_co64_box: chunk_offsets,
+                    stss_box: None,
+                    sdtp_box: None,
+                    unknown_boxes: Vec::new(),
+                },
+                unknown_boxes: Vec::new(),
+            },
+            unknown_boxes: Vec::new(),
+        },
+        unknown_boxes: Vec::new(),
+    }
+}
+
+/// An `mdat` header for `payload_len` bytes (64-bit when needed).
+fn mdat_header(payload_len: u64) -> Vec<u8> {
+    match u32::try_from(payload_len + 8) {
+        Ok(size) => [&size.to_be_bytes()[..], b"mdat"].concat(),
+        Err(_) => [&1u32.to_be_bytes()[..], b"mdat", &(payload_len + 16).to_be_bytes()[..]].concat(),
+    }
+}
+
+/// Encodes every message, returning the sample bytes and their sizes.
+fn encode_messages(messages: &[Main]) -> (Vec<u8>, Vec<u32>) {
+    let mut data = Vec::new();
+    let mut sizes = Vec::with_capacity(messages.len());
+    for m in messages {
+        let before = data.len();
+        m.encode(&mut data).expect("a Vec grows as needed");
+        sizes.push((data.len() - before) as u32);
+    }
+    (data, sizes)
+}
+
+/// A telemetry-only MP4 (`ftyp`, `mdat`, `moov` with one `meta`/`gyrf` track), for
+/// tests, benchmarks and synthetic clips.
+pub fn telemetry_only_mp4(messages: &[Main], timing: &SampleTiming) -> Result<Vec<u8>, WriteError> {
+    let ftyp = FtypBox {
+        major_brand: Brand::ISOM,
+        minor_version: 0,
+        compatible_brands: vec![Brand::ISOM],
+    }
+    .encode_to_vec()
+    .map_err(encode_err("ftyp"))?;
+    let (data, sizes) = encode_messages(messages);
+    let header = mdat_header(data.len() as u64);
+    let data_offset = (ftyp.len() + header.len()) as u64;
+    let movie_timescale = 1000;
+    let trak = telemetry_trak(1, timing, &sizes, data_offset, movie_timescale);
+    let moov = MoovBox {
+        mvhd_box: MvhdBox {
+            creation_time: Mp4FileTime::default(),
+            modification_time: Mp4FileTime::default(),
+            timescale: NonZeroU32::new(movie_timescale).unwrap_or(NonZeroU32::MIN),
+            duration: trak.tkhd_box.duration,
+            rate: MvhdBox::DEFAULT_RATE,
+            volume: MvhdBox::DEFAULT_VOLUME,
+            matrix: MvhdBox::DEFAULT_MATRIX,
+            next_track_id: 2,
+        },
+        trak_boxes: vec![trak],
+        mvex_box: None,
+        unknown_boxes: Vec::new(),
+    }
+    .encode_to_vec()
+    .map_err(encode_err("moov"))?;
+    Ok([ftyp, header, data, moov].concat())
+}
+
+/// Presentation times of the video frames in the video's media timescale, in
+/// display order, with the video's edit list applied (first media segment).
+fn video_presentation_ticks(movie: &Movie, video: usize) -> Vec<i64> {
+    let track = &movie.tracks[video];
+    let ts = i128::from(track.timescale.max(1));
+    let movie_ts = i128::from(movie.movie_timescale.max(1));
+    let mut shift: i128 = 0;
+    for edit in &track.edits {
+        if edit.media_time < 0 {
+            shift += i128::from(edit.segment_duration) * ts / movie_ts;
+        } else {
+            shift -= i128::from(edit.media_time);
+            break;
+        }
+    }
+    let mut ticks: Vec<i64> = track
+        .samples
+        .iter()
+        .map(|s| (i128::from(s.decode_time) + i128::from(s.composition_offset) + shift) as i64)
+        .collect();
+    ticks.sort_unstable();
+    ticks
+}
+
+/// Sample timing that puts telemetry sample `i` at video frame `i`'s presentation time.
+fn timing_matching_video(movie: &Movie, video: usize, count: usize) -> SampleTiming {
+    let track = &movie.tracks[video];
+    let ticks = video_presentation_ticks(movie, video);
+    let typical = track.samples.last().map_or(1, |s| s.duration.max(1));
+    let durations = (0..count)
+        .map(|i| match (ticks.get(i), ticks.get(i + 1)) {
+            (Some(a), Some(b)) if b > a => (b - a).min(i64::from(u32::MAX)) as u32,
+            _ => typical,
+        })
+        .collect();
+    SampleTiming {
+        timescale: track.timescale,
+        start: ticks.first().copied().unwrap_or(0),
+        durations,
+    }
+}
+
+/// Copies `len` bytes at `offset` from `source` to `out`.
+fn copy_range(source: &dyn ByteSource, offset: u64, len: u64, out: &mut dyn Write) -> io::Result<()> {
+    const CHUNK: u64 = 1 << 20;
+    let mut buf = vec![0; CHUNK.min(len) as usize];
+    let mut done = 0;
+    while done < len {
+        let n = CHUNK.min(len - done) as usize;
+        source.read_exact_at(offset + done, &mut buf[..n])?;
+        out.write_all(&buf[..n])?;
+        done += n as u64;
+    }
+    Ok(())
+}
+
+/// Shifts every chunk offset of an existing track by where its top-level box moved.
+fn remap_chunk_offsets(trak: &mut TrakBox, moves: &[(u64, u64, u64)]) -> Result<(), WriteError> {
+    let remap = |offset: u64| -> Result<u64, WriteError> {
+        moves
+            .iter()
+            .find(|(old, len, _)| offset >= *old && offset < old + len)
+            .map(|(old, _, new)| offset - old + new)
+            .ok_or_else(|| {
+                WriteError::UnsuitableVideo(format!(
+                    "track {} has a chunk at offset {offset} outside every box it could be moved with",
+                    trak.tkhd_box.track_id
+                ))
+            })
+    };
+    let stbl = &mut trak.mdia_box.minf_box.stbl_box;
+    let offsets: Vec<u64> = match &stbl.stco_or_co64_box {
+        Either::A(stco) => stco.chunk_offsets.iter().map(|&o| u64::from(o)).collect(),
+        Either::B(co64) => co64.chunk_offsets.clone(),
+    };
+    let moved = offsets.into_iter().map(remap).collect::<Result<Vec<u64>, _>>()?;
+    stbl.stco_or_co64_box = if moved.iter().all(|&o| o <= u64::from(u32::MAX)) && matches!(stbl.stco_or_co64_box, Either::A(_)) {
+        Either::A(StcoBox {
+            chunk_offsets: moved.into_iter().map(|o| o as u32).collect(),
+        })
+    } else {
+        Either::B(Co64Box { chunk_offsets: moved })
+    };
+    Ok(())
+}
+
+/// Writes a copy of `video` with a telemetry track holding `messages`: every
+/// existing top-level box is copied byte for byte (in order, `moov` last), the
+/// telemetry goes into a new `mdat`, and `moov` gains the new `trak` with the
+/// existing tracks' chunk offsets moved to match.
+pub fn inject(
+    video: &dyn ByteSource,
+    messages: &[Main],
+    force: bool,
+    out: &mut dyn Write,
+) -> Result<InjectReport, WriteError> {
+    let tree = BoxTree::read(video);
+    let movie = Movie::read(video, &tree);
+    if let Some(problem) = movie.problems.first() {
+        return Err(WriteError::UnsuitableVideo(format!(
+            "the input video is malformed at {} (offset {}): {}",
+            problem.path, problem.offset, problem.message
+        )));
+    }
+    if movie.fragmented {
+        return Err(WriteError::UnsuitableVideo(
+            "fragmented MP4 input is not supported: remux it to a regular MP4 first".into(),
+        ));
+    }
+    let video_index = movie
+        .tracks
+        .iter()
+        .position(|t| &t.handler_type.0 == b"vide")
+        .ok_or_else(|| WriteError::UnsuitableVideo("the input has no video track".into()))?;
+    let existing = super::find_telemetry_tracks(video, &movie);
+    if let Some(c) = existing.first() {
+        return Err(WriteError::UnsuitableVideo(format!(
+            "the input already has a telemetry track (track {})",
+            movie.tracks[c.track_index].track_id
+        )));
+    }
+    let frames = movie.tracks[video_index].samples.len();
+    if messages.len() != frames && !force {
+        return Err(WriteError::CountMismatch {
+            messages: messages.len(),
+            frames,
+        });
+    }
+    let moov_node = tree.top(b"moov").expect("Movie::read found a moov");
+    let moov_bytes = video.read_range(moov_node.offset, moov_node.size)?;
+    let (mut moov, _) = MoovBox::decode(&moov_bytes).map_err(|e| {
+        WriteError::UnsuitableVideo(format!("cannot decode moov for rewriting: {}", e.reason))
+    })?;
+
+    // Lay out the output: every top-level box but moov, then the telemetry mdat, then moov.
+    let mut moves = Vec::new();
+    let mut position = 0u64;
+    for node in tree.boxes.iter().filter(|b| &b.fourcc.0 != b"moov") {
+        moves.push((node.offset, node.size, position));
+        position += node.size;
+    }
+    let (data, sizes) = encode_messages(messages);
+    let header = mdat_header(data.len() as u64);
+    let data_offset = position + header.len() as u64;
+    for trak in &mut moov.trak_boxes {
+        remap_chunk_offsets(trak, &moves)?;
+    }
+    let track_id = moov
+        .trak_boxes
+        .iter()
+        .map(|t| t.tkhd_box.track_id)
+        .max()
+        .unwrap_or(0)
+        .max(moov.mvhd_box.next_track_id.saturating_sub(1))
+        + 1;
+    let timing = timing_matching_video(&movie, video_index, messages.len());
+    let trak = telemetry_trak(track_id, &timing, &sizes, data_offset, moov.mvhd_box.timescale.get());
+    moov.mvhd_box.next_track_id = track_id + 1;
+    moov.trak_boxes.push(trak);
+    let moov_out = moov.encode_to_vec().map_err(encode_err("moov"))?;
+
+    for node in tree.boxes.iter().filter(|b| &b.fourcc.0 != b"moov") {
+        copy_range(video, node.offset, node.size, out)?;
+    }
+    out.write_all(&header)?;
+    out.write_all(&data)?;
+    out.write_all(&moov_out)?;
+    Ok(InjectReport {
+        track_id,
+        samples: messages.len(),
+        video_frames: frames,
+        telemetry_bytes: data.len() as u64,
+        output_bytes: position + header.len() as u64 + data.len() as u64 + moov_out.len() as u64,
+    })
+}

@@ -1,0 +1,82 @@
+//! The spec's timing formulas: exposure precedence, per-row readout instants,
+//! and the span OIS/IBIS samples must cover.
+
+use crate::schema::header::ClipMetadata;
+use crate::schema::header::clip_metadata::ReadoutDirection;
+use crate::schema::FrameMetadata;
+
+/// Which field an exposure time came from, in the spec's precedence order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ExposureSource {
+    /// `exposure_time_us` (most authoritative).
+    ExposureTime,
+    /// `shutter_speed_numerator / shutter_speed_denominator`.
+    ShutterSpeed,
+    /// `shutter_angle_degrees` with `ClipMetadata.sensor_frame_rate`.
+    ShutterAngle,
+}
+
+/// Exposure time of a frame in µs per the proto's EXPOSURE PRECEDENCE:
+/// `exposure_time_us`, then the shutter-speed fraction, then the shutter angle
+/// over `sensor_frame_rate`. `None` when no usable field is present.
+pub fn exposure_us(frame: &FrameMetadata, clip: Option<&ClipMetadata>) -> Option<(f64, ExposureSource)> {
+    if let Some(t) = frame.exposure_time_us {
+        return Some((t, ExposureSource::ExposureTime));
+    }
+    if let (Some(num), Some(den)) = (frame.shutter_speed_numerator, frame.shutter_speed_denominator)
+        && den != 0
+    {
+        return Some((f64::from(num) / f64::from(den) * 1e6, ExposureSource::ShutterSpeed));
+    }
+    let angle = frame.shutter_angle_degrees?;
+    let rate = f64::from(clip?.sensor_frame_rate);
+    (rate > 0.0).then(|| (f64::from(angle) / 360.0 * 1e6 / rate, ExposureSource::ShutterAngle))
+}
+
+/// Whether rows are read along the frame's height (`TopToBottom`, `BottomToTop`).
+pub fn is_vertical_readout(direction: ReadoutDirection) -> bool {
+    matches!(direction, ReadoutDirection::TopToBottom | ReadoutDirection::BottomToTop)
+}
+
+/// Number of rows N in readout order: frame height for vertical readout, width for horizontal.
+pub fn readout_row_count(clip: &ClipMetadata) -> u32 {
+    if is_vertical_readout(clip.frame_readout_direction()) {
+        clip.frame_height
+    } else {
+        clip.frame_width
+    }
+}
+
+/// `row_readout_instant(r) = start + r/(N−1)·(end − start)` for a row index in readout order.
+pub fn row_readout_instant_us(frame: &FrameMetadata, row: u32, rows: u32) -> f64 {
+    if rows < 2 {
+        return frame.start_timestamp_us;
+    }
+    let fraction = f64::from(row) / f64::from(rows - 1);
+    frame.start_timestamp_us + fraction * (frame.end_timestamp_us - frame.start_timestamp_us)
+}
+
+/// Converts a visual row or column index (top-down, left-right) to readout order.
+pub fn readout_index_of_visual(direction: ReadoutDirection, visual: u32, rows: u32) -> u32 {
+    match direction {
+        ReadoutDirection::TopToBottom | ReadoutDirection::LeftToRight => visual,
+        ReadoutDirection::BottomToTop | ReadoutDirection::RightToLeft => {
+            rows.saturating_sub(1).saturating_sub(visual)
+        }
+    }
+}
+
+/// `[start − exposure/2, end − exposure/2]`: the row-exposure-midpoint span that
+/// OIS and IBIS samples must cover (the proto's SAMPLE-COVERAGE REQUIREMENT).
+pub fn exposure_midpoint_span_us(frame: &FrameMetadata, exposure_us: f64) -> (f64, f64) {
+    (
+        frame.start_timestamp_us - exposure_us / 2.0,
+        frame.end_timestamp_us - exposure_us / 2.0,
+    )
+}
+
+/// `frame_center_of_capture = (start + end)/2 − exposure/2`.
+pub fn frame_center_of_capture_us(frame: &FrameMetadata, exposure_us: f64) -> f64 {
+    (frame.start_timestamp_us + frame.end_timestamp_us) / 2.0 - exposure_us / 2.0
+}
