@@ -1,1 +1,162 @@
-fn main() {}
+//! `gyrolens`: a workbench for Gyroflow protobuf telemetry in MP4 files.
+
+mod commands;
+mod progress;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand, ValueEnum};
+
+/// Inspect, check, export and inject Gyroflow protobuf telemetry.
+#[derive(Debug, Parser)]
+#[command(name = "gyrolens", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+/// Output format of `export`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum ExportFormat {
+    /// One canonical-JSON `Main` message per line.
+    Jsonl,
+    /// One row per sample of one stream.
+    Csv,
+}
+
+/// Stream selected for CSV export.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum StreamName {
+    Imu,
+    Quaternions,
+    Ois,
+    Ibis,
+    Gps,
+    Frames,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Summarize a clip: camera, lens, clip, streams with measured rates, video, errors.
+    Info {
+        /// The MP4/MOV file.
+        file: PathBuf,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Export telemetry as JSONL (all messages) or CSV (one stream).
+    Export {
+        /// The MP4/MOV file.
+        file: PathBuf,
+        /// Output format.
+        #[arg(long, value_enum)]
+        format: ExportFormat,
+        /// Stream for CSV (default: imu).
+        #[arg(long, value_enum)]
+        stream: Option<StreamName>,
+        /// Output file (default: standard output).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
+    /// Mux JSONL telemetry into a video as a spec-conforming `meta`/`gyrf` track.
+    Inject {
+        /// The input video.
+        #[arg(long)]
+        video: PathBuf,
+        /// JSONL telemetry, one `Main` per line (`-` for standard input).
+        #[arg(long)]
+        telemetry: PathBuf,
+        /// The output file.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Write even when the message count differs from the video's frame count.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Print the ISO-BMFF box tree with offsets, sizes and key fields.
+    Boxes {
+        /// The file.
+        file: PathBuf,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Synthesize plausible telemetry as JSONL (how the demo clip was made).
+    Synth {
+        /// Number of frames.
+        #[arg(long, default_value_t = 90)]
+        frames: usize,
+        /// Frame rate.
+        #[arg(long, default_value_t = 30.0)]
+        fps: f64,
+        /// Frame width in px.
+        #[arg(long, default_value_t = 640)]
+        width: u32,
+        /// Frame height in px.
+        #[arg(long, default_value_t = 360)]
+        height: u32,
+        /// Output file (default: standard output).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
+}
+
+/// How a command failed, which decides the exit code.
+#[derive(Debug)]
+pub enum Failure {
+    /// The file is unreadable as a clip (exit 1).
+    Unreadable(anyhow::Error),
+    /// Usage or I/O error (exit 2).
+    Usage(anyhow::Error),
+}
+
+impl<E: Into<anyhow::Error>> From<E> for Failure {
+    fn from(e: E) -> Self {
+        Failure::Usage(e.into())
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let Some(command) = cli.command else {
+        use clap::CommandFactory as _;
+        let _ = Cli::command().print_help();
+        return ExitCode::SUCCESS;
+    };
+    let result = match command {
+        Command::Info { file, json } => commands::info::run(&file, json),
+        Command::Export {
+            file,
+            format,
+            stream,
+            output,
+        } => commands::export::run(&file, format, stream, output.as_deref()),
+        Command::Inject {
+            video,
+            telemetry,
+            output,
+            force,
+        } => commands::inject::run(&video, &telemetry, &output, force),
+        Command::Boxes { file, json } => commands::boxes::run(&file, json),
+        Command::Synth {
+            frames,
+            fps,
+            width,
+            height,
+            output,
+        } => commands::synth::run(frames, fps, width, height, output.as_deref()),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure::Unreadable(e)) => {
+            eprintln!("gyrolens: {e:#}");
+            ExitCode::from(1)
+        }
+        Err(Failure::Usage(e)) => {
+            eprintln!("gyrolens: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}

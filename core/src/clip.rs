@@ -28,11 +28,52 @@ pub enum ClipError {
     #[error("{0}")]
     NotAMovie(String),
     /// No track carries Gyroflow telemetry.
-    #[error("no Gyroflow telemetry track among {tracks} (looked for handler 'meta' with sample entry 'gyrf', 'gpmd' named 'GyroflowTelemetry', or a first sample starting with 'GyroflowProtobuf')")]
+    #[error(
+        "no Gyroflow telemetry track among {tracks} (looked for handler 'meta' with sample entry 'gyrf', 'gpmd' named 'GyroflowTelemetry', or a first sample starting with 'GyroflowProtobuf'){problems}"
+    )]
     NoTelemetryTrack {
-        /// What tracks there are, e.g. "2 tracks: 1 vide/avc1, 2 soun/mp4a".
+        /// What tracks there are, e.g. "2 tracks: #1 vide/avc1, #2 soun/mp4a".
         tracks: String,
+        /// The container problems that may explain it, as text ("" when none).
+        problems: String,
     },
+    /// A telemetry track exists but not one of its samples could be decoded.
+    #[error(
+        "telemetry track {track_id} has {sample_count} samples and none could be decoded{problems}"
+    )]
+    NoReadableSample {
+        /// The telemetry track.
+        track_id: u32,
+        /// Samples in its sample table.
+        sample_count: usize,
+        /// Container problems and the first sample errors, as text.
+        problems: String,
+    },
+}
+
+/// "; container problems: …" listing the first few problems, or "" when there are none.
+fn problems_text(movie: &Movie, errors: &[SampleError]) -> String {
+    let mut items: Vec<String> = movie
+        .problems
+        .iter()
+        .map(|p| format!("{} at offset {}: {}", p.path, p.offset, p.message))
+        .collect();
+    items.extend(
+        errors
+            .iter()
+            .map(|e| format!("sample {} at offset {}: {}", e.index, e.offset, e.message)),
+    );
+    if items.is_empty() {
+        return String::new();
+    }
+    let more = items.len().saturating_sub(5);
+    items.truncate(5);
+    let tail = if more > 0 {
+        format!("; and {more} more")
+    } else {
+        String::new()
+    };
+    format!("; problems: {}{tail}", items.join("; "))
 }
 
 /// What went wrong with one telemetry sample.
@@ -191,13 +232,18 @@ impl Clip {
             return Err(ClipError::NotAMovie(format!(
                 "{file_name}: no moov box, so this is not a readable MP4/MOV movie ({} top-level boxes: {})",
                 tree.boxes.len(),
-                tree.boxes.iter().map(|b| b.fourcc.to_string()).collect::<Vec<_>>().join(", ")
+                tree.boxes
+                    .iter()
+                    .map(|b| b.fourcc.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             )));
         }
         let telemetry_candidates = find_telemetry_tracks(source, &movie);
         let Some(chosen) = telemetry_candidates.first().copied() else {
             return Err(ClipError::NoTelemetryTrack {
                 tracks: describe_tracks(&movie.tracks),
+                problems: problems_text(&movie, &[]),
             });
         };
         let track = &movie.tracks[chosen.track_index];
@@ -205,12 +251,23 @@ impl Clip {
             track_index: chosen.track_index,
             track_id: track.track_id,
             rule: chosen.rule,
-            sample_entry: track.first_entry_fourcc().map(|f| f.to_string()).unwrap_or_default(),
+            sample_entry: track
+                .first_entry_fourcc()
+                .map(|f| f.to_string())
+                .unwrap_or_default(),
             sample_count: track.samples.len(),
             total_bytes: track.samples.iter().map(|s| u64::from(s.size)).sum(),
         };
         let video = video_info(&movie);
-        let (samples, decode_errors) = decode_samples(source, track, movie.movie_timescale, progress);
+        let (samples, decode_errors) =
+            decode_samples(source, track, movie.movie_timescale, progress);
+        if samples.is_empty() {
+            return Err(ClipError::NoReadableSample {
+                track_id: telemetry.track_id,
+                sample_count: telemetry.sample_count,
+                problems: problems_text(&movie, &decode_errors),
+            });
+        }
         let header_sample = samples.iter().position(|s| s.message.header.is_some());
         let frame_times = video.as_ref().map(|v| &v.frame_times_us);
         let frames: Vec<FrameRef> = samples
@@ -225,11 +282,13 @@ impl Clip {
         let clip_meta = header_sample
             .and_then(|i| samples[i].message.header.as_ref())
             .and_then(|h| h.clip.as_ref());
-        let mut streams = Streams::default();
-        for (n, f) in frames.iter().enumerate() {
-            if let Some(frame) = samples[f.sample].message.frame.as_ref() {
-                streams.push_frame(n as u32, frame, clip_meta);
-            }
+        let frame_metadata: Vec<&FrameMetadata> = frames
+            .iter()
+            .filter_map(|f| samples[f.sample].message.frame.as_ref())
+            .collect();
+        let mut streams = Streams::with_capacity_for(&frame_metadata);
+        for (n, frame) in frame_metadata.iter().enumerate() {
+            streams.push_frame(n as u32, frame, clip_meta);
         }
         Ok(Clip {
             file_name: file_name.to_owned(),
@@ -249,7 +308,8 @@ impl Clip {
 
     /// The header of the first sample that has one.
     pub fn header(&self) -> Option<&Header> {
-        self.header_sample.and_then(|i| self.samples[i].message.header.as_ref())
+        self.header_sample
+            .and_then(|i| self.samples[i].message.header.as_ref())
     }
 
     /// The `FrameMetadata` of frame `n` (0-based).
@@ -277,7 +337,10 @@ pub fn describe_tracks(tracks: &[Track]) -> String {
     let list: Vec<String> = tracks
         .iter()
         .map(|t| {
-            let entry = t.first_entry_fourcc().map(|f| f.to_string()).unwrap_or_else(|| "-".into());
+            let entry = t
+                .first_entry_fourcc()
+                .map(|f| f.to_string())
+                .unwrap_or_else(|| "-".into());
             format!("#{} {}/{}", t.track_id, t.handler_type, entry)
         })
         .collect();
@@ -364,12 +427,15 @@ fn decode_samples(
                 continue;
             }
             match Main::decode(bytes) {
-                Ok(message) => decoded.push(DecodedSample {
+                Ok(mut message) => decoded.push(DecodedSample {
                     index,
                     offset: s.offset,
                     size: s.size,
                     container_time_us: track.presentation_time_us(s, movie_timescale),
-                    message,
+                    message: {
+                        trim(&mut message);
+                        message
+                    },
                 }),
                 Err(e) => errors.push(SampleError {
                     index,
@@ -386,12 +452,28 @@ fn decode_samples(
     (decoded, errors)
 }
 
+/// Gives back the spare capacity that decoding left in the repeated fields
+/// (a Vec grown one push at a time holds up to twice what it needs).
+fn trim(message: &mut Main) {
+    if let Some(f) = message.frame.as_mut() {
+        f.imu.shrink_to_fit();
+        f.quaternions.shrink_to_fit();
+        f.ois.shrink_to_fit();
+        f.ibis.shrink_to_fit();
+        f.eis.shrink_to_fit();
+        f.gps.shrink_to_fit();
+        f.lens.shrink_to_fit();
+    }
+}
+
 /// How many samples from the start of `samples` are back to back in the file,
 /// inside it, and together no larger than one read.
 fn adjacent_run(samples: &[SampleRef], file_len: u64) -> usize {
     let fits = |s: &SampleRef| {
         s.size <= MAX_SAMPLE_BYTES
-            && s.offset.checked_add(u64::from(s.size)).is_some_and(|end| end <= file_len)
+            && s.offset
+                .checked_add(u64::from(s.size))
+                .is_some_and(|end| end <= file_len)
     };
     let Some(first) = samples.first().filter(|s| fits(s)) else {
         return 0;
@@ -410,7 +492,10 @@ fn adjacent_run(samples: &[SampleRef], file_len: u64) -> usize {
 
 fn unreadable(index: usize, s: &SampleRef, file_len: u64) -> SampleError {
     let message = if s.size > MAX_SAMPLE_BYTES {
-        format!("sample claims {} bytes, more than the {MAX_SAMPLE_BYTES}-byte limit", s.size)
+        format!(
+            "sample claims {} bytes, more than the {MAX_SAMPLE_BYTES}-byte limit",
+            s.size
+        )
     } else {
         format!(
             "sample at offset {} with {} bytes extends past the end of the file ({file_len} bytes)",

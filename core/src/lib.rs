@@ -3,10 +3,14 @@
 //! Everything the `gyrolens` app does is a function here first: the container
 //! reader and writer, the decoded [`clip::Clip`], exports and synthetic telemetry.
 
+#![warn(missing_docs)]
+
+pub mod clip;
 pub mod container;
+pub mod export;
 pub mod schema;
 pub mod source;
-pub mod clip;
 pub mod streams;
-pub mod timing;
+pub mod summary;
 pub mod synth;
+pub mod timing;

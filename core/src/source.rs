@@ -101,7 +101,10 @@ impl ByteSource for FileSource {
                 offset + done as u64,
             )?;
             if n == 0 {
-                return Err(io::Error::new(io::ErrorKind::UnexpectedEof, "read past the end"));
+                return Err(io::Error::new(
+                    io::ErrorKind::UnexpectedEof,
+                    "read past the end",
+                ));
             }
             done += n;
         }

@@ -6,8 +6,8 @@
 
 use serde::Serialize;
 
-use crate::schema::{FrameMetadata, eis_data, lens_data};
 use crate::schema::header::ClipMetadata;
+use crate::schema::{FrameMetadata, eis_data, lens_data};
 use crate::timing::exposure_us;
 
 /// One stream: parallel arrays of time, source frame, and value.
@@ -38,6 +38,17 @@ impl<T> Default for Series<T> {
 }
 
 impl<T> Series<T> {
+    /// An empty series with room for `n` samples.
+    pub fn with_capacity(n: usize) -> Self {
+        Self {
+            time_us: Vec::with_capacity(n),
+            frame: Vec::with_capacity(n),
+            entry: Vec::with_capacity(n),
+            timestamp_given: Vec::with_capacity(n),
+            values: Vec::with_capacity(n),
+        }
+    }
+
     /// Number of samples.
     pub fn len(&self) -> usize {
         self.values.len()
@@ -217,6 +228,21 @@ pub fn model_name(distortion: Option<&lens_data::Distortion>) -> &'static str {
 }
 
 impl Streams {
+    /// Empty streams with exactly the room the given frames need.
+    pub fn with_capacity_for(frames: &[&FrameMetadata]) -> Self {
+        let count = |f: fn(&FrameMetadata) -> usize| frames.iter().map(|m| f(m)).sum::<usize>();
+        Self {
+            imu: Series::with_capacity(count(|f| f.imu.len())),
+            quaternions: Series::with_capacity(count(|f| f.quaternions.len())),
+            ois: Series::with_capacity(count(|f| f.ois.len())),
+            ibis: Series::with_capacity(count(|f| f.ibis.len())),
+            eis: Series::with_capacity(count(|f| f.eis.len())),
+            gps: Series::with_capacity(count(|f| f.gps.len())),
+            lens: Series::with_capacity(count(|f| f.lens.len())),
+            settings: Series::with_capacity(frames.len()),
+        }
+    }
+
     /// Appends every entry of one frame's metadata.
     pub fn push_frame(&mut self, index: u32, frame: &FrameMetadata, clip: Option<&ClipMetadata>) {
         let mid = (frame.start_timestamp_us + frame.end_timestamp_us) / 2.0;
@@ -234,10 +260,17 @@ impl Streams {
         }
         for (i, q) in frame.quaternions.iter().enumerate() {
             let wxyz = q.quat.map_or([f32::NAN; 4], |q| [q.w, q.x, q.y, q.z]);
-            self.quaternions.push(q.sample_timestamp_us, mid, index, i, wxyz);
+            self.quaternions
+                .push(q.sample_timestamp_us, mid, index, i, wxyz);
         }
         for (i, s) in frame.ois.iter().enumerate() {
-            self.ois.push(s.sample_timestamp_us, mid, index, i, [s.shift_x_nm, s.shift_y_nm]);
+            self.ois.push(
+                s.sample_timestamp_us,
+                mid,
+                index,
+                i,
+                [s.shift_x_nm, s.shift_y_nm],
+            );
         }
         for (i, s) in frame.ibis.iter().enumerate() {
             let value = IbisValue {
@@ -247,7 +280,13 @@ impl Streams {
             self.ibis.push(s.sample_timestamp_us, mid, index, i, value);
         }
         for (i, e) in frame.eis.iter().enumerate() {
-            self.eis.push(e.sample_timestamp_us, mid, index, i, eis_value(e.data.as_ref()));
+            self.eis.push(
+                e.sample_timestamp_us,
+                mid,
+                index,
+                i,
+                eis_value(e.data.as_ref()),
+            );
         }
         for (i, g) in frame.gps.iter().enumerate() {
             let value = GpsValue {
@@ -263,7 +302,11 @@ impl Streams {
         }
         for (i, l) in frame.lens.iter().enumerate() {
             let m = &l.camera_intrinsic_matrix;
-            let focal_px = if m.len() == 9 { [m[0], m[4]] } else { [f32::NAN; 2] };
+            let focal_px = if m.len() == 9 {
+                [m[0], m[4]]
+            } else {
+                [f32::NAN; 2]
+            };
             let value = LensValue {
                 focal_length_mm: opt(l.focal_length_mm),
                 f_number: opt(l.f_number),
@@ -274,11 +317,19 @@ impl Streams {
             self.lens.push(l.sample_timestamp_us, mid, index, i, value);
         }
         let first_lens = frame.lens.first();
-        let shutter_speed_s = match (frame.shutter_speed_numerator, frame.shutter_speed_denominator) {
+        let shutter_speed_s = match (
+            frame.shutter_speed_numerator,
+            frame.shutter_speed_denominator,
+        ) {
             (Some(n), Some(d)) if d != 0 => f64::from(n) / f64::from(d),
             _ => f64::NAN,
         };
-        let crop = [frame.crop_x, frame.crop_y, frame.crop_width, frame.crop_height];
+        let crop = [
+            frame.crop_x,
+            frame.crop_y,
+            frame.crop_width,
+            frame.crop_height,
+        ];
         let settings = FrameSettings {
             iso: frame.iso.map_or(f32::NAN, |v| v as f32),
             exposure_us: exposure_us(frame, clip).map_or(f64::NAN, |(t, _)| t),
@@ -291,7 +342,8 @@ impl Streams {
             focal_length_mm: opt(first_lens.and_then(|l| l.focal_length_mm)),
             focus_distance_mm: opt(first_lens.and_then(|l| l.focus_distance_mm)),
         };
-        self.settings.push(Some(frame.start_timestamp_us), mid, index, 0, settings);
+        self.settings
+            .push(Some(frame.start_timestamp_us), mid, index, 0, settings);
     }
 }
 
@@ -333,5 +385,8 @@ fn mesh_mean_shift(mesh: &crate::schema::MeshWarpData) -> [f32; 2] {
             sum[1] += f64::from(mesh.warped_xy[2 * k + 1]) - ay;
         }
     }
-    [(sum[0] / anchors as f64) as f32, (sum[1] / anchors as f64) as f32]
+    [
+        (sum[0] / anchors as f64) as f32,
+        (sum[1] / anchors as f64) as f32,
+    ]
 }

@@ -394,17 +394,26 @@ mod tests {
 
     #[test]
     fn frames_are_numbered_from_one_and_only_the_first_has_a_header() {
-        let messages = synthesize(&SynthConfig { frames: 5, ..SynthConfig::default() });
+        let messages = synthesize(&SynthConfig {
+            frames: 5,
+            ..SynthConfig::default()
+        });
         assert_eq!(messages.len(), 5);
         assert!(messages[0].header.is_some());
         assert!(messages[1..].iter().all(|m| m.header.is_none()));
-        let numbers: Vec<u32> = messages.iter().map(|m| m.frame.as_ref().unwrap().frame_number).collect();
+        let numbers: Vec<u32> = messages
+            .iter()
+            .map(|m| m.frame.as_ref().unwrap().frame_number)
+            .collect();
         assert_eq!(numbers, [1, 2, 3, 4, 5]);
     }
 
     #[test]
     fn ois_covers_the_exposure_midpoint_span_with_a_guard_each_side() {
-        let cfg = SynthConfig { frames: 3, ..SynthConfig::default() };
+        let cfg = SynthConfig {
+            frames: 3,
+            ..SynthConfig::default()
+        };
         let messages = synthesize(&cfg);
         for m in &messages {
             let f = m.frame.as_ref().unwrap();
@@ -412,17 +421,35 @@ mod tests {
                 f.start_timestamp_us - cfg.exposure_us / 2.0,
                 f.end_timestamp_us - cfg.exposure_us / 2.0,
             );
-            let t: Vec<f64> = f.ois.iter().map(|s| s.sample_timestamp_us.unwrap()).collect();
+            let t: Vec<f64> = f
+                .ois
+                .iter()
+                .map(|s| s.sample_timestamp_us.unwrap())
+                .collect();
             assert_eq!(t.len(), cfg.ois_per_frame + 2);
-            assert!(t[0] < a && t[t.len() - 1] > b, "guards outside [{a}, {b}]: {t:?}");
-            assert!(t.iter().filter(|&&x| x >= a - 1e-6 && x <= b + 1e-6).count() == cfg.ois_per_frame);
+            assert!(
+                t[0] < a && t[t.len() - 1] > b,
+                "guards outside [{a}, {b}]: {t:?}"
+            );
+            assert!(
+                t.iter()
+                    .filter(|&&x| x >= a - 1e-6 && x <= b + 1e-6)
+                    .count()
+                    == cfg.ois_per_frame
+            );
         }
     }
 
     #[test]
     fn imu_runs_at_the_configured_rate_and_feels_gravity() {
-        let messages = synthesize(&SynthConfig { frames: 30, ..SynthConfig::default() });
-        let imu: Vec<&ImuData> = messages.iter().flat_map(|m| &m.frame.as_ref().unwrap().imu).collect();
+        let messages = synthesize(&SynthConfig {
+            frames: 30,
+            ..SynthConfig::default()
+        });
+        let imu: Vec<&ImuData> = messages
+            .iter()
+            .flat_map(|m| &m.frame.as_ref().unwrap().imu)
+            .collect();
         let t: Vec<f64> = imu.iter().map(|s| s.sample_timestamp_us.unwrap()).collect();
         assert!(t.windows(2).all(|w| (w[1] - w[0] - 1000.0).abs() < 1e-6));
         let mean_g: f64 = imu
@@ -438,8 +465,14 @@ mod tests {
 
     #[test]
     fn quaternions_stay_unit_and_follow_the_integrated_gyro() {
-        let messages = synthesize(&SynthConfig { frames: 10, ..SynthConfig::default() });
-        for q in messages.iter().flat_map(|m| &m.frame.as_ref().unwrap().quaternions) {
+        let messages = synthesize(&SynthConfig {
+            frames: 10,
+            ..SynthConfig::default()
+        });
+        for q in messages
+            .iter()
+            .flat_map(|m| &m.frame.as_ref().unwrap().quaternions)
+        {
             let q = q.quat.unwrap();
             let n = (q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z).sqrt();
             assert!((n - 1.0).abs() < 1e-5);
@@ -449,7 +482,10 @@ mod tests {
     #[test]
     fn gps_speed_and_track_agree_with_the_enu_velocity() {
         let fix = gps_fix(0.0, 10.0);
-        let (e, n) = (fix.velocity_east_mps.unwrap(), fix.velocity_north_mps.unwrap());
+        let (e, n) = (
+            fix.velocity_east_mps.unwrap(),
+            fix.velocity_north_mps.unwrap(),
+        );
         assert!(((e * e + n * n).sqrt() - fix.speed_mps.unwrap()).abs() < 1e-4);
         let track = (f64::from(e).atan2(f64::from(n)).to_degrees() + 360.0) % 360.0;
         assert!((track as f32 - fix.track_degrees.unwrap()).abs() < 1e-3);

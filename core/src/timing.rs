@@ -1,9 +1,9 @@
 //! The spec's timing formulas: exposure precedence, per-row readout instants,
 //! and the span OIS/IBIS samples must cover.
 
+use crate::schema::FrameMetadata;
 use crate::schema::header::ClipMetadata;
 use crate::schema::header::clip_metadata::ReadoutDirection;
-use crate::schema::FrameMetadata;
 
 /// Which field an exposure time came from, in the spec's precedence order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -20,23 +20,39 @@ pub enum ExposureSource {
 /// Exposure time of a frame in µs per the proto's EXPOSURE PRECEDENCE:
 /// `exposure_time_us`, then the shutter-speed fraction, then the shutter angle
 /// over `sensor_frame_rate`. `None` when no usable field is present.
-pub fn exposure_us(frame: &FrameMetadata, clip: Option<&ClipMetadata>) -> Option<(f64, ExposureSource)> {
+pub fn exposure_us(
+    frame: &FrameMetadata,
+    clip: Option<&ClipMetadata>,
+) -> Option<(f64, ExposureSource)> {
     if let Some(t) = frame.exposure_time_us {
         return Some((t, ExposureSource::ExposureTime));
     }
-    if let (Some(num), Some(den)) = (frame.shutter_speed_numerator, frame.shutter_speed_denominator)
-        && den != 0
+    if let (Some(num), Some(den)) = (
+        frame.shutter_speed_numerator,
+        frame.shutter_speed_denominator,
+    ) && den != 0
     {
-        return Some((f64::from(num) / f64::from(den) * 1e6, ExposureSource::ShutterSpeed));
+        return Some((
+            f64::from(num) / f64::from(den) * 1e6,
+            ExposureSource::ShutterSpeed,
+        ));
     }
     let angle = frame.shutter_angle_degrees?;
     let rate = f64::from(clip?.sensor_frame_rate);
-    (rate > 0.0).then(|| (f64::from(angle) / 360.0 * 1e6 / rate, ExposureSource::ShutterAngle))
+    (rate > 0.0).then(|| {
+        (
+            f64::from(angle) / 360.0 * 1e6 / rate,
+            ExposureSource::ShutterAngle,
+        )
+    })
 }
 
 /// Whether rows are read along the frame's height (`TopToBottom`, `BottomToTop`).
 pub fn is_vertical_readout(direction: ReadoutDirection) -> bool {
-    matches!(direction, ReadoutDirection::TopToBottom | ReadoutDirection::BottomToTop)
+    matches!(
+        direction,
+        ReadoutDirection::TopToBottom | ReadoutDirection::BottomToTop
+    )
 }
 
 /// Number of rows N in readout order: frame height for vertical readout, width for horizontal.

@@ -1,6 +1,7 @@
 //! The ISO-BMFF container: the box tree, the movie and its tracks, the
 //! telemetry track, and the writer that adds one.
 
+pub mod dump;
 pub mod movie;
 pub mod telemetry;
 pub mod track;

@@ -6,9 +6,7 @@ use std::collections::HashMap;
 
 use serde::Serialize;
 use shiguredo_mp4::aux::SampleTableAccessor;
-use shiguredo_mp4::boxes::{
-    MoofBox, MvexBox, MvhdBox, SampleEntry, StszBox, TrakBox, TrexBox,
-};
+use shiguredo_mp4::boxes::{MoofBox, MvexBox, MvhdBox, SampleEntry, StszBox, TrakBox, TrexBox};
 use shiguredo_mp4::{Decode, Either};
 
 use super::track::{Edit, SampleEntryInfo, SampleRef, Track};
@@ -79,7 +77,11 @@ impl Movie {
             .filter(|b| &b.fourcc.0 == b"mdat")
             .map(|b| b.offset)
             .collect();
-        let moovs: Vec<&BoxNode> = tree.boxes.iter().filter(|b| &b.fourcc.0 == b"moov").collect();
+        let moovs: Vec<&BoxNode> = tree
+            .boxes
+            .iter()
+            .filter(|b| &b.fourcc.0 == b"moov")
+            .collect();
         if moovs.len() > 1 {
             movie.problem(
                 "moov".into(),
@@ -88,20 +90,31 @@ impl Movie {
             );
         }
         let Some(moov) = moovs.first() else {
-            movie.problem("(file)".into(), 0, "no moov box: not an MP4/MOV movie".into());
+            movie.problem(
+                "(file)".into(),
+                0,
+                "no moov box: not an MP4/MOV movie".into(),
+            );
             return movie;
         };
         movie.moov_offset = Some(moov.offset);
         movie.read_moov(source, moov);
         let trex = movie.read_trex(source, moov);
-        let moofs: Vec<&BoxNode> = tree.boxes.iter().filter(|b| &b.fourcc.0 == b"moof").collect();
+        let moofs: Vec<&BoxNode> = tree
+            .boxes
+            .iter()
+            .filter(|b| &b.fourcc.0 == b"moof")
+            .collect();
         movie.fragment_count = moofs.len();
         movie.fragmented = !moofs.is_empty() || moov.child(b"mvex").is_some();
         let mut next_decode_time: HashMap<u32, u64> = movie
             .tracks
             .iter()
             .map(|t| {
-                let end = t.samples.last().map_or(0, |s| s.decode_time + u64::from(s.duration));
+                let end = t
+                    .samples
+                    .last()
+                    .map_or(0, |s| s.decode_time + u64::from(s.duration));
                 (t.track_id, end)
             })
             .collect();
@@ -120,7 +133,12 @@ impl Movie {
     }
 
     /// Loads a box's bytes for decoding, or records why it cannot.
-    fn box_bytes(&mut self, source: &dyn ByteSource, node: &BoxNode, path: &str) -> Option<Vec<u8>> {
+    fn box_bytes(
+        &mut self,
+        source: &dyn ByteSource,
+        node: &BoxNode,
+        path: &str,
+    ) -> Option<Vec<u8>> {
         if node.size > MAX_DECODED_BOX {
             self.problem(
                 path.into(),
@@ -132,7 +150,11 @@ impl Movie {
         match source.read_range(node.offset, node.size) {
             Ok(bytes) => Some(bytes),
             Err(e) => {
-                self.problem(path.into(), node.offset, format!("cannot read the box: {e}"));
+                self.problem(
+                    path.into(),
+                    node.offset,
+                    format!("cannot read the box: {e}"),
+                );
                 None
             }
         }
@@ -148,7 +170,7 @@ impl Movie {
                             self.movie_duration = mvhd.duration;
                             self.next_track_id = mvhd.next_track_id;
                         }
-                        Err(e) => self.problem("moov/mvhd".into(), node.offset, e.reason),
+                        Err(e) => self.problem("moov/mvhd".into(), node.offset, crate_error(&e)),
                     }
                 }
             }
@@ -167,7 +189,7 @@ impl Movie {
                         self.problem(
                             path,
                             node.offset,
-                            format!("cannot decode the track{inner}: {}", e.reason),
+                            format!("cannot decode the track{inner}: {}", crate_error(&e)),
                         );
                     }
                 }
@@ -183,9 +205,13 @@ impl Movie {
             return HashMap::new();
         };
         match MvexBox::decode(&bytes) {
-            Ok((mvex, _)) => mvex.trex_boxes.into_iter().map(|t| (t.track_id, t)).collect(),
+            Ok((mvex, _)) => mvex
+                .trex_boxes
+                .into_iter()
+                .map(|t| (t.track_id, t))
+                .collect(),
             Err(e) => {
-                self.problem("moov/mvex".into(), node.offset, e.reason);
+                self.problem("moov/mvex".into(), node.offset, crate_error(&e));
                 HashMap::new()
             }
         }
@@ -224,7 +250,12 @@ impl Movie {
                     .collect()
             })
             .unwrap_or_default();
-        let name = mdia.hdlr_box.name.split(|b| *b == 0).next().unwrap_or_default();
+        let name = mdia
+            .hdlr_box
+            .name
+            .split(|b| *b == 0)
+            .next()
+            .unwrap_or_default();
         let (chunk_count, uses_co64) = match &stbl.stco_or_co64_box {
             Either::A(stco) => (stco.chunk_offsets.len() as u32, false),
             Either::B(co64) => (co64.chunk_offsets.len() as u32, true),
@@ -318,7 +349,11 @@ impl Movie {
         let moof = match MoofBox::decode(&bytes) {
             Ok((moof, _)) => moof,
             Err(e) => {
-                self.problem(path, node.offset, format!("cannot decode the fragment: {}", e.reason));
+                self.problem(
+                    path,
+                    node.offset,
+                    format!("cannot decode the fragment: {}", crate_error(&e)),
+                );
                 return;
             }
         };
@@ -328,12 +363,18 @@ impl Movie {
         for (t, traf) in moof.traf_boxes.iter().enumerate() {
             let traf_path = format!("{path}/traf[{}]", t + 1);
             let tfhd = &traf.tfhd_box;
-            let Some(track_index) = self.tracks.iter().position(|tr| tr.track_id == tfhd.track_id)
+            let Some(track_index) = self
+                .tracks
+                .iter()
+                .position(|tr| tr.track_id == tfhd.track_id)
             else {
                 self.problem(
                     traf_path,
                     node.offset,
-                    format!("fragment for track {} that moov does not declare", tfhd.track_id),
+                    format!(
+                        "fragment for track {} that moov does not declare",
+                        tfhd.track_id
+                    ),
                 );
                 continue;
             };
@@ -371,7 +412,9 @@ impl Movie {
                             self.problem(
                                 traf_path.clone(),
                                 node.offset,
-                                format!("trun data offset {rel} points before the start of the file"),
+                                format!(
+                                    "trun data offset {rel} points before the start of the file"
+                                ),
                             );
                             continue;
                         }
@@ -397,6 +440,20 @@ impl Movie {
             next_decode_time.insert(tfhd.track_id, decode_time);
             self.tracks[track_index].samples.extend(new_samples);
         }
+    }
+}
+
+/// The MP4 crate's error in words: its reason, or its kind when it gives none.
+pub fn crate_error(e: &shiguredo_mp4::Error) -> String {
+    use shiguredo_mp4::ErrorKind;
+    if !e.reason.is_empty() {
+        return e.reason.clone();
+    }
+    match e.kind {
+        ErrorKind::InsufficientBuffer => "the box ends before its fields do".into(),
+        ErrorKind::InvalidData => "invalid data".into(),
+        ErrorKind::InvalidInput => "invalid input".into(),
+        ErrorKind::Unsupported => "unsupported".into(),
     }
 }
 

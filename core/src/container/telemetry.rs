@@ -23,7 +23,9 @@ impl DiscoveryRule {
     /// A sentence saying what matched.
     pub fn describe(self) -> &'static str {
         match self {
-            DiscoveryRule::SpecGyrf => "handler 'meta' with sample entry 'gyrf' (the spec's layout)",
+            DiscoveryRule::SpecGyrf => {
+                "handler 'meta' with sample entry 'gyrf' (the spec's layout)"
+            }
             DiscoveryRule::UpstreamGpmd => {
                 "sample entry 'gpmd' with handler name 'GyroflowTelemetry' (the upstream injector's layout)"
             }
@@ -85,5 +87,6 @@ fn first_sample_has_magic(source: &dyn ByteSource, track: &Track) -> bool {
     let Ok(head) = source.read_range(first.offset, len) else {
         return false;
     };
-    head.windows(MAGIC_STRING.len()).any(|w| w == MAGIC_STRING.as_bytes())
+    head.windows(MAGIC_STRING.len())
+        .any(|w| w == MAGIC_STRING.as_bytes())
 }

@@ -110,11 +110,12 @@ impl BoxTree {
     /// Every error in the tree, with the box path and offset of the box it belongs to.
     pub fn errors(&self) -> Vec<(String, u64, String)> {
         fn visit(nodes: &[BoxNode], prefix: &str, out: &mut Vec<(String, u64, String)>) {
-            for node in nodes {
+            for (i, node) in nodes.iter().enumerate() {
+                let name = path_segment(nodes, i);
                 let path = if prefix.is_empty() {
-                    node.fourcc.to_string()
+                    name
                 } else {
-                    format!("{prefix}/{}", node.fourcc)
+                    format!("{prefix}/{name}")
                 };
                 if let Some(error) = &node.error {
                     out.push((path.clone(), node.offset, error.clone()));
@@ -128,11 +129,26 @@ impl BoxTree {
     }
 }
 
+/// Boxes that repeat among their siblings; their paths carry a 1-based index.
+const REPEATING: &[&[u8; 4]] = &[b"trak", b"moof", b"traf", b"trun", b"mdat"];
+
+/// The path segment of `nodes[i]`: its type, with `[n]` for repeating boxes
+/// (`trak[2]` is the second `trak` among its siblings).
+pub fn path_segment(nodes: &[BoxNode], i: usize) -> String {
+    let fourcc = nodes[i].fourcc;
+    if REPEATING.contains(&&fourcc.0) {
+        let n = nodes[..i].iter().filter(|b| b.fourcc == fourcc).count() + 1;
+        format!("{fourcc}[{n}]")
+    } else {
+        fourcc.to_string()
+    }
+}
+
 /// How the payload of a container box starts before its first child.
 fn children_start(fourcc: &[u8; 4], source: &dyn ByteSource, payload: u64) -> Option<u64> {
     match fourcc {
-        b"moov" | b"trak" | b"mdia" | b"minf" | b"stbl" | b"edts" | b"dinf" | b"mvex"
-        | b"moof" | b"traf" | b"udta" | b"mfra" | b"tref" | b"sinf" | b"schi" => Some(0),
+        b"moov" | b"trak" | b"mdia" | b"minf" | b"stbl" | b"edts" | b"dinf" | b"mvex" | b"moof"
+        | b"traf" | b"udta" | b"mfra" | b"tref" | b"sinf" | b"schi" => Some(0),
         // Sample descriptions and data references: a full-box header and an entry count.
         b"stsd" | b"dref" => Some(8),
         // ISO `meta` is a full box; QuickTime's `meta` is a plain container. A plain

@@ -9,13 +9,12 @@ use prost::Message as _;
 use shiguredo_mp4::boxes::{
     Brand, Co64Box, DinfBox, DrefBox, EdtsBox, ElstBox, ElstEntry, FtypBox, HdlrBox, MdhdBox,
     MdiaBox, MediaHeader, MinfBox, MoovBox, MvhdBox, NmhdBox, SampleEntry, StblBox, StcoBox,
-    StscBox, StscEntry, StsdBox, StszBox, SttsBox, SttsEntry, TkhdBox, TrakBox, UnknownBox,
-    UrlBox,
+    StscBox, StscEntry, StsdBox, StszBox, SttsBox, SttsEntry, TkhdBox, TrakBox, UnknownBox, UrlBox,
 };
-use shiguredo_mp4::{BoxSize, BoxType, Decode, Either, Encode, FixedPointNumber, Mp4FileTime};
+use shiguredo_mp4::{BoxSize, BoxType, Either, Encode, FixedPointNumber, Mp4FileTime};
 
 use super::movie::Movie;
-use super::tree::BoxTree;
+use super::tree::{BoxNode, BoxTree};
 use crate::schema::Main;
 use crate::source::ByteSource;
 
@@ -32,7 +31,9 @@ pub enum WriteError {
     #[error("{0}")]
     UnsuitableVideo(String),
     /// The number of messages differs from the number of video frames.
-    #[error("{messages} telemetry messages but the video has {frames} frames (the spec requires exactly one sample per frame; pass --force to write anyway)")]
+    #[error(
+        "{messages} telemetry messages but the video has {frames} frames (the spec requires exactly one sample per frame; pass --force to write anyway)"
+    )]
     CountMismatch {
         /// Messages given.
         messages: usize,
@@ -86,12 +87,18 @@ impl SampleTiming {
     /// Evenly spaced samples at `fps`, starting at 0, in a timescale that represents
     /// common NTSC rates exactly.
     pub fn constant_rate(fps: f64, count: usize) -> Self {
-        let (timescale, delta) = if (fps * 1001.0 / 1000.0).fract().abs() < 1e-6 && fps.fract() != 0.0 {
-            ((fps * 1001.0).round() as u32, 1001)
-        } else {
-            let timescale = 90_000;
-            (timescale, (f64::from(timescale) / fps.max(1e-3)).round().max(1.0) as u32)
-        };
+        // 23.976, 29.97, 59.94 … are n·1000/1001: represent them exactly.
+        let ntsc = fps * 1.001;
+        let (timescale, delta) =
+            if (ntsc - ntsc.round()).abs() < 0.01 && (fps - fps.round()).abs() > 0.01 {
+                (ntsc.round() as u32 * 1000, 1001)
+            } else {
+                let timescale = 90_000;
+                (
+                    timescale,
+                    (f64::from(timescale) / fps.max(1e-3)).round().max(1.0) as u32,
+                )
+            };
         Self {
             timescale,
             start: 0,
@@ -124,7 +131,8 @@ fn telemetry_trak(
 ) -> TrakBox {
     let media_duration: u64 = timing.durations.iter().map(|&d| u64::from(d)).sum();
     let to_movie = |ticks: u64| {
-        (u128::from(ticks) * u128::from(movie_timescale) / u128::from(timing.timescale.max(1))) as u64
+        (u128::from(ticks) * u128::from(movie_timescale) / u128::from(timing.timescale.max(1)))
+            as u64
     };
     let mut edits = Vec::new();
     if timing.start > 0 {
@@ -141,7 +149,11 @@ fn telemetry_trak(
             media_rate: FixedPointNumber::new(1, 0),
         });
     }
-    let track_duration = edits.iter().map(|e| e.edit_duration).sum::<u64>().max(to_movie(media_duration));
+    let track_duration = edits
+        .iter()
+        .map(|e| e.edit_duration)
+        .sum::<u64>()
+        .max(to_movie(media_duration));
     let total: u64 = sizes.iter().map(|&s| u64::from(s)).sum();
     let chunk_offsets = if data_offset + total > u64::from(u32::MAX) {
         Either::B(Co64Box {
@@ -236,7 +248,12 @@ fn telemetry_trak(
 fn mdat_header(payload_len: u64) -> Vec<u8> {
     match u32::try_from(payload_len + 8) {
         Ok(size) => [&size.to_be_bytes()[..], b"mdat"].concat(),
-        Err(_) => [&1u32.to_be_bytes()[..], b"mdat", &(payload_len + 16).to_be_bytes()[..]].concat(),
+        Err(_) => [
+            &1u32.to_be_bytes()[..],
+            b"mdat",
+            &(payload_len + 16).to_be_bytes()[..],
+        ]
+        .concat(),
     }
 }
 
@@ -330,7 +347,12 @@ fn timing_matching_video(movie: &Movie, video: usize, count: usize) -> SampleTim
 }
 
 /// Copies `len` bytes at `offset` from `source` to `out`.
-fn copy_range(source: &dyn ByteSource, offset: u64, len: u64, out: &mut dyn Write) -> io::Result<()> {
+fn copy_range(
+    source: &dyn ByteSource,
+    offset: u64,
+    len: u64,
+    out: &mut dyn Write,
+) -> io::Result<()> {
     const CHUNK: u64 = 1 << 20;
     let mut buf = vec![0; CHUNK.min(len) as usize];
     let mut done = 0;
@@ -343,40 +365,56 @@ fn copy_range(source: &dyn ByteSource, offset: u64, len: u64, out: &mut dyn Writ
     Ok(())
 }
 
-/// Shifts every chunk offset of an existing track by where its top-level box moved.
-fn remap_chunk_offsets(trak: &mut TrakBox, moves: &[(u64, u64, u64)]) -> Result<(), WriteError> {
-    let remap = |offset: u64| -> Result<u64, WriteError> {
-        moves
-            .iter()
-            .find(|(old, len, _)| offset >= *old && offset < old + len)
-            .map(|(old, _, new)| offset - old + new)
-            .ok_or_else(|| {
-                WriteError::UnsuitableVideo(format!(
-                    "track {} has a chunk at offset {offset} outside every box it could be moved with",
-                    trak.tkhd_box.track_id
-                ))
-            })
-    };
-    let stbl = &mut trak.mdia_box.minf_box.stbl_box;
-    let offsets: Vec<u64> = match &stbl.stco_or_co64_box {
-        Either::A(stco) => stco.chunk_offsets.iter().map(|&o| u64::from(o)).collect(),
-        Either::B(co64) => co64.chunk_offsets.clone(),
-    };
-    let moved = offsets.into_iter().map(remap).collect::<Result<Vec<u64>, _>>()?;
-    stbl.stco_or_co64_box = if moved.iter().all(|&o| o <= u64::from(u32::MAX)) && matches!(stbl.stco_or_co64_box, Either::A(_)) {
-        Either::A(StcoBox {
-            chunk_offsets: moved.into_iter().map(|o| o as u32).collect(),
-        })
-    } else {
-        Either::B(Co64Box { chunk_offsets: moved })
-    };
-    Ok(())
+/// A `free` box of exactly `size` bytes, to take the place of the old `moov`.
+fn free_box(size: u64) -> Vec<u8> {
+    let mut out = Vec::with_capacity(size as usize);
+    match u32::try_from(size) {
+        Ok(small) => {
+            out.extend_from_slice(&small.to_be_bytes());
+            out.extend_from_slice(b"free");
+        }
+        Err(_) => {
+            out.extend_from_slice(&1u32.to_be_bytes());
+            out.extend_from_slice(b"free");
+            out.extend_from_slice(&size.to_be_bytes());
+        }
+    }
+    out.resize(size as usize, 0);
+    out
 }
 
-/// Writes a copy of `video` with a telemetry track holding `messages`: every
-/// existing top-level box is copied byte for byte (in order, `moov` last), the
-/// telemetry goes into a new `mdat`, and `moov` gains the new `trak` with the
-/// existing tracks' chunk offsets moved to match.
+/// The old `moov` with `trak` appended and `mvhd.next_track_id` set, edited at
+/// the byte level so every existing box inside stays byte-identical.
+fn extended_moov(old: &[u8], moov: &BoxNode, trak: &[u8], next_track_id: u32) -> Vec<u8> {
+    let header = moov.header_size as usize;
+    let mut body = old[header..].to_vec();
+    if let Some(mvhd) = moov.child(b"mvhd") {
+        // next_track_id is the last field of mvhd in both versions.
+        let end = (mvhd.offset + mvhd.size - moov.offset) as usize - header;
+        body[end - 4..end].copy_from_slice(&next_track_id.to_be_bytes());
+    }
+    body.extend_from_slice(trak);
+    let size = (body.len() + 8) as u64;
+    let mut out = match u32::try_from(size) {
+        Ok(small) => [&small.to_be_bytes()[..], b"moov"].concat(),
+        Err(_) => [
+            &1u32.to_be_bytes()[..],
+            b"moov",
+            &(size + 8).to_be_bytes()[..],
+        ]
+        .concat(),
+    };
+    out.extend_from_slice(&body);
+    out
+}
+
+/// Writes a copy of `video` with a telemetry track holding `messages`.
+///
+/// Every byte of the input keeps its offset: the old `moov` stays where it was
+/// (when it is not last, it becomes a `free` box of the same size), then come a
+/// new `mdat` with the telemetry and the new `moov`, which is the old one
+/// byte for byte plus the telemetry `trak`. So no chunk offset of an existing
+/// track changes and every existing box and sample is byte-identical.
 pub fn inject(
     video: &dyn ByteSource,
     messages: &[Main],
@@ -401,8 +439,7 @@ pub fn inject(
         .iter()
         .position(|t| &t.handler_type.0 == b"vide")
         .ok_or_else(|| WriteError::UnsuitableVideo("the input has no video track".into()))?;
-    let existing = super::find_telemetry_tracks(video, &movie);
-    if let Some(c) = existing.first() {
+    if let Some(c) = super::find_telemetry_tracks(video, &movie).first() {
         return Err(WriteError::UnsuitableVideo(format!(
             "the input already has a telemetry track (track {})",
             movie.tracks[c.track_index].track_id
@@ -415,50 +452,54 @@ pub fn inject(
             frames,
         });
     }
-    let moov_node = tree.top(b"moov").expect("Movie::read found a moov");
-    let moov_bytes = video.read_range(moov_node.offset, moov_node.size)?;
-    let (mut moov, _) = MoovBox::decode(&moov_bytes).map_err(|e| {
-        WriteError::UnsuitableVideo(format!("cannot decode moov for rewriting: {}", e.reason))
-    })?;
-
-    // Lay out the output: every top-level box but moov, then the telemetry mdat, then moov.
-    let mut moves = Vec::new();
-    let mut position = 0u64;
-    for node in tree.boxes.iter().filter(|b| &b.fourcc.0 != b"moov") {
-        moves.push((node.offset, node.size, position));
-        position += node.size;
-    }
+    let moov = tree.top(b"moov").expect("Movie::read found a moov");
+    let moov_bytes = video.read_range(moov.offset, moov.size)?;
+    let last_box_end = tree.boxes.last().map_or(0, |b| b.offset + b.size);
+    let moov_is_last = moov.offset + moov.size == last_box_end;
+    // Everything before the old moov, then (unless it was last) a free box in its
+    // place and everything after it.
+    let kept_len = if moov_is_last {
+        moov.offset
+    } else {
+        video.len()
+    };
     let (data, sizes) = encode_messages(messages);
     let header = mdat_header(data.len() as u64);
-    let data_offset = position + header.len() as u64;
-    for trak in &mut moov.trak_boxes {
-        remap_chunk_offsets(trak, &moves)?;
-    }
-    let track_id = moov
-        .trak_boxes
+    let data_offset = kept_len + header.len() as u64;
+    let track_id = movie
+        .tracks
         .iter()
-        .map(|t| t.tkhd_box.track_id)
+        .map(|t| t.track_id)
         .max()
         .unwrap_or(0)
-        .max(moov.mvhd_box.next_track_id.saturating_sub(1))
+        .max(movie.next_track_id.saturating_sub(1))
         + 1;
     let timing = timing_matching_video(&movie, video_index, messages.len());
-    let trak = telemetry_trak(track_id, &timing, &sizes, data_offset, moov.mvhd_box.timescale.get());
-    moov.mvhd_box.next_track_id = track_id + 1;
-    moov.trak_boxes.push(trak);
-    let moov_out = moov.encode_to_vec().map_err(encode_err("moov"))?;
+    let trak = telemetry_trak(
+        track_id,
+        &timing,
+        &sizes,
+        data_offset,
+        movie.movie_timescale,
+    )
+    .encode_to_vec()
+    .map_err(encode_err("trak"))?;
+    let new_moov = extended_moov(&moov_bytes, moov, &trak, track_id + 1);
 
-    for node in tree.boxes.iter().filter(|b| &b.fourcc.0 != b"moov") {
-        copy_range(video, node.offset, node.size, out)?;
+    copy_range(video, 0, moov.offset, out)?;
+    if !moov_is_last {
+        out.write_all(&free_box(moov.size))?;
+        let after = moov.offset + moov.size;
+        copy_range(video, after, video.len() - after, out)?;
     }
     out.write_all(&header)?;
     out.write_all(&data)?;
-    out.write_all(&moov_out)?;
+    out.write_all(&new_moov)?;
     Ok(InjectReport {
         track_id,
         samples: messages.len(),
         video_frames: frames,
         telemetry_bytes: data.len() as u64,
-        output_bytes: position + header.len() as u64 + data.len() as u64 + moov_out.len() as u64,
+        output_bytes: data_offset + data.len() as u64 + new_moov.len() as u64,
     })
 }

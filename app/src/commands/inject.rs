@@ -1,0 +1,64 @@
+//! `gyrolens inject`: mux JSONL telemetry into a video.
+
+use std::fs::File;
+use std::io::{BufWriter, Read as _, Write as _};
+use std::path::Path;
+
+use anyhow::Context as _;
+use gyrolens_core::container::{WriteError, inject};
+use gyrolens_core::export::read_jsonl;
+use gyrolens_core::source::FileSource;
+
+use crate::Failure;
+
+/// Reads the telemetry, writes the output, reports what was written.
+pub fn run(video: &Path, telemetry: &Path, out_path: &Path, force: bool) -> Result<(), Failure> {
+    let mut text = String::new();
+    if telemetry == Path::new("-") {
+        std::io::stdin()
+            .read_to_string(&mut text)
+            .context("cannot read standard input")?;
+    } else {
+        File::open(telemetry)
+            .and_then(|mut f| f.read_to_string(&mut text))
+            .with_context(|| format!("cannot read {}", telemetry.display()))?;
+    }
+    let messages = read_jsonl(&text)
+        .with_context(|| format!("{} is not JSONL telemetry", telemetry.display()))?;
+    let source =
+        FileSource::open(video).with_context(|| format!("cannot read {}", video.display()))?;
+    if out_path.canonicalize().ok() == video.canonicalize().ok() && out_path.exists() {
+        return Err(Failure::Usage(anyhow::anyhow!(
+            "the output must not be the input video"
+        )));
+    }
+    let file =
+        File::create(out_path).with_context(|| format!("cannot create {}", out_path.display()))?;
+    let mut out = BufWriter::new(file);
+    let report = match inject(&source, &messages, force, &mut out) {
+        Ok(report) => report,
+        Err(e) => {
+            drop(out);
+            let _ = std::fs::remove_file(out_path);
+            return Err(match e {
+                WriteError::Io(_) => Failure::Usage(e.into()),
+                other => Failure::Unreadable(
+                    anyhow::Error::new(other)
+                        .context(format!("cannot inject into {}", video.display())),
+                ),
+            });
+        }
+    };
+    out.flush()
+        .with_context(|| format!("cannot write {}", out_path.display()))?;
+    eprintln!(
+        "wrote {}: telemetry track {} with {} samples ({} bytes) for {} video frames; {} bytes in all",
+        out_path.display(),
+        report.track_id,
+        report.samples,
+        report.telemetry_bytes,
+        report.video_frames,
+        report.output_bytes
+    );
+    Ok(())
+}

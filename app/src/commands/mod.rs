@@ -1,0 +1,53 @@
+//! The command-line subcommands, each a thin layer over `gyrolens-core`.
+
+pub mod boxes;
+pub mod export;
+pub mod info;
+pub mod inject;
+pub mod synth;
+
+use std::fs::File;
+use std::io::{self, BufWriter, Write};
+use std::path::Path;
+
+use anyhow::Context as _;
+use gyrolens_core::clip::{Clip, ClipError};
+
+use crate::Failure;
+use crate::progress::Reporter;
+
+/// Opens and decodes a clip, with a progress bar on a terminal.
+pub fn open_clip(path: &Path) -> Result<Clip, Failure> {
+    let mut reporter = Reporter::new("decoding");
+    Clip::open(path, &mut |p| reporter.update(p)).map_err(|e| match e {
+        ClipError::Io { .. } => Failure::Usage(e.into()),
+        other => Failure::Unreadable(other.into()),
+    })
+}
+
+/// A buffered writer to a file, or to standard output when no path is given.
+pub fn output(path: Option<&Path>) -> Result<Box<dyn Write>, Failure> {
+    Ok(match path {
+        Some(p) => {
+            let file = File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
+            Box::new(BufWriter::new(file))
+        }
+        None => Box::new(BufWriter::new(io::stdout().lock())),
+    })
+}
+
+/// Finishes writing, treating a closed pipe (`| head`) as success.
+pub fn finish(mut out: Box<dyn Write>) -> Result<(), Failure> {
+    match out.flush() {
+        Err(e) if e.kind() == io::ErrorKind::BrokenPipe => Ok(()),
+        other => Ok(other?),
+    }
+}
+
+/// Maps a write error, treating a closed pipe as success.
+pub fn written(result: io::Result<()>) -> Result<(), Failure> {
+    match result {
+        Err(e) if e.kind() == io::ErrorKind::BrokenPipe => Ok(()),
+        other => Ok(other?),
+    }
+}

@@ -1,0 +1,214 @@
+//! Exports: JSONL (one proto3-canonical-JSON `Main` per line, the upstream
+//! `gyroflow_proto_convert` interchange format) and per-stream CSV with units
+//! in the column names.
+
+use std::fmt::Write as _;
+use std::io::{self, Write};
+
+use crate::clip::Clip;
+use crate::schema::Main;
+
+/// Writes one canonical-JSON `Main` per line.
+pub fn write_jsonl<'a>(
+    messages: impl IntoIterator<Item = &'a Main>,
+    out: &mut dyn Write,
+) -> io::Result<()> {
+    for message in messages {
+        serde_json::to_writer(&mut *out, message)?;
+        out.write_all(b"\n")?;
+    }
+    Ok(())
+}
+
+/// A JSONL line that is not a `Main` message.
+#[derive(Debug, thiserror::Error)]
+#[error("line {line}: {message}")]
+pub struct JsonlError {
+    /// 1-based line number.
+    pub line: usize,
+    /// What is wrong with it.
+    pub message: String,
+}
+
+/// Parses JSONL telemetry: one `Main` per non-blank line.
+pub fn read_jsonl(text: &str) -> Result<Vec<Main>, JsonlError> {
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(i, l)| {
+            serde_json::from_str(l).map_err(|e| JsonlError {
+                line: i + 1,
+                message: e.to_string(),
+            })
+        })
+        .collect()
+}
+
+/// Which stream a CSV export holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CsvStream {
+    /// Raw IMU.
+    Imu,
+    /// Fused quaternions.
+    Quaternions,
+    /// Lens OIS.
+    Ois,
+    /// IBIS.
+    Ibis,
+    /// GPS fixes.
+    Gps,
+    /// One row per frame: timestamps and camera settings.
+    Frames,
+}
+
+/// One CSV row; absent values (NaN) are empty cells, and each number is
+/// printed at its own precision (an f32 field never shows f64 noise digits).
+#[derive(Default)]
+struct Row(String);
+
+impl Row {
+    fn sep(&mut self) {
+        if !self.0.is_empty() {
+            self.0.push(',');
+        }
+    }
+
+    fn f32(mut self, v: f32) -> Self {
+        self.sep();
+        if !v.is_nan() {
+            let _ = write!(self.0, "{v}");
+        }
+        self
+    }
+
+    fn f64(mut self, v: f64) -> Self {
+        self.sep();
+        if !v.is_nan() {
+            let _ = write!(self.0, "{v}");
+        }
+        self
+    }
+
+    fn f32s(self, values: &[f32]) -> Self {
+        values.iter().fold(self, |row, &v| row.f32(v))
+    }
+
+    fn int(mut self, v: impl std::fmt::Display) -> Self {
+        self.sep();
+        let _ = write!(self.0, "{v}");
+        self
+    }
+
+    fn write(mut self, out: &mut dyn Write) -> io::Result<()> {
+        self.0.push('\n');
+        out.write_all(self.0.as_bytes())
+    }
+}
+
+/// Writes one stream as CSV: a header row with units, then one row per sample.
+/// `frame` is the 1-based frame the sample came from; `timestamp_given` is 0
+/// when the entry had no `sample_timestamp_us` and its time is the frame's middle.
+pub fn write_csv(clip: &Clip, stream: CsvStream, out: &mut dyn Write) -> io::Result<()> {
+    let s = &clip.streams;
+    let common =
+        |frame: u32, t: f64, given: bool| Row::default().int(frame + 1).f64(t).int(u8::from(given));
+    match stream {
+        CsvStream::Imu => {
+            writeln!(
+                out,
+                "frame,time_us,timestamp_given,gyro_x_dps,gyro_y_dps,gyro_z_dps,accel_x_mps2,accel_y_mps2,accel_z_mps2,mag_x_ut,mag_y_ut,mag_z_ut"
+            )?;
+            let imu = &s.imu;
+            for i in 0..imu.len() {
+                let v = &imu.values[i];
+                common(imu.frame[i], imu.time_us[i], imu.timestamp_given[i])
+                    .f32s(&v.gyro_dps)
+                    .f32s(&v.accel_mps2)
+                    .f32s(&v.mag_ut)
+                    .write(out)?;
+            }
+        }
+        CsvStream::Quaternions => {
+            writeln!(out, "frame,time_us,timestamp_given,w,x,y,z")?;
+            let q = &s.quaternions;
+            for i in 0..q.len() {
+                common(q.frame[i], q.time_us[i], q.timestamp_given[i])
+                    .f32s(&q.values[i])
+                    .write(out)?;
+            }
+        }
+        CsvStream::Ois => {
+            writeln!(out, "frame,time_us,timestamp_given,shift_x_nm,shift_y_nm")?;
+            let o = &s.ois;
+            for i in 0..o.len() {
+                common(o.frame[i], o.time_us[i], o.timestamp_given[i])
+                    .f32s(&o.values[i])
+                    .write(out)?;
+            }
+        }
+        CsvStream::Ibis => {
+            writeln!(
+                out,
+                "frame,time_us,timestamp_given,shift_x_nm,shift_y_nm,roll_deg"
+            )?;
+            let b = &s.ibis;
+            for i in 0..b.len() {
+                let v = &b.values[i];
+                common(b.frame[i], b.time_us[i], b.timestamp_given[i])
+                    .f32s(&v.shift_nm)
+                    .f32(v.roll_deg)
+                    .write(out)?;
+            }
+        }
+        CsvStream::Gps => {
+            writeln!(
+                out,
+                "frame,time_us,timestamp_given,latitude_deg,longitude_deg,altitude_m,speed_mps,track_deg,is_acquired,unix_time_s"
+            )?;
+            let g = &s.gps;
+            for i in 0..g.len() {
+                let v = &g.values[i];
+                common(g.frame[i], g.time_us[i], g.timestamp_given[i])
+                    .f64(v.latitude_deg)
+                    .f64(v.longitude_deg)
+                    .f32(v.altitude_m)
+                    .f32(v.speed_mps)
+                    .f32(v.track_deg)
+                    .int(u8::from(v.is_acquired))
+                    .f64(v.unix_time_s)
+                    .write(out)?;
+            }
+        }
+        CsvStream::Frames => {
+            writeln!(
+                out,
+                "frame,frame_number,start_timestamp_us,end_timestamp_us,video_time_us,iso,exposure_us,shutter_speed_s,shutter_angle_deg,white_balance_k,white_balance_tint,digital_zoom,crop_x_px,crop_y_px,crop_width_px,crop_height_px,focal_length_mm,focus_distance_mm,imu_samples,ois_samples,ibis_samples"
+            )?;
+            for (n, f) in clip.frames.iter().enumerate() {
+                let Some(m) = clip.frame(n) else { continue };
+                let v = &s.settings.values[n];
+                Row::default()
+                    .int(n + 1)
+                    .int(m.frame_number)
+                    .f64(m.start_timestamp_us)
+                    .f64(m.end_timestamp_us)
+                    .f64(f.video_time_us.unwrap_or(f64::NAN))
+                    .f32(v.iso)
+                    .f64(v.exposure_us)
+                    .f64(v.shutter_speed_s)
+                    .f32(v.shutter_angle_deg)
+                    .f32(v.white_balance_k)
+                    .f32(v.white_balance_tint)
+                    .f32(v.digital_zoom)
+                    .f32s(&v.crop_px)
+                    .f32(v.focal_length_mm)
+                    .f32(v.focus_distance_mm)
+                    .int(m.imu.len())
+                    .int(m.ois.len())
+                    .int(m.ibis.len())
+                    .write(out)?;
+            }
+        }
+    }
+    Ok(())
+}

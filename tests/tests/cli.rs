@@ -1,0 +1,262 @@
+//! The real `gyrolens` binary on the bundled demo clip and on files built here.
+
+use gyrolens_core::export::read_jsonl;
+use gyrolens_tests::bin::{demo_clip, run};
+use gyrolens_tests::mp4::{Layout, TrackSpec, movie};
+
+fn demo() -> String {
+    demo_clip().display().to_string()
+}
+
+fn temp(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("gyrolens-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+#[test]
+fn info_summarizes_the_demo_clip() {
+    let r = run(&["info", &demo()]);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    for expected in [
+        "Camera      gyrolens Synthetic camera (serial SYNTH-0001",
+        "Clip        640×360 px, 30 fps recorded / 30 sensor / 30 file, 3.000 s",
+        "Readout     8000 µs, TopToBottom, measured end − start 8000.0 µs",
+        "Lens model  OpenCVFisheye [0.048, -0.012, 0.0031, -0.0006]",
+        "found by handler 'meta' with sample entry 'gyrf' (the spec's layout)",
+        "Video       track 1, avc1 640×360, 90 frames, 30.000 fps, 3.000 s",
+        "imu               3025       90       1000.0          0",
+        "gps                  3        3          1.0          0",
+        "Decode      all 90 samples decoded",
+    ] {
+        assert!(
+            r.stdout.contains(expected),
+            "missing {expected:?} in:\n{}",
+            r.stdout
+        );
+    }
+}
+
+#[test]
+fn info_json_has_the_same_facts() {
+    let r = run(&["info", &demo(), "--json"]);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    let v: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+    assert_eq!(v["telemetry"]["samples"], 90);
+    assert_eq!(v["telemetry"]["sample_entry"], "gyrf");
+    assert_eq!(v["video"]["frames"], 90);
+    assert_eq!(v["video"]["codec"], "avc1");
+    assert_eq!(v["streams"][0]["name"], "imu");
+    assert_eq!(v["streams"][0]["count"], 3025);
+    assert_eq!(v["header"]["clip"]["frameWidth"], 640);
+    assert_eq!(v["header"]["camera"]["cameraModel"], "Synthetic camera");
+}
+
+#[test]
+fn jsonl_export_is_canonical_json_one_main_per_line() {
+    let r = run(&["export", &demo(), "--format", "jsonl"]);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    let lines: Vec<&str> = r.stdout.lines().collect();
+    assert_eq!(lines.len(), 90);
+    let first: serde_json::Value = serde_json::from_str(lines[0]).unwrap();
+    assert_eq!(first["magicString"], "GyroflowProtobuf");
+    assert_eq!(first["protocolVersion"], 1);
+    assert!(first["header"]["camera"]["pixelPitchXNm"].is_number());
+    // The oneof variant is flattened into LensData under its lowerCamelCase name.
+    assert!(first["frame"]["lens"][0]["opencvFisheye"]["coefficients"].is_array());
+    // Defaults are omitted: TopToBottom (0) and rotation 0 are absent.
+    assert!(
+        first["header"]["clip"]
+            .get("frameReadoutDirection")
+            .is_none()
+    );
+    assert!(first["header"]["clip"].get("rotationDegrees").is_none());
+    let second: serde_json::Value = serde_json::from_str(lines[1]).unwrap();
+    assert!(second.get("header").is_none());
+    assert_eq!(second["frame"]["frameNumber"], 2);
+    assert_eq!(read_jsonl(&r.stdout).unwrap().len(), 90);
+}
+
+#[test]
+fn csv_exports_have_units_in_the_header_and_one_row_per_sample() {
+    let imu = run(&["export", &demo(), "--format", "csv", "--stream", "imu"]);
+    assert_eq!(imu.code, Some(0), "{}", imu.stderr);
+    let mut lines = imu.stdout.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "frame,time_us,timestamp_given,gyro_x_dps,gyro_y_dps,gyro_z_dps,accel_x_mps2,accel_y_mps2,accel_z_mps2,mag_x_ut,mag_y_ut,mag_z_ut"
+    );
+    assert_eq!(lines.count(), 3025);
+    let frames = run(&["export", &demo(), "--format", "csv", "--stream", "frames"]);
+    let rows: Vec<&str> = frames.stdout.lines().collect();
+    assert_eq!(rows.len(), 91);
+    assert!(rows[0].starts_with(
+        "frame,frame_number,start_timestamp_us,end_timestamp_us,video_time_us,iso,exposure_us"
+    ));
+    assert!(
+        rows[1].starts_with("1,1,1000000,1008000,0,100,4166.66"),
+        "{}",
+        rows[1]
+    );
+    let ois = run(&[
+        "export",
+        &demo(),
+        "--format",
+        "csv",
+        "--stream",
+        "ois",
+        "-o",
+        temp("ois.csv").to_str().unwrap(),
+    ]);
+    assert_eq!(ois.code, Some(0));
+    assert_eq!(
+        std::fs::read_to_string(temp("ois.csv"))
+            .unwrap()
+            .lines()
+            .count(),
+        721
+    );
+}
+
+/// export → inject into another video → export gives the same JSONL, byte for byte.
+#[test]
+fn export_inject_export_round_trips_through_the_binary() {
+    let jsonl = run(&["export", &demo(), "--format", "jsonl"]).stdout;
+    let telemetry = temp("roundtrip.jsonl");
+    std::fs::write(&telemetry, &jsonl).unwrap();
+    let video = temp("video.mp4");
+    std::fs::write(
+        &video,
+        movie(
+            &[TrackSpec::video(1, 90, 1001, 30000)],
+            &Layout {
+                moov_first: true,
+                ..Layout::default()
+            },
+        ),
+    )
+    .unwrap();
+    let out = temp("injected.mp4");
+    let r = run(&[
+        "inject",
+        "--video",
+        video.to_str().unwrap(),
+        "--telemetry",
+        telemetry.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    assert!(
+        r.stderr.contains("telemetry track 2 with 90 samples"),
+        "{}",
+        r.stderr
+    );
+    let again = run(&["export", out.to_str().unwrap(), "--format", "jsonl"]);
+    assert_eq!(again.code, Some(0), "{}", again.stderr);
+    assert!(again.stdout == jsonl, "JSONL changed through inject");
+}
+
+#[test]
+fn inject_refuses_a_frame_count_mismatch_unless_forced() {
+    let jsonl = run(&["export", &demo(), "--format", "jsonl"]).stdout;
+    let short: String = jsonl.lines().take(89).map(|l| format!("{l}\n")).collect();
+    let telemetry = temp("short.jsonl");
+    std::fs::write(&telemetry, short).unwrap();
+    let video = temp("video90.mp4");
+    std::fs::write(
+        &video,
+        movie(&[TrackSpec::video(1, 90, 1001, 30000)], &Layout::default()),
+    )
+    .unwrap();
+    let out = temp("short.mp4");
+    let args = [
+        "inject",
+        "--video",
+        video.to_str().unwrap(),
+        "--telemetry",
+        telemetry.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ];
+    let r = run(&args);
+    assert_eq!(r.code, Some(1));
+    assert!(
+        r.stderr
+            .contains("89 telemetry messages but the video has 90 frames"),
+        "{}",
+        r.stderr
+    );
+    assert!(!out.exists(), "a refused inject leaves no output behind");
+    let forced = run(&[&args[..], &["--force"]].concat());
+    assert_eq!(forced.code, Some(0), "{}", forced.stderr);
+}
+
+#[test]
+fn inject_reports_the_line_of_bad_jsonl() {
+    let telemetry = temp("bad.jsonl");
+    std::fs::write(
+        &telemetry,
+        "{\"magicString\":\"GyroflowProtobuf\"}\n{\"frame\": 3}\n",
+    )
+    .unwrap();
+    let r = run(&[
+        "inject",
+        "--video",
+        &demo(),
+        "--telemetry",
+        telemetry.to_str().unwrap(),
+        "-o",
+        temp("x.mp4").to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, Some(2));
+    assert!(r.stderr.contains("line 2"), "{}", r.stderr);
+}
+
+#[test]
+fn boxes_prints_the_tree_with_key_fields() {
+    let r = run(&["boxes", &demo()]);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    assert!(r.stdout.contains("[hdlr] @"), "{}", r.stdout);
+    assert!(
+        r.stdout
+            .contains("handler_type=meta name=GyroflowTelemetry")
+    );
+    assert!(r.stdout.contains("[gyrf] @"));
+    assert!(r.stdout.contains("[avc1] @") && r.stdout.contains("width=640 height=360"));
+    let json = run(&["boxes", &demo(), "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&json.stdout).unwrap();
+    let top: Vec<&str> = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| b["type"].as_str().unwrap())
+        .collect();
+    assert_eq!(top, ["ftyp", "free", "mdat", "mdat", "moov"]);
+}
+
+#[test]
+fn usage_and_io_errors_exit_2() {
+    let missing = run(&["info", "/nonexistent/clip.mp4"]);
+    assert_eq!(missing.code, Some(2));
+    assert!(
+        missing.stderr.contains("cannot read /nonexistent/clip.mp4"),
+        "{}",
+        missing.stderr
+    );
+    assert_eq!(run(&["info"]).code, Some(2));
+    assert_eq!(
+        run(&["export", &demo(), "--format", "jsonl", "--stream", "imu"]).code,
+        Some(2)
+    );
+    assert_eq!(run(&["frobnicate"]).code, Some(2));
+}
+
+#[test]
+fn a_file_that_is_not_a_movie_exits_1() {
+    let path = temp("notes.txt");
+    std::fs::write(&path, "these are not the boxes you are looking for").unwrap();
+    let r = run(&["info", path.to_str().unwrap()]);
+    assert_eq!(r.code, Some(1));
+    assert!(r.stderr.contains("no moov box"), "{}", r.stderr);
+}
