@@ -157,7 +157,7 @@ fn truncated_mdat() {
     let cut = &file[..file.len() - last / 2];
     let (info, _) = check("mdatcut.mp4", cut);
     assert_eq!(info.code, Some(0), "{}", info.stderr);
-    assert!(info.stdout.contains("mdat at offset"), "{}", info.stdout);
+    assert!(info.stdout.contains("mdat[1] at offset"), "{}", info.stdout);
     assert!(
         info.stdout.contains("sample 3 at offset"),
         "{}",
