@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 
 use prost::Message as _;
+use sha2::Digest as _;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let proto_file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../proto/gyroflow.proto");
@@ -14,6 +15,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // A package only scopes type names (nothing changes on the wire), so compile a
     // copy that adds one right after the `syntax` line, leaving proto/ verbatim.
     let schema = std::fs::read_to_string(&proto_file)?;
+    let digest = sha2::Sha256::digest(schema.as_bytes());
+    let hex: String = digest.iter().map(|b| format!("{b:02x}")).collect();
+    println!("cargo:rustc-env=GYROLENS_SCHEMA_SHA256={hex}");
     let (syntax_line, rest) = schema
         .split_once('\n')
         .ok_or("gyroflow.proto has no syntax line")?;

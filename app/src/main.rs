@@ -2,6 +2,7 @@
 
 mod commands;
 mod progress;
+mod theme;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -36,8 +37,43 @@ enum StreamName {
     Frames,
 }
 
+/// Output format of `check`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum CheckFormat {
+    /// Grouped by code, for people.
+    Text,
+    /// The whole report, for tools and CI.
+    Json,
+    /// The rule table as Markdown (with --rules).
+    Markdown,
+}
+
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Check a file against every rule of the spec.
+    Check {
+        /// The MP4/MOV file.
+        #[arg(required_unless_present = "rules")]
+        file: Option<PathBuf>,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = CheckFormat::Text)]
+        format: CheckFormat,
+        /// Codes not to report (comma-separated; repeatable).
+        #[arg(long, value_name = "CODE,…")]
+        ignore: Vec<String>,
+        /// Change a code's severity: CODE=info|warning|error (comma-separated; repeatable).
+        #[arg(long, value_name = "CODE=level")]
+        severity: Vec<String>,
+        /// Keep at most N findings per code (the rest are counted).
+        #[arg(long, default_value_t = 50, value_name = "N")]
+        max_per_code: usize,
+        /// Fail (exit 1) on warnings too.
+        #[arg(long)]
+        strict: bool,
+        /// Print the rule table instead of checking a file.
+        #[arg(long)]
+        rules: bool,
+    },
     /// Summarize a clip: camera, lens, clip, streams with measured rates, video, errors.
     Info {
         /// The MP4/MOV file.
@@ -110,6 +146,8 @@ pub enum Failure {
     Unreadable(anyhow::Error),
     /// Usage or I/O error (exit 2).
     Usage(anyhow::Error),
+    /// Already reported on standard output; exit with this code.
+    Silent(u8),
 }
 
 impl<E: Into<anyhow::Error>> From<E> for Failure {
@@ -126,6 +164,23 @@ fn main() -> ExitCode {
         return ExitCode::SUCCESS;
     };
     let result = match command {
+        Command::Check {
+            file,
+            format,
+            ignore,
+            severity,
+            max_per_code,
+            strict,
+            rules,
+        } => commands::check::run(&commands::check::CheckArgs {
+            file: file.as_deref(),
+            format,
+            ignore: &ignore,
+            severity: &severity,
+            max_per_code,
+            strict,
+            rules,
+        }),
         Command::Info { file, json } => commands::info::run(&file, json),
         Command::Export {
             file,
@@ -158,5 +213,6 @@ fn main() -> ExitCode {
             eprintln!("gyrolens: {e:#}");
             ExitCode::from(2)
         }
+        Err(Failure::Silent(code)) => ExitCode::from(code),
     }
 }

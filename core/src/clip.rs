@@ -7,7 +7,8 @@ use prost::Message as _;
 use serde::Serialize;
 
 use crate::container::{
-    BoxTree, DiscoveryRule, Movie, SampleRef, TelemetryCandidate, Track, find_telemetry_tracks,
+    BoxTree, ContainerProblem, DiscoveryRule, Movie, SampleRef, TelemetryCandidate, Track,
+    find_telemetry_tracks,
 };
 use crate::schema::{FrameMetadata, Header, Main};
 use crate::source::{ByteSource, FileSource};
@@ -36,6 +37,8 @@ pub enum ClipError {
         tracks: String,
         /// The container problems that may explain it, as text ("" when none).
         problems: String,
+        /// The same problems, located.
+        located: Vec<ContainerProblem>,
     },
     /// A telemetry track exists but not one of its samples could be decoded.
     #[error(
@@ -48,6 +51,10 @@ pub enum ClipError {
         sample_count: usize,
         /// Container problems and the first sample errors, as text.
         problems: String,
+        /// The container problems, located.
+        located: Vec<ContainerProblem>,
+        /// The sample errors.
+        sample_errors: Vec<SampleError>,
     },
 }
 
@@ -244,6 +251,7 @@ impl Clip {
             return Err(ClipError::NoTelemetryTrack {
                 tracks: describe_tracks(&movie.tracks),
                 problems: problems_text(&movie, &[]),
+                located: movie.problems.clone(),
             });
         };
         let track = &movie.tracks[chosen.track_index];
@@ -266,6 +274,8 @@ impl Clip {
                 track_id: telemetry.track_id,
                 sample_count: telemetry.sample_count,
                 problems: problems_text(&movie, &decode_errors),
+                located: movie.problems.clone(),
+                sample_errors: decode_errors,
             });
         }
         let header_sample = samples.iter().position(|s| s.message.header.is_some());

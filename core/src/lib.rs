@@ -5,9 +5,11 @@
 
 #![warn(missing_docs)]
 
+pub mod check;
 pub mod clip;
 pub mod container;
 pub mod export;
+pub mod lens;
 pub mod schema;
 pub mod source;
 pub mod streams;

@@ -67,6 +67,26 @@ impl<T> Series<T> {
         self.values.push(value);
     }
 
+    /// Sample rate in Hz from the median interval between stamped samples:
+    /// robust to gaps and dropped samples, unlike the mean rate.
+    pub fn median_rate_hz(&self) -> Option<f64> {
+        let mut dt: Vec<f64> = self
+            .time_us
+            .iter()
+            .zip(&self.timestamp_given)
+            .filter_map(|(t, given)| given.then_some(*t))
+            .collect::<Vec<f64>>()
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .filter(|d| *d > 0.0)
+            .collect();
+        if dt.is_empty() {
+            return None;
+        }
+        dt.sort_by(f64::total_cmp);
+        Some(1e6 / dt[dt.len() / 2])
+    }
+
     /// Mean sample rate in Hz over the samples that carry their own timestamps.
     pub fn measured_rate_hz(&self) -> Option<f64> {
         let stamped: Vec<f64> = self

@@ -1,0 +1,342 @@
+//! IMU rules (timestamps, gaps, coverage, units, stuck and saturated axes) and
+//! the cross-stream timestamp rules (overlap with the frames, µs scale).
+
+use super::context::{Context, median};
+use super::{Location, Sink};
+use crate::streams::Series;
+
+/// Shortest run of one repeated value that counts as a stuck axis.
+const STUCK_RUN: usize = 100;
+/// Shortest run at the axis's extreme that counts as saturation.
+const SATURATION_RUN: usize = 3;
+
+pub fn check(ctx: &Context<'_>, sink: &mut Sink<'_>) {
+    missing_timestamps(ctx, sink);
+    let imu = &ctx.clip.streams.imu;
+    let loc = |i: usize| Location {
+        frame: Some(imu.frame[i] as usize + 1),
+        sample: Some(i),
+        field: Some(format!("frame.imu[{}]", imu.entry[i])),
+        offset: None,
+        time_us: Some(imu.time_us[i]),
+    };
+    // Monotonic, duplicates, gaps: over the samples that carry timestamps.
+    let stamped: Vec<usize> = (0..imu.len()).filter(|&i| imu.timestamp_given[i]).collect();
+    let declared_period = ctx
+        .meta
+        .map(|m| m.imu_sample_rate)
+        .filter(|r| *r > 0)
+        .map(|r| 1e6 / f64::from(r));
+    let measured_period = median(
+        stamped
+            .windows(2)
+            .map(|w| imu.time_us[w[1]] - imu.time_us[w[0]])
+            .filter(|d| *d > 0.0)
+            .collect(),
+    );
+    let period = declared_period.or(measured_period);
+    for w in stamped.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let dt = imu.time_us[b] - imu.time_us[a];
+        if dt == 0.0 && imu.values[a] == imu.values[b] {
+            sink.emit(
+                "IMU_DUPLICATE_SAMPLE",
+                format!("sample {b} repeats sample {a} (same time and values)"),
+                loc(b),
+            );
+        } else if dt <= 0.0 {
+            sink.emit(
+                "IMU_TIMESTAMP_NOT_MONOTONIC",
+                format!(
+                    "timestamp goes from {} to {} µs ({dt:+.1} µs)",
+                    imu.time_us[a], imu.time_us[b]
+                ),
+                Location {
+                    field: Some(format!("frame.imu[{}].sample_timestamp_us", imu.entry[b])),
+                    ..loc(b)
+                },
+            );
+        } else if let Some(p) = period
+            && dt > 3.0 * p
+        {
+            sink.emit(
+                "IMU_GAP",
+                format!(
+                    "{dt:.0} µs between samples, {:.1} nominal periods of {p:.1} µs",
+                    dt / p
+                ),
+                loc(b),
+            );
+        }
+    }
+    coverage(ctx, imu, &stamped, sink);
+    units(ctx, sink);
+    stuck_and_saturated(imu, sink);
+    cross_stream(ctx, sink);
+}
+
+/// Multi-sample entries must stamp every sample (IMU, quaternions, OIS, IBIS, GPS).
+fn missing_timestamps(ctx: &Context<'_>, sink: &mut Sink<'_>) {
+    for f in &ctx.frames {
+        let m = f.meta;
+        let streams: [(&str, &str, Vec<bool>); 5] = [
+            (
+                "IMU_TIMESTAMP_MISSING",
+                "imu",
+                m.imu
+                    .iter()
+                    .map(|s| s.sample_timestamp_us.is_some())
+                    .collect(),
+            ),
+            (
+                "QUATERNION_TIMESTAMP_MISSING",
+                "quaternions",
+                m.quaternions
+                    .iter()
+                    .map(|s| s.sample_timestamp_us.is_some())
+                    .collect(),
+            ),
+            (
+                "OIS_TIMESTAMP_MISSING",
+                "ois",
+                m.ois
+                    .iter()
+                    .map(|s| s.sample_timestamp_us.is_some())
+                    .collect(),
+            ),
+            (
+                "IBIS_TIMESTAMP_MISSING",
+                "ibis",
+                m.ibis
+                    .iter()
+                    .map(|s| s.sample_timestamp_us.is_some())
+                    .collect(),
+            ),
+            (
+                "GPS_TIMESTAMP_MISSING",
+                "gps",
+                m.gps
+                    .iter()
+                    .map(|s| s.sample_timestamp_us.is_some())
+                    .collect(),
+            ),
+        ];
+        for (code, name, given) in streams {
+            if given.len() > 1
+                && let Some(i) = given.iter().position(|g| !g)
+            {
+                let missing = given.iter().filter(|g| !**g).count();
+                sink.emit(
+                    code,
+                    format!(
+                        "{missing} of {} {name} samples in this frame have no sample_timestamp_us",
+                        given.len()
+                    ),
+                    ctx.at(f, format!("frame.{name}[{i}].sample_timestamp_us")),
+                );
+            }
+        }
+    }
+}
+
+/// Each frame's rows expose over `[start − exposure, end]`: IMU samples must reach both ends.
+fn coverage(
+    ctx: &Context<'_>,
+    imu: &Series<crate::streams::ImuValue>,
+    stamped: &[usize],
+    sink: &mut Sink<'_>,
+) {
+    let mut times: Vec<f64> = stamped.iter().map(|&i| imu.time_us[i]).collect();
+    if times.is_empty() {
+        return;
+    }
+    times.sort_by(f64::total_cmp);
+    for f in &ctx.frames {
+        let a = f.meta.start_timestamp_us - f.exposure_us.unwrap_or(0.0);
+        let b = f.meta.end_timestamp_us;
+        let before = times.partition_point(|t| *t <= a) > 0;
+        let after = times.partition_point(|t| *t < b) < times.len();
+        if !(before && after) {
+            let side = match (before, after) {
+                (false, false) => "either end",
+                (false, true) => "the start",
+                _ => "the end",
+            };
+            sink.emit(
+                "IMU_COVERAGE",
+                format!("no IMU sample covers {side} of the row-exposure span [{a:.0}, {b:.0}] µs"),
+                ctx.at(f, "frame.imu"),
+            );
+        }
+    }
+}
+
+/// Rotation rate from consecutive quaternions, deg/s (median), to compare with the gyro.
+fn quaternion_rate_dps(ctx: &Context<'_>) -> Option<f64> {
+    let q = &ctx.clip.streams.quaternions;
+    let rates: Vec<f64> = (1..q.len())
+        .filter(|&i| q.timestamp_given[i] && q.timestamp_given[i - 1])
+        .filter_map(|i| {
+            let dt = (q.time_us[i] - q.time_us[i - 1]) * 1e-6;
+            let (a, b) = (q.values[i - 1], q.values[i]);
+            let dot: f64 = (0..4)
+                .map(|k| f64::from(a[k]) * f64::from(b[k]))
+                .sum::<f64>()
+                .abs()
+                .min(1.0);
+            (dt > 0.0 && dot.is_finite()).then(|| (2.0 * dot.acos() / dt).to_degrees())
+        })
+        .collect();
+    median(rates)
+}
+
+fn units(ctx: &Context<'_>, sink: &mut Sink<'_>) {
+    let imu = &ctx.clip.streams.imu;
+    if imu.len() < 10 {
+        return;
+    }
+    let norm = |v: [f32; 3]| v.iter().map(|&x| f64::from(x).powi(2)).sum::<f64>().sqrt();
+    let gyro = median(imu.values.iter().map(|v| norm(v.gyro_dps)).collect());
+    if let (Some(gyro), Some(quat)) = (gyro, quaternion_rate_dps(ctx))
+        && quat > 1.0
+    {
+        let ratio = gyro / quat;
+        if (1.0 / 100.0..1.0 / 30.0).contains(&ratio) {
+            sink.emit(
+                "GYRO_UNIT_SUSPECT",
+                format!("median |gyro| is {gyro:.3} but the quaternions turn at {quat:.1} deg/s ({ratio:.4}×, near 1/57.3): the gyro looks like rad/s"),
+                Location { field: Some("frame.imu.gyroscope_x".into()), ..Location::default() },
+            );
+        }
+    }
+    let mean_accel = imu.values.iter().map(|v| norm(v.accel_mps2)).sum::<f64>() / imu.len() as f64;
+    if (0.5..1.5).contains(&mean_accel) {
+        sink.emit(
+            "ACCEL_UNIT_SUSPECT",
+            format!("mean |a| is {mean_accel:.3}: near 1 (g), expected about 9.81 m/s²"),
+            Location {
+                field: Some("frame.imu.accelerometer_x".into()),
+                ..Location::default()
+            },
+        );
+    }
+}
+
+fn stuck_and_saturated(imu: &Series<crate::streams::ImuValue>, sink: &mut Sink<'_>) {
+    const AXES: [&str; 6] = [
+        "gyroscope_x",
+        "gyroscope_y",
+        "gyroscope_z",
+        "accelerometer_x",
+        "accelerometer_y",
+        "accelerometer_z",
+    ];
+    for (axis, name) in AXES.iter().enumerate() {
+        let value = |i: usize| {
+            let v = &imu.values[i];
+            if axis < 3 {
+                v.gyro_dps[axis]
+            } else {
+                v.accel_mps2[axis - 3]
+            }
+        };
+        let extreme = (0..imu.len())
+            .map(|i| value(i).abs())
+            .fold(0.0f32, f32::max);
+        let mut start = 0;
+        while start < imu.len() {
+            let mut end = start + 1;
+            while end < imu.len() && value(end) == value(start) {
+                end += 1;
+            }
+            let run = end - start;
+            let v = value(start);
+            let loc = Location {
+                frame: Some(imu.frame[start] as usize + 1),
+                sample: Some(start),
+                field: Some(format!("frame.imu[{}].{name}", imu.entry[start])),
+                offset: None,
+                time_us: Some(imu.time_us[start]),
+            };
+            if run >= SATURATION_RUN && v.abs() == extreme && extreme > 0.0 {
+                sink.emit(
+                    "IMU_SATURATION",
+                    format!("{name} sits at its extreme {v} for {run} samples"),
+                    loc,
+                );
+            } else if run >= STUCK_RUN {
+                sink.emit(
+                    "IMU_AXIS_STUCK",
+                    format!("{name} reads {v} for {run} samples in a row"),
+                    loc,
+                );
+            }
+            start = end;
+        }
+    }
+}
+
+/// A stream's stamped time range.
+fn stamped_range<T>(s: &Series<T>) -> Option<(f64, f64, usize)> {
+    let times: Vec<f64> = s
+        .time_us
+        .iter()
+        .zip(&s.timestamp_given)
+        .filter_map(|(t, g)| g.then_some(*t))
+        .collect();
+    let min = times.iter().copied().fold(f64::INFINITY, f64::min);
+    let max = times.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    (!times.is_empty()).then_some((min, max, times.len()))
+}
+
+fn cross_stream(ctx: &Context<'_>, sink: &mut Sink<'_>) {
+    let Some((first, last)) = ctx.frame_span_us() else {
+        return;
+    };
+    let frame_span = last - first;
+    let s = &ctx.clip.streams;
+    let ranges = [
+        ("imu", stamped_range(&s.imu)),
+        ("quaternions", stamped_range(&s.quaternions)),
+        ("ois", stamped_range(&s.ois)),
+        ("ibis", stamped_range(&s.ibis)),
+        ("eis", stamped_range(&s.eis)),
+        ("gps", stamped_range(&s.gps)),
+        ("lens", stamped_range(&s.lens)),
+    ];
+    let margin = ctx.period_us.unwrap_or(0.0) * 2.0 + 1e6;
+    for (name, range) in ranges {
+        let Some((min, max, count)) = range else {
+            continue;
+        };
+        let loc = Location {
+            field: Some(format!("frame.{name}.sample_timestamp_us")),
+            time_us: Some(min),
+            ..Location::default()
+        };
+        let span = max - min;
+        if count >= 3 && frame_span > 0.0 && span > 0.0 {
+            let ratio = span / frame_span;
+            if !(0.01..=100.0).contains(&ratio) {
+                let unit = if ratio < 1.0 {
+                    "milliseconds"
+                } else {
+                    "nanoseconds"
+                };
+                sink.emit(
+                    "TIMESTAMP_SCALE_SUSPECT",
+                    format!("{name} timestamps span {span:.0} but the frames span {frame_span:.0} µs ({ratio:.4}×): they look like {unit}"),
+                    loc,
+                );
+                continue;
+            }
+        }
+        if max < first - margin || min > last + margin {
+            sink.emit(
+                "STREAM_OUTSIDE_FRAMES",
+                format!("{name} timestamps [{min:.0}, {max:.0}] µs do not overlap the frames [{first:.0}, {last:.0}] µs"),
+                loc,
+            );
+        }
+    }
+}
