@@ -5,11 +5,10 @@
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicIsize, Ordering};
-use std::time::Instant;
 
 use gyrolens_core::clip::Clip;
-use gyrolens_core::container::{SampleTiming, telemetry_only_mp4};
-use gyrolens_core::synth::{SynthConfig, synthesize};
+
+mod common;
 
 /// Counts live heap bytes and their peak.
 struct Counting;
@@ -64,47 +63,19 @@ unsafe impl GlobalAlloc for Counting {
 static ALLOCATOR: Counting = Counting;
 
 fn main() {
-    let cfg = SynthConfig {
-        frames: 36_000,
-        fps: 60.0,
-        width: 3840,
-        height: 2160,
-        imu_rate_hz: 1000.0,
-        ois_per_frame: 6,
-        ibis_per_frame: 6,
-        ..SynthConfig::default()
-    };
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/bench-10min-60fps.mp4");
-    {
-        let messages = synthesize(&cfg);
-        let file = telemetry_only_mp4(
-            &messages,
-            &SampleTiming::constant_rate(cfg.fps, messages.len()),
-        )
-        .expect("synthetic clip encodes");
-        std::fs::write(&path, file).expect("bench file written");
-    }
+    let path = common::ten_minute_clip();
     let file_size = std::fs::metadata(&path).expect("bench file").len();
     let runs = 7;
-    let mut times = Vec::new();
-    let mut telemetry_bytes = 0;
-    for _ in 0..runs {
-        let start = Instant::now();
-        let clip = Clip::open(&path, &mut |_| {}).expect("bench clip decodes");
-        times.push(start.elapsed().as_secs_f64());
-        telemetry_bytes = clip.telemetry.total_bytes;
-        assert_eq!(clip.frames.len(), cfg.frames);
-        drop(clip);
-    }
+    let (median, min) = common::time(runs, || {
+        Clip::open(&path, &mut |_| {}).expect("bench clip decodes")
+    });
     // Heap counts what is allocated after this point and not freed, at its highest.
     COUNTING.store(true, Ordering::Relaxed);
     let clip = Clip::open(&path, &mut |_| {}).expect("bench clip decodes");
     COUNTING.store(false, Ordering::Relaxed);
-    let peak_over_baseline = PEAK.load(Ordering::Relaxed).max(0) as usize;
-    drop(clip);
-    times.sort_by(f64::total_cmp);
-    let median = times[runs / 2];
+    let peak = PEAK.load(Ordering::Relaxed).max(0) as usize;
+    assert_eq!(clip.frames.len(), common::FRAMES);
+    let telemetry_bytes = clip.telemetry.total_bytes;
     let mb = telemetry_bytes as f64 / 1e6;
     println!(
         "decode: synthetic 10 min, 60 fps, 1 kHz IMU, OIS+IBIS 8/frame ({})",
@@ -112,11 +83,11 @@ fn main() {
     );
     println!(
         "  file {file_size} bytes, telemetry {telemetry_bytes} bytes ({mb:.1} MB) in {} samples",
-        cfg.frames
+        common::FRAMES
     );
     println!(
         "  wall time to a full Clip: min {:.1} ms, median {:.1} ms over {runs} runs",
-        times[0] * 1e3,
+        min * 1e3,
         median * 1e3
     );
     println!(
@@ -125,7 +96,7 @@ fn main() {
     );
     println!(
         "  peak heap during decode: {:.1} MB = {:.2}x the telemetry bytes",
-        peak_over_baseline as f64 / 1e6,
-        peak_over_baseline as f64 / telemetry_bytes as f64
+        peak as f64 / 1e6,
+        peak as f64 / telemetry_bytes as f64
     );
 }

@@ -83,8 +83,9 @@ impl<T> Series<T> {
         if dt.is_empty() {
             return None;
         }
-        dt.sort_by(f64::total_cmp);
-        Some(1e6 / dt[dt.len() / 2])
+        let mid = dt.len() / 2;
+        let (_, m, _) = dt.select_nth_unstable_by(mid, f64::total_cmp);
+        Some(1e6 / *m)
     }
 
     /// Mean sample rate in Hz over the samples that carry their own timestamps.

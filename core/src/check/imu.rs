@@ -1,7 +1,7 @@
 //! IMU rules (timestamps, gaps, coverage, units, stuck and saturated axes) and
 //! the cross-stream timestamp rules (overlap with the frames, µs scale).
 
-use super::context::{Context, median};
+use super::context::{Context, FrameCtx, median};
 use super::{Location, Sink};
 use crate::streams::Series;
 
@@ -77,65 +77,64 @@ pub fn check(ctx: &Context<'_>, sink: &mut Sink<'_>) {
 
 /// Multi-sample entries must stamp every sample (IMU, quaternions, OIS, IBIS, GPS).
 fn missing_timestamps(ctx: &Context<'_>, sink: &mut Sink<'_>) {
+    fn report(
+        ctx: &Context<'_>,
+        f: &FrameCtx<'_>,
+        code: &'static str,
+        name: &str,
+        stamps: &[bool],
+        sink: &mut Sink<'_>,
+    ) {
+        if stamps.len() > 1
+            && let Some(i) = stamps.iter().position(|g| !g)
+        {
+            let missing = stamps.iter().filter(|g| !**g).count();
+            sink.emit(
+                code,
+                format!(
+                    "{missing} of {} {name} samples in this frame have no sample_timestamp_us",
+                    stamps.len()
+                ),
+                ctx.at(f, format!("frame.{name}[{i}].sample_timestamp_us")),
+            );
+        }
+    }
+    let mut stamps = Vec::new();
     for f in &ctx.frames {
         let m = f.meta;
-        let streams: [(&str, &str, Vec<bool>); 5] = [
-            (
-                "IMU_TIMESTAMP_MISSING",
-                "imu",
-                m.imu
-                    .iter()
-                    .map(|s| s.sample_timestamp_us.is_some())
-                    .collect(),
-            ),
-            (
-                "QUATERNION_TIMESTAMP_MISSING",
-                "quaternions",
-                m.quaternions
-                    .iter()
-                    .map(|s| s.sample_timestamp_us.is_some())
-                    .collect(),
-            ),
-            (
-                "OIS_TIMESTAMP_MISSING",
-                "ois",
-                m.ois
-                    .iter()
-                    .map(|s| s.sample_timestamp_us.is_some())
-                    .collect(),
-            ),
-            (
-                "IBIS_TIMESTAMP_MISSING",
-                "ibis",
-                m.ibis
-                    .iter()
-                    .map(|s| s.sample_timestamp_us.is_some())
-                    .collect(),
-            ),
-            (
-                "GPS_TIMESTAMP_MISSING",
-                "gps",
-                m.gps
-                    .iter()
-                    .map(|s| s.sample_timestamp_us.is_some())
-                    .collect(),
-            ),
-        ];
-        for (code, name, given) in streams {
-            if given.len() > 1
-                && let Some(i) = given.iter().position(|g| !g)
-            {
-                let missing = given.iter().filter(|g| !**g).count();
-                sink.emit(
-                    code,
-                    format!(
-                        "{missing} of {} {name} samples in this frame have no sample_timestamp_us",
-                        given.len()
-                    ),
-                    ctx.at(f, format!("frame.{name}[{i}].sample_timestamp_us")),
-                );
-            }
-        }
+        let mut run = |code, name, given: &mut dyn Iterator<Item = bool>| {
+            stamps.clear();
+            stamps.extend(given);
+            report(ctx, f, code, name, &stamps, sink);
+        };
+        run(
+            "IMU_TIMESTAMP_MISSING",
+            "imu",
+            &mut m.imu.iter().map(|s| s.sample_timestamp_us.is_some()),
+        );
+        run(
+            "QUATERNION_TIMESTAMP_MISSING",
+            "quaternions",
+            &mut m
+                .quaternions
+                .iter()
+                .map(|s| s.sample_timestamp_us.is_some()),
+        );
+        run(
+            "OIS_TIMESTAMP_MISSING",
+            "ois",
+            &mut m.ois.iter().map(|s| s.sample_timestamp_us.is_some()),
+        );
+        run(
+            "IBIS_TIMESTAMP_MISSING",
+            "ibis",
+            &mut m.ibis.iter().map(|s| s.sample_timestamp_us.is_some()),
+        );
+        run(
+            "GPS_TIMESTAMP_MISSING",
+            "gps",
+            &mut m.gps.iter().map(|s| s.sample_timestamp_us.is_some()),
+        );
     }
 }
 
@@ -251,25 +250,28 @@ fn stuck_and_saturated(imu: &Series<crate::streams::ImuValue>, sink: &mut Sink<'
             }
             let run = end - start;
             let v = value(start);
-            let loc = Location {
-                frame: Some(imu.frame[start] as usize + 1),
-                sample: Some(start),
-                field: Some(format!("frame.imu[{}].{name}", imu.entry[start])),
-                offset: None,
-                time_us: Some(imu.time_us[start]),
-            };
-            if run >= SATURATION_RUN && v.abs() == extreme && extreme > 0.0 {
-                sink.emit(
-                    "IMU_SATURATION",
-                    format!("{name} sits at its extreme {v} for {run} samples"),
-                    loc,
-                );
-            } else if run >= STUCK_RUN {
-                sink.emit(
-                    "IMU_AXIS_STUCK",
-                    format!("{name} reads {v} for {run} samples in a row"),
-                    loc,
-                );
+            let saturated = run >= SATURATION_RUN && v.abs() == extreme && extreme > 0.0;
+            if saturated || run >= STUCK_RUN {
+                let loc = Location {
+                    frame: Some(imu.frame[start] as usize + 1),
+                    sample: Some(start),
+                    field: Some(format!("frame.imu[{}].{name}", imu.entry[start])),
+                    offset: None,
+                    time_us: Some(imu.time_us[start]),
+                };
+                if saturated {
+                    sink.emit(
+                        "IMU_SATURATION",
+                        format!("{name} sits at its extreme {v} for {run} samples"),
+                        loc,
+                    );
+                } else {
+                    sink.emit(
+                        "IMU_AXIS_STUCK",
+                        format!("{name} reads {v} for {run} samples in a row"),
+                        loc,
+                    );
+                }
             }
             start = end;
         }
