@@ -4,11 +4,14 @@
 //! reader and writer, the decoded [`clip::Clip`], exports and synthetic telemetry.
 
 #![warn(missing_docs)]
+// `!(x > 0.0)` is how this crate says "not positive, or NaN": bad input is normal input.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod check;
 pub mod clip;
 pub mod container;
 pub mod export;
+pub mod fit;
 pub mod lens;
 pub mod schema;
 pub mod source;

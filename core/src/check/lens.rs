@@ -3,14 +3,11 @@
 
 use super::Sink;
 use super::context::{Context, FrameCtx};
-use crate::lens::generic;
-use crate::lens::{allowed_coefficient_counts, coefficients, focal_px_from_mm, intrinsics};
+use crate::lens::check as lens_check;
+use crate::lens::{Intrinsics, allowed_coefficient_counts, coefficients, intrinsics};
 use crate::schema::LensData;
 use crate::schema::lens_data::Distortion;
 use crate::streams::model_name;
-
-/// Relative disagreement allowed between fx and the focal length in mm.
-const FOCAL_TOLERANCE: f64 = 0.02;
 
 pub fn check(ctx: &Context<'_>, sink: &mut Sink<'_>) {
     for f in &ctx.frames {
@@ -101,28 +98,25 @@ fn check_entry(
         ctx.camera,
         ctx.meta,
         f.meta.crop_width,
-    ) && camera.pixel_pitch_x_nm > 0
-        && crop_w > 0.0
-        && fx > 0.0
+    ) && let Some(fc) = lens_check::focal_consistency(
+        fx,
+        f64::from(f_mm),
+        f64::from(meta.frame_width),
+        f64::from(camera.pixel_pitch_x_nm),
+        f64::from(crop_w),
+    ) && !fc.consistent
     {
-        let expected = focal_px_from_mm(
-            f64::from(f_mm),
-            f64::from(meta.frame_width),
-            f64::from(camera.pixel_pitch_x_nm),
-            f64::from(crop_w),
+        sink.emit(
+            "FOCAL_LENGTH_INCONSISTENT",
+            format!(
+                "fx is {fx:.2} px but {f_mm} mm × {} px / ({} nm × {crop_w} px) = {:.2} px ({:+.1} %)",
+                meta.frame_width,
+                camera.pixel_pitch_x_nm,
+                fc.expected_px,
+                fc.relative_error * 100.0
+            ),
+            ctx.at(f, field("focal_length_mm")),
         );
-        if (fx - expected).abs() > FOCAL_TOLERANCE * expected {
-            sink.emit(
-                "FOCAL_LENGTH_INCONSISTENT",
-                format!(
-                    "fx is {fx:.2} px but {f_mm} mm × {} px / ({} nm × {crop_w} px) = {expected:.2} px ({:+.1} %)",
-                    meta.frame_width,
-                    camera.pixel_pitch_x_nm,
-                    (fx / expected - 1.0) * 100.0
-                ),
-                ctx.at(f, field("focal_length_mm")),
-            );
-        }
     }
 }
 
@@ -151,7 +145,7 @@ fn check_generic(
         );
         return;
     };
-    let normalized = (0.8..=1.2).contains(&c0);
+    let normalized = lens_check::C0_RANGE.contains(&f64::from(c0));
     if !normalized {
         sink.emit(
             "GENERIC_POLY_C0_OUT_OF_RANGE",
@@ -159,41 +153,42 @@ fn check_generic(
             ctx.at(f, field("distortion.coefficients[0]")),
         );
     }
-    if c.len() > 1 && c.last() == Some(&0.0) {
-        let zeros = c.iter().rev().take_while(|v| **v == 0.0).count();
+    let cs: Vec<f64> = c.iter().map(|&v| f64::from(v)).collect();
+    let zeros = lens_check::trailing_zeros(&cs);
+    if zeros > 0 {
         sink.emit(
             "GENERIC_POLY_TRAILING_ZEROS",
             format!("{zeros} trailing zero coefficient(s) of {}", c.len()),
             ctx.at(f, field("distortion.coefficients")),
         );
     }
-    // The frame's field of view: the farthest image corner, in normalized radius.
-    // (Meaningless for an unnormalized polynomial, which is reported above.)
+    // Monotonic over the frame's field of view (meaningless for an unnormalized
+    // polynomial, which is reported above).
     let (Some([fx, fy, cx, cy]), Some(meta), true) = (intr, ctx.meta, normalized) else {
         return;
     };
     if fx <= 0.0 || fy <= 0.0 {
         return;
     }
-    let (w, h) = (f64::from(meta.frame_width), f64::from(meta.frame_height));
-    let corner = [(0.0, 0.0), (w, 0.0), (0.0, h), (w, h)]
-        .iter()
-        .map(|(u, v)| (((u - cx) / fx).powi(2) + ((v - cy) / fy).powi(2)).sqrt())
-        .fold(0.0, f64::max);
-    let cs: Vec<f64> = c.iter().map(|&v| f64::from(v)).collect();
-    let limit = generic::radial_limit(&cs);
-    let reach = generic::radius(&cs, limit);
-    if reach < corner {
+    let k = Intrinsics { fx, fy, cx, cy };
+    let m = lens_check::monotonicity(&cs, &k, meta.frame_width, meta.frame_height);
+    if !m.monotonic {
+        let message = if m.radial_limit < std::f64::consts::PI {
+            format!(
+                "r(θ) stops increasing at θ = {:.1}° (r = {:.4}) before reaching the image corner (r = {:.4})",
+                m.radial_limit.to_degrees(),
+                m.reach,
+                m.corner_radius
+            )
+        } else {
+            format!(
+                "r(θ) reaches only r = {:.4} at θ = 180°, short of the image corner (r = {:.4})",
+                m.reach, m.corner_radius
+            )
+        };
         sink.emit(
             "LENS_NOT_MONOTONIC",
-            if limit < generic::MAX_THETA {
-                format!(
-                    "r(θ) stops increasing at θ = {:.1}° (r = {reach:.4}) before reaching the image corner (r = {corner:.4})",
-                    limit.to_degrees()
-                )
-            } else {
-                format!("r(θ) reaches only r = {reach:.4} at θ = 180°, short of the image corner (r = {corner:.4})")
-            },
+            message,
             ctx.at(f, field("distortion.coefficients")),
         );
     }
