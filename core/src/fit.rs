@@ -338,7 +338,7 @@ pub fn refit(source: &Lens, target: Target, max_angle: Option<f64>) -> Result<Fi
         fy: source.k.fy * slope,
         ..source.k
     };
-    let px_per_unit = k.fx.max(k.fy);
+    let px_per_unit = k.fx.abs().max(k.fy.abs());
     let candidates: Vec<usize> = match target {
         Target::Generic(Terms::Fixed(n)) if (1..=MAX_TERMS).contains(&n) => vec![n],
         Target::Generic(Terms::Fixed(n)) => return Err(FitError::Terms(n)),

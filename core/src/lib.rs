@@ -13,6 +13,7 @@ pub mod container;
 pub mod export;
 pub mod fit;
 pub mod lens;
+pub mod profile;
 pub mod schema;
 pub mod source;
 pub mod streams;
