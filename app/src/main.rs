@@ -119,6 +119,34 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Lens models: show, refit, export as a Gyroflow profile, compare.
+    Lens {
+        #[command(subcommand)]
+        command: LensCommand,
+    },
+    /// Remap a PNG to a pinhole camera through a lens (bilinear, multithreaded).
+    Undistort {
+        /// A Gyroflow lens profile.
+        #[arg(long, conflicts_with = "clip", required_unless_present = "clip")]
+        lens: Option<PathBuf>,
+        /// A clip whose lens data to use.
+        #[arg(long)]
+        clip: Option<PathBuf>,
+        /// 1-based frame of the clip.
+        #[arg(long, default_value_t = 1)]
+        frame: usize,
+        /// The input PNG.
+        input: PathBuf,
+        /// The output PNG.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Divide the output focal length by this (1 = the source's own camera matrix).
+        #[arg(long, default_value_t = 1.0)]
+        fov: f64,
+        /// Draw a straight grid over the output.
+        #[arg(long)]
+        grid: bool,
+    },
     /// Synthesize plausible telemetry as JSONL (how the demo clip was made).
     Synth {
         /// Number of frames.
@@ -139,6 +167,90 @@ enum Command {
     },
 }
 
+/// Options of a refit.
+#[derive(Debug, clap::Args)]
+struct FitOptions {
+    /// Target model: generic, fisheye, poly3, poly5, ptlens.
+    #[arg(long)]
+    to: String,
+    /// GenericPolynomial terms: 1–12 or auto.
+    #[arg(long)]
+    terms: Option<String>,
+    /// Worst residual allowed by auto, px.
+    #[arg(long)]
+    tolerance: Option<f64>,
+    /// Fit rays up to this angle, degrees (default: the image corners).
+    #[arg(long)]
+    max_angle: Option<f64>,
+}
+
+#[derive(Debug, Subcommand)]
+enum LensCommand {
+    /// A lens of a clip (at a frame) or of a profile: model, intrinsics, field of view, normalization.
+    Show {
+        /// A clip or a Gyroflow profile (.json).
+        file: PathBuf,
+        /// 1-based frame of a clip.
+        #[arg(long, default_value_t = 1)]
+        frame: usize,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Refit a lens into another model and show the residuals.
+    Fit {
+        /// A clip or a Gyroflow profile (.json).
+        file: PathBuf,
+        /// 1-based frame of a clip.
+        #[arg(long, default_value_t = 1)]
+        frame: usize,
+        #[command(flatten)]
+        fit: FitOptions,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Write a Gyroflow lens profile, refit first with --to.
+    Export {
+        /// A clip or a Gyroflow profile (.json).
+        file: PathBuf,
+        /// 1-based frame of a clip.
+        #[arg(long, default_value_t = 1)]
+        frame: usize,
+        /// Target model: generic, fisheye, poly3, poly5, ptlens (default: no refit).
+        #[arg(long)]
+        to: Option<String>,
+        /// GenericPolynomial terms: 1–12 or auto.
+        #[arg(long)]
+        terms: Option<String>,
+        /// Worst residual allowed by auto, px.
+        #[arg(long)]
+        tolerance: Option<f64>,
+        /// Fit rays up to this angle, degrees.
+        #[arg(long)]
+        max_angle: Option<f64>,
+        /// The profile to write.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// How far two lenses' projections differ over the image.
+    Diff {
+        /// Lens A: a clip or a profile.
+        a: PathBuf,
+        /// Lens B: a clip or a profile.
+        b: PathBuf,
+        /// 1-based frame for clips.
+        #[arg(long, default_value_t = 1)]
+        frame: usize,
+        /// Write a heat map of the difference.
+        #[arg(long)]
+        png: Option<PathBuf>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
 /// How a command failed, which decides the exit code.
 #[derive(Debug)]
 pub enum Failure {
@@ -153,6 +265,53 @@ pub enum Failure {
 impl<E: Into<anyhow::Error>> From<E> for Failure {
     fn from(e: E) -> Self {
         Failure::Usage(e.into())
+    }
+}
+
+fn run_lens(command: LensCommand) -> Result<(), Failure> {
+    use commands::lens::{FitArgs, diff, export, fit, show};
+    match command {
+        LensCommand::Show { file, frame, json } => show(&file, frame, json),
+        LensCommand::Fit {
+            file,
+            frame,
+            fit: f,
+            json,
+        } => fit(
+            &file,
+            frame,
+            &FitArgs {
+                to: &f.to,
+                terms: f.terms.as_deref(),
+                tolerance: f.tolerance,
+                max_angle: f.max_angle,
+            },
+            json,
+        ),
+        LensCommand::Export {
+            file,
+            frame,
+            to,
+            terms,
+            tolerance,
+            max_angle,
+            output,
+        } => {
+            let args = to.as_deref().map(|to| FitArgs {
+                to,
+                terms: terms.as_deref(),
+                tolerance,
+                max_angle,
+            });
+            export(&file, frame, args.as_ref(), &output)
+        }
+        LensCommand::Diff {
+            a,
+            b,
+            frame,
+            png,
+            json,
+        } => diff(&a, &b, frame, png.as_deref(), json),
     }
 }
 
@@ -195,6 +354,20 @@ fn main() -> ExitCode {
             force,
         } => commands::inject::run(&video, &telemetry, &output, force),
         Command::Boxes { file, json } => commands::boxes::run(&file, json),
+        Command::Lens { command } => run_lens(command),
+        Command::Undistort {
+            lens,
+            clip,
+            frame,
+            input,
+            output,
+            fov,
+            grid,
+        } => {
+            let source = lens.or(clip).unwrap_or_default();
+            commands::lens::load(&source, frame)
+                .and_then(|l| commands::lens::run_undistort(&l, &input, &output, fov, grid))
+        }
         Command::Synth {
             frames,
             fps,

@@ -4,6 +4,8 @@
 use gyrolens_core::check::{Options, check_clip};
 use gyrolens_core::clip::Clip;
 
+// Shared bench helpers; not every bench uses all of them.
+#[allow(dead_code)]
 mod common;
 
 fn main() {

@@ -8,6 +8,8 @@ use std::sync::atomic::{AtomicBool, AtomicIsize, Ordering};
 
 use gyrolens_core::clip::Clip;
 
+// Shared bench helpers; not every bench uses all of them.
+#[allow(dead_code)]
 mod common;
 
 /// Counts live heap bytes and their peak.

@@ -5,6 +5,7 @@ pub mod check;
 pub mod export;
 pub mod info;
 pub mod inject;
+pub mod lens;
 pub mod synth;
 
 use std::fs::File;

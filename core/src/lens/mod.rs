@@ -3,13 +3,16 @@
 //! to pixels, and the helpers the checker shares.
 
 pub mod check;
+pub mod diff;
 pub mod fisheye;
 pub mod generic;
 pub mod lensfun;
 pub mod pinhole;
 pub mod projection;
 pub mod radial;
+pub mod source;
 pub mod standard;
+pub mod summary;
 
 pub use fisheye::Fisheye;
 pub use generic::Generic;
@@ -214,6 +217,26 @@ impl Lens {
             height,
             focal_length_mm: lens.focal_length_mm.map(f64::from),
         })
+    }
+
+    /// The same lens for an image of another size (intrinsics scaled per axis,
+    /// as Gyroflow scales a profile calibrated at another resolution).
+    pub fn scaled_to(&self, width: u32, height: u32) -> Lens {
+        let (sx, sy) = (
+            f64::from(width) / f64::from(self.width.max(1)),
+            f64::from(height) / f64::from(self.height.max(1)),
+        );
+        Lens {
+            k: Intrinsics {
+                fx: self.k.fx * sx,
+                fy: self.k.fy * sy,
+                cx: self.k.cx * sx,
+                cy: self.k.cy * sy,
+            },
+            width,
+            height,
+            ..self.clone()
+        }
     }
 
     /// Pixel of a ray, or `None` outside the model's field of view.

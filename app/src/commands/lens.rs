@@ -1,0 +1,353 @@
+//! `gyrolens lens …` and `gyrolens undistort`: lens models, refits, profiles,
+//! projection differences and CPU undistortion.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use anyhow::Context as _;
+use gyrolens_core::fit::{DEFAULT_TOLERANCE_PX, FitResult, Target, Terms, refit};
+use gyrolens_core::image::RgbaImage;
+use gyrolens_core::lens::diff::projection_diff;
+use gyrolens_core::lens::source::{LoadedLens, lens_from_clip, lens_from_profile};
+use gyrolens_core::lens::summary::{LensSummary, summarize};
+use gyrolens_core::profile::{LensProfile, new_profile};
+use gyrolens_core::undistort::undistort;
+
+use super::{finish, open_clip, output, written};
+use crate::Failure;
+
+/// Loads a lens from a profile (`.json`) or from a clip's lens data at `frame`.
+pub fn load(path: &Path, frame: usize) -> Result<LoadedLens, Failure> {
+    let is_profile = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+    if is_profile {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read {}", path.display()))?;
+        let profile = LensProfile::from_json(&text)
+            .map_err(|e| Failure::Unreadable(anyhow::anyhow!("{}: {e}", path.display())))?;
+        lens_from_profile(profile, &path.display().to_string())
+            .map_err(|e| Failure::Unreadable(anyhow::anyhow!("{}: {e}", path.display())))
+    } else {
+        let clip = open_clip(path)?;
+        lens_from_clip(&clip, frame)
+            .map_err(|e| Failure::Unreadable(anyhow::anyhow!("{}: {e}", path.display())))
+    }
+}
+
+/// The fit target from the command line.
+pub fn target(model: &str, terms: Option<&str>, tolerance: Option<f64>) -> Result<Target, Failure> {
+    let terms = match terms.unwrap_or("auto") {
+        "auto" => Terms::Auto {
+            tolerance_px: tolerance.unwrap_or(DEFAULT_TOLERANCE_PX),
+        },
+        n => Terms::Fixed(n.parse().map_err(|_| {
+            Failure::Usage(anyhow::anyhow!("--terms takes a number or auto, got {n:?}"))
+        })?),
+    };
+    Target::parse(model, terms).ok_or_else(|| {
+        Failure::Usage(anyhow::anyhow!(
+            "unknown target model {model:?} (generic, fisheye, poly3, poly5, ptlens)"
+        ))
+    })
+}
+
+fn fmt_opt(v: Option<f64>, unit: &str) -> String {
+    v.map_or_else(|| "-".to_owned(), |v| format!("{v:.2}{unit}"))
+}
+
+fn render_summary(origin: &str, s: &LensSummary) -> String {
+    let mut o = String::new();
+    let _ = writeln!(o, "{origin}");
+    let _ = writeln!(o, "Model        {} {:?}", s.model, s.coefficients);
+    let _ = writeln!(
+        o,
+        "Intrinsics   fx {:.3} fy {:.3} cx {:.3} cy {:.3} px at {}×{}",
+        s.fx, s.fy, s.cx, s.cy, s.width, s.height
+    );
+    let _ = writeln!(o, "Focal length {}", fmt_opt(s.focal_length_mm, " mm"));
+    let f = &s.field_of_view;
+    let _ = writeln!(
+        o,
+        "Field of view {} horizontal, {} vertical, {} diagonal; farthest corner {:.2}° off axis",
+        fmt_opt(f.horizontal_deg, "°"),
+        fmt_opt(f.vertical_deg, "°"),
+        fmt_opt(f.diagonal_deg, "°"),
+        f.corner_half_angle_deg
+    );
+    let _ = writeln!(o, "Radial limit {:.2}°", s.radial_limit_deg);
+    let refs: Vec<String> = s
+        .references
+        .iter()
+        .map(|r| {
+            format!(
+                "{} {}",
+                r.reference.name(),
+                fmt_opt(r.corner_error_px, " px")
+            )
+        })
+        .collect();
+    let _ = writeln!(
+        o,
+        "Closest to   {} (distance at the farthest corner)",
+        refs.join(", ")
+    );
+    if let Some(n) = &s.normalization {
+        let _ = writeln!(o, "Normalization (GenericPolynomial):");
+        let _ = writeln!(
+            o,
+            "  focal_length_mm set: {}",
+            if n.focal_length_mm_present {
+                "yes"
+            } else {
+                "NO (required)"
+            }
+        );
+        let _ = writeln!(
+            o,
+            "  c₀ = {} {}",
+            n.c0,
+            if n.c0_in_range {
+                "(within [0.8, 1.2])"
+            } else {
+                "(OUTSIDE [0.8, 1.2])"
+            }
+        );
+        let _ = writeln!(o, "  trailing zeros: {}", n.trailing_zeros);
+        let m = &n.monotonicity;
+        let _ = writeln!(
+            o,
+            "  monotonic over the frame: {} (reaches r = {:.4} by θ = {:.2}°, corner at r = {:.4})",
+            if m.monotonic { "yes" } else { "NO" },
+            m.reach,
+            m.radial_limit.to_degrees(),
+            m.corner_radius
+        );
+        if let Some(fc) = &n.focal_consistency {
+            let _ = writeln!(
+                o,
+                "  fx vs focal_length_mm: {:.2} px vs {:.2} px ({:+.2} %)",
+                fc.fx_px,
+                fc.expected_px,
+                fc.relative_error * 100.0
+            );
+        }
+        if let (Some(c), Some((fx, fy, mm))) = (&n.proposed_coefficients, n.proposed_focal) {
+            let _ = writeln!(
+                o,
+                "  proposed normalized lens: {c:?}, fx {fx:.3} fy {fy:.3} px, {}",
+                fmt_opt(mm, " mm")
+            );
+        }
+    }
+    o
+}
+
+fn render_fit(origin: &str, f: &FitResult) -> String {
+    let mut o = String::new();
+    let _ = writeln!(o, "{origin} → {} over 0–{:.2}°", f.model, f.max_angle_deg);
+    let _ = writeln!(o, "Coefficients {:?}", f.coefficients);
+    let _ = writeln!(
+        o,
+        "Intrinsics   fx {:.4} fy {:.4} cx {:.3} cy {:.3} px; focal length {}",
+        f.fx,
+        f.fy,
+        f.cx,
+        f.cy,
+        fmt_opt(f.focal_length_mm, " mm")
+    );
+    let _ = writeln!(
+        o,
+        "Residual     worst {:.5} px, RMS {:.5} px; monotonic over the range: {}",
+        f.worst_px,
+        f.rms_px,
+        if f.monotonic { "yes" } else { "NO" }
+    );
+    if !f.terms_tried.is_empty() {
+        let tried: Vec<String> = f
+            .terms_tried
+            .iter()
+            .map(|(n, w)| format!("{n}: {w:.4}"))
+            .collect();
+        let _ = writeln!(
+            o,
+            "Terms tried  {} (worst px){}",
+            tried.join(", "),
+            if f.met_tolerance {
+                ""
+            } else {
+                " — tolerance NOT met"
+            }
+        );
+    }
+    if let Some(nr) = &f.non_radial {
+        let _ = writeln!(
+            o,
+            "Not radial   worst {:.4} px, RMS {:.4} px of tangential/prism/tilt distortion a radial model cannot express",
+            nr.worst_px, nr.rms_px
+        );
+    }
+    let _ = writeln!(o, "Residual curve (image radius px → error px):");
+    for p in f.residual_curve.iter().step_by(10) {
+        let _ = writeln!(o, "  {:8.1} px  {:+.5}", p.radius_px, p.error_px);
+    }
+    o
+}
+
+fn print(text: &str) -> Result<(), Failure> {
+    let mut out = output(None)?;
+    written(out.write_all(text.as_bytes()))?;
+    finish(out)
+}
+
+/// `lens show`.
+pub fn show(file: &Path, frame: usize, json: bool) -> Result<(), Failure> {
+    let loaded = load(file, frame)?;
+    let s = summarize(&loaded.lens, loaded.sensor);
+    print(&if json {
+        serde_json::to_string_pretty(&s)? + "\n"
+    } else {
+        render_summary(&loaded.origin, &s)
+    })
+}
+
+/// The fit options of `lens fit` and `lens export`.
+pub struct FitArgs<'a> {
+    /// Target model.
+    pub to: &'a str,
+    /// Term count or auto.
+    pub terms: Option<&'a str>,
+    /// Tolerance, px.
+    pub tolerance: Option<f64>,
+    /// Maximum angle, degrees.
+    pub max_angle: Option<f64>,
+}
+
+fn run_fit(loaded: &LoadedLens, args: &FitArgs<'_>) -> Result<FitResult, Failure> {
+    let target = target(args.to, args.terms, args.tolerance)?;
+    refit(&loaded.lens, target, args.max_angle.map(f64::to_radians))
+        .map_err(|e| Failure::Unreadable(e.into()))
+}
+
+/// `lens fit`.
+pub fn fit(file: &Path, frame: usize, args: &FitArgs<'_>, json: bool) -> Result<(), Failure> {
+    let loaded = load(file, frame)?;
+    let f = run_fit(&loaded, args)?;
+    print(&if json {
+        serde_json::to_string_pretty(&f)? + "\n"
+    } else {
+        render_fit(&loaded.origin, &f)
+    })
+}
+
+/// `lens export`: the lens (refit first with `--to`) as a Gyroflow profile.
+pub fn export(
+    file: &Path,
+    frame: usize,
+    args: Option<&FitArgs<'_>>,
+    out_path: &Path,
+) -> Result<(), Failure> {
+    let mut loaded = load(file, frame)?;
+    let (lens, rms) = match args {
+        Some(a) => {
+            let f = run_fit(&loaded, a)?;
+            (f.lens.clone(), f.rms_px)
+        }
+        None => (loaded.lens.clone(), loaded.facts.rms_error),
+    };
+    loaded.facts.rms_error = rms;
+    // A profile source keeps every other field; a clip source gets a new profile.
+    let profile = match loaded.profile.take() {
+        Some(mut p) => {
+            p.set_lens(&lens, rms);
+            p.calibrator_version = Some(format!("gyrolens {}", env!("CARGO_PKG_VERSION")));
+            p.note = Some(loaded.facts.note.clone());
+            p
+        }
+        None => new_profile(&lens, &loaded.facts),
+    };
+    let text = profile
+        .to_json()
+        .map_err(|e| Failure::Unreadable(e.into()))?;
+    std::fs::write(out_path, text + "\n")
+        .with_context(|| format!("cannot write {}", out_path.display()))?;
+    eprintln!(
+        "wrote {} ({} {:?})",
+        out_path.display(),
+        lens.model.projection().name(),
+        lens.model.projection().coefficients()
+    );
+    Ok(())
+}
+
+/// `lens diff`.
+pub fn diff(
+    a: &Path,
+    b: &Path,
+    frame: usize,
+    png: Option<&Path>,
+    json: bool,
+) -> Result<(), Failure> {
+    let (la, lb) = (load(a, frame)?, load(b, frame)?);
+    let d = projection_diff(&la.lens, &lb.lens, 64, 36);
+    if let Some(path) = png {
+        d.heat_map(12)
+            .write_png(path)
+            .map_err(|e| Failure::Usage(e.into()))?;
+    }
+    let text = if json {
+        serde_json::to_string_pretty(&serde_json::json!({
+            "a": la.origin, "b": lb.origin, "worst_px": d.worst_px, "rms_px": d.rms_px,
+            "uncovered": d.uncovered, "grid": [d.grid_width, d.grid_height],
+        }))? + "\n"
+    } else {
+        format!(
+            "{} vs {}\nProjection difference over a {}×{} grid of A's image: worst {:.4} px, RMS {:.4} px{}\n(no rotation between the two is fitted: a rotated camera shows up as a difference)\n",
+            la.origin,
+            lb.origin,
+            d.grid_width,
+            d.grid_height,
+            d.worst_px,
+            d.rms_px,
+            if d.uncovered > 0 {
+                format!(
+                    "; {} grid points outside one lens's field of view",
+                    d.uncovered
+                )
+            } else {
+                String::new()
+            }
+        )
+    };
+    print(&text)
+}
+
+/// `undistort`.
+pub fn run_undistort(
+    lens: &LoadedLens,
+    input: &Path,
+    out_path: &Path,
+    fov: f64,
+    grid: bool,
+) -> Result<(), Failure> {
+    if !(fov > 0.0 && fov.is_finite()) {
+        return Err(Failure::Usage(anyhow::anyhow!(
+            "--fov must be positive, got {fov}"
+        )));
+    }
+    let src = RgbaImage::read_png(input).map_err(|e| Failure::Usage(e.into()))?;
+    let scaled = lens.lens.scaled_to(src.width, src.height);
+    let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
+    let out = undistort(&src, &scaled, fov, grid, threads);
+    out.write_png(out_path)
+        .map_err(|e| Failure::Usage(e.into()))?;
+    eprintln!(
+        "wrote {} ({}×{}, {} through {})",
+        out_path.display(),
+        out.width,
+        out.height,
+        scaled.model.projection().name(),
+        lens.origin
+    );
+    Ok(())
+}

@@ -1,0 +1,191 @@
+//! RGBA8 images: PNG reading and writing, bilinear sampling, and the colour
+//! map of heat maps.
+
+use std::io::{BufReader, BufWriter, Cursor};
+use std::path::Path;
+
+/// An 8-bit RGBA image, rows top to bottom.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RgbaImage {
+    /// Width, px.
+    pub width: u32,
+    /// Height, px.
+    pub height: u32,
+    /// `width · height · 4` bytes.
+    pub data: Vec<u8>,
+}
+
+/// Why an image could not be read or written.
+#[derive(Debug, thiserror::Error)]
+pub enum ImageError {
+    /// File I/O.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// Not a PNG, or a PNG this reader does not handle.
+    #[error("{path}: not a readable PNG: {message}")]
+    Png {
+        /// The file.
+        path: String,
+        /// The decoder's message.
+        message: String,
+    },
+}
+
+impl RgbaImage {
+    /// A transparent image.
+    pub fn new(width: u32, height: u32) -> Self {
+        Self {
+            width,
+            height,
+            data: vec![0; width as usize * height as usize * 4],
+        }
+    }
+
+    /// Decodes PNG bytes of any colour type and depth into RGBA8.
+    pub fn decode_png(bytes: &[u8], name: &str) -> Result<Self, ImageError> {
+        let err = |e: png::DecodingError| ImageError::Png {
+            path: name.to_owned(),
+            message: e.to_string(),
+        };
+        let mut decoder = png::Decoder::new(BufReader::new(Cursor::new(bytes)));
+        decoder.set_transformations(png::Transformations::normalize_to_color8());
+        let mut reader = decoder.read_info().map_err(err)?;
+        let size = reader.output_buffer_size().ok_or_else(|| ImageError::Png {
+            path: name.to_owned(),
+            message: "image too large".into(),
+        })?;
+        let mut buf = vec![0; size];
+        let info = reader.next_frame(&mut buf).map_err(err)?;
+        let (w, h) = (info.width as usize, info.height as usize);
+        let channels = match info.color_type {
+            png::ColorType::Grayscale => 1,
+            png::ColorType::GrayscaleAlpha => 2,
+            png::ColorType::Rgb => 3,
+            png::ColorType::Rgba => 4,
+            png::ColorType::Indexed => {
+                return Err(ImageError::Png {
+                    path: name.to_owned(),
+                    message: "indexed colour was not expanded".into(),
+                });
+            }
+        };
+        let mut data = Vec::with_capacity(w * h * 4);
+        for y in 0..h {
+            let row = &buf[y * info.line_size..y * info.line_size + w * channels];
+            for px in row.chunks_exact(channels) {
+                data.extend_from_slice(&match channels {
+                    1 => [px[0], px[0], px[0], 255],
+                    2 => [px[0], px[0], px[0], px[1]],
+                    3 => [px[0], px[1], px[2], 255],
+                    _ => [px[0], px[1], px[2], px[3]],
+                });
+            }
+        }
+        Ok(Self {
+            width: info.width,
+            height: info.height,
+            data,
+        })
+    }
+
+    /// Reads a PNG file.
+    pub fn read_png(path: &Path) -> Result<Self, ImageError> {
+        let bytes = std::fs::read(path).map_err(|source| ImageError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Self::decode_png(&bytes, &path.display().to_string())
+    }
+
+    /// Encodes as an RGBA8 PNG.
+    pub fn encode_png(&self) -> Vec<u8> {
+        let mut out = Vec::new();
+        {
+            let mut encoder = png::Encoder::new(BufWriter::new(&mut out), self.width, self.height);
+            encoder.set_color(png::ColorType::Rgba);
+            encoder.set_depth(png::BitDepth::Eight);
+            // Writing into memory cannot fail once the header is valid.
+            if let Ok(mut writer) = encoder.write_header() {
+                let _ = writer.write_image_data(&self.data);
+            }
+        }
+        out
+    }
+
+    /// Writes a PNG file.
+    pub fn write_png(&self, path: &Path) -> Result<(), ImageError> {
+        std::fs::write(path, self.encode_png()).map_err(|source| ImageError::Io {
+            path: path.display().to_string(),
+            source,
+        })
+    }
+
+    /// The pixel at (x, y).
+    pub fn pixel(&self, x: u32, y: u32) -> [u8; 4] {
+        let i = (y as usize * self.width as usize + x as usize) * 4;
+        [
+            self.data[i],
+            self.data[i + 1],
+            self.data[i + 2],
+            self.data[i + 3],
+        ]
+    }
+
+    /// Bilinear sample in OpenCV's pixel convention (pixel (i, j)'s centre is at
+    /// (i, j)); `None` more than half a pixel outside the image.
+    pub fn sample_bilinear(&self, x: f64, y: f64) -> Option<[u8; 4]> {
+        let (fx, fy) = (x, y);
+        let (w, h) = (f64::from(self.width), f64::from(self.height));
+        if !(fx >= -0.5 && fy >= -0.5 && fx <= w - 0.5 && fy <= h - 0.5) {
+            return None;
+        }
+        let x0 = fx.floor().clamp(0.0, w - 1.0);
+        let y0 = fy.floor().clamp(0.0, h - 1.0);
+        let (tx, ty) = ((fx - x0).clamp(0.0, 1.0), (fy - y0).clamp(0.0, 1.0));
+        let (x0, y0) = (x0 as u32, y0 as u32);
+        let (x1, y1) = ((x0 + 1).min(self.width - 1), (y0 + 1).min(self.height - 1));
+        let (a, b, c, d) = (
+            self.pixel(x0, y0),
+            self.pixel(x1, y0),
+            self.pixel(x0, y1),
+            self.pixel(x1, y1),
+        );
+        let mut out = [0u8; 4];
+        for k in 0..4 {
+            let top = f64::from(a[k]) * (1.0 - tx) + f64::from(b[k]) * tx;
+            let bottom = f64::from(c[k]) * (1.0 - tx) + f64::from(d[k]) * tx;
+            out[k] = (top * (1.0 - ty) + bottom * ty).round() as u8;
+        }
+        Some(out)
+    }
+}
+
+/// A perceptual colour map (viridis, 9 stops) from 0 to 1.
+pub fn colormap(t: f64) -> [u8; 3] {
+    const STOPS: [[f64; 3]; 9] = [
+        [68.0, 1.0, 84.0],
+        [71.0, 44.0, 122.0],
+        [59.0, 81.0, 139.0],
+        [44.0, 113.0, 142.0],
+        [33.0, 144.0, 141.0],
+        [39.0, 173.0, 129.0],
+        [92.0, 200.0, 99.0],
+        [170.0, 220.0, 50.0],
+        [253.0, 231.0, 37.0],
+    ];
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let pos = t * (STOPS.len() - 1) as f64;
+    let i = (pos.floor() as usize).min(STOPS.len() - 2);
+    let f = pos - i as f64;
+    let mix = |k: usize| (STOPS[i][k] * (1.0 - f) + STOPS[i + 1][k] * f).round() as u8;
+    [mix(0), mix(1), mix(2)]
+}

@@ -1,0 +1,122 @@
+//! Where a lens comes from: a clip's lens data at a frame, or a Gyroflow
+//! profile; with the facts a profile written from it needs.
+
+use super::check::SensorGeometry;
+use super::{Lens, LensError};
+use crate::clip::Clip;
+use crate::profile::{LensProfile, ProfileError, ProfileFacts};
+use crate::schema::header::clip_metadata::ReadoutDirection;
+
+/// A lens and what is known about it.
+#[derive(Debug, Clone)]
+pub struct LoadedLens {
+    /// The lens.
+    pub lens: Lens,
+    /// Camera facts for profiles written from it.
+    pub facts: ProfileFacts,
+    /// Pixel pitch and crop, when known (for the focal-length check).
+    pub sensor: Option<SensorGeometry>,
+    /// The profile it was read from, if any (kept so an export keeps its other fields).
+    pub profile: Option<LensProfile>,
+    /// Where it came from, in words.
+    pub origin: String,
+}
+
+/// Why no lens could be had.
+#[derive(Debug, thiserror::Error)]
+pub enum LensSourceError {
+    /// The frame does not exist.
+    #[error("frame {frame} does not exist: the clip has {frames} frames")]
+    NoFrame {
+        /// Requested, 1-based.
+        frame: usize,
+        /// Frames in the clip.
+        frames: usize,
+    },
+    /// The frame has no lens data.
+    #[error("frame {0} has no lens data")]
+    NoLens(usize),
+    /// The clip has no header with the frame size.
+    #[error("the clip has no header, so the frame size is unknown")]
+    NoHeader,
+    /// The lens data is unusable.
+    #[error("frame {frame}: {source}")]
+    Lens {
+        /// The frame.
+        frame: usize,
+        /// Why.
+        source: LensError,
+    },
+    /// The profile is unusable.
+    #[error("{0}")]
+    Profile(#[from] ProfileError),
+}
+
+/// The first lens entry of 1-based frame `frame` of a clip.
+pub fn lens_from_clip(clip: &Clip, frame: usize) -> Result<LoadedLens, LensSourceError> {
+    let meta = clip
+        .frame(frame.wrapping_sub(1))
+        .ok_or(LensSourceError::NoFrame {
+            frame,
+            frames: clip.frames.len(),
+        })?;
+    let data = meta.lens.first().ok_or(LensSourceError::NoLens(frame))?;
+    let header = clip.header().ok_or(LensSourceError::NoHeader)?;
+    let clip_meta = header.clip.as_ref().ok_or(LensSourceError::NoHeader)?;
+    let lens = Lens::from_lens_data(data, clip_meta.frame_width, clip_meta.frame_height)
+        .map_err(|source| LensSourceError::Lens { frame, source })?;
+    let camera = header.camera.as_ref();
+    let facts = ProfileFacts {
+        camera_brand: camera.map(|c| c.camera_brand.clone()).unwrap_or_default(),
+        camera_model: camera.map(|c| c.camera_model.clone()).unwrap_or_default(),
+        lens_model: camera.map(|c| c.lens_model.clone()).unwrap_or_default(),
+        fps: Some(f64::from(clip_meta.record_frame_rate)).filter(|f| *f > 0.0),
+        frame_readout_time_ms: Some(clip_meta.frame_readout_time_us / 1000.0).filter(|t| *t > 0.0),
+        frame_readout_direction: ReadoutDirection::try_from(clip_meta.frame_readout_direction)
+            .ok()
+            .map(|d| d.as_str_name().to_owned()),
+        crop_factor: camera.and_then(|c| c.crop_factor).map(f64::from),
+        note: format!(
+            "exported by gyrolens from {} (frame {frame})",
+            clip.file_name
+        ),
+        rms_error: 0.0,
+    };
+    let sensor = match (camera, meta.crop_width) {
+        (Some(c), Some(w)) if c.pixel_pitch_x_nm > 0 => Some(SensorGeometry {
+            pixel_pitch_x_nm: f64::from(c.pixel_pitch_x_nm),
+            crop_width_px: f64::from(w),
+        }),
+        _ => None,
+    };
+    Ok(LoadedLens {
+        lens,
+        facts,
+        sensor,
+        profile: None,
+        origin: format!("{} frame {frame}", clip.file_name),
+    })
+}
+
+/// The lens of a Gyroflow profile.
+pub fn lens_from_profile(profile: LensProfile, name: &str) -> Result<LoadedLens, LensSourceError> {
+    let lens = profile.lens()?;
+    let facts = ProfileFacts {
+        camera_brand: profile.camera_brand.clone().unwrap_or_default(),
+        camera_model: profile.camera_model.clone().unwrap_or_default(),
+        lens_model: profile.lens_model.clone().unwrap_or_default(),
+        fps: profile.fps,
+        frame_readout_time_ms: profile.frame_readout_time.flatten(),
+        frame_readout_direction: profile.frame_readout_direction.clone().flatten(),
+        crop_factor: profile.crop_factor.flatten(),
+        note: format!("refit by gyrolens from {name}"),
+        rms_error: profile.params().and_then(|p| p.rms_error).unwrap_or(0.0),
+    };
+    Ok(LoadedLens {
+        lens,
+        facts,
+        sensor: None,
+        profile: Some(profile),
+        origin: name.to_owned(),
+    })
+}

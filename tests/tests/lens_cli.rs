@@ -1,0 +1,350 @@
+//! The lens tools end to end: CPU undistortion against OpenCV's own output,
+//! `lens show|fit|export|diff` and `undistort` through the real binary.
+
+use gyrolens_core::image::RgbaImage;
+use gyrolens_core::lens::{Fisheye, Intrinsics, Lens, Model, Standard};
+use gyrolens_core::profile::LensProfile;
+use gyrolens_core::undistort::undistort;
+use gyrolens_tests::bin::{demo_clip, run, workspace_root};
+
+fn fixture(name: &str) -> RgbaImage {
+    RgbaImage::read_png(&workspace_root().join("tests/fixtures/undistort").join(name)).unwrap()
+}
+
+fn temp(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("gyrolens-lens-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+/// Mean and worst per-channel difference over pixels both images cover, away
+/// from the edge of the covered region (where OpenCV blends with black).
+fn compare(ours: &RgbaImage, theirs: &RgbaImage) -> (f64, u8, usize) {
+    let covered = |x: u32, y: u32| {
+        (-2i32..=2).all(|dy| {
+            (-2i32..=2).all(|dx| {
+                let (xx, yy) = (x as i32 + dx, y as i32 + dy);
+                xx >= 0
+                    && yy >= 0
+                    && (xx as u32) < ours.width
+                    && (yy as u32) < ours.height
+                    && ours.pixel(xx as u32, yy as u32)[3] == 255
+            })
+        })
+    };
+    let (mut sum, mut worst, mut n) = (0.0, 0u8, 0usize);
+    for y in 0..ours.height {
+        for x in 0..ours.width {
+            if !covered(x, y) {
+                continue;
+            }
+            let (a, b) = (ours.pixel(x, y), theirs.pixel(x, y));
+            for k in 0..3 {
+                let d = a[k].abs_diff(b[k]);
+                sum += f64::from(d);
+                worst = worst.max(d);
+            }
+            n += 1;
+        }
+    }
+    (sum / (3 * n) as f64, worst, n)
+}
+
+fn k() -> Intrinsics {
+    Intrinsics {
+        fx: 170.0,
+        fy: 170.0,
+        cx: 159.5,
+        cy: 89.5,
+    }
+}
+
+#[test]
+fn fisheye_undistortion_matches_opencv() {
+    let src = fixture("source.png");
+    let lens = Lens {
+        model: Model::Fisheye(Fisheye::new([0.048, -0.012, 0.0031, -0.0006])),
+        k: k(),
+        width: 320,
+        height: 180,
+        focal_length_mm: None,
+    };
+    let ours = undistort(&src, &lens, 1.0, false, 2);
+    let (mean, worst, n) = compare(&ours, &fixture("opencv_fisheye.png"));
+    println!("fisheye vs OpenCV: mean {mean:.3}, worst {worst} over {n} px");
+    assert!(n > 40_000, "{n} pixels compared");
+    assert!(mean < 0.6 && worst <= 8, "mean {mean}, worst {worst}");
+}
+
+#[test]
+fn standard_undistortion_matches_opencv() {
+    let src = fixture("source.png");
+    let lens = Lens {
+        model: Model::Standard(Standard::new(&[-0.12, 0.02, 0.001, -0.0015, 0.003]).unwrap()),
+        k: k(),
+        width: 320,
+        height: 180,
+        focal_length_mm: None,
+    };
+    let ours = undistort(&src, &lens, 1.0, false, 2);
+    let (mean, worst, n) = compare(&ours, &fixture("opencv_standard.png"));
+    println!("standard vs OpenCV: mean {mean:.3}, worst {worst} over {n} px");
+    assert!(n > 40_000);
+    assert!(mean < 0.6 && worst <= 8, "mean {mean}, worst {worst}");
+}
+
+#[test]
+fn rays_past_the_source_image_are_transparent() {
+    let src = fixture("source.png");
+    let lens = Lens {
+        model: Model::Fisheye(Fisheye::new([0.0; 4])),
+        k: k(),
+        width: 320,
+        height: 180,
+        focal_length_mm: None,
+    };
+    // Zoomed out 3×: the corners of the output see rays the source never recorded.
+    let out = undistort(&src, &lens, 3.0, false, 2);
+    assert_eq!(out.pixel(0, 0)[3], 0);
+    assert_eq!(out.pixel(160, 90)[3], 255);
+}
+
+#[test]
+fn lens_show_describes_the_demo_lens() {
+    let r = run(&["lens", "show", demo_clip().to_str().unwrap()]);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    assert!(
+        r.stdout.contains("Model        OpenCVFisheye"),
+        "{}",
+        r.stdout
+    );
+    assert!(
+        r.stdout
+            .contains("Intrinsics   fx 289.032 fy 289.032 cx 320.000 cy 180.000 px at 640×360")
+    );
+    assert!(r.stdout.contains("Closest to   equidistant"));
+    let json: serde_json::Value = serde_json::from_str(
+        &run(&["lens", "show", demo_clip().to_str().unwrap(), "--json"]).stdout,
+    )
+    .unwrap();
+    assert_eq!(json["model"], "OpenCVFisheye");
+    assert!(json["field_of_view"]["horizontal_deg"].as_f64().unwrap() > 100.0);
+    let bad = run(&[
+        "lens",
+        "show",
+        demo_clip().to_str().unwrap(),
+        "--frame",
+        "500",
+    ]);
+    assert_eq!(bad.code, Some(1));
+    assert!(
+        bad.stderr
+            .contains("frame 500 does not exist: the clip has 90 frames"),
+        "{}",
+        bad.stderr
+    );
+}
+
+#[test]
+fn lens_fit_of_the_demo_into_nine_terms_is_exact() {
+    let r = run(&[
+        "lens",
+        "fit",
+        demo_clip().to_str().unwrap(),
+        "--to",
+        "generic",
+        "--terms",
+        "9",
+        "--json",
+    ]);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    let v: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+    assert!(v["worst_px"].as_f64().unwrap() < 1e-9);
+    assert_eq!(v["coefficients"].as_array().unwrap().len(), 9);
+    let auto = run(&[
+        "lens",
+        "fit",
+        demo_clip().to_str().unwrap(),
+        "--to",
+        "generic",
+    ]);
+    assert!(auto.stdout.contains("Terms tried  1:"), "{}", auto.stdout);
+    let bad = run(&[
+        "lens",
+        "fit",
+        demo_clip().to_str().unwrap(),
+        "--to",
+        "zeiss",
+    ]);
+    assert_eq!(bad.code, Some(2));
+    let poly3 = run(&[
+        "lens",
+        "fit",
+        demo_clip().to_str().unwrap(),
+        "--to",
+        "poly3",
+    ]);
+    assert_eq!(poly3.code, Some(0), "{}", poly3.stderr);
+    assert!(
+        poly3.stdout.contains("→ LensFunPoly3 over 0–69.22°"),
+        "{}",
+        poly3.stdout
+    );
+    let narrow = run(&[
+        "lens",
+        "fit",
+        demo_clip().to_str().unwrap(),
+        "--to",
+        "poly3",
+        "--max-angle",
+        "95",
+    ]);
+    assert_eq!(narrow.code, Some(1), "{}", narrow.stdout);
+    assert!(
+        narrow.stderr.contains("pass a smaller --max-angle"),
+        "{}",
+        narrow.stderr
+    );
+}
+
+#[test]
+fn exported_profiles_load_back_and_keep_their_fields() {
+    let out = temp("demo_generic.json");
+    let r = run(&[
+        "lens",
+        "export",
+        demo_clip().to_str().unwrap(),
+        "--to",
+        "generic",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    let profile = LensProfile::from_json(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    profile.validate().unwrap();
+    assert_eq!(
+        profile.distortion_model,
+        Some(Some("generic_polynomial".into()))
+    );
+    assert_eq!(
+        profile.calibrator_version.as_deref(),
+        Some(concat!("gyrolens ", env!("CARGO_PKG_VERSION")))
+    );
+    assert_eq!(profile.frame_readout_time, Some(Some(8.0)));
+    assert_eq!(profile.fps, Some(30.0));
+    assert!(
+        profile
+            .note
+            .as_deref()
+            .unwrap()
+            .contains("demo.mp4 (frame 1)")
+    );
+    let lens = profile.lens().unwrap();
+    assert_eq!((lens.width, lens.height), (640, 360));
+    // The written profile and the clip's lens project the same.
+    let diff = run(&[
+        "lens",
+        "diff",
+        demo_clip().to_str().unwrap(),
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&diff.stdout).unwrap();
+    assert!(v["worst_px"].as_f64().unwrap() < 0.05, "{v}");
+
+    let corpus = workspace_root().join(
+        "../shared/corpus/lens_profiles/GoPro/GoPro_HERO 2018___1080p_4by3_1920x1440-59.94fps.json",
+    );
+    if corpus.exists() {
+        let refit = temp("gopro_generic.json");
+        let r = run(&[
+            "lens",
+            "export",
+            corpus.to_str().unwrap(),
+            "--to",
+            "generic",
+            "-o",
+            refit.to_str().unwrap(),
+        ]);
+        assert_eq!(r.code, Some(0), "{}", r.stderr);
+        let original = LensProfile::from_json(&std::fs::read_to_string(&corpus).unwrap()).unwrap();
+        let written = LensProfile::from_json(&std::fs::read_to_string(&refit).unwrap()).unwrap();
+        assert_eq!(written.name, original.name);
+        assert_eq!(written.identifier, original.identifier);
+        assert_eq!(written.compatible_settings, original.compatible_settings);
+        assert_eq!(written.model_id(), "generic_polynomial");
+        let d = run(&[
+            "lens",
+            "diff",
+            corpus.to_str().unwrap(),
+            refit.to_str().unwrap(),
+            "--json",
+        ]);
+        let v: serde_json::Value = serde_json::from_str(&d.stdout).unwrap();
+        assert!(v["worst_px"].as_f64().unwrap() < 0.06, "{v}");
+    } else {
+        println!("notice: the shared corpus is absent; the profile-export part is skipped");
+    }
+}
+
+#[test]
+fn lens_diff_writes_a_heat_map() {
+    let png = temp("diff.png");
+    let corpus_a = workspace_root().join("tests/fixtures/undistort/source.png");
+    assert!(corpus_a.exists());
+    let r = run(&[
+        "lens",
+        "diff",
+        demo_clip().to_str().unwrap(),
+        demo_clip().to_str().unwrap(),
+        "--png",
+        png.to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    assert!(
+        r.stdout.contains("worst 0.0000 px, RMS 0.0000 px"),
+        "{}",
+        r.stdout
+    );
+    let img = RgbaImage::read_png(&png).unwrap();
+    assert_eq!((img.width, img.height), (64 * 12, 36 * 12));
+}
+
+#[test]
+fn undistort_through_the_binary() {
+    let out = temp("undistorted.png");
+    let src = workspace_root().join("tests/fixtures/undistort/source.png");
+    let r = run(&[
+        "undistort",
+        "--clip",
+        demo_clip().to_str().unwrap(),
+        src.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--grid",
+    ]);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    let img = RgbaImage::read_png(&out).unwrap();
+    assert_eq!((img.width, img.height), (320, 180));
+    assert_eq!(
+        img.pixel(0, 0),
+        [255, 64, 160, 255],
+        "grid line at the origin"
+    );
+    let missing = run(&[
+        "undistort",
+        "--clip",
+        demo_clip().to_str().unwrap(),
+        "/nonexistent.png",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(missing.code, Some(2));
+    let neither = run(&[
+        "undistort",
+        src.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(neither.code, Some(2));
+}
