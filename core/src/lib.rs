@@ -20,5 +20,6 @@ pub mod source;
 pub mod streams;
 pub mod summary;
 pub mod synth;
+pub mod timeline;
 pub mod timing;
 pub mod undistort;
