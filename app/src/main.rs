@@ -1,6 +1,10 @@
 //! `gyrolens`: a workbench for Gyroflow protobuf telemetry in MP4 files.
 
+// `!(x > 0.0)` is how this crate says "not positive, or NaN".
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 mod commands;
+mod gui;
 mod progress;
 mod theme;
 
@@ -11,8 +15,10 @@ use clap::{Parser, Subcommand, ValueEnum};
 
 /// Inspect, check, export and inject Gyroflow protobuf telemetry.
 #[derive(Debug, Parser)]
-#[command(name = "gyrolens", version, about, long_about = None)]
+#[command(name = "gyrolens", version, about, long_about = None, args_conflicts_with_subcommands = true)]
 struct Cli {
+    /// A clip to open in the app (default: the bundled demo clip).
+    file: Option<PathBuf>,
     #[command(subcommand)]
     command: Option<Command>,
 }
@@ -146,6 +152,20 @@ enum Command {
         /// Draw a straight grid over the output.
         #[arg(long)]
         grid: bool,
+    },
+    /// Render a view of the app headlessly to a PNG.
+    Screenshot {
+        /// A clip (default: the bundled demo clip).
+        file: Option<PathBuf>,
+        /// Which view.
+        #[arg(long, value_enum, default_value_t = gui::screenshot::View::Overview)]
+        view: gui::screenshot::View,
+        /// 1-based frame to select.
+        #[arg(long, default_value_t = 10)]
+        frame: usize,
+        /// The PNG to write.
+        #[arg(short, long)]
+        output: PathBuf,
     },
     /// Synthesize plausible telemetry as JSONL (how the demo clip was made).
     Synth {
@@ -318,9 +338,7 @@ fn run_lens(command: LensCommand) -> Result<(), Failure> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let Some(command) = cli.command else {
-        use clap::CommandFactory as _;
-        let _ = Cli::command().print_help();
-        return ExitCode::SUCCESS;
+        return finish(gui::run(cli.file));
     };
     let result = match command {
         Command::Check {
@@ -368,6 +386,17 @@ fn main() -> ExitCode {
             commands::lens::load(&source, frame)
                 .and_then(|l| commands::lens::run_undistort(&l, &input, &output, fov, grid))
         }
+        Command::Screenshot {
+            file,
+            view,
+            frame,
+            output,
+        } => {
+            let source = file.map_or(gui::document::Source::Demo, gui::document::Source::File);
+            gui::screenshot::screenshot(source, view, frame.saturating_sub(1), &output).map_err(
+                |e| Failure::Usage(anyhow::anyhow!("cannot render the {view:?} view: {e}")),
+            )
+        }
         Command::Synth {
             frames,
             fps,
@@ -376,6 +405,11 @@ fn main() -> ExitCode {
             output,
         } => commands::synth::run(frames, fps, width, height, output.as_deref()),
     };
+    finish(result)
+}
+
+/// The exit code of a command's result, printing its error.
+fn finish(result: Result<(), Failure>) -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(Failure::Unreadable(e)) => {

@@ -1,7 +1,9 @@
-//! The one place colours are chosen: severity words in terminal output.
+//! The one place colours are chosen: severity words in terminal output, and
+//! the app's plot, marker and severity colours.
 
 use std::io::IsTerminal as _;
 
+use eframe::egui::Color32;
 use gyrolens_core::check::Severity;
 
 /// Whether standard output takes colour (a terminal, and `NO_COLOR` unset).
@@ -18,3 +20,50 @@ pub fn paint(severity: Severity, text: &str) -> String {
     };
     format!("\x1b[{code}m{text}\x1b[0m")
 }
+
+/// The colour of a severity in the app.
+pub fn severity(severity: Severity) -> Color32 {
+    match severity {
+        Severity::Error => Color32::from_rgb(230, 80, 70),
+        Severity::Warning => Color32::from_rgb(230, 170, 40),
+        Severity::Info => Color32::from_rgb(90, 170, 230),
+    }
+}
+
+/// Line colours of a plot's series, x/y/z first.
+pub fn series_color(i: usize) -> Color32 {
+    const COLORS: [Color32; 6] = [
+        Color32::from_rgb(228, 87, 86),
+        Color32::from_rgb(89, 161, 79),
+        Color32::from_rgb(78, 121, 167),
+        Color32::from_rgb(242, 142, 43),
+        Color32::from_rgb(176, 122, 161),
+        Color32::from_rgb(118, 183, 178),
+    ];
+    COLORS[i % COLORS.len()]
+}
+
+/// The selected frame's cursor.
+pub const CURSOR: Color32 = Color32::from_rgb(255, 210, 60);
+/// Frame boundaries.
+pub const FRAME_LINE: Color32 = Color32::from_rgba_premultiplied(120, 120, 120, 120);
+/// A frame's readout window (first row to last row).
+pub const READOUT_FILL: Color32 = Color32::from_rgba_premultiplied(60, 110, 200, 40);
+/// A frame's exposure window (first row's exposure start to last row's readout).
+pub const EXPOSURE_FILL: Color32 = Color32::from_rgba_premultiplied(60, 160, 90, 18);
+/// The span OIS/IBIS samples must cover.
+pub const COVERAGE_FILL: Color32 = Color32::from_rgba_premultiplied(44, 32, 9, 50);
+/// The rows' exposure windows in the rolling-shutter view.
+pub const EXPOSURE_BAND: Color32 = Color32::from_rgba_premultiplied(26, 69, 39, 110);
+/// The rows' readout instants in the rolling-shutter view.
+pub const READOUT_LINE: Color32 = Color32::from_rgb(90, 140, 230);
+/// IMU sample ticks.
+pub const IMU_TICK: Color32 = Color32::from_rgb(170, 170, 170);
+/// OIS sample ticks.
+pub const OIS_TICK: Color32 = Color32::from_rgb(78, 121, 167);
+/// IBIS sample ticks.
+pub const IBIS_TICK: Color32 = Color32::from_rgb(89, 161, 79);
+/// A gap in coverage.
+pub const GAP: Color32 = Color32::from_rgb(230, 80, 70);
+/// The inspector's highlighted field.
+pub const HIGHLIGHT: Color32 = Color32::from_rgba_premultiplied(255, 210, 60, 60);

@@ -79,6 +79,108 @@ pub fn reduce_min_max(
     out
 }
 
+/// Block size of the finest pyramid level, and the factor between levels.
+const PYRAMID_BASE: usize = 8;
+const PYRAMID_FACTOR: usize = 4;
+
+/// A min/max pyramid of a series: level k holds blocks of 8·4ᵏ samples, so a
+/// reduction of any window to C columns reads about 2C blocks instead of every
+/// sample (what keeps a 10-minute 1 kHz clip smooth when zoomed out).
+#[derive(Debug, Clone, Default)]
+pub struct Pyramid {
+    levels: Vec<Vec<Column>>,
+}
+
+fn merge(a: &mut Column, b: &Column) {
+    a.t_last_us = b.t_last_us;
+    a.min = a.min.min(b.min);
+    a.max = a.max.max(b.max);
+    a.last = b.last;
+}
+
+impl Pyramid {
+    /// Builds the pyramid of `(time_us, values)` (times ascending; NaN skipped).
+    pub fn build(time_us: &[f64], values: &[f32]) -> Self {
+        let n = time_us.len().min(values.len());
+        let mut base: Vec<Column> = Vec::with_capacity(n / PYRAMID_BASE + 1);
+        for chunk_start in (0..n).step_by(PYRAMID_BASE) {
+            let end = (chunk_start + PYRAMID_BASE).min(n);
+            let mut block: Option<Column> = None;
+            for i in chunk_start..end {
+                let v = values[i];
+                if !v.is_finite() {
+                    continue;
+                }
+                let c = Column {
+                    t_first_us: time_us[i],
+                    t_last_us: time_us[i],
+                    min: v,
+                    max: v,
+                    first: v,
+                    last: v,
+                };
+                match &mut block {
+                    Some(b) => merge(b, &c),
+                    None => block = Some(c),
+                }
+            }
+            base.extend(block);
+        }
+        let mut levels = vec![base];
+        while levels.last().is_some_and(|l| l.len() > PYRAMID_FACTOR) {
+            let below = levels.last().expect("non-empty");
+            let up: Vec<Column> = below
+                .chunks(PYRAMID_FACTOR)
+                .map(|c| {
+                    let mut m = c[0];
+                    for b in &c[1..] {
+                        merge(&mut m, b);
+                    }
+                    m
+                })
+                .collect();
+            levels.push(up);
+        }
+        Self { levels }
+    }
+
+    /// Like [`reduce_min_max`] on the raw samples, from the coarsest level that
+    /// still has at least two blocks per column in the window; `None` when even
+    /// the finest level is too coarse (zoomed in: reduce the raw samples).
+    pub fn reduce(&self, t0: f64, t1: f64, columns: usize) -> Option<Vec<Column>> {
+        if columns == 0 || !(t1 > t0) {
+            return Some(Vec::new());
+        }
+        let width = (t1 - t0) / columns as f64;
+        for level in self.levels.iter().rev() {
+            let start = level
+                .partition_point(|b| b.t_last_us < t0)
+                .saturating_sub(1);
+            let end = (level.partition_point(|b| b.t_first_us <= t1) + 1).min(level.len());
+            if end <= start || end - start < 2 * columns {
+                continue;
+            }
+            let mut out: Vec<Column> = Vec::with_capacity(columns + 2);
+            let mut current: Option<(i64, Column)> = None;
+            for b in &level[start..end] {
+                let bin = ((0.5 * (b.t_first_us + b.t_last_us) - t0) / width).floor() as i64;
+                match &mut current {
+                    Some((k, c)) if *k == bin => merge(c, b),
+                    _ => {
+                        if let Some((_, c)) = current.take() {
+                            out.push(c);
+                        }
+                        current = Some((bin, *b));
+                    }
+                }
+            }
+            out.extend(current.map(|(_, c)| c));
+            return Some(out);
+        }
+        None
+    }
+}
+
 /// The polyline of a reduced series: per column first → min → max → last, in
 /// time order (min and max at the column's middle), as (time µs, value).
 pub fn envelope_polyline(columns: &[Column]) -> Vec<[f64; 2]> {
@@ -170,6 +272,27 @@ mod tests {
         assert!(cols.iter().all(|c| c.min.is_finite() && c.max.is_finite()));
         assert_eq!(cols.iter().map(|c| c.max).fold(f32::MIN, f32::max), 99.0);
         assert_eq!(cols.iter().map(|c| c.min).fold(f32::MAX, f32::min), 0.0);
+    }
+
+    #[test]
+    fn pyramid_reduction_matches_the_direct_one_on_extremes() {
+        let t: Vec<f64> = (0..100_000).map(f64::from).collect();
+        let v: Vec<f32> = (0..100_000)
+            .map(|i| ((i as f32) * 0.001).sin() * (1.0 + (i % 7) as f32))
+            .collect();
+        let p = Pyramid::build(&t, &v);
+        let fast = p.reduce(0.0, 99_999.0, 200).unwrap();
+        let slow = reduce_min_max(&t, &v, 0.0, 99_999.0, 200);
+        let range = |c: &[Column]| {
+            (
+                c.iter().map(|c| c.min).fold(f32::MAX, f32::min),
+                c.iter().map(|c| c.max).fold(f32::MIN, f32::max),
+            )
+        };
+        assert_eq!(range(&fast), range(&slow));
+        assert!(fast.len() <= 202 && fast.len() >= 190, "{}", fast.len());
+        // Zoomed in to 100 samples on 200 columns, the pyramid defers to the raw samples.
+        assert!(p.reduce(5000.0, 5100.0, 200).is_none());
     }
 
     #[test]

@@ -717,21 +717,21 @@ pub const RULES: &[Rule] = &[
         "GPS_LATITUDE_OUT_OF_RANGE",
         Error,
         "latitude_degrees lies in [−90, 90].",
-        "GPSData: latitude_degrees ∈ [−90, +90]",
+        "GPSData: latitude_degrees in [−90, +90]",
         "Write signed decimal degrees.",
     ),
     rule(
         "GPS_LONGITUDE_OUT_OF_RANGE",
         Error,
         "longitude_degrees lies in [−180, 180].",
-        "GPSData: longitude_degrees ∈ [−180, +180]",
+        "GPSData: longitude_degrees in [−180, +180]",
         "Write signed decimal degrees.",
     ),
     rule(
         "GPS_TRACK_OUT_OF_RANGE",
         Error,
         "track_degrees lies in [0, 360).",
-        "GPSData: track_degrees ∈ [0, 360)",
+        "GPSData: track_degrees in [0, 360)",
         "Wrap the course into [0, 360).",
     ),
     rule(
@@ -752,7 +752,7 @@ pub const RULES: &[Rule] = &[
         "GPS_FIX_INCONSISTENT",
         Warning,
         "fix_type and is_acquired agree.",
-        "GPSData.is_acquired / fix_type: fix_type ∈ {Fix2D, Fix3D, RTK} implies is_acquired",
+        "GPSData.is_acquired / fix_type: fix_type in {Fix2D, Fix3D, RTK} implies is_acquired",
         "Set is_acquired from the fix type.",
     ),
     rule(

@@ -1,0 +1,456 @@
+//! The inspector app: a toolbar with the frame selector, metadata and findings
+//! on the left, timelines in the middle, the frame inspector and the
+//! rolling-shutter view on the right. Panels return commands; `apply` runs them.
+
+use std::path::PathBuf;
+
+use eframe::egui;
+use gyrolens_core::export::{CsvStream, write_csv};
+
+use super::document::{Document, Loading, Source};
+use super::panels::{findings, inspector, json_path, metadata};
+use super::plots::{TimelineState, timelines};
+use super::settings::{LeftTab, RightTab, Settings, Transform};
+use super::shutter::rolling_shutter;
+use crate::theme;
+
+/// Something the user asked for, applied after drawing.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Command {
+    /// Open this file.
+    Open(PathBuf),
+    /// Show the open dialog.
+    OpenDialog,
+    /// Select a frame (0-based).
+    SelectFrame(usize),
+    /// Select the frame at this camera-clock time (µs).
+    SelectTime(f64),
+    /// Show finding `i` of the report.
+    ShowFinding(usize),
+    /// Show or hide a plot.
+    TogglePlot(&'static str),
+    /// Set a plot's transform.
+    SetTransform(&'static str, Transform),
+    /// Set a plot's time offset, ms.
+    SetOffset(&'static str, f64),
+    /// Export the visible data as CSV.
+    ExportCsv,
+    /// Export the timelines as PNG.
+    ExportPng,
+}
+
+/// The app.
+pub struct GyrolensApp {
+    /// What is persisted.
+    pub settings: Settings,
+    /// The loaded file.
+    pub doc: Option<Document>,
+    /// A load in progress.
+    pub loading: Option<Loading>,
+    /// The last load error.
+    pub error: Option<String>,
+    /// A short message (e.g. "no file dialog available").
+    pub notice: Option<String>,
+    /// Selected frame, 0-based.
+    pub selected: usize,
+    /// The inspector's target field (canonical-JSON path).
+    pub target: Option<Vec<String>>,
+    timeline: TimelineState,
+    frame_entry: String,
+    png_outcome: std::sync::Arc<std::sync::Mutex<Option<String>>>,
+}
+
+impl GyrolensApp {
+    /// A new app with `settings`, loading `source`.
+    pub fn new(ctx: &egui::Context, settings: Settings, source: Source) -> Self {
+        let mut app = Self {
+            settings,
+            doc: None,
+            loading: None,
+            error: None,
+            notice: None,
+            selected: 0,
+            target: None,
+            timeline: TimelineState::default(),
+            frame_entry: String::new(),
+            png_outcome: Default::default(),
+        };
+        app.load(ctx, source);
+        app
+    }
+
+    /// Starts loading `source` off the UI thread.
+    pub fn load(&mut self, ctx: &egui::Context, source: Source) {
+        let ctx = ctx.clone();
+        self.loading = Some(Loading::start(source, move || ctx.request_repaint()));
+    }
+
+    /// Waits for a load to finish (for tests and headless rendering).
+    pub fn wait_for_load(&mut self) {
+        while let Some(loading) = &self.loading {
+            if let Some(result) = loading.poll() {
+                self.finish_load(result);
+            } else {
+                std::thread::sleep(std::time::Duration::from_millis(5));
+            }
+        }
+    }
+
+    fn finish_load(&mut self, result: Result<Document, String>) {
+        let source = self.loading.take().map(|l| l.source);
+        match result {
+            Ok(doc) => {
+                if let Some(Source::File(path)) = &source {
+                    self.settings.remember(path.clone());
+                }
+                self.doc = Some(doc);
+                self.error = None;
+                self.selected = 0;
+                self.target = None;
+                self.timeline = TimelineState::default();
+            }
+            Err(e) => self.error = Some(e),
+        }
+    }
+
+    /// Applies a command that needs no window (for tests and headless rendering).
+    pub fn apply_command(&mut self, command: Command) {
+        let ctx = egui::Context::default();
+        self.apply(&ctx, command);
+    }
+
+    fn apply(&mut self, ctx: &egui::Context, command: Command) {
+        match command {
+            Command::Open(path) => self.load(ctx, Source::File(path)),
+            Command::OpenDialog => match rfd::FileDialog::new().add_filter("video", &["mp4", "mov", "MP4", "MOV"]).pick_file() {
+                Some(path) => self.load(ctx, Source::File(path)),
+                None => self.notice = Some("No file was chosen (or no file dialog is available here: drop a file on the window, or pass it on the command line).".into()),
+            },
+            Command::SelectFrame(n) => {
+                let frames = self.doc.as_ref().map_or(0, |d| d.clip.frames.len());
+                self.selected = n.min(frames.saturating_sub(1));
+            }
+            Command::SelectTime(t) => {
+                if let Some(doc) = &self.doc {
+                    self.selected = doc.frame_at(t);
+                }
+            }
+            Command::ShowFinding(i) => {
+                if let Some(f) = self.doc.as_ref().and_then(|d| d.report.findings.get(i)) {
+                    if let Some(n) = f.location.frame {
+                        self.selected = n.saturating_sub(1);
+                    }
+                    self.target = f.location.field.as_deref().filter(|p| p.starts_with("frame.")).map(json_path);
+                    self.settings.right_tab = RightTab::Inspector;
+                }
+            }
+            Command::TogglePlot(id) => {
+                let p = self.settings.plot_mut(id);
+                p.hidden = !p.hidden;
+            }
+            Command::SetTransform(id, t) => self.settings.plot_mut(id).transform = t,
+            Command::SetOffset(id, ms) => self.settings.plot_mut(id).offset_ms = ms,
+            Command::ExportCsv => self.export_csv(),
+            Command::ExportPng => match rfd::FileDialog::new().set_file_name("timeline.png").save_file() {
+                Some(path) => self.request_png(ctx, path),
+                None => self.notice = Some("No file was chosen (or no file dialog is available here).".into()),
+            },
+        }
+    }
+
+    fn export_csv(&mut self) {
+        let Some(doc) = &self.doc else { return };
+        let Some(dir) = rfd::FileDialog::new().pick_folder() else {
+            self.notice =
+                Some("No folder was chosen (or no file dialog is available here).".into());
+            return;
+        };
+        let streams = [
+            ("imu", CsvStream::Imu),
+            ("quaternions", CsvStream::Quaternions),
+            ("ois", CsvStream::Ois),
+            ("ibis", CsvStream::Ibis),
+            ("gps", CsvStream::Gps),
+            ("frames", CsvStream::Frames),
+        ];
+        let mut written = Vec::new();
+        for (name, stream) in streams {
+            let path = dir.join(format!("{name}.csv"));
+            let result = std::fs::File::create(&path)
+                .and_then(|f| write_csv(&doc.clip, stream, &mut std::io::BufWriter::new(f)));
+            match result {
+                Ok(()) => written.push(name),
+                Err(e) => {
+                    self.notice = Some(format!("cannot write {}: {e}", path.display()));
+                    return;
+                }
+            }
+        }
+        self.notice = Some(format!(
+            "wrote {} CSV files to {}",
+            written.len(),
+            dir.display()
+        ));
+    }
+
+    /// Asks for a screenshot and saves the timelines' part of it to `path`;
+    /// the outcome shows up as a notice.
+    fn request_png(&mut self, ctx: &egui::Context, path: PathBuf) {
+        let ppp = ctx.pixels_per_point();
+        let rect = self.timeline.rect.unwrap_or(egui::Rect::EVERYTHING);
+        let outcome = self.png_outcome.clone();
+        let repaint = ctx.clone();
+        ctx.request_screenshot(move |image| {
+            let region = image.region(&rect, Some(ppp));
+            let mut out =
+                gyrolens_core::image::RgbaImage::new(region.size[0] as u32, region.size[1] as u32);
+            out.data = region.as_raw().to_vec();
+            let message = match out.write_png(&path) {
+                Ok(()) => format!("wrote {}", path.display()),
+                Err(e) => e.to_string(),
+            };
+            if let Ok(mut slot) = outcome.lock() {
+                *slot = Some(message);
+            }
+            repaint.request_repaint();
+        });
+    }
+
+    fn toolbar(&mut self, ui: &mut egui::Ui) -> Vec<Command> {
+        let mut commands = Vec::new();
+        ui.horizontal_wrapped(|ui| {
+            if ui.button("Open…").on_hover_text("Ctrl+O").clicked() {
+                commands.push(Command::OpenDialog);
+            }
+            ui.menu_button("Recent", |ui| {
+                if self.settings.recent.is_empty() {
+                    ui.label("No recent files.");
+                }
+                for path in &self.settings.recent {
+                    if ui.button(path.display().to_string()).clicked() {
+                        commands.push(Command::Open(path.clone()));
+                        ui.close();
+                    }
+                }
+            });
+            ui.menu_button("Plots", |ui| {
+                if let Some(doc) = &self.doc {
+                    for plot in doc.plots.iter().filter(|p| p.applies(&self.settings)) {
+                        let mut shown = !self.settings.plot(plot.id).hidden;
+                        if ui.checkbox(&mut shown, plot.title).changed() {
+                            commands.push(Command::TogglePlot(plot.id));
+                        }
+                    }
+                }
+                ui.separator();
+                ui.checkbox(&mut self.settings.euler, "Quaternions as Euler angles");
+                ui.checkbox(&mut self.settings.shifts_in_px, "OIS/IBIS in pixels");
+            });
+            ui.menu_button("Export", |ui| {
+                if ui.button("Timelines as PNG…").clicked() {
+                    commands.push(Command::ExportPng);
+                    ui.close();
+                }
+                if ui.button("Data as CSV…").clicked() {
+                    commands.push(Command::ExportCsv);
+                    ui.close();
+                }
+            });
+            ui.toggle_value(&mut self.settings.show_left, "Left panel");
+            ui.toggle_value(&mut self.settings.show_right, "Right panel");
+            ui.separator();
+            if let Some(doc) = &self.doc {
+                let frames = doc.clip.frames.len();
+                let mut frame = self.selected + 1;
+                if ui
+                    .button("<")
+                    .on_hover_text("previous frame (left arrow key)")
+                    .clicked()
+                {
+                    commands.push(Command::SelectFrame(self.selected.saturating_sub(1)));
+                }
+                let slider = ui.add(egui::Slider::new(&mut frame, 1..=frames.max(1)).text("Frame"));
+                if slider.changed() {
+                    commands.push(Command::SelectFrame(frame - 1));
+                }
+                if ui
+                    .button(">")
+                    .on_hover_text("next frame (right arrow key)")
+                    .clicked()
+                {
+                    commands.push(Command::SelectFrame(self.selected + 1));
+                }
+                let entry = ui.add(
+                    egui::TextEdit::singleline(&mut self.frame_entry)
+                        .desired_width(90.0)
+                        .hint_text("frame or 1.5s"),
+                );
+                if entry.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter)) {
+                    let text = self.frame_entry.trim();
+                    if let Some(seconds) = text
+                        .strip_suffix('s')
+                        .and_then(|s| s.trim().parse::<f64>().ok())
+                    {
+                        commands.push(Command::SelectTime(doc.origin_us() + seconds * 1e6));
+                    } else if let Ok(n) = text.parse::<usize>() {
+                        commands.push(Command::SelectFrame(n.saturating_sub(1)));
+                    }
+                }
+                if let Some(t) = doc.frame_starts_us.get(self.selected) {
+                    ui.label(format!("t = {:.3} s", (t - doc.origin_us()) * 1e-6));
+                }
+                ui.separator();
+                ui.label(doc.source.name());
+            }
+        });
+        commands
+    }
+
+    fn shortcuts(&self, ctx: &egui::Context) -> Vec<Command> {
+        let mut commands = Vec::new();
+        if ctx.input_mut(|i| i.consume_key(egui::Modifiers::COMMAND, egui::Key::O)) {
+            commands.push(Command::OpenDialog);
+        }
+        if !ctx.egui_wants_keyboard_input() {
+            if ctx.input(|i| i.key_pressed(egui::Key::ArrowRight)) {
+                commands.push(Command::SelectFrame(self.selected + 1));
+            }
+            if ctx.input(|i| i.key_pressed(egui::Key::ArrowLeft)) {
+                commands.push(Command::SelectFrame(self.selected.saturating_sub(1)));
+            }
+        }
+        for file in ctx.input(|i| i.raw.dropped_files.clone()) {
+            let path = file.path();
+            if !path.as_os_str().is_empty() {
+                commands.push(Command::Open(path.to_path_buf()));
+            }
+        }
+        commands
+    }
+
+    /// Draws the whole window.
+    pub fn draw(&mut self, ui: &mut egui::Ui) {
+        let ctx = ui.ctx().clone();
+        if let Some(result) = self.loading.as_ref().and_then(Loading::poll) {
+            self.finish_load(result);
+        }
+        if let Some(message) = self.png_outcome.lock().ok().and_then(|mut m| m.take()) {
+            self.notice = Some(message);
+        }
+        let mut commands = self.shortcuts(&ctx);
+        egui::Panel::top("toolbar").show(ui, |ui| commands.extend(self.toolbar(ui)));
+        if self.loading.is_some() || self.error.is_some() || self.notice.is_some() {
+            egui::Panel::bottom("status").show(ui, |ui| {
+                if let Some(l) = &self.loading {
+                    ui.horizontal(|ui| {
+                        ui.spinner();
+                        ui.add(
+                            egui::ProgressBar::new(l.fraction())
+                                .text(format!("loading {}", l.source.name())),
+                        );
+                    });
+                    ctx.request_repaint_after(std::time::Duration::from_millis(50));
+                }
+                if let Some(e) = &self.error {
+                    ui.colored_label(theme::GAP, format!("Could not open the file: {e}"));
+                }
+                if let Some(n) = self.notice.clone() {
+                    ui.horizontal(|ui| {
+                        ui.label(n);
+                        if ui.small_button("dismiss").clicked() {
+                            self.notice = None;
+                        }
+                    });
+                }
+            });
+        }
+        let Some(doc) = &self.doc else {
+            egui::CentralPanel::default().show(ui, |ui| {
+                ui.centered_and_justified(|ui| {
+                    ui.label(if self.loading.is_some() {
+                        "Loading…"
+                    } else {
+                        "Open a file (Ctrl+O) or drop one here."
+                    });
+                });
+            });
+            for c in commands {
+                self.apply(&ctx, c);
+            }
+            return;
+        };
+        if self.settings.show_left {
+            egui::Panel::left("left")
+                .default_size(340.0)
+                .resizable(true)
+                .show(ui, |ui| {
+                    ui.horizontal(|ui| {
+                        ui.selectable_value(
+                            &mut self.settings.left_tab,
+                            LeftTab::Metadata,
+                            "Metadata",
+                        );
+                        let errors = doc.report.count(gyrolens_core::check::Severity::Error);
+                        ui.selectable_value(
+                            &mut self.settings.left_tab,
+                            LeftTab::Findings,
+                            format!("Findings ({errors} errors)"),
+                        );
+                    });
+                    ui.separator();
+                    match self.settings.left_tab {
+                        LeftTab::Metadata => metadata(ui, doc),
+                        LeftTab::Findings => commands.extend(findings(ui, doc)),
+                    }
+                });
+        }
+        if self.settings.show_right {
+            egui::Panel::right("right")
+                .default_size(420.0)
+                .resizable(true)
+                .show(ui, |ui| {
+                    ui.horizontal(|ui| {
+                        ui.selectable_value(
+                            &mut self.settings.right_tab,
+                            RightTab::Inspector,
+                            "Frame inspector",
+                        );
+                        ui.selectable_value(
+                            &mut self.settings.right_tab,
+                            RightTab::RollingShutter,
+                            "Rolling shutter",
+                        );
+                    });
+                    ui.separator();
+                    match self.settings.right_tab {
+                        RightTab::Inspector => {
+                            inspector(ui, doc, self.selected, self.target.as_deref())
+                        }
+                        RightTab::RollingShutter => rolling_shutter(ui, doc, self.selected),
+                    }
+                });
+        }
+        egui::CentralPanel::default().show(ui, |ui| {
+            commands.extend(timelines(
+                ui,
+                doc,
+                &self.settings,
+                &mut self.timeline,
+                self.selected,
+            ));
+        });
+        for c in commands {
+            self.apply(&ctx, c);
+        }
+    }
+}
+
+impl eframe::App for GyrolensApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.draw(ui);
+    }
+
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        eframe::set_value(storage, eframe::APP_KEY, &self.settings);
+    }
+}

@@ -1,0 +1,141 @@
+//! A loaded file (clip, checker report, plot data) and the background job that
+//! loads it, so the UI never blocks on a large file.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::mpsc::{Receiver, channel};
+
+use gyrolens_core::check::{Options, Report, check_clip};
+use gyrolens_core::clip::Clip;
+use gyrolens_core::source::FileSource;
+
+use super::plots::PlotData;
+
+/// The bundled demo clip, embedded so the app opens it from any directory.
+pub const DEMO_CLIP: &[u8] = include_bytes!("../../../assets/demo.mp4");
+
+/// What to load.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Source {
+    /// The embedded demo clip.
+    Demo,
+    /// A file on disk.
+    File(PathBuf),
+}
+
+impl Source {
+    /// The name shown for it.
+    pub fn name(&self) -> String {
+        match self {
+            Source::Demo => "demo.mp4 (bundled)".to_owned(),
+            Source::File(p) => p.display().to_string(),
+        }
+    }
+}
+
+/// A loaded file.
+pub struct Document {
+    /// Where it came from.
+    pub source: Source,
+    /// The decoded clip.
+    pub clip: Arc<Clip>,
+    /// The checker's report.
+    pub report: Report,
+    /// The plot series, prepared once.
+    pub plots: Vec<PlotData>,
+    /// Each frame's start timestamp, µs (ascending when the file is sane).
+    pub frame_starts_us: Vec<f64>,
+}
+
+impl Document {
+    /// Prepares a clip for display.
+    pub fn new(source: Source, clip: Clip) -> Self {
+        let report = check_clip(&clip, &Options::default());
+        let plots = PlotData::all(&clip);
+        let frame_starts_us = (0..clip.frames.len())
+            .filter_map(|n| clip.frame(n).map(|f| f.start_timestamp_us))
+            .collect();
+        Self {
+            source,
+            clip: Arc::new(clip),
+            report,
+            plots,
+            frame_starts_us,
+        }
+    }
+
+    /// The frame (0-based) whose span contains `t_us`, or the nearest one.
+    pub fn frame_at(&self, t_us: f64) -> usize {
+        let i = self.frame_starts_us.partition_point(|s| *s <= t_us);
+        i.saturating_sub(1)
+            .min(self.frame_starts_us.len().saturating_sub(1))
+    }
+
+    /// Time of the first frame's start, the zero of the time axis.
+    pub fn origin_us(&self) -> f64 {
+        self.frame_starts_us.first().copied().unwrap_or(0.0)
+    }
+}
+
+/// A load in progress.
+pub struct Loading {
+    /// What is being loaded.
+    pub source: Source,
+    /// Samples decoded so far.
+    pub done: Arc<AtomicUsize>,
+    /// Samples in all (0 until known).
+    pub total: Arc<AtomicUsize>,
+    result: Receiver<Result<Document, String>>,
+}
+
+impl Loading {
+    /// Starts loading on a background thread; `wake` is called when it finishes.
+    pub fn start(source: Source, wake: impl Fn() + Send + 'static) -> Self {
+        let (tx, rx) = channel();
+        let done = Arc::new(AtomicUsize::new(0));
+        let total = Arc::new(AtomicUsize::new(0));
+        let (d, t, s) = (done.clone(), total.clone(), source.clone());
+        std::thread::spawn(move || {
+            let mut progress = |p: gyrolens_core::clip::Progress| {
+                d.store(p.done, Ordering::Relaxed);
+                t.store(p.total, Ordering::Relaxed);
+            };
+            let name = s.name();
+            let clip = match &s {
+                Source::Demo => Clip::read(&name, &DEMO_CLIP.to_vec(), &mut progress),
+                Source::File(path) => match FileSource::open(path) {
+                    Ok(file) => Clip::read(&name, &file, &mut progress),
+                    Err(e) => {
+                        let _ = tx.send(Err(format!("cannot read {name}: {e}")));
+                        wake();
+                        return;
+                    }
+                },
+            };
+            let _ = tx.send(clip.map(|c| Document::new(s, c)).map_err(|e| e.to_string()));
+            wake();
+        });
+        Self {
+            source,
+            done,
+            total,
+            result: rx,
+        }
+    }
+
+    /// The result, once the job has finished.
+    pub fn poll(&self) -> Option<Result<Document, String>> {
+        self.result.try_recv().ok()
+    }
+
+    /// Fraction done, 0–1.
+    pub fn fraction(&self) -> f32 {
+        let total = self.total.load(Ordering::Relaxed);
+        if total == 0 {
+            0.0
+        } else {
+            self.done.load(Ordering::Relaxed) as f32 / total as f32
+        }
+    }
+}

@@ -1,0 +1,347 @@
+//! The side panels: clip metadata, the frame inspector, and the findings.
+
+use eframe::egui;
+use gyrolens_core::summary::ClipSummary;
+use serde_json::Value;
+
+use super::app::Command;
+use super::document::Document;
+use crate::theme;
+
+/// The unit a canonical-JSON field name implies.
+fn unit_of(key: &str) -> &'static str {
+    const UNITS: [(&str, &str); 14] = [
+        ("Us", " µs"),
+        ("Nm", " nm"),
+        ("Mm", " mm"),
+        ("Degrees", " °"),
+        ("Kelvin", " K"),
+        ("FrameRate", " fps"),
+        ("SampleRate", " Hz"),
+        ("Mps", " m/s"),
+        ("Meters", " m"),
+        ("AltitudeM", " m"),
+        ("AccuracyM", " m"),
+        ("Ut", " µT"),
+        ("PixelWidth", " px"),
+        ("PixelHeight", " px"),
+    ];
+    let lower = key.to_ascii_lowercase();
+    if lower.starts_with("gyroscope") {
+        return " deg/s";
+    }
+    if lower.starts_with("accelerometer") {
+        return " m/s²";
+    }
+    if lower.starts_with("magnetometer") {
+        return " µT";
+    }
+    if matches!(
+        key,
+        "frameWidth" | "frameHeight" | "cropX" | "cropY" | "cropWidth" | "cropHeight"
+    ) {
+        return " px";
+    }
+    UNITS
+        .iter()
+        .find(|(suffix, _)| key.ends_with(suffix))
+        .map_or("", |(_, u)| u)
+}
+
+fn scalar(v: &Value) -> String {
+    match v {
+        Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+/// Renders a JSON value as a tree; `target` (a path of keys and indices) is opened,
+/// highlighted and scrolled to. `frame_start` adds each sample's offset from the frame start.
+fn tree(
+    ui: &mut egui::Ui,
+    key: &str,
+    v: &Value,
+    path: &mut Vec<String>,
+    target: Option<&[String]>,
+    frame_start: Option<f64>,
+) {
+    let here = target.is_some_and(|t| t.len() >= path.len() && t[..path.len()] == path[..]);
+    let exact = target.is_some_and(|t| t == &path[..]);
+    match v {
+        Value::Object(map) => {
+            let header = egui::CollapsingHeader::new(key)
+                .id_salt(path.join("/"))
+                .default_open(path.len() <= 2);
+            let header = if here {
+                header.open(Some(true))
+            } else {
+                header
+            };
+            let r = header.show(ui, |ui| {
+                for (k, child) in map {
+                    path.push(k.clone());
+                    tree(ui, k, child, path, target, frame_start);
+                    path.pop();
+                }
+            });
+            if exact {
+                r.header_response.scroll_to_me(Some(egui::Align::Center));
+            }
+        }
+        Value::Array(items) => {
+            let header = egui::CollapsingHeader::new(format!("{key} [{}]", items.len()))
+                .id_salt(path.join("/"))
+                .default_open(false);
+            let header = if here {
+                header.open(Some(true))
+            } else {
+                header
+            };
+            let r = header.show(ui, |ui| {
+                for (i, child) in items.iter().enumerate() {
+                    path.push(i.to_string());
+                    let label = match child
+                        .get("sampleTimestampUs")
+                        .and_then(Value::as_f64)
+                        .zip(frame_start)
+                    {
+                        Some((t, start)) => format!("[{i}] at {:+.1} µs", t - start),
+                        None => format!("[{i}]"),
+                    };
+                    tree(ui, &label, child, path, target, frame_start);
+                    path.pop();
+                }
+            });
+            if exact {
+                r.header_response.scroll_to_me(Some(egui::Align::Center));
+            }
+        }
+        _ => {
+            let text = format!("{key}: {}{}", scalar(v), unit_of(key));
+            let r = if exact {
+                let r = ui.add(egui::Label::new(
+                    egui::RichText::new(text).background_color(theme::HIGHLIGHT),
+                ));
+                r.scroll_to_me(Some(egui::Align::Center));
+                r
+            } else {
+                ui.label(text)
+            };
+            let _ = r;
+        }
+    }
+}
+
+/// A proto field path (`frame.imu[3].sample_timestamp_us`) as canonical-JSON keys.
+pub fn json_path(field: &str) -> Vec<String> {
+    let camel = |s: &str| {
+        let mut out = String::new();
+        let mut up = false;
+        for c in s.chars() {
+            if c == '_' {
+                up = true;
+            } else if up {
+                out.extend(c.to_uppercase());
+                up = false;
+            } else {
+                out.push(c);
+            }
+        }
+        out
+    };
+    let mut path = Vec::new();
+    for part in field.split('.').skip_while(|p| *p == "frame") {
+        match part.split_once('[') {
+            Some((name, rest)) => {
+                path.push(camel(name));
+                path.push(rest.trim_end_matches(']').to_owned());
+            }
+            None => path.push(camel(part)),
+        }
+    }
+    path
+}
+
+/// The frame inspector: every field of the selected frame.
+pub fn inspector(ui: &mut egui::Ui, doc: &Document, selected: usize, target: Option<&[String]>) {
+    let Some(frame) = doc.clip.frame(selected) else {
+        ui.label("No frame selected.");
+        return;
+    };
+    let sample = &doc.clip.samples[doc.clip.frames[selected].sample];
+    ui.heading(format!(
+        "Frame {} of {}",
+        selected + 1,
+        doc.clip.frames.len()
+    ));
+    ui.label(format!(
+        "telemetry sample {} · {} bytes at offset {}",
+        sample.index, sample.size, sample.offset
+    ));
+    if let Some(v) = doc.clip.frames[selected].video_time_us {
+        ui.label(format!("video frame time {:.3} ms", v / 1e3));
+    }
+    ui.separator();
+    let value = serde_json::to_value(frame).unwrap_or(Value::Null);
+    egui::ScrollArea::vertical()
+        .id_salt("inspector")
+        .show(ui, |ui| {
+            let mut path = Vec::new();
+            if let Value::Object(map) = &value {
+                for (k, v) in map {
+                    path.push(k.clone());
+                    tree(ui, k, v, &mut path, target, Some(frame.start_timestamp_us));
+                    path.pop();
+                }
+            }
+        });
+}
+
+/// Clip metadata: the header (every field, with units), the container and the streams.
+pub fn metadata(ui: &mut egui::Ui, doc: &Document) {
+    let summary = ClipSummary::of(&doc.clip);
+    egui::ScrollArea::vertical()
+        .id_salt("metadata")
+        .show(ui, |ui| {
+            ui.heading("Header");
+            match doc.clip.header().map(serde_json::to_value) {
+                Some(Ok(v)) => {
+                    let mut path = vec!["header".to_owned()];
+                    tree(ui, "header", &v, &mut path, None, None);
+                }
+                _ => {
+                    ui.colored_label(theme::GAP, "No sample carries a header.");
+                }
+            }
+            ui.separator();
+            ui.heading("Telemetry track");
+            let t = &summary.telemetry;
+            egui::Grid::new("telemetry").striped(true).show(ui, |ui| {
+                for (k, v) in [
+                    ("track", t.track_id.to_string()),
+                    ("handler", format!("{} \"{}\"", t.handler, t.handler_name)),
+                    ("sample entry", t.sample_entry.clone()),
+                    ("found by", t.found_by.to_owned()),
+                    ("samples", t.samples.to_string()),
+                    ("bytes", t.bytes.to_string()),
+                    ("timescale", t.timescale.to_string()),
+                    ("decode errors", summary.decode_errors.len().to_string()),
+                ] {
+                    ui.label(k);
+                    ui.label(v);
+                    ui.end_row();
+                }
+            });
+            ui.separator();
+            ui.heading("Video track");
+            match &summary.video {
+                Some(v) => {
+                    egui::Grid::new("video").striped(true).show(ui, |ui| {
+                        for (k, val) in [
+                            ("track", v.track_id.to_string()),
+                            ("codec", v.codec.clone()),
+                            ("size", format!("{}×{} px", v.width, v.height)),
+                            ("frames", v.frames.to_string()),
+                            (
+                                "frame rate",
+                                v.frame_rate.map_or("-".into(), |r| format!("{r:.3} fps")),
+                            ),
+                            ("duration", format!("{:.3} s", v.duration_us / 1e6)),
+                        ] {
+                            ui.label(k);
+                            ui.label(val);
+                            ui.end_row();
+                        }
+                    });
+                }
+                None => {
+                    ui.label("none");
+                }
+            }
+            ui.separator();
+            ui.heading("Streams");
+            egui::Grid::new("streams").striped(true).show(ui, |ui| {
+                ui.strong("stream");
+                ui.strong("samples");
+                ui.strong("rate");
+                ui.end_row();
+                for s in &summary.streams {
+                    ui.label(s.name);
+                    ui.label(s.count.to_string());
+                    ui.label(
+                        s.measured_rate_hz
+                            .map_or("-".into(), |r| format!("{r:.1} Hz")),
+                    );
+                    ui.end_row();
+                }
+            });
+            if !summary.container_problems.is_empty() {
+                ui.separator();
+                ui.heading("Container problems");
+                for p in &summary.container_problems {
+                    ui.colored_label(
+                        theme::GAP,
+                        format!("{} at offset {}: {}", p.path, p.offset, p.message),
+                    );
+                }
+            }
+            ui.separator();
+            ui.label(format!(
+                "file: {} ({} bytes)",
+                summary.file, summary.file_size
+            ));
+        });
+}
+
+/// The checker's findings grouped by code; clicking one selects its frame.
+pub fn findings(ui: &mut egui::Ui, doc: &Document) -> Vec<Command> {
+    let mut commands = Vec::new();
+    let report = &doc.report;
+    ui.horizontal(|ui| {
+        use gyrolens_core::check::Severity::*;
+        for s in [Error, Warning, Info] {
+            ui.colored_label(theme::severity(s), format!("{} {s}s", report.count(s)));
+        }
+    });
+    if report.findings.is_empty() {
+        ui.label("No findings: the file follows every rule.");
+    }
+    egui::ScrollArea::vertical()
+        .id_salt("findings")
+        .show(ui, |ui| {
+            let mut codes: Vec<&'static str> = Vec::new();
+            for f in &report.findings {
+                if !codes.contains(&f.code) {
+                    codes.push(f.code);
+                }
+            }
+            for code in codes {
+                let total = report.code_counts.get(code).copied().unwrap_or(0);
+                let first = report
+                    .findings
+                    .iter()
+                    .find(|f| f.code == code)
+                    .expect("grouped from findings");
+                let title = egui::RichText::new(format!("{code} ({total})"))
+                    .color(theme::severity(first.severity));
+                egui::CollapsingHeader::new(title)
+                    .id_salt(code)
+                    .default_open(true)
+                    .show(ui, |ui| {
+                        ui.label(egui::RichText::new(&first.hint).italics());
+                        for (i, f) in report
+                            .findings
+                            .iter()
+                            .enumerate()
+                            .filter(|(_, f)| f.code == code)
+                        {
+                            let text = format!("{} — {}", f.location, f.message);
+                            if ui.link(text).clicked() {
+                                commands.push(Command::ShowFinding(i));
+                            }
+                        }
+                    });
+            }
+        });
+    commands
+}

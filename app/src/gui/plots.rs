@@ -1,0 +1,598 @@
+//! The timelines: every stream as stacked plots sharing one time axis and one
+//! cursor, reduced to a min/max envelope per pixel column before drawing.
+
+use std::collections::HashMap;
+use std::sync::Arc;
+
+use eframe::egui;
+use egui_plot::{Legend, Line, Plot, PlotPoints, Span, VLine};
+use gyrolens_core::clip::Clip;
+use gyrolens_core::timeline::{
+    Pyramid, derivative_per_s, envelope_polyline, euler_deg, integral_s, reduce_min_max,
+    shift_nm_to_px,
+};
+
+use super::app::Command;
+use super::document::Document;
+use super::settings::{Settings, Transform};
+use crate::theme;
+
+/// One line of a plot.
+pub struct Series {
+    /// Legend name.
+    pub name: &'static str,
+    /// Sample times, µs.
+    pub time_us: Arc<Vec<f64>>,
+    /// Values.
+    pub values: Vec<f32>,
+    pyramid: Pyramid,
+}
+
+impl Series {
+    fn new(name: &'static str, time_us: &Arc<Vec<f64>>, values: Vec<f32>) -> Self {
+        let pyramid = Pyramid::build(time_us, &values);
+        Self {
+            name,
+            time_us: time_us.clone(),
+            values,
+            pyramid,
+        }
+    }
+
+    /// The (time µs, value) polyline to draw for `[t0, t1]` on `columns` pixel columns.
+    pub fn polyline(&self, t0: f64, t1: f64, columns: usize) -> Vec<[f64; 2]> {
+        let reduced = self
+            .pyramid
+            .reduce(t0, t1, columns)
+            .unwrap_or_else(|| reduce_min_max(&self.time_us, &self.values, t0, t1, columns));
+        envelope_polyline(&reduced)
+    }
+
+    fn transformed(&self, t: Transform) -> Series {
+        let values = match t {
+            Transform::None => self.values.clone(),
+            Transform::Derivative => derivative_per_s(&self.time_us, &self.values),
+            Transform::Integral => integral_s(&self.time_us, &self.values),
+        };
+        Series::new(self.name, &self.time_us, values)
+    }
+}
+
+/// When a plot is shown.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Variant {
+    /// Always.
+    Always,
+    /// Only with quaternions as components / as Euler angles.
+    Quaternion { euler: bool },
+    /// Only with shifts in nm / in px.
+    Shift { px: bool },
+}
+
+/// One plot: its id, title, unit and lines.
+pub struct PlotData {
+    /// Stable id (settings key).
+    pub id: &'static str,
+    /// Title shown above it and in the Plots menu.
+    pub title: &'static str,
+    /// Unit of the y axis.
+    pub unit: &'static str,
+    /// When it is shown.
+    pub variant: Variant,
+    /// The lines.
+    pub series: Vec<Series>,
+}
+
+fn column<T>(values: &[T], f: impl Fn(&T) -> f32) -> Vec<f32> {
+    values.iter().map(f).collect()
+}
+
+impl PlotData {
+    fn new(
+        id: &'static str,
+        title: &'static str,
+        unit: &'static str,
+        variant: Variant,
+        series: Vec<Series>,
+    ) -> Self {
+        Self {
+            id,
+            title,
+            unit,
+            variant,
+            series,
+        }
+    }
+
+    /// Every plot a clip can have (streams it lacks give plots without data, which are left out).
+    pub fn all(clip: &Clip) -> Vec<PlotData> {
+        let s = &clip.streams;
+        let t = |times: &[f64]| Arc::new(times.to_vec());
+        let (ti, tq, to, tb, te, tg, ts) = (
+            t(&s.imu.time_us),
+            t(&s.quaternions.time_us),
+            t(&s.ois.time_us),
+            t(&s.ibis.time_us),
+            t(&s.eis.time_us),
+            t(&s.gps.time_us),
+            t(&s.settings.time_us),
+        );
+        let imu = &s.imu.values;
+        let q = &s.quaternions.values;
+        let euler: Vec<[f32; 3]> = q.iter().map(|q| euler_deg(*q)).collect();
+        // Pixel conversion of OIS/IBIS per the spec: frame size, crop and pixel pitch.
+        let header = clip.header();
+        let frame_size = header
+            .and_then(|h| h.clip.as_ref())
+            .map(|c| (f64::from(c.frame_width), f64::from(c.frame_height)));
+        let pitch = header
+            .and_then(|h| h.camera.as_ref())
+            .map(|c| (f64::from(c.pixel_pitch_x_nm), f64::from(c.pixel_pitch_y_nm)));
+        let crop_of = |frame: u32| {
+            let c = s
+                .settings
+                .values
+                .get(frame as usize)
+                .map(|v| v.crop_px)
+                .unwrap_or([f32::NAN; 4]);
+            (f64::from(c[2]), f64::from(c[3]))
+        };
+        let to_px = |shift: [f32; 2], frame: u32| match (frame_size, pitch) {
+            (Some((w, h)), Some((px, py))) if px > 0.0 && py > 0.0 => {
+                let (cw, ch) = crop_of(frame);
+                [
+                    shift_nm_to_px(shift[0], w, cw, px),
+                    shift_nm_to_px(shift[1], h, ch, py),
+                ]
+            }
+            _ => [f32::NAN; 2],
+        };
+        let ois_px: Vec<[f32; 2]> = s
+            .ois
+            .values
+            .iter()
+            .zip(&s.ois.frame)
+            .map(|(v, f)| to_px(*v, *f))
+            .collect();
+        let ibis_px: Vec<[f32; 2]> = s
+            .ibis
+            .values
+            .iter()
+            .zip(&s.ibis.frame)
+            .map(|(v, f)| to_px(v.shift_nm, *f))
+            .collect();
+        let set = &s.settings.values;
+        let gps = &s.gps.values;
+        let eis = &s.eis.values;
+        let plots = vec![
+            PlotData::new(
+                "gyro",
+                "Gyroscope",
+                "deg/s",
+                Variant::Always,
+                vec![
+                    Series::new("x", &ti, column(imu, |v| v.gyro_dps[0])),
+                    Series::new("y", &ti, column(imu, |v| v.gyro_dps[1])),
+                    Series::new("z", &ti, column(imu, |v| v.gyro_dps[2])),
+                ],
+            ),
+            PlotData::new(
+                "accel",
+                "Accelerometer",
+                "m/s²",
+                Variant::Always,
+                vec![
+                    Series::new("x", &ti, column(imu, |v| v.accel_mps2[0])),
+                    Series::new("y", &ti, column(imu, |v| v.accel_mps2[1])),
+                    Series::new("z", &ti, column(imu, |v| v.accel_mps2[2])),
+                ],
+            ),
+            PlotData::new(
+                "mag",
+                "Magnetometer",
+                "µT",
+                Variant::Always,
+                vec![
+                    Series::new("x", &ti, column(imu, |v| v.mag_ut[0])),
+                    Series::new("y", &ti, column(imu, |v| v.mag_ut[1])),
+                    Series::new("z", &ti, column(imu, |v| v.mag_ut[2])),
+                ],
+            ),
+            PlotData::new(
+                "quaternions",
+                "Quaternions",
+                "component",
+                Variant::Quaternion { euler: false },
+                vec![
+                    Series::new("w", &tq, column(q, |v| v[0])),
+                    Series::new("x", &tq, column(q, |v| v[1])),
+                    Series::new("y", &tq, column(q, |v| v[2])),
+                    Series::new("z", &tq, column(q, |v| v[3])),
+                ],
+            ),
+            PlotData::new(
+                "euler",
+                "Orientation (Euler)",
+                "deg",
+                Variant::Quaternion { euler: true },
+                vec![
+                    Series::new("roll", &tq, column(&euler, |v| v[0])),
+                    Series::new("pitch", &tq, column(&euler, |v| v[1])),
+                    Series::new("yaw", &tq, column(&euler, |v| v[2])),
+                ],
+            ),
+            PlotData::new(
+                "ois",
+                "OIS shift",
+                "nm",
+                Variant::Shift { px: false },
+                vec![
+                    Series::new("x", &to, column(&s.ois.values, |v| v[0])),
+                    Series::new("y", &to, column(&s.ois.values, |v| v[1])),
+                ],
+            ),
+            PlotData::new(
+                "ois_px",
+                "OIS shift (px)",
+                "px",
+                Variant::Shift { px: true },
+                vec![
+                    Series::new("x", &to, column(&ois_px, |v| v[0])),
+                    Series::new("y", &to, column(&ois_px, |v| v[1])),
+                ],
+            ),
+            PlotData::new(
+                "ibis",
+                "IBIS shift",
+                "nm",
+                Variant::Shift { px: false },
+                vec![
+                    Series::new("x", &tb, column(&s.ibis.values, |v| v.shift_nm[0])),
+                    Series::new("y", &tb, column(&s.ibis.values, |v| v.shift_nm[1])),
+                ],
+            ),
+            PlotData::new(
+                "ibis_px",
+                "IBIS shift (px)",
+                "px",
+                Variant::Shift { px: true },
+                vec![
+                    Series::new("x", &tb, column(&ibis_px, |v| v[0])),
+                    Series::new("y", &tb, column(&ibis_px, |v| v[1])),
+                ],
+            ),
+            PlotData::new(
+                "ibis_roll",
+                "IBIS roll",
+                "deg",
+                Variant::Always,
+                vec![Series::new(
+                    "roll",
+                    &tb,
+                    column(&s.ibis.values, |v| v.roll_deg),
+                )],
+            ),
+            PlotData::new(
+                "eis",
+                "EIS",
+                "quaternion / px",
+                Variant::Always,
+                vec![
+                    Series::new("q w", &te, column(eis, |v| v.quat_wxyz[0])),
+                    Series::new("q x", &te, column(eis, |v| v.quat_wxyz[1])),
+                    Series::new("q y", &te, column(eis, |v| v.quat_wxyz[2])),
+                    Series::new("q z", &te, column(eis, |v| v.quat_wxyz[3])),
+                    Series::new("mesh dx", &te, column(eis, |v| v.mesh_mean_shift_px[0])),
+                    Series::new("mesh dy", &te, column(eis, |v| v.mesh_mean_shift_px[1])),
+                ],
+            ),
+            PlotData::new(
+                "iso",
+                "ISO",
+                "ISO",
+                Variant::Always,
+                vec![Series::new("ISO", &ts, column(set, |v| v.iso))],
+            ),
+            PlotData::new(
+                "exposure",
+                "Exposure",
+                "µs",
+                Variant::Always,
+                vec![Series::new(
+                    "exposure",
+                    &ts,
+                    column(set, |v| v.exposure_us as f32),
+                )],
+            ),
+            PlotData::new(
+                "white_balance",
+                "White balance",
+                "K",
+                Variant::Always,
+                vec![Series::new("WB", &ts, column(set, |v| v.white_balance_k))],
+            ),
+            PlotData::new(
+                "focal_length",
+                "Focal length",
+                "mm",
+                Variant::Always,
+                vec![Series::new(
+                    "focal length",
+                    &ts,
+                    column(set, |v| v.focal_length_mm),
+                )],
+            ),
+            PlotData::new(
+                "focus",
+                "Focus distance",
+                "mm",
+                Variant::Always,
+                vec![Series::new(
+                    "focus",
+                    &ts,
+                    column(set, |v| v.focus_distance_mm),
+                )],
+            ),
+            PlotData::new(
+                "zoom",
+                "Digital zoom",
+                "ratio",
+                Variant::Always,
+                vec![Series::new("zoom", &ts, column(set, |v| v.digital_zoom))],
+            ),
+            PlotData::new(
+                "crop",
+                "Crop",
+                "sensor px",
+                Variant::Always,
+                vec![
+                    Series::new("x", &ts, column(set, |v| v.crop_px[0])),
+                    Series::new("y", &ts, column(set, |v| v.crop_px[1])),
+                    Series::new("width", &ts, column(set, |v| v.crop_px[2])),
+                    Series::new("height", &ts, column(set, |v| v.crop_px[3])),
+                ],
+            ),
+            PlotData::new(
+                "gps_speed",
+                "GPS speed",
+                "m/s",
+                Variant::Always,
+                vec![Series::new("speed", &tg, column(gps, |v| v.speed_mps))],
+            ),
+            PlotData::new(
+                "gps_altitude",
+                "GPS altitude",
+                "m",
+                Variant::Always,
+                vec![Series::new("altitude", &tg, column(gps, |v| v.altitude_m))],
+            ),
+        ];
+        plots
+            .into_iter()
+            .filter(|p| {
+                p.series
+                    .iter()
+                    .any(|s| s.values.iter().any(|v| v.is_finite()))
+            })
+            .collect()
+    }
+
+    /// Whether the plot shows under the current settings.
+    pub fn applies(&self, settings: &Settings) -> bool {
+        match self.variant {
+            Variant::Always => true,
+            Variant::Quaternion { euler } => euler == settings.euler,
+            Variant::Shift { px } => px == settings.shifts_in_px,
+        }
+    }
+}
+
+/// Transient state of the timelines (caches of transformed series).
+#[derive(Default)]
+pub struct TimelineState {
+    transformed: HashMap<(&'static str, Transform), Vec<Series>>,
+    /// Screen rectangle of the timelines, for PNG export.
+    pub rect: Option<egui::Rect>,
+}
+
+/// Frames visible before frame boundaries are drawn.
+const MAX_MARKED_FRAMES: f64 = 40.0;
+/// Height of one plot, points.
+const PLOT_HEIGHT: f32 = 130.0;
+
+/// Draws every visible plot; returns what the user asked for.
+pub fn timelines(
+    ui: &mut egui::Ui,
+    doc: &Document,
+    settings: &Settings,
+    state: &mut TimelineState,
+    selected: usize,
+) -> Vec<Command> {
+    let mut commands = Vec::new();
+    let origin = doc.origin_us();
+    let span_us = doc.frame_starts_us.last().copied().unwrap_or(origin) - origin + 1.0;
+    let cursor_s = doc
+        .frame_starts_us
+        .get(selected)
+        .map(|t| (t - origin) * 1e-6);
+    let group = egui::Id::unique("timeline");
+    let exposure: Vec<f64> = doc
+        .clip
+        .streams
+        .settings
+        .values
+        .iter()
+        .map(|v| v.exposure_us)
+        .collect();
+    let readout_end: Vec<f64> = (0..doc.clip.frames.len())
+        .filter_map(|n| doc.clip.frame(n).map(|f| f.end_timestamp_us))
+        .collect();
+    let top = ui.cursor().min;
+    egui::ScrollArea::vertical()
+        .id_salt("plots")
+        .show(ui, |ui| {
+            for plot in doc.plots.iter().filter(|p| p.applies(settings)) {
+                let options = settings.plot(plot.id);
+                if options.hidden {
+                    continue;
+                }
+                let series: &[Series] = if options.transform == Transform::None {
+                    &plot.series
+                } else {
+                    state
+                        .transformed
+                        .entry((plot.id, options.transform))
+                        .or_insert_with(|| {
+                            plot.series
+                                .iter()
+                                .map(|s| s.transformed(options.transform))
+                                .collect()
+                        })
+                };
+                let unit = match options.transform {
+                    Transform::None => plot.unit.to_owned(),
+                    Transform::Derivative => format!("{} / s", plot.unit),
+                    Transform::Integral => format!("{} · s", plot.unit),
+                };
+                let offset_s = options.offset_ms * 1e-3;
+                ui.label(egui::RichText::new(plot.title).strong());
+                let response = Plot::new(plot.id)
+                    .height(PLOT_HEIGHT)
+                    .link_axis(group, [true, false])
+                    .link_cursor(group, [true, false])
+                    .legend(Legend::default())
+                    .y_axis_label(unit)
+                    .x_axis_label("time since the first frame (s)")
+                    .allow_double_click_reset(true)
+                    // Auto bounds always take in the whole clip, so the first view is all of it.
+                    .include_x(-0.02 * span_us * 1e-6)
+                    .include_x(1.02 * span_us * 1e-6)
+                    .show(ui, |plot_ui| {
+                        let b = plot_ui.plot_bounds();
+                        let (mut t0, mut t1) = (
+                            origin + (b.min()[0] - offset_s) * 1e6,
+                            origin + (b.max()[0] - offset_s) * 1e6,
+                        );
+                        if !(t1 > t0)
+                            || t1 < origin - span_us
+                            || t0 > origin + 2.0 * span_us
+                            || t1 - t0 < 1.0
+                        {
+                            (t0, t1) = (origin - 0.05 * span_us, origin + 1.05 * span_us);
+                        }
+                        let columns = plot_ui.response().rect.width().max(10.0) as usize;
+                        for (i, s) in series.iter().enumerate() {
+                            let points: Vec<[f64; 2]> = s
+                                .polyline(t0, t1, columns)
+                                .into_iter()
+                                .map(|[t, v]| [(t - origin) * 1e-6 + offset_s, v])
+                                .collect();
+                            if !points.is_empty() {
+                                plot_ui.line(
+                                    Line::new(s.name, PlotPoints::from(points))
+                                        .color(theme::series_color(i)),
+                                );
+                            }
+                        }
+                        // Frame boundaries, readout windows and exposure windows when zoomed in.
+                        let period = span_us / doc.frame_starts_us.len().max(1) as f64;
+                        if (t1 - t0) / period < MAX_MARKED_FRAMES {
+                            let first = doc.frame_at(t0);
+                            let last = doc.frame_at(t1);
+                            for n in first..=last {
+                                let start = doc.frame_starts_us[n];
+                                let end = readout_end.get(n).copied().unwrap_or(start);
+                                let x = |t: f64| (t - origin) * 1e-6;
+                                plot_ui.vline(
+                                    VLine::new("", x(start)).color(theme::FRAME_LINE).width(1.0),
+                                );
+                                plot_ui.span(
+                                    Span::new("", x(start)..=x(end)).fill(theme::READOUT_FILL),
+                                );
+                                if let Some(e) = exposure.get(n).filter(|e| e.is_finite()) {
+                                    plot_ui.span(
+                                        Span::new("", x(start - e)..=x(end))
+                                            .fill(theme::EXPOSURE_FILL),
+                                    );
+                                }
+                            }
+                        }
+                        if let Some(c) = cursor_s {
+                            plot_ui.vline(VLine::new("", c).color(theme::CURSOR).width(1.5));
+                        }
+                        plot_ui.pointer_coordinate()
+                    });
+                if response.response.clicked()
+                    && let Some(p) = response.inner
+                {
+                    commands.push(Command::SelectTime(origin + (p.x - offset_s) * 1e6));
+                }
+                let id = plot.id;
+                response.response.context_menu(|ui| {
+                    ui.label(egui::RichText::new(plot.title).strong());
+                    let mut t = options.transform;
+                    ui.radio_value(&mut t, Transform::None, "As recorded");
+                    ui.radio_value(&mut t, Transform::Derivative, "Derivative (per s)");
+                    ui.radio_value(&mut t, Transform::Integral, "Integral (over s)");
+                    if t != options.transform {
+                        commands.push(Command::SetTransform(id, t));
+                    }
+                    let mut offset = options.offset_ms;
+                    ui.horizontal(|ui| {
+                        ui.label("Time offset vs frames (ms)");
+                        ui.add(egui::DragValue::new(&mut offset).speed(0.1));
+                    });
+                    if offset != options.offset_ms {
+                        commands.push(Command::SetOffset(id, offset));
+                    }
+                    if ui.button("Hide this plot").clicked() {
+                        commands.push(Command::TogglePlot(id));
+                        ui.close();
+                    }
+                    if ui.button("Export visible data as CSV…").clicked() {
+                        commands.push(Command::ExportCsv);
+                        ui.close();
+                    }
+                });
+            }
+            gps_track(ui, doc, selected);
+        });
+    state.rect = Some(egui::Rect::from_min_max(top, ui.min_rect().max));
+    commands
+}
+
+/// The GPS track as latitude over longitude, with the fix nearest the selected frame marked.
+fn gps_track(ui: &mut egui::Ui, doc: &Document, selected: usize) {
+    let gps = &doc.clip.streams.gps;
+    let points: Vec<[f64; 2]> = gps
+        .values
+        .iter()
+        .filter(|g| g.latitude_deg.is_finite())
+        .map(|g| [g.longitude_deg, g.latitude_deg])
+        .collect();
+    if points.is_empty() {
+        return;
+    }
+    let here = gps
+        .frame
+        .iter()
+        .rposition(|f| (*f as usize) <= selected)
+        .map(|i| [gps.values[i].longitude_deg, gps.values[i].latitude_deg]);
+    ui.label(egui::RichText::new("GPS track").strong());
+    Plot::new("gps_track")
+        .height(PLOT_HEIGHT * 1.5)
+        .data_aspect(1.0)
+        .x_axis_label("longitude (deg)")
+        .y_axis_label("latitude (deg)")
+        .show(ui, |plot_ui| {
+            plot_ui
+                .line(Line::new("track", PlotPoints::from(points)).color(theme::series_color(0)));
+            if let Some(p) = here {
+                plot_ui.points(
+                    egui_plot::Points::new("selected frame", PlotPoints::from(vec![p]))
+                        .radius(4.0)
+                        .color(theme::CURSOR),
+                );
+            }
+        });
+}

@@ -1,0 +1,88 @@
+//! Headless rendering of the app's views (`gyrolens screenshot`), through the
+//! real app and egui's wgpu renderer on whatever adapter exists (a software
+//! rasterizer such as Mesa's lavapipe on machines without a GPU).
+
+use std::path::Path;
+
+use clap::ValueEnum;
+use eframe::egui;
+use egui_kittest::Harness;
+use gyrolens_core::image::RgbaImage;
+
+use super::app::GyrolensApp;
+use super::document::Source;
+use super::settings::{LeftTab, RightTab, Settings};
+
+/// A main view of the app.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum View {
+    /// Metadata, timelines and the frame inspector.
+    Overview,
+    /// Timelines alone, full width.
+    Timelines,
+    /// The checker's findings with the inspector on the finding's field.
+    Findings,
+    /// The frame inspector.
+    Inspector,
+    /// The rolling-shutter timing view.
+    RollingShutter,
+}
+
+impl View {
+    /// The settings that show this view.
+    pub fn settings(self) -> Settings {
+        let mut s = Settings::default();
+        match self {
+            View::Overview => {}
+            View::Timelines => {
+                s.show_left = false;
+                s.show_right = false;
+            }
+            View::Findings => s.left_tab = LeftTab::Findings,
+            View::Inspector => s.show_left = false,
+            View::RollingShutter => {
+                s.show_left = false;
+                s.right_tab = RightTab::RollingShutter;
+            }
+        }
+        s
+    }
+}
+
+/// Window size of screenshots, points.
+pub const SIZE: [f32; 2] = [1440.0, 900.0];
+
+/// Builds the real app in a headless harness on `source` with `view`'s layout,
+/// waits for the file to load and settles the layout.
+pub fn harness(source: Source, view: View, frame: usize) -> Harness<'static, GyrolensApp> {
+    let mut harness = Harness::builder()
+        .with_size(egui::Vec2::from(SIZE))
+        .wgpu()
+        .build_eframe(move |cc| GyrolensApp::new(&cc.egui_ctx, view.settings(), source));
+    harness.state_mut().wait_for_load();
+    harness.state_mut().selected = frame;
+    if view == View::Findings {
+        let first = harness.state().doc.as_ref().and_then(|d| {
+            d.report
+                .findings
+                .iter()
+                .position(|f| f.location.frame.is_some())
+        });
+        if let Some(i) = first {
+            harness
+                .state_mut()
+                .apply_command(super::app::Command::ShowFinding(i));
+        }
+    }
+    harness.run_steps(4);
+    harness
+}
+
+/// Renders `view` of `source` to a PNG at `output`.
+pub fn screenshot(source: Source, view: View, frame: usize, output: &Path) -> Result<(), String> {
+    let mut harness = harness(source, view, frame);
+    let image = harness.render()?;
+    let mut out = RgbaImage::new(image.width(), image.height());
+    out.data = image.as_raw().clone();
+    out.write_png(output).map_err(|e| e.to_string())
+}
