@@ -41,3 +41,6 @@ pub fn run(file: Option<PathBuf>) -> Result<(), Failure> {
     )
     .map_err(|e| Failure::Usage(anyhow::anyhow!("cannot open a window: {e}")))
 }
+
+#[cfg(test)]
+mod tests;

@@ -74,6 +74,10 @@ pub fn harness(source: Source, view: View, frame: usize) -> Harness<'static, Gyr
                 .apply_command(super::app::Command::ShowFinding(i));
         }
     }
+    if view == View::Inspector {
+        // Open one OIS entry to show the per-sample offsets from the frame start.
+        harness.state_mut().target = Some(vec!["ois".into(), "1".into(), "shiftXNm".into()]);
+    }
     harness.run_steps(4);
     harness
 }

@@ -1,0 +1,162 @@
+//! The real app driven through egui_kittest by its widgets' labels, and image
+//! snapshots of its main views rendered with wgpu on a software adapter.
+
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable as _;
+
+use super::app::GyrolensApp;
+use super::document::Source;
+use super::screenshot::{SIZE, View, harness};
+use super::settings::{LeftTab, Settings};
+
+fn workspace_file(path: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join(path)
+}
+
+/// The app without a renderer (no GPU needed), loaded and settled.
+fn app(source: Source, settings: Settings) -> Harness<'static, GyrolensApp> {
+    let mut h = Harness::builder()
+        .with_size(eframe::egui::Vec2::from(SIZE))
+        .build_eframe(move |cc| GyrolensApp::new(&cc.egui_ctx, settings, source));
+    h.state_mut().wait_for_load();
+    h.run_steps(3);
+    h
+}
+
+#[test]
+fn it_opens_on_the_demo_clip() {
+    let h = app(Source::Demo, Settings::default());
+    let doc = h.state().doc.as_ref().expect("the demo clip loads");
+    assert_eq!(doc.clip.frames.len(), 90);
+    h.get_by_label("Gyroscope");
+    h.get_by_label("Frame inspector");
+    h.get_by_label_contains("Frame 1 of 90");
+    assert!(h.state().error.is_none());
+}
+
+#[test]
+fn the_frame_selector_moves_the_cursor() {
+    let mut h = app(Source::Demo, Settings::default());
+    h.get_by_label(">").click();
+    h.run_steps(2);
+    assert_eq!(h.state().selected, 1);
+    h.get_by_label_contains("t = 0.033 s");
+    h.get_by_label_contains("Frame 2 of 90");
+    h.key_press(eframe::egui::Key::ArrowRight);
+    h.run_steps(2);
+    assert_eq!(h.state().selected, 2);
+    h.get_by_label("<").click();
+    h.run_steps(2);
+    assert_eq!(h.state().selected, 1);
+}
+
+#[test]
+fn clicking_a_finding_selects_its_frame_and_field() {
+    let settings = Settings {
+        left_tab: LeftTab::Findings,
+        ..Settings::default()
+    };
+    let mut h = app(Source::File(workspace_file("assets/broken.mp4")), settings);
+    assert!(h.state().doc.as_ref().unwrap().report.findings.len() > 5);
+    h.get_by_label_contains("FRAME_NUMBER_NOT_CONSECUTIVE (2)");
+    h.get_by_label_contains("frame 21, sample 20, frame.frame_number")
+        .click();
+    h.run_steps(3);
+    assert_eq!(h.state().selected, 20);
+    assert_eq!(
+        h.state().target.as_deref(),
+        Some(&["frameNumber".to_owned()][..])
+    );
+    h.get_by_label_contains("Frame 21 of 90");
+    h.get_by_label("frameNumber: 40");
+}
+
+#[test]
+fn hiding_a_plot_hides_it() {
+    let mut h = app(Source::Demo, Settings::default());
+    let before = h.query_all_by_label("Accelerometer").count();
+    assert_eq!(before, 1);
+    h.get_by_label("Plots").click();
+    h.run_steps(2);
+    h.get_by_role_and_label(eframe::egui::accesskit::Role::CheckBox, "Accelerometer")
+        .click();
+    h.run_steps(2);
+    assert!(h.state().settings.plot("accel").hidden);
+    h.key_press(eframe::egui::Key::Escape);
+    h.run_steps(2);
+    assert_eq!(
+        h.query_all_by_label("Accelerometer").count(),
+        0,
+        "the plot's title is gone"
+    );
+    assert!(
+        h.query_all_by_label("Gyroscope").count() >= 1,
+        "other plots stay"
+    );
+}
+
+#[test]
+fn a_broken_file_shows_an_error_in_the_window() {
+    let dir = std::env::temp_dir().join(format!("gyrolens-gui-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("not-a-movie.mp4");
+    std::fs::write(&path, b"this is not an mp4 file at all").unwrap();
+    let h = app(Source::File(path), Settings::default());
+    assert!(h.state().doc.is_none());
+    h.get_by_label_contains("Could not open the file");
+    h.get_by_label_contains("no moov box");
+}
+
+#[test]
+fn recent_files_remember_what_was_opened() {
+    let path = workspace_file("assets/broken.mp4");
+    let h = app(Source::File(path.clone()), Settings::default());
+    assert_eq!(h.state().settings.recent.first(), Some(&path));
+    let json = serde_json::to_string(&h.state().settings).unwrap();
+    let back: Settings = serde_json::from_str(&json).unwrap();
+    assert_eq!(back, h.state().settings);
+}
+
+/// Whether a wgpu adapter can be had here; image tests skip without one, but
+/// never on CI, where `.ci/run` installs Mesa's software rasterizer.
+fn can_render() -> bool {
+    let ok = std::panic::catch_unwind(|| {
+        let mut h = Harness::builder().wgpu().build_ui(|ui| {
+            ui.label("probe");
+        });
+        h.render().is_ok()
+    })
+    .unwrap_or(false);
+    if !ok {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "no wgpu adapter on CI: install mesa-vulkan-drivers and libvulkan1"
+        );
+        println!("notice: no wgpu adapter on this machine; the image snapshot tests are skipped");
+    }
+    ok
+}
+
+#[test]
+fn snapshots_of_the_main_views() {
+    if !can_render() {
+        return;
+    }
+    let mut results = egui_kittest::SnapshotResults::new();
+    for (name, source, view) in [
+        ("overview", Source::Demo, View::Overview),
+        ("timelines", Source::Demo, View::Timelines),
+        ("rolling_shutter", Source::Demo, View::RollingShutter),
+        (
+            "findings",
+            Source::File(workspace_file("assets/broken.mp4")),
+            View::Findings,
+        ),
+    ] {
+        let mut h = harness(source, view, 9);
+        h.snapshot(name);
+        results.extend_harness(&mut h);
+    }
+}
