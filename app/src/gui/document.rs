@@ -9,6 +9,7 @@ use std::sync::mpsc::{Receiver, channel};
 use gyrolens_core::check::{Options, Report, check_clip};
 use gyrolens_core::clip::Clip;
 use gyrolens_core::source::FileSource;
+use gyrolens_core::summary::ClipSummary;
 
 use super::plots::PlotData;
 
@@ -46,6 +47,8 @@ pub struct Document {
     pub plots: Vec<PlotData>,
     /// Each frame's start timestamp, µs (ascending when the file is sane).
     pub frame_starts_us: Vec<f64>,
+    /// The clip's summary (streams, rates, tracks), computed once.
+    pub summary: ClipSummary,
 }
 
 impl Document {
@@ -56,12 +59,14 @@ impl Document {
         let frame_starts_us = (0..clip.frames.len())
             .filter_map(|n| clip.frame(n).map(|f| f.start_timestamp_us))
             .collect();
+        let summary = ClipSummary::of(&clip);
         Self {
             source,
             clip: Arc::new(clip),
             report,
             plots,
             frame_starts_us,
+            summary,
         }
     }
 

@@ -1,7 +1,6 @@
 //! The side panels: clip metadata, the frame inspector, and the findings.
 
 use eframe::egui;
-use gyrolens_core::summary::ClipSummary;
 use serde_json::Value;
 
 use super::app::Command;
@@ -199,7 +198,7 @@ pub fn inspector(ui: &mut egui::Ui, doc: &Document, selected: usize, target: Opt
 
 /// Clip metadata: the header (every field, with units), the container and the streams.
 pub fn metadata(ui: &mut egui::Ui, doc: &Document) {
-    let summary = ClipSummary::of(&doc.clip);
+    let summary = &doc.summary;
     egui::ScrollArea::vertical()
         .id_salt("metadata")
         .show(ui, |ui| {

@@ -1,0 +1,421 @@
+//! The command line: argument parsing, dispatch to the subcommands and the
+//! app, and the exit codes.
+
+use crate::{commands, gui};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand, ValueEnum};
+
+/// Inspect, check, export and inject Gyroflow protobuf telemetry.
+#[derive(Debug, Parser)]
+#[command(name = "gyrolens", version, about, long_about = None, args_conflicts_with_subcommands = true)]
+struct Cli {
+    /// A clip to open in the app (default: the bundled demo clip).
+    file: Option<PathBuf>,
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+/// Output format of `export`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ExportFormat {
+    /// One canonical-JSON `Main` message per line.
+    Jsonl,
+    /// One row per sample of one stream.
+    Csv,
+}
+
+/// Stream selected for CSV export.
+#[allow(missing_docs)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum StreamName {
+    Imu,
+    Quaternions,
+    Ois,
+    Ibis,
+    Gps,
+    Frames,
+}
+
+/// Output format of `check`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum CheckFormat {
+    /// Grouped by code, for people.
+    Text,
+    /// The whole report, for tools and CI.
+    Json,
+    /// The rule table as Markdown (with --rules).
+    Markdown,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Check a file against every rule of the spec.
+    Check {
+        /// The MP4/MOV file.
+        #[arg(required_unless_present = "rules")]
+        file: Option<PathBuf>,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = CheckFormat::Text)]
+        format: CheckFormat,
+        /// Codes not to report (comma-separated; repeatable).
+        #[arg(long, value_name = "CODE,…")]
+        ignore: Vec<String>,
+        /// Change a code's severity: CODE=info|warning|error (comma-separated; repeatable).
+        #[arg(long, value_name = "CODE=level")]
+        severity: Vec<String>,
+        /// Keep at most N findings per code (the rest are counted).
+        #[arg(long, default_value_t = 50, value_name = "N")]
+        max_per_code: usize,
+        /// Fail (exit 1) on warnings too.
+        #[arg(long)]
+        strict: bool,
+        /// Print the rule table instead of checking a file.
+        #[arg(long)]
+        rules: bool,
+    },
+    /// Summarize a clip: camera, lens, clip, streams with measured rates, video, errors.
+    Info {
+        /// The MP4/MOV file.
+        file: PathBuf,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Export telemetry as JSONL (all messages) or CSV (one stream).
+    Export {
+        /// The MP4/MOV file.
+        file: PathBuf,
+        /// Output format.
+        #[arg(long, value_enum)]
+        format: ExportFormat,
+        /// Stream for CSV (default: imu).
+        #[arg(long, value_enum)]
+        stream: Option<StreamName>,
+        /// Output file (default: standard output).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
+    /// Mux JSONL telemetry into a video as a spec-conforming `meta`/`gyrf` track.
+    Inject {
+        /// The input video.
+        #[arg(long)]
+        video: PathBuf,
+        /// JSONL telemetry, one `Main` per line (`-` for standard input).
+        #[arg(long)]
+        telemetry: PathBuf,
+        /// The output file.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Write even when the message count differs from the video's frame count.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Print the ISO-BMFF box tree with offsets, sizes and key fields.
+    Boxes {
+        /// The file.
+        file: PathBuf,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Lens models: show, refit, export as a Gyroflow profile, compare.
+    Lens {
+        #[command(subcommand)]
+        command: LensCommand,
+    },
+    /// Remap a PNG to a pinhole camera through a lens (bilinear, multithreaded).
+    Undistort {
+        /// A Gyroflow lens profile.
+        #[arg(long, conflicts_with = "clip", required_unless_present = "clip")]
+        lens: Option<PathBuf>,
+        /// A clip whose lens data to use.
+        #[arg(long)]
+        clip: Option<PathBuf>,
+        /// 1-based frame of the clip.
+        #[arg(long, default_value_t = 1)]
+        frame: usize,
+        /// The input PNG.
+        input: PathBuf,
+        /// The output PNG.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Divide the output focal length by this (1 = the source's own camera matrix).
+        #[arg(long, default_value_t = 1.0)]
+        fov: f64,
+        /// Draw a straight grid over the output.
+        #[arg(long)]
+        grid: bool,
+    },
+    /// Render a view of the app headlessly to a PNG.
+    Screenshot {
+        /// A clip (default: the bundled demo clip).
+        file: Option<PathBuf>,
+        /// Which view.
+        #[arg(long, value_enum, default_value_t = gui::screenshot::View::Overview)]
+        view: gui::screenshot::View,
+        /// 1-based frame to select.
+        #[arg(long, default_value_t = 10)]
+        frame: usize,
+        /// The PNG to write.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// Synthesize plausible telemetry as JSONL (how the demo clip was made).
+    Synth {
+        /// Number of frames.
+        #[arg(long, default_value_t = 90)]
+        frames: usize,
+        /// Frame rate.
+        #[arg(long, default_value_t = 30.0)]
+        fps: f64,
+        /// Frame width in px.
+        #[arg(long, default_value_t = 640)]
+        width: u32,
+        /// Frame height in px.
+        #[arg(long, default_value_t = 360)]
+        height: u32,
+        /// Output file (default: standard output).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
+}
+
+/// Options of a refit.
+#[derive(Debug, clap::Args)]
+struct FitOptions {
+    /// Target model: generic, fisheye, poly3, poly5, ptlens.
+    #[arg(long)]
+    to: String,
+    /// GenericPolynomial terms: 1–12 or auto.
+    #[arg(long)]
+    terms: Option<String>,
+    /// Worst residual allowed by auto, px.
+    #[arg(long)]
+    tolerance: Option<f64>,
+    /// Fit rays up to this angle, degrees (default: the image corners).
+    #[arg(long)]
+    max_angle: Option<f64>,
+}
+
+#[derive(Debug, Subcommand)]
+enum LensCommand {
+    /// A lens of a clip (at a frame) or of a profile: model, intrinsics, field of view, normalization.
+    Show {
+        /// A clip or a Gyroflow profile (.json).
+        file: PathBuf,
+        /// 1-based frame of a clip.
+        #[arg(long, default_value_t = 1)]
+        frame: usize,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Refit a lens into another model and show the residuals.
+    Fit {
+        /// A clip or a Gyroflow profile (.json).
+        file: PathBuf,
+        /// 1-based frame of a clip.
+        #[arg(long, default_value_t = 1)]
+        frame: usize,
+        #[command(flatten)]
+        fit: FitOptions,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Write a Gyroflow lens profile, refit first with --to.
+    Export {
+        /// A clip or a Gyroflow profile (.json).
+        file: PathBuf,
+        /// 1-based frame of a clip.
+        #[arg(long, default_value_t = 1)]
+        frame: usize,
+        /// Target model: generic, fisheye, poly3, poly5, ptlens (default: no refit).
+        #[arg(long)]
+        to: Option<String>,
+        /// GenericPolynomial terms: 1–12 or auto.
+        #[arg(long)]
+        terms: Option<String>,
+        /// Worst residual allowed by auto, px.
+        #[arg(long)]
+        tolerance: Option<f64>,
+        /// Fit rays up to this angle, degrees.
+        #[arg(long)]
+        max_angle: Option<f64>,
+        /// The profile to write.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// How far two lenses' projections differ over the image.
+    Diff {
+        /// Lens A: a clip or a profile.
+        a: PathBuf,
+        /// Lens B: a clip or a profile.
+        b: PathBuf,
+        /// 1-based frame for clips.
+        #[arg(long, default_value_t = 1)]
+        frame: usize,
+        /// Write a heat map of the difference.
+        #[arg(long)]
+        png: Option<PathBuf>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// How a command failed, which decides the exit code.
+#[derive(Debug)]
+pub enum Failure {
+    /// The file is unreadable as a clip (exit 1).
+    Unreadable(anyhow::Error),
+    /// Usage or I/O error (exit 2).
+    Usage(anyhow::Error),
+    /// Already reported on standard output; exit with this code.
+    Silent(u8),
+}
+
+impl<E: Into<anyhow::Error>> From<E> for Failure {
+    fn from(e: E) -> Self {
+        Failure::Usage(e.into())
+    }
+}
+
+fn run_lens(command: LensCommand) -> Result<(), Failure> {
+    use commands::lens::{FitArgs, diff, export, fit, show};
+    match command {
+        LensCommand::Show { file, frame, json } => show(&file, frame, json),
+        LensCommand::Fit {
+            file,
+            frame,
+            fit: f,
+            json,
+        } => fit(
+            &file,
+            frame,
+            &FitArgs {
+                to: &f.to,
+                terms: f.terms.as_deref(),
+                tolerance: f.tolerance,
+                max_angle: f.max_angle,
+            },
+            json,
+        ),
+        LensCommand::Export {
+            file,
+            frame,
+            to,
+            terms,
+            tolerance,
+            max_angle,
+            output,
+        } => {
+            let args = to.as_deref().map(|to| FitArgs {
+                to,
+                terms: terms.as_deref(),
+                tolerance,
+                max_angle,
+            });
+            export(&file, frame, args.as_ref(), &output)
+        }
+        LensCommand::Diff {
+            a,
+            b,
+            frame,
+            png,
+            json,
+        } => diff(&a, &b, frame, png.as_deref(), json),
+    }
+}
+
+/// Parses the command line and runs it.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let Some(command) = cli.command else {
+        return finish(gui::run(cli.file));
+    };
+    let result = match command {
+        Command::Check {
+            file,
+            format,
+            ignore,
+            severity,
+            max_per_code,
+            strict,
+            rules,
+        } => commands::check::run(&commands::check::CheckArgs {
+            file: file.as_deref(),
+            format,
+            ignore: &ignore,
+            severity: &severity,
+            max_per_code,
+            strict,
+            rules,
+        }),
+        Command::Info { file, json } => commands::info::run(&file, json),
+        Command::Export {
+            file,
+            format,
+            stream,
+            output,
+        } => commands::export::run(&file, format, stream, output.as_deref()),
+        Command::Inject {
+            video,
+            telemetry,
+            output,
+            force,
+        } => commands::inject::run(&video, &telemetry, &output, force),
+        Command::Boxes { file, json } => commands::boxes::run(&file, json),
+        Command::Lens { command } => run_lens(command),
+        Command::Undistort {
+            lens,
+            clip,
+            frame,
+            input,
+            output,
+            fov,
+            grid,
+        } => {
+            let source = lens.or(clip).unwrap_or_default();
+            commands::lens::load(&source, frame)
+                .and_then(|l| commands::lens::run_undistort(&l, &input, &output, fov, grid))
+        }
+        Command::Screenshot {
+            file,
+            view,
+            frame,
+            output,
+        } => {
+            let source = file.map_or(gui::document::Source::Demo, gui::document::Source::File);
+            gui::screenshot::screenshot(source, view, frame.saturating_sub(1), &output).map_err(
+                |e| Failure::Usage(anyhow::anyhow!("cannot render the {view:?} view: {e}")),
+            )
+        }
+        Command::Synth {
+            frames,
+            fps,
+            width,
+            height,
+            output,
+        } => commands::synth::run(frames, fps, width, height, output.as_deref()),
+    };
+    finish(result)
+}
+
+/// The exit code of a command's result, printing its error.
+fn finish(result: Result<(), Failure>) -> ExitCode {
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure::Unreadable(e)) => {
+            eprintln!("gyrolens: {e:#}");
+            ExitCode::from(1)
+        }
+        Err(Failure::Usage(e)) => {
+            eprintln!("gyrolens: {e:#}");
+            ExitCode::from(2)
+        }
+        Err(Failure::Silent(code)) => ExitCode::from(code),
+    }
+}
