@@ -55,6 +55,8 @@ pub struct GyrolensApp {
     pub selected: usize,
     /// The inspector's target field (canonical-JSON path).
     pub target: Option<Vec<String>>,
+    /// A time marked on the timelines (a finding's time), µs.
+    pub marked_us: Option<f64>,
     timeline: TimelineState,
     frame_entry: String,
     png_outcome: std::sync::Arc<std::sync::Mutex<Option<String>>>,
@@ -71,6 +73,7 @@ impl GyrolensApp {
             notice: None,
             selected: 0,
             target: None,
+            marked_us: None,
             timeline: TimelineState::default(),
             frame_entry: String::new(),
             png_outcome: Default::default(),
@@ -141,6 +144,7 @@ impl GyrolensApp {
                         self.selected = n.saturating_sub(1);
                     }
                     self.target = f.location.field.as_deref().filter(|p| p.starts_with("frame.")).map(json_path);
+                    self.marked_us = f.location.time_us;
                     self.settings.right_tab = RightTab::Inspector;
                 }
             }
@@ -300,7 +304,8 @@ impl GyrolensApp {
                     ui.label(format!("t = {:.3} s", (t - doc.origin_us()) * 1e-6));
                 }
                 ui.separator();
-                ui.label(doc.source.name());
+                ui.label(doc.source.short_name())
+                    .on_hover_text(doc.source.name());
             }
         });
         commands

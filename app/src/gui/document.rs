@@ -26,11 +26,22 @@ pub enum Source {
 }
 
 impl Source {
-    /// The name shown for it.
+    /// The full name (path) of it.
     pub fn name(&self) -> String {
         match self {
             Source::Demo => "demo.mp4 (bundled)".to_owned(),
             Source::File(p) => p.display().to_string(),
+        }
+    }
+
+    /// The short name shown in the toolbar: the file name alone.
+    pub fn short_name(&self) -> String {
+        match self {
+            Source::Demo => "demo.mp4 (bundled)".to_owned(),
+            Source::File(p) => p.file_name().map_or_else(
+                || p.display().to_string(),
+                |n| n.to_string_lossy().into_owned(),
+            ),
         }
     }
 }

@@ -47,9 +47,15 @@ fn unit_of(key: &str) -> &'static str {
         .map_or("", |(_, u)| u)
 }
 
+/// A JSON scalar for display. Numbers that are exactly an f32 (the proto's float
+/// fields) print at f32 precision, so 5.58 does not show as 5.579999923706055.
 fn scalar(v: &Value) -> String {
     match v {
         Value::String(s) => s.clone(),
+        Value::Number(n) => match n.as_f64() {
+            Some(f) if n.is_f64() && f64::from(f as f32) == f => format!("{}", f as f32),
+            _ => n.to_string(),
+        },
         other => other.to_string(),
     }
 }

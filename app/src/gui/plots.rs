@@ -462,6 +462,8 @@ pub fn timelines(
                     .link_cursor(group, [true, false])
                     .legend(Legend::default())
                     .y_axis_label(unit)
+                    // Equal axis widths keep the stacked plots' time axes aligned.
+                    .y_axis_min_width(56.0)
                     .x_axis_label("time since the first frame (s)")
                     .allow_double_click_reset(true)
                     // Auto bounds always take in the whole clip, so the first view is all of it.
