@@ -463,7 +463,7 @@ pub fn timelines(
                     .legend(Legend::default())
                     .y_axis_label(unit)
                     // Equal axis widths keep the stacked plots' time axes aligned.
-                    .y_axis_min_width(56.0)
+                    .y_axis_min_width(64.0)
                     .x_axis_label("time since the first frame (s)")
                     .allow_double_click_reset(true)
                     // Auto bounds always take in the whole clip, so the first view is all of it.
