@@ -109,6 +109,18 @@ impl Row {
 /// `frame` is the 1-based frame the sample came from; `timestamp_given` is 0
 /// when the entry had no `sample_timestamp_us` and its time is the frame's middle.
 pub fn write_csv(clip: &Clip, stream: CsvStream, out: &mut dyn Write) -> io::Result<()> {
+    write_csv_range(clip, stream, None, out)
+}
+
+/// Like [`write_csv`], keeping only the samples (frames: by start time) inside
+/// `range` (camera-clock µs, inclusive) — what the app exports as "visible data".
+pub fn write_csv_range(
+    clip: &Clip,
+    stream: CsvStream,
+    range: Option<(f64, f64)>,
+    out: &mut dyn Write,
+) -> io::Result<()> {
+    let inside = |t: f64| range.is_none_or(|(a, b)| t >= a && t <= b);
     let s = &clip.streams;
     let common =
         |frame: u32, t: f64, given: bool| Row::default().int(frame + 1).f64(t).int(u8::from(given));
@@ -119,7 +131,7 @@ pub fn write_csv(clip: &Clip, stream: CsvStream, out: &mut dyn Write) -> io::Res
                 "frame,time_us,timestamp_given,gyro_x_dps,gyro_y_dps,gyro_z_dps,accel_x_mps2,accel_y_mps2,accel_z_mps2,mag_x_ut,mag_y_ut,mag_z_ut"
             )?;
             let imu = &s.imu;
-            for i in 0..imu.len() {
+            for i in (0..imu.len()).filter(|&i| inside(imu.time_us[i])) {
                 let v = &imu.values[i];
                 common(imu.frame[i], imu.time_us[i], imu.timestamp_given[i])
                     .f32s(&v.gyro_dps)
@@ -131,7 +143,7 @@ pub fn write_csv(clip: &Clip, stream: CsvStream, out: &mut dyn Write) -> io::Res
         CsvStream::Quaternions => {
             writeln!(out, "frame,time_us,timestamp_given,w,x,y,z")?;
             let q = &s.quaternions;
-            for i in 0..q.len() {
+            for i in (0..q.len()).filter(|&i| inside(q.time_us[i])) {
                 common(q.frame[i], q.time_us[i], q.timestamp_given[i])
                     .f32s(&q.values[i])
                     .write(out)?;
@@ -140,7 +152,7 @@ pub fn write_csv(clip: &Clip, stream: CsvStream, out: &mut dyn Write) -> io::Res
         CsvStream::Ois => {
             writeln!(out, "frame,time_us,timestamp_given,shift_x_nm,shift_y_nm")?;
             let o = &s.ois;
-            for i in 0..o.len() {
+            for i in (0..o.len()).filter(|&i| inside(o.time_us[i])) {
                 common(o.frame[i], o.time_us[i], o.timestamp_given[i])
                     .f32s(&o.values[i])
                     .write(out)?;
@@ -152,7 +164,7 @@ pub fn write_csv(clip: &Clip, stream: CsvStream, out: &mut dyn Write) -> io::Res
                 "frame,time_us,timestamp_given,shift_x_nm,shift_y_nm,roll_deg"
             )?;
             let b = &s.ibis;
-            for i in 0..b.len() {
+            for i in (0..b.len()).filter(|&i| inside(b.time_us[i])) {
                 let v = &b.values[i];
                 common(b.frame[i], b.time_us[i], b.timestamp_given[i])
                     .f32s(&v.shift_nm)
@@ -166,7 +178,7 @@ pub fn write_csv(clip: &Clip, stream: CsvStream, out: &mut dyn Write) -> io::Res
                 "frame,time_us,timestamp_given,latitude_deg,longitude_deg,altitude_m,speed_mps,track_deg,is_acquired,unix_time_s"
             )?;
             let g = &s.gps;
-            for i in 0..g.len() {
+            for i in (0..g.len()).filter(|&i| inside(g.time_us[i])) {
                 let v = &g.values[i];
                 common(g.frame[i], g.time_us[i], g.timestamp_given[i])
                     .f64(v.latitude_deg)
@@ -185,7 +197,9 @@ pub fn write_csv(clip: &Clip, stream: CsvStream, out: &mut dyn Write) -> io::Res
                 "frame,frame_number,start_timestamp_us,end_timestamp_us,video_time_us,iso,exposure_us,shutter_speed_s,shutter_angle_deg,white_balance_k,white_balance_tint,digital_zoom,crop_x_px,crop_y_px,crop_width_px,crop_height_px,focal_length_mm,focus_distance_mm,imu_samples,ois_samples,ibis_samples"
             )?;
             for (n, f) in clip.frames.iter().enumerate() {
-                let Some(m) = clip.frame(n) else { continue };
+                let Some(m) = clip.frame(n).filter(|m| inside(m.start_timestamp_us)) else {
+                    continue;
+                };
                 let v = &s.settings.values[n];
                 Row::default()
                     .int(n + 1)
@@ -211,4 +225,54 @@ pub fn write_csv(clip: &Clip, stream: CsvStream, out: &mut dyn Write) -> io::Res
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::container::{SampleTiming, telemetry_only_mp4};
+    use crate::synth::{SynthConfig, synthesize};
+
+    #[test]
+    fn a_range_keeps_only_the_samples_inside_it() {
+        let messages = synthesize(&SynthConfig {
+            frames: 10,
+            ..SynthConfig::default()
+        });
+        let file = telemetry_only_mp4(&messages, &SampleTiming::constant_rate(30.0, 10)).unwrap();
+        let clip = Clip::read("t.mp4", &file, &mut |_| {}).unwrap();
+        let mut all = Vec::new();
+        write_csv(&clip, CsvStream::Imu, &mut all).unwrap();
+        let mut some = Vec::new();
+        write_csv_range(
+            &clip,
+            CsvStream::Imu,
+            Some((1_000_000.0, 1_100_000.0)),
+            &mut some,
+        )
+        .unwrap();
+        let rows = |b: &[u8]| String::from_utf8_lossy(b).lines().count() - 1;
+        let expected = clip
+            .streams
+            .imu
+            .time_us
+            .iter()
+            .filter(|t| (1_000_000.0..=1_100_000.0).contains(*t))
+            .count();
+        assert_eq!(rows(&some), expected);
+        assert!(
+            (99..=101).contains(&expected),
+            "1 kHz over 100 ms: {expected}"
+        );
+        assert!(rows(&all) > rows(&some));
+        let mut frames = Vec::new();
+        write_csv_range(
+            &clip,
+            CsvStream::Frames,
+            Some((1_000_000.0, 1_090_000.0)),
+            &mut frames,
+        )
+        .unwrap();
+        assert_eq!(rows(&frames), 3, "frames starting at 0, 33.3 and 66.7 ms");
+    }
 }

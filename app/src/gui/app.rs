@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use eframe::egui;
-use gyrolens_core::export::{CsvStream, write_csv};
+use gyrolens_core::export::{CsvStream, write_csv_range};
 
 use super::document::{Document, Loading, Source};
 use super::panels::{findings, inspector, json_path, metadata};

@@ -393,6 +393,8 @@ pub struct TimelineState {
     transformed: HashMap<(&'static str, Transform), Vec<Series>>,
     /// Screen rectangle of the timelines, for PNG export.
     pub rect: Option<egui::Rect>,
+    /// The visible time window (camera-clock µs), for CSV export.
+    pub visible_us: Option<(f64, f64)>,
 }
 
 /// Frames visible before frame boundaries are drawn.
@@ -483,6 +485,7 @@ pub fn timelines(
                             (t0, t1) = (origin - 0.05 * span_us, origin + 1.05 * span_us);
                         }
                         let columns = plot_ui.response().rect.width().max(10.0) as usize;
+                        let shown = (origin + b.min()[0] * 1e6, origin + b.max()[0] * 1e6);
                         for (i, s) in series.iter().enumerate() {
                             let points: Vec<[f64; 2]> = s
                                 .polyline(t0, t1, columns)
