@@ -180,8 +180,10 @@ impl GyrolensApp {
         let mut written = Vec::new();
         for (name, stream) in streams {
             let path = dir.join(format!("{name}.csv"));
-            let result = std::fs::File::create(&path)
-                .and_then(|f| write_csv(&doc.clip, stream, &mut std::io::BufWriter::new(f)));
+            let range = self.timeline.visible_us;
+            let result = std::fs::File::create(&path).and_then(|f| {
+                write_csv_range(&doc.clip, stream, range, &mut std::io::BufWriter::new(f))
+            });
             match result {
                 Ok(()) => written.push(name),
                 Err(e) => {
@@ -442,6 +444,7 @@ impl GyrolensApp {
                 &self.settings,
                 &mut self.timeline,
                 self.selected,
+                self.marked_us,
             ));
         });
         for c in commands {

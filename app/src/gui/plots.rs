@@ -409,6 +409,7 @@ pub fn timelines(
     settings: &Settings,
     state: &mut TimelineState,
     selected: usize,
+    marked_us: Option<f64>,
 ) -> Vec<Command> {
     let mut commands = Vec::new();
     let origin = doc.origin_us();
@@ -525,10 +526,19 @@ pub fn timelines(
                         if let Some(c) = cursor_s {
                             plot_ui.vline(VLine::new("", c).color(theme::CURSOR).width(1.5));
                         }
-                        plot_ui.pointer_coordinate()
+                        if let Some(m) = marked_us {
+                            plot_ui.vline(
+                                VLine::new("", (m - origin) * 1e-6)
+                                    .color(theme::GAP)
+                                    .width(1.0),
+                            );
+                        }
+                        (plot_ui.pointer_coordinate(), shown)
                     });
+                let (pointer, shown) = response.inner;
+                state.visible_us = Some(shown);
                 if response.response.clicked()
-                    && let Some(p) = response.inner
+                    && let Some(p) = pointer
                 {
                     commands.push(Command::SelectTime(origin + (p.x - offset_s) * 1e6));
                 }

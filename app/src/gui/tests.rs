@@ -65,6 +65,11 @@ fn clicking_a_finding_selects_its_frame_and_field() {
         .click();
     h.run_steps(3);
     assert_eq!(h.state().selected, 20);
+    let marked = h
+        .state()
+        .marked_us
+        .expect("the finding's time is marked on the timelines");
+    assert!((marked - 1_666_666.67).abs() < 1.0, "{marked}");
     assert_eq!(
         h.state().target.as_deref(),
         Some(&["frameNumber".to_owned()][..])
