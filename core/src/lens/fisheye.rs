@@ -1,8 +1,7 @@
 //! `OpenCVFisheye`: θ_d = θ·(1 + k₁θ² + k₂θ⁴ + k₃θ⁶ + k₄θ⁸), ρ = θ_d
 //! (OpenCV's `cv::fisheye` model, exactly 4 coefficients).
 
-use super::projection::Projection;
-use super::radial::{self, RadialProfile};
+use super::radial::{self, RadialModel, RadialProfile};
 
 /// The OpenCV fisheye model.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -37,26 +36,13 @@ impl RadialProfile for Fisheye {
     }
 }
 
-impl Projection for Fisheye {
-    fn name(&self) -> &'static str {
-        "OpenCVFisheye"
-    }
-    fn profile_id(&self) -> &'static str {
-        "opencv_fisheye"
-    }
-    fn coefficients(&self) -> Vec<f64> {
+impl RadialModel for Fisheye {
+    const NAME: &'static str = "OpenCVFisheye";
+    const PROFILE_ID: &'static str = "opencv_fisheye";
+    fn coefficient_list(&self) -> Vec<f64> {
         self.k.to_vec()
     }
-    fn project(&self, ray: [f64; 3]) -> Option<[f64; 2]> {
-        radial::project(self, ray, self.limit)
-    }
-    fn unproject(&self, point: [f64; 2]) -> Option<([f64; 3], u32)> {
-        radial::unproject(self, point, self.limit)
-    }
-    fn radial_limit(&self) -> f64 {
+    fn limit(&self) -> f64 {
         self.limit
-    }
-    fn radius(&self, theta: f64) -> f64 {
-        self.rho(theta)
     }
 }

@@ -1,8 +1,7 @@
 //! `GenericPolynomial`: ρ(θ) = Σ cᵢ θ^(i+1), a dimensionless normalized radius
 //! that each axis scales by its own pixel focal length.
 
-use super::projection::Projection;
-use super::radial::{self, RadialProfile};
+use super::radial::{self, RadialModel, RadialProfile};
 
 /// The generic polynomial model.
 #[derive(Debug, Clone, PartialEq)]
@@ -46,26 +45,13 @@ impl RadialProfile for Generic {
     }
 }
 
-impl Projection for Generic {
-    fn name(&self) -> &'static str {
-        "GenericPolynomial"
-    }
-    fn profile_id(&self) -> &'static str {
-        "generic_polynomial"
-    }
-    fn coefficients(&self) -> Vec<f64> {
+impl RadialModel for Generic {
+    const NAME: &'static str = "GenericPolynomial";
+    const PROFILE_ID: &'static str = "generic_polynomial";
+    fn coefficient_list(&self) -> Vec<f64> {
         self.c.clone()
     }
-    fn project(&self, ray: [f64; 3]) -> Option<[f64; 2]> {
-        radial::project(self, ray, self.limit)
-    }
-    fn unproject(&self, point: [f64; 2]) -> Option<([f64; 3], u32)> {
-        radial::unproject(self, point, self.limit)
-    }
-    fn radial_limit(&self) -> f64 {
+    fn limit(&self) -> f64 {
         self.limit
-    }
-    fn radius(&self, theta: f64) -> f64 {
-        self.rho(theta)
     }
 }

@@ -5,6 +5,8 @@
 
 use std::f64::consts::FRAC_PI_2;
 
+use super::projection::Projection;
+
 /// A radial profile ρ(θ) and its derivative.
 pub trait RadialProfile {
     /// ρ(θ), the normalized image radius of a ray at angle θ (radians).
@@ -124,7 +126,7 @@ pub fn solve_increasing(
 }
 
 /// Projects a ray to a normalized image point: ρ(θ) along the ray's azimuth.
-pub fn project(p: &dyn RadialProfile, ray: [f64; 3], limit: f64) -> Option<[f64; 2]> {
+pub fn project<P: RadialProfile + ?Sized>(p: &P, ray: [f64; 3], limit: f64) -> Option<[f64; 2]> {
     let [x, y, z] = ray;
     let planar = x.hypot(y);
     let theta = planar.atan2(z);
@@ -139,7 +141,11 @@ pub fn project(p: &dyn RadialProfile, ray: [f64; 3], limit: f64) -> Option<[f64;
 }
 
 /// The unit ray of a normalized image point, and the iterations the inverse took.
-pub fn unproject(p: &dyn RadialProfile, point: [f64; 2], limit: f64) -> Option<([f64; 3], u32)> {
+pub fn unproject<P: RadialProfile + ?Sized>(
+    p: &P,
+    point: [f64; 2],
+    limit: f64,
+) -> Option<([f64; 3], u32)> {
     let r = point[0].hypot(point[1]);
     let (theta, iterations) = p.invert(r, limit)?;
     if r == 0.0 {
@@ -147,4 +153,41 @@ pub fn unproject(p: &dyn RadialProfile, point: [f64; 2], limit: f64) -> Option<(
     }
     let s = theta.sin() / r;
     Some(([point[0] * s, point[1] * s, theta.cos()], iterations))
+}
+
+/// A radially symmetric model: its profile, names, coefficients and cached radial
+/// limit. Every such model is a [`Projection`] through the functions above.
+pub trait RadialModel: RadialProfile + Send + Sync {
+    /// The proto variant name.
+    const NAME: &'static str;
+    /// The Gyroflow lens-profile model id.
+    const PROFILE_ID: &'static str;
+    /// The coefficients in the proto's layout.
+    fn coefficient_list(&self) -> Vec<f64>;
+    /// The radial limit, computed once at construction.
+    fn limit(&self) -> f64;
+}
+
+impl<T: RadialModel> Projection for T {
+    fn name(&self) -> &'static str {
+        T::NAME
+    }
+    fn profile_id(&self) -> &'static str {
+        T::PROFILE_ID
+    }
+    fn coefficients(&self) -> Vec<f64> {
+        self.coefficient_list()
+    }
+    fn project(&self, ray: [f64; 3]) -> Option<[f64; 2]> {
+        project(self, ray, self.limit())
+    }
+    fn unproject(&self, point: [f64; 2]) -> Option<([f64; 3], u32)> {
+        unproject(self, point, self.limit())
+    }
+    fn radial_limit(&self) -> f64 {
+        self.limit()
+    }
+    fn radius(&self, theta: f64) -> f64 {
+        self.rho(theta)
+    }
 }

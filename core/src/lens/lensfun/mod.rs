@@ -11,8 +11,11 @@ pub mod ptlens;
 
 use std::f64::consts::FRAC_PI_2;
 
-/// A Lensfun model as a polynomial in r = tan θ: ρ = r·f(r).
-pub(crate) trait TanPolynomial {
+use crate::lens::radial::RadialProfile;
+
+/// A Lensfun model as a polynomial in r = tan θ: ρ = r·f(r). Every such model
+/// is a [`RadialProfile`] in θ, inverted in r where it is a plain polynomial.
+pub trait TanPolynomial: Send + Sync {
     /// ρ as a function of r.
     fn of_r(&self, r: f64) -> f64;
     /// dρ/dr.
@@ -32,19 +35,25 @@ fn guess(m: &dyn TanPolynomial, rho: f64) -> f64 {
         .fold(rho, f64::min)
 }
 
-/// ρ(θ) of a tan-polynomial model.
-pub(crate) fn rho(m: &dyn TanPolynomial, theta: f64) -> f64 {
-    m.of_r(theta.tan())
-}
-
-/// dρ/dθ = dρ/dr · sec²θ.
-pub(crate) fn drho(m: &dyn TanPolynomial, theta: f64) -> f64 {
-    m.slope_r(theta.tan()) / theta.cos().powi(2)
+impl<T: TanPolynomial> RadialProfile for T {
+    fn rho(&self, theta: f64) -> f64 {
+        self.of_r(theta.tan())
+    }
+    /// dρ/dθ = dρ/dr · sec²θ.
+    fn drho(&self, theta: f64) -> f64 {
+        self.slope_r(theta.tan()) / theta.cos().powi(2)
+    }
+    fn max_theta(&self) -> f64 {
+        MAX_THETA
+    }
+    fn invert(&self, r: f64, limit: f64) -> Option<(f64, u32)> {
+        invert(self, r, limit)
+    }
 }
 
 /// Inverts a tan-polynomial model in r = tan θ, where it is a plain polynomial
 /// (solving in θ near 90° is badly conditioned).
-pub(crate) fn invert(m: &dyn TanPolynomial, rho: f64, limit: f64) -> Option<(f64, u32)> {
+fn invert(m: &dyn TanPolynomial, rho: f64, limit: f64) -> Option<(f64, u32)> {
     if !(rho >= 0.0) || !rho.is_finite() {
         return None;
     }
@@ -62,4 +71,4 @@ pub(crate) fn invert(m: &dyn TanPolynomial, rho: f64, limit: f64) -> Option<(f64
 }
 
 /// These models live in x/z, y/z: only rays in front of the camera.
-pub(crate) const MAX_THETA: f64 = FRAC_PI_2;
+const MAX_THETA: f64 = FRAC_PI_2;

@@ -1,8 +1,7 @@
 //! `LensFunPoly5`: r_d = r·(1 + k₁·r² + k₂·r⁴).
 
-use super::{MAX_THETA, TanPolynomial, drho, rho};
-use crate::lens::projection::Projection;
-use crate::lens::radial::{self, RadialProfile};
+use super::TanPolynomial;
+use crate::lens::radial::{self, RadialModel};
 
 /// The Poly5 model.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -35,41 +34,13 @@ impl TanPolynomial for Poly5 {
     }
 }
 
-impl RadialProfile for Poly5 {
-    fn rho(&self, theta: f64) -> f64 {
-        rho(self, theta)
-    }
-    fn drho(&self, theta: f64) -> f64 {
-        drho(self, theta)
-    }
-    fn max_theta(&self) -> f64 {
-        MAX_THETA
-    }
-    fn invert(&self, r: f64, limit: f64) -> Option<(f64, u32)> {
-        super::invert(self, r, limit)
-    }
-}
-
-impl Projection for Poly5 {
-    fn name(&self) -> &'static str {
-        "LensFunPoly5"
-    }
-    fn profile_id(&self) -> &'static str {
-        "poly5"
-    }
-    fn coefficients(&self) -> Vec<f64> {
+impl RadialModel for Poly5 {
+    const NAME: &'static str = "LensFunPoly5";
+    const PROFILE_ID: &'static str = "poly5";
+    fn coefficient_list(&self) -> Vec<f64> {
         self.k.to_vec()
     }
-    fn project(&self, ray: [f64; 3]) -> Option<[f64; 2]> {
-        radial::project(self, ray, self.limit)
-    }
-    fn unproject(&self, point: [f64; 2]) -> Option<([f64; 3], u32)> {
-        radial::unproject(self, point, self.limit)
-    }
-    fn radial_limit(&self) -> f64 {
+    fn limit(&self) -> f64 {
         self.limit
-    }
-    fn radius(&self, theta: f64) -> f64 {
-        RadialProfile::rho(self, theta)
     }
 }

@@ -1,8 +1,7 @@
 //! `LensFunPTLens`: r_d = r·(a·r³ + b·r² + c·r + 1).
 
-use super::{MAX_THETA, TanPolynomial, drho, rho};
-use crate::lens::projection::Projection;
-use crate::lens::radial::{self, RadialProfile};
+use super::TanPolynomial;
+use crate::lens::radial::{self, RadialModel};
 
 /// The PTLens model.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -35,41 +34,13 @@ impl TanPolynomial for PtLens {
     }
 }
 
-impl RadialProfile for PtLens {
-    fn rho(&self, theta: f64) -> f64 {
-        rho(self, theta)
-    }
-    fn drho(&self, theta: f64) -> f64 {
-        drho(self, theta)
-    }
-    fn max_theta(&self) -> f64 {
-        MAX_THETA
-    }
-    fn invert(&self, r: f64, limit: f64) -> Option<(f64, u32)> {
-        super::invert(self, r, limit)
-    }
-}
-
-impl Projection for PtLens {
-    fn name(&self) -> &'static str {
-        "LensFunPTLens"
-    }
-    fn profile_id(&self) -> &'static str {
-        "ptlens"
-    }
-    fn coefficients(&self) -> Vec<f64> {
+impl RadialModel for PtLens {
+    const NAME: &'static str = "LensFunPTLens";
+    const PROFILE_ID: &'static str = "ptlens";
+    fn coefficient_list(&self) -> Vec<f64> {
         self.abc.to_vec()
     }
-    fn project(&self, ray: [f64; 3]) -> Option<[f64; 2]> {
-        radial::project(self, ray, self.limit)
-    }
-    fn unproject(&self, point: [f64; 2]) -> Option<([f64; 3], u32)> {
-        radial::unproject(self, point, self.limit)
-    }
-    fn radial_limit(&self) -> f64 {
+    fn limit(&self) -> f64 {
         self.limit
-    }
-    fn radius(&self, theta: f64) -> f64 {
-        RadialProfile::rho(self, theta)
     }
 }
