@@ -46,11 +46,11 @@ pub fn series_color(i: usize) -> Color32 {
 /// The selected frame's cursor.
 pub const CURSOR: Color32 = Color32::from_rgb(255, 210, 60);
 /// Frame boundaries.
-pub const FRAME_LINE: Color32 = Color32::from_rgba_premultiplied(120, 120, 120, 120);
+pub const FRAME_LINE: Color32 = Color32::from_rgba_unmultiplied_const(140, 140, 140, 110);
 /// A frame's readout window (first row to last row).
-pub const READOUT_FILL: Color32 = Color32::from_rgba_premultiplied(60, 110, 200, 40);
+pub const READOUT_FILL: Color32 = Color32::from_rgba_unmultiplied_const(60, 110, 220, 45);
 /// A frame's exposure window (first row's exposure start to last row's readout).
-pub const EXPOSURE_FILL: Color32 = Color32::from_rgba_premultiplied(60, 160, 90, 18);
+pub const EXPOSURE_FILL: Color32 = Color32::from_rgba_unmultiplied_const(60, 170, 90, 25);
 /// The span OIS/IBIS samples must cover.
 pub const COVERAGE_FILL: Color32 = Color32::from_rgba_premultiplied(44, 32, 9, 50);
 /// The rows' exposure windows in the rolling-shutter view.
@@ -66,4 +66,4 @@ pub const IBIS_TICK: Color32 = Color32::from_rgb(89, 161, 79);
 /// A gap in coverage.
 pub const GAP: Color32 = Color32::from_rgb(230, 80, 70);
 /// The inspector's highlighted field.
-pub const HIGHLIGHT: Color32 = Color32::from_rgba_premultiplied(255, 210, 60, 60);
+pub const HIGHLIGHT: Color32 = Color32::from_rgba_unmultiplied_const(255, 210, 60, 70);

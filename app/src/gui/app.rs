@@ -88,6 +88,11 @@ impl GyrolensApp {
         self.loading = Some(Loading::start(source, move || ctx.request_repaint()));
     }
 
+    /// The time window the timelines show (camera-clock µs), once drawn.
+    pub fn timeline_window(&self) -> Option<(f64, f64)> {
+        self.timeline.visible_us
+    }
+
     /// Waits for a load to finish (for tests and headless rendering).
     pub fn wait_for_load(&mut self) {
         while let Some(loading) = &self.loading {

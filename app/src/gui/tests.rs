@@ -103,6 +103,34 @@ fn hiding_a_plot_hides_it() {
 }
 
 #[test]
+fn zooming_a_plot_narrows_the_shared_time_window() {
+    let mut h = app(Source::Demo, Settings::default());
+    let full = h.state().timeline_window().expect("a visible window");
+    zoom_in(&mut h);
+    let zoomed = h.state().timeline_window().expect("a visible window");
+    assert!(
+        zoomed.1 - zoomed.0 < 0.5 * (full.1 - full.0),
+        "{full:?} → {zoomed:?}"
+    );
+}
+
+/// Ctrl+scrolls over the gyroscope plot until a handful of frames fill the timelines.
+fn zoom_in(h: &mut Harness<'static, GyrolensApp>) {
+    let over_gyro = h.get_by_label("Gyroscope").rect().center() + eframe::egui::vec2(200.0, 60.0);
+    for _ in 0..5 {
+        h.hover_at(over_gyro);
+        h.event(eframe::egui::Event::MouseWheel {
+            unit: eframe::egui::MouseWheelUnit::Line,
+            delta: eframe::egui::vec2(0.0, 3.0),
+            phase: eframe::egui::TouchPhase::Move,
+            modifiers: eframe::egui::Modifiers::COMMAND,
+            source: eframe::egui::MouseWheelSource::Wheel,
+        });
+        h.run_steps(2);
+    }
+}
+
+#[test]
 fn a_broken_file_shows_an_error_in_the_window() {
     let dir = std::env::temp_dir().join(format!("gyrolens-gui-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -164,4 +192,9 @@ fn snapshots_of_the_main_views() {
         h.snapshot(name);
         results.extend_harness(&mut h);
     }
+    // Zoomed in: frame boundaries, readout and exposure windows appear.
+    let mut h = harness(Source::Demo, View::Timelines, 9);
+    zoom_in(&mut h);
+    h.snapshot("timelines_zoomed");
+    results.extend_harness(&mut h);
 }
