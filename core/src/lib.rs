@@ -23,3 +23,4 @@ pub mod synth;
 pub mod timeline;
 pub mod timing;
 pub mod undistort;
+pub mod video;

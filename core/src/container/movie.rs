@@ -7,7 +7,7 @@ use std::collections::HashMap;
 use serde::Serialize;
 use shiguredo_mp4::aux::SampleTableAccessor;
 use shiguredo_mp4::boxes::{MoofBox, MvexBox, MvhdBox, SampleEntry, StszBox, TrakBox, TrexBox};
-use shiguredo_mp4::{Decode, Either};
+use shiguredo_mp4::{Decode, Either, Encode};
 
 use super::track::{Edit, SampleEntryInfo, SampleRef, Track};
 use super::tree::{BoxNode, BoxTree, FourCc};
@@ -277,6 +277,10 @@ impl Movie {
             samples: Vec::new(),
             chunk_count,
             uses_co64,
+            avc_config: stbl.stsd_box.entries.iter().find_map(|e| match e {
+                SampleEntry::Avc1(b) => b.avcc_box.encode_to_vec().ok().map(|v| v[8..].to_vec()),
+                _ => None,
+            }),
         };
         track.samples = self.sample_table(stbl, &track.box_path, offset, file_size);
         track

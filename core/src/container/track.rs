@@ -75,6 +75,9 @@ pub struct Track {
     pub chunk_count: u32,
     /// Whether chunk offsets are 64-bit (`co64`).
     pub uses_co64: bool,
+    /// The H.264 decoder configuration (`avcC` payload) of an `avc1`/`avc3` track.
+    #[serde(skip)]
+    pub avc_config: Option<Vec<u8>>,
 }
 
 impl Track {
