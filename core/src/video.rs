@@ -3,9 +3,10 @@
 //! without ffmpeg.
 
 use rust_h264::decoder::{Frame, OrderedDecoder};
-use rust_h264::nal::{parse_avcc, parse_avcc_config};
+use rust_h264::error::DecodeError;
+use rust_h264::nal::{AvccConfig, parse_avcc, parse_avcc_config};
 
-use crate::container::Movie;
+use crate::container::{Movie, Track};
 use crate::image::RgbaImage;
 use crate::source::ByteSource;
 
@@ -88,18 +89,8 @@ impl YuvFrame {
     }
 }
 
-/// Decodes the first `count` frames (display order) of video track `track`,
-/// from the start of the stream; fewer when the stream has fewer.
-pub fn decode_frames(
-    source: &dyn ByteSource,
-    movie: &Movie,
-    track: usize,
-    count: usize,
-) -> Result<Vec<YuvFrame>, VideoError> {
-    let t = movie
-        .tracks
-        .get(track)
-        .ok_or_else(|| VideoError::Unsupported("missing".into()))?;
+/// The H.264 configuration of a track, or why it has none.
+fn h264_config(t: &Track) -> Result<AvccConfig<'_>, VideoError> {
     let fourcc = t
         .first_entry_fourcc()
         .map(|f| f.to_string())
@@ -107,38 +98,66 @@ pub fn decode_frames(
     if fourcc != "avc1" {
         return Err(VideoError::Unsupported(fourcc));
     }
-    let config_bytes = t
+    let bytes = t
         .avc_config
         .as_deref()
         .ok_or_else(|| VideoError::Config("missing".into()))?;
-    let config = parse_avcc_config(config_bytes).map_err(|e| VideoError::Config(e.to_string()))?;
+    parse_avcc_config(bytes).map_err(|e| VideoError::Config(e.to_string()))
+}
+
+/// A decoder error at a sample.
+fn sample_error(index: usize, offset: u64, e: DecodeError) -> VideoError {
+    VideoError::Sample {
+        index,
+        offset,
+        message: format!("{e:?}"),
+    }
+}
+
+/// Reads sample `index` of `t`.
+fn sample_bytes(source: &dyn ByteSource, t: &Track, index: usize) -> Result<Vec<u8>, VideoError> {
+    let s = &t.samples[index];
+    source
+        .read_range(s.offset, u64::from(s.size))
+        .map_err(|e| VideoError::Sample {
+            index,
+            offset: s.offset,
+            message: e.to_string(),
+        })
+}
+
+fn track(movie: &Movie, track: usize) -> Result<&Track, VideoError> {
+    movie
+        .tracks
+        .get(track)
+        .ok_or_else(|| VideoError::Unsupported("no such track".into()))
+}
+
+/// Decodes the first `count` frames (display order) of video track `track`,
+/// from the start of the stream; fewer when the stream has fewer.
+pub fn decode_frames(
+    source: &dyn ByteSource,
+    movie: &Movie,
+    track_index: usize,
+    count: usize,
+) -> Result<Vec<YuvFrame>, VideoError> {
+    let t = track(movie, track_index)?;
+    let config = h264_config(t)?;
     let mut decoder = OrderedDecoder::new();
     let mut frames = Vec::new();
-    let decode_err =
-        |index: usize, offset: u64, e: rust_h264::error::DecodeError| VideoError::Sample {
-            index,
-            offset,
-            message: format!("{e:?}"),
-        };
     for nal in config.sps_nals.iter().chain(&config.pps_nals) {
-        frames.extend(decoder.decode_nal(nal).map_err(|e| decode_err(0, 0, e))?);
+        frames.extend(decoder.decode_nal(nal).map_err(|e| sample_error(0, 0, e))?);
     }
-    for (index, s) in t.samples.iter().enumerate() {
+    for index in 0..t.samples.len() {
         if frames.len() >= count {
             break;
         }
-        let data = source
-            .read_range(s.offset, u64::from(s.size))
-            .map_err(|e| VideoError::Sample {
-                index,
-                offset: s.offset,
-                message: e.to_string(),
-            })?;
+        let data = sample_bytes(source, t, index)?;
         for nal in parse_avcc(&data, config.length_size) {
             frames.extend(
                 decoder
                     .decode_nal(&nal)
-                    .map_err(|e| decode_err(index, s.offset, e))?,
+                    .map_err(|e| sample_error(index, t.samples[index].offset, e))?,
             );
         }
     }
@@ -149,20 +168,55 @@ pub fn decode_frames(
     Ok(frames.into_iter().map(YuvFrame::from_frame).collect())
 }
 
-/// Frame `index` (0-based, display order) of video track `track`.
+/// Frame `index` (0-based, display order) of video track `track`, decoded from
+/// the nearest sync sample before it (whose own presentation comes no later, so
+/// open-GOP leading pictures are never the target).
 pub fn decode_frame(
     source: &dyn ByteSource,
     movie: &Movie,
-    track: usize,
+    track_index: usize,
     index: usize,
 ) -> Result<YuvFrame, VideoError> {
-    let mut frames = decode_frames(source, movie, track, index + 1)?;
-    let decoded = frames.len();
-    if decoded <= index {
+    let t = track(movie, track_index)?;
+    let config = h264_config(t)?;
+    let pts = |i: usize| t.samples[i].decode_time as i64 + t.samples[i].composition_offset;
+    let mut display: Vec<usize> = (0..t.samples.len()).collect();
+    display.sort_by_key(|&i| pts(i));
+    let Some(&target) = display.get(index) else {
         return Err(VideoError::NoFrame {
             wanted: index,
-            decoded,
+            decoded: t.samples.len(),
         });
+    };
+    let want = pts(target);
+    let start = (0..=target)
+        .rev()
+        .find(|&i| t.samples[i].sync && pts(i) <= want)
+        .unwrap_or(0);
+    let mut decoder: OrderedDecoder<i64> = OrderedDecoder::new();
+    for nal in config.sps_nals.iter().chain(&config.pps_nals) {
+        decoder
+            .decode_nal_with_meta(nal, i64::MIN)
+            .map_err(|e| sample_error(0, 0, e))?;
     }
-    Ok(frames.swap_remove(index))
+    for i in start..t.samples.len() {
+        let data = sample_bytes(source, t, i)?;
+        for nal in parse_avcc(&data, config.length_size) {
+            let out = decoder
+                .decode_nal_with_meta(&nal, pts(i))
+                .map_err(|e| sample_error(i, t.samples[i].offset, e))?;
+            if let Some((frame, _)) = out.into_iter().find(|(_, p)| *p == want) {
+                return Ok(YuvFrame::from_frame(frame));
+            }
+        }
+    }
+    decoder
+        .flush_with_meta()
+        .into_iter()
+        .find(|(_, p)| *p == want)
+        .map(|(f, _)| YuvFrame::from_frame(f))
+        .ok_or(VideoError::NoFrame {
+            wanted: index,
+            decoded: t.samples.len(),
+        })
 }

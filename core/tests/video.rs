@@ -38,11 +38,23 @@ fn every_frame_is_bit_exact_with_ffmpeg() {
     }
     let hex: String = hash.finalize().iter().map(|b| format!("{b:02x}")).collect();
     assert_eq!(hex, FFMPEG_YUV420P_SHA256);
-    // One frame alone is the same picture as in the full decode.
-    assert_eq!(
-        decode_frame(&source, &movie, video, 37).unwrap(),
-        frames[37]
-    );
+    // A frame alone, decoded from its GOP's sync sample (keyframes at 0, 30, 60),
+    // is the same picture as in the full decode — across GOP boundaries too.
+    let syncs: Vec<usize> = movie.tracks[video]
+        .samples
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| s.sync)
+        .map(|(i, _)| i)
+        .collect();
+    assert_eq!(syncs, [0, 30, 60]);
+    for n in [0, 1, 29, 30, 31, 37, 59, 60, 61, 88, 89] {
+        assert_eq!(
+            decode_frame(&source, &movie, video, n).unwrap(),
+            frames[n],
+            "frame {n}"
+        );
+    }
     assert!(matches!(
         decode_frame(&source, &movie, video, 90),
         Err(VideoError::NoFrame {

@@ -334,6 +334,7 @@ impl Movie {
                 composition_offset: s.composition_time_offset().unwrap_or(0),
                 entry_index: s.chunk().sample_entry_index() as u32,
                 fragment: None,
+                sync: s.is_sync_sample(),
             })
             .collect()
     }
@@ -424,7 +425,16 @@ impl Movie {
                         }
                     }
                 }
-                for sample in &trun.samples {
+                for (k, sample) in trun.samples.iter().enumerate() {
+                    let flags = sample
+                        .flags
+                        .or(if k == 0 {
+                            trun.first_sample_flags
+                        } else {
+                            None
+                        })
+                        .or(tfhd.default_sample_flags)
+                        .or(defaults.map(|d| d.default_sample_flags));
                     let size = sample.size.unwrap_or(default_size);
                     let duration = sample.duration.unwrap_or(default_duration);
                     new_samples.push(SampleRef {
@@ -435,6 +445,7 @@ impl Movie {
                         composition_offset: sample.composition_time_offset.unwrap_or(0),
                         entry_index,
                         fragment: Some(index),
+                        sync: flags.is_none_or(|f| !f.sample_is_non_sync_sample()),
                     });
                     data_pos = data_pos.saturating_add(u64::from(size));
                     decode_time = decode_time.saturating_add(u64::from(duration));

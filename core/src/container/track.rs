@@ -44,6 +44,8 @@ pub struct SampleRef {
     pub entry_index: u32,
     /// Index of the `moof` this sample came from, for fragmented files.
     pub fragment: Option<u32>,
+    /// Whether decoding can start at this sample (`stss`, or the fragment's sample flags).
+    pub sync: bool,
 }
 
 /// A track as read from `moov/trak` and any movie fragments.
