@@ -1,0 +1,44 @@
+//! Frame decode time for the demo clip through the built-in H.264 decoder
+//! (all 90 frames, and one frame by seeking from its sync sample).
+//! Run with `cargo bench -p gyrolens-core --bench video`.
+
+use gyrolens_core::container::{BoxTree, Movie};
+use gyrolens_core::source::FileSource;
+use gyrolens_core::video::{decode_frame, decode_frames};
+
+// Shared bench helpers; not every bench uses all of them.
+#[allow(dead_code)]
+mod common;
+
+fn main() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/demo.mp4");
+    let source = FileSource::open(&path).expect("demo clip");
+    let movie = Movie::read(&source, &BoxTree::read(&source));
+    let video = movie
+        .tracks
+        .iter()
+        .position(|t| &t.handler_type.0 == b"vide")
+        .expect("video track");
+    let (all, _) = common::time(5, || {
+        decode_frames(&source, &movie, video, usize::MAX).expect("decodes")
+    });
+    let (one, _) = common::time(11, || {
+        decode_frame(&source, &movie, video, 59).expect("decodes")
+    });
+    let (rgba, _) = common::time(11, || {
+        decode_frame(&source, &movie, video, 0)
+            .expect("decodes")
+            .to_rgba()
+    });
+    println!("demo.mp4 (640×360 H.264 High, B-frames) through rust_h264:");
+    println!(
+        "  all 90 frames: {:.1} ms ({:.2} ms per frame)",
+        all * 1e3,
+        all * 1e3 / 90.0
+    );
+    println!(
+        "  frame 60 alone (seek from the sync sample at 30): {:.1} ms",
+        one * 1e3
+    );
+    println!("  frame 1 alone, to RGBA: {:.2} ms", rgba * 1e3);
+}
