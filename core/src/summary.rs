@@ -23,12 +23,13 @@ pub struct StreamSummary {
 }
 
 fn stream<T>(name: &'static str, series: &Series<T>) -> StreamSummary {
-    let mut frames = series.frame.clone();
-    frames.dedup();
+    // Frames come in order, so each change of frame starts a new one.
+    let frames_with_samples = usize::from(!series.frame.is_empty())
+        + series.frame.windows(2).filter(|w| w[0] != w[1]).count();
     StreamSummary {
         name,
         count: series.len(),
-        frames_with_samples: frames.len(),
+        frames_with_samples,
         measured_rate_hz: series.measured_rate_hz(),
         without_timestamp: series.timestamp_given.iter().filter(|g| !**g).count(),
     }

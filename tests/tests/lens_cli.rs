@@ -290,8 +290,6 @@ fn exported_profiles_load_back_and_keep_their_fields() {
 #[test]
 fn lens_diff_writes_a_heat_map() {
     let png = temp("diff.png");
-    let corpus_a = workspace_root().join("tests/fixtures/undistort/source.png");
-    assert!(corpus_a.exists());
     let r = run(&[
         "lens",
         "diff",

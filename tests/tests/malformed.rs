@@ -5,7 +5,7 @@ use std::time::Duration;
 
 use gyrolens_core::synth::{SynthConfig, synthesize};
 use gyrolens_tests::bin::{Run, run_with_limit};
-use gyrolens_tests::mp4::{Layout, TrackSpec, boxed, movie};
+use gyrolens_tests::mp4::{Layout, TrackSpec, movie};
 use prost::Message as _;
 
 fn samples(n: usize) -> Vec<Vec<u8>> {
@@ -227,5 +227,4 @@ fn garbage_after_the_last_box() {
         info.stdout
     );
     assert!(boxes.stdout.contains("!! error: 3 trailing bytes"));
-    let _ = boxed(b"free", &[]);
 }

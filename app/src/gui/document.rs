@@ -58,6 +58,8 @@ pub struct Document {
     pub plots: Vec<PlotData>,
     /// Each frame's start timestamp, µs (ascending when the file is sane).
     pub frame_starts_us: Vec<f64>,
+    /// Each frame's end timestamp (last row's readout), µs.
+    pub frame_ends_us: Vec<f64>,
     /// The clip's summary (streams, rates, tracks), computed once.
     pub summary: ClipSummary,
 }
@@ -70,6 +72,9 @@ impl Document {
         let frame_starts_us = (0..clip.frames.len())
             .filter_map(|n| clip.frame(n).map(|f| f.start_timestamp_us))
             .collect();
+        let frame_ends_us = (0..clip.frames.len())
+            .filter_map(|n| clip.frame(n).map(|f| f.end_timestamp_us))
+            .collect();
         let summary = ClipSummary::of(&clip);
         Self {
             source,
@@ -77,6 +82,7 @@ impl Document {
             report,
             plots,
             frame_starts_us,
+            frame_ends_us,
             summary,
         }
     }

@@ -123,16 +123,14 @@ fn tree(
         }
         _ => {
             let text = format!("{key}: {}{}", scalar(v), unit_of(key));
-            let r = if exact {
-                let r = ui.add(egui::Label::new(
+            if exact {
+                ui.add(egui::Label::new(
                     egui::RichText::new(text).background_color(theme::HIGHLIGHT),
-                ));
-                r.scroll_to_me(Some(egui::Align::Center));
-                r
+                ))
+                .scroll_to_me(Some(egui::Align::Center));
             } else {
-                ui.label(text)
-            };
-            let _ = r;
+                ui.label(text);
+            }
         }
     }
 }

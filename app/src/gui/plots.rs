@@ -419,17 +419,7 @@ pub fn timelines(
         .get(selected)
         .map(|t| (t - origin) * 1e-6);
     let group = egui::Id::unique("timeline");
-    let exposure: Vec<f64> = doc
-        .clip
-        .streams
-        .settings
-        .values
-        .iter()
-        .map(|v| v.exposure_us)
-        .collect();
-    let readout_end: Vec<f64> = (0..doc.clip.frames.len())
-        .filter_map(|n| doc.clip.frame(n).map(|f| f.end_timestamp_us))
-        .collect();
+    let exposure = &doc.clip.streams.settings.values;
     let top = ui.cursor().min;
     egui::ScrollArea::vertical()
         .id_salt("plots")
@@ -507,7 +497,7 @@ pub fn timelines(
                             let last = doc.frame_at(t1);
                             for n in first..=last {
                                 let start = doc.frame_starts_us[n];
-                                let end = readout_end.get(n).copied().unwrap_or(start);
+                                let end = doc.frame_ends_us.get(n).copied().unwrap_or(start);
                                 let x = |t: f64| (t - origin) * 1e-6;
                                 plot_ui.vline(
                                     VLine::new("", x(start)).color(theme::FRAME_LINE).width(1.0),
@@ -515,7 +505,11 @@ pub fn timelines(
                                 plot_ui.span(
                                     Span::new("", x(start)..=x(end)).fill(theme::READOUT_FILL),
                                 );
-                                if let Some(e) = exposure.get(n).filter(|e| e.is_finite()) {
+                                if let Some(e) = exposure
+                                    .get(n)
+                                    .map(|v| v.exposure_us)
+                                    .filter(|e| e.is_finite())
+                                {
                                     plot_ui.span(
                                         Span::new("", x(start - e)..=x(end))
                                             .fill(theme::EXPOSURE_FILL),

@@ -117,12 +117,10 @@ impl Track {
     /// Presentation times of all samples in microseconds, sorted ascending
     /// (display order, which differs from decode order with B-frames).
     pub fn sorted_presentation_times_us(&self, movie_timescale: u32) -> Vec<f64> {
-        let shift = self.edit_shift_us(movie_timescale);
-        let scale = 1e6 / f64::from(self.timescale.max(1));
         let mut times: Vec<f64> = self
             .samples
             .iter()
-            .map(|s| (s.decode_time as f64 + s.composition_offset as f64) * scale + shift)
+            .map(|s| self.presentation_time_us(s, movie_timescale))
             .collect();
         times.sort_by(f64::total_cmp);
         times
