@@ -14,6 +14,7 @@ pub mod export;
 pub mod fit;
 pub mod image;
 pub mod lens;
+pub mod picture;
 pub mod profile;
 pub mod schema;
 pub mod source;

@@ -1,0 +1,478 @@
+//! Pictures the undistortion preview can show: video frames of a clip (through
+//! the system `ffmpeg` when it is on PATH, or the built-in H.264 decoder), still
+//! images (PNG, JPEG), and a synthetic target rendered through a lens.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+use crate::clip::Clip;
+use crate::image::{ImageError, RgbaImage};
+use crate::lens::Lens;
+use crate::source::ByteSource;
+use crate::video::{VideoError, decode_frame};
+
+/// A video decoder.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Decoder {
+    /// The system `ffmpeg` at this path: any codec it knows (H.264, HEVC, ProRes…).
+    Ffmpeg(PathBuf),
+    /// The built-in pure-Rust H.264 decoder (`rust_h264`).
+    BuiltIn,
+}
+
+impl Decoder {
+    /// A short name for the UI, e.g. "ffmpeg (/usr/bin/ffmpeg)".
+    pub fn describe(&self) -> String {
+        match self {
+            Decoder::Ffmpeg(path) => format!("ffmpeg ({})", path.display()),
+            Decoder::BuiltIn => "built-in H.264 decoder (rust_h264)".into(),
+        }
+    }
+}
+
+/// Which decoder the user prefers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub enum DecoderPreference {
+    /// ffmpeg when it is on PATH and the clip is a file, else the built-in decoder.
+    #[default]
+    Auto,
+    /// Only ffmpeg.
+    Ffmpeg,
+    /// Only the built-in H.264 decoder.
+    BuiltIn,
+}
+
+/// The decoder chosen for a clip, and why.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct DecoderChoice {
+    /// The decoder.
+    pub decoder: Decoder,
+    /// Why this one, for the UI.
+    pub reason: String,
+}
+
+/// Why a picture could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum PictureError {
+    /// No decoder can decode this clip here.
+    #[error("{0}")]
+    NoDecoder(String),
+    /// The clip has no video track.
+    #[error("the clip has no video track")]
+    NoVideo,
+    /// The frame index is past the video's end.
+    #[error("frame {wanted} was asked for but the video has {count} frames")]
+    NoFrame {
+        /// Requested, 0-based.
+        wanted: usize,
+        /// Frames in the video.
+        count: usize,
+    },
+    /// The built-in decoder failed.
+    #[error("built-in H.264 decoder: {0}")]
+    BuiltIn(#[from] VideoError),
+    /// ffmpeg failed or gave unusable output.
+    #[error("ffmpeg: {0}")]
+    Ffmpeg(String),
+    /// A still image could not be read.
+    #[error(transparent)]
+    Image(#[from] ImageError),
+}
+
+/// The `ffmpeg` executable on PATH, if there is one.
+pub fn find_ffmpeg() -> Option<PathBuf> {
+    let path = std::env::var_os("PATH")?;
+    std::env::split_paths(&path)
+        .map(|dir| {
+            dir.join(if cfg!(windows) {
+                "ffmpeg.exe"
+            } else {
+                "ffmpeg"
+            })
+        })
+        .find(|candidate| candidate.is_file())
+}
+
+/// Chooses a decoder for a clip whose video codec is `codec` (sample entry,
+/// e.g. `avc1`, `hvc1`, `apch`). `file` says whether the clip is a file on disk
+/// (ffmpeg reads files; the embedded demo clip is not one).
+pub fn choose_decoder(
+    preference: DecoderPreference,
+    codec: &str,
+    file: bool,
+    ffmpeg: Option<&Path>,
+) -> Result<DecoderChoice, PictureError> {
+    let h264 = codec == "avc1";
+    let ffmpeg_choice = |reason: &str| {
+        ffmpeg.map(|p| DecoderChoice {
+            decoder: Decoder::Ffmpeg(p.to_path_buf()),
+            reason: reason.to_owned(),
+        })
+    };
+    let built_in = |reason: String| DecoderChoice {
+        decoder: Decoder::BuiltIn,
+        reason,
+    };
+    let no_ffmpeg = if file {
+        "ffmpeg is not on PATH"
+    } else {
+        "this clip is not a file ffmpeg can open"
+    };
+    match preference {
+        DecoderPreference::BuiltIn if h264 => Ok(built_in("chosen in the settings".into())),
+        DecoderPreference::BuiltIn => Err(PictureError::NoDecoder(format!(
+            "the built-in decoder reads H.264 (avc1) only; this video is {codec}: choose ffmpeg"
+        ))),
+        DecoderPreference::Ffmpeg => ffmpeg_choice("chosen in the settings")
+            .filter(|_| file)
+            .ok_or_else(|| PictureError::NoDecoder(format!("ffmpeg was chosen but {no_ffmpeg}"))),
+        DecoderPreference::Auto => match ffmpeg_choice("ffmpeg is on PATH").filter(|_| file) {
+            Some(choice) => Ok(choice),
+            None if h264 => Ok(built_in(format!("{no_ffmpeg}; the video is H.264"))),
+            None => Err(PictureError::NoDecoder(format!(
+                "the video is {codec}, which only ffmpeg decodes here, and {no_ffmpeg}"
+            ))),
+        },
+    }
+}
+
+/// Frame `index` (0-based, display order) of the clip's video as RGBA.
+/// `source` holds the clip's bytes; `file` is its path, which ffmpeg needs.
+pub fn video_frame(
+    clip: &Clip,
+    source: &dyn ByteSource,
+    file: Option<&Path>,
+    index: usize,
+    decoder: &Decoder,
+) -> Result<RgbaImage, PictureError> {
+    let video = clip.video.as_ref().ok_or(PictureError::NoVideo)?;
+    let times = &video.frame_times_us;
+    if index >= times.len() {
+        return Err(PictureError::NoFrame {
+            wanted: index,
+            count: times.len(),
+        });
+    }
+    match decoder {
+        Decoder::BuiltIn => {
+            Ok(decode_frame(source, &clip.movie, video.track_index, index)?.to_rgba())
+        }
+        Decoder::Ffmpeg(ffmpeg) => {
+            let file = file.ok_or_else(|| {
+                PictureError::NoDecoder("ffmpeg needs the clip as a file on disk".into())
+            })?;
+            ffmpeg_frame(ffmpeg, file, seek_time_s(times, index))
+        }
+    }
+}
+
+/// The time to seek ffmpeg to for frame `index`: a quarter of the shortest
+/// frame interval before its presentation time (from the first frame), so
+/// rounding never skips it and the frame before it is already past.
+fn seek_time_s(times_us: &[f64], index: usize) -> Option<f64> {
+    if index == 0 {
+        return None;
+    }
+    let spacing = times_us
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .filter(|d| *d > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    let spacing = if spacing.is_finite() { spacing } else { 0.0 };
+    Some(((times_us[index] - times_us[0] - 0.25 * spacing) * 1e-6).max(0.0))
+}
+
+/// One frame of `file` at `time_s` (the first frame when `None`) decoded by
+/// `ffmpeg` into a PAM image through a pipe (no rotation, no scaling).
+pub fn ffmpeg_frame(
+    ffmpeg: &Path,
+    file: &Path,
+    time_s: Option<f64>,
+) -> Result<RgbaImage, PictureError> {
+    let mut command = Command::new(ffmpeg);
+    command.args([
+        "-nostdin",
+        "-hide_banner",
+        "-loglevel",
+        "error",
+        "-noautorotate",
+    ]);
+    if let Some(t) = time_s {
+        command.args(["-ss", &format!("{t:.6}")]);
+    }
+    command
+        .arg("-i")
+        .arg(file)
+        .args(["-map", "0:v:0", "-frames:v", "1", "-an", "-sn", "-dn"])
+        .args(["-f", "image2pipe", "-c:v", "pam", "-pix_fmt", "rgba", "-"])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    let output = command
+        .output()
+        .map_err(|e| PictureError::Ffmpeg(format!("cannot run {}: {e}", ffmpeg.display())))?;
+    if !output.status.success() || output.stdout.is_empty() {
+        let message = String::from_utf8_lossy(&output.stderr);
+        let message = message.trim();
+        return Err(PictureError::Ffmpeg(if message.is_empty() {
+            format!(
+                "no frame at {:.3} s ({})",
+                time_s.unwrap_or(0.0),
+                output.status
+            )
+        } else {
+            message.lines().last().unwrap_or(message).to_owned()
+        }));
+    }
+    parse_pam(&output.stdout)
+}
+
+/// Parses an 8-bit RGBA PAM image (`P7`, `TUPLTYPE RGB_ALPHA`).
+pub fn parse_pam(bytes: &[u8]) -> Result<RgbaImage, PictureError> {
+    let bad = |what: &str| PictureError::Ffmpeg(format!("unreadable PAM output: {what}"));
+    const END: &[u8] = b"ENDHDR\n";
+    let header_end = bytes
+        .windows(END.len())
+        .position(|w| w == END)
+        .ok_or_else(|| bad("no ENDHDR"))?;
+    let header = std::str::from_utf8(&bytes[..header_end]).map_err(|_| bad("header not text"))?;
+    let mut lines = header.lines();
+    if lines.next() != Some("P7") {
+        return Err(bad("not P7"));
+    }
+    let (mut width, mut height, mut depth, mut maxval) = (None, None, None, None);
+    for line in lines {
+        let mut words = line.split_whitespace();
+        let (Some(key), Some(value)) = (words.next(), words.next()) else {
+            continue;
+        };
+        let number = value.parse::<u32>().ok();
+        match key {
+            "WIDTH" => width = number,
+            "HEIGHT" => height = number,
+            "DEPTH" => depth = number,
+            "MAXVAL" => maxval = number,
+            _ => {}
+        }
+    }
+    let (Some(width), Some(height)) = (width, height) else {
+        return Err(bad("no WIDTH or HEIGHT"));
+    };
+    if depth != Some(4) || maxval != Some(255) {
+        return Err(bad(&format!(
+            "DEPTH {depth:?}, MAXVAL {maxval:?}; expected 4 and 255"
+        )));
+    }
+    let data = &bytes[header_end + END.len()..];
+    let expected = width as usize * height as usize * 4;
+    if data.len() < expected {
+        return Err(bad(&format!(
+            "{} bytes of pixels, {width}×{height}×4 = {expected} expected",
+            data.len()
+        )));
+    }
+    Ok(RgbaImage {
+        width,
+        height,
+        data: data[..expected].to_vec(),
+    })
+}
+
+/// Reads a still image, PNG or JPEG (by its signature).
+pub fn read_still(path: &Path) -> Result<RgbaImage, PictureError> {
+    let name = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|source| ImageError::Io {
+        path: name.clone(),
+        source,
+    })?;
+    decode_still(&bytes, &name)
+}
+
+/// Decodes PNG or JPEG bytes.
+pub fn decode_still(bytes: &[u8], name: &str) -> Result<RgbaImage, PictureError> {
+    if bytes.starts_with(&[0xFF, 0xD8, 0xFF]) {
+        return Ok(decode_jpeg(bytes, name)?);
+    }
+    Ok(RgbaImage::decode_png(bytes, name)?)
+}
+
+/// Decodes JPEG bytes into RGBA.
+fn decode_jpeg(bytes: &[u8], name: &str) -> Result<RgbaImage, ImageError> {
+    use zune_jpeg::zune_core::bytestream::ZCursor;
+    use zune_jpeg::zune_core::colorspace::ColorSpace;
+    use zune_jpeg::zune_core::options::DecoderOptions;
+    let options = DecoderOptions::default().jpeg_set_out_colorspace(ColorSpace::RGBA);
+    let mut decoder = zune_jpeg::JpegDecoder::new_with_options(ZCursor::new(bytes), options);
+    let err = |message: String| ImageError::Png {
+        path: name.to_owned(),
+        message,
+    };
+    let data = decoder.decode().map_err(|e| err(format!("JPEG: {e:?}")))?;
+    let (w, h) = decoder
+        .dimensions()
+        .ok_or_else(|| err("JPEG without dimensions".into()))?;
+    if data.len() != w * h * 4 {
+        return Err(err(format!(
+            "JPEG decoded to {} bytes, not {w}×{h}×4",
+            data.len()
+        )));
+    }
+    Ok(RgbaImage {
+        width: w as u32,
+        height: h as u32,
+        data,
+    })
+}
+
+/// The pattern of a synthetic target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub enum TargetPattern {
+    /// Black and white squares.
+    #[default]
+    Checkerboard,
+    /// Dark lines on white.
+    Grid,
+}
+
+/// Rays per pixel edge of the synthetic target's supersampling, for images up
+/// to this many pixels (larger images take one ray per pixel).
+const SUPERSAMPLE_BELOW_PIXELS: u64 = 2_500_000;
+
+/// A flat planar target in front of the camera (cells of `cell_px` at the
+/// image centre) as the lens images it: every pixel unprojected through the
+/// lens onto the plane z = 1. Pixels whose ray misses the plane (past 90°) or
+/// the model's field of view are mid grey. Undistorting it gives straight lines.
+pub fn synthetic_target(lens: &Lens, pattern: TargetPattern, cell_px: f64) -> RgbaImage {
+    let (w, h) = (lens.width.max(1), lens.height.max(1));
+    let mut out = RgbaImage::new(w, h);
+    let n = if u64::from(w) * u64::from(h) < SUPERSAMPLE_BELOW_PIXELS {
+        2
+    } else {
+        1
+    };
+    let cell = cell_px.max(2.0) / lens.k.fx.abs().max(1e-9);
+    let value = |x: f64, y: f64| -> f64 {
+        let Some(ray) = lens.unproject_px([x, y]) else {
+            return 0.5;
+        };
+        if !(ray[2] > 1e-6) {
+            return 0.5;
+        }
+        let (a, b) = (ray[0] / ray[2] / cell, ray[1] / ray[2] / cell);
+        match pattern {
+            TargetPattern::Checkerboard => {
+                if (a.floor() + b.floor()).rem_euclid(2.0) < 1.0 {
+                    0.92
+                } else {
+                    0.08
+                }
+            }
+            TargetPattern::Grid => {
+                let near = |t: f64| (t - t.round()).abs() < 0.04;
+                if near(a) || near(b) { 0.1 } else { 0.95 }
+            }
+        }
+    };
+    let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
+    let row_bytes = w as usize * 4;
+    let rows_per_band = (h as usize).div_ceil(threads).max(1);
+    std::thread::scope(|scope| {
+        for (band, chunk) in out.data.chunks_mut(rows_per_band * row_bytes).enumerate() {
+            let value = &value;
+            scope.spawn(move || {
+                for (r, row) in chunk.chunks_mut(row_bytes).enumerate() {
+                    let y = (band * rows_per_band + r) as f64;
+                    for x in 0..w as usize {
+                        let mut sum = 0.0;
+                        for i in 0..n {
+                            for j in 0..n {
+                                let dx = (f64::from(i) + 0.5) / f64::from(n) - 0.5;
+                                let dy = (f64::from(j) + 0.5) / f64::from(n) - 0.5;
+                                sum += value(x as f64 + dx, y + dy);
+                            }
+                        }
+                        let v = (255.0 * sum / f64::from(n * n)).round() as u8;
+                        row[x * 4..x * 4 + 4].copy_from_slice(&[v, v, v, 255]);
+                    }
+                }
+            });
+        }
+    });
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pam_is_parsed_and_short_data_named() {
+        let mut pam =
+            b"P7\nWIDTH 2\nHEIGHT 1\nDEPTH 4\nMAXVAL 255\nTUPLTYPE RGB_ALPHA\nENDHDR\n".to_vec();
+        pam.extend_from_slice(&[1, 2, 3, 4, 5, 6, 7, 8]);
+        let img = parse_pam(&pam).unwrap();
+        assert_eq!((img.width, img.height), (2, 1));
+        assert_eq!(img.data, [1, 2, 3, 4, 5, 6, 7, 8]);
+        pam.truncate(pam.len() - 1);
+        let e = parse_pam(&pam).unwrap_err().to_string();
+        assert!(e.contains("7 bytes of pixels, 2×1×4 = 8 expected"), "{e}");
+        assert!(parse_pam(b"P6\n").is_err());
+    }
+
+    #[test]
+    fn auto_prefers_ffmpeg_for_files_and_falls_back_for_h264() {
+        let ff = Path::new("/usr/bin/ffmpeg");
+        let c = choose_decoder(DecoderPreference::Auto, "avc1", true, Some(ff)).unwrap();
+        assert_eq!(c.decoder, Decoder::Ffmpeg(ff.into()));
+        let c = choose_decoder(DecoderPreference::Auto, "avc1", false, Some(ff)).unwrap();
+        assert_eq!(c.decoder, Decoder::BuiltIn);
+        assert!(c.reason.contains("not a file"), "{}", c.reason);
+        let c = choose_decoder(DecoderPreference::Auto, "avc1", true, None).unwrap();
+        assert!(c.reason.contains("not on PATH"), "{}", c.reason);
+        let e = choose_decoder(DecoderPreference::Auto, "hvc1", true, None).unwrap_err();
+        assert!(e.to_string().contains("hvc1"), "{e}");
+        let e = choose_decoder(DecoderPreference::BuiltIn, "apch", true, Some(ff)).unwrap_err();
+        assert!(e.to_string().contains("H.264 (avc1) only"), "{e}");
+        assert!(choose_decoder(DecoderPreference::Ffmpeg, "avc1", true, None).is_err());
+    }
+
+    #[test]
+    fn seek_lands_a_quarter_frame_early() {
+        let times = [1000.0, 34333.0, 67666.0, 101000.0];
+        assert_eq!(seek_time_s(&times, 0), None);
+        let t = seek_time_s(&times, 2).unwrap();
+        assert!((t - (66666.0 - 0.25 * 33333.0) * 1e-6).abs() < 1e-9, "{t}");
+    }
+
+    #[test]
+    fn jpeg_and_png_are_told_apart_and_garbage_is_an_error() {
+        let e = decode_still(&[0xFF, 0xD8, 0xFF, 0, 0], "x.jpg").unwrap_err();
+        assert!(e.to_string().contains("x.jpg"), "{e}");
+        let png = RgbaImage::new(3, 2).encode_png();
+        assert_eq!(decode_still(&png, "x.png").unwrap().width, 3);
+        assert!(decode_still(b"not an image", "y").is_err());
+    }
+
+    #[test]
+    fn synthetic_target_through_a_pinhole_is_a_plain_checkerboard() {
+        use crate::lens::{Intrinsics, Model, Pinhole};
+        let lens = Lens {
+            model: Model::Pinhole(Pinhole),
+            k: Intrinsics {
+                fx: 100.0,
+                fy: 100.0,
+                cx: 63.5,
+                cy: 31.5,
+            },
+            width: 128,
+            height: 64,
+            focal_length_mm: None,
+        };
+        let img = synthetic_target(&lens, TargetPattern::Checkerboard, 16.0);
+        // Pixel centres 4 px inside a cell are uniform; cells alternate.
+        let at = |x, y| img.pixel(x, y)[0];
+        let (a, b) = (at(63 + 8, 31 + 8), at(63 + 8 + 16, 31 + 8));
+        assert!(a > 200 && b < 40 || a < 40 && b > 200, "{a} {b}");
+        assert_eq!(at(63 + 8 + 32, 31 + 8), a);
+    }
+}
