@@ -96,3 +96,98 @@ pub fn exposure_midpoint_span_us(frame: &FrameMetadata, exposure_us: f64) -> (f6
 pub fn frame_center_of_capture_us(frame: &FrameMetadata, exposure_us: f64) -> f64 {
     (frame.start_timestamp_us + frame.end_timestamp_us) / 2.0 - exposure_us / 2.0
 }
+
+/// Which stream a readout mark belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum MarkStream {
+    /// An IMU sample.
+    Imu,
+    /// An OIS sample.
+    Ois,
+    /// An IBIS sample.
+    Ibis,
+}
+
+/// Where a sample falls on the frame: the visual row (or column, for horizontal
+/// readout) whose exposure midpoint is the sample's time.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct ReadoutMark {
+    /// The stream.
+    pub stream: MarkStream,
+    /// Visual row (top-down) or column (left-right) index, fractional.
+    pub line: f64,
+}
+
+/// The rows (columns) of `frame` at which its IMU, OIS and IBIS samples fall:
+/// row r's exposure midpoint is `row_readout_instant(r) − exposure/2`, so a
+/// sample at t marks r = (t + exposure/2 − start)/(end − start)·(N − 1).
+/// Samples without a timestamp, or outside the frame's rows, give no mark.
+pub fn readout_marks(frame: &FrameMetadata, clip: &ClipMetadata) -> Vec<ReadoutMark> {
+    let rows = readout_row_count(clip);
+    let span = frame.end_timestamp_us - frame.start_timestamp_us;
+    if rows < 2 || !(span > 0.0) {
+        return Vec::new();
+    }
+    let half_exposure = exposure_us(frame, Some(clip)).map_or(0.0, |(e, _)| e / 2.0);
+    let last = f64::from(rows - 1);
+    let reversed = matches!(
+        clip.frame_readout_direction(),
+        ReadoutDirection::BottomToTop | ReadoutDirection::RightToLeft
+    );
+    let times = frame
+        .imu
+        .iter()
+        .map(|s| (MarkStream::Imu, s.sample_timestamp_us))
+        .chain(frame.ois.iter().map(|s| (MarkStream::Ois, s.sample_timestamp_us)))
+        .chain(frame.ibis.iter().map(|s| (MarkStream::Ibis, s.sample_timestamp_us)));
+    times
+        .filter_map(|(stream, t)| {
+            let r = (t? + half_exposure - frame.start_timestamp_us) / span * last;
+            let line = if reversed { last - r } else { r };
+            (0.0..=last).contains(&line).then_some(ReadoutMark { stream, line })
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::schema::{ImuData, LensOisData};
+
+    #[test]
+    fn marks_sit_on_the_row_exposed_at_the_sample_time() {
+        // 1001 rows read in 10 ms with a 2 ms exposure: row r's exposure
+        // midpoint is 1000 + 10·r − 1000 µs.
+        let frame = FrameMetadata {
+            start_timestamp_us: 1000.0,
+            end_timestamp_us: 11000.0,
+            exposure_time_us: Some(2000.0),
+            imu: vec![ImuData {
+                sample_timestamp_us: Some(3000.0),
+                ..Default::default()
+            }],
+            ois: vec![
+                LensOisData {
+                    sample_timestamp_us: Some(-500.0),
+                    ..Default::default()
+                },
+                LensOisData {
+                    sample_timestamp_us: None,
+                    ..Default::default()
+                },
+            ],
+            ..Default::default()
+        };
+        let mut clip = ClipMetadata {
+            frame_width: 1920,
+            frame_height: 1001,
+            ..Default::default()
+        };
+        let marks = readout_marks(&frame, &clip);
+        assert_eq!(marks.len(), 1, "{marks:?}");
+        assert_eq!(marks[0].stream, MarkStream::Imu);
+        assert!((marks[0].line - 300.0).abs() < 1e-9, "{marks:?}");
+        clip.set_frame_readout_direction(ReadoutDirection::BottomToTop);
+        assert!((readout_marks(&frame, &clip)[0].line - 700.0).abs() < 1e-9);
+    }
+}

@@ -10,6 +10,7 @@ pub mod lensfun;
 pub mod pinhole;
 pub mod projection;
 pub mod radial;
+pub mod series;
 pub mod source;
 pub mod standard;
 pub mod summary;

@@ -133,6 +133,11 @@ impl Standard {
         radial_limit
     }
 
+    /// The tilt projection matrix of τx, τy (row-major; identity without tilt).
+    pub fn tilt(&self) -> [[f64; 3]; 3] {
+        self.tilt
+    }
+
     /// R(r²) = (1 + k₁r² + k₂r⁴ + k₃r⁶)/(1 + k₄r² + k₅r⁴ + k₆r⁶).
     pub fn radial_factor(&self, r2: f64) -> f64 {
         let k = self.k;
