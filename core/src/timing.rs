@@ -138,13 +138,25 @@ pub fn readout_marks(frame: &FrameMetadata, clip: &ClipMetadata) -> Vec<ReadoutM
         .imu
         .iter()
         .map(|s| (MarkStream::Imu, s.sample_timestamp_us))
-        .chain(frame.ois.iter().map(|s| (MarkStream::Ois, s.sample_timestamp_us)))
-        .chain(frame.ibis.iter().map(|s| (MarkStream::Ibis, s.sample_timestamp_us)));
+        .chain(
+            frame
+                .ois
+                .iter()
+                .map(|s| (MarkStream::Ois, s.sample_timestamp_us)),
+        )
+        .chain(
+            frame
+                .ibis
+                .iter()
+                .map(|s| (MarkStream::Ibis, s.sample_timestamp_us)),
+        );
     times
         .filter_map(|(stream, t)| {
             let r = (t? + half_exposure - frame.start_timestamp_us) / span * last;
             let line = if reversed { last - r } else { r };
-            (0.0..=last).contains(&line).then_some(ReadoutMark { stream, line })
+            (0.0..=last)
+                .contains(&line)
+                .then_some(ReadoutMark { stream, line })
         })
         .collect()
 }

@@ -4,6 +4,7 @@ pub mod app;
 pub mod document;
 mod panels;
 pub mod plots;
+pub mod preview;
 pub mod screenshot;
 pub mod settings;
 mod shutter;

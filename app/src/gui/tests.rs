@@ -152,24 +152,24 @@ fn recent_files_remember_what_was_opened() {
     assert_eq!(back, h.state().settings);
 }
 
-/// Whether a wgpu adapter can be had here; image tests skip without one, but
-/// never on CI, where `.ci/run` installs Mesa's software rasterizer.
-fn can_render() -> bool {
-    let ok = std::panic::catch_unwind(|| {
-        let mut h = Harness::builder().wgpu().build_ui(|ui| {
-            ui.label("probe");
-        });
-        h.render().is_ok()
-    })
-    .unwrap_or(false);
-    if !ok {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "no wgpu adapter on CI: install mesa-vulkan-drivers and libvulkan1"
-        );
-        println!("notice: no wgpu adapter on this machine; the image snapshot tests are skipped");
+/// A wgpu device when an adapter can be had here; image tests skip without
+/// one, but never on CI, where `.ci/run` installs Mesa's software rasterizer.
+pub(crate) fn render_state() -> Option<eframe::egui_wgpu::RenderState> {
+    match super::preview::renderer::headless_render_state() {
+        Ok(state) => Some(state),
+        Err(e) => {
+            assert!(
+                std::env::var_os("CI").is_none(),
+                "no wgpu adapter on CI ({e}): install mesa-vulkan-drivers and libvulkan1"
+            );
+            println!("notice: {e} on this machine; the image tests are skipped");
+            None
+        }
     }
-    ok
+}
+
+fn can_render() -> bool {
+    render_state().is_some()
 }
 
 #[test]

@@ -96,14 +96,20 @@ mod tests {
                 };
                 let want = p.radius(theta);
                 let got = evaluate_series(form.series(), x);
-                assert!((got - want).abs() < 1e-12 * want.max(1.0), "{} at {theta}: {got} vs {want}", p.name());
+                assert!(
+                    (got - want).abs() < 1e-12 * want.max(1.0),
+                    "{} at {theta}: {got} vs {want}",
+                    p.name()
+                );
             }
         }
     }
 
     #[test]
     fn the_standard_form_keeps_every_term() {
-        let c = [-0.2, 0.05, 1e-3, -2e-3, 0.01, 0.1, 0.02, 0.003, 1e-4, 2e-4, 3e-4, 4e-4, 0.01, -0.02];
+        let c = [
+            -0.2, 0.05, 1e-3, -2e-3, 0.01, 0.1, 0.02, 0.003, 1e-4, 2e-4, 3e-4, 4e-4, 0.01, -0.02,
+        ];
         let model = Model::from_parts("opencv_standard", &c).unwrap();
         let ShaderModel::Standard { k, p, s, tilt } = ShaderModel::of(&model) else {
             panic!("not the standard form")
@@ -112,12 +118,17 @@ mod tests {
         assert_eq!(p, [1e-3, -2e-3]);
         assert_eq!(s, [1e-4, 2e-4, 3e-4, 4e-4]);
         // The matrix maps a distorted point as the model does.
-        let Model::Standard(m) = &model else { unreachable!() };
+        let Model::Standard(m) = &model else {
+            unreachable!()
+        };
         let [xd, yd] = m.distort(0.3, -0.2, false);
         let plain = Standard::new(&c[..12]).unwrap().distort(0.3, -0.2, false);
         let w = tilt[2][0] * plain[0] + tilt[2][1] * plain[1] + tilt[2][2];
         let x = (tilt[0][0] * plain[0] + tilt[0][1] * plain[1] + tilt[0][2]) / w;
         let y = (tilt[1][0] * plain[0] + tilt[1][1] * plain[1] + tilt[1][2]) / w;
-        assert!((x - xd).abs() < 1e-15 && (y - yd).abs() < 1e-15, "{x} {y} vs {xd} {yd}");
+        assert!(
+            (x - xd).abs() < 1e-15 && (y - yd).abs() < 1e-15,
+            "{x} {y} vs {xd} {yd}"
+        );
     }
 }

@@ -1,0 +1,6 @@
+//! The undistortion preview view.
+
+pub mod renderer;
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,480 @@
+//! The undistortion preview on the GPU: the WGSL pipeline, its uniforms, the
+//! egui paint callback that draws it inside the app, and an offscreen render
+//! for tests and benchmarks.
+
+use std::sync::Arc;
+
+use eframe::egui_wgpu::{self, wgpu};
+use gyrolens_core::image::RgbaImage;
+use gyrolens_core::lens::Lens;
+use gyrolens_core::lens::series::ShaderModel;
+use gyrolens_core::timing::{MarkStream, ReadoutMark};
+use gyrolens_core::undistort::output_intrinsics;
+
+/// Series terms the shader takes.
+pub const MAX_TERMS: usize = 16;
+/// Readout marks the shader takes (more are thinned evenly).
+pub const MAX_MARKS: usize = 64;
+/// The grid spacing of the CPU undistortion, output px.
+pub const GRID_SPACING: u32 = 64;
+
+/// How the preview looks, apart from the lens.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Overlay {
+    /// Output pixels left of this show the picture as recorded.
+    pub split_u: f32,
+    /// Draw grid lines every [`GRID_SPACING`] output px.
+    pub grid: bool,
+    /// Tint rows by readout time.
+    pub tint: bool,
+    /// Rows (or columns) where samples fall.
+    pub marks: Vec<ReadoutMark>,
+    /// Whether the readout runs along rows (`TopToBottom`, `BottomToTop`).
+    pub vertical_readout: bool,
+    /// Half width of a mark line, source px.
+    pub mark_half_width: f32,
+    /// Grey level and alpha of pixels the source does not cover.
+    pub outside: [f32; 2],
+}
+
+impl Default for Overlay {
+    fn default() -> Self {
+        Self {
+            split_u: f32::NEG_INFINITY,
+            grid: false,
+            tint: false,
+            marks: Vec::new(),
+            vertical_readout: true,
+            mark_half_width: 0.75,
+            outside: [0.0, 0.0],
+        }
+    }
+}
+
+/// The shader's uniform block, as bytes (its layout is `Params` in the WGSL).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Uniforms(Vec<f32>);
+
+impl Uniforms {
+    /// Uniforms for undistorting a `lens.width × lens.height` source through
+    /// `lens` into an output of the same size with `fov_scale`, showing output
+    /// pixels from `origin` with `span` output px across the drawn area.
+    pub fn new(
+        lens: &Lens,
+        fov_scale: f64,
+        origin: [f32; 2],
+        span: [f32; 2],
+        overlay: &Overlay,
+    ) -> Result<Self, String> {
+        let out = output_intrinsics(lens, fov_scale);
+        let model = ShaderModel::of(&lens.model);
+        let (kind, series) = match &model {
+            ShaderModel::AngleSeries(c) => (0.0, c.clone()),
+            ShaderModel::TangentSeries(c) => (1.0, c.clone()),
+            ShaderModel::Standard { k, p, s, .. } => (2.0, [&k[..], &p[..], &s[..]].concat()),
+        };
+        if series.len() > MAX_TERMS {
+            return Err(format!(
+                "the preview shader takes up to {MAX_TERMS} coefficients; this lens has {}",
+                series.len()
+            ));
+        }
+        let tilt = match model {
+            ShaderModel::Standard { tilt, .. } => tilt,
+            _ => [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+        };
+        let limit = lens.model.projection().radial_limit();
+        let (w, h) = (lens.width as f32, lens.height as f32);
+        let mut v = Vec::with_capacity(46 * 4);
+        let k = lens.k;
+        v.extend([k.fx, k.fy, k.cx, k.cy].map(|x| x as f32));
+        v.extend([out.fx, out.fy, out.cx, out.cy].map(|x| x as f32));
+        v.extend([origin[0], origin[1], span[0], span[1]]);
+        v.extend([w, h, w, h]);
+        v.extend([kind, series.len() as f32, limit as f32, overlay.split_u]);
+        let marks = thin(&overlay.marks);
+        let spacing = if overlay.grid {
+            GRID_SPACING as f32
+        } else {
+            0.0
+        };
+        v.extend([
+            spacing,
+            f32::from(u8::from(overlay.tint)),
+            marks.len() as f32,
+            f32::from(u8::from(overlay.vertical_readout)),
+        ]);
+        v.extend([
+            overlay.mark_half_width,
+            0.35,
+            overlay.outside[0],
+            overlay.outside[1],
+        ]);
+        let mut coeffs = [0.0f32; MAX_TERMS];
+        for (slot, c) in coeffs.iter_mut().zip(&series) {
+            *slot = *c as f32;
+        }
+        v.extend(coeffs);
+        for row in tilt {
+            v.extend([row[0] as f32, row[1] as f32, row[2] as f32, 0.0]);
+        }
+        let mut lines = [0.0f32; MAX_MARKS];
+        let mut kinds = [0.0f32; MAX_MARKS];
+        for (i, m) in marks.iter().enumerate() {
+            lines[i] = m.line as f32;
+            kinds[i] = match m.stream {
+                MarkStream::Imu => 0.0,
+                MarkStream::Ois => 1.0,
+                MarkStream::Ibis => 2.0,
+            };
+        }
+        v.extend(lines);
+        v.extend(kinds);
+        Ok(Self(v))
+    }
+
+    /// The uniforms that draw the whole output, one fragment per output pixel
+    /// centre (for offscreen renders compared with the CPU).
+    pub fn whole_image(lens: &Lens, fov_scale: f64, overlay: &Overlay) -> Result<Self, String> {
+        let span = [lens.width as f32, lens.height as f32];
+        Self::new(lens, fov_scale, [-0.5, -0.5], span, overlay)
+    }
+
+    fn bytes(&self) -> Vec<u8> {
+        self.0.iter().flat_map(|x| x.to_le_bytes()).collect()
+    }
+}
+
+/// At most [`MAX_MARKS`] marks, evenly thinned.
+fn thin(marks: &[ReadoutMark]) -> Vec<ReadoutMark> {
+    if marks.len() <= MAX_MARKS {
+        return marks.to_vec();
+    }
+    (0..MAX_MARKS)
+        .map(|i| marks[i * marks.len() / MAX_MARKS])
+        .collect()
+}
+
+/// The pipeline, its uniform buffer and the current source picture.
+pub struct UndistortRenderer {
+    pipeline: wgpu::RenderPipeline,
+    layout: wgpu::BindGroupLayout,
+    uniforms: wgpu::Buffer,
+    picture: Option<Picture>,
+}
+
+struct Picture {
+    generation: u64,
+    bind_group: wgpu::BindGroup,
+}
+
+impl UndistortRenderer {
+    /// The pipeline for render targets of `format`.
+    pub fn new(device: &wgpu::Device, format: wgpu::TextureFormat) -> Self {
+        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("gyrolens undistort"),
+            source: wgpu::ShaderSource::Wgsl(include_str!("undistort.wgsl").into()),
+        });
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("gyrolens undistort"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+            ],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("gyrolens undistort"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("gyrolens undistort"),
+            layout: Some(&pipeline_layout),
+            vertex: wgpu::VertexState {
+                module: &shader,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: None,
+            multisample: wgpu::MultisampleState::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &shader,
+                entry_point: Some("fs_main"),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let uniforms = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("gyrolens undistort uniforms"),
+            size: (46 * 16) as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        Self {
+            pipeline,
+            layout,
+            uniforms,
+            picture: None,
+        }
+    }
+
+    /// Uploads `image` as the source unless picture `generation` is already there.
+    pub fn set_picture(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        image: &RgbaImage,
+        generation: u64,
+    ) {
+        if self
+            .picture
+            .as_ref()
+            .is_some_and(|p| p.generation == generation)
+        {
+            return;
+        }
+        let size = wgpu::Extent3d {
+            width: image.width.max(1),
+            height: image.height.max(1),
+            depth_or_array_layers: 1,
+        };
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("gyrolens preview source"),
+            size,
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba8Unorm,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+            view_formats: &[],
+        });
+        if image.width > 0 && image.height > 0 {
+            queue.write_texture(
+                texture.as_image_copy(),
+                &image.data,
+                wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(image.width * 4),
+                    rows_per_image: None,
+                },
+                size,
+            );
+        }
+        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("gyrolens undistort"),
+            layout: &self.layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: self.uniforms.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&view),
+                },
+            ],
+        });
+        self.picture = Some(Picture {
+            generation,
+            bind_group,
+        });
+    }
+
+    /// Writes the uniforms for the next draw.
+    pub fn set_uniforms(&self, queue: &wgpu::Queue, uniforms: &Uniforms) {
+        queue.write_buffer(&self.uniforms, 0, &uniforms.bytes());
+    }
+
+    /// Draws into the pass's current viewport; nothing before a picture is set.
+    pub fn draw(&self, pass: &mut wgpu::RenderPass<'_>) {
+        if let Some(picture) = &self.picture {
+            pass.set_pipeline(&self.pipeline);
+            pass.set_bind_group(0, &picture.bind_group, &[]);
+            pass.draw(0..3, 0..1);
+        }
+    }
+}
+
+/// Renders `image` through the shader offscreen into an RGBA8 image of the
+/// lens's size, and reads it back.
+pub fn render_offscreen(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    image: &RgbaImage,
+    uniforms: &Uniforms,
+    size: (u32, u32),
+) -> Result<RgbaImage, String> {
+    let mut renderer = UndistortRenderer::new(device, wgpu::TextureFormat::Rgba8Unorm);
+    renderer.set_picture(device, queue, image, 0);
+    renderer.set_uniforms(queue, uniforms);
+    let extent = wgpu::Extent3d {
+        width: size.0,
+        height: size.1,
+        depth_or_array_layers: 1,
+    };
+    let target = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("gyrolens offscreen preview"),
+        size: extent,
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba8Unorm,
+        usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+        view_formats: &[],
+    });
+    let view = target.create_view(&wgpu::TextureViewDescriptor::default());
+    let padded = (size.0 * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
+        * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+    let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("gyrolens offscreen readback"),
+        size: u64::from(padded) * u64::from(size.1),
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let mut encoder = device.create_command_encoder(&Default::default());
+    {
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("gyrolens offscreen preview"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: &view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: None,
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        renderer.draw(&mut pass);
+    }
+    encoder.copy_texture_to_buffer(
+        target.as_image_copy(),
+        wgpu::TexelCopyBufferInfo {
+            buffer: &buffer,
+            layout: wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(padded),
+                rows_per_image: None,
+            },
+        },
+        extent,
+    );
+    let submission = queue.submit([encoder.finish()]);
+    let slice = buffer.slice(..);
+    let (sender, receiver) = std::sync::mpsc::channel();
+    slice.map_async(wgpu::MapMode::Read, move |r| drop(sender.send(r)));
+    device
+        .poll(wgpu::PollType::Wait {
+            submission_index: Some(submission),
+            timeout: Some(std::time::Duration::from_secs(60)),
+        })
+        .map_err(|e| format!("waiting for the GPU: {e}"))?;
+    receiver
+        .recv()
+        .map_err(|e| e.to_string())?
+        .map_err(|e| format!("reading the render back: {e}"))?;
+    let mapped = slice
+        .get_mapped_range()
+        .map_err(|e| format!("reading the render back: {e}"))?;
+    let mut out = RgbaImage::new(size.0, size.1);
+    for (row, chunk) in out
+        .data
+        .chunks_exact_mut(size.0 as usize * 4)
+        .zip(mapped.chunks_exact(padded as usize))
+    {
+        row.copy_from_slice(&chunk[..size.0 as usize * 4]);
+    }
+    Ok(out)
+}
+
+/// Draws the preview inside egui: uploads the picture when it changed and
+/// the uniforms every frame, then draws into the callback's rectangle.
+pub struct PreviewCallback {
+    /// The source picture.
+    pub picture: Arc<RgbaImage>,
+    /// Changes whenever `picture` does.
+    pub generation: u64,
+    /// The uniforms of this frame.
+    pub uniforms: Uniforms,
+}
+
+impl egui_wgpu::CallbackTrait for PreviewCallback {
+    fn prepare(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        _screen: &egui_wgpu::ScreenDescriptor,
+        _encoder: &mut wgpu::CommandEncoder,
+        resources: &mut egui_wgpu::CallbackResources,
+    ) -> Vec<wgpu::CommandBuffer> {
+        if let Some(renderer) = resources.get_mut::<UndistortRenderer>() {
+            renderer.set_picture(device, queue, &self.picture, self.generation);
+            renderer.set_uniforms(queue, &self.uniforms);
+        }
+        Vec::new()
+    }
+
+    fn paint(
+        &self,
+        _info: eframe::egui::PaintCallbackInfo,
+        pass: &mut wgpu::RenderPass<'static>,
+        resources: &egui_wgpu::CallbackResources,
+    ) {
+        if let Some(renderer) = resources.get::<UndistortRenderer>() {
+            renderer.draw(pass);
+        }
+    }
+}
+
+/// Installs the preview pipeline into eframe's wgpu renderer.
+pub fn install(render_state: &egui_wgpu::RenderState) {
+    let renderer = UndistortRenderer::new(&render_state.device, render_state.target_format);
+    render_state
+        .renderer
+        .write()
+        .callback_resources
+        .insert(renderer);
+}
+
+/// A wgpu device for offscreen rendering (tests, benchmarks), preferring a
+/// software rasterizer as egui_kittest does; `Err` when no adapter exists.
+pub fn headless_render_state() -> Result<egui_wgpu::RenderState, String> {
+    std::panic::catch_unwind(|| {
+        egui_kittest::wgpu::create_render_state(
+            egui_kittest::wgpu::default_wgpu_setup(),
+            egui_wgpu::RendererOptions::default(),
+        )
+    })
+    .map_err(|_| "no wgpu adapter is available".to_owned())
+}

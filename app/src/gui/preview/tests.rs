@@ -1,0 +1,144 @@
+//! The preview shader against `core`'s CPU undistortion: the same picture and
+//! lens rendered offscreen on the software adapter must match it for every model.
+
+use gyrolens_core::image::RgbaImage;
+use gyrolens_core::lens::projection::angle_of;
+use gyrolens_core::lens::{Intrinsics, Lens, Model};
+use gyrolens_core::undistort::{output_intrinsics, source_position, undistort};
+
+use super::renderer::{Overlay, Uniforms, render_offscreen};
+use crate::gui::tests::render_state;
+
+/// A 640×360 picture with detail at every scale: the demo clip's first frame.
+fn picture() -> RgbaImage {
+    let clip = gyrolens_core::clip::Clip::read(
+        "demo.mp4",
+        &crate::gui::document::DEMO_CLIP.to_vec(),
+        &mut |_| {},
+    )
+    .expect("demo clip");
+    let video = clip.video.as_ref().expect("video");
+    gyrolens_core::video::decode_frame(
+        &crate::gui::document::DEMO_CLIP.to_vec(),
+        &clip.movie,
+        video.track_index,
+        0,
+    )
+    .expect("frame")
+    .to_rgba()
+}
+
+fn lens(id: &str, c: &[f64], fx: f64) -> Lens {
+    Lens {
+        model: Model::from_parts(id, c).expect("model"),
+        k: Intrinsics {
+            fx,
+            fy: fx * 1.01,
+            cx: 322.5,
+            cy: 178.25,
+        },
+        width: 640,
+        height: 360,
+        focal_length_mm: None,
+    }
+}
+
+/// One lens per model, each with every term it has in use.
+fn lenses() -> Vec<(&'static str, Lens, f64)> {
+    vec![
+        ("NoDistortion", lens("pinhole", &[], 400.0), 1.0),
+        (
+            "OpenCVFisheye",
+            lens("opencv_fisheye", &[0.08, -0.03, 0.01, -0.002], 260.0),
+            1.4,
+        ),
+        (
+            "OpenCVStandard",
+            lens(
+                "opencv_standard",
+                &[
+                    -0.28, 0.09, 1e-3, -8e-4, -0.012, 0.02, -0.01, 0.003, 2e-4, -1e-4, 3e-4, 1e-4,
+                    0.01, -0.008,
+                ],
+                420.0,
+            ),
+            1.2,
+        ),
+        ("LensFunPoly3", lens("poly3", &[-0.06], 380.0), 1.1),
+        ("LensFunPoly5", lens("poly5", &[-0.09, 0.015], 380.0), 1.1),
+        (
+            "LensFunPTLens",
+            lens("ptlens", &[0.006, -0.02, -0.03], 380.0),
+            1.1,
+        ),
+        (
+            "GenericPolynomial",
+            lens("generic_polynomial", &[1.0, 0.0, -0.04, 0.0, 0.003], 300.0),
+            1.3,
+        ),
+    ]
+}
+
+/// Whether output pixel (x, y) sits where f32 and f64 may legitimately
+/// disagree about coverage: its source position within 0.02 px of the edge of
+/// what is sampled, or its ray within 1e-4 rad of the radial limit.
+fn on_a_coverage_edge(lens: &Lens, out: &Intrinsics, x: u32, y: u32) -> bool {
+    let (u, v) = (f64::from(x), f64::from(y));
+    let ray = [(u - out.cx) / out.fx, (v - out.cy) / out.fy, 1.0];
+    if (angle_of(ray) - lens.model.projection().radial_limit()).abs() < 1e-4 {
+        return true;
+    }
+    let Some([sx, sy]) = source_position(lens, out, u, v) else {
+        return false;
+    };
+    let near = |p: f64, hi: f64| (p + 0.5).abs() < 0.02 || (p - hi + 0.5).abs() < 0.02;
+    near(sx, f64::from(lens.width)) || near(sy, f64::from(lens.height))
+}
+
+#[test]
+fn the_shader_matches_the_cpu_undistortion_for_every_model() {
+    let Some(state) = render_state() else { return };
+    let src = picture();
+    for grid in [false, true] {
+        for (name, lens, fov) in lenses() {
+            let cpu = undistort(&src, &lens, fov, grid, 2);
+            let uniforms = Uniforms::whole_image(
+                &lens,
+                fov,
+                &Overlay {
+                    grid,
+                    ..Overlay::default()
+                },
+            )
+            .unwrap();
+            let gpu =
+                render_offscreen(&state.device, &state.queue, &src, &uniforms, (640, 360)).unwrap();
+            let out = output_intrinsics(&lens, fov);
+            let (mut sum, mut worst, mut skipped, mut covered) = (0u64, 0u8, 0, 0);
+            for y in 0..360 {
+                for x in 0..640 {
+                    let (a, b) = (cpu.pixel(x, y), gpu.pixel(x, y));
+                    let d = (0..4).map(|k| a[k].abs_diff(b[k])).max().unwrap_or(0);
+                    sum += (0..4).map(|k| u64::from(a[k].abs_diff(b[k]))).sum::<u64>();
+                    covered += usize::from(a[3] > 0);
+                    if on_a_coverage_edge(&lens, &out, x, y) {
+                        skipped += 1;
+                    } else {
+                        worst = worst.max(d);
+                    }
+                }
+            }
+            let mean = sum as f64 / (640.0 * 360.0 * 4.0);
+            println!(
+                "{name} (grid {grid}): mean {mean:.4}/255, worst {worst}/255, {skipped} edge pixels, {covered} covered"
+            );
+            assert!(
+                covered > 640 * 360 / 2,
+                "{name}: the lens covers too little to test ({covered} px)"
+            );
+            assert!(mean < 0.5, "{name}: mean difference {mean:.3}/255");
+            assert!(worst < 4, "{name}: worst difference {worst}/255");
+            assert!(skipped < 200, "{name}: {skipped} pixels on a coverage edge");
+        }
+    }
+}

@@ -1,0 +1,157 @@
+// Undistortion preview: output pixel -> pinhole ray -> source model forward ->
+// bilinear sample, the same math as gyrolens_core::undistort (f32 here).
+// Also the split view (left of the divider: the picture as recorded), the grid
+// overlay and the rolling-shutter overlay (rows tinted by readout time, lines
+// where IMU/OIS/IBIS samples fall).
+
+struct Params {
+    src_k: vec4<f32>,   // source fx, fy, cx, cy (px, at the source size)
+    out_k: vec4<f32>,   // output fx, fy, cx, cy
+    view: vec4<f32>,    // output px of uv (0, 0), and output px per unit uv
+    sizes: vec4<f32>,   // source width, height; output width, height
+    model: vec4<f32>,   // kind (0 θ series, 1 tan θ series, 2 OpenCV standard), terms, radial limit (rad), split u
+    flags: vec4<f32>,   // grid spacing (0: none), tint (0/1), mark count, vertical readout (0/1)
+    style: vec4<f32>,   // mark half width (source px), tint strength, outside grey, outside alpha
+    coeffs: array<vec4<f32>, 4>,
+    tilt: array<vec4<f32>, 3>,
+    marks: array<vec4<f32>, 16>,
+    kinds: array<vec4<f32>, 16>,
+};
+
+@group(0) @binding(0) var<uniform> p: Params;
+@group(0) @binding(1) var source: texture_2d<f32>;
+
+struct VertexOut {
+    @builtin(position) position: vec4<f32>,
+    @location(0) uv: vec2<f32>,
+};
+
+// One triangle that covers the viewport; uv runs 0..1 across it.
+@vertex
+fn vs_main(@builtin(vertex_index) index: u32) -> VertexOut {
+    let uv = vec2<f32>(f32((index << 1u) & 2u), f32(index & 2u));
+    var out: VertexOut;
+    out.position = vec4<f32>(uv.x * 2.0 - 1.0, 1.0 - uv.y * 2.0, 0.0, 1.0);
+    out.uv = uv;
+    return out;
+}
+
+fn coefficient(i: u32) -> f32 {
+    return p.coeffs[i / 4u][i % 4u];
+}
+
+// Σ cᵢ x^(i+1), by Horner.
+fn series(x: f32, terms: u32) -> f32 {
+    var acc = 0.0;
+    for (var i = i32(terms) - 1; i >= 0; i = i - 1) {
+        acc = acc * x + coefficient(u32(i));
+    }
+    return acc * x;
+}
+
+// OpenCV's standard model on the z = 1 plane, then the tilt projection.
+fn standard(a: f32, b: f32) -> vec2<f32> {
+    let r2 = a * a + b * b;
+    let radial = (1.0 + r2 * (coefficient(0u) + r2 * (coefficient(1u) + r2 * coefficient(2u))))
+        / (1.0 + r2 * (coefficient(3u) + r2 * (coefficient(4u) + r2 * coefficient(5u))));
+    let p1 = coefficient(6u);
+    let p2 = coefficient(7u);
+    let xd = a * radial + 2.0 * p1 * a * b + p2 * (r2 + 2.0 * a * a)
+        + coefficient(8u) * r2 + coefficient(9u) * r2 * r2;
+    let yd = b * radial + p1 * (r2 + 2.0 * b * b) + 2.0 * p2 * a * b
+        + coefficient(10u) * r2 + coefficient(11u) * r2 * r2;
+    let t = vec3<f32>(xd, yd, 1.0);
+    let w = dot(p.tilt[2].xyz, t);
+    let inv = select(1.0, 1.0 / w, w != 0.0);
+    return vec2<f32>(dot(p.tilt[0].xyz, t) * inv, dot(p.tilt[1].xyz, t) * inv);
+}
+
+// The source pixel a ray (a, b, 1) lands on; z = 0 past the radial limit.
+fn project(a: f32, b: f32) -> vec3<f32> {
+    let kind = u32(p.model.x);
+    let r = sqrt(a * a + b * b);
+    if (atan(r) > p.model.z) {
+        return vec3<f32>(0.0, 0.0, 0.0);
+    }
+    var n = vec2<f32>(0.0, 0.0);
+    if (kind == 2u) {
+        n = standard(a, b);
+    } else if (r > 0.0) {
+        let x = select(atan(r), r, kind == 1u);
+        n = vec2<f32>(a, b) * (series(x, u32(p.model.y)) / r);
+    }
+    return vec3<f32>(p.src_k.x * n.x + p.src_k.z, p.src_k.y * n.y + p.src_k.w, 1.0);
+}
+
+// Bilinear sample in OpenCV's pixel convention (pixel centres at integers),
+// edge pixels repeated up to half a pixel out, nothing farther out.
+fn sample_source(pos: vec2<f32>) -> vec4<f32> {
+    let size = p.sizes.xy;
+    if (!(pos.x >= -0.5 && pos.y >= -0.5 && pos.x <= size.x - 0.5 && pos.y <= size.y - 0.5)) {
+        return vec4<f32>(p.style.z, p.style.z, p.style.z, p.style.w);
+    }
+    let p0 = clamp(floor(pos), vec2<f32>(0.0), size - 1.0);
+    let t = clamp(pos - p0, vec2<f32>(0.0), vec2<f32>(1.0));
+    let i0 = vec2<i32>(p0);
+    let i1 = vec2<i32>(min(p0 + 1.0, size - 1.0));
+    let a = textureLoad(source, vec2<i32>(i0.x, i0.y), 0);
+    let b = textureLoad(source, vec2<i32>(i1.x, i0.y), 0);
+    let c = textureLoad(source, vec2<i32>(i0.x, i1.y), 0);
+    let d = textureLoad(source, vec2<i32>(i1.x, i1.y), 0);
+    return mix(mix(a, b, t.x), mix(c, d, t.x), t.y);
+}
+
+// Readout time from blue (first row) through green to yellow (last row).
+fn readout_colour(t: f32) -> vec3<f32> {
+    let blue = vec3<f32>(0.27, 0.35, 0.85);
+    let green = vec3<f32>(0.2, 0.72, 0.45);
+    let yellow = vec3<f32>(0.99, 0.85, 0.2);
+    return select(mix(green, yellow, t * 2.0 - 1.0), mix(blue, green, t * 2.0), t < 0.5);
+}
+
+fn mark_colour(kind: f32) -> vec3<f32> {
+    if (kind < 0.5) {
+        return vec3<f32>(0.1, 0.9, 0.95);   // IMU
+    } else if (kind < 1.5) {
+        return vec3<f32>(1.0, 0.55, 0.1);   // OIS
+    }
+    return vec3<f32>(0.95, 0.3, 0.85);      // IBIS
+}
+
+@fragment
+fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
+    let out_px = p.view.xy + in.uv * p.view.zw;
+    var src_px: vec3<f32>;
+    if (out_px.x < p.model.w) {
+        // Left of the divider: the recorded picture, scaled to the output size.
+        src_px = vec3<f32>((out_px + 0.5) * p.sizes.xy / p.sizes.zw - 0.5, 1.0);
+    } else {
+        let a = (out_px.x - p.out_k.z) / p.out_k.x;
+        let b = (out_px.y - p.out_k.w) / p.out_k.y;
+        src_px = project(a, b);
+    }
+    var colour = vec4<f32>(p.style.z, p.style.z, p.style.z, p.style.w);
+    if (src_px.z > 0.0) {
+        colour = sample_source(src_px.xy);
+        let line = select(src_px.x, src_px.y, p.flags.w > 0.5);
+        let lines = select(p.sizes.x, p.sizes.y, p.flags.w > 0.5);
+        if (p.flags.y > 0.5 && colour.a > 0.0) {
+            let t = clamp(line / max(lines - 1.0, 1.0), 0.0, 1.0);
+            colour = vec4<f32>(mix(colour.rgb, readout_colour(t), p.style.y), colour.a);
+        }
+        for (var i = 0u; i < u32(p.flags.z); i = i + 1u) {
+            if (abs(line - p.marks[i / 4u][i % 4u]) <= p.style.x) {
+                colour = vec4<f32>(mark_colour(p.kinds[i / 4u][i % 4u]), 1.0);
+            }
+        }
+    }
+    let spacing = p.flags.x;
+    if (spacing > 0.0) {
+        let pixel = floor(out_px + 0.5);
+        let on = pixel - spacing * floor(pixel / spacing);
+        if (on.x == 0.0 || on.y == 0.0) {
+            colour = vec4<f32>(1.0, 64.0 / 255.0, 160.0 / 255.0, 1.0);
+        }
+    }
+    return colour;
+}
