@@ -10,7 +10,7 @@ use gyrolens_core::image::RgbaImage;
 use gyrolens_core::lens::diff::projection_diff;
 use gyrolens_core::lens::source::{LoadedLens, lens_from_clip, lens_from_profile};
 use gyrolens_core::lens::summary::{LensSummary, summarize};
-use gyrolens_core::profile::{LensProfile, new_profile};
+use gyrolens_core::profile::LensProfile;
 use gyrolens_core::undistort::undistort;
 
 use super::{finish, open_clip, output, written};
@@ -247,7 +247,7 @@ pub fn export(
     args: Option<&FitArgs<'_>>,
     out_path: &Path,
 ) -> Result<(), Failure> {
-    let mut loaded = load(file, frame)?;
+    let loaded = load(file, frame)?;
     let (lens, rms) = match args {
         Some(a) => {
             let f = run_fit(&loaded, a)?;
@@ -255,17 +255,7 @@ pub fn export(
         }
         None => (loaded.lens.clone(), loaded.facts.rms_error),
     };
-    loaded.facts.rms_error = rms;
-    // A profile source keeps every other field; a clip source gets a new profile.
-    let profile = match loaded.profile.take() {
-        Some(mut p) => {
-            p.set_lens(&lens, rms);
-            p.calibrator_version = Some(format!("gyrolens {}", env!("CARGO_PKG_VERSION")));
-            p.note = Some(loaded.facts.note.clone());
-            p
-        }
-        None => new_profile(&lens, &loaded.facts),
-    };
+    let profile = loaded.export_profile(&lens, rms);
     let text = profile
         .to_json()
         .map_err(|e| Failure::Unreadable(e.into()))?;

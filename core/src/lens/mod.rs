@@ -7,6 +7,7 @@ pub mod diff;
 pub mod fisheye;
 pub mod generic;
 pub mod lensfun;
+pub mod library;
 pub mod pinhole;
 pub mod projection;
 pub mod radial;

@@ -120,3 +120,27 @@ pub fn lens_from_profile(profile: LensProfile, name: &str) -> Result<LoadedLens,
         origin: name.to_owned(),
     })
 }
+
+impl LoadedLens {
+    /// The Gyroflow profile to write for `lens` (this lens, or a fit of it) with
+    /// RMS error `rms_px`: a profile source keeps every other field of its
+    /// profile; a clip source gets a new profile from its facts.
+    pub fn export_profile(&self, lens: &Lens, rms_px: f64) -> LensProfile {
+        match &self.profile {
+            Some(p) => {
+                let mut p = p.clone();
+                p.set_lens(lens, rms_px);
+                p.calibrator_version = Some(format!("gyrolens {}", env!("CARGO_PKG_VERSION")));
+                p.note = Some(self.facts.note.clone());
+                p
+            }
+            None => {
+                let facts = ProfileFacts {
+                    rms_error: rms_px,
+                    ..self.facts.clone()
+                };
+                crate::profile::new_profile(lens, &facts)
+            }
+        }
+    }
+}
