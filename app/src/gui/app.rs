@@ -10,8 +10,10 @@ use gyrolens_core::export::{CsvStream, write_csv_range};
 use super::document::{Document, Loading, Source};
 use super::panels::{findings, inspector, json_path, metadata};
 use super::plots::{TimelineState, timelines};
-use super::settings::{LeftTab, RightTab, Settings, Transform};
+use super::preview::{LensOffer, Preview};
+use super::settings::{LeftTab, Mode, RightTab, Settings, Transform};
 use super::shutter::rolling_shutter;
+use super::workbench::Workbench;
 use crate::theme;
 
 /// Something the user asked for, applied after drawing.
@@ -57,6 +59,10 @@ pub struct GyrolensApp {
     pub target: Option<Vec<String>>,
     /// A time marked on the timelines (a finding's time), µs.
     pub marked_us: Option<f64>,
+    /// The undistortion preview.
+    pub preview: Preview,
+    /// The lens workbench.
+    pub workbench: Workbench,
     timeline: TimelineState,
     frame_entry: String,
     png_outcome: std::sync::Arc<std::sync::Mutex<Option<String>>>,
@@ -74,12 +80,24 @@ impl GyrolensApp {
             selected: 0,
             target: None,
             marked_us: None,
+            preview: Preview::default(),
+            workbench: Workbench::default(),
             timeline: TimelineState::default(),
             frame_entry: String::new(),
             png_outcome: Default::default(),
         };
         app.load(ctx, source);
         app
+    }
+
+    /// Installs the GPU undistortion pipeline into eframe's wgpu renderer
+    /// (without it the preview shows core's CPU rendering).
+    pub fn with_gpu(mut self, render_state: Option<&eframe::egui_wgpu::RenderState>) -> Self {
+        if let Some(state) = render_state {
+            super::preview::renderer::install(state);
+            self.preview.gpu = true;
+        }
+        self
     }
 
     /// Starts loading `source` off the UI thread.
@@ -230,6 +248,14 @@ impl GyrolensApp {
     fn toolbar(&mut self, ui: &mut egui::Ui) -> Vec<Command> {
         let mut commands = Vec::new();
         ui.horizontal_wrapped(|ui| {
+            for (mode, label) in [
+                (Mode::Inspect, "Inspect"),
+                (Mode::Preview, "Preview"),
+                (Mode::Workbench, "Lens workbench"),
+            ] {
+                ui.selectable_value(&mut self.settings.mode, mode, label);
+            }
+            ui.separator();
             if ui.button("Open…").on_hover_text("Ctrl+O").clicked() {
                 commands.push(Command::OpenDialog);
             }
@@ -376,6 +402,23 @@ impl GyrolensApp {
                 }
             });
         }
+        match self.settings.mode {
+            Mode::Inspect => {}
+            Mode::Preview => {
+                self.draw_preview(ui);
+                for c in commands {
+                    self.apply(&ctx, c);
+                }
+                return;
+            }
+            Mode::Workbench => {
+                self.draw_workbench(ui);
+                for c in commands {
+                    self.apply(&ctx, c);
+                }
+                return;
+            }
+        }
         let Some(doc) = &self.doc else {
             egui::CentralPanel::default().show(ui, |ui| {
                 ui.centered_and_justified(|ui| {
@@ -455,6 +498,42 @@ impl GyrolensApp {
         for c in commands {
             self.apply(&ctx, c);
         }
+    }
+}
+
+impl GyrolensApp {
+    fn draw_preview(&mut self, ui: &mut egui::Ui) {
+        let doc = self.doc.as_ref();
+        egui::Panel::left("preview controls")
+            .default_size(330.0)
+            .resizable(true)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    self.preview
+                        .controls(ui, &mut self.settings.decoder, doc.is_some());
+                });
+            });
+        let offer = LensOffer {
+            workbench: self.workbench.source.as_ref().map(|s| &s.lens),
+            fit: self.workbench.fit().map(|f| &f.lens),
+        };
+        egui::CentralPanel::default().show(ui, |ui| {
+            self.preview
+                .view(ui, doc, self.selected, self.settings.decoder, &offer);
+        });
+    }
+
+    fn draw_workbench(&mut self, ui: &mut egui::Ui) {
+        let doc = self.doc.as_ref();
+        egui::Panel::left("workbench source")
+            .default_size(380.0)
+            .resizable(true)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    self.workbench.source_panel(ui, doc, self.selected);
+                });
+            });
+        egui::CentralPanel::default().show(ui, |ui| self.workbench.main_panel(ui));
     }
 }
 

@@ -8,6 +8,7 @@ pub mod preview;
 pub mod screenshot;
 pub mod settings;
 mod shutter;
+pub mod workbench;
 
 use std::path::PathBuf;
 
@@ -37,7 +38,10 @@ pub fn run(file: Option<PathBuf>) -> Result<(), Failure> {
                 .storage
                 .and_then(|s| eframe::get_value(s, eframe::APP_KEY))
                 .unwrap_or_default();
-            Ok(Box::new(GyrolensApp::new(&cc.egui_ctx, settings, source)))
+            Ok(Box::new(
+                GyrolensApp::new(&cc.egui_ctx, settings, source)
+                    .with_gpu(cc.wgpu_render_state.as_ref()),
+            ))
         }),
     )
     .map_err(|e| Failure::Usage(anyhow::anyhow!("cannot open a window: {e}")))

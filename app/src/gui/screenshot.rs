@@ -11,7 +11,7 @@ use gyrolens_core::image::RgbaImage;
 
 use super::app::GyrolensApp;
 use super::document::Source;
-use super::settings::{LeftTab, RightTab, Settings};
+use super::settings::{LeftTab, Mode, RightTab, Settings};
 
 /// A main view of the app.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -26,6 +26,10 @@ pub enum View {
     Inspector,
     /// The rolling-shutter timing view.
     RollingShutter,
+    /// The undistortion preview of the frame, with divider, grid and readout overlay.
+    Preview,
+    /// The lens workbench with the clip's lens refit into GenericPolynomial.
+    Workbench,
 }
 
 impl View {
@@ -44,6 +48,8 @@ impl View {
                 s.show_left = false;
                 s.right_tab = RightTab::RollingShutter;
             }
+            View::Preview => s.mode = Mode::Preview,
+            View::Workbench => s.mode = Mode::Workbench,
         }
         s
     }
@@ -58,7 +64,10 @@ pub fn harness(source: Source, view: View, frame: usize) -> Harness<'static, Gyr
     let mut harness = Harness::builder()
         .with_size(egui::Vec2::from(SIZE))
         .wgpu()
-        .build_eframe(move |cc| GyrolensApp::new(&cc.egui_ctx, view.settings(), source));
+        .build_eframe(move |cc| {
+            GyrolensApp::new(&cc.egui_ctx, view.settings(), source)
+                .with_gpu(cc.wgpu_render_state.as_ref())
+        });
     harness.state_mut().wait_for_load();
     harness.state_mut().selected = frame;
     if view == View::Findings {
@@ -77,6 +86,21 @@ pub fn harness(source: Source, view: View, frame: usize) -> Harness<'static, Gyr
     if view == View::Inspector {
         // Open one OIS entry to show the per-sample offsets from the frame start.
         harness.state_mut().target = Some(vec!["ois".into(), "1".into(), "shiftXNm".into()]);
+    }
+    if view == View::Preview {
+        let preview = &mut harness.state_mut().preview;
+        preview.grid = true;
+        preview.shutter = true;
+        preview.split_at = 0.4;
+        harness.run_steps(2);
+        harness.state_mut().preview.wait_for_picture();
+    }
+    if view == View::Workbench {
+        let app = harness.state_mut();
+        if let Some(doc) = &app.doc {
+            app.workbench.load_from_clip(doc, frame);
+        }
+        app.workbench.terms = 4;
     }
     harness.run_steps(4);
     harness

@@ -4,6 +4,7 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
+use gyrolens_core::picture::DecoderPreference;
 use serde::{Deserialize, Serialize};
 
 /// The left panel's tab.
@@ -24,6 +25,18 @@ pub enum RightTab {
     Inspector,
     /// Rolling-shutter timing of the selected frame.
     RollingShutter,
+}
+
+/// The app's main view.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum Mode {
+    /// Metadata, findings, timelines and the frame inspector.
+    #[default]
+    Inspect,
+    /// The undistortion preview.
+    Preview,
+    /// The lens-fitting workbench.
+    Workbench,
 }
 
 /// How a plot's series are transformed.
@@ -70,6 +83,10 @@ pub struct Settings {
     pub show_left: bool,
     /// Show the right panel.
     pub show_right: bool,
+    /// The main view.
+    pub mode: Mode,
+    /// Which video decoder the preview uses.
+    pub decoder: DecoderPreference,
 }
 
 impl Default for Settings {
@@ -83,6 +100,8 @@ impl Default for Settings {
             shifts_in_px: false,
             show_left: true,
             show_right: true,
+            mode: Mode::default(),
+            decoder: DecoderPreference::default(),
         }
     }
 }

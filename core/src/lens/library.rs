@@ -146,7 +146,11 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("gyrolens-library-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(dir.join("Sony")).unwrap();
-        std::fs::write(dir.join("Sony/a7s.json"), profile("Sony", "A7S III", "FE 24mm")).unwrap();
+        std::fs::write(
+            dir.join("Sony/a7s.json"),
+            profile("Sony", "A7S III", "FE 24mm"),
+        )
+        .unwrap();
         std::fs::write(dir.join("gopro.JSON"), profile("GoPro", "HERO9", "Wide")).unwrap();
         std::fs::write(dir.join("broken.json"), "{ not json").unwrap();
         std::fs::write(dir.join("readme.txt"), "ignored").unwrap();

@@ -83,13 +83,15 @@ fn project(a: f32, b: f32) -> vec3<f32> {
     return vec3<f32>(p.src_k.x * n.x + p.src_k.z, p.src_k.y * n.y + p.src_k.w, 1.0);
 }
 
+// Whether a position lies on the image: up to half a pixel past the edge pixels' centres.
+fn inside(pos: vec2<f32>, size: vec2<f32>) -> bool {
+    return pos.x >= -0.5 && pos.y >= -0.5 && pos.x <= size.x - 0.5 && pos.y <= size.y - 0.5;
+}
+
 // Bilinear sample in OpenCV's pixel convention (pixel centres at integers),
-// edge pixels repeated up to half a pixel out, nothing farther out.
+// edge pixels repeated up to half a pixel out (callers check `inside` first).
 fn sample_source(pos: vec2<f32>) -> vec4<f32> {
     let size = p.sizes.xy;
-    if (!(pos.x >= -0.5 && pos.y >= -0.5 && pos.x <= size.x - 0.5 && pos.y <= size.y - 0.5)) {
-        return vec4<f32>(p.style.z, p.style.z, p.style.z, p.style.w);
-    }
     let p0 = clamp(floor(pos), vec2<f32>(0.0), size - 1.0);
     let t = clamp(pos - p0, vec2<f32>(0.0), vec2<f32>(1.0));
     let i0 = vec2<i32>(p0);
@@ -121,8 +123,10 @@ fn mark_colour(kind: f32) -> vec3<f32> {
 @fragment
 fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
     let out_px = p.view.xy + in.uv * p.view.zw;
-    var src_px: vec3<f32>;
-    if (out_px.x < p.model.w) {
+    var src_px = vec3<f32>(0.0, 0.0, 0.0);
+    if (!inside(out_px, p.sizes.zw)) {
+        // Outside the output image: nothing (as the CPU undistortion has no pixels there).
+    } else if (out_px.x < p.model.w) {
         // Left of the divider: the recorded picture, scaled to the output size.
         src_px = vec3<f32>((out_px + 0.5) * p.sizes.xy / p.sizes.zw - 0.5, 1.0);
     } else {
@@ -131,11 +135,11 @@ fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
         src_px = project(a, b);
     }
     var colour = vec4<f32>(p.style.z, p.style.z, p.style.z, p.style.w);
-    if (src_px.z > 0.0) {
+    if (src_px.z > 0.0 && inside(src_px.xy, p.sizes.xy)) {
         colour = sample_source(src_px.xy);
         let line = select(src_px.x, src_px.y, p.flags.w > 0.5);
         let lines = select(p.sizes.x, p.sizes.y, p.flags.w > 0.5);
-        if (p.flags.y > 0.5 && colour.a > 0.0) {
+        if (p.flags.y > 0.5) {
             let t = clamp(line / max(lines - 1.0, 1.0), 0.0, 1.0);
             colour = vec4<f32>(mix(colour.rgb, readout_colour(t), p.style.y), colour.a);
         }
@@ -146,7 +150,7 @@ fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
         }
     }
     let spacing = p.flags.x;
-    if (spacing > 0.0) {
+    if (spacing > 0.0 && inside(out_px, p.sizes.zw)) {
         let pixel = floor(out_px + 0.5);
         let on = pixel - spacing * floor(pixel / spacing);
         if (on.x == 0.0 || on.y == 0.0) {

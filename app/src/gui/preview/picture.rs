@@ -1,0 +1,139 @@
+//! The picture the preview undistorts, made off the UI thread: a video frame
+//! (through the chosen decoder), a still image, or a synthetic target.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, channel};
+
+use gyrolens_core::clip::Clip;
+use gyrolens_core::image::RgbaImage;
+use gyrolens_core::lens::Lens;
+use gyrolens_core::picture::{
+    DecoderPreference, PictureError, TargetPattern, choose_decoder, find_ffmpeg, read_still,
+    synthetic_target, video_frame,
+};
+use gyrolens_core::source::FileSource;
+
+use crate::gui::document::{DEMO_CLIP, Source};
+
+/// Which picture to show.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PictureChoice {
+    /// The open clip's frame.
+    VideoFrame,
+    /// A PNG or JPEG file.
+    Still(PathBuf),
+    /// A planar target imaged through the lens.
+    Target(TargetPattern),
+}
+
+/// Everything a picture depends on: a new key means a new picture.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PictureKey {
+    /// Frame `frame` of `source` through `decoder`.
+    Video {
+        /// The clip.
+        source: Source,
+        /// 0-based frame.
+        frame: usize,
+        /// The decoder preference.
+        decoder: DecoderPreference,
+    },
+    /// A still image file.
+    Still(PathBuf),
+    /// A target through a lens.
+    Target(TargetPattern, Box<Lens>),
+}
+
+/// A finished picture and what made it.
+pub struct Made {
+    /// The picture.
+    pub image: Arc<RgbaImage>,
+    /// Which decoder, or what made it, and why (for the UI).
+    pub origin: String,
+}
+
+/// A picture being made.
+pub struct Job {
+    /// What it is for.
+    pub key: PictureKey,
+    receiver: Receiver<Result<Made, String>>,
+}
+
+impl Job {
+    /// Starts making the picture of `key` (the clip is needed for video frames).
+    pub fn start(
+        key: PictureKey,
+        clip: Option<Arc<Clip>>,
+        notify: impl Fn() + Send + 'static,
+    ) -> Self {
+        let (sender, receiver) = channel();
+        let job_key = key.clone();
+        std::thread::spawn(move || {
+            let result = make(&job_key, clip.as_deref()).map_err(|e| e.to_string());
+            let _ = sender.send(result);
+            notify();
+        });
+        Self { key, receiver }
+    }
+
+    /// The result once it is there.
+    pub fn poll(&self) -> Option<Result<Made, String>> {
+        self.receiver.try_recv().ok()
+    }
+
+    /// Waits for the result (tests and headless rendering).
+    pub fn wait(&self) -> Result<Made, String> {
+        self.receiver
+            .recv()
+            .unwrap_or_else(|_| Err("the picture job stopped".into()))
+    }
+}
+
+fn make(key: &PictureKey, clip: Option<&Clip>) -> Result<Made, PictureError> {
+    match key {
+        PictureKey::Video {
+            source,
+            frame,
+            decoder,
+        } => {
+            let clip = clip.ok_or(PictureError::NoVideo)?;
+            let video = clip.video.as_ref().ok_or(PictureError::NoVideo)?;
+            let file = match source {
+                Source::File(p) => Some(p.clone()),
+                Source::Demo => None,
+            };
+            let ffmpeg = find_ffmpeg();
+            let choice = choose_decoder(*decoder, &video.codec, file.is_some(), ffmpeg.as_deref())?;
+            let image = match &file {
+                Some(path) => {
+                    let bytes = FileSource::open(path).map_err(|e| {
+                        PictureError::NoDecoder(format!("cannot open {}: {e}", path.display()))
+                    })?;
+                    video_frame(clip, &bytes, Some(path), *frame, &choice.decoder)?
+                }
+                None => video_frame(clip, &DEMO_CLIP.to_vec(), None, *frame, &choice.decoder)?,
+            };
+            Ok(Made {
+                image: Arc::new(image),
+                origin: format!(
+                    "frame {} decoded by the {} ({})",
+                    frame + 1,
+                    choice.decoder.describe(),
+                    choice.reason
+                ),
+            })
+        }
+        PictureKey::Still(path) => Ok(Made {
+            image: Arc::new(read_still(path)?),
+            origin: format!("still image {}", path.display()),
+        }),
+        PictureKey::Target(pattern, lens) => Ok(Made {
+            image: Arc::new(synthetic_target(lens, *pattern, 48.0)),
+            origin: format!(
+                "synthetic {pattern:?} target imaged through the lens ({}×{})",
+                lens.width, lens.height
+            ),
+        }),
+    }
+}

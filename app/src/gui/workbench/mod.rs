@@ -1,0 +1,622 @@
+//! The lens workbench: load a lens (clip, profile, a folder of profiles, or
+//! typed coefficients), refit it live into another model, see its residuals,
+//! r(θ) curves and normalization, compare it with a second lens, and export
+//! the result as a Gyroflow lens profile.
+
+mod plots;
+mod source;
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use eframe::egui::{self, RichText};
+use gyrolens_core::fit::{DEFAULT_TOLERANCE_PX, FitResult, MAX_TERMS, Target, Terms, refit};
+use gyrolens_core::lens::Lens;
+use gyrolens_core::lens::check::{normalization, normalized};
+use gyrolens_core::lens::diff::{ProjectionDiff, projection_diff};
+use gyrolens_core::lens::source::{LoadedLens, lens_from_clip, lens_from_profile};
+use gyrolens_core::profile::LensProfile;
+
+use self::source::LibraryState;
+pub use self::source::TypedLens;
+use super::document::Document;
+use crate::theme;
+
+/// The model a refit goes into.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TargetModel {
+    /// GenericPolynomial.
+    Generic,
+    /// OpenCVFisheye.
+    Fisheye,
+    /// LensFunPoly3.
+    Poly3,
+    /// LensFunPoly5.
+    Poly5,
+    /// LensFunPTLens.
+    PtLens,
+}
+
+impl TargetModel {
+    const ALL: [(TargetModel, &'static str); 5] = [
+        (TargetModel::Generic, "GenericPolynomial"),
+        (TargetModel::Fisheye, "OpenCVFisheye"),
+        (TargetModel::Poly3, "LensFunPoly3"),
+        (TargetModel::Poly5, "LensFunPoly5"),
+        (TargetModel::PtLens, "LensFunPTLens"),
+    ];
+
+    fn name(self) -> &'static str {
+        Self::ALL
+            .iter()
+            .find(|(m, _)| *m == self)
+            .map_or("", |(_, n)| n)
+    }
+}
+
+/// What the refit is asked for: a new request means a new fit.
+#[derive(Debug, Clone, PartialEq)]
+struct FitRequest {
+    lens: Lens,
+    target: Target,
+    max_angle: Option<f64>,
+}
+
+/// What the second lens of the comparison is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CompareWith {
+    /// The current fit.
+    Fit,
+    /// A profile loaded for the comparison.
+    Profile,
+}
+
+/// The workbench's state.
+pub struct Workbench {
+    /// The lens being worked on.
+    pub source: Option<LoadedLens>,
+    /// Why the last load failed.
+    pub source_error: Option<String>,
+    /// The profile path being typed.
+    pub profile_entry: String,
+    /// The profile folder and its search.
+    pub library: LibraryState,
+    /// A lens being typed in.
+    pub typed: TypedLens,
+    /// The refit's target model.
+    pub target: TargetModel,
+    /// GenericPolynomial terms when not automatic.
+    pub terms: usize,
+    /// Choose the fewest terms under the tolerance.
+    pub auto_terms: bool,
+    /// The tolerance of `auto`, px.
+    pub tolerance_px: f64,
+    /// Fit over the whole frame (to the farthest corner).
+    pub full_field: bool,
+    /// Otherwise, up to this angle from the axis, degrees.
+    pub max_angle_deg: f64,
+    /// The comparison's second lens.
+    pub compare_with: CompareWith,
+    /// The comparison profile path being typed.
+    pub compare_entry: String,
+    /// The comparison profile.
+    pub compare_lens: Option<LoadedLens>,
+    /// Where to export.
+    pub export_entry: String,
+    /// What the last export did.
+    pub export_outcome: Option<String>,
+    /// How long the last refit took, ms.
+    pub refit_ms: Option<f64>,
+    fit: Option<(FitRequest, Result<FitResult, String>)>,
+    diff: Option<(Lens, Lens, ProjectionDiff, egui::TextureHandle)>,
+}
+
+impl Default for Workbench {
+    fn default() -> Self {
+        Self {
+            source: None,
+            source_error: None,
+            profile_entry: String::new(),
+            library: LibraryState::default(),
+            typed: TypedLens::default(),
+            target: TargetModel::Generic,
+            terms: 5,
+            auto_terms: false,
+            tolerance_px: DEFAULT_TOLERANCE_PX,
+            full_field: true,
+            max_angle_deg: 60.0,
+            compare_with: CompareWith::Fit,
+            compare_entry: String::new(),
+            compare_lens: None,
+            export_entry: String::new(),
+            export_outcome: None,
+            refit_ms: None,
+            fit: None,
+            diff: None,
+        }
+    }
+}
+
+/// Reads a Gyroflow profile file as a lens.
+pub fn read_profile(path: &Path) -> Result<LoadedLens, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let profile = LensProfile::from_json(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    let name = path.file_name().map_or_else(
+        || path.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    lens_from_profile(profile, &name).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+impl Workbench {
+    /// Sets the lens being worked on, or the error that stopped it.
+    pub fn set_source(&mut self, loaded: Result<LoadedLens, String>) {
+        match loaded {
+            Ok(l) => {
+                self.max_angle_deg = l.lens.field_of_view_half_angle().to_degrees();
+                self.source = Some(l);
+                self.source_error = None;
+            }
+            Err(e) => self.source_error = Some(e),
+        }
+    }
+
+    /// Loads the profile at `path`.
+    pub fn load_profile(&mut self, path: &Path) {
+        self.profile_entry = path.display().to_string();
+        self.set_source(read_profile(path));
+    }
+
+    /// Loads the clip's lens at 0-based `frame`.
+    pub fn load_from_clip(&mut self, doc: &Document, frame: usize) {
+        self.set_source(lens_from_clip(&doc.clip, frame + 1).map_err(|e| e.to_string()));
+    }
+
+    /// The refit target of the current settings.
+    pub fn target(&self) -> Target {
+        match self.target {
+            TargetModel::Generic => Target::Generic(if self.auto_terms {
+                Terms::Auto {
+                    tolerance_px: self.tolerance_px,
+                }
+            } else {
+                Terms::Fixed(self.terms)
+            }),
+            TargetModel::Fisheye => Target::Fisheye,
+            TargetModel::Poly3 => Target::Poly3,
+            TargetModel::Poly5 => Target::Poly5,
+            TargetModel::PtLens => Target::PtLens,
+        }
+    }
+
+    /// Refits when the request changed; returns the current fit.
+    pub fn refit(&mut self) -> Option<&Result<FitResult, String>> {
+        let lens = self.source.as_ref()?.lens.clone();
+        let request = FitRequest {
+            lens,
+            target: self.target(),
+            max_angle: (!self.full_field).then(|| self.max_angle_deg.to_radians()),
+        };
+        if self.fit.as_ref().is_none_or(|(r, _)| *r != request) {
+            let start = Instant::now();
+            let result =
+                refit(&request.lens, request.target, request.max_angle).map_err(|e| e.to_string());
+            self.refit_ms = Some(start.elapsed().as_secs_f64() * 1e3);
+            self.fit = Some((request, result));
+        }
+        self.fit.as_ref().map(|(_, r)| r)
+    }
+
+    /// The current fit, if it succeeded.
+    pub fn fit(&self) -> Option<&FitResult> {
+        self.fit.as_ref().and_then(|(_, r)| r.as_ref().ok())
+    }
+
+    /// The lens an export writes: the fit when there is one, else the source.
+    fn result_lens(&self) -> Option<(Lens, f64)> {
+        if let Some(f) = self.fit() {
+            return Some((f.lens.clone(), f.rms_px));
+        }
+        self.source
+            .as_ref()
+            .map(|s| (s.lens.clone(), s.facts.rms_error))
+    }
+
+    /// Writes the result as a Gyroflow lens profile to `path` (as `gyrolens lens export` does).
+    pub fn export(&mut self, path: &Path) {
+        let outcome = (|| {
+            let source = self.source.as_ref().ok_or("load a lens first")?;
+            let (lens, rms) = self.result_lens().ok_or("nothing to export")?;
+            let text = source
+                .export_profile(&lens, rms)
+                .to_json()
+                .map_err(|e| e.to_string())?;
+            std::fs::write(path, text + "\n").map_err(|e| format!("{}: {e}", path.display()))?;
+            Ok::<_, String>(format!(
+                "wrote {} ({} {:?})",
+                path.display(),
+                lens.model.projection().name(),
+                lens.model.projection().coefficients()
+            ))
+        })();
+        self.export_outcome = Some(outcome.unwrap_or_else(|e| format!("not exported: {e}")));
+    }
+
+    /// The lens the comparison sets against the source.
+    fn compare_lens(&self) -> Option<Lens> {
+        match self.compare_with {
+            CompareWith::Fit => self.fit().map(|f| f.lens.clone()),
+            CompareWith::Profile => self.compare_lens.as_ref().map(|l| l.lens.clone()),
+        }
+    }
+
+    /// The projection difference of the source and the comparison lens.
+    pub fn diff(&mut self, ctx: &egui::Context) -> Option<&ProjectionDiff> {
+        let a = self.source.as_ref()?.lens.clone();
+        let b = self.compare_lens()?;
+        if self
+            .diff
+            .as_ref()
+            .is_none_or(|(da, db, _, _)| *da != a || *db != b)
+        {
+            let d = projection_diff(&a, &b, 64, 36);
+            let map = d.heat_map(6);
+            let image = egui::ColorImage::from_rgba_unmultiplied(
+                [map.width as usize, map.height as usize],
+                &map.data,
+            );
+            let texture = ctx.load_texture("lens diff", image, egui::TextureOptions::NEAREST);
+            self.diff = Some((a, b, d, texture));
+        }
+        self.diff.as_ref().map(|(_, _, d, _)| d)
+    }
+
+    /// The source panel: where the lens comes from.
+    pub fn source_panel(&mut self, ui: &mut egui::Ui, doc: Option<&Document>, frame: usize) {
+        ui.heading("Lens");
+        match &self.source {
+            Some(s) => {
+                ui.label(format!(
+                    "{} · {}",
+                    s.origin,
+                    s.lens.model.projection().name()
+                ));
+            }
+            None => {
+                ui.label("No lens loaded.");
+            }
+        }
+        if let Some(e) = &self.source_error {
+            ui.colored_label(theme::GAP, e);
+        }
+        ui.separator();
+        if ui
+            .add_enabled(
+                doc.is_some(),
+                egui::Button::new("From the clip at this frame"),
+            )
+            .clicked()
+            && let Some(doc) = doc
+        {
+            self.load_from_clip(doc, frame);
+        }
+        ui.horizontal(|ui| {
+            ui.add(
+                egui::TextEdit::singleline(&mut self.profile_entry)
+                    .hint_text("profile JSON path")
+                    .desired_width(180.0),
+            );
+            if ui.button("Load profile").clicked() {
+                let path = PathBuf::from(self.profile_entry.trim());
+                self.load_profile(&path);
+            }
+            if ui.button("Browse…").clicked() {
+                match rfd::FileDialog::new()
+                    .add_filter("lens profile", &["json"])
+                    .pick_file()
+                {
+                    Some(path) => self.load_profile(&path),
+                    None => self.source_error = Some(
+                        "No file was chosen (or no file dialog is available here): type the path."
+                            .into(),
+                    ),
+                }
+            }
+        });
+        ui.separator();
+        if let Some(path) = self.library.ui(ui) {
+            self.load_profile(&path);
+        }
+        ui.separator();
+        if let Some(lens) = self.typed.ui(ui) {
+            self.set_source(lens);
+        }
+    }
+
+    /// The refit, plots, normalization, comparison and export.
+    pub fn main_panel(&mut self, ui: &mut egui::Ui) {
+        if self.source.is_none() {
+            ui.centered_and_justified(|ui| {
+                ui.label("Load a lens on the left: from the clip, a profile, a folder of profiles, or typed in.");
+            });
+            return;
+        }
+        egui::ScrollArea::vertical().show(ui, |ui| {
+            self.refit_controls(ui);
+            let fit = self.refit().cloned();
+            match &fit {
+                Some(Ok(f)) => self.fit_results(ui, f),
+                Some(Err(e)) => {
+                    ui.colored_label(theme::GAP, format!("No fit: {e}"));
+                }
+                None => {}
+            }
+            ui.separator();
+            self.normalization_section(ui);
+            ui.separator();
+            self.compare_section(ui);
+            ui.separator();
+            self.export_section(ui);
+        });
+    }
+
+    fn refit_controls(&mut self, ui: &mut egui::Ui) {
+        ui.heading("Refit");
+        ui.horizontal_wrapped(|ui| {
+            egui::ComboBox::new("target model", "target model")
+                .selected_text(self.target.name())
+                .show_ui(ui, |ui| {
+                    for (m, name) in TargetModel::ALL {
+                        ui.selectable_value(&mut self.target, m, name);
+                    }
+                });
+            if self.target == TargetModel::Generic {
+                ui.checkbox(&mut self.auto_terms, "auto terms");
+                if self.auto_terms {
+                    ui.add(
+                        egui::DragValue::new(&mut self.tolerance_px)
+                            .range(0.001..=10.0)
+                            .speed(0.01)
+                            .prefix("tolerance ")
+                            .suffix(" px"),
+                    );
+                } else {
+                    ui.add(egui::Slider::new(&mut self.terms, 1..=MAX_TERMS).text("terms"));
+                }
+            }
+        });
+        ui.horizontal_wrapped(|ui| {
+            ui.checkbox(&mut self.full_field, "whole frame");
+            if !self.full_field {
+                ui.add(
+                    egui::Slider::new(&mut self.max_angle_deg, 1.0..=120.0).text("max angle, °"),
+                );
+            }
+        });
+    }
+
+    fn fit_results(&self, ui: &mut egui::Ui, f: &FitResult) {
+        ui.label(
+            RichText::new(format!(
+                "{}: worst {:.4} px, RMS {:.4} px over 0–{:.1}°",
+                f.model, f.worst_px, f.rms_px, f.max_angle_deg
+            ))
+            .strong(),
+        );
+        if let Some(ms) = self.refit_ms {
+            ui.label(RichText::new(format!("refit in {ms:.2} ms")).small());
+        }
+        ui.label(format!(
+            "coefficients: {}",
+            f.coefficients
+                .iter()
+                .map(|c| format!("{c:.6e}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+        ui.label(format!(
+            "fx {:.3}, fy {:.3}, cx {:.3}, cy {:.3}{}",
+            f.fx,
+            f.fy,
+            f.cx,
+            f.cy,
+            f.focal_length_mm
+                .map_or(String::new(), |mm| format!(", focal length {mm:.4} mm"))
+        ));
+        if !f.terms_tried.is_empty() {
+            let tried: Vec<String> = f
+                .terms_tried
+                .iter()
+                .map(|(n, w)| format!("{n}: {w:.3}"))
+                .collect();
+            ui.label(format!(
+                "terms tried (worst px): {}{}",
+                tried.join(", "),
+                if f.met_tolerance {
+                    ""
+                } else {
+                    " (tolerance not met)"
+                }
+            ));
+        }
+        if !f.monotonic {
+            ui.colored_label(
+                theme::GAP,
+                "the fit stops increasing inside the range: it folds over",
+            );
+        }
+        if let Some(nr) = &f.non_radial {
+            ui.label(format!(
+                "the source's non-radial terms (tangential, prism, tilt) move pixels up to {:.3} px (RMS {:.3}); a radial model cannot follow them",
+                nr.worst_px, nr.rms_px
+            ));
+        }
+        if let Some(source) = &self.source {
+            ui.columns(2, |columns| {
+                plots::residuals(&mut columns[0], f);
+                plots::radius_curves(&mut columns[1], &source.lens, &f.lens, f.max_angle_deg);
+            });
+        }
+    }
+
+    fn normalization_section(&mut self, ui: &mut egui::Ui) {
+        ui.heading("Normalization");
+        let subject = self
+            .fit()
+            .map(|f| ("the fit", f.lens.clone()))
+            .or_else(|| self.source.as_ref().map(|s| ("the lens", s.lens.clone())));
+        let Some((what, lens)) = subject else { return };
+        let sensor = self.source.as_ref().and_then(|s| s.sensor);
+        let Some(n) = normalization(&lens, sensor) else {
+            ui.label(format!(
+                "{what} is {}; the normalization checks apply to GenericPolynomial",
+                lens.model.projection().name()
+            ));
+            return;
+        };
+        let mark = |ok: bool| if ok { "ok" } else { "PROBLEM" };
+        ui.label(format!(
+            "{what}: c0 = {:.6} ({}), trailing zeros {}, monotonic over the frame: {} (limit {:.1}°), focal_length_mm {}",
+            n.c0,
+            mark(n.c0_in_range),
+            n.trailing_zeros,
+            mark(n.monotonicity.monotonic),
+            n.monotonicity.radial_limit.to_degrees(),
+            if n.focal_length_mm_present { "set" } else { "MISSING" },
+        ));
+        if let Some(fc) = &n.focal_consistency {
+            ui.label(format!(
+                "fx {:.1} px vs {:.1} px expected from the focal length and sensor ({:+.2}%)",
+                fc.fx_px,
+                fc.expected_px,
+                fc.relative_error * 100.0
+            ));
+        }
+        let refs: Vec<String> = n
+            .references
+            .iter()
+            .map(|r| {
+                format!(
+                    "{} {}",
+                    r.reference.name(),
+                    r.corner_error_px
+                        .map_or("n/a".into(), |e| format!("{e:.1} px"))
+                )
+            })
+            .collect();
+        ui.label(format!(
+            "nearest reference projections at the corner: {}",
+            refs.join(", ")
+        ));
+        if let (Some(c), Some((fx, fy, mm))) = (&n.proposed_coefficients, n.proposed_focal) {
+            ui.label(format!(
+                "proposed fix: fold c0 into the focal lengths: fx {fx:.3}, fy {fy:.3}{}, coefficients {}",
+                mm.map_or(String::new(), |m| format!(", focal length {m:.4} mm")),
+                c.iter().map(|v| format!("{v:.6e}")).collect::<Vec<_>>().join(", ")
+            ));
+            let source_is_subject = self.fit().is_none();
+            if source_is_subject
+                && ui.button("Apply the fix to the lens").clicked()
+                && let Some(s) = &mut self.source
+                && let Some(fixed) = normalized(&s.lens)
+            {
+                s.lens = fixed;
+                s.origin = format!("{} (normalized)", s.origin);
+            }
+        }
+    }
+
+    fn compare_section(&mut self, ui: &mut egui::Ui) {
+        ui.heading("Compare");
+        ui.horizontal_wrapped(|ui| {
+            ui.label("the lens against");
+            ui.selectable_value(&mut self.compare_with, CompareWith::Fit, "the fit");
+            ui.selectable_value(&mut self.compare_with, CompareWith::Profile, "a profile");
+            if self.compare_with == CompareWith::Profile {
+                ui.add(
+                    egui::TextEdit::singleline(&mut self.compare_entry)
+                        .hint_text("second profile path")
+                        .desired_width(220.0),
+                );
+                if ui.button("Load second").clicked() {
+                    match read_profile(Path::new(self.compare_entry.trim())) {
+                        Ok(l) => self.compare_lens = Some(l),
+                        Err(e) => self.export_outcome = Some(e),
+                    }
+                }
+            }
+        });
+        let ctx = ui.ctx().clone();
+        let Some(d) = self.diff(&ctx).cloned() else {
+            ui.label("Nothing to compare with yet.");
+            return;
+        };
+        ui.label(format!(
+            "projection difference over the frame: worst {:.4} px, RMS {:.4} px{}",
+            d.worst_px,
+            d.rms_px,
+            if d.uncovered > 0 {
+                format!(
+                    ", {} of {} grid points outside one of the lenses",
+                    d.uncovered,
+                    d.values_px.len()
+                )
+            } else {
+                String::new()
+            }
+        ));
+        if let Some((_, _, _, texture)) = &self.diff {
+            let width = ui.available_width().min(480.0);
+            let size = texture.size_vec2();
+            ui.add(
+                egui::Image::new(texture)
+                    .fit_to_exact_size(egui::vec2(width, width * size.y / size.x)),
+            );
+            ui.label(
+                RichText::new(format!(
+                    "heat map: dark 0 px to bright {:.3} px (viridis)",
+                    d.worst_px
+                ))
+                .small(),
+            );
+        }
+    }
+
+    fn export_section(&mut self, ui: &mut egui::Ui) {
+        ui.heading("Export");
+        ui.horizontal(|ui| {
+            ui.add(
+                egui::TextEdit::singleline(&mut self.export_entry)
+                    .hint_text("output .json path")
+                    .desired_width(260.0),
+            );
+            if ui.button("Export").clicked() && !self.export_entry.trim().is_empty() {
+                let path = PathBuf::from(self.export_entry.trim());
+                self.export(&path);
+            }
+            if ui.button("Save as…").clicked() {
+                match rfd::FileDialog::new()
+                    .add_filter("lens profile", &["json"])
+                    .set_file_name("lens.json")
+                    .save_file()
+                {
+                    Some(path) => {
+                        self.export_entry = path.display().to_string();
+                        self.export(&path);
+                    }
+                    None => self.export_outcome = Some(
+                        "No file was chosen (or no file dialog is available here): type the path."
+                            .into(),
+                    ),
+                }
+            }
+        });
+        ui.label(RichText::new("writes the fit (or the lens, without one) as a Gyroflow lens profile, as `gyrolens lens export` does").small());
+        if let Some(o) = &self.export_outcome {
+            ui.label(o);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,115 @@
+//! The workbench's plots: the fit's residual against image radius, and the
+//! r(θ) curves of the source, the fit and the reference projections.
+
+use eframe::egui;
+use egui_plot::{GridInput, GridMark, Legend, Line, Plot, PlotPoints, uniform_grid_spacer};
+use gyrolens_core::fit::FitResult;
+use gyrolens_core::lens::Lens;
+use gyrolens_core::lens::check::Reference;
+
+use crate::theme;
+
+/// Points along each r(θ) curve.
+const CURVE_POINTS: usize = 200;
+
+/// Tick steps of 1, 2 or 5 × 10ⁿ giving about five labels across the range
+/// (egui_plot's default, powers of ten, leaves a small range with one label).
+fn nice_steps(input: GridInput) -> [f64; 3] {
+    let span = (input.bounds.1 - input.bounds.0).abs().max(1e-12);
+    let raw = span / 5.0;
+    let magnitude = 10f64.powf(raw.log10().floor());
+    let step = match raw / magnitude {
+        n if n < 1.5 => 1.0,
+        n if n < 3.5 => 2.0,
+        n if n < 7.5 => 5.0,
+        _ => 10.0,
+    } * magnitude;
+    [step / 5.0, step, step * 5.0]
+}
+
+/// A tick label with as many decimals as the tick spacing needs.
+fn tick(mark: GridMark, _range: &std::ops::RangeInclusive<f64>) -> String {
+    let decimals = (-mark.step_size.log10().floor()).max(0.0) as usize;
+    format!("{:.*}", decimals, mark.value)
+}
+
+/// Residual (px) against image radius (px).
+pub fn residuals(ui: &mut egui::Ui, fit: &FitResult) {
+    ui.label("residual: error (px) against image radius (px)");
+    let points: Vec<[f64; 2]> = fit
+        .residual_curve
+        .iter()
+        .map(|p| [p.radius_px, p.error_px])
+        .collect();
+    Plot::new("fit residuals")
+        .height(220.0)
+        .x_axis_label("image radius, px")
+        .x_axis_formatter(tick)
+        .y_axis_formatter(tick)
+        .x_grid_spacer(uniform_grid_spacer(nice_steps))
+        .y_grid_spacer(uniform_grid_spacer(nice_steps))
+        .y_axis_label("error, px")
+        .show(ui, |plot| {
+            plot.line(
+                Line::new("fit − source", PlotPoints::from(points))
+                    .color(theme::series_color(0))
+                    .width(1.5),
+            );
+        });
+}
+
+/// r(θ) in px (along x) of the source, the fit and the reference projections,
+/// up to `max_deg` (or the source's radial limit, if nearer).
+pub fn radius_curves(ui: &mut egui::Ui, source: &Lens, fit: &Lens, max_deg: f64) {
+    ui.label("r(θ): image radius (px) against angle from the axis (°)");
+    let limit = source.model.projection().radial_limit().to_degrees();
+    let end = (max_deg * 1.1).min(limit).max(1.0);
+    let curve = |rho: &dyn Fn(f64) -> Option<f64>, fx: f64| -> Vec<[f64; 2]> {
+        (0..=CURVE_POINTS)
+            .filter_map(|i| {
+                let deg = end * i as f64 / CURVE_POINTS as f64;
+                rho(deg.to_radians()).map(|r| [deg, r * fx])
+            })
+            .filter(|p| p[1].is_finite())
+            .collect()
+    };
+    let (sp, fp) = (source.model.projection(), fit.model.projection());
+    let source_curve = curve(&|t| Some(sp.radius(t)), source.k.fx);
+    let fit_curve = curve(&|t| Some(fp.radius(t)), fit.k.fx);
+    let top = source_curve.iter().map(|p| p[1]).fold(0.0, f64::max) * 1.5;
+    Plot::new("radius curves")
+        .height(220.0)
+        .legend(Legend::default())
+        .x_axis_label("θ, °")
+        .x_axis_formatter(tick)
+        .y_axis_formatter(tick)
+        .x_grid_spacer(uniform_grid_spacer(nice_steps))
+        .y_grid_spacer(uniform_grid_spacer(nice_steps))
+        .y_axis_label("r, px")
+        .include_y(0.0)
+        .show(ui, |plot| {
+            for (i, reference) in Reference::ALL.iter().enumerate() {
+                // The references at the lens's paraxial focal length, clipped
+                // to the plot (rectilinear runs off to infinity near 90°).
+                let points: Vec<[f64; 2]> = curve(&|t| reference.rho(t), fit.k.fx)
+                    .into_iter()
+                    .filter(|p| p[1] <= top)
+                    .collect();
+                plot.line(
+                    Line::new(reference.name(), PlotPoints::from(points))
+                        .color(theme::series_color(i + 2).gamma_multiply(0.6))
+                        .width(1.0),
+                );
+            }
+            plot.line(
+                Line::new("source", PlotPoints::from(source_curve))
+                    .color(theme::series_color(0))
+                    .width(2.5),
+            );
+            plot.line(
+                Line::new("fit", PlotPoints::from(fit_curve))
+                    .color(theme::series_color(1))
+                    .width(1.5),
+            );
+        });
+}
