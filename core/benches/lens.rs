@@ -1,5 +1,6 @@
 //! Lens benchmarks: one refit (GenericPolynomial, auto terms) per corpus profile,
-//! the whole corpus (parse + refit), and CPU undistortion of a 3840×2160 image.
+//! the whole corpus (parse + refit), the refit latency at every term count (the
+//! workbench's slider), and CPU undistortion of a 3840×2160 image.
 //! Run with `cargo bench -p gyrolens-core --bench lens`.
 
 use std::path::{Path, PathBuf};
@@ -86,6 +87,18 @@ fn main() {
     println!(
         "refit of one 4K fisheye (auto): {:.3} ms median",
         single * 1e3
+    );
+    // What the workbench does as its terms slider moves: one fixed-term fit per step.
+    let mut slider = Vec::new();
+    for n in 1..=gyrolens_core::fit::MAX_TERMS {
+        let (t, _) = common::time(21, || {
+            refit(&lens, Target::Generic(Terms::Fixed(n)), None).expect("refit")
+        });
+        slider.push(format!("{n}: {:.2}", t * 1e3));
+    }
+    println!(
+        "refit latency as the terms slider moves (terms: ms, median of 21): {}",
+        slider.join(", ")
     );
     let src = checkerboard(3840, 2160, 64);
     let threads = std::thread::available_parallelism().map_or(2, |n| n.get());

@@ -1,8 +1,12 @@
-//! Frame decode time for the demo clip through the built-in H.264 decoder
-//! (all 90 frames, and one frame by seeking from its sync sample).
+//! Frame decode time for the demo clip through each decoder: the built-in
+//! H.264 decoder (all 90 frames, and one frame by seeking from its sync
+//! sample) and the system ffmpeg (one frame through a pipe, as the preview
+//! asks for it), when ffmpeg is on PATH.
 //! Run with `cargo bench -p gyrolens-core --bench video`.
 
+use gyrolens_core::clip::Clip;
 use gyrolens_core::container::{BoxTree, Movie};
+use gyrolens_core::picture::{Decoder, find_ffmpeg, video_frame};
 use gyrolens_core::source::FileSource;
 use gyrolens_core::video::{decode_frame, decode_frames};
 
@@ -41,4 +45,31 @@ fn main() {
         one * 1e3
     );
     println!("  frame 1 alone, to RGBA: {:.2} ms", rgba * 1e3);
+    let clip = Clip::open(&path, &mut |_| {}).expect("demo clip");
+    let preview = |decoder: &Decoder, frame: usize| {
+        common::time(11, || {
+            video_frame(&clip, &source, Some(&path), frame, decoder).expect("decodes")
+        })
+        .0
+    };
+    println!(
+        "  as the preview asks (RGBA): frame 1 {:.1} ms, frame 60 {:.1} ms",
+        preview(&Decoder::BuiltIn, 0) * 1e3,
+        preview(&Decoder::BuiltIn, 59) * 1e3
+    );
+    match find_ffmpeg() {
+        Some(ffmpeg) => {
+            let ff = Decoder::Ffmpeg(ffmpeg.clone());
+            println!(
+                "demo.mp4 through {} (a process per frame, PAM over a pipe):",
+                ffmpeg.display()
+            );
+            println!(
+                "  frame 1 {:.1} ms, frame 60 {:.1} ms",
+                preview(&ff, 0) * 1e3,
+                preview(&ff, 59) * 1e3
+            );
+        }
+        None => println!("notice: ffmpeg is not on PATH; its decode time is not measured"),
+    }
 }

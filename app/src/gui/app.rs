@@ -96,6 +96,7 @@ impl GyrolensApp {
         if let Some(state) = render_state {
             super::preview::renderer::install(state);
             self.preview.gpu = true;
+            self.preview.max_texture_side = state.device.limits().max_texture_dimension_2d;
         }
         self
     }

@@ -92,8 +92,7 @@ pub fn harness(source: Source, view: View, frame: usize) -> Harness<'static, Gyr
         preview.grid = true;
         preview.shutter = true;
         preview.split_at = 0.4;
-        harness.run_steps(2);
-        harness.state_mut().preview.wait_for_picture();
+        settle_preview(&mut harness);
     }
     if view == View::Workbench {
         let app = harness.state_mut();
@@ -104,6 +103,21 @@ pub fn harness(source: Source, view: View, frame: usize) -> Harness<'static, Gyr
     }
     harness.run_steps(4);
     harness
+}
+
+/// Runs frames until the preview has made the picture it wants (each frame
+/// may ask for a new one, and one is made at a time).
+pub fn settle_preview(harness: &mut Harness<'static, GyrolensApp>) {
+    for _ in 0..20 {
+        // Two frames: commands from the first (a new frame selected) are
+        // applied after it is drawn, so the second asks for their picture.
+        harness.run_steps(2);
+        if !harness.state().preview.busy() {
+            break;
+        }
+        harness.state_mut().preview.wait_for_picture();
+    }
+    harness.run_steps(1);
 }
 
 /// Renders `view` of `source` to a PNG at `output`.

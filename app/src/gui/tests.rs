@@ -9,14 +9,14 @@ use super::document::Source;
 use super::screenshot::{SIZE, View, harness};
 use super::settings::{LeftTab, Settings};
 
-fn workspace_file(path: &str) -> std::path::PathBuf {
+pub(crate) fn workspace_file(path: &str) -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("..")
         .join(path)
 }
 
 /// The app without a renderer (no GPU needed), loaded and settled.
-fn app(source: Source, settings: Settings) -> Harness<'static, GyrolensApp> {
+pub(crate) fn app(source: Source, settings: Settings) -> Harness<'static, GyrolensApp> {
     let mut h = Harness::builder()
         .with_size(eframe::egui::Vec2::from(SIZE))
         .build_eframe(move |cc| GyrolensApp::new(&cc.egui_ctx, settings, source));
@@ -182,6 +182,8 @@ fn snapshots_of_the_main_views() {
         ("overview", Source::Demo, View::Overview),
         ("timelines", Source::Demo, View::Timelines),
         ("rolling_shutter", Source::Demo, View::RollingShutter),
+        ("preview", Source::Demo, View::Preview),
+        ("workbench", Source::Demo, View::Workbench),
         (
             "findings",
             Source::File(workspace_file("assets/broken.mp4")),

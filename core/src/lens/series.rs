@@ -70,7 +70,6 @@ pub fn evaluate_series(c: &[f64], x: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lens::projection::Projection;
 
     fn models() -> Vec<Model> {
         vec![

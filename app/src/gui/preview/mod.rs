@@ -8,7 +8,7 @@ pub mod renderer;
 
 use std::sync::Arc;
 
-use eframe::egui::{self, Color32, Pos2, Rect, Sense, Stroke, Vec2, pos2, vec2};
+use eframe::egui::{self, Color32, Pos2, Rect, Sense, Stroke, pos2, vec2};
 use eframe::egui_wgpu;
 use gyrolens_core::image::RgbaImage;
 use gyrolens_core::lens::Lens;
@@ -76,6 +76,8 @@ pub struct Preview {
     pub readout: Option<PixelReadout>,
     /// Whether the GPU pipeline is installed (else a CPU rendering is shown).
     pub gpu: bool,
+    /// The largest texture side the GPU takes, px.
+    pub max_texture_side: u32,
     picture: Option<(PictureKey, Made)>,
     generation: u64,
     job: Option<Job>,
@@ -99,6 +101,7 @@ impl Default for Preview {
             still_entry: String::new(),
             readout: None,
             gpu: false,
+            max_texture_side: 0,
             picture: None,
             generation: 0,
             job: None,
@@ -178,8 +181,9 @@ impl Preview {
             }
         };
         let have = self.picture.as_ref().is_some_and(|(k, _)| *k == key);
-        let coming = self.job.as_ref().is_some_and(|j| j.key == key);
-        if !have && !coming {
+        // One picture at a time: while scrubbing, the newest wanted picture
+        // starts when the one being made is done.
+        if !have && self.job.is_none() {
             let ctx = ctx.clone();
             let clip = doc.map(|d| Arc::clone(&d.clip));
             self.job = Some(Job::start(key, clip, move || ctx.request_repaint()));
@@ -199,6 +203,11 @@ impl Preview {
                 self.error = Some(e);
             }
         }
+    }
+
+    /// Whether a picture is being made.
+    pub fn busy(&self) -> bool {
+        self.job.is_some()
     }
 
     /// Waits until the picture being made is there (tests, headless rendering).
@@ -311,7 +320,7 @@ impl Preview {
         if self.shutter {
             ui.label(
                 egui::RichText::new(
-                    "rows tinted by readout time (blue first, yellow last); lines where samples fall: cyan IMU, orange OIS, magenta IBIS",
+                    "rows tinted by readout time (blue first, yellow last); lines on the rows whose exposure midpoint is a sample's time: cyan IMU, orange OIS (above), green IBIS (below)",
                 )
                 .small(),
             );
@@ -371,6 +380,15 @@ impl Preview {
             return;
         };
         let image = Arc::clone(&made.image);
+        let fits_gpu = image.width.max(image.height) <= self.max_texture_side;
+        if !self.gpu {
+            ui.label("CPU rendering (no GPU pipeline here): the divider's left side and the rolling-shutter overlay need the GPU");
+        } else if !fits_gpu {
+            ui.label(format!(
+                "CPU rendering: the picture ({}×{}) is larger than the GPU's largest texture ({} px)",
+                image.width, image.height, self.max_texture_side
+            ));
+        }
         let lens = lens.scaled_to(image.width, image.height);
         let (w, h) = (image.width as f32, image.height as f32);
         let (rect, response) = ui.allocate_exact_size(ui.available_size(), Sense::click_and_drag());
@@ -402,12 +420,12 @@ impl Preview {
                 Vec::new()
             },
             vertical_readout: vertical_readout(doc),
-            mark_half_width: (0.75 / scale).max(0.5),
+            mark_half_width: (1.0 / scale).max(0.5),
             outside: [0.12, 1.0],
         };
         let painter = ui.painter_at(rect);
         painter.rect_filled(rect, 0.0, Color32::from_gray(30));
-        if self.gpu {
+        if self.gpu && fits_gpu {
             match Uniforms::new(&lens, self.fov_scale, origin, span, &overlay) {
                 Ok(uniforms) => {
                     painter.add(egui_wgpu::Callback::new_paint_callback(
@@ -541,13 +559,6 @@ impl Preview {
                 vec2(span[0] / w, span[1] / h),
             );
             painter.image(texture.id(), rect, uv, Color32::WHITE);
-            painter.text(
-                rect.left_bottom() + Vec2::new(6.0, -6.0),
-                egui::Align2::LEFT_BOTTOM,
-                "CPU rendering (no GPU pipeline): divider and rolling-shutter overlay need the GPU",
-                egui::FontId::proportional(12.0),
-                Color32::WHITE,
-            );
         }
     }
 }

@@ -142,3 +142,119 @@ fn the_shader_matches_the_cpu_undistortion_for_every_model() {
         }
     }
 }
+
+mod view {
+    //! The preview driven through the app (without a GPU: the CPU rendering).
+
+    use egui_kittest::kittest::Queryable as _;
+    use gyrolens_core::picture::find_ffmpeg;
+    use gyrolens_core::undistort::output_intrinsics;
+
+    use crate::gui::document::Source;
+    use crate::gui::preview::LensChoice;
+    use crate::gui::preview::picture::PictureChoice;
+    use crate::gui::settings::{Mode, Settings};
+    use crate::gui::tests::{app, workspace_file};
+
+    fn preview_settings() -> Settings {
+        Settings {
+            mode: Mode::Preview,
+            ..Settings::default()
+        }
+    }
+
+    type App = egui_kittest::Harness<'static, crate::gui::app::GyrolensApp>;
+
+    fn settle(h: &mut App) {
+        crate::gui::screenshot::settle_preview(h);
+    }
+
+    #[test]
+    fn the_embedded_demo_previews_through_the_built_in_decoder() {
+        let mut h = app(Source::Demo, preview_settings());
+        settle(&mut h);
+        h.get_by_label_contains("frame 1 decoded by the built-in H.264 decoder");
+        h.get_by_label_contains("not a file ffmpeg can open");
+        h.get_by_label_contains("CPU rendering");
+        h.get_by_label(">").click();
+        settle(&mut h);
+        h.get_by_label_contains("frame 2 decoded by");
+    }
+
+    #[test]
+    fn a_clip_file_previews_through_ffmpeg_when_it_is_on_path() {
+        if find_ffmpeg().is_none() {
+            println!("notice: ffmpeg is not on PATH; skipping");
+            return;
+        }
+        let mut h = app(
+            Source::File(workspace_file("assets/demo.mp4")),
+            preview_settings(),
+        );
+        settle(&mut h);
+        h.get_by_label_contains("decoded by the ffmpeg (");
+        h.get_by_label_contains("ffmpeg is on PATH");
+        h.state_mut().settings.decoder = gyrolens_core::picture::DecoderPreference::BuiltIn;
+        settle(&mut h);
+        h.get_by_label_contains("built-in H.264 decoder (rust_h264) (chosen in the settings)");
+    }
+
+    #[test]
+    fn targets_stills_and_missing_lenses_say_what_is_shown() {
+        let mut h = app(Source::Demo, preview_settings());
+        h.get_by_label("Checkerboard target").click();
+        settle(&mut h);
+        h.get_by_label_contains("synthetic Checkerboard target imaged through the lens (640×360)");
+        let missing = std::env::temp_dir().join("gyrolens-no-such-still.png");
+        h.state_mut().preview.still_entry = missing.display().to_string();
+        h.get_by_label("Show").click();
+        settle(&mut h);
+        h.get_by_label_contains("No picture: ");
+        h.get_by_label_contains("gyrolens-no-such-still.png");
+        h.state_mut().preview.choice =
+            PictureChoice::Still(workspace_file("tests/fixtures/still/frame1.jpg"));
+        settle(&mut h);
+        h.get_by_label_contains("still image");
+        h.get_by_label("Current fit").click();
+        h.run_steps(2);
+        h.get_by_label_contains("No lens: the workbench has no fit");
+    }
+
+    #[test]
+    fn the_cursor_reads_both_coordinates_and_they_round_trip() {
+        let mut h = app(Source::Demo, preview_settings());
+        h.state_mut().preview.split = false;
+        settle(&mut h);
+        h.hover_at(eframe::egui::pos2(1300.0, 250.0));
+        h.run_steps(2);
+        let p = h
+            .state()
+            .preview
+            .readout
+            .expect("a readout under the cursor");
+        let (Some([u, v]), Some([x, y])) = (p.undistorted, p.distorted) else {
+            panic!("{p:?}")
+        };
+        h.get_by_label_contains("cursor: undistorted (");
+        // The distorted position, taken back through the lens and the output
+        // camera, is the undistorted one.
+        let doc = h.state().doc.as_ref().unwrap();
+        let lens = gyrolens_core::lens::source::lens_from_clip(&doc.clip, 1)
+            .unwrap()
+            .lens;
+        let out = output_intrinsics(&lens, 1.0);
+        let ray = lens.unproject_px([x, y]).unwrap();
+        let back = [
+            out.fx * ray[0] / ray[2] + out.cx,
+            out.fy * ray[1] / ray[2] + out.cy,
+        ];
+        assert!(
+            (back[0] - u).abs() < 1e-6 && (back[1] - v).abs() < 1e-6,
+            "{back:?} vs {u} {v}"
+        );
+        // Far from the centre the fisheye moves pixels inwards.
+        let (cx, cy) = (lens.k.cx, lens.k.cy);
+        assert!((x - cx).hypot(y - cy) < (u - cx).hypot(v - cy), "{p:?}");
+        assert_eq!(h.state().preview.lens_choice, LensChoice::Clip);
+    }
+}

@@ -117,7 +117,7 @@ fn mark_colour(kind: f32) -> vec3<f32> {
     } else if (kind < 1.5) {
         return vec3<f32>(1.0, 0.55, 0.1);   // OIS
     }
-    return vec3<f32>(0.95, 0.3, 0.85);      // IBIS
+    return vec3<f32>(0.45, 0.95, 0.3);      // IBIS
 }
 
 @fragment
@@ -143,9 +143,20 @@ fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
             let t = clamp(line / max(lines - 1.0, 1.0), 0.0, 1.0);
             colour = vec4<f32>(mix(colour.rgb, readout_colour(t), p.style.y), colour.a);
         }
+        // IMU lines are centred on their row; OIS lines sit just before it
+        // and IBIS lines just after, so samples on the same row all show.
+        let w = p.style.x;
         for (var i = 0u; i < u32(p.flags.z); i = i + 1u) {
-            if (abs(line - p.marks[i / 4u][i % 4u]) <= p.style.x) {
-                colour = vec4<f32>(mark_colour(p.kinds[i / 4u][i % 4u]), 1.0);
+            let d = line - p.marks[i / 4u][i % 4u];
+            let kind = p.kinds[i / 4u][i % 4u];
+            var hit = abs(d) <= w;
+            if (kind > 1.5) {
+                hit = d >= 0.0 && d <= 2.0 * w;
+            } else if (kind > 0.5) {
+                hit = d <= 0.0 && d >= -2.0 * w;
+            }
+            if (hit) {
+                colour = vec4<f32>(mark_colour(kind), 1.0);
             }
         }
     }

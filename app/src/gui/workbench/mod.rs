@@ -396,7 +396,7 @@ impl Workbench {
     }
 
     fn fit_results(&self, ui: &mut egui::Ui, f: &FitResult) {
-        ui.label(
+        let summary = ui.label(
             RichText::new(format!(
                 "{}: worst {:.4} px, RMS {:.4} px over 0–{:.1}°",
                 f.model, f.worst_px, f.rms_px, f.max_angle_deg
@@ -404,7 +404,7 @@ impl Workbench {
             .strong(),
         );
         if let Some(ms) = self.refit_ms {
-            ui.label(RichText::new(format!("refit in {ms:.2} ms")).small());
+            summary.on_hover_text(format!("refit in {ms:.2} ms"));
         }
         ui.label(format!(
             "coefficients: {}",
@@ -590,7 +590,7 @@ impl Workbench {
                     .hint_text("output .json path")
                     .desired_width(260.0),
             );
-            if ui.button("Export").clicked() && !self.export_entry.trim().is_empty() {
+            if ui.button("Export profile").clicked() && !self.export_entry.trim().is_empty() {
                 let path = PathBuf::from(self.export_entry.trim());
                 self.export(&path);
             }

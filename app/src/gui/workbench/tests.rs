@@ -1,1 +1,159 @@
+//! The workbench driven through its widgets: load a profile, change the term
+//! count and see the residual change, export, and read the export back.
 
+use eframe::egui::accesskit::Role;
+use egui_kittest::kittest::{NodeT as _, Queryable as _};
+use gyrolens_core::lens::Model;
+use gyrolens_core::lens::diff::projection_diff;
+use gyrolens_core::profile::LensProfile;
+
+use crate::gui::document::Source;
+use crate::gui::settings::{Mode, Settings};
+use crate::gui::tests::{app, workspace_file};
+
+fn workbench_settings() -> Settings {
+    Settings {
+        mode: Mode::Workbench,
+        ..Settings::default()
+    }
+}
+
+fn temp(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("gyrolens-workbench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+/// The worst residual the fit label shows, px.
+fn shown_worst(h: &egui_kittest::Harness<'static, crate::gui::app::GyrolensApp>) -> f64 {
+    let label = h.get_by_label_contains("GenericPolynomial: worst");
+    let text = label.accesskit_node().value().unwrap_or_default();
+    let after = text
+        .split("worst ")
+        .nth(1)
+        .unwrap_or_else(|| panic!("no worst residual in {text:?} ({label:?})"));
+    after
+        .split(' ')
+        .next()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("unreadable label {text:?}"))
+}
+
+#[test]
+fn a_profile_is_refit_as_the_terms_change_and_exported() {
+    let mut h = app(Source::Demo, workbench_settings());
+    h.get_by_label_contains("Load a lens on the left");
+    h.state_mut().workbench.profile_entry = workspace_file("assets/demo_lens.json")
+        .display()
+        .to_string();
+    h.get_by_label("Load profile").click();
+    h.run_steps(3);
+    let origin = h
+        .state()
+        .workbench
+        .source
+        .as_ref()
+        .map(|s| s.origin.clone());
+    assert_eq!(origin.as_deref(), Some("demo_lens.json"));
+    h.get_by_label_contains("demo_lens.json · OpenCVFisheye");
+
+    h.get_by_role_and_label(Role::Slider, "terms")
+        .set_value_accesskit(2.0);
+    h.run_steps(3);
+    let two = shown_worst(&h);
+    assert_eq!(h.state().workbench.fit().unwrap().coefficients.len(), 2);
+    h.get_by_role_and_label(Role::Slider, "terms")
+        .set_value_accesskit(6.0);
+    h.run_steps(3);
+    let six = shown_worst(&h);
+    assert_eq!(h.state().workbench.fit().unwrap().coefficients.len(), 6);
+    assert!(
+        six < two / 10.0,
+        "six terms ({six} px) are not far better than two ({two} px)"
+    );
+    assert!(h.state().workbench.refit_ms.is_some());
+
+    let out = temp("exported.json");
+    let _ = std::fs::remove_file(&out);
+    h.state_mut().workbench.export_entry = out.display().to_string();
+    h.get_by_label("Export profile").click();
+    h.run_steps(2);
+    h.get_by_label_contains("wrote");
+    let text = std::fs::read_to_string(&out).expect("the export was written");
+    let profile = LensProfile::from_json(&text).expect("the export is a readable profile");
+    let lens = profile.lens().expect("with a lens");
+    let fit = h.state().workbench.fit().unwrap();
+    let Model::Generic(g) = &lens.model else {
+        panic!("exported {}", lens.model.projection().name())
+    };
+    assert_eq!(
+        g.c, fit.coefficients,
+        "the coefficients survive the JSON round trip"
+    );
+    // The exported lens projects as the source does, to within the fit's residual.
+    let source = &h.state().workbench.source.as_ref().unwrap().lens;
+    let d = projection_diff(source, &lens, 32, 18);
+    assert!(
+        d.worst_px <= fit.worst_px + 1e-6,
+        "{} vs {}",
+        d.worst_px,
+        fit.worst_px
+    );
+    // Other fields of the profile are kept.
+    assert_eq!(
+        profile.lens_model.as_deref(),
+        Some("Synthetic 2.8 mm fisheye")
+    );
+}
+
+#[test]
+fn the_clip_lens_loads_and_auto_terms_meet_the_tolerance() {
+    let mut h = app(Source::Demo, workbench_settings());
+    h.get_by_label("From the clip at this frame").click();
+    h.run_steps(2);
+    h.get_by_label("auto terms").click();
+    h.run_steps(3);
+    let fit = h.state().workbench.fit().expect("a fit").clone();
+    assert!(fit.met_tolerance && fit.worst_px <= 0.05, "{fit:?}");
+    h.get_by_label_contains("terms tried (worst px)");
+    // Compared with its own fit the lens differs by at most the residual.
+    h.get_by_label_contains("projection difference over the frame");
+}
+
+#[test]
+fn a_folder_of_profiles_is_searched_and_a_hit_loads() {
+    let dir = temp("library");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::copy(
+        workspace_file("assets/demo_lens.json"),
+        dir.join("demo.json"),
+    )
+    .unwrap();
+    let mut h = app(Source::Demo, workbench_settings());
+    h.state_mut().workbench.library.folder_entry = dir.display().to_string();
+    h.get_by_label("Scan").click();
+    h.run_steps(1);
+    h.state_mut().workbench.library.wait();
+    h.state_mut().workbench.library.search = "synthetic fisheye".into();
+    h.run_steps(2);
+    h.get_by_label_contains("1 of 1 profiles match");
+    h.get_by_label_contains("gyrolens Synthetic camera").click();
+    h.run_steps(2);
+    assert!(h.state().workbench.source.is_some());
+    h.state_mut().workbench.library.search = "no such lens".into();
+    h.run_steps(2);
+    h.get_by_label_contains("0 of 1 profiles match");
+}
+
+#[test]
+fn typed_coefficients_make_a_lens_and_bad_ones_say_why() {
+    let mut h = app(Source::Demo, workbench_settings());
+    h.state_mut().workbench.typed.coefficients = "0.1, oops".into();
+    h.get_by_label("Use typed lens").click();
+    h.run_steps(2);
+    h.get_by_label_contains("\"oops\" is not a number");
+    h.state_mut().workbench.typed.coefficients = "0.02 0 0 0".into();
+    h.get_by_label("Use typed lens").click();
+    h.run_steps(2);
+    h.get_by_label_contains("typed · OpenCVFisheye");
+}
