@@ -125,6 +125,26 @@ impl RgbaImage {
         })
     }
 
+    /// Fills the image on `threads` threads, a band of rows each: `fill(y, row)`
+    /// gets row y's RGBA bytes.
+    pub fn fill_rows(&mut self, threads: usize, fill: impl Fn(u32, &mut [u8]) + Sync) {
+        let row_bytes = self.width as usize * 4;
+        if row_bytes == 0 {
+            return;
+        }
+        let rows_per_band = (self.height as usize).div_ceil(threads.max(1)).max(1);
+        std::thread::scope(|scope| {
+            for (band, chunk) in self.data.chunks_mut(rows_per_band * row_bytes).enumerate() {
+                let fill = &fill;
+                scope.spawn(move || {
+                    for (r, row) in chunk.chunks_mut(row_bytes).enumerate() {
+                        fill((band * rows_per_band + r) as u32, row);
+                    }
+                });
+            }
+        });
+    }
+
     /// The pixel at (x, y).
     pub fn pixel(&self, x: u32, y: u32) -> [u8; 4] {
         let i = (y as usize * self.width as usize + x as usize) * 4;

@@ -374,28 +374,18 @@ pub fn synthetic_target(lens: &Lens, pattern: TargetPattern, cell_px: f64) -> Rg
         }
     };
     let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
-    let row_bytes = w as usize * 4;
-    let rows_per_band = (h as usize).div_ceil(threads).max(1);
-    std::thread::scope(|scope| {
-        for (band, chunk) in out.data.chunks_mut(rows_per_band * row_bytes).enumerate() {
-            let value = &value;
-            scope.spawn(move || {
-                for (r, row) in chunk.chunks_mut(row_bytes).enumerate() {
-                    let y = (band * rows_per_band + r) as f64;
-                    for x in 0..w as usize {
-                        let mut sum = 0.0;
-                        for i in 0..n {
-                            for j in 0..n {
-                                let dx = (f64::from(i) + 0.5) / f64::from(n) - 0.5;
-                                let dy = (f64::from(j) + 0.5) / f64::from(n) - 0.5;
-                                sum += value(x as f64 + dx, y + dy);
-                            }
-                        }
-                        let v = (255.0 * sum / f64::from(n * n)).round() as u8;
-                        row[x * 4..x * 4 + 4].copy_from_slice(&[v, v, v, 255]);
-                    }
+    out.fill_rows(threads, |y, row| {
+        for x in 0..w as usize {
+            let mut sum = 0.0;
+            for i in 0..n {
+                for j in 0..n {
+                    let dx = (f64::from(i) + 0.5) / f64::from(n) - 0.5;
+                    let dy = (f64::from(j) + 0.5) / f64::from(n) - 0.5;
+                    sum += value(x as f64 + dx, f64::from(y) + dy);
                 }
-            });
+            }
+            let v = (255.0 * sum / f64::from(n * n)).round() as u8;
+            row[x * 4..x * 4 + 4].copy_from_slice(&[v, v, v, 255]);
         }
     });
     out

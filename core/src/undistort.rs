@@ -41,28 +41,15 @@ pub fn undistort(
 ) -> RgbaImage {
     let mut out = RgbaImage::new(src.width, src.height);
     let k = output_intrinsics(lens, fov_scale);
-    let row_bytes = src.width as usize * 4;
-    let rows_per_band = (src.height as usize).div_ceil(threads.max(1)).max(1);
-    std::thread::scope(|scope| {
-        for (band, chunk) in out.data.chunks_mut(rows_per_band * row_bytes).enumerate() {
-            let k = &k;
-            scope.spawn(move || {
-                for (r, row) in chunk.chunks_mut(row_bytes).enumerate() {
-                    let y = (band * rows_per_band + r) as u32;
-                    for x in 0..src.width {
-                        let (u, v) = (f64::from(x), f64::from(y));
-                        let px = source_position(lens, k, u, v)
-                            .and_then(|p| src.sample_bilinear(p[0], p[1]));
-                        let mut color = px.unwrap_or([0, 0, 0, 0]);
-                        if grid
-                            && (x.is_multiple_of(GRID_SPACING) || y.is_multiple_of(GRID_SPACING))
-                        {
-                            color = [255, 64, 160, 255];
-                        }
-                        row[x as usize * 4..x as usize * 4 + 4].copy_from_slice(&color);
-                    }
-                }
-            });
+    out.fill_rows(threads, |y, row| {
+        for x in 0..src.width {
+            let (u, v) = (f64::from(x), f64::from(y));
+            let px = source_position(lens, &k, u, v).and_then(|p| src.sample_bilinear(p[0], p[1]));
+            let mut color = px.unwrap_or([0, 0, 0, 0]);
+            if grid && (x.is_multiple_of(GRID_SPACING) || y.is_multiple_of(GRID_SPACING)) {
+                color = [255, 64, 160, 255];
+            }
+            row[x as usize * 4..x as usize * 4 + 4].copy_from_slice(&color);
         }
     });
     out
