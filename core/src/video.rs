@@ -2,7 +2,7 @@
 //! bit-exact with FFmpeg on Baseline/Main/High), so previews work on machines
 //! without ffmpeg.
 
-use rust_h264::decoder::{Frame, OrderedDecoder};
+use rust_h264::decoder::{Decoder, Frame, OrderedDecoder};
 use rust_h264::error::DecodeError;
 use rust_h264::nal::{AvccConfig, parse_avcc, parse_avcc_config};
 
@@ -170,7 +170,9 @@ pub fn decode_frames(
 
 /// Frame `index` (0-based, display order) of video track `track`, decoded from
 /// the nearest sync sample before it (whose own presentation comes no later, so
-/// open-GOP leading pictures are never the target).
+/// open-GOP leading pictures are never the target) up to the target sample in
+/// decode order: the decoder hands out each picture once the next one starts,
+/// so no reorder buffer has to fill before the target comes out.
 pub fn decode_frame(
     source: &dyn ByteSource,
     movie: &Movie,
@@ -193,28 +195,21 @@ pub fn decode_frame(
         .rev()
         .find(|&i| t.samples[i].sync && pts(i) <= want)
         .unwrap_or(0);
-    let mut decoder: OrderedDecoder<i64> = OrderedDecoder::new();
+    let mut decoder = Decoder::new();
     for nal in config.sps_nals.iter().chain(&config.pps_nals) {
-        decoder
-            .decode_nal_with_meta(nal, i64::MIN)
-            .map_err(|e| sample_error(0, 0, e))?;
+        decoder.decode_nal(nal).map_err(|e| sample_error(0, 0, e))?;
     }
-    for i in start..t.samples.len() {
+    for i in start..=target {
         let data = sample_bytes(source, t, i)?;
         for nal in parse_avcc(&data, config.length_size) {
-            let out = decoder
-                .decode_nal_with_meta(&nal, pts(i))
+            decoder
+                .decode_nal(&nal)
                 .map_err(|e| sample_error(i, t.samples[i].offset, e))?;
-            if let Some((frame, _)) = out.into_iter().find(|(_, p)| *p == want) {
-                return Ok(YuvFrame::from_frame(frame));
-            }
         }
     }
     decoder
-        .flush_with_meta()
-        .into_iter()
-        .find(|(_, p)| *p == want)
-        .map(|(f, _)| YuvFrame::from_frame(f))
+        .flush()
+        .map(YuvFrame::from_frame)
         .ok_or(VideoError::NoFrame {
             wanted: index,
             decoded: t.samples.len(),

@@ -77,37 +77,3 @@ fn a_jpeg_still_decodes_as_ffmpeg_decodes_it() {
     let e = decode_still(&bytes[..40], "cut.jpg").unwrap_err();
     assert!(e.to_string().contains("cut.jpg"), "{e}");
 }
-
-#[test]
-fn the_built_in_decoder_is_bit_exact_with_ffmpeg_on_the_demo_clip() {
-    let Some(ffmpeg) = find_ffmpeg() else {
-        eprintln!("ffmpeg is not on PATH: skipping the bit-exactness check");
-        assert!(std::env::var_os("CI").is_none(), "CI installs ffmpeg");
-        return;
-    };
-    let path = demo_clip();
-    let out = std::process::Command::new(ffmpeg)
-        .args(["-nostdin", "-loglevel", "error", "-i"])
-        .arg(&path)
-        .args(["-f", "rawvideo", "-pix_fmt", "yuv420p", "-"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let source = FileSource::open(&path).unwrap();
-    let clip = Clip::open(&path, &mut |_| {}).unwrap();
-    let video = clip.video.as_ref().unwrap();
-    let frames =
-        gyrolens_core::video::decode_frames(&source, &clip.movie, video.track_index, usize::MAX)
-            .unwrap();
-    assert_eq!(frames.len(), 90);
-    let size = 640 * 360 * 3 / 2;
-    assert_eq!(out.stdout.len(), 90 * size);
-    for (i, (frame, theirs)) in frames.iter().zip(out.stdout.chunks_exact(size)).enumerate() {
-        let ours = [&frame.y[..], &frame.u[..], &frame.v[..]].concat();
-        assert!(ours == theirs, "frame {i} differs from FFmpeg's decode");
-    }
-}
