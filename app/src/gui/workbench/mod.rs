@@ -17,8 +17,7 @@ use gyrolens_core::lens::diff::{ProjectionDiff, projection_diff};
 use gyrolens_core::lens::source::{LoadedLens, lens_from_clip, lens_from_profile};
 use gyrolens_core::profile::LensProfile;
 
-use self::source::LibraryState;
-pub use self::source::TypedLens;
+pub use self::source::{LibraryState, TypedLens};
 use super::document::Document;
 use crate::theme;
 
@@ -101,6 +100,8 @@ pub struct Workbench {
     pub compare_entry: String,
     /// The comparison profile.
     pub compare_lens: Option<LoadedLens>,
+    /// Why the comparison profile could not be loaded.
+    pub compare_error: Option<String>,
     /// Where to export.
     pub export_entry: String,
     /// What the last export did.
@@ -128,6 +129,7 @@ impl Default for Workbench {
             compare_with: CompareWith::Fit,
             compare_entry: String::new(),
             compare_lens: None,
+            compare_error: None,
             export_entry: String::new(),
             export_outcome: None,
             refit_ms: None,
@@ -538,14 +540,40 @@ impl Workbench {
                         .hint_text("second profile path")
                         .desired_width(220.0),
                 );
-                if ui.button("Load second").clicked() {
-                    match read_profile(Path::new(self.compare_entry.trim())) {
-                        Ok(l) => self.compare_lens = Some(l),
-                        Err(e) => self.export_outcome = Some(e),
+                let mut chosen = ui
+                    .button("Load second")
+                    .clicked()
+                    .then(|| PathBuf::from(self.compare_entry.trim()));
+                if ui.button("Browse…").clicked() {
+                    chosen = rfd::FileDialog::new()
+                        .add_filter("lens profile", &["json"])
+                        .pick_file();
+                    if chosen.is_none() {
+                        self.compare_error = Some("No file was chosen (or no file dialog is available here): type the path.".into());
+                    }
+                }
+                if let Some(path) = chosen {
+                    self.compare_entry = path.display().to_string();
+                    match read_profile(&path) {
+                        Ok(l) => {
+                            self.compare_lens = Some(l);
+                            self.compare_error = None;
+                        }
+                        Err(e) => self.compare_error = Some(e),
                     }
                 }
             }
         });
+        if let Some(e) = &self.compare_error {
+            ui.colored_label(theme::GAP, e);
+        }
+        if let (CompareWith::Profile, Some(l)) = (self.compare_with, &self.compare_lens) {
+            ui.label(format!(
+                "second lens: {} · {}",
+                l.origin,
+                l.lens.model.projection().name()
+            ));
+        }
         let ctx = ui.ctx().clone();
         let Some(d) = self.diff(&ctx).cloned() else {
             ui.label("Nothing to compare with yet.");

@@ -157,3 +157,29 @@ fn typed_coefficients_make_a_lens_and_bad_ones_say_why() {
     h.run_steps(2);
     h.get_by_label_contains("typed · OpenCVFisheye");
 }
+
+#[test]
+fn a_second_profile_is_compared_with_the_lens() {
+    let mut h = app(Source::Demo, workbench_settings());
+    h.get_by_label("From the clip at this frame").click();
+    h.run_steps(2);
+    h.get_by_label("a profile").click();
+    h.run_steps(2);
+    h.state_mut().workbench.compare_entry = "/no/such/profile.json".into();
+    h.get_by_label("Load second").click();
+    h.run_steps(2);
+    h.get_by_label_contains("/no/such/profile.json:");
+    // The clip's own lens as a profile: the same projection, so no difference.
+    h.state_mut().workbench.compare_entry = workspace_file("assets/demo_lens.json")
+        .display()
+        .to_string();
+    h.get_by_label("Load second").click();
+    h.run_steps(2);
+    h.get_by_label_contains("second lens: demo_lens.json");
+    let text = h
+        .get_by_label_contains("projection difference over the frame")
+        .accesskit_node()
+        .value()
+        .unwrap_or_default();
+    assert!(text.contains("worst 0.0000 px"), "{text}");
+}
