@@ -118,3 +118,40 @@ fn every_corpus_profile_loads_round_trips_and_refits() {
         println!("  {p}");
     }
 }
+
+#[test]
+fn the_corpus_is_a_searchable_profile_folder() {
+    let Some(dir) = corpus() else { return };
+    let start = std::time::Instant::now();
+    let library = gyrolens_core::lens::library::scan(&dir, &mut |_| true);
+    println!(
+        "scanned {} profiles ({} unreadable) in {:.2} s",
+        library.entries.len(),
+        library.unreadable.len(),
+        start.elapsed().as_secs_f64()
+    );
+    let mut all = Vec::new();
+    profiles(&dir, &mut all);
+    assert_eq!(library.entries.len() + library.unreadable.len(), all.len());
+    assert!(
+        library.unreadable.is_empty(),
+        "{:?}",
+        &library.unreadable[..1]
+    );
+    // Every hit of a brand search names the brand; words narrow it down.
+    let gopro = library.search("gopro", usize::MAX);
+    assert!(gopro.len() > 100, "{} GoPro profiles", gopro.len());
+    let hero = library.count("gopro hero 9");
+    assert!(hero > 0 && hero < gopro.len(), "{hero}");
+    for e in library.search("sony", 50) {
+        let text = format!(
+            "{} {} {} {} {}",
+            e.brand,
+            e.model,
+            e.lens,
+            e.setting,
+            e.path.display()
+        );
+        assert!(text.to_lowercase().contains("sony"), "{text}");
+    }
+}
