@@ -41,7 +41,8 @@ pub struct Library {
 pub fn scan(dir: &Path, progress: &mut dyn FnMut(usize) -> bool) -> Library {
     let mut files = Vec::new();
     let mut library = Library::default();
-    collect(dir, &mut files, &mut library.unreadable);
+    let mut seen = std::collections::HashSet::new();
+    collect(dir, &mut files, &mut library.unreadable, &mut seen);
     files.sort();
     for (i, path) in files.into_iter().enumerate() {
         if !progress(i) {
@@ -61,7 +62,19 @@ pub fn scan(dir: &Path, progress: &mut dyn FnMut(usize) -> bool) -> Library {
     library
 }
 
-fn collect(dir: &Path, files: &mut Vec<PathBuf>, unreadable: &mut Vec<(PathBuf, String)>) {
+/// Collects the `*.json` files below `dir`, visiting each real folder once
+/// (so a symbolic link back up the tree cannot loop).
+fn collect(
+    dir: &Path,
+    files: &mut Vec<PathBuf>,
+    unreadable: &mut Vec<(PathBuf, String)>,
+    seen: &mut std::collections::HashSet<PathBuf>,
+) {
+    if let Ok(real) = dir.canonicalize()
+        && !seen.insert(real)
+    {
+        return;
+    }
     let entries = match std::fs::read_dir(dir) {
         Ok(e) => e,
         Err(e) => {
@@ -72,7 +85,7 @@ fn collect(dir: &Path, files: &mut Vec<PathBuf>, unreadable: &mut Vec<(PathBuf, 
     for entry in entries.flatten() {
         let path = entry.path();
         if path.is_dir() {
-            collect(&path, files, unreadable);
+            collect(&path, files, unreadable, seen);
         } else if path
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("json"))
@@ -168,6 +181,15 @@ mod tests {
         assert_eq!(lib.count("a7s.json"), 1, "file names are searched");
         let stopped = scan(&dir, &mut |i| i < 1);
         assert_eq!(stopped.entries.len() + stopped.unreadable.len(), 1);
+        #[cfg(unix)]
+        {
+            std::os::unix::fs::symlink(&dir, dir.join("Sony/loop")).unwrap();
+            assert_eq!(
+                scan(&dir, &mut |_| true).entries.len(),
+                2,
+                "a link loop is visited once"
+            );
+        }
         let missing = scan(&dir.join("nope"), &mut |_| true);
         assert!(missing.entries.is_empty() && missing.unreadable.len() == 1);
         std::fs::remove_dir_all(&dir).unwrap();
