@@ -99,6 +99,7 @@ pub fn harness(source: Source, view: View, frame: usize) -> Harness<'static, Gyr
         if let Some(doc) = &app.doc {
             app.workbench.load_from_clip(doc, frame);
         }
+        app.workbench.auto_terms = false;
         app.workbench.terms = 4;
     }
     harness.run_steps(4);

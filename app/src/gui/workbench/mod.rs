@@ -122,7 +122,7 @@ impl Default for Workbench {
             typed: TypedLens::default(),
             target: TargetModel::Generic,
             terms: 5,
-            auto_terms: false,
+            auto_terms: true,
             tolerance_px: DEFAULT_TOLERANCE_PX,
             full_field: true,
             max_angle_deg: 60.0,
@@ -373,7 +373,15 @@ impl Workbench {
                     }
                 });
             if self.target == TargetModel::Generic {
-                ui.checkbox(&mut self.auto_terms, "auto terms");
+                let toggled = ui.checkbox(&mut self.auto_terms, "auto terms").changed();
+                // Leaving auto starts the slider at the count auto chose.
+                if toggled
+                    && !self.auto_terms
+                    && let Some(f) = self.fit()
+                    && f.model == "GenericPolynomial"
+                {
+                    self.terms = f.coefficients.len();
+                }
                 if self.auto_terms {
                     ui.add(
                         egui::DragValue::new(&mut self.tolerance_px)

@@ -118,8 +118,13 @@ impl LibraryState {
             .show(ui, |ui| {
                 for e in hits {
                     let size = e.size.map_or(String::new(), |(w, h)| format!(" {w}×{h}"));
+                    let file = e
+                        .path
+                        .file_stem()
+                        .map(|f| f.to_string_lossy().into_owned())
+                        .unwrap_or_default();
                     let text = format!(
-                        "{} {} · {}{} · {}",
+                        "{} {} · {}{} · {}\n{file}",
                         e.brand, e.model, e.lens, size, e.model_id
                     );
                     if ui

@@ -57,6 +57,12 @@ fn a_profile_is_refit_as_the_terms_change_and_exported() {
     assert_eq!(origin.as_deref(), Some("demo_lens.json"));
     h.get_by_label_contains("demo_lens.json · OpenCVFisheye");
 
+    // Auto first: the fewest terms within 0.05 px; leaving auto keeps that count.
+    let auto = h.state().workbench.fit().unwrap().coefficients.len();
+    assert!(shown_worst(&h) <= 0.05);
+    h.get_by_label("auto terms").click();
+    h.run_steps(3);
+    assert_eq!(h.state().workbench.terms, auto);
     h.get_by_role_and_label(Role::Slider, "terms")
         .set_value_accesskit(2.0);
     h.run_steps(3);
@@ -110,9 +116,8 @@ fn a_profile_is_refit_as_the_terms_change_and_exported() {
 fn the_clip_lens_loads_and_auto_terms_meet_the_tolerance() {
     let mut h = app(Source::Demo, workbench_settings());
     h.get_by_label("From the clip at this frame").click();
-    h.run_steps(2);
-    h.get_by_label("auto terms").click();
     h.run_steps(3);
+    assert!(h.state().workbench.auto_terms, "auto is the default");
     let fit = h.state().workbench.fit().expect("a fit").clone();
     assert!(fit.met_tolerance && fit.worst_px <= 0.05, "{fit:?}");
     h.get_by_label_contains("terms tried (worst px)");
