@@ -485,15 +485,45 @@ impl Workbench {
             return;
         };
         let mark = |ok: bool| if ok { "ok" } else { "PROBLEM" };
+        let m = &n.monotonicity;
         ui.label(format!(
-            "{what}: c0 = {:.6} ({}), trailing zeros {}, monotonic over the frame: {} (limit {:.1}°), focal_length_mm {}",
+            "{what}: c0 = {:.6} ({}), trailing zeros {}, focal_length_mm {}",
             n.c0,
             mark(n.c0_in_range),
             n.trailing_zeros,
-            mark(n.monotonicity.monotonic),
-            n.monotonicity.radial_limit.to_degrees(),
-            if n.focal_length_mm_present { "set" } else { "MISSING" },
+            if n.focal_length_mm_present {
+                "set"
+            } else {
+                "MISSING"
+            },
         ));
+        ui.label(format!(
+            "monotonic over the frame: {} (reaches r = {:.4} by θ = {:.2}°, farthest corner at r = {:.4})",
+            mark(m.monotonic),
+            m.reach,
+            m.radial_limit.to_degrees(),
+            m.corner_radius,
+        ));
+        // A source that itself folds over before the corners cannot be followed there.
+        if let Some(source) = &self.source {
+            let p = source.lens.model.projection();
+            let corner = gyrolens_core::lens::check::corner_radius(
+                &source.lens.k,
+                source.lens.width,
+                source.lens.height,
+            );
+            let source_reach = p.radius(p.radial_limit());
+            if !m.monotonic && source_reach < corner {
+                ui.colored_label(
+                    theme::GAP,
+                    format!(
+                        "the source lens itself stops increasing at θ = {:.2}° (r = {:.4}), short of the frame's corners (r = {corner:.4}): no model can follow it there, and the corners have no ray",
+                        p.radial_limit().to_degrees(),
+                        source_reach
+                    ),
+                );
+            }
+        }
         if let Some(fc) = &n.focal_consistency {
             ui.label(format!(
                 "fx {:.1} px vs {:.1} px expected from the focal length and sensor ({:+.2}%)",

@@ -161,6 +161,12 @@ fn typed_coefficients_make_a_lens_and_bad_ones_say_why() {
     h.get_by_label("Use typed lens").click();
     h.run_steps(2);
     h.get_by_label_contains("typed · OpenCVFisheye");
+    // θ(1 − 0.3θ²) peaks at θ = 1/√0.9 (60.40°), r = 0.7027: short of the
+    // corner of a 1920×1080 frame at fx 1000 (r = 1.1014).
+    h.state_mut().workbench.typed.coefficients = "-0.3 0 0 0".into();
+    h.get_by_label("Use typed lens").click();
+    h.run_steps(3);
+    h.get_by_label_contains("the source lens itself stops increasing at θ = 60.40° (r = 0.7027)");
 }
 
 #[test]
