@@ -21,11 +21,11 @@ pub enum Decoder {
 }
 
 impl Decoder {
-    /// A short name for the UI, e.g. "ffmpeg (/usr/bin/ffmpeg)".
+    /// A short name for the UI, e.g. "ffmpeg (/usr/bin/ffmpeg)" or "the built-in H.264 decoder (rust_h264)".
     pub fn describe(&self) -> String {
         match self {
             Decoder::Ffmpeg(path) => format!("ffmpeg ({})", path.display()),
-            Decoder::BuiltIn => "built-in H.264 decoder (rust_h264)".into(),
+            Decoder::BuiltIn => "the built-in H.264 decoder (rust_h264)".into(),
         }
     }
 }

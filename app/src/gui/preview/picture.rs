@@ -117,7 +117,7 @@ fn make(key: &PictureKey, clip: Option<&Clip>) -> Result<Made, PictureError> {
             Ok(Made {
                 image: Arc::new(image),
                 origin: format!(
-                    "frame {} decoded by the {} ({})",
+                    "frame {} decoded by {} ({})",
                     frame + 1,
                     choice.decoder.describe(),
                     choice.reason

@@ -192,7 +192,7 @@ mod view {
             preview_settings(),
         );
         settle(&mut h);
-        h.get_by_label_contains("decoded by the ffmpeg (");
+        h.get_by_label_contains("decoded by ffmpeg (");
         h.get_by_label_contains("ffmpeg is on PATH");
         h.state_mut().settings.decoder = gyrolens_core::picture::DecoderPreference::BuiltIn;
         settle(&mut h);
