@@ -62,11 +62,6 @@ fn standard(m: &Standard) -> ShaderModel {
     }
 }
 
-/// Σ cᵢ x^(i+1), by Horner.
-pub fn evaluate_series(c: &[f64], x: f64) -> f64 {
-    x * c.iter().rev().fold(0.0, |acc, &ci| acc * x + ci)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -94,7 +89,8 @@ mod tests {
                     _ => theta.tan(),
                 };
                 let want = p.radius(theta);
-                let got = evaluate_series(form.series(), x);
+                // Σ cᵢ x^(i+1) is GenericPolynomial's radius with x in place of θ.
+                let got = crate::lens::generic::radius(form.series(), x);
                 assert!(
                     (got - want).abs() < 1e-12 * want.max(1.0),
                     "{} at {theta}: {got} vs {want}",
