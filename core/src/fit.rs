@@ -305,6 +305,20 @@ fn non_radial(source: &Lens, m: &Standard) -> NonRadialResidual {
     }
 }
 
+impl FitResult {
+    /// The term counts `auto` tried with each one's worst residual in px, as
+    /// "1: 104.0217, 2: 11.6685, …"; `None` for a fit that tried one count.
+    pub fn terms_tried_list(&self) -> Option<String> {
+        (!self.terms_tried.is_empty()).then(|| {
+            self.terms_tried
+                .iter()
+                .map(|(n, w)| format!("{n}: {w:.4}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        })
+    }
+}
+
 /// Refits `source` into `target` over rays from the axis to `max_angle`
 /// (radians; default: the angle of the farthest image corner).
 pub fn refit(source: &Lens, target: Target, max_angle: Option<f64>) -> Result<FitResult, FitError> {

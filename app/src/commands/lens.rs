@@ -163,16 +163,10 @@ fn render_fit(origin: &str, f: &FitResult) -> String {
         f.rms_px,
         if f.monotonic { "yes" } else { "NO" }
     );
-    if !f.terms_tried.is_empty() {
-        let tried: Vec<String> = f
-            .terms_tried
-            .iter()
-            .map(|(n, w)| format!("{n}: {w:.4}"))
-            .collect();
+    if let Some(tried) = f.terms_tried_list() {
         let _ = writeln!(
             o,
-            "Terms tried  {} (worst px){}",
-            tried.join(", "),
+            "Terms tried  {tried} (worst px){}",
             if f.met_tolerance {
                 ""
             } else {

@@ -433,15 +433,9 @@ impl Workbench {
             f.focal_length_mm
                 .map_or(String::new(), |mm| format!(", focal length {mm:.4} mm"))
         ));
-        if !f.terms_tried.is_empty() {
-            let tried: Vec<String> = f
-                .terms_tried
-                .iter()
-                .map(|(n, w)| format!("{n}: {w:.3}"))
-                .collect();
+        if let Some(tried) = f.terms_tried_list() {
             ui.label(format!(
-                "terms tried (worst px): {}{}",
-                tried.join(", "),
+                "terms tried (worst px): {tried}{}",
                 if f.met_tolerance {
                     ""
                 } else {
