@@ -83,6 +83,7 @@ pub struct Preview {
     job: Option<Job>,
     error: Option<String>,
     cpu: Option<(Vec<u8>, egui::TextureHandle)>,
+    cpu_job: Option<(Vec<u8>, std::sync::mpsc::Receiver<RgbaImage>)>,
     dragging_divider: bool,
 }
 
@@ -107,6 +108,7 @@ impl Default for Preview {
             job: None,
             error: None,
             cpu: None,
+            cpu_job: None,
             dragging_divider: false,
         }
     }
@@ -541,8 +543,10 @@ impl Preview {
             self.generation, lens, self.fov_scale, self.grid
         )
         .into_bytes();
-        if self.cpu.as_ref().is_none_or(|(k, _)| *k != key) {
-            let out = undistort(image, lens, self.fov_scale, self.grid, 2);
+        // The CPU undistortion runs off the UI thread, one at a time; the last
+        // rendering stays on screen meanwhile.
+        if let Some(out) = self.cpu_job.as_ref().and_then(|(_, r)| r.try_recv().ok()) {
+            let done = self.cpu_job.take().map(|(k, _)| k).unwrap_or_default();
             let color = egui::ColorImage::from_rgba_unmultiplied(
                 [out.width as usize, out.height as usize],
                 &out.data,
@@ -550,7 +554,19 @@ impl Preview {
             let texture = ui
                 .ctx()
                 .load_texture("cpu preview", color, egui::TextureOptions::LINEAR);
-            self.cpu = Some((key, texture));
+            self.cpu = Some((done, texture));
+        }
+        if self.cpu_job.is_none() && self.cpu.as_ref().is_none_or(|(k, _)| *k != key) {
+            let (sender, receiver) = std::sync::mpsc::channel();
+            let (image, lens, fov, grid) =
+                (Arc::clone(image), lens.clone(), self.fov_scale, self.grid);
+            let ctx = ui.ctx().clone();
+            std::thread::spawn(move || {
+                let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
+                let _ = sender.send(undistort(&image, &lens, fov, grid, threads));
+                ctx.request_repaint();
+            });
+            self.cpu_job = Some((key, receiver));
         }
         if let Some((_, texture)) = &self.cpu {
             let (w, h) = (image.width as f32, image.height as f32);
