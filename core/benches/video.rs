@@ -6,7 +6,7 @@
 
 use gyrolens_core::clip::Clip;
 use gyrolens_core::container::{BoxTree, Movie};
-use gyrolens_core::picture::{Decoder, find_ffmpeg, video_frame};
+use gyrolens_core::picture::{Decoder, VideoFrames, find_ffmpeg};
 use gyrolens_core::source::FileSource;
 use gyrolens_core::video::{decode_frame, decode_frames};
 
@@ -46,28 +46,49 @@ fn main() {
     );
     println!("  frame 1 alone, to RGBA: {:.2} ms", rgba * 1e3);
     let clip = Clip::open(&path, &mut |_| {}).expect("demo clip");
-    let preview = |decoder: &Decoder, frame: usize| {
+    // A jump: a fresh decoder seeks to the frame.
+    let jump = |decoder: &Decoder, frame: usize| {
         common::time(11, || {
-            video_frame(&clip, &source, Some(&path), frame, decoder).expect("decodes")
+            VideoFrames::new(decoder.clone())
+                .frame(&clip, &source, Some(&path), frame)
+                .expect("decodes")
         })
         .0
     };
+    // Stepping: frames 31 to 60 one after another through one decoder.
+    let step = |decoder: &Decoder| {
+        let mut frames = VideoFrames::new(decoder.clone());
+        frames
+            .frame(&clip, &source, Some(&path), 30)
+            .expect("decodes");
+        let start = std::time::Instant::now();
+        for n in 31..=60 {
+            std::hint::black_box(
+                frames
+                    .frame(&clip, &source, Some(&path), n)
+                    .expect("decodes"),
+            );
+        }
+        start.elapsed().as_secs_f64() / 30.0
+    };
     println!(
-        "  as the preview asks (RGBA): frame 1 {:.1} ms, frame 60 {:.1} ms",
-        preview(&Decoder::BuiltIn, 0) * 1e3,
-        preview(&Decoder::BuiltIn, 59) * 1e3
+        "  as the preview asks (RGBA): jump to frame 1 {:.1} ms, to frame 60 {:.1} ms; step forward {:.1} ms per frame",
+        jump(&Decoder::BuiltIn, 0) * 1e3,
+        jump(&Decoder::BuiltIn, 59) * 1e3,
+        step(&Decoder::BuiltIn) * 1e3
     );
     match find_ffmpeg() {
         Some(ffmpeg) => {
             let ff = Decoder::Ffmpeg(ffmpeg.clone());
             println!(
-                "demo.mp4 through {} (a process per frame, PAM over a pipe):",
+                "demo.mp4 through {} (PAM over a pipe; a jump starts a new process):",
                 ffmpeg.display()
             );
             println!(
-                "  frame 1 {:.1} ms, frame 60 {:.1} ms",
-                preview(&ff, 0) * 1e3,
-                preview(&ff, 59) * 1e3
+                "  jump to frame 1 {:.1} ms, to frame 60 {:.1} ms; step forward {:.1} ms per frame",
+                jump(&ff, 0) * 1e3,
+                jump(&ff, 59) * 1e3,
+                step(&ff) * 1e3
             );
         }
         None => println!("notice: ffmpeg is not on PATH; its decode time is not measured"),

@@ -3,7 +3,9 @@
 
 use gyrolens_core::clip::Clip;
 use gyrolens_core::image::RgbaImage;
-use gyrolens_core::picture::{Decoder, decode_still, find_ffmpeg, read_still, video_frame};
+use gyrolens_core::picture::{
+    Decoder, FfmpegFrames, VideoFrames, decode_still, find_ffmpeg, read_still,
+};
 use gyrolens_core::source::FileSource;
 use gyrolens_tests::bin::{demo_clip, workspace_root};
 
@@ -29,18 +31,20 @@ fn ffmpeg_and_the_built_in_decoder_give_the_same_frames() {
     let path = demo_clip();
     let source = FileSource::open(&path).unwrap();
     let clip = Clip::open(&path, &mut |_| {}).unwrap();
-    let ff = Decoder::Ffmpeg(ffmpeg);
+    let mut built_in = VideoFrames::new(Decoder::BuiltIn);
+    let mut ff = VideoFrames::new(Decoder::Ffmpeg(ffmpeg));
     // Frames on both sides of the GOP boundary at 30, and the last one.
     for index in [0, 1, 29, 30, 59, 89] {
-        let ours = video_frame(&clip, &source, Some(&path), index, &Decoder::BuiltIn).unwrap();
-        let theirs = video_frame(&clip, &source, Some(&path), index, &ff).unwrap();
+        let ours = built_in.frame(&clip, &source, Some(&path), index).unwrap();
+        let theirs = ff.frame(&clip, &source, Some(&path), index).unwrap();
         let same = mean_difference(&ours, &theirs);
         // The decoders agree on YUV; the RGB conversions differ by rounding.
         assert!(same < 1.5, "frame {index}: mean difference {same:.2}");
         for neighbour in [index.wrapping_sub(1), index + 1] {
             if neighbour < 90 {
-                let other =
-                    video_frame(&clip, &source, Some(&path), neighbour, &Decoder::BuiltIn).unwrap();
+                let other = built_in
+                    .frame(&clip, &source, Some(&path), neighbour)
+                    .unwrap();
                 let d = mean_difference(&other, &theirs);
                 assert!(
                     d > same,
@@ -49,8 +53,34 @@ fn ffmpeg_and_the_built_in_decoder_give_the_same_frames() {
             }
         }
     }
-    let e = video_frame(&clip, &source, Some(&path), 90, &ff).unwrap_err();
+    let e = ff.frame(&clip, &source, Some(&path), 90).unwrap_err();
     assert!(e.to_string().contains("has 90 frames"), "{e}");
+}
+
+#[test]
+fn stepping_through_ffmpeg_gives_the_frames_a_fresh_seek_gives() {
+    let Some(ffmpeg) = find_ffmpeg() else {
+        eprintln!("ffmpeg is not on PATH: skipping");
+        assert!(std::env::var_os("CI").is_none(), "CI installs ffmpeg");
+        return;
+    };
+    let path = demo_clip();
+    let source = FileSource::open(&path).unwrap();
+    let clip = Clip::open(&path, &mut |_| {}).unwrap();
+    let decoder = Decoder::Ffmpeg(ffmpeg);
+    let mut stepping = VideoFrames::new(decoder.clone());
+    // One frame at a time, across the keyframe at 30; a little ahead; back.
+    let order: Vec<usize> = (25..=33).chain([36, 44, 88, 89, 3]).collect();
+    for index in order {
+        let stepped = stepping.frame(&clip, &source, Some(&path), index).unwrap();
+        let fresh = VideoFrames::new(decoder.clone())
+            .frame(&clip, &source, Some(&path), index)
+            .unwrap();
+        assert!(
+            stepped == fresh,
+            "frame {index} differs between stepping and seeking"
+        );
+    }
 }
 
 #[test]
@@ -60,7 +90,9 @@ fn ffmpeg_errors_name_the_file() {
         return;
     };
     let missing = std::env::temp_dir().join("gyrolens-no-such-file.mp4");
-    let e = gyrolens_core::picture::ffmpeg_frame(&ffmpeg, &missing, None).unwrap_err();
+    let e = FfmpegFrames::default()
+        .frame(&ffmpeg, &missing, &[0.0], 0)
+        .unwrap_err();
     assert!(e.to_string().contains("gyrolens-no-such-file.mp4"), "{e}");
 }
 

@@ -84,6 +84,7 @@ pub struct Preview {
     error: Option<String>,
     cpu: Option<(Vec<u8>, egui::TextureHandle)>,
     cpu_job: Option<(Vec<u8>, std::sync::mpsc::Receiver<RgbaImage>)>,
+    frames: picture::SharedFrames,
     dragging_divider: bool,
 }
 
@@ -109,6 +110,7 @@ impl Default for Preview {
             error: None,
             cpu: None,
             cpu_job: None,
+            frames: Default::default(),
             dragging_divider: false,
         }
     }
@@ -188,7 +190,8 @@ impl Preview {
         if !have && self.job.is_none() {
             let ctx = ctx.clone();
             let clip = doc.map(|d| Arc::clone(&d.clip));
-            self.job = Some(Job::start(key, clip, move || ctx.request_repaint()));
+            let frames = Arc::clone(&self.frames);
+            self.job = Some(Job::start(key, clip, frames, move || ctx.request_repaint()));
         }
     }
 

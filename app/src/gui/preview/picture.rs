@@ -2,15 +2,15 @@
 //! (through the chosen decoder), a still image, or a synthetic target.
 
 use std::path::PathBuf;
-use std::sync::Arc;
 use std::sync::mpsc::{Receiver, channel};
+use std::sync::{Arc, Mutex};
 
 use gyrolens_core::clip::Clip;
 use gyrolens_core::image::RgbaImage;
 use gyrolens_core::lens::Lens;
 use gyrolens_core::picture::{
-    DecoderPreference, PictureError, TargetPattern, choose_decoder, find_ffmpeg, read_still,
-    synthetic_target, video_frame,
+    DecoderPreference, PictureError, TargetPattern, VideoFrames, choose_decoder, find_ffmpeg,
+    read_still, synthetic_target,
 };
 use gyrolens_core::source::FileSource;
 
@@ -61,16 +61,18 @@ pub struct Job {
 }
 
 impl Job {
-    /// Starts making the picture of `key` (the clip is needed for video frames).
+    /// Starts making the picture of `key` (the clip is needed for video
+    /// frames; `frames` keeps the decoder, and ffmpeg's stream, between jobs).
     pub fn start(
         key: PictureKey,
         clip: Option<Arc<Clip>>,
+        frames: SharedFrames,
         notify: impl Fn() + Send + 'static,
     ) -> Self {
         let (sender, receiver) = channel();
         let job_key = key.clone();
         std::thread::spawn(move || {
-            let result = make(&job_key, clip.as_deref()).map_err(|e| e.to_string());
+            let result = make(&job_key, clip.as_deref(), &frames).map_err(|e| e.to_string());
             let _ = sender.send(result);
             notify();
         });
@@ -90,7 +92,14 @@ impl Job {
     }
 }
 
-fn make(key: &PictureKey, clip: Option<&Clip>) -> Result<Made, PictureError> {
+/// The video decoder kept between pictures.
+pub type SharedFrames = Arc<Mutex<Option<VideoFrames>>>;
+
+fn make(
+    key: &PictureKey,
+    clip: Option<&Clip>,
+    frames: &SharedFrames,
+) -> Result<Made, PictureError> {
     match key {
         PictureKey::Video {
             source,
@@ -105,14 +114,21 @@ fn make(key: &PictureKey, clip: Option<&Clip>) -> Result<Made, PictureError> {
             };
             let ffmpeg = find_ffmpeg();
             let choice = choose_decoder(*decoder, &video.codec, file.is_some(), ffmpeg.as_deref())?;
+            let mut frames = frames
+                .lock()
+                .map_err(|_| PictureError::NoDecoder("the decoder failed earlier".into()))?;
+            let frames = match &mut *frames {
+                Some(f) if *f.decoder() == choice.decoder => f,
+                slot => slot.insert(VideoFrames::new(choice.decoder.clone())),
+            };
             let image = match &file {
                 Some(path) => {
                     let bytes = FileSource::open(path).map_err(|e| {
                         PictureError::NoDecoder(format!("cannot open {}: {e}", path.display()))
                     })?;
-                    video_frame(clip, &bytes, Some(path), *frame, &choice.decoder)?
+                    frames.frame(clip, &bytes, Some(path), *frame)?
                 }
-                None => video_frame(clip, &DEMO_CLIP.to_vec(), None, *frame, &choice.decoder)?,
+                None => frames.frame(clip, &DEMO_CLIP.to_vec(), None, *frame)?,
             };
             Ok(Made {
                 image: Arc::new(image),

@@ -2,14 +2,17 @@
 //! the system `ffmpeg` when it is on PATH, or the built-in H.264 decoder), still
 //! images (PNG, JPEG), and a synthetic target rendered through a lens.
 
+pub mod ffmpeg;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
 
 use crate::clip::Clip;
 use crate::image::{ImageError, RgbaImage};
 use crate::lens::Lens;
 use crate::source::ByteSource;
 use crate::video::{VideoError, decode_frame};
+
+pub use self::ffmpeg::{FfmpegFrames, find_ffmpeg};
 
 /// A video decoder.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -79,20 +82,6 @@ pub enum PictureError {
     Image(#[from] ImageError),
 }
 
-/// The `ffmpeg` executable on PATH, if there is one.
-pub fn find_ffmpeg() -> Option<PathBuf> {
-    let path = std::env::var_os("PATH")?;
-    std::env::split_paths(&path)
-        .map(|dir| {
-            dir.join(if cfg!(windows) {
-                "ffmpeg.exe"
-            } else {
-                "ffmpeg"
-            })
-        })
-        .find(|candidate| candidate.is_file())
-}
-
 /// Chooses a decoder for a clip whose video codec is `codec` (sample entry,
 /// e.g. `avc1`, `hvc1`, `apch`). `file` says whether the clip is a file on disk
 /// (ffmpeg reads files; the embedded demo clip is not one).
@@ -136,146 +125,56 @@ pub fn choose_decoder(
     }
 }
 
-/// Frame `index` (0-based, display order) of the clip's video as RGBA.
-/// `source` holds the clip's bytes; `file` is its path, which ffmpeg needs.
-pub fn video_frame(
-    clip: &Clip,
-    source: &dyn ByteSource,
-    file: Option<&Path>,
-    index: usize,
-    decoder: &Decoder,
-) -> Result<RgbaImage, PictureError> {
-    let video = clip.video.as_ref().ok_or(PictureError::NoVideo)?;
-    let times = &video.frame_times_us;
-    if index >= times.len() {
-        return Err(PictureError::NoFrame {
-            wanted: index,
-            count: times.len(),
-        });
-    }
-    match decoder {
-        Decoder::BuiltIn => {
-            Ok(decode_frame(source, &clip.movie, video.track_index, index)?.to_rgba())
-        }
-        Decoder::Ffmpeg(ffmpeg) => {
-            let file = file.ok_or_else(|| {
-                PictureError::NoDecoder("ffmpeg needs the clip as a file on disk".into())
-            })?;
-            ffmpeg_frame(ffmpeg, file, seek_time_s(times, index))
-        }
-    }
+/// Video frames of a clip through one decoder, keeping ffmpeg's stream
+/// between frames so that stepping forward is cheap.
+pub struct VideoFrames {
+    decoder: Decoder,
+    ffmpeg: FfmpegFrames,
 }
 
-/// The time to seek ffmpeg to for frame `index`: a quarter of the shortest
-/// frame interval before its presentation time (from the first frame), so
-/// rounding never skips it and the frame before it is already past.
-fn seek_time_s(times_us: &[f64], index: usize) -> Option<f64> {
-    if index == 0 {
-        return None;
-    }
-    let spacing = times_us
-        .windows(2)
-        .map(|w| w[1] - w[0])
-        .filter(|d| *d > 0.0)
-        .fold(f64::INFINITY, f64::min);
-    let spacing = if spacing.is_finite() { spacing } else { 0.0 };
-    Some(((times_us[index] - times_us[0] - 0.25 * spacing) * 1e-6).max(0.0))
-}
-
-/// One frame of `file` at `time_s` (the first frame when `None`) decoded by
-/// `ffmpeg` into a PAM image through a pipe (no rotation, no scaling).
-pub fn ffmpeg_frame(
-    ffmpeg: &Path,
-    file: &Path,
-    time_s: Option<f64>,
-) -> Result<RgbaImage, PictureError> {
-    let mut command = Command::new(ffmpeg);
-    command.args([
-        "-nostdin",
-        "-hide_banner",
-        "-loglevel",
-        "error",
-        "-noautorotate",
-    ]);
-    if let Some(t) = time_s {
-        command.args(["-ss", &format!("{t:.6}")]);
-    }
-    command
-        .arg("-i")
-        .arg(file)
-        .args(["-map", "0:v:0", "-frames:v", "1", "-an", "-sn", "-dn"])
-        .args(["-f", "image2pipe", "-c:v", "pam", "-pix_fmt", "rgba", "-"])
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped());
-    let output = command
-        .output()
-        .map_err(|e| PictureError::Ffmpeg(format!("cannot run {}: {e}", ffmpeg.display())))?;
-    if !output.status.success() || output.stdout.is_empty() {
-        let message = String::from_utf8_lossy(&output.stderr);
-        let message = message.trim();
-        return Err(PictureError::Ffmpeg(if message.is_empty() {
-            format!(
-                "no frame at {:.3} s ({})",
-                time_s.unwrap_or(0.0),
-                output.status
-            )
-        } else {
-            message.lines().last().unwrap_or(message).to_owned()
-        }));
-    }
-    parse_pam(&output.stdout)
-}
-
-/// Parses an 8-bit RGBA PAM image (`P7`, `TUPLTYPE RGB_ALPHA`).
-pub fn parse_pam(bytes: &[u8]) -> Result<RgbaImage, PictureError> {
-    let bad = |what: &str| PictureError::Ffmpeg(format!("unreadable PAM output: {what}"));
-    const END: &[u8] = b"ENDHDR\n";
-    let header_end = bytes
-        .windows(END.len())
-        .position(|w| w == END)
-        .ok_or_else(|| bad("no ENDHDR"))?;
-    let header = std::str::from_utf8(&bytes[..header_end]).map_err(|_| bad("header not text"))?;
-    let mut lines = header.lines();
-    if lines.next() != Some("P7") {
-        return Err(bad("not P7"));
-    }
-    let (mut width, mut height, mut depth, mut maxval) = (None, None, None, None);
-    for line in lines {
-        let mut words = line.split_whitespace();
-        let (Some(key), Some(value)) = (words.next(), words.next()) else {
-            continue;
-        };
-        let number = value.parse::<u32>().ok();
-        match key {
-            "WIDTH" => width = number,
-            "HEIGHT" => height = number,
-            "DEPTH" => depth = number,
-            "MAXVAL" => maxval = number,
-            _ => {}
+impl VideoFrames {
+    /// Frames through `decoder`.
+    pub fn new(decoder: Decoder) -> Self {
+        Self {
+            decoder,
+            ffmpeg: FfmpegFrames::default(),
         }
     }
-    let (Some(width), Some(height)) = (width, height) else {
-        return Err(bad("no WIDTH or HEIGHT"));
-    };
-    if depth != Some(4) || maxval != Some(255) {
-        return Err(bad(&format!(
-            "DEPTH {depth:?}, MAXVAL {maxval:?}; expected 4 and 255"
-        )));
+
+    /// The decoder.
+    pub fn decoder(&self) -> &Decoder {
+        &self.decoder
     }
-    let data = &bytes[header_end + END.len()..];
-    let expected = width as usize * height as usize * 4;
-    if data.len() < expected {
-        return Err(bad(&format!(
-            "{} bytes of pixels, {width}×{height}×4 = {expected} expected",
-            data.len()
-        )));
+
+    /// Frame `index` (0-based, display order) of the clip's video as RGBA.
+    /// `source` holds the clip's bytes; `file` is its path, which ffmpeg needs.
+    pub fn frame(
+        &mut self,
+        clip: &Clip,
+        source: &dyn ByteSource,
+        file: Option<&Path>,
+        index: usize,
+    ) -> Result<RgbaImage, PictureError> {
+        let video = clip.video.as_ref().ok_or(PictureError::NoVideo)?;
+        let times = &video.frame_times_us;
+        if index >= times.len() {
+            return Err(PictureError::NoFrame {
+                wanted: index,
+                count: times.len(),
+            });
+        }
+        match &self.decoder {
+            Decoder::BuiltIn => {
+                Ok(decode_frame(source, &clip.movie, video.track_index, index)?.to_rgba())
+            }
+            Decoder::Ffmpeg(ffmpeg) => {
+                let file = file.ok_or_else(|| {
+                    PictureError::NoDecoder("ffmpeg needs the clip as a file on disk".into())
+                })?;
+                self.ffmpeg.frame(ffmpeg, file, times, index)
+            }
+        }
     }
-    Ok(RgbaImage {
-        width,
-        height,
-        data: data[..expected].to_vec(),
-    })
 }
 
 /// Reads a still image, PNG or JPEG (by its signature).
@@ -396,20 +295,6 @@ mod tests {
     use super::*;
 
     #[test]
-    fn pam_is_parsed_and_short_data_named() {
-        let mut pam =
-            b"P7\nWIDTH 2\nHEIGHT 1\nDEPTH 4\nMAXVAL 255\nTUPLTYPE RGB_ALPHA\nENDHDR\n".to_vec();
-        pam.extend_from_slice(&[1, 2, 3, 4, 5, 6, 7, 8]);
-        let img = parse_pam(&pam).unwrap();
-        assert_eq!((img.width, img.height), (2, 1));
-        assert_eq!(img.data, [1, 2, 3, 4, 5, 6, 7, 8]);
-        pam.truncate(pam.len() - 1);
-        let e = parse_pam(&pam).unwrap_err().to_string();
-        assert!(e.contains("7 bytes of pixels, 2×1×4 = 8 expected"), "{e}");
-        assert!(parse_pam(b"P6\n").is_err());
-    }
-
-    #[test]
     fn auto_prefers_ffmpeg_for_files_and_falls_back_for_h264() {
         let ff = Path::new("/usr/bin/ffmpeg");
         let c = choose_decoder(DecoderPreference::Auto, "avc1", true, Some(ff)).unwrap();
@@ -424,14 +309,6 @@ mod tests {
         let e = choose_decoder(DecoderPreference::BuiltIn, "apch", true, Some(ff)).unwrap_err();
         assert!(e.to_string().contains("H.264 (avc1) only"), "{e}");
         assert!(choose_decoder(DecoderPreference::Ffmpeg, "avc1", true, None).is_err());
-    }
-
-    #[test]
-    fn seek_lands_a_quarter_frame_early() {
-        let times = [1000.0, 34333.0, 67666.0, 101000.0];
-        assert_eq!(seek_time_s(&times, 0), None);
-        let t = seek_time_s(&times, 2).unwrap();
-        assert!((t - (66666.0 - 0.25 * 33333.0) * 1e-6).abs() < 1e-9, "{t}");
     }
 
     #[test]
