@@ -187,16 +187,28 @@ enum Command {
 struct FitOptions {
     /// Target model: generic, fisheye, poly3, poly5, ptlens.
     #[arg(long)]
-    to: String,
+    to: Option<String>,
     /// GenericPolynomial terms: 1–12 or auto.
-    #[arg(long)]
+    #[arg(long, requires = "to")]
     terms: Option<String>,
     /// Worst residual allowed by auto, px.
-    #[arg(long)]
+    #[arg(long, requires = "to")]
     tolerance: Option<f64>,
     /// Fit rays up to this angle, degrees (default: the image corners).
-    #[arg(long)]
+    #[arg(long, requires = "to")]
     max_angle: Option<f64>,
+}
+
+impl FitOptions {
+    /// The refit asked for, if `--to` was given.
+    fn args(&self) -> Option<commands::lens::FitArgs<'_>> {
+        Some(commands::lens::FitArgs {
+            to: self.to.as_deref()?,
+            terms: self.terms.as_deref(),
+            tolerance: self.tolerance,
+            max_angle: self.max_angle,
+        })
+    }
 }
 
 #[derive(Debug, Subcommand)]
@@ -213,6 +225,7 @@ enum LensCommand {
         json: bool,
     },
     /// Refit a lens into another model and show the residuals.
+    #[command(mut_arg("to", |a| a.required(true)))]
     Fit {
         /// A clip or a Gyroflow profile (.json).
         file: PathBuf,
@@ -232,18 +245,9 @@ enum LensCommand {
         /// 1-based frame of a clip.
         #[arg(long, default_value_t = 1)]
         frame: usize,
-        /// Target model: generic, fisheye, poly3, poly5, ptlens (default: no refit).
-        #[arg(long)]
-        to: Option<String>,
-        /// GenericPolynomial terms: 1–12 or auto.
-        #[arg(long)]
-        terms: Option<String>,
-        /// Worst residual allowed by auto, px.
-        #[arg(long)]
-        tolerance: Option<f64>,
-        /// Fit rays up to this angle, degrees.
-        #[arg(long)]
-        max_angle: Option<f64>,
+        /// The refit, when --to is given (no refit without it).
+        #[command(flatten)]
+        fit: FitOptions,
         /// The profile to write.
         #[arg(short, long)]
         output: PathBuf,
@@ -284,7 +288,7 @@ impl<E: Into<anyhow::Error>> From<E> for Failure {
 }
 
 fn run_lens(command: LensCommand) -> Result<(), Failure> {
-    use commands::lens::{FitArgs, diff, export, fit, show};
+    use commands::lens::{diff, export, fit, show};
     match command {
         LensCommand::Show { file, frame, json } => show(&file, frame, json),
         LensCommand::Fit {
@@ -292,34 +296,19 @@ fn run_lens(command: LensCommand) -> Result<(), Failure> {
             frame,
             fit: f,
             json,
-        } => fit(
-            &file,
-            frame,
-            &FitArgs {
-                to: &f.to,
-                terms: f.terms.as_deref(),
-                tolerance: f.tolerance,
-                max_angle: f.max_angle,
-            },
-            json,
-        ),
+        } => {
+            // clap makes --to required here.
+            let args = f
+                .args()
+                .ok_or_else(|| Failure::Usage(anyhow::anyhow!("lens fit needs --to")))?;
+            fit(&file, frame, &args, json)
+        }
         LensCommand::Export {
             file,
             frame,
-            to,
-            terms,
-            tolerance,
-            max_angle,
+            fit: f,
             output,
-        } => {
-            let args = to.as_deref().map(|to| FitArgs {
-                to,
-                terms: terms.as_deref(),
-                tolerance,
-                max_angle,
-            });
-            export(&file, frame, args.as_ref(), &output)
-        }
+        } => export(&file, frame, f.args().as_ref(), &output),
         LensCommand::Diff {
             a,
             b,

@@ -288,6 +288,28 @@ fn exported_profiles_load_back_and_keep_their_fields() {
 }
 
 #[test]
+fn refit_options_without_a_target_are_refused_not_ignored() {
+    let out = temp("ignored.json");
+    let demo = demo_clip();
+    for args in [
+        vec![
+            "lens",
+            "export",
+            demo.to_str().unwrap(),
+            "--terms",
+            "5",
+            "-o",
+            out.to_str().unwrap(),
+        ],
+        vec!["lens", "fit", demo.to_str().unwrap(), "--terms", "3"],
+    ] {
+        let r = run(&args);
+        assert_eq!(r.code, Some(2), "{args:?}: {}", r.stderr);
+        assert!(r.stderr.contains("--to"), "{}", r.stderr);
+    }
+}
+
+#[test]
 fn lens_diff_writes_a_heat_map() {
     let png = temp("diff.png");
     let r = run(&[
