@@ -7,6 +7,7 @@ use std::path::Path;
 use anyhow::Context as _;
 use gyrolens_core::fit::{DEFAULT_TOLERANCE_PX, FitResult, Target, Terms, refit};
 use gyrolens_core::image::RgbaImage;
+use gyrolens_core::lens::check::references_text;
 use gyrolens_core::lens::diff::projection_diff;
 use gyrolens_core::lens::source::{LoadedLens, lens_from_clip, lens_from_profile};
 use gyrolens_core::lens::summary::{LensSummary, summarize};
@@ -76,21 +77,10 @@ fn render_summary(origin: &str, s: &LensSummary) -> String {
         f.corner_half_angle_deg
     );
     let _ = writeln!(o, "Radial limit {:.2}°", s.radial_limit_deg);
-    let refs: Vec<String> = s
-        .references
-        .iter()
-        .map(|r| {
-            format!(
-                "{} {}",
-                r.reference.name(),
-                fmt_opt(r.corner_error_px, " px")
-            )
-        })
-        .collect();
     let _ = writeln!(
         o,
         "Closest to   {} (distance at the farthest corner)",
-        refs.join(", ")
+        references_text(&s.references)
     );
     if let Some(n) = &s.normalization {
         let _ = writeln!(o, "Normalization (GenericPolynomial):");

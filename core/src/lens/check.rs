@@ -153,6 +153,19 @@ pub struct ReferenceDistance {
     pub corner_error_px: Option<f64>,
 }
 
+/// The distances as text, nearest first: "equidistant 17.95 px, stereographic
+/// 31.80 px, …", with `-` where a reference is undefined at the corner.
+pub fn references_text(references: &[ReferenceDistance]) -> String {
+    references
+        .iter()
+        .map(|r| match r.corner_error_px {
+            Some(e) => format!("{} {e:.2} px", r.reference.name()),
+            None => format!("{} -", r.reference.name()),
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// Distances of every reference projection from `lens` at its farthest corner,
 /// nearest first. The comparison is along the corner's direction, in pixels.
 pub fn reference_distances(lens: &Lens) -> Vec<ReferenceDistance> {

@@ -12,7 +12,7 @@ use std::time::Instant;
 use eframe::egui::{self, RichText};
 use gyrolens_core::fit::{DEFAULT_TOLERANCE_PX, FitResult, MAX_TERMS, Target, Terms, refit};
 use gyrolens_core::lens::Lens;
-use gyrolens_core::lens::check::{normalization, normalized};
+use gyrolens_core::lens::check::{normalization, normalized, references_text};
 use gyrolens_core::lens::diff::{ProjectionDiff, projection_diff};
 use gyrolens_core::lens::source::{LoadedLens, lens_from_clip, lens_from_profile};
 use gyrolens_core::profile::LensProfile;
@@ -526,21 +526,9 @@ impl Workbench {
                 fc.relative_error * 100.0
             ));
         }
-        let refs: Vec<String> = n
-            .references
-            .iter()
-            .map(|r| {
-                format!(
-                    "{} {}",
-                    r.reference.name(),
-                    r.corner_error_px
-                        .map_or("n/a".into(), |e| format!("{e:.1} px"))
-                )
-            })
-            .collect();
         ui.label(format!(
             "nearest reference projections at the corner: {}",
-            refs.join(", ")
+            references_text(&n.references)
         ));
         if let (Some(c), Some((fx, fy, mm))) = (&n.proposed_coefficients, n.proposed_focal) {
             ui.label(format!(
