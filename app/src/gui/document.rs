@@ -146,9 +146,16 @@ impl Loading {
         }
     }
 
-    /// The result, once the job has finished.
+    /// The result, once the job has finished (an error if it died without
+    /// one, so the window never shows "Loading…" forever).
     pub fn poll(&self) -> Option<Result<Document, String>> {
-        self.result.try_recv().ok()
+        match self.result.try_recv() {
+            Ok(result) => Some(result),
+            Err(std::sync::mpsc::TryRecvError::Empty) => None,
+            Err(std::sync::mpsc::TryRecvError::Disconnected) => {
+                Some(Err("loading stopped unexpectedly".into()))
+            }
+        }
     }
 
     /// Fraction done, 0–1.

@@ -84,6 +84,7 @@ pub struct Preview {
     error: Option<String>,
     cpu: Option<(Vec<u8>, egui::TextureHandle)>,
     cpu_job: Option<(Vec<u8>, std::sync::mpsc::Receiver<RgbaImage>)>,
+    cpu_failed: Option<Vec<u8>>,
     frames: picture::SharedFrames,
     dragging_divider: bool,
 }
@@ -110,6 +111,7 @@ impl Default for Preview {
             error: None,
             cpu: None,
             cpu_job: None,
+            cpu_failed: None,
             frames: Default::default(),
             dragging_divider: false,
         }
@@ -548,7 +550,16 @@ impl Preview {
         .into_bytes();
         // The CPU undistortion runs off the UI thread, one at a time; the last
         // rendering stays on screen meanwhile.
-        if let Some(out) = self.cpu_job.as_ref().and_then(|(_, r)| r.try_recv().ok()) {
+        let finished = match self.cpu_job.as_ref().map(|(_, r)| r.try_recv()) {
+            Some(Ok(out)) => Some(out),
+            Some(Err(std::sync::mpsc::TryRecvError::Disconnected)) => {
+                // The rendering died without a result: not again for the same input.
+                self.cpu_failed = self.cpu_job.take().map(|(k, _)| k);
+                None
+            }
+            _ => None,
+        };
+        if let Some(out) = finished {
             let done = self.cpu_job.take().map(|(k, _)| k).unwrap_or_default();
             let color = egui::ColorImage::from_rgba_unmultiplied(
                 [out.width as usize, out.height as usize],
@@ -559,7 +570,10 @@ impl Preview {
                 .load_texture("cpu preview", color, egui::TextureOptions::LINEAR);
             self.cpu = Some((done, texture));
         }
-        if self.cpu_job.is_none() && self.cpu.as_ref().is_none_or(|(k, _)| *k != key) {
+        if self.cpu_job.is_none()
+            && self.cpu.as_ref().is_none_or(|(k, _)| *k != key)
+            && self.cpu_failed.as_ref() != Some(&key)
+        {
             let (sender, receiver) = std::sync::mpsc::channel();
             let (image, lens, fov, grid) =
                 (Arc::clone(image), lens.clone(), self.fov_scale, self.grid);

@@ -2,7 +2,7 @@
 //! (through the chosen decoder), a still image, or a synthetic target.
 
 use std::path::PathBuf;
-use std::sync::mpsc::{Receiver, channel};
+use std::sync::mpsc::{Receiver, TryRecvError, channel};
 use std::sync::{Arc, Mutex};
 
 use gyrolens_core::clip::Clip;
@@ -53,6 +53,9 @@ pub struct Made {
     pub origin: String,
 }
 
+/// What a job that died without a result says.
+const STOPPED: &str = "making the picture stopped unexpectedly (the decoder failed)";
+
 /// A picture being made.
 pub struct Job {
     /// What it is for.
@@ -79,16 +82,19 @@ impl Job {
         Self { key, receiver }
     }
 
-    /// The result once it is there.
+    /// The result once it is there (an error if the job died without one,
+    /// so the preview never waits for it forever).
     pub fn poll(&self) -> Option<Result<Made, String>> {
-        self.receiver.try_recv().ok()
+        match self.receiver.try_recv() {
+            Ok(result) => Some(result),
+            Err(TryRecvError::Empty) => None,
+            Err(TryRecvError::Disconnected) => Some(Err(STOPPED.into())),
+        }
     }
 
     /// Waits for the result (tests and headless rendering).
     pub fn wait(&self) -> Result<Made, String> {
-        self.receiver
-            .recv()
-            .unwrap_or_else(|_| Err("the picture job stopped".into()))
+        self.receiver.recv().unwrap_or_else(|_| Err(STOPPED.into()))
     }
 }
 
@@ -151,5 +157,23 @@ fn make(
                 lens.width, lens.height
             ),
         }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_job_that_dies_without_a_result_reports_it() {
+        let (sender, receiver) = channel();
+        let job = Job {
+            key: PictureKey::Still("x.png".into()),
+            receiver,
+        };
+        assert!(job.poll().is_none(), "still running");
+        drop(sender);
+        let result = job.poll().expect("an answer once the job is gone");
+        assert_eq!(result.err().as_deref(), Some(STOPPED));
     }
 }

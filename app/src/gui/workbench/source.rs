@@ -60,11 +60,16 @@ impl LibraryState {
 
     /// The folder controls and the results; returns a profile the user picked.
     pub fn ui(&mut self, ui: &mut egui::Ui) -> Option<PathBuf> {
-        if let Some((receiver, _)) = &self.scanning
-            && let Ok(library) = receiver.try_recv()
-        {
-            self.library = Some(library);
-            self.scanning = None;
+        if let Some((receiver, _)) = &self.scanning {
+            match receiver.try_recv() {
+                Ok(library) => {
+                    self.library = Some(library);
+                    self.scanning = None;
+                }
+                Err(std::sync::mpsc::TryRecvError::Empty) => {}
+                // The scan died without a result: stop waiting for it.
+                Err(std::sync::mpsc::TryRecvError::Disconnected) => self.scanning = None,
+            }
         }
         ui.label("Browse a folder of profiles");
         ui.horizontal(|ui| {
