@@ -95,7 +95,6 @@ impl GyrolensApp {
     pub fn with_gpu(mut self, render_state: Option<&eframe::egui_wgpu::RenderState>) -> Self {
         if let Some(state) = render_state {
             super::preview::renderer::install(state);
-            self.preview.gpu = true;
             self.preview.max_texture_side = state.device.limits().max_texture_dimension_2d;
         }
         self

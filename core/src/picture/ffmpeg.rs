@@ -49,6 +49,7 @@ pub struct FfmpegStream {
     child: Child,
     frames: BufReader<ChildStdout>,
     last_error: Arc<Mutex<String>>,
+    drain: Option<std::thread::JoinHandle<()>>,
     file: PathBuf,
     next: usize,
 }
@@ -93,7 +94,7 @@ impl FfmpegStream {
         // Keep ffmpeg's last message, and never let its stderr pipe fill up.
         let last_error = Arc::new(Mutex::new(String::new()));
         let sink = Arc::clone(&last_error);
-        std::thread::spawn(move || {
+        let drain = std::thread::spawn(move || {
             for line in BufReader::new(stderr).lines().map_while(Result::ok) {
                 if let Ok(mut last) = sink.lock()
                     && !line.trim().is_empty()
@@ -106,6 +107,7 @@ impl FfmpegStream {
             child,
             frames: BufReader::new(stdout),
             last_error,
+            drain: Some(drain),
             file: file.to_path_buf(),
             next: index,
         })
@@ -134,8 +136,14 @@ impl FfmpegStream {
     }
 
     /// `e`, or ffmpeg's own last message when it printed one (it says more).
+    /// Stops ffmpeg first (it may still be running after writing bad output)
+    /// and waits for its last words.
     fn explain(&mut self, e: PictureError) -> PictureError {
+        let _ = self.child.kill();
         let _ = self.child.wait();
+        if let Some(drain) = self.drain.take() {
+            let _ = drain.join();
+        }
         match self.last_error.lock().map(|m| m.clone()) {
             Ok(message) if !message.is_empty() => PictureError::Ffmpeg(message),
             _ => e,

@@ -74,9 +74,8 @@ pub struct Preview {
     pub still_entry: String,
     /// The pixel under the cursor, once hovered.
     pub readout: Option<PixelReadout>,
-    /// Whether the GPU pipeline is installed (else a CPU rendering is shown).
-    pub gpu: bool,
-    /// The largest texture side the GPU takes, px.
+    /// The largest texture side the GPU takes, px; 0 without the GPU
+    /// pipeline (a CPU rendering is shown then).
     pub max_texture_side: u32,
     picture: Option<(PictureKey, Made)>,
     generation: u64,
@@ -103,7 +102,6 @@ impl Default for Preview {
             center: None,
             still_entry: String::new(),
             readout: None,
-            gpu: false,
             max_texture_side: 0,
             picture: None,
             generation: 0,
@@ -388,7 +386,7 @@ impl Preview {
         };
         let image = Arc::clone(&made.image);
         let fits_gpu = image.width.max(image.height) <= self.max_texture_side;
-        if !self.gpu {
+        if self.max_texture_side == 0 {
             ui.label("CPU rendering (no GPU pipeline here): the divider's left side and the rolling-shutter overlay need the GPU");
         } else if !fits_gpu {
             ui.label(format!(
@@ -432,7 +430,7 @@ impl Preview {
         };
         let painter = ui.painter_at(rect);
         painter.rect_filled(rect, 0.0, Color32::from_gray(30));
-        if self.gpu && fits_gpu {
+        if fits_gpu {
             match Uniforms::new(&lens, self.fov_scale, origin, span, &overlay) {
                 Ok(uniforms) => {
                     painter.add(egui_wgpu::Callback::new_paint_callback(
