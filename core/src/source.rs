@@ -55,6 +55,17 @@ impl ByteSource for [u8] {
     }
 }
 
+/// A borrowed slice (e.g. bytes embedded in the binary), without copying it.
+impl ByteSource for &[u8] {
+    fn len(&self) -> u64 {
+        <[u8]>::len(self) as u64
+    }
+
+    fn read_exact_at(&self, offset: u64, buf: &mut [u8]) -> io::Result<()> {
+        (**self).read_exact_at(offset, buf)
+    }
+}
+
 impl ByteSource for Vec<u8> {
     fn len(&self) -> u64 {
         self.as_slice().len() as u64

@@ -125,7 +125,7 @@ impl Loading {
             };
             let name = s.name();
             let clip = match &s {
-                Source::Demo => Clip::read(&name, &DEMO_CLIP.to_vec(), &mut progress),
+                Source::Demo => Clip::read(&name, &DEMO_CLIP, &mut progress),
                 Source::File(path) => match FileSource::open(path) {
                     Ok(file) => Clip::read(&name, &file, &mut progress),
                     Err(e) => {

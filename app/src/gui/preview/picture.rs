@@ -134,7 +134,7 @@ fn make(
                     })?;
                     frames.frame(clip, &bytes, Some(path), *frame)?
                 }
-                None => frames.frame(clip, &DEMO_CLIP.to_vec(), None, *frame)?,
+                None => frames.frame(clip, &DEMO_CLIP, None, *frame)?,
             };
             Ok(Made {
                 image: Arc::new(image),

@@ -11,15 +11,12 @@ use crate::gui::tests::render_state;
 
 /// A 640×360 picture with detail at every scale: the demo clip's first frame.
 fn picture() -> RgbaImage {
-    let clip = gyrolens_core::clip::Clip::read(
-        "demo.mp4",
-        &crate::gui::document::DEMO_CLIP.to_vec(),
-        &mut |_| {},
-    )
-    .expect("demo clip");
+    let clip =
+        gyrolens_core::clip::Clip::read("demo.mp4", &crate::gui::document::DEMO_CLIP, &mut |_| {})
+            .expect("demo clip");
     let video = clip.video.as_ref().expect("video");
     gyrolens_core::video::decode_frame(
-        &crate::gui::document::DEMO_CLIP.to_vec(),
+        &crate::gui::document::DEMO_CLIP,
         &clip.movie,
         video.track_index,
         0,
