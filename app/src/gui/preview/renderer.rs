@@ -15,6 +15,9 @@ use gyrolens_core::undistort::output_intrinsics;
 pub const MAX_TERMS: usize = 16;
 /// Readout marks the shader takes (more are thinned evenly).
 pub const MAX_MARKS: usize = 64;
+/// Size of the shader's `Params` block in vec4s: seven vec4 fields, then the
+/// coefficients (4), tilt rows (3), mark lines (16) and mark kinds (16).
+const UNIFORM_VEC4S: usize = 7 + MAX_TERMS / 4 + 3 + 2 * MAX_MARKS / 4;
 /// The grid spacing of the CPU undistortion, output px.
 pub const GRID_SPACING: u32 = 64;
 
@@ -85,7 +88,7 @@ impl Uniforms {
         };
         let limit = lens.model.projection().radial_limit();
         let (w, h) = (lens.width as f32, lens.height as f32);
-        let mut v = Vec::with_capacity(46 * 4);
+        let mut v = Vec::with_capacity(UNIFORM_VEC4S * 4);
         let k = lens.k;
         v.extend([k.fx, k.fy, k.cx, k.cy].map(|x| x as f32));
         v.extend([out.fx, out.fy, out.cx, out.cy].map(|x| x as f32));
@@ -130,6 +133,7 @@ impl Uniforms {
         }
         v.extend(lines);
         v.extend(kinds);
+        debug_assert_eq!(v.len(), UNIFORM_VEC4S * 4, "Params layout");
         Ok(Self(v))
     }
 
@@ -232,7 +236,7 @@ impl UndistortRenderer {
         });
         let uniforms = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("gyrolens undistort uniforms"),
-            size: (46 * 16) as u64,
+            size: (UNIFORM_VEC4S * 16) as u64,
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
