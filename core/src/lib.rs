@@ -7,6 +7,7 @@
 // `!(x > 0.0)` is how this crate says "not positive, or NaN": bad input is normal input.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod axes;
 pub mod check;
 pub mod clip;
 pub mod container;
@@ -14,6 +15,7 @@ pub mod export;
 pub mod fit;
 pub mod image;
 pub mod lens;
+pub mod motion;
 pub mod picture;
 pub mod profile;
 pub mod schema;

@@ -1,17 +1,24 @@
-//! Synthetic telemetry with plausible motion, for the demo clip, tests and
-//! benchmarks: 1 kHz IMU from a hand-held shake model, fused quaternions, OIS
-//! and IBIS with the spec's coverage and guard samples, an `OpenCVFisheye` lens,
-//! rolling-shutter frame timestamps and 1 Hz GPS.
+//! Synthetic telemetry from a known truth, for the demo clip, rendered ground-truth
+//! clips, tests and benchmarks: 1 kHz IMU in the body frame Gyroflow reads
+//! (X up, Y left, Z back; see [`crate::axes`]), fused quaternions, OIS and IBIS
+//! with the spec's coverage and guard samples, per-frame lens data,
+//! rolling-shutter frame timestamps and 1 Hz GPS, all computed from one
+//! [`truth::Truth`], with [`faults`] planted on request.
 
-use std::f64::consts::PI;
+pub mod faults;
+pub mod truth;
 
+use crate::lens::Lens;
+use crate::motion::MotionPreset;
 use crate::schema::header::clip_metadata::ReadoutDirection;
 use crate::schema::header::{CameraMetadata, ClipMetadata};
 use crate::schema::{
-    FrameMetadata, GpsData, Header, IbisData, ImuData, LensData, LensOisData, Main, OpenCvFisheye,
-    Quaternion, QuaternionData, gps_data, lens_data,
+    FrameMetadata, GpsData, Header, IbisData, ImuData, LensOisData, Main, Quaternion,
+    QuaternionData, gps_data,
 };
 use crate::schema::{MAGIC_STRING, PROTOCOL_VERSION};
+use faults::Faults;
+use truth::{PIXEL_PITCH_NM, SENSOR_HEIGHT_PX, SENSOR_WIDTH_PX, Stabilizer, Truth};
 
 /// What to synthesize.
 #[derive(Debug, Clone, PartialEq)]
@@ -26,20 +33,38 @@ pub struct SynthConfig {
     pub height: u32,
     /// IMU sample rate in Hz.
     pub imu_rate_hz: f64,
-    /// OIS samples per frame inside the coverage span (plus one guard each side); 0 for none.
+    /// OIS samples per frame inside the coverage span (plus one guard each side); 0 for no OIS.
     pub ois_per_frame: usize,
-    /// IBIS samples per frame inside the coverage span (plus one guard each side); 0 for none.
+    /// IBIS samples per frame inside the coverage span (plus one guard each side); 0 for no IBIS.
     pub ibis_per_frame: usize,
     /// Whether to emit 1 Hz GPS fixes.
     pub gps: bool,
     /// Camera-clock time of the first frame's start, µs.
     pub start_us: f64,
-    /// Rolling-shutter readout time of the frame, µs.
+    /// True rolling-shutter readout time of the frame, µs.
     pub readout_us: f64,
+    /// True readout direction.
+    pub readout_direction: ReadoutDirection,
     /// Exposure time, µs.
     pub exposure_us: f64,
     /// Seed of the noise generator.
     pub seed: u64,
+    /// The camera's motion.
+    pub motion: MotionPreset,
+    /// Factor on the preset's translation (0: the camera only turns).
+    pub translation_scale: f64,
+    /// The lens (scaled to the frame size); `None` for the synthetic 2.8 mm fisheye.
+    pub lens: Option<Lens>,
+    /// A zoom over the middle half of the clip: focal-length scale from, to.
+    pub zoom: Option<(f64, f64)>,
+    /// What OIS does (when `ois_per_frame` > 0).
+    pub ois: Stabilizer,
+    /// What IBIS does (when `ibis_per_frame` > 0).
+    pub ibis: Stabilizer,
+    /// Whether the IMU readings carry sensor noise.
+    pub imu_noise: bool,
+    /// Faults planted in what is written.
+    pub faults: Faults,
 }
 
 impl Default for SynthConfig {
@@ -55,25 +80,27 @@ impl Default for SynthConfig {
             gps: true,
             start_us: 1_000_000.0,
             readout_us: 8_000.0,
+            readout_direction: ReadoutDirection::TopToBottom,
             exposure_us: 1e6 / 240.0,
             seed: 1,
+            motion: MotionPreset::Handheld,
+            translation_scale: 1.0,
+            lens: None,
+            zoom: None,
+            ois: Stabilizer::Compensating { gain: 0.6 },
+            ibis: Stabilizer::Compensating { gain: 0.3 },
+            imu_noise: true,
+            faults: Faults::default(),
         }
     }
 }
 
-/// Sensor of the synthetic camera.
-const SENSOR_WIDTH_PX: u32 = 4000;
-const SENSOR_HEIGHT_PX: u32 = 3000;
-const PIXEL_PITCH_NM: u32 = 1550;
-const FOCAL_LENGTH_MM: f64 = 2.8;
-const FISHEYE_K: [f32; 4] = [0.048, -0.012, 0.0031, -0.0006];
-const GRAVITY_MPS2: f64 = 9.80665;
-
 /// A small deterministic noise source (SplitMix64).
-struct Noise(u64);
+pub(crate) struct Noise(pub(crate) u64);
 
 impl Noise {
-    fn next_unit(&mut self) -> f64 {
+    /// Uniform in [−1, 1).
+    pub(crate) fn next_unit(&mut self) -> f64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -81,83 +108,60 @@ impl Noise {
         z ^= z >> 31;
         (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
     }
-}
 
-/// The shake model: per axis a sum of sinusoids (deg/s), plus a slow pan on y.
-/// Returns angular velocity and the shake angle (the integral without the pan), in degrees.
-fn motion(t_s: f64) -> ([f64; 3], [f64; 3]) {
-    const TERMS: [[(f64, f64, f64); 3]; 3] = [
-        [(6.0, 1.3, 0.0), (3.0, 4.7, 1.0), (1.2, 9.1, 2.0)],
-        [(5.0, 1.1, 0.5), (2.5, 5.3, 1.7), (1.0, 8.3, 0.3)],
-        [(3.0, 0.9, 1.1), (1.5, 3.9, 2.2), (0.6, 7.7, 0.9)],
-    ];
-    let mut rate = [0.0; 3];
-    let mut angle = [0.0; 3];
-    for axis in 0..3 {
-        for &(amp, hz, phase) in &TERMS[axis] {
-            let w = 2.0 * PI * hz;
-            rate[axis] += amp * (w * t_s + phase).sin();
-            angle[axis] += -amp / w * (w * t_s + phase).cos();
-        }
+    /// Standard normal (Box–Muller).
+    pub(crate) fn next_gaussian(&mut self) -> f64 {
+        let u1 = (self.next_unit() * 0.5 + 0.5).max(1e-300);
+        let u2 = self.next_unit() * 0.5 + 0.5;
+        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
     }
-    rate[1] += 8.0 * (2.0 * PI * 0.05 * t_s).sin();
-    (rate, angle)
 }
 
-fn quat_mul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
-    [
-        a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
-        a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
-        a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
-        a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0],
-    ]
-}
+/// The geomagnetic field in the world (camera-style world axes), µT.
+const WORLD_FIELD_UT: [f64; 3] = [5.0, -22.0, -41.0];
 
-/// Rotates `v` by the inverse of unit quaternion `q` (world vector into the camera frame).
-fn rotate_inverse(q: [f64; 4], v: [f64; 3]) -> [f64; 3] {
-    let conj = [q[0], -q[1], -q[2], -q[3]];
-    let p = quat_mul(quat_mul(conj, [0.0, v[0], v[1], v[2]]), q);
-    [p[1], p[2], p[3]]
-}
-
-/// One IMU tick: time, gyro, accel, magnetometer, orientation.
+/// One IMU tick: stamp on the IMU clock, gyro, accel, magnetometer, orientation.
 struct ImuTick {
-    t_us: f64,
+    stamp_us: f64,
     gyro_dps: [f64; 3],
     accel: [f64; 3],
     mag: [f64; 3],
     quat: [f64; 4],
 }
 
-fn imu_ticks(cfg: &SynthConfig, from_us: f64, to_us: f64, noise: &mut Noise) -> Vec<ImuTick> {
+/// IMU ticks at the IMU's rate on its own clock from `from_us` to `to_us` (stamps),
+/// each holding the truth at the true time its stamp stands for.
+fn imu_ticks(truth: &Truth, from_us: f64, to_us: f64, noise: &mut Noise) -> Vec<ImuTick> {
+    let cfg = truth.config();
     let step_us = 1e6 / cfg.imu_rate_hz;
     let count = ((to_us - from_us) / step_us).ceil().max(0.0) as usize;
-    let mut q = [1.0, 0.0, 0.0, 0.0];
-    let mut ticks = Vec::with_capacity(count);
-    for k in 0..count {
-        let t_us = from_us + k as f64 * step_us;
-        let (rate, _) = motion(t_us * 1e-6);
-        // Integrate body rates over one step (exact for a constant rate).
-        let w = rate.map(f64::to_radians);
-        let norm = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
-        let half = norm * step_us * 1e-6 / 2.0;
-        if norm > 0.0 {
-            let s = half.sin() / norm;
-            q = quat_mul(q, [half.cos(), w[0] * s, w[1] * s, w[2] * s]);
-            let n = q.iter().map(|c| c * c).sum::<f64>().sqrt();
-            q = q.map(|c| c / n);
-        }
-        let gravity = rotate_inverse(q, [0.0, GRAVITY_MPS2, 0.0]);
-        let field = rotate_inverse(q, [22.0, 5.0, -41.0]);
-        ticks.push(ImuTick {
-            t_us,
-            gyro_dps: rate.map(|r| r + 0.05 * noise.next_unit()),
-            accel: gravity.map(|g| g + 0.04 * noise.next_unit()),
-            mag: field.map(|m| m + 0.3 * noise.next_unit()),
-            quat: q,
-        });
-    }
-    ticks
+    let (offset, drift) = (cfg.faults.imu_offset_us(), cfg.faults.imu_drift());
+    let axes = cfg.faults.imu_axes().inverse();
+    let gyro_factor = cfg.faults.gyro_factor();
+    let (gn, an, mn) = if cfg.imu_noise {
+        (0.05, 0.04, 0.3)
+    } else {
+        (0.0, 0.0, 0.0)
+    };
+    (0..count)
+        .map(|k| {
+            let stamp_us = from_us + k as f64 * step_us;
+            // stamp = t + offset + drift·(t − t₀)  ⇒  t = (stamp − offset + drift·t₀) / (1 + drift)
+            let t = (stamp_us - offset + drift * cfg.start_us) / (1.0 + drift);
+            let gyro = truth.gyro_dps(t).map(|g| g + gn * noise.next_unit());
+            let accel = truth.accel_mps2(t).map(|a| a + an * noise.next_unit());
+            let mag = truth
+                .world_in_body(t, WORLD_FIELD_UT)
+                .map(|m| m + mn * noise.next_unit());
+            ImuTick {
+                stamp_us,
+                gyro_dps: axes.apply(gyro).map(|g| g * gyro_factor),
+                accel: axes.apply(accel),
+                mag: axes.apply(mag),
+                quat: truth.body_quaternion(t),
+            }
+        })
+        .collect()
 }
 
 fn quaternion(q: [f64; 4]) -> Quaternion {
@@ -181,7 +185,14 @@ fn covering_instants(a: f64, b: f64, n: usize) -> Vec<f64> {
     (0..n + 2).map(|i| a + (i as f64 - 1.0) * step).collect()
 }
 
-fn header(cfg: &SynthConfig) -> Header {
+fn header(truth: &Truth) -> Header {
+    let cfg = truth.config();
+    let lens = truth.base_lens();
+    let lens_model = format!(
+        "Synthetic {:.1} mm {}",
+        lens.focal_length_mm.unwrap_or_default(),
+        lens.model.projection().name()
+    );
     Header {
         camera: Some(CameraMetadata {
             camera_brand: "gyrolens".into(),
@@ -189,14 +200,14 @@ fn header(cfg: &SynthConfig) -> Header {
             camera_serial_number: Some("SYNTH-0001".into()),
             firmware_version: Some(format!("gyrolens {}", env!("CARGO_PKG_VERSION"))),
             lens_brand: "gyrolens".into(),
-            lens_model: "Synthetic 2.8 mm fisheye".into(),
+            lens_model,
             pixel_pitch_x_nm: PIXEL_PITCH_NM,
             pixel_pitch_y_nm: PIXEL_PITCH_NM,
             sensor_pixel_width: SENSOR_WIDTH_PX,
             sensor_pixel_height: SENSOR_HEIGHT_PX,
             crop_factor: Some(5.58),
             lens_profile: None,
-            imu_orientation: Some("XYZ".into()),
+            imu_orientation: Some(cfg.faults.declared_orientation().to_string()),
             imu_rotation: None,
             quats_rotation: None,
             additional_data: Some(r#"{"generator":"gyrolens synth"}"#.into()),
@@ -212,42 +223,12 @@ fn header(cfg: &SynthConfig) -> Header {
             imu_sample_rate: cfg.imu_rate_hz.round() as u32,
             color_profile: Some("Natural".into()),
             pixel_aspect_ratio: 1.0,
-            frame_readout_time_us: cfg.readout_us,
-            frame_readout_direction: ReadoutDirection::TopToBottom as i32,
+            frame_readout_time_us: cfg.faults.readout_us().unwrap_or(cfg.readout_us),
+            frame_readout_direction: cfg
+                .faults
+                .readout_direction()
+                .unwrap_or(cfg.readout_direction) as i32,
         }),
-    }
-}
-
-/// The sensor crop that a frame of `width × height` reads: full sensor width, the frame's aspect.
-fn sensor_crop(cfg: &SynthConfig) -> [f32; 4] {
-    let w = SENSOR_WIDTH_PX as f32;
-    let h = (w * cfg.height as f32 / cfg.width.max(1) as f32).min(SENSOR_HEIGHT_PX as f32);
-    [0.0, (SENSOR_HEIGHT_PX as f32 - h) / 2.0, w, h]
-}
-
-fn lens(cfg: &SynthConfig, crop_width: f32) -> LensData {
-    // f_px = f_mm · frame_width / (pixel_pitch_x_nm · crop_width / 1e6), as the proto states.
-    let sensor_width_mm = f64::from(PIXEL_PITCH_NM) * f64::from(crop_width) / 1e6;
-    let f_px = (FOCAL_LENGTH_MM * f64::from(cfg.width) / sensor_width_mm) as f32;
-    LensData {
-        sample_timestamp_us: None,
-        camera_intrinsic_matrix: vec![
-            f_px,
-            0.0,
-            cfg.width as f32 / 2.0,
-            0.0,
-            f_px,
-            cfg.height as f32 / 2.0,
-            0.0,
-            0.0,
-            1.0,
-        ],
-        focal_length_mm: Some(FOCAL_LENGTH_MM as f32),
-        f_number: Some(2.8),
-        focus_distance_mm: Some(1500.0),
-        distortion: Some(lens_data::Distortion::OpencvFisheye(OpenCvFisheye {
-            coefficients: FISHEYE_K.to_vec(),
-        })),
     }
 }
 
@@ -281,30 +262,52 @@ fn gps_fix(t_us: f64, since_start_s: f64) -> GpsData {
     }
 }
 
+/// Instants of `count` IMU samples to drop, chosen by the seed away from the ends.
+fn dropped_ticks(count: usize, ticks: usize, noise: &mut Noise) -> Vec<usize> {
+    let mut dropped: Vec<usize> = Vec::new();
+    let span = ticks.saturating_sub(20);
+    while dropped.len() < count.min(span) {
+        let k = 10 + ((noise.next_unit() * 0.5 + 0.5) * span as f64) as usize % span.max(1);
+        if !dropped.contains(&k) {
+            dropped.push(k);
+        }
+    }
+    dropped.sort_unstable();
+    dropped
+}
+
 /// One `Main` message per frame; the first carries the header.
 pub fn synthesize(cfg: &SynthConfig) -> Vec<Main> {
+    let truth = Truth::new(cfg);
     let mut noise = Noise(cfg.seed);
-    let period_us = 1e6 / cfg.fps;
-    let frame_start = |i: usize| cfg.start_us + i as f64 * period_us;
+    let faults = &cfg.faults;
+    let frame_start = |i: usize| truth.frame_start_us(i);
     // IMU from a little before the first exposure to the end of the last frame.
     let imu_from = cfg.start_us - cfg.exposure_us - 20_000.0;
-    let ticks = imu_ticks(cfg, imu_from, frame_start(cfg.frames), &mut noise);
-    let crop = sensor_crop(cfg);
-    let lens = lens(cfg, crop[2]);
-    let f_nm = FOCAL_LENGTH_MM * 1e6;
+    let mut ticks = imu_ticks(&truth, imu_from, frame_start(cfg.frames), &mut noise);
+    for k in dropped_ticks(faults.dropped_imu(), ticks.len(), &mut noise)
+        .into_iter()
+        .rev()
+    {
+        ticks.remove(k);
+    }
+    let crop = truth.crop().map(|v| v as f32);
+    let nm_per_px = truth.px_per_nm().map(|p| 1.0 / p);
+    let declared_readout = faults.readout_us().unwrap_or(cfg.readout_us);
+    let (ois_factor, ois_lag) = (faults.ois_factor(), faults.ois_lag_us());
+    let ibis_factor = faults.ibis_factor();
     let mut next_tick = 0;
     let mut next_gps_s = 0.0;
     let mut messages = Vec::with_capacity(cfg.frames);
     for i in 0..cfg.frames {
         let start = frame_start(i);
-        let end = start + cfg.readout_us;
         let until = frame_start(i + 1);
         let mut imu = Vec::new();
         let mut quaternions = Vec::new();
-        while next_tick < ticks.len() && ticks[next_tick].t_us < until {
+        while next_tick < ticks.len() && ticks[next_tick].stamp_us < until {
             let t = &ticks[next_tick];
             imu.push(ImuData {
-                sample_timestamp_us: Some(t.t_us),
+                sample_timestamp_us: Some(t.stamp_us),
                 gyroscope_x: t.gyro_dps[0] as f32,
                 gyroscope_y: t.gyro_dps[1] as f32,
                 gyroscope_z: t.gyro_dps[2] as f32,
@@ -316,33 +319,36 @@ pub fn synthesize(cfg: &SynthConfig) -> Vec<Main> {
                 magnetometer_z: Some(t.mag[2] as f32),
             });
             quaternions.push(QuaternionData {
-                sample_timestamp_us: Some(t.t_us),
+                sample_timestamp_us: Some(t.stamp_us),
                 quat: Some(quaternion(t.quat)),
             });
             next_tick += 1;
         }
-        // OIS and IBIS cover [start − e/2, end − e/2] plus a guard sample each side.
-        let (a, b) = (start - cfg.exposure_us / 2.0, end - cfg.exposure_us / 2.0);
+        // OIS and IBIS cover the true [start − e/2, end − e/2] plus a guard sample each side.
+        let (a, b) = (
+            start - cfg.exposure_us / 2.0,
+            start + cfg.readout_us - cfg.exposure_us / 2.0,
+        );
         let ois = covering_instants(a, b, cfg.ois_per_frame)
             .into_iter()
             .map(|t| {
-                let (_, angle) = motion(t * 1e-6);
+                let px = truth.ois_px(t - ois_lag);
                 LensOisData {
                     sample_timestamp_us: Some(t),
-                    shift_x_nm: (-0.6 * f_nm * angle[1].to_radians().tan()) as f32,
-                    shift_y_nm: (0.6 * f_nm * angle[0].to_radians().tan()) as f32,
+                    shift_x_nm: (ois_factor * px[0] * nm_per_px[0]) as f32,
+                    shift_y_nm: (ois_factor * px[1] * nm_per_px[1]) as f32,
                 }
             })
             .collect();
         let ibis = covering_instants(a, b, cfg.ibis_per_frame)
             .into_iter()
             .map(|t| {
-                let (_, angle) = motion(t * 1e-6);
+                let px = truth.ibis_px(t);
                 IbisData {
                     sample_timestamp_us: Some(t),
-                    shift_x_nm: (-0.3 * f_nm * angle[1].to_radians().tan()) as f32,
-                    shift_y_nm: (0.3 * f_nm * angle[0].to_radians().tan()) as f32,
-                    roll_angle_degrees: (-0.8 * angle[2]) as f32,
+                    shift_x_nm: (ibis_factor * px[0] * nm_per_px[0]) as f32,
+                    shift_y_nm: (ibis_factor * px[1] * nm_per_px[1]) as f32,
+                    roll_angle_degrees: (ibis_factor * truth.ibis_roll_deg(t)) as f32,
                 }
             })
             .collect();
@@ -353,10 +359,13 @@ pub fn synthesize(cfg: &SynthConfig) -> Vec<Main> {
             gps.push(gps_fix(t_us, next_gps_s));
             next_gps_s += 1.0;
         }
+        let lens = truth
+            .lens_at(i.saturating_sub(faults.lens_lag_frames()))
+            .to_lens_data();
         let time_s = i as f64 / cfg.fps;
         let frame = FrameMetadata {
             start_timestamp_us: start,
-            end_timestamp_us: end,
+            end_timestamp_us: start + declared_readout,
             frame_number: i as u32 + 1,
             iso: Some(100 + 100 * ((time_s / 2.0) as u32 % 3)),
             exposure_time_us: Some(cfg.exposure_us),
@@ -370,7 +379,11 @@ pub fn synthesize(cfg: &SynthConfig) -> Vec<Main> {
             crop_y: Some(crop[1]),
             crop_width: Some(crop[2]),
             crop_height: Some(crop[3]),
-            lens: vec![lens.clone()],
+            lens: vec![crate::schema::LensData {
+                f_number: Some(2.8),
+                focus_distance_mm: Some(1500.0),
+                ..lens
+            }],
             imu,
             quaternions,
             ois,
@@ -381,7 +394,7 @@ pub fn synthesize(cfg: &SynthConfig) -> Vec<Main> {
         messages.push(Main {
             magic_string: MAGIC_STRING.into(),
             protocol_version: PROTOCOL_VERSION,
-            header: (i == 0).then(|| header(cfg)),
+            header: (i == 0).then(|| header(&truth)),
             frame: Some(frame),
         });
     }
@@ -391,6 +404,7 @@ pub fn synthesize(cfg: &SynthConfig) -> Vec<Main> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use truth::GRAVITY_MPS2;
 
     #[test]
     fn frames_are_numbered_from_one_and_only_the_first_has_a_header() {
@@ -461,6 +475,13 @@ mod tests {
             .sum::<f64>()
             / imu.len() as f64;
         assert!((mean_g - GRAVITY_MPS2).abs() < 0.05, "mean |a| = {mean_g}");
+        // Gyroflow's body frame: X up, so a roughly level camera reads gravity on +X.
+        let mean_x = imu
+            .iter()
+            .map(|s| f64::from(s.accelerometer_x))
+            .sum::<f64>()
+            / imu.len() as f64;
+        assert!(mean_x > 0.95 * GRAVITY_MPS2, "mean a_x = {mean_x}");
     }
 
     #[test]
