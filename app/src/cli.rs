@@ -162,7 +162,10 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
-    /// Synthesize plausible telemetry as JSONL (how the demo clip was made).
+    /// Render a ground-truth clip: the video a known motion, lens and rolling shutter
+    /// record, with the telemetry of the same truth (faults planted on request).
+    Render(Box<commands::render::RenderArgs>),
+    /// Synthesize plausible telemetry as JSONL.
     Synth {
         /// Number of frames.
         #[arg(long, default_value_t = 90)]
@@ -382,6 +385,7 @@ pub fn main() -> ExitCode {
                 |e| Failure::Usage(anyhow::anyhow!("cannot render the {view:?} view: {e}")),
             )
         }
+        Command::Render(args) => commands::render::run(&args),
         Command::Synth {
             frames,
             fps,

@@ -13,10 +13,16 @@ pub struct Reporter {
 impl Reporter {
     /// A reporter for decoding samples of `what`.
     pub fn new(what: &str) -> Self {
+        Self::with_unit(what, "samples")
+    }
+
+    /// A reporter for `what`, counting `unit`.
+    pub fn with_unit(what: &str, unit: &str) -> Self {
         let bar = std::io::stderr().is_terminal().then(|| {
             let bar = ProgressBar::new(0);
+            let template = format!("{{msg}} [{{bar:40}}] {{pos}}/{{len}} {unit} ({{eta}})");
             bar.set_style(
-                ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} samples ({eta})")
+                ProgressStyle::with_template(&template)
                     .unwrap_or_else(|_| ProgressStyle::default_bar())
                     .progress_chars("=> "),
             );
@@ -28,9 +34,14 @@ impl Reporter {
 
     /// Updates the bar.
     pub fn update(&mut self, p: Progress) {
+        self.count(p.done, p.total);
+    }
+
+    /// Sets the bar to `done` of `total`.
+    pub fn count(&mut self, done: usize, total: usize) {
         if let Some(bar) = &self.bar {
-            bar.set_length(p.total as u64);
-            bar.set_position(p.done as u64);
+            bar.set_length(total as u64);
+            bar.set_position(done as u64);
         }
     }
 }

@@ -18,6 +18,7 @@ pub mod lens;
 pub mod motion;
 pub mod picture;
 pub mod profile;
+pub mod render;
 pub mod schema;
 pub mod source;
 pub mod streams;

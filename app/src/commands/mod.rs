@@ -6,6 +6,7 @@ pub mod export;
 pub mod info;
 pub mod inject;
 pub mod lens;
+pub mod render;
 pub mod synth;
 
 use std::fs::File;

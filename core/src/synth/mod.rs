@@ -108,13 +108,6 @@ impl Noise {
         z ^= z >> 31;
         (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
     }
-
-    /// Standard normal (Box–Muller).
-    pub(crate) fn next_gaussian(&mut self) -> f64 {
-        let u1 = (self.next_unit() * 0.5 + 0.5).max(1e-300);
-        let u2 = self.next_unit() * 0.5 + 0.5;
-        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
-    }
 }
 
 /// The geomagnetic field in the world (camera-style world axes), µT.

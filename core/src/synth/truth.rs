@@ -168,6 +168,18 @@ impl Truth {
         }
     }
 
+    /// The readout-order position of a point in the image, continuous: a row (or
+    /// column) index counted from the first-read line.
+    pub fn readout_position(&self, px: [f64; 2]) -> f64 {
+        let (w, h) = (f64::from(self.cfg.width), f64::from(self.cfg.height));
+        match self.cfg.readout_direction {
+            ReadoutDirection::TopToBottom => px[1],
+            ReadoutDirection::BottomToTop => h - 1.0 - px[1],
+            ReadoutDirection::LeftToRight => px[0],
+            ReadoutDirection::RightToLeft => w - 1.0 - px[0],
+        }
+    }
+
     /// Focal-length scale at `t_us` (1 unless a zoom is configured): a smooth step
     /// from the zoom's first to its second value over the middle half of the clip.
     pub fn focal_scale(&self, t_us: f64) -> f64 {

@@ -1,0 +1,138 @@
+//! A whole ground-truth clip on disk: frames rendered one at a time into an
+//! H.264 video, the telemetry of the same truth injected as the spec's track,
+//! the truth JSON beside it. The output appears only when complete (it is
+//! written to a temporary file beside it and renamed).
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use super::encode::{EncodeError, EncoderChoice, VideoWriter};
+use super::record::TruthRecord;
+use super::{RenderConfig, Renderer};
+use crate::container::{WriteError, inject};
+use crate::source::FileSource;
+use crate::synth::synthesize;
+
+/// How the video is encoded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct VideoSettings {
+    /// Which encoder.
+    pub encoder: EncoderChoice,
+    /// libx264's constant rate factor (OpenH264 gets a comparable bit rate).
+    pub crf: u8,
+}
+
+impl Default for VideoSettings {
+    fn default() -> Self {
+        Self {
+            encoder: EncoderChoice::Auto,
+            crf: 18,
+        }
+    }
+}
+
+/// What was written.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ClipReport {
+    /// Frames rendered.
+    pub frames: usize,
+    /// Size of the output, bytes.
+    pub bytes: u64,
+    /// Which encoder made the video.
+    pub encoder: String,
+}
+
+/// Why a clip could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum ClipError {
+    /// Encoding the video failed.
+    #[error(transparent)]
+    Encode(#[from] EncodeError),
+    /// Muxing the telemetry failed.
+    #[error("cannot add the telemetry track: {0}")]
+    Inject(#[from] WriteError),
+    /// A file could not be written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> ClipError + '_ {
+    move |source| ClipError::Io {
+        path: path.display().to_string(),
+        source,
+    }
+}
+
+/// A hidden file name beside `path` for work in progress.
+fn beside(path: &Path, suffix: &str) -> PathBuf {
+    let name = path
+        .file_name()
+        .map_or_else(|| "clip".into(), |n| n.to_string_lossy().into_owned());
+    path.with_file_name(format!(".{name}.{suffix}"))
+}
+
+/// Removes a temporary file when dropped.
+struct TempFile(PathBuf);
+
+impl Drop for TempFile {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
+/// Renders the clip of `config` to `out` (and its truth to `truth_json`), calling
+/// `progress(done, total)` after each frame.
+pub fn write_clip(
+    config: &RenderConfig,
+    out: &Path,
+    truth_json: Option<&Path>,
+    video: VideoSettings,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<ClipReport, ClipError> {
+    let synth = &config.synth;
+    let mut renderer = Renderer::new(config);
+    let video_path = TempFile(beside(out, "video.mp4"));
+    let mut writer = VideoWriter::create(
+        &video_path.0,
+        synth.width,
+        synth.height,
+        synth.fps,
+        video.crf,
+        video.encoder,
+    )?;
+    let encoder = writer.description().to_string();
+    for i in 0..synth.frames {
+        let frame = renderer.render_frame(i);
+        writer.write(&frame)?;
+        progress(i + 1, synth.frames);
+    }
+    writer.finish()?;
+    let messages = synthesize(synth);
+    let source = FileSource::open(&video_path.0).map_err(io_err(&video_path.0))?;
+    let partial = TempFile(beside(out, "part"));
+    let file = File::create(&partial.0).map_err(io_err(&partial.0))?;
+    let mut writer = BufWriter::new(file);
+    inject(&source, &messages, false, &mut writer)?;
+    let file = writer
+        .into_inner()
+        .map_err(|e| io_err(&partial.0)(e.into_error()))?;
+    file.sync_all().map_err(io_err(&partial.0))?;
+    std::fs::rename(&partial.0, out).map_err(io_err(out))?;
+    if let Some(path) = truth_json {
+        let mut f = File::create(path).map_err(io_err(path))?;
+        f.write_all(TruthRecord::of(&renderer).to_json().as_bytes())
+            .map_err(io_err(path))?;
+    }
+    let bytes = std::fs::metadata(out).map_err(io_err(out))?.len();
+    Ok(ClipReport {
+        frames: synth.frames,
+        bytes,
+        encoder,
+    })
+}
