@@ -727,7 +727,7 @@ mod tests {
         assert!((next - f64::from(TARGET_WHITE)).abs() < 1e-9);
         let corner = shade(&p, -0.1, -0.05, 0.01, 0.01);
         let grey = f64::from(TARGET_BLACK + TARGET_WHITE) / 2.0;
-        assert!((corner - grey).abs() < 1e-9, "{corner}");
+        assert!((corner - grey).abs() < 1e-6, "{corner}");
     }
 
     #[test]

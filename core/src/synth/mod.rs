@@ -277,13 +277,9 @@ pub fn synthesize(cfg: &SynthConfig) -> Vec<Main> {
     let frame_start = |i: usize| truth.frame_start_us(i);
     // IMU from a little before the first exposure to the end of the last frame.
     let imu_from = cfg.start_us - cfg.exposure_us - 20_000.0;
-    let mut ticks = imu_ticks(&truth, imu_from, frame_start(cfg.frames), &mut noise);
-    for k in dropped_ticks(faults.dropped_imu(), ticks.len(), &mut noise)
-        .into_iter()
-        .rev()
-    {
-        ticks.remove(k);
-    }
+    let ticks = imu_ticks(&truth, imu_from, frame_start(cfg.frames), &mut noise);
+    // Dropped IMU samples leave the fused quaternions alone.
+    let dropped = dropped_ticks(faults.dropped_imu(), ticks.len(), &mut noise);
     let crop = truth.crop().map(|v| v as f32);
     let nm_per_px = truth.px_per_nm().map(|p| 1.0 / p);
     let declared_readout = faults.readout_us().unwrap_or(cfg.readout_us);
@@ -299,18 +295,20 @@ pub fn synthesize(cfg: &SynthConfig) -> Vec<Main> {
         let mut quaternions = Vec::new();
         while next_tick < ticks.len() && ticks[next_tick].stamp_us < until {
             let t = &ticks[next_tick];
-            imu.push(ImuData {
-                sample_timestamp_us: Some(t.stamp_us),
-                gyroscope_x: t.gyro_dps[0] as f32,
-                gyroscope_y: t.gyro_dps[1] as f32,
-                gyroscope_z: t.gyro_dps[2] as f32,
-                accelerometer_x: t.accel[0] as f32,
-                accelerometer_y: t.accel[1] as f32,
-                accelerometer_z: t.accel[2] as f32,
-                magnetometer_x: Some(t.mag[0] as f32),
-                magnetometer_y: Some(t.mag[1] as f32),
-                magnetometer_z: Some(t.mag[2] as f32),
-            });
+            if dropped.binary_search(&next_tick).is_err() {
+                imu.push(ImuData {
+                    sample_timestamp_us: Some(t.stamp_us),
+                    gyroscope_x: t.gyro_dps[0] as f32,
+                    gyroscope_y: t.gyro_dps[1] as f32,
+                    gyroscope_z: t.gyro_dps[2] as f32,
+                    accelerometer_x: t.accel[0] as f32,
+                    accelerometer_y: t.accel[1] as f32,
+                    accelerometer_z: t.accel[2] as f32,
+                    magnetometer_x: Some(t.mag[0] as f32),
+                    magnetometer_y: Some(t.mag[1] as f32),
+                    magnetometer_z: Some(t.mag[2] as f32),
+                });
+            }
             quaternions.push(QuaternionData {
                 sample_timestamp_us: Some(t.stamp_us),
                 quat: Some(quaternion(t.quat)),
