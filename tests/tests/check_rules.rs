@@ -1527,3 +1527,58 @@ fn options_ignore_override_and_cap() {
     );
     assert!(ignored.findings.is_empty());
 }
+
+/// A still camera whose raw IMU axes are mapped by `axes`, declaring `declared`.
+fn still_camera(axes: &str, declared: &str) -> Vec<Main> {
+    use gyrolens_core::axes::AxisMapping;
+    use gyrolens_core::motion::MotionPreset;
+    use gyrolens_core::synth::faults::{Fault, Faults};
+    let mut faults = vec![Fault::ImuAxes(AxisMapping::parse(axes).unwrap())];
+    if declared != "XYZ" {
+        faults.push(Fault::ImuOrientation(AxisMapping::parse(declared).unwrap()));
+    }
+    synthesize(&SynthConfig {
+        frames: FRAMES,
+        fps: 30.0,
+        motion: MotionPreset::Still,
+        faults: Faults::new(faults).unwrap(),
+        ..SynthConfig::default()
+    })
+}
+
+#[test]
+fn accel_up_axis_reports_gravity_off_body_x_on_a_still_camera() {
+    // Mounted so that "yXZ" would be right (body X = −raw Y): up lands on raw −Y,
+    // and with the header's XYZ the checker reads it on body −Y.
+    let report = check_messages(&still_camera("yXZ", "XYZ"));
+    expect(
+        &report,
+        "ACCEL_UP_AXIS",
+        Severity::Info,
+        Some(1),
+        Some("frame.imu.accelerometer_x"),
+        &[],
+    );
+    let f = report
+        .findings
+        .iter()
+        .find(|f| f.code == "ACCEL_UP_AXIS")
+        .unwrap();
+    assert!(
+        f.message.contains("body −Y") && f.message.contains("90°"),
+        "{}",
+        f.message
+    );
+}
+
+#[test]
+fn accel_up_axis_is_quiet_when_the_declared_orientation_undoes_the_mapping() {
+    for (axes, declared) in [("XYZ", "XYZ"), ("yXZ", "yXZ"), ("zyx", "zyx")] {
+        let report = check_messages(&still_camera(axes, declared));
+        assert!(
+            !report.findings.iter().any(|f| f.code == "ACCEL_UP_AXIS"),
+            "{axes}/{declared}: {:#?}",
+            report.findings
+        );
+    }
+}

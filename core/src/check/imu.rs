@@ -71,6 +71,7 @@ pub fn check(ctx: &Context<'_>, sink: &mut Sink<'_>) {
     }
     coverage(ctx, imu, &stamped, sink);
     units(ctx, sink);
+    gravity_direction(ctx, sink);
     stuck_and_saturated(imu, sink);
     cross_stream(ctx, sink);
 }
@@ -216,6 +217,85 @@ fn units(ctx: &Context<'_>, sink: &mut Sink<'_>) {
             Location {
                 field: Some("frame.imu.accelerometer_x".into()),
                 ..Location::default()
+            },
+        );
+    }
+}
+
+/// Gyro magnitude below which a sample counts as still, deg/s.
+const STILL_GYRO_DPS: f64 = 5.0;
+/// How far |a| may be from g in a still sample, m/s².
+const STILL_ACCEL_SLACK: f64 = 0.5;
+/// Still time needed before the gravity direction is judged, µs.
+const STILL_NEEDED_US: f64 = 200_000.0;
+/// Angle between the measured up and body +X above which the rule reports, deg.
+const UP_TOLERANCE_DEG: f64 = 30.0;
+
+/// The body axis (±X, ±Y, ±Z) nearest to a direction.
+fn nearest_axis(v: [f64; 3]) -> &'static str {
+    let k = (0..3)
+        .max_by(|&a, &b| v[a].abs().total_cmp(&v[b].abs()))
+        .unwrap_or(0);
+    match (k, v[k] >= 0.0) {
+        (0, true) => "+X",
+        (0, false) => "−X",
+        (1, true) => "+Y",
+        (1, false) => "−Y",
+        (2, true) => "+Z",
+        _ => "−Z",
+    }
+}
+
+/// While the camera is still the accelerometer reads the up direction; in
+/// Gyroflow's body frame (X up, Y left, Z back) a level camera reads +X.
+fn gravity_direction(ctx: &Context<'_>, sink: &mut Sink<'_>) {
+    let imu = &ctx.clip.streams.imu;
+    let orientation = ctx
+        .camera
+        .and_then(|c| c.imu_orientation.as_deref())
+        .and_then(|s| crate::axes::AxisMapping::parse(s).ok())
+        .unwrap_or(crate::axes::AxisMapping::IDENTITY);
+    let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    let mut sum = [0.0; 3];
+    let (mut still_us, mut first) = (0.0, None);
+    for i in 1..imu.len() {
+        let v = &imu.values[i];
+        let gyro = norm(v.gyro_dps.map(f64::from));
+        let accel = v.accel_mps2.map(f64::from);
+        let dt = imu.time_us[i] - imu.time_us[i - 1];
+        if gyro < STILL_GYRO_DPS
+            && (norm(accel) - crate::synth::truth::GRAVITY_MPS2).abs() < STILL_ACCEL_SLACK
+            && dt > 0.0
+            && dt < 100_000.0
+        {
+            let body = orientation.apply(accel);
+            for k in 0..3 {
+                sum[k] += body[k] * dt;
+            }
+            still_us += dt;
+            first.get_or_insert(i);
+        }
+    }
+    let Some(first) = first else { return };
+    if still_us < STILL_NEEDED_US || norm(sum) == 0.0 {
+        return;
+    }
+    let up = sum.map(|c| c / norm(sum));
+    let angle = up[0].clamp(-1.0, 1.0).acos().to_degrees();
+    if angle > UP_TOLERANCE_DEG {
+        sink.emit(
+            "ACCEL_UP_AXIS",
+            format!(
+                "over {:.1} s of still camera the accelerometer (after imu_orientation {orientation}) points along body {} ({up:.2?}), {angle:.0}° from +X: Gyroflow reads the body as X up, Y left, Z back, so a level camera reads about (+9.81, 0, 0)",
+                still_us / 1e6,
+                nearest_axis(up),
+            ),
+            Location {
+                frame: Some(imu.frame[first] as usize + 1),
+                sample: Some(first),
+                field: Some("frame.imu.accelerometer_x".into()),
+                offset: None,
+                time_us: Some(imu.time_us[first]),
             },
         );
     }

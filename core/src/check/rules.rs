@@ -492,6 +492,13 @@ pub const RULES: &[Rule] = &[
         "Convert rad/s to deg/s (× 57.2958).",
     ),
     rule(
+        "ACCEL_UP_AXIS",
+        Info,
+        "While the camera is still, the accelerometer points along body +X (up), as Gyroflow reads the body frame.",
+        "Header.CameraMetadata.imu_orientation: \"XYZ\" = IMU axes match the camera body (Gyroflow's body frame: X up, Y left, Z back)",
+        "If the camera was level, set imu_orientation so that gravity reads on +X (or remap the axes before writing).",
+    ),
+    rule(
         "ACCEL_UNIT_SUSPECT",
         Warning,
         "Accelerometer values look like m/s² (mean |a| near 9.81, not 1).",
