@@ -11,9 +11,9 @@ use std::process::{Child, ChildStdin, Command, Stdio};
 
 use openh264::OpenH264API;
 use openh264::encoder::{
-    BitRate, Encoder, EncoderConfig, FrameRate, IntraFramePeriod, RateControlMode,
+    Encoder, EncoderConfig, FrameRate, IntraFramePeriod, QpRange, RateControlMode,
 };
-use openh264::formats::{RgbaSliceU8, YUVBuffer};
+use openh264::formats::YUVSlices;
 use shiguredo_mp4::boxes::{Avc1Box, AvccBox, SampleEntry, VisualSampleEntryFields};
 use shiguredo_mp4::mux::{Mp4FileMuxer, Sample};
 use shiguredo_mp4::{TrackKind, Uint};
@@ -115,8 +115,8 @@ pub struct VideoWriter {
 
 impl VideoWriter {
     /// Starts writing `path` for frames of `width × height` at `fps`. `crf` is
-    /// libx264's quality (lower is better; 18 is visually lossless); OpenH264 gets
-    /// a bit rate of comparable quality.
+    /// libx264's quality (lower is better; 18 is visually lossless); OpenH264
+    /// encodes at the same constant quantizer.
     pub fn create(
         path: &Path,
         width: u32,
@@ -170,17 +170,14 @@ impl VideoWriter {
                 )
             }
             None => {
-                let bits = (f64::from(width)
-                    * f64::from(height)
-                    * fps
-                    * 0.2
-                    * (28.0 / f64::from(crf.max(1))))
-                .clamp(2e5, 2e8);
+                // A constant quantizer near libx264's crf: no rate control, no skipped frames.
+                let qp = crf.clamp(10, 40);
                 let config = EncoderConfig::new()
-                    .bitrate(BitRate::from_bps(bits as u32))
                     .max_frame_rate(FrameRate::from_hz(fps as f32))
-                    .rate_control_mode(RateControlMode::Bitrate)
+                    .rate_control_mode(RateControlMode::Off)
+                    .qp(QpRange::new(qp, qp))
                     .skip_frames(false)
+                    .debug(false)
                     .intra_frame_period(IntraFramePeriod::from_num_frames(
                         (fps.round() as u32).max(1),
                     ));
@@ -201,7 +198,7 @@ impl VideoWriter {
                         timing: SampleTiming::constant_rate(fps, 1),
                         frame: 0,
                     })),
-                    format!("the built-in OpenH264 encoder ({:.1} Mbit/s)", bits / 1e6),
+                    format!("the built-in OpenH264 encoder (qp {qp})"),
                 )
             }
         };
@@ -302,8 +299,9 @@ fn nal_units(data: &[u8]) -> Vec<&[u8]> {
 
 impl OpenH264Writer {
     fn write(&mut self, frame: &RgbaImage, path: &Path) -> Result<(), EncodeError> {
-        let dims = (frame.width as usize, frame.height as usize);
-        let yuv = YUVBuffer::from_rgb_source(RgbaSliceU8::new(&frame.data, dims));
+        let (w, h) = (frame.width as usize, frame.height as usize);
+        let (y, u, v) = yuv420(frame);
+        let yuv = YUVSlices::new((&y, &u, &v), (w, h), (w, w / 2, w / 2));
         let stream = self
             .encoder
             .encode(&yuv)
@@ -371,6 +369,43 @@ impl OpenH264Writer {
         }
         file.sync_all().map_err(io_err(path))
     }
+}
+
+/// BT.601 limited-range Y′CbCr 4:2:0 of an RGBA frame (even size), rounded, with
+/// chroma from each 2×2 block's mean (as libx264's input conversion does; the
+/// `openh264` crate's own conversion truncates, darkening every frame by half a level).
+fn yuv420(frame: &RgbaImage) -> (Vec<u8>, Vec<u8>, Vec<u8>) {
+    let (w, h) = (frame.width as usize, frame.height as usize);
+    let px = |x: usize, y: usize| {
+        let i = (y * w + x) * 4;
+        let d = &frame.data;
+        [d[i], d[i + 1], d[i + 2]].map(f32::from)
+    };
+    let to_u8 = |v: f32| v.round().clamp(0.0, 255.0) as u8;
+    let mut luma = vec![0u8; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            let [r, g, b] = px(x, y);
+            luma[y * w + x] = to_u8(16.0 + (65.481 * r + 128.553 * g + 24.966 * b) / 255.0);
+        }
+    }
+    let (cw, ch) = (w / 2, h / 2);
+    let (mut cb, mut cr) = (vec![0u8; cw * ch], vec![0u8; cw * ch]);
+    for y in 0..ch {
+        for x in 0..cw {
+            let mut m = [0f32; 3];
+            for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                let p = px(2 * x + dx, 2 * y + dy);
+                for k in 0..3 {
+                    m[k] += p[k] / 4.0;
+                }
+            }
+            let [r, g, b] = m;
+            cb[y * cw + x] = to_u8(128.0 + (-37.797 * r - 74.203 * g + 112.0 * b) / 255.0);
+            cr[y * cw + x] = to_u8(128.0 + (112.0 * r - 93.786 * g - 18.214 * b) / 255.0);
+        }
+    }
+    (luma, cb, cr)
 }
 
 /// The `avc1` sample entry of a stream with these parameter sets.
