@@ -311,7 +311,7 @@ fn a_still_camera_renders_identical_frames_and_noise_of_the_asked_level() {
     let (a, b) = (renderer.render_frame(0), renderer.render_frame(1));
     // Two independent draws of σ differ by σ·√2 (the quantization adds 1/12 level²).
     let (mean, sd) = difference_stats(&a, &b);
-    let expected = (2.0 * (4.0 + 1.0 / 12.0) as f64).sqrt();
+    let expected: f64 = (2.0 * (4.0 + 1.0 / 12.0f64)).sqrt();
     assert!(mean.abs() < 0.02, "mean difference {mean}");
     assert!(
         (sd - expected).abs() / expected < 0.05,

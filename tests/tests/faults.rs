@@ -34,7 +34,7 @@ fn imu(m: &[Main]) -> Vec<ImuData> {
 }
 
 /// The clean and the faulted messages, after `blank` has cleared the fault's field in both.
-fn compare(fault: Fault, blank: impl Fn(&mut Vec<Main>)) -> (Vec<Main>, Vec<Main>) {
+fn compare(fault: Fault, blank: impl Fn(&mut [Main])) -> (Vec<Main>, Vec<Main>) {
     let clean = synthesize(&config(vec![]));
     let faulted = synthesize(&config(vec![fault]));
     assert_ne!(clean, faulted, "{fault} changes nothing");
@@ -61,14 +61,14 @@ fn compare(fault: Fault, blank: impl Fn(&mut Vec<Main>)) -> (Vec<Main>, Vec<Main
     (clean, faulted)
 }
 
-fn clear_imu(m: &mut Vec<Main>) {
+fn clear_imu(m: &mut [Main]) {
     for f in frames(m) {
         f.imu.clear();
         f.quaternions.clear();
     }
 }
 
-fn clear_gyro(m: &mut Vec<Main>) {
+fn clear_gyro(m: &mut [Main]) {
     for f in frames(m) {
         for s in &mut f.imu {
             (s.gyroscope_x, s.gyroscope_y, s.gyroscope_z) = (0.0, 0.0, 0.0);
@@ -204,7 +204,7 @@ fn declared_readout_time_and_direction_change_only_what_is_declared() {
     );
 }
 
-fn clear_ois(m: &mut Vec<Main>) {
+fn clear_ois(m: &mut [Main]) {
     for f in frames(m) {
         for s in &mut f.ois {
             (s.shift_x_nm, s.shift_y_nm) = (0.0, 0.0);

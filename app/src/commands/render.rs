@@ -239,7 +239,7 @@ pub fn config(args: &RenderArgs) -> Result<RenderConfig, Failure> {
             args.readout
         )));
     }
-    if !(0.0..=1.0).contains(&args.vignetting) || !(args.noise >= 0.0 && args.noise <= 100.0) {
+    if !((0.0..=1.0).contains(&args.vignetting) && (0.0..=100.0).contains(&args.noise)) {
         return Err(usage(
             "--vignetting takes 0–1 and --noise 0–100 levels".into(),
         ));

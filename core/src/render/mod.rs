@@ -74,9 +74,8 @@ struct RayTable {
     rays: Vec<[f32; 4]>,
 }
 
-/// Level-0 texels per finest pixel: the texture resolves a little more than the
-/// finest pixels, and level 0 is used wherever pixels are that fine.
-const TEXTURE_OVERSAMPLING: f64 = 1.5;
+/// Level-0 texels per typical pixel: level 0 is used wherever pixels are that fine.
+const TEXTURE_OVERSAMPLING: f64 = 1.0;
 
 /// Pixels of margin around the frame in the ray table (stabilizer shifts beyond it clamp).
 const MARGIN_PX: i32 = 48;
@@ -98,22 +97,11 @@ impl RayTable {
                             if let Some(ray) = lens.unproject_px([x, y]) {
                                 let n =
                                     (ray[0] * ray[0] + ray[1] * ray[1] + ray[2] * ray[2]).sqrt();
-                                // The pixel's angular size: its neighbours' rays.
-                                let size = [[x + 1.0, y], [x, y + 1.0]]
-                                    .iter()
-                                    .filter_map(|&p| lens.unproject_px(p))
-                                    .map(|q| {
-                                        let nq = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt();
-                                        let dot = (ray[0] * q[0] + ray[1] * q[1] + ray[2] * q[2])
-                                            / (n * nq);
-                                        dot.clamp(-1.0, 1.0).acos()
-                                    })
-                                    .fold(0.0, f64::max);
                                 *out = [
                                     (ray[0] / n) as f32,
                                     (ray[1] / n) as f32,
                                     (ray[2] / n) as f32,
-                                    size as f32,
+                                    0.0,
                                 ];
                             }
                         }
@@ -121,6 +109,31 @@ impl RayTable {
                 });
             }
         });
+        // Each pixel's angular size: the larger angle to its right and lower neighbours.
+        for y in 0..rows {
+            for x in 0..stride {
+                let here = rays[y * stride + x];
+                let angle = |o: [f32; 4]| {
+                    let dot = here[0] * o[0] + here[1] * o[1] + here[2] * o[2];
+                    if dot.is_nan() {
+                        0.0
+                    } else {
+                        dot.clamp(-1.0, 1.0).acos()
+                    }
+                };
+                let right = if x + 1 < stride {
+                    angle(rays[y * stride + x + 1])
+                } else {
+                    0.0
+                };
+                let down = if y + 1 < rows {
+                    angle(rays[(y + 1) * stride + x])
+                } else {
+                    0.0
+                };
+                rays[y * stride + x][3] = right.max(down);
+            }
+        }
         Self {
             lens: lens.clone(),
             margin,
@@ -130,23 +143,25 @@ impl RayTable {
         }
     }
 
-    /// The smallest angular pixel size inside the frame, rad.
-    fn finest_pixel_rad(&self) -> f64 {
+    /// The median angular pixel size inside the frame, rad.
+    fn typical_pixel_rad(&self) -> f64 {
         let m = self.margin as usize;
-        let mut finest = f64::INFINITY;
-        for y in (m..self.rows - m).step_by(4) {
-            for x in (m..self.stride - m).step_by(4) {
-                let s = f64::from(self.rays[y * self.stride + x][3]);
-                if s > 0.0 {
-                    finest = finest.min(s);
-                }
-            }
+        let mut sizes: Vec<f32> = (m..self.rows - m)
+            .step_by(4)
+            .flat_map(|y| (m..self.stride - m).step_by(4).map(move |x| (x, y)))
+            .map(|(x, y)| self.rays[y * self.stride + x][3])
+            .filter(|s| *s > 0.0)
+            .collect();
+        if sizes.is_empty() {
+            return 1e-3;
         }
-        if finest.is_finite() { finest } else { 1e-3 }
+        let mid = sizes.len() / 2;
+        let (_, median, _) = sizes.select_nth_unstable_by(mid, f32::total_cmp);
+        f64::from(*median)
     }
 
     /// Turns the stored pixel sizes into levels of detail for level-0 texels of
-    /// `texel_rad`: level 0 for the finest pixels, one level more per doubling.
+    /// `texel_rad`: level 0 for the typical pixel, one level more per doubling.
     fn set_levels(&mut self, texel_rad: f64) {
         let inv = (1.0 / (texel_rad * TEXTURE_OVERSAMPLING)) as f32;
         for r in &mut self.rays {
@@ -164,27 +179,30 @@ impl RayTable {
         self.rays[yi * self.stride + xi]
     }
 
-    /// The ray at a fractional pixel (bilinear, renormalized).
+    /// The ray at a fractional pixel (bilinear; not of unit length, which neither
+    /// the cube map nor a plane intersection needs).
     fn bilinear(&self, x: f32, y: f32) -> [f32; 4] {
-        let (x0, y0) = (x.floor(), y.floor());
-        let (tx, ty) = (x - x0, y - y0);
-        let (xi, yi) = (x0 as i32, y0 as i32);
-        let (a, b, c, d) = (
-            self.at(xi, yi),
-            self.at(xi + 1, yi),
-            self.at(xi, yi + 1),
-            self.at(xi + 1, yi + 1),
+        // Offset by the margin so that truncation is ⌊·⌋ (no libm call), and read
+        // the four neighbours from one base index.
+        let m = self.margin as f32;
+        let (xm, ym) = ((x + m).max(0.0), (y + m).max(0.0));
+        let (xi, yi) = (
+            (xm as usize).min(self.stride - 2),
+            (ym as usize).min(self.rows - 2),
         );
-        let mut r: [f32; 4] = std::array::from_fn(|k| {
+        let (tx, ty) = (xm - xi as f32, ym - yi as f32);
+        let i = yi * self.stride + xi;
+        let (a, b) = (self.rays[i], self.rays[i + 1]);
+        let (c, d) = (self.rays[i + self.stride], self.rays[i + self.stride + 1]);
+        let mut out = [0.0; 4];
+        for k in 0..3 {
             let top = a[k] + tx * (b[k] - a[k]);
             let bottom = c[k] + tx * (d[k] - c[k]);
-            top + ty * (bottom - top)
-        });
-        let n = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
-        for v in &mut r[..3] {
-            *v /= n;
+            out[k] = top + ty * (bottom - top);
         }
-        r
+        // The level of detail varies slowly: the nearest entry's will do.
+        out[3] = a[3];
+        out
     }
 }
 
@@ -227,15 +245,20 @@ impl Renderer {
     pub fn new(config: &RenderConfig) -> Self {
         let truth = Truth::new(&config.synth);
         let threads = config.threads.max(1);
-        // The texture must resolve the finest pixels the clip will have: those of
-        // the most zoomed-in frame.
+        // The texture resolves the typical pixel of the most zoomed-in frame (level
+        // 0 there; finer pixels in a fisheye's corners see it slightly soft).
         let zoomed = (0..config.synth.frames.max(1))
             .map(|i| truth.lens_at(i))
             .max_by(|a, b| a.k.fx.total_cmp(&b.k.fx))
             .unwrap_or_else(|| truth.base_lens().clone());
-        let finest = RayTable::new(&zoomed, threads).finest_pixel_rad();
-        let scene = Scene::new(&config.scene, finest / TEXTURE_OVERSAMPLING, threads);
-        let mut rays = RayTable::new(&truth.lens_at(0), threads);
+        let first = RayTable::new(&truth.lens_at(0), threads);
+        let typical = if zoomed == first.lens {
+            first.typical_pixel_rad()
+        } else {
+            RayTable::new(&zoomed, threads).typical_pixel_rad()
+        };
+        let scene = Scene::new(&config.scene, typical / TEXTURE_OVERSAMPLING, threads);
+        let mut rays = first;
         rays.set_levels(scene.texel_rad());
         Self {
             config: config.clone(),
@@ -264,22 +287,36 @@ impl Renderer {
         let lines = self.truth.lines() as usize;
         let k = self.config.exposure_samples.max(1) as usize;
         let e = self.config.synth.exposure_us;
-        let mut out = Vec::with_capacity(lines * k);
-        for r in 0..lines {
-            let t_read = self.truth.readout_instant_us(frame, r as f64);
-            for s in 0..k {
-                let t = t_read - e + (s as f64 + 0.5) / k as f64 * e;
-                let ois = self.truth.ois_px(t);
-                let ibis = self.truth.ibis_px(t);
-                let roll = self.truth.ibis_roll_deg(t).to_radians();
-                out.push(LineSample {
-                    rotation: self.truth.camera_to_world(t).matrix().cast::<f32>(),
-                    position: self.truth.position_m(t),
-                    shift: [(ois[0] + ibis[0]) as f32, (ois[1] + ibis[1]) as f32],
-                    roll: [roll.cos() as f32, roll.sin() as f32],
+        let blank = LineSample {
+            rotation: Matrix3::identity(),
+            position: Vector3::zeros(),
+            shift: [0.0; 2],
+            roll: [1.0, 0.0],
+        };
+        let mut out = vec![blank; lines * k];
+        let threads = self.config.threads.max(1);
+        let per_thread = lines.div_ceil(threads).max(1);
+        let truth = &self.truth;
+        std::thread::scope(|scope| {
+            for (chunk_index, chunk) in out.chunks_mut(per_thread * k).enumerate() {
+                scope.spawn(move || {
+                    for (j, sample) in chunk.iter_mut().enumerate() {
+                        let (r, s) = (chunk_index * per_thread + j / k, j % k);
+                        let t_read = truth.readout_instant_us(frame, r as f64);
+                        let t = t_read - e + (s as f64 + 0.5) / k as f64 * e;
+                        let ois = truth.ois_px(t);
+                        let ibis = truth.ibis_px(t);
+                        let roll = truth.ibis_roll_deg(t).to_radians();
+                        *sample = LineSample {
+                            rotation: truth.camera_to_world(t).matrix().cast::<f32>(),
+                            position: truth.position_m(t),
+                            shift: [(ois[0] + ibis[0]) as f32, (ois[1] + ibis[1]) as f32],
+                            roll: [roll.cos() as f32, roll.sin() as f32],
+                        };
+                    }
                 });
             }
-        }
+        });
         out
     }
 
@@ -313,7 +350,7 @@ impl Renderer {
                 let line = truth.readout_line(x, y) as usize;
                 let mut acc = [0f32; 3];
                 for s in &samples[line * k..(line + 1) * k] {
-                    let c = Self::sample(rays, scene, s, x, y, [cx, cy]);
+                    let c = Self::sample(rays, scene, s, (x, y), [cx, cy]);
                     for ch in 0..3 {
                         acc[ch] += c[ch];
                     }
@@ -328,7 +365,7 @@ impl Renderer {
                     } else {
                         0.0
                     };
-                    px[ch] = (acc[ch] * gain * 255.0 + noise).round().clamp(0.0, 255.0) as u8;
+                    px[ch] = ((acc[ch] * gain * 255.0 + noise).clamp(0.0, 255.0) + 0.5) as u8;
                 }
                 px[3] = 255;
             }
@@ -341,8 +378,7 @@ impl Renderer {
         rays: &RayTable,
         scene: &Scene,
         s: &LineSample,
-        x: u32,
-        y: u32,
+        (x, y): (u32, u32),
         centre: [f32; 2],
     ) -> [f32; 3] {
         let (xi, yi) = (x as i32, y as i32);
@@ -369,22 +405,25 @@ impl Renderer {
             return [0.0; 3];
         }
         let d = s.rotation * Vector3::new(ray[0], ray[1], ray[2]);
-        let env = scene.environment([d.x, d.y, d.z], ray[3]);
+        let environment = || scene.environment([d.x, d.y, d.z], ray[3]);
         if !scene.has_targets() {
-            return env;
+            return environment();
         }
-        let (bx, by) = (px.floor() as i32, py.floor() as i32);
+        let (bx, by) = (px as i32, py as i32);
         let world = |r: [f32; 4]| (s.rotation * Vector3::new(r[0], r[1], r[2])).cast::<f64>();
-        let (right, down) = (rays.at(bx + 1, by), rays.at(bx, by + 1));
-        let (here, right, down) = (world(rays.at(bx, by)), world(right), world(down));
-        match scene.target(
-            s.position,
-            d.cast::<f64>(),
-            right - here + d.cast(),
-            down - here + d.cast(),
-        ) {
-            Some((value, cover)) => env.map(|e| e + cover * (value - e)),
-            None => env,
+        let d64 = d.cast::<f64>();
+        let neighbours = || {
+            let here = world(rays.at(bx, by));
+            (
+                world(rays.at(bx + 1, by)) - here + d64,
+                world(rays.at(bx, by + 1)) - here + d64,
+            )
+        };
+        match scene.target(s.position, d64, neighbours) {
+            // A pixel the target covers whole does not see the environment.
+            Some((value, cover)) if cover >= 1.0 => [value; 3],
+            Some((value, cover)) => environment().map(|e| e + cover * (value - e)),
+            None => environment(),
         }
     }
 }

@@ -195,6 +195,12 @@ const BORDER: usize = 2;
 /// Levels of detail.
 const LEVELS: usize = 3;
 
+/// ⌊x⌋ without a call into libm (x86-64's baseline has no rounding instruction).
+fn fast_floor(x: f64) -> f64 {
+    let t = x as i64 as f64;
+    if t > x { t - 1.0 } else { t }
+}
+
 /// Improved gradient noise (Perlin 2002) with a seeded permutation.
 struct Perlin {
     perm: [u8; 512],
@@ -230,7 +236,7 @@ impl Perlin {
             };
             (if h & 1 == 0 { u } else { -u }) + (if h & 2 == 0 { v } else { -v })
         }
-        let (fx, fy, fz) = (x.floor(), y.floor(), z.floor());
+        let (fx, fy, fz) = (fast_floor(x), fast_floor(y), fast_floor(z));
         let (xi, yi, zi) = (
             (fx as i64 & 255) as usize,
             (fy as i64 & 255) as usize,
@@ -337,10 +343,10 @@ impl Texture {
     }
 }
 
-/// One face of one level: (n + 2·BORDER)² RGB texels.
+/// One face of one level: (n + 2·BORDER)² RGBA texels (the alpha only aligns them).
 struct Face {
     n: usize,
-    texels: Vec<[u8; 3]>,
+    texels: Vec<[u8; 4]>,
 }
 
 /// The axes spanning a face whose major axis is `a`.
@@ -366,7 +372,7 @@ fn direction_of(f: usize, u: f64, v: f64) -> [f64; 3] {
     let a = f / 2;
     let (ua, va) = FACE_AXES[a];
     let mut d = [0.0; 3];
-    d[a] = if f % 2 == 0 { 1.0 } else { -1.0 };
+    d[a] = if f.is_multiple_of(2) { 1.0 } else { -1.0 };
     d[ua] = u;
     d[va] = v;
     let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
@@ -377,11 +383,12 @@ impl Face {
     fn bilinear(&self, u: f32, v: f32) -> [f32; 3] {
         let size = self.n + 2 * BORDER;
         let scale = self.n as f32 * 0.5;
+        // u, v ∈ [−1, 1] put x, y at least BORDER − ½ inside: truncation is ⌊·⌋
+        // (and no call into libm, which x86-64's baseline would need for floor).
         let x = (u + 1.0) * scale - 0.5 + BORDER as f32;
         let y = (v + 1.0) * scale - 0.5 + BORDER as f32;
-        let (x0, y0) = (x.floor(), y.floor());
-        let (tx, ty) = (x - x0, y - y0);
-        let (x0, y0) = ((x0 as usize).min(size - 2), (y0 as usize).min(size - 2));
+        let (x0, y0) = ((x as usize).min(size - 2), (y as usize).min(size - 2));
+        let (tx, ty) = (x - x0 as f32, y - y0 as f32);
         let i = y0 * size + x0;
         let t = &self.texels;
         let (a, b, c, d) = (t[i], t[i + 1], t[i + size], t[i + size + 1]);
@@ -399,6 +406,7 @@ pub struct Scene {
     /// levels × 6 faces.
     levels: Vec<[Face; 6]>,
     marks: Vec<[f64; 3]>,
+    planes: Vec<Plane>,
     /// Angle of one texel at the centre of a level-0 face, rad.
     texel_rad: f64,
 }
@@ -436,6 +444,7 @@ impl Scene {
             config: config.clone(),
             levels,
             marks,
+            planes: config.targets.iter().map(Plane::of).collect(),
             texel_rad: (PI / 2.0) / n0 as f64,
         }
     }
@@ -451,7 +460,7 @@ impl Scene {
         let size = n + 2 * BORDER;
         let texel_rad = (PI / 2.0) / n as f64;
         let coord = |i: usize| ((i as f64 - BORDER as f64) + 0.5) * 2.0 / n as f64 - 1.0;
-        let mut texels = vec![[0u8; 3]; size * size];
+        let mut texels = vec![[0u8; 4]; size * size];
         let sigma = (config.mark_sigma_deg.to_radians().powi(2) + (0.5 * texel_rad).powi(2)).sqrt();
         let cells = MarkCells::new(marks, f, n, 5.0 * sigma);
         let rows_per_band = size.div_ceil(threads.max(1));
@@ -477,7 +486,8 @@ impl Scene {
                                 let alpha = (-chord2 / (2.0 * sigma * sigma)).exp() as f32;
                                 c = c.map(|v| v + alpha * (MARK_LEVEL - v));
                             }
-                            *texel = c.map(|v| (v * 255.0).round().clamp(0.0, 255.0) as u8);
+                            let [r, g, b] = c.map(|v| ((v * 255.0).clamp(0.0, 255.0) + 0.5) as u8);
+                            *texel = [r, g, b, 255];
                         }
                     }
                 });
@@ -505,12 +515,17 @@ impl Scene {
     pub fn environment(&self, d: [f32; 3], lod: f32) -> [f32; 3] {
         let (f, u, v) = face_of(d);
         let lod = lod.clamp(0.0, (LEVELS - 1) as f32);
-        let l0 = (lod.floor() as usize).min(LEVELS - 2);
+        // lod ≥ 0: truncation is ⌊·⌋.
+        let l0 = (lod as usize).min(LEVELS - 2);
         let t = lod - l0 as f32;
-        let a = self.levels[l0][f].bilinear(u, v);
-        if t <= 0.0 {
-            return a;
+        // Within 1/16 of a level, one level is as good as the blend (and half the work).
+        if t < 1.0 / 16.0 {
+            return self.levels[l0][f].bilinear(u, v);
         }
+        if t > 15.0 / 16.0 {
+            return self.levels[l0 + 1][f].bilinear(u, v);
+        }
+        let a = self.levels[l0][f].bilinear(u, v);
         let b = self.levels[l0 + 1][f].bilinear(u, v);
         std::array::from_fn(|k| a[k] + t * (b[k] - a[k]))
     }
@@ -521,45 +536,37 @@ impl Scene {
     }
 
     /// A target's colour and coverage along a ray from `origin` in direction `d`
-    /// whose neighbours one pixel right and down go along `dx` and `dy` (world).
+    /// (any length). `neighbours()` gives the directions of the rays one pixel
+    /// right and one pixel down (world), asked for only when a target is hit.
     /// `None` when no target is hit.
     pub fn target(
         &self,
         origin: Vector3<f64>,
         d: Vector3<f64>,
-        dx: Vector3<f64>,
-        dy: Vector3<f64>,
+        neighbours: impl Fn() -> (Vector3<f64>, Vector3<f64>),
     ) -> Option<(f32, f32)> {
         let mut best: Option<(f64, f32, f32)> = None;
-        for target in &self.config.targets {
-            let r = target.rotation();
-            let (ex, ey, n) = (r * Vector3::x(), r * Vector3::y(), r * Vector3::z());
-            let c = target.centre();
+        for t in &self.planes {
             let hit = |ray: &Vector3<f64>| -> Option<(f64, f64, f64)> {
-                let denom = n.dot(ray);
+                let denom = t.normal.dot(ray);
                 if denom.abs() < 1e-12 {
                     return None;
                 }
-                let lambda = n.dot(&(c - origin)) / denom;
+                let lambda = t.normal.dot(&(t.centre - origin)) / denom;
                 (lambda > 0.0).then(|| {
-                    let q = origin + ray * lambda - c;
-                    (lambda, q.dot(&ex), q.dot(&ey))
+                    let q = origin + ray * lambda - t.centre;
+                    (lambda, q.dot(&t.x_axis), q.dot(&t.y_axis))
                 })
             };
             let Some((lambda, a, b)) = hit(&d) else {
                 continue;
             };
-            let (hw, hh) = (
-                target.pattern.width_m() / 2.0,
-                target.pattern.height_m() / 2.0,
-            );
-            if a.abs() > hw * 1.1 || b.abs() > hh * 1.1 {
-                continue;
-            }
-            if best.is_some_and(|(l, ..)| l <= lambda) {
+            let (hw, hh) = t.half_size;
+            if a.abs() > hw * 1.1 || b.abs() > hh * 1.1 || best.is_some_and(|(l, ..)| l <= lambda) {
                 continue;
             }
             // The pixel's footprint on the plane: half the extent of its parallelogram.
+            let (dx, dy) = neighbours();
             let (ax, bx) = hit(&dx).map_or((0.0, 0.0), |(_, a2, b2)| (a2 - a, b2 - b));
             let (ay, by) = hit(&dy).map_or((0.0, 0.0), |(_, a2, b2)| (a2 - a, b2 - b));
             let wa = (0.5 * (ax.abs() + ay.abs())).max(1e-9);
@@ -568,10 +575,38 @@ impl Scene {
             if board <= 0.0 {
                 continue;
             }
-            let value = shade(&target.pattern, a, b, wa, wb);
+            let value = shade(&t.pattern, a, b, wa, wb);
             best = Some((lambda, value as f32, board as f32));
         }
         best.map(|(_, v, c)| (v, c))
+    }
+}
+
+/// A target's plane in the world, computed once.
+struct Plane {
+    pattern: TargetPattern,
+    centre: Vector3<f64>,
+    x_axis: Vector3<f64>,
+    y_axis: Vector3<f64>,
+    normal: Vector3<f64>,
+    /// Half width and half height with the margin, m.
+    half_size: (f64, f64),
+}
+
+impl Plane {
+    fn of(target: &Target) -> Self {
+        let r = target.rotation();
+        Self {
+            pattern: target.pattern,
+            centre: target.centre(),
+            x_axis: r * Vector3::x(),
+            y_axis: r * Vector3::y(),
+            normal: r * Vector3::z(),
+            half_size: (
+                target.pattern.width_m() / 2.0,
+                target.pattern.height_m() / 2.0,
+            ),
+        }
     }
 }
 
@@ -590,7 +625,7 @@ impl MarkCells {
         let grid = size.div_ceil(16).max(1);
         let mut cells = vec![Vec::new(); grid * grid];
         let a = f / 2;
-        let sign = if f % 2 == 0 { 1.0 } else { -1.0 };
+        let sign = if f.is_multiple_of(2) { 1.0 } else { -1.0 };
         let (ua, va) = FACE_AXES[a];
         for (k, m) in marks.iter().enumerate() {
             if m[a] * sign < 0.3 {
@@ -635,7 +670,8 @@ fn coverage(x: f64, w: f64, lo: f64, hi: f64) -> f64 {
 
 /// ∫₀ˣ of the ±1 square wave of half-period `s` (+1 on [0, s)): a triangle wave.
 fn square_wave_integral(x: f64, s: f64) -> f64 {
-    let p = x.rem_euclid(2.0 * s);
+    // x mod 2s, without fmod's call into libm.
+    let p = x - 2.0 * s * fast_floor(x / (2.0 * s));
     if p < s { p } else { 2.0 * s - p }
 }
 

@@ -102,7 +102,9 @@ pub fn scenarios(base: &RenderConfig) -> Vec<Scenario> {
             ));
         }
     }
-    let faults: [(&str, &str, Vec<Fault>, Option<(f64, f64)>); 11] = [
+    // (name, what it tests, faults, zoom)
+    type FaultScenario = (&'static str, &'static str, Vec<Fault>, Option<(f64, f64)>);
+    let faults: [FaultScenario; 11] = [
         (
             "offset-4ms",
             "gyro 4 ms late",
