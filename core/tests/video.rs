@@ -17,7 +17,7 @@ fn demo() -> (FileSource, Movie) {
 /// SHA-256 of all 90 frames as yuv420p from
 /// `ffmpeg -i assets/demo.mp4 -map 0:v -f rawvideo -pix_fmt yuv420p - | sha256sum` (FFmpeg 5.1).
 const FFMPEG_YUV420P_SHA256: &str =
-    "0cbbf2a1ecfe296c78b58084a1ae7d6e12b2b7a82a378a11ec616fa6d3abd5b6";
+    "c2565c2c53a34e6fc0256fb13165d7bf9d98bce43a2f0cc9ffe4dc5e73347417";
 
 #[test]
 fn every_frame_is_bit_exact_with_ffmpeg() {

@@ -188,3 +188,50 @@ fn gyrolens_render_writes_a_clip_and_its_truth_with_the_planted_faults() {
     assert_eq!(bad.code, Some(2));
     assert!(bad.stderr.contains("unknown fault"), "{}", bad.stderr);
 }
+
+#[test]
+fn the_suite_holds_every_scenario_with_its_truth() {
+    let dir = scratch("suite");
+    let r = run(&[
+        "render",
+        "--suite",
+        dir.to_str().unwrap(),
+        "--size",
+        "64x36",
+        "--seconds",
+        "0.2",
+        "--encoder",
+        "openh264",
+    ]);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+    let entries = manifest.as_array().unwrap();
+    // clean, still, pan, 48 mappings, 5 ratios × OIS on/off, 11 faults.
+    assert_eq!(entries.len(), 3 + 48 + 10 + 11);
+    for e in entries {
+        let clip = dir.join(e["clip"].as_str().unwrap());
+        let truth: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(dir.join(e["truth"].as_str().unwrap())).unwrap(),
+        )
+        .unwrap();
+        assert!(
+            std::fs::metadata(&clip).unwrap().len() > 1000,
+            "{}",
+            clip.display()
+        );
+        let name = e["name"].as_str().unwrap();
+        if let Some(axes) = name.strip_prefix("axes-") {
+            assert_eq!(truth["imu_orientation"], axes, "{name}");
+        }
+        if name == "offset-4ms" {
+            assert_eq!(truth["faults"][0]["flag"], "gyro_offset_ms=4");
+        }
+        if name == "readout-0.6-no-ois" {
+            assert!((truth["readout_us"].as_f64().unwrap() - 20_000.0).abs() < 1e-6);
+            assert_eq!(truth["ois"]["samples_per_frame"], 0);
+        }
+    }
+    let clip = Clip::open(&dir.join("axes-yXz.mp4"), &mut |_| {}).unwrap();
+    assert_eq!(clip.messages().count(), 6);
+}

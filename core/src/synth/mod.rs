@@ -181,11 +181,14 @@ fn covering_instants(a: f64, b: f64, n: usize) -> Vec<f64> {
 fn header(truth: &Truth) -> Header {
     let cfg = truth.config();
     let lens = truth.base_lens();
-    let lens_model = format!(
-        "Synthetic {:.1} mm {}",
-        lens.focal_length_mm.unwrap_or_default(),
-        lens.model.projection().name()
-    );
+    let lens_model = match cfg.lens {
+        None => "Synthetic 2.8 mm fisheye".to_string(),
+        Some(_) => format!(
+            "Synthetic {:.1} mm {}",
+            lens.focal_length_mm.unwrap_or_default(),
+            lens.model.projection().name()
+        ),
+    };
     Header {
         camera: Some(CameraMetadata {
             camera_brand: "gyrolens".into(),
