@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::anyhow;
-use gyrolens_core::lens::{Intrinsics, Lens, Model};
+use gyrolens_core::lens::{Lens, Model};
 use gyrolens_core::motion::MotionPreset;
 use gyrolens_core::render::RenderConfig;
 use gyrolens_core::render::clip::{VideoSettings, write_clip};
@@ -182,18 +182,7 @@ fn lens(args: &RenderArgs, width: u32, height: u32) -> Result<Option<Lens>, Fail
     if !(f > 0.0 && f.is_finite()) {
         return Err(usage(format!("--focal-px must be positive, got {f}")));
     }
-    Ok(Some(Lens {
-        model,
-        k: Intrinsics {
-            fx: f,
-            fy: f,
-            cx: f64::from(width) / 2.0,
-            cy: f64::from(height) / 2.0,
-        },
-        width,
-        height,
-        focal_length_mm: None,
-    }))
+    Ok(Some(Lens::centred(model, f, width, height, None)))
 }
 
 /// The render configuration the arguments describe.

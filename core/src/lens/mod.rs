@@ -198,6 +198,29 @@ pub struct Lens {
 }
 
 impl Lens {
+    /// A lens with square pixels of focal length `f_px` and its principal point
+    /// at the centre of a `width × height` image.
+    pub fn centred(
+        model: Model,
+        f_px: f64,
+        width: u32,
+        height: u32,
+        focal_length_mm: Option<f64>,
+    ) -> Self {
+        Self {
+            model,
+            k: Intrinsics {
+                fx: f_px,
+                fy: f_px,
+                cx: f64::from(width) / 2.0,
+                cy: f64::from(height) / 2.0,
+            },
+            width,
+            height,
+            focal_length_mm,
+        }
+    }
+
     /// The lens of a proto `LensData` entry for a `width × height` frame.
     pub fn from_lens_data(lens: &LensData, width: u32, height: u32) -> Result<Self, LensError> {
         let [fx, fy, cx, cy] = intrinsics(lens).ok_or_else(|| {

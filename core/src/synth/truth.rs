@@ -7,7 +7,7 @@ use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
 use super::SynthConfig;
 use crate::axes;
-use crate::lens::{Fisheye, Intrinsics, Lens, Model};
+use crate::lens::{Fisheye, Lens, Model};
 use crate::motion::CameraPath;
 use crate::schema::header::clip_metadata::ReadoutDirection;
 use crate::timing::is_vertical_readout;
@@ -72,19 +72,13 @@ fn default_lens(width: u32, height: u32, crop_width: f64) -> Lens {
     let sensor_width_mm = f64::from(PIXEL_PITCH_NM) * crop_width / 1e6;
     let f_px = DEFAULT_FOCAL_LENGTH_MM * f64::from(width) / sensor_width_mm;
     // Stored as f32 in the proto: use the f32 values so telemetry and pixels agree exactly.
-    let f = f64::from(f_px as f32);
-    Lens {
-        model: Model::Fisheye(Fisheye::new(DEFAULT_FISHEYE_K.map(f64::from))),
-        k: Intrinsics {
-            fx: f,
-            fy: f,
-            cx: f64::from(width) / 2.0,
-            cy: f64::from(height) / 2.0,
-        },
+    Lens::centred(
+        Model::Fisheye(Fisheye::new(DEFAULT_FISHEYE_K.map(f64::from))),
+        f64::from(f_px as f32),
         width,
         height,
-        focal_length_mm: Some(DEFAULT_FOCAL_LENGTH_MM),
-    }
+        Some(DEFAULT_FOCAL_LENGTH_MM),
+    )
 }
 
 /// A lens as the proto stores it (f32 intrinsics and coefficients), so that the
