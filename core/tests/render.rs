@@ -4,7 +4,7 @@
 //! lens model, the path and the spec's row timing, not from the renderer.
 
 use gyrolens_core::image::RgbaImage;
-use gyrolens_core::lens::{Intrinsics, Lens, Model, Pinhole};
+use gyrolens_core::lens::{Lens, Model, Pinhole};
 use gyrolens_core::motion::MotionPreset;
 use gyrolens_core::render::scene::{SceneConfig, Target};
 use gyrolens_core::render::{RenderConfig, Renderer};
@@ -132,29 +132,16 @@ fn edge_x(img: &RgbaImage, y: u32, x0: u32, x1: u32) -> f64 {
     f64::from(x1) + 0.5 - sum
 }
 
-/// A pinhole camera yawing at a constant rate in front of a far chessboard.
-fn leaning(direction: ReadoutDirection) -> (Renderer, RgbaImage) {
+/// A pinhole camera turning at `rate_dps` (camera axes) in front of a far chessboard.
+fn turning(direction: ReadoutDirection, rate_dps: [f64; 3]) -> (Renderer, RgbaImage) {
     let (w, h) = (400, 300);
-    let lens = Lens {
-        model: Model::Pinhole(Pinhole),
-        k: Intrinsics {
-            fx: 400.0,
-            fy: 400.0,
-            cx: 200.0,
-            cy: 150.0,
-        },
-        width: w,
-        height: h,
-        focal_length_mm: None,
-    };
+    let lens = Lens::centred(Model::Pinhole(Pinhole), 400.0, w, h, None);
     let config = RenderConfig {
         synth: SynthConfig {
             frames: 1,
             width: w,
             height: h,
-            motion: MotionPreset::ConstantRate {
-                rate_dps: [0.0, 30.0, 0.0],
-            },
+            motion: MotionPreset::ConstantRate { rate_dps },
             readout_us: 20_000.0,
             readout_direction: direction,
             exposure_us: 100.0,
@@ -180,7 +167,7 @@ fn leaning(direction: ReadoutDirection) -> (Renderer, RgbaImage) {
 fn rolling_shutter_leans_a_vertical_edge_by_rate_times_readout() {
     let mut leans = Vec::new();
     for direction in [ReadoutDirection::TopToBottom, ReadoutDirection::BottomToTop] {
-        let (renderer, frame) = leaning(direction);
+        let (renderer, frame) = turning(direction, [0.0, 30.0, 0.0]);
         let truth = renderer.truth();
         // The board's middle vertical edge is at a = 0 on the plane z = 4 m: azimuth 0.
         // A camera at yaw ψ sees it at x = cx + f·tan(0 − ψ) on every row, and row y
@@ -317,4 +304,44 @@ fn a_still_camera_renders_identical_frames_and_noise_of_the_asked_level() {
         (sd - expected).abs() / expected < 0.05,
         "difference σ {sd:.3}, expected {expected:.3}"
     );
+}
+
+/// The y of the horizontal edge crossing column `x` within [y0, y1] (as [`edge_x`]).
+fn edge_y(img: &RgbaImage, x: u32, y0: u32, y1: u32) -> f64 {
+    let v = |y: u32| f64::from(img.pixel(x, y)[1]);
+    let (top, bottom) = (v(y0), v(y1));
+    let sum: f64 = (y0..=y1).map(|y| (v(y) - top) / (bottom - top)).sum();
+    f64::from(y1) + 0.5 - sum
+}
+
+#[test]
+fn a_horizontal_readout_leans_a_horizontal_edge_under_a_pitch() {
+    for direction in [ReadoutDirection::LeftToRight, ReadoutDirection::RightToLeft] {
+        let (renderer, frame) = turning(direction, [20.0, 0.0, 0.0]);
+        let truth = renderer.truth();
+        // The board's middle horizontal edge (b = 0 at 4 m) is seen at y = cy + f·tan φ
+        // in every column; column x is read (midpoint) at its readout instant − e/2.
+        let omega = 20f64.to_radians();
+        let y_at = |x: u32| {
+            let r = f64::from(truth.readout_line(x, 0));
+            let t = (truth.readout_instant_us(0, r) - 50.0 - truth.config().start_us) * 1e-6;
+            150.0 + 400.0 * (omega * t).tan()
+        };
+        // Columns in the leftmost and rightmost of the board's 6 square columns (x 140–260).
+        for x in [150, 250] {
+            let guess = y_at(x);
+            let measured = edge_y(&frame, x, (guess - 7.0) as u32, (guess + 7.0) as u32);
+            assert!(
+                (measured - guess).abs() < 0.05,
+                "{direction:?} column {x}: edge at {measured:.3}, expected {guess:.3}"
+            );
+        }
+        let lean = y_at(250) - y_at(150);
+        let flip = if direction == ReadoutDirection::LeftToRight {
+            1.0
+        } else {
+            -1.0
+        };
+        assert!(lean * flip > 0.5, "{direction:?}: lean {lean:.3} px");
+    }
 }
