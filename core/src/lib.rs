@@ -11,6 +11,7 @@ pub mod axes;
 pub mod check;
 pub mod clip;
 pub mod container;
+pub mod dic;
 pub mod export;
 pub mod fit;
 pub mod image;

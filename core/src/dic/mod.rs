@@ -1,0 +1,7 @@
+//! Sub-pixel image matching by normalized cross-correlation (the second seed,
+//! chapters 7–8): correlation surfaces and the peak fits that locate a match to
+//! a fraction of a pixel with a covariance.
+
+pub mod gray;
+pub mod peak;
+pub mod surface;

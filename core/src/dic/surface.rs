@@ -1,0 +1,214 @@
+//! The correlation surface of a template over a search window: the correlation
+//! (a sum of products, evaluated directly) kept apart from its normalization
+//! (window sums from summed-area tables), as OpenCV's `matchTemplate` does.
+
+use super::gray::{GrayImage, SummedArea};
+
+/// How the correlation is normalized.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Normalization {
+    /// Zero-mean normalized cross-correlation, −1…1, insensitive to gain and offset.
+    #[default]
+    ZeroMean,
+    /// The thesis's normalized form (eq. 7.6): Σ T·I / √(Σ T² · Σ I²), insensitive
+    /// to gain only (an offset pulls every value toward 1).
+    Plain,
+}
+
+/// Correlation values at integer displacements (dx, dy) ∈ [−r, r]², row-major by dy.
+/// A displacement whose window leaves the image, or whose window is flat, is NaN.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Surface {
+    /// The search radius r, px.
+    pub radius: usize,
+    /// (2r + 1)² values.
+    pub values: Vec<f32>,
+}
+
+impl Surface {
+    /// The side of the surface, 2r + 1.
+    pub fn side(&self) -> usize {
+        2 * self.radius + 1
+    }
+
+    /// The value at displacement (dx, dy), if inside the surface.
+    pub fn at(&self, dx: i64, dy: i64) -> Option<f32> {
+        let r = self.radius as i64;
+        (dx.abs() <= r && dy.abs() <= r)
+            .then(|| self.values[((dy + r) as usize) * self.side() + (dx + r) as usize])
+    }
+
+    /// The largest value and its displacement (NaNs ignored).
+    pub fn maximum(&self) -> Option<(f32, i64, i64)> {
+        let side = self.side();
+        let r = self.radius as i64;
+        self.values
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| v.is_finite())
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .map(|(i, &v)| (v, (i % side) as i64 - r, (i / side) as i64 - r))
+    }
+}
+
+/// The correlation surface of `template` (placed with its top-left pixel at
+/// `(x, y)` in image B) over displacements up to `radius`, normalized by `sat`
+/// (the summed-area tables of `image`).
+pub fn correlate(
+    template: &GrayImage,
+    image: &GrayImage,
+    sat: &SummedArea,
+    (x, y): (usize, usize),
+    radius: usize,
+    normalization: Normalization,
+) -> Surface {
+    let (tw, th) = (template.width, template.height);
+    let n = (tw * th) as f64;
+    let side = 2 * radius + 1;
+    let mean = template.data.iter().map(|&v| f64::from(v)).sum::<f64>() / n.max(1.0);
+    // The zero-mean template makes Σ T′·I already zero-mean in I (Σ T′ = 0).
+    let t: Vec<f32> = match normalization {
+        Normalization::ZeroMean => template.data.iter().map(|&v| v - mean as f32).collect(),
+        Normalization::Plain => template.data.clone(),
+    };
+    let t_energy: f64 = t.iter().map(|&v| f64::from(v) * f64::from(v)).sum();
+    let mut values = vec![f32::NAN; side * side];
+    let r = radius as i64;
+    let (x, y) = (x as i64, y as i64);
+    let mut acc = vec![0f32; side];
+    for (row, dy) in (-r..=r).enumerate() {
+        let top = y + dy;
+        if top < 0 || top as usize + th > image.height {
+            continue;
+        }
+        // The columns this row of displacements may use.
+        let first = (x - r).max(0);
+        let last = (x + r).min(image.width as i64 - tw as i64);
+        if last < first {
+            continue;
+        }
+        let count = (last - first + 1) as usize;
+        acc[..count].fill(0.0);
+        for j in 0..th {
+            let line = &image.data[(top as usize + j) * image.width..][..image.width];
+            for (i, &tv) in t[j * tw..(j + 1) * tw].iter().enumerate() {
+                let src = &line[first as usize + i..first as usize + i + count];
+                for (a, &s) in acc[..count].iter_mut().zip(src) {
+                    *a += tv * s;
+                }
+            }
+        }
+        for (k, &sum_of_products) in acc[..count].iter().enumerate() {
+            let u = first + k as i64;
+            let (sum, sum_sq) = sat.window(u as usize, top as usize, tw, th);
+            let energy = match normalization {
+                Normalization::ZeroMean => sum_sq - sum * sum / n,
+                Normalization::Plain => sum_sq,
+            };
+            let denominator = (t_energy * energy).sqrt();
+            if denominator > 1e-9 * n {
+                values[row * side + (u - x + r) as usize] =
+                    (f64::from(sum_of_products) / denominator) as f32;
+            }
+        }
+    }
+    Surface { radius, values }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn texture(w: usize, h: usize) -> GrayImage {
+        GrayImage::from_fn(w, h, |x, y| {
+            let (x, y) = (x as f32, y as f32);
+            128.0
+                + 40.0 * (0.7 * x + 0.3 * y).sin()
+                + 30.0 * (0.45 * y - 0.2 * x).cos()
+                + 20.0 * (1.3 * x * 0.37 + 0.9 * y).sin()
+        })
+    }
+
+    /// ZNCC by its definition, in f64.
+    fn naive(t: &GrayImage, img: &GrayImage, u: usize, v: usize) -> f64 {
+        let n = (t.width * t.height) as f64;
+        let (mut st, mut si) = (0.0, 0.0);
+        for j in 0..t.height {
+            for i in 0..t.width {
+                st += f64::from(t.at(i, j));
+                si += f64::from(img.at(u + i, v + j));
+            }
+        }
+        let (mt, mi) = (st / n, si / n);
+        let (mut num, mut dt, mut di) = (0.0, 0.0, 0.0);
+        for j in 0..t.height {
+            for i in 0..t.width {
+                let a = f64::from(t.at(i, j)) - mt;
+                let b = f64::from(img.at(u + i, v + j)) - mi;
+                num += a * b;
+                dt += a * a;
+                di += b * b;
+            }
+        }
+        num / (dt * di).sqrt()
+    }
+
+    #[test]
+    fn the_surface_equals_the_definition_and_peaks_at_the_true_shift() {
+        let img = texture(80, 60);
+        let sat = SummedArea::new(&img);
+        let t = img.patch(33, 22, 11, 11).unwrap();
+        let s = correlate(&t, &img, &sat, (30, 20), 6, Normalization::ZeroMean);
+        for (dx, dy) in [(-6, -6), (0, 0), (3, 2), (6, -1)] {
+            let got = f64::from(s.at(dx, dy).unwrap());
+            let want = naive(&t, &img, (30 + dx) as usize, (20 + dy) as usize);
+            assert!((got - want).abs() < 1e-4, "({dx}, {dy}): {got} vs {want}");
+        }
+        let (peak, dx, dy) = s.maximum().unwrap();
+        assert_eq!((dx, dy), (3, 2));
+        assert!((peak - 1.0).abs() < 1e-4);
+        assert!(
+            s.values
+                .iter()
+                .filter(|v| v.is_finite())
+                .all(|v| v.abs() <= 1.0 + 1e-4)
+        );
+    }
+
+    #[test]
+    fn zero_mean_ignores_gain_and_offset_and_the_plain_form_does_not() {
+        let img = texture(60, 50);
+        let brighter = GrayImage::from_fn(60, 50, |x, y| 0.6 * img.at(x, y) + 70.0);
+        let sat = SummedArea::new(&brighter);
+        let t = img.patch(20, 20, 9, 9).unwrap();
+        let zncc = correlate(&t, &brighter, &sat, (20, 20), 4, Normalization::ZeroMean);
+        let plain = correlate(&t, &brighter, &sat, (20, 20), 4, Normalization::Plain);
+        assert!((zncc.at(0, 0).unwrap() - 1.0).abs() < 1e-4);
+        // The offset flattens the plain surface: its peak stands out far less.
+        let contrast = |s: &Surface| s.at(0, 0).unwrap() - s.at(3, 3).unwrap();
+        assert!(
+            contrast(&plain) < 0.5 * contrast(&zncc),
+            "{} vs {}",
+            contrast(&plain),
+            contrast(&zncc)
+        );
+    }
+
+    #[test]
+    fn windows_off_the_image_and_flat_windows_are_nan() {
+        let img = GrayImage::from_fn(
+            30,
+            30,
+            |x, _| if x < 15 { 50.0 } else { (x * x % 17) as f32 },
+        );
+        let sat = SummedArea::new(&img);
+        let t = img.patch(18, 2, 5, 5).unwrap();
+        let s = correlate(&t, &img, &sat, (2, 2), 4, Normalization::ZeroMean);
+        assert!(s.at(-4, 0).unwrap().is_nan(), "left of the image");
+        assert!(s.at(0, -4).unwrap().is_nan(), "above the image");
+        assert!(
+            s.at(0, 0).unwrap().is_nan(),
+            "a flat window has no correlation"
+        );
+    }
+}
