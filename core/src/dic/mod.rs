@@ -3,5 +3,8 @@
 //! a fraction of a pixel with a covariance.
 
 pub mod gray;
+pub mod matcher;
 pub mod peak;
+pub mod refine;
+pub mod spline;
 pub mod surface;

@@ -1,0 +1,230 @@
+//! The matcher against known sub-pixel shifts of a speckle pattern that is a
+//! continuous function (Gaussian grains at random places), so a shifted image is
+//! exact, not interpolated: bias, RMS, and whether the predicted σ is honest.
+
+use gyrolens_core::dic::gray::GrayImage;
+use gyrolens_core::dic::matcher::{Prepared, Settings, SubPixel, match_point};
+use gyrolens_core::dic::peak::Quadratic;
+
+/// A deterministic generator (SplitMix64) with uniform and normal draws.
+struct Rng(u64);
+
+impl Rng {
+    fn unit(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn normal(&mut self) -> f64 {
+        let (u1, u2) = (self.unit().max(1e-300), self.unit());
+        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+    }
+}
+
+/// Speckle: Gaussian grains of radius `grain` px, ~1 per `grain²·2` px².
+struct Speckle {
+    grains: Vec<(f64, f64, f64)>,
+    grain: f64,
+}
+
+impl Speckle {
+    fn new(rng: &mut Rng, size: f64, grain: f64) -> Self {
+        let count = (size * size / (2.0 * grain * grain)) as usize;
+        let grains = (0..count)
+            .map(|_| (rng.unit() * size, rng.unit() * size, 0.5 + rng.unit()))
+            .collect();
+        Self { grains, grain }
+    }
+
+    /// The image of the speckle moved by `d` (content at x appears at x + d), with noise σ.
+    fn image(&self, size: usize, d: [f64; 2], sigma: f64, rng: &mut Rng) -> GrayImage {
+        let s2 = 2.0 * self.grain * self.grain;
+        let mut img = GrayImage::from_fn(size, size, |x, y| {
+            let (px, py) = (x as f64 - d[0], y as f64 - d[1]);
+            let v: f64 = self
+                .grains
+                .iter()
+                .filter(|g| {
+                    (g.0 - px).abs() < 4.0 * self.grain && (g.1 - py).abs() < 4.0 * self.grain
+                })
+                .map(|g| g.2 * (-((g.0 - px).powi(2) + (g.1 - py).powi(2)) / s2).exp())
+                .sum();
+            (128.0 + 35.0 * (v - 3.1)) as f32
+        });
+        for v in &mut img.data {
+            *v = (*v + (sigma * rng.normal()) as f32)
+                .round()
+                .clamp(0.0, 255.0);
+        }
+        img
+    }
+}
+
+struct Stats {
+    bias: [f64; 2],
+    rms: f64,
+    normalized_sd: f64,
+}
+
+fn measure(sub_pixel: SubPixel, trials: usize, seed: u64) -> Stats {
+    let mut rng = Rng(seed);
+    let size = 64;
+    let settings = Settings {
+        sub_pixel,
+        search: 6,
+        ..Settings::default()
+    };
+    let (mut errors, mut normalized) = (Vec::new(), Vec::new());
+    for _ in 0..trials {
+        let speckle = Speckle::new(&mut rng, size as f64, 1.6);
+        let d = [rng.unit() * 4.0 - 2.0, rng.unit() * 4.0 - 2.0];
+        let a = Prepared::new(speckle.image(size, [0.0, 0.0], 2.0, &mut rng));
+        let b = Prepared::new(speckle.image(size, d, 2.0, &mut rng));
+        let m = match_point(&a, &b, [32, 32], [0, 0], &settings).expect("speckle matches");
+        for (k, truth) in d.iter().enumerate() {
+            let e = m.displacement[k] - truth;
+            errors.push((k, e));
+            normalized.push(e / m.sigma[k]);
+        }
+    }
+    let mean = |k: usize| {
+        let v: Vec<f64> = errors.iter().filter(|e| e.0 == k).map(|e| e.1).collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    let rms = (errors.iter().map(|e| e.1 * e.1).sum::<f64>() / errors.len() as f64).sqrt();
+    let m = normalized.iter().sum::<f64>() / normalized.len() as f64;
+    let sd =
+        (normalized.iter().map(|v| (v - m).powi(2)).sum::<f64>() / normalized.len() as f64).sqrt();
+    Stats {
+        bias: [mean(0), mean(1)],
+        rms,
+        normalized_sd: sd,
+    }
+}
+
+fn check(name: &str, s: &Stats) {
+    assert!(
+        s.bias[0].abs() <= 0.02 && s.bias[1].abs() <= 0.02,
+        "{name}: bias {:?}",
+        s.bias
+    );
+    assert!(s.rms <= 0.05, "{name}: RMS {:.4} px", s.rms);
+    assert!(
+        (0.8..=1.25).contains(&s.normalized_sd),
+        "{name}: sd(error/σ) = {:.3}",
+        s.normalized_sd
+    );
+}
+
+#[test]
+fn refined_matches_of_shifted_speckle_are_unbiased_with_an_honest_sigma() {
+    // 21 × 21 templates, noise σ = 2 levels in both images, shifts spread over ±2 px.
+    let s = measure(SubPixel::Refined, 150, 3);
+    check("refined", &s);
+    assert!(s.rms < 0.015, "refinement RMS {:.4} px", s.rms);
+}
+
+#[test]
+fn the_thesis_five_term_fit_locks_to_whole_pixels_more_than_the_refinement() {
+    let five = measure(SubPixel::Quadratic(Quadratic::FiveTerm), 100, 5);
+    let refined = measure(SubPixel::Refined, 100, 5);
+    assert!(
+        five.rms > 2.0 * refined.rms,
+        "five-term RMS {:.4}, refined {:.4}",
+        five.rms,
+        refined.rms
+    );
+}
+
+/// Frames of a pinhole camera turning slowly over the procedural scene (no
+/// rolling shutter, no blur, noise σ = 2): each pair is a natural-looking texture
+/// moved by a known sub-pixel amount.
+#[test]
+fn refined_matches_of_a_rendered_scene_are_unbiased() {
+    use gyrolens_core::lens::{Lens, Model, Pinhole};
+    use gyrolens_core::motion::MotionPreset;
+    use gyrolens_core::render::scene::SceneConfig;
+    use gyrolens_core::render::{RenderConfig, Renderer};
+    use gyrolens_core::synth::SynthConfig;
+    use nalgebra::Vector3;
+    let size = 192;
+    let lens = Lens::centred(Model::Pinhole(Pinhole), 300.0, size, size, None);
+    let config = RenderConfig {
+        synth: SynthConfig {
+            frames: 16,
+            width: size,
+            height: size,
+            motion: MotionPreset::ConstantRate {
+                rate_dps: [0.41, 0.67, 0.0],
+            },
+            readout_us: 0.0,
+            exposure_us: 0.0,
+            lens: Some(lens.clone()),
+            ois_per_frame: 0,
+            ibis_per_frame: 0,
+            ..SynthConfig::default()
+        },
+        scene: SceneConfig {
+            marks: 0,
+            ..SceneConfig::default()
+        },
+        noise_sigma: 2.0,
+        ..RenderConfig::default()
+    };
+    let mut renderer = Renderer::new(&config);
+    let frame = |r: &mut Renderer, i| Prepared::new(GrayImage::from_rgba(&r.render_frame(i)));
+    let a = frame(&mut renderer, 0);
+    let settings = Settings {
+        search: 6,
+        ..Settings::default()
+    };
+    let (mut errors, mut normalized) = (Vec::new(), Vec::new());
+    for i in [3, 5, 8, 11, 15] {
+        let b = frame(&mut renderer, i);
+        let truth = renderer.truth();
+        let (r0, r1) = (
+            truth.camera_to_world(truth.frame_start_us(0)),
+            truth.camera_to_world(truth.frame_start_us(i)),
+        );
+        for gy in 0..4 {
+            for gx in 0..4 {
+                let p = [48 + 32 * gx, 48 + 32 * gy];
+                let ray = lens.unproject_px([p[0] as f64, p[1] as f64]).unwrap();
+                let seen = r1.inverse() * (r0 * Vector3::from(ray));
+                let q = lens.project_px([seen.x, seen.y, seen.z]).unwrap();
+                let d = [q[0] - p[0] as f64, q[1] - p[1] as f64];
+                let Ok(m) = match_point(
+                    &a,
+                    &b,
+                    p,
+                    [d[0].round() as i64, d[1].round() as i64],
+                    &settings,
+                ) else {
+                    continue;
+                };
+                for (k, truth) in d.iter().enumerate() {
+                    errors.push(m.displacement[k] - truth);
+                    normalized.push((m.displacement[k] - truth) / m.sigma[k]);
+                }
+            }
+        }
+    }
+    assert!(errors.len() >= 120, "{} coordinates matched", errors.len());
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let rms = (errors.iter().map(|e| e * e).sum::<f64>() / errors.len() as f64).sqrt();
+    let m = mean(&normalized);
+    let sd =
+        (normalized.iter().map(|v| (v - m).powi(2)).sum::<f64>() / normalized.len() as f64).sqrt();
+    let bias = mean(&errors);
+    assert!(
+        bias.abs() <= 0.02 && rms <= 0.05,
+        "rendered scene: bias {bias:.4}, RMS {rms:.4} px"
+    );
+    // The renderer's texture is bilinear between texels: that sub-pixel structure is
+    // an error the noise model does not cover, so σ comes out about 1.4× too small
+    // here (it is honest on the continuous speckle above). Keep it from growing.
+    assert!(sd < 1.6, "rendered scene: sd(error/σ) = {sd:.3}");
+}
