@@ -54,8 +54,10 @@ pub struct Run {
 
 /// Runs `gyrolens args…`, killing it if it runs past `limit` (a hang is a failure).
 pub fn run_with_limit(args: &[&str], limit: Duration) -> Run {
+    // Building the binary (the first call) is not part of the run's time.
+    let path = gyrolens_path();
     let start = Instant::now();
-    let mut child = Command::new(gyrolens_path())
+    let mut child = Command::new(path)
         .args(args)
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
