@@ -162,6 +162,8 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
+    /// Sub-pixel displacements between two images (or two frames of a clip), each with its σ.
+    Dic(Box<commands::dic::DicArgs>),
     /// Render a ground-truth clip: the video a known motion, lens and rolling shutter
     /// record, with the telemetry of the same truth (faults planted on request).
     Render(Box<commands::render::RenderArgs>),
@@ -386,6 +388,7 @@ pub fn main() -> ExitCode {
             )
         }
         Command::Render(args) => commands::render::run(&args),
+        Command::Dic(args) => commands::dic::run(&args),
         Command::Synth {
             frames,
             fps,

@@ -228,3 +228,45 @@ fn refined_matches_of_a_rendered_scene_are_unbiased() {
     // here (it is honest on the continuous speckle above). Keep it from growing.
     assert!(sd < 1.6, "rendered scene: sd(error/σ) = {sd:.3}");
 }
+
+#[test]
+fn flat_periodic_and_edge_of_window_matches_are_rejected_with_the_reason() {
+    use gyrolens_core::dic::matcher::Rejection;
+    let mut rng = Rng(11);
+    let settings = Settings {
+        search: 6,
+        ..Settings::default()
+    };
+    // A flat patch with sensor noise has no texture to correlate.
+    let noise: Vec<f32> = (0..64 * 64)
+        .map(|_| (120.0 + 2.0 * rng.normal()).round() as f32)
+        .collect();
+    let flat = Prepared::new(GrayImage::from_fn(64, 64, |x, y| noise[y * 64 + x]));
+    let r = match_point(&flat, &flat, [32, 32], [0, 0], &settings);
+    assert!(matches!(r, Err(Rejection::Flat { .. })), "{r:?}");
+    // A pattern repeating every 5 px across and 4 px down: equally high peaks.
+    let tau = 2.0 * std::f64::consts::PI;
+    let stripes = Prepared::new(GrayImage::from_fn(64, 64, |x, y| {
+        (128.0 + 60.0 * (tau * x as f64 / 5.0).sin() * (tau * y as f64 / 4.0 + 0.4).cos()) as f32
+    }));
+    let r = match_point(&stripes, &stripes, [32, 32], [0, 0], &settings);
+    assert!(
+        matches!(r, Err(Rejection::Ambiguous { ratio }) if ratio < 1.1),
+        "{r:?}"
+    );
+    // Speckle moved 6 px, searched ±6 around 0: the best integer peak is on the edge.
+    let speckle = Speckle::new(&mut rng, 64.0, 1.6);
+    let a = Prepared::new(speckle.image(64, [0.0, 0.0], 2.0, &mut rng));
+    let b = Prepared::new(speckle.image(64, [6.0, 0.3], 2.0, &mut rng));
+    let r = match_point(&a, &b, [32, 32], [0, 0], &settings);
+    assert!(
+        matches!(r, Err(Rejection::EdgeOfWindow { dx: 6, .. })),
+        "{r:?}"
+    );
+    // Searched around the right prediction, it matches.
+    let m = match_point(&a, &b, [32, 32], [6, 0], &settings).unwrap();
+    assert!((m.displacement[0] - 6.0).abs() < 0.05 && (m.displacement[1] - 0.3).abs() < 0.05);
+    // A template that does not fit in the image.
+    let r = match_point(&a, &b, [3, 32], [0, 0], &settings);
+    assert!(matches!(r, Err(Rejection::OffImage)), "{r:?}");
+}

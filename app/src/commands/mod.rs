@@ -2,6 +2,7 @@
 
 pub mod boxes;
 pub mod check;
+pub mod dic;
 pub mod export;
 pub mod info;
 pub mod inject;

@@ -2,6 +2,8 @@
 //! chapters 7–8): correlation surfaces and the peak fits that locate a match to
 //! a fraction of a pixel with a covariance.
 
+pub mod draw;
+pub mod field;
 pub mod gray;
 pub mod matcher;
 pub mod peak;
