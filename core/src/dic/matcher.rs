@@ -4,26 +4,39 @@
 //! intensities), each with a covariance. Flat, ambiguous and edge-of-window
 //! matches are rejected with the reason, never returned as numbers.
 
+use std::sync::OnceLock;
+
 use super::gray::{GrayImage, SummedArea};
 use super::peak::{PeakError, Quadratic, surface_peak};
 use super::refine::{RefineError, refine};
 use super::spline::Spline;
 use super::surface::{Normalization, Surface, correlate};
 
-/// An image prepared for matching: its levels and summed-area tables.
-#[derive(Debug, Clone)]
+/// An image prepared for matching: its levels, summed-area tables and (made on
+/// first use, once for every match into it) its B-spline.
+#[derive(Debug)]
 pub struct Prepared {
     /// The levels.
     pub image: GrayImage,
     /// Its summed-area tables.
     pub sat: SummedArea,
+    spline: OnceLock<Spline>,
 }
 
 impl Prepared {
     /// Prepares `image`.
     pub fn new(image: GrayImage) -> Self {
         let sat = SummedArea::new(&image);
-        Self { image, sat }
+        Self {
+            image,
+            sat,
+            spline: OnceLock::new(),
+        }
+    }
+
+    /// The image's cubic B-spline.
+    pub fn spline(&self) -> &Spline {
+        self.spline.get_or_init(|| Spline::new(&self.image))
     }
 }
 

@@ -1,0 +1,254 @@
+//! The matcher's speed and the thesis's experiments, printed.
+//! Run with `cargo bench -p gyrolens-core --bench dic`.
+//!
+//! - matches per second for 21×21 templates over ±16 and ±8 px on two frames of
+//!   a rendered 1280×720 clip (both cores);
+//! - bias against the sub-pixel fraction of the shift for each sub-pixel method;
+//! - figures 7.3–7.4: the spread of the 1-D correlation peak against the number of
+//!   samples, at signal-to-noise ratios 1 and 3;
+//! - eq. 7.7: the peak correlation against noise and against blur;
+//! - chapter 9: the repeatability of 40 measurements of a still, noisy scene.
+
+use gyrolens_core::dic::field::{grid_points, match_field};
+use gyrolens_core::dic::gray::{GrayImage, SummedArea};
+use gyrolens_core::dic::matcher::{Prepared, Settings, SubPixel, match_point};
+use gyrolens_core::dic::peak::Quadratic;
+use gyrolens_core::dic::surface::{Normalization, correlate};
+use gyrolens_core::render::scene::SceneConfig;
+use gyrolens_core::render::{RenderConfig, Renderer};
+use gyrolens_core::synth::SynthConfig;
+
+/// A deterministic generator (SplitMix64).
+struct Rng(u64);
+
+impl Rng {
+    fn unit(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn normal(&mut self) -> f64 {
+        let (u1, u2) = (self.unit().max(1e-300), self.unit());
+        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+    }
+}
+
+/// Gaussian-grain speckle moved by `d`, with noise σ and a Gaussian blur of `blur` px.
+fn speckle(
+    grains: &[(f64, f64, f64)],
+    size: usize,
+    d: [f64; 2],
+    sigma: f64,
+    blur: f64,
+    rng: &mut Rng,
+) -> GrayImage {
+    let g = (1.6f64 * 1.6 + blur * blur).sqrt();
+    let amp = 1.6 * 1.6 / (g * g);
+    let s2 = 2.0 * g * g;
+    let mut img = GrayImage::from_fn(size, size, |x, y| {
+        let (px, py) = (x as f64 - d[0], y as f64 - d[1]);
+        let v: f64 = grains
+            .iter()
+            .filter(|q| (q.0 - px).abs() < 4.0 * g && (q.1 - py).abs() < 4.0 * g)
+            .map(|q| q.2 * amp * (-((q.0 - px).powi(2) + (q.1 - py).powi(2)) / s2).exp())
+            .sum();
+        (128.0 + 35.0 * (v - 3.1)) as f32
+    });
+    for v in &mut img.data {
+        *v = (*v + (sigma * rng.normal()) as f32)
+            .round()
+            .clamp(0.0, 255.0);
+    }
+    img
+}
+
+fn grains(rng: &mut Rng, size: f64) -> Vec<(f64, f64, f64)> {
+    let count = (size * size / (2.0 * 1.6 * 1.6)) as usize;
+    (0..count)
+        .map(|_| (rng.unit() * size, rng.unit() * size, 0.5 + rng.unit()))
+        .collect()
+}
+
+fn speed() {
+    let config = RenderConfig {
+        synth: SynthConfig {
+            frames: 2,
+            width: 1280,
+            height: 720,
+            ..SynthConfig::default()
+        },
+        scene: SceneConfig::default(),
+        noise_sigma: 1.0,
+        ..RenderConfig::default()
+    };
+    let mut renderer = Renderer::new(&config);
+    let a = Prepared::new(GrayImage::from_rgba(&renderer.render_frame(0)));
+    let b = Prepared::new(GrayImage::from_rgba(&renderer.render_frame(1)));
+    for search in [16, 8] {
+        for sub_pixel in [SubPixel::Refined, SubPixel::Quadratic(Quadratic::SixTerm)] {
+            let settings = Settings {
+                search,
+                sub_pixel,
+                ..Settings::default()
+            };
+            let points = grid_points(1280, 720, 12, &settings);
+            let start = std::time::Instant::now();
+            let field = match_field(&a, &b, &points, |_| [0, 0], &settings);
+            let t = start.elapsed().as_secs_f64();
+            let matched = field.iter().filter(|f| f.result.is_ok()).count();
+            println!(
+                "  21×21, ±{search} px, {sub_pixel:?}: {:.0} matches/s ({} points, {matched} matched, {:.0} ms)",
+                points.len() as f64 / t,
+                points.len(),
+                t * 1e3
+            );
+        }
+    }
+}
+
+fn bias_curve() {
+    println!("bias against the shift's fraction (x; speckle, 21×21, σ = 2, 40 trials each):");
+    println!("  fraction   five-term   six-term    refined");
+    let mut rng = Rng(21);
+    for tenth in 0..=10 {
+        let f = tenth as f64 / 10.0;
+        let mut sums = [0.0; 3];
+        let trials = 40;
+        for _ in 0..trials {
+            let g = grains(&mut rng, 64.0);
+            let a = Prepared::new(speckle(&g, 64, [0.0, 0.0], 2.0, 0.0, &mut rng));
+            let b = Prepared::new(speckle(&g, 64, [f, 0.0], 2.0, 0.0, &mut rng));
+            for (k, method) in [
+                SubPixel::Quadratic(Quadratic::FiveTerm),
+                SubPixel::Quadratic(Quadratic::SixTerm),
+                SubPixel::Refined,
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                let s = Settings {
+                    search: 4,
+                    sub_pixel: method,
+                    ..Settings::default()
+                };
+                if let Ok(m) = match_point(&a, &b, [32, 32], [0, 0], &s) {
+                    sums[k] += (m.displacement[0] - f) / trials as f64;
+                }
+            }
+        }
+        println!(
+            "  {f:>8.1}  {:>+10.4}  {:>+9.4}  {:>+9.4}",
+            sums[0], sums[1], sums[2]
+        );
+    }
+}
+
+/// Figures 7.3–7.4: a noisy sine against a clean one, the spread of the integer
+/// correlation peak over 30 trials, for a growing number of samples.
+fn thesis_figures_7_3_and_7_4() {
+    println!(
+        "figs. 7.3–7.4: σ of the 1-D peak location (samples) over 30 trials, sine period 32 samples:"
+    );
+    println!("  samples   SNR 1    SNR 3");
+    let mut rng = Rng(73);
+    for n in [16usize, 32, 64, 128, 256, 512] {
+        let mut spreads = Vec::new();
+        for snr in [1.0, 3.0] {
+            let shift = 8usize;
+            let signal = |i: usize| (2.0 * std::f64::consts::PI * i as f64 / 32.0).sin();
+            let locations: Vec<f64> = (0..30)
+                .map(|_| {
+                    let t = GrayImage::from_fn(n, 1, |i, _| signal(i + shift) as f32);
+                    let noise_sd = std::f64::consts::FRAC_1_SQRT_2 / snr;
+                    let noisy: Vec<f32> = (0..n + 2 * shift)
+                        .map(|i| (signal(i) + noise_sd * rng.normal()) as f32)
+                        .collect();
+                    let img = GrayImage::from_fn(n + 2 * shift, 1, |i, _| noisy[i]);
+                    let sat = SummedArea::new(&img);
+                    let s = correlate(
+                        &t,
+                        &img,
+                        &sat,
+                        (shift, 0),
+                        shift.min(8),
+                        Normalization::ZeroMean,
+                    );
+                    let row: Vec<f32> = s.values[s.side() * s.radius..][..s.side()].to_vec();
+                    row.iter()
+                        .enumerate()
+                        .filter(|(_, v)| v.is_finite())
+                        .max_by(|a, b| a.1.total_cmp(b.1))
+                        .map_or(0.0, |(i, _)| i as f64 - s.radius as f64)
+                })
+                .collect();
+            let m = locations.iter().sum::<f64>() / 30.0;
+            spreads.push((locations.iter().map(|l| (l - m).powi(2)).sum::<f64>() / 29.0).sqrt());
+        }
+        println!("  {n:>7}  {:>6.3}  {:>6.3}", spreads[0], spreads[1]);
+    }
+}
+
+/// Eq. 7.7: the peak ZNCC of a template against its own image, blurred and noisy.
+fn thesis_equation_7_7() {
+    println!("eq. 7.7: peak ZNCC of speckle (contrast σ ≈ 45 levels), 21×21:");
+    let mut rng = Rng(77);
+    let g = grains(&mut rng, 64.0);
+    let clean = speckle(&g, 64, [0.0, 0.0], 0.0, 0.0, &mut rng);
+    let t = clean.patch(22, 22, 21, 21).expect("inside");
+    let peak = |img: &GrayImage| {
+        let sat = SummedArea::new(img);
+        correlate(&t, img, &sat, (22, 22), 0, Normalization::ZeroMean).values[0]
+    };
+    print!("  noise σ (levels):");
+    for n in [0.0, 5.0, 10.0, 20.0, 40.0] {
+        print!(
+            "  {n:>4}: {:.3}",
+            peak(&speckle(&g, 64, [0.0, 0.0], n, 0.0, &mut rng))
+        );
+    }
+    println!();
+    print!("  blur σ (px):     ");
+    for b in [0.0, 0.5, 1.0, 1.5, 2.0] {
+        print!(
+            "  {b:>4}: {:.3}",
+            peak(&speckle(&g, 64, [0.0, 0.0], 0.0, b, &mut rng))
+        );
+    }
+    println!();
+}
+
+/// Chapter 9: 40 measurements of the same still scene, each frame with new noise.
+fn repeatability() {
+    let mut rng = Rng(9);
+    let g = grains(&mut rng, 64.0);
+    let reference = Prepared::new(speckle(&g, 64, [0.0, 0.0], 2.0, 0.0, &mut rng));
+    let s = Settings {
+        search: 4,
+        ..Settings::default()
+    };
+    let xs: Vec<f64> = (0..40)
+        .filter_map(|_| {
+            let b = Prepared::new(speckle(&g, 64, [0.0, 0.0], 2.0, 0.0, &mut rng));
+            match_point(&reference, &b, [32, 32], [0, 0], &s)
+                .ok()
+                .map(|m| m.displacement[0])
+        })
+        .collect();
+    let m = xs.iter().sum::<f64>() / xs.len() as f64;
+    let sd = (xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (xs.len() - 1) as f64).sqrt();
+    println!(
+        "chapter 9: 40 measurements of a still scene (speckle, σ = 2): σ = {sd:.4} px, mean {m:+.4} px"
+    );
+}
+
+fn main() {
+    println!("matcher speed on two cores (rendered 1280×720 frames, grid every 12 px):");
+    speed();
+    bias_curve();
+    thesis_figures_7_3_and_7_4();
+    thesis_equation_7_7();
+    repeatability();
+}
