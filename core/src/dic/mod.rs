@@ -3,6 +3,7 @@
 //! a fraction of a pixel with a covariance.
 
 pub mod draw;
+pub mod fft;
 pub mod field;
 pub mod gray;
 pub mod matcher;

@@ -2,6 +2,7 @@
 //! (a sum of products, evaluated directly) kept apart from its normalization
 //! (window sums from summed-area tables), as OpenCV's `matchTemplate` does.
 
+use super::fft;
 use super::gray::{GrayImage, SummedArea};
 
 /// How the correlation is normalized.
@@ -51,16 +52,49 @@ impl Surface {
     }
 }
 
+/// How the sums of products are evaluated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Evaluation {
+    /// Whichever costs less for the template and window sizes.
+    #[default]
+    Auto,
+    /// Direct sums (vectorizable rows).
+    Direct,
+    /// FFT (used only when the whole search region lies inside the image; else direct).
+    Fft,
+}
+
 /// The correlation surface of `template` (placed with its top-left pixel at
 /// `(x, y)` in image B) over displacements up to `radius`, normalized by `sat`
-/// (the summed-area tables of `image`).
+/// (the summed-area tables of `image`), evaluated the cheaper way.
 pub fn correlate(
+    template: &GrayImage,
+    image: &GrayImage,
+    sat: &SummedArea,
+    at: (usize, usize),
+    radius: usize,
+    normalization: Normalization,
+) -> Surface {
+    correlate_with(
+        template,
+        image,
+        sat,
+        at,
+        radius,
+        normalization,
+        Evaluation::Auto,
+    )
+}
+
+/// [`correlate`] with the evaluation chosen by the caller.
+pub fn correlate_with(
     template: &GrayImage,
     image: &GrayImage,
     sat: &SummedArea,
     (x, y): (usize, usize),
     radius: usize,
     normalization: Normalization,
+    evaluation: Evaluation,
 ) -> Surface {
     let (tw, th) = (template.width, template.height);
     let n = (tw * th) as f64;
@@ -72,7 +106,41 @@ pub fn correlate(
         Normalization::Plain => template.data.clone(),
     };
     let t_energy: f64 = t.iter().map(|&v| f64::from(v) * f64::from(v)).sum();
+    let normalized = |u: usize, top: usize, sum_of_products: f32| -> f32 {
+        let (sum, sum_sq) = sat.window(u, top, tw, th);
+        let energy = match normalization {
+            Normalization::ZeroMean => sum_sq - sum * sum / n,
+            Normalization::Plain => sum_sq,
+        };
+        let denominator = (t_energy * energy).sqrt();
+        if denominator > 1e-9 * n {
+            (f64::from(sum_of_products) / denominator) as f32
+        } else {
+            f32::NAN
+        }
+    };
     let mut values = vec![f32::NAN; side * side];
+    let inside = x >= radius
+        && y >= radius
+        && x + radius + tw <= image.width
+        && y + radius + th <= image.height;
+    let fft = match evaluation {
+        Evaluation::Direct => false,
+        Evaluation::Fft => inside,
+        Evaluation::Auto => {
+            inside && fft::fft_cost(tw, th, radius) < fft::direct_cost(tw, th, radius)
+        }
+    };
+    if fft {
+        let products = fft::sums_of_products(&t, (tw, th), image, (x - radius, y - radius), radius);
+        for dy in 0..side {
+            for dx in 0..side {
+                values[dy * side + dx] =
+                    normalized(x - radius + dx, y - radius + dy, products[dy * side + dx]);
+            }
+        }
+        return Surface { radius, values };
+    }
     let r = radius as i64;
     let (x, y) = (x as i64, y as i64);
     let mut acc = vec![0f32; side];
@@ -100,16 +168,8 @@ pub fn correlate(
         }
         for (k, &sum_of_products) in acc[..count].iter().enumerate() {
             let u = first + k as i64;
-            let (sum, sum_sq) = sat.window(u as usize, top as usize, tw, th);
-            let energy = match normalization {
-                Normalization::ZeroMean => sum_sq - sum * sum / n,
-                Normalization::Plain => sum_sq,
-            };
-            let denominator = (t_energy * energy).sqrt();
-            if denominator > 1e-9 * n {
-                values[row * side + (u - x + r) as usize] =
-                    (f64::from(sum_of_products) / denominator) as f32;
-            }
+            values[row * side + (u - x + r) as usize] =
+                normalized(u as usize, top as usize, sum_of_products);
         }
     }
     Surface { radius, values }
@@ -192,6 +252,36 @@ mod tests {
             contrast(&plain),
             contrast(&zncc)
         );
+    }
+
+    #[test]
+    fn the_fft_and_the_direct_sums_give_the_same_surface() {
+        let img = texture(140, 120);
+        let sat = SummedArea::new(&img);
+        let t = img.patch(60, 50, 41, 35).unwrap();
+        for normalization in [Normalization::ZeroMean, Normalization::Plain] {
+            let direct = correlate_with(
+                &t,
+                &img,
+                &sat,
+                (57, 52),
+                24,
+                normalization,
+                Evaluation::Direct,
+            );
+            let fft = correlate_with(&t, &img, &sat, (57, 52), 24, normalization, Evaluation::Fft);
+            let worst = direct
+                .values
+                .iter()
+                .zip(&fft.values)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0f32, f32::max);
+            assert!(worst < 2e-4, "{normalization:?}: worst difference {worst}");
+            assert_eq!(fft.maximum().map(|m| (m.1, m.2)), Some((3, -2)));
+        }
+        // A 41 × 35 template over ±24 is cheaper by FFT; 21 × 21 over ±8 directly.
+        assert!(fft::fft_cost(41, 35, 24) < fft::direct_cost(41, 35, 24));
+        assert!(fft::fft_cost(21, 21, 8) > fft::direct_cost(21, 21, 8));
     }
 
     #[test]
