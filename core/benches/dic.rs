@@ -13,63 +13,14 @@ use gyrolens_core::dic::field::{grid_points, match_field};
 use gyrolens_core::dic::gray::{GrayImage, SummedArea};
 use gyrolens_core::dic::matcher::{Prepared, Settings, SubPixel, match_point};
 use gyrolens_core::dic::peak::Quadratic;
+use gyrolens_core::dic::speckle::{NoiseSource, Speckle};
 use gyrolens_core::dic::surface::{Normalization, correlate};
 use gyrolens_core::render::scene::SceneConfig;
 use gyrolens_core::render::{RenderConfig, Renderer};
 use gyrolens_core::synth::SynthConfig;
 
-/// A deterministic generator (SplitMix64).
-struct Rng(u64);
-
-impl Rng {
-    fn unit(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    fn normal(&mut self) -> f64 {
-        let (u1, u2) = (self.unit().max(1e-300), self.unit());
-        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
-    }
-}
-
-/// Gaussian-grain speckle moved by `d`, with noise σ and a Gaussian blur of `blur` px.
-fn speckle(
-    grains: &[(f64, f64, f64)],
-    size: usize,
-    d: [f64; 2],
-    sigma: f64,
-    blur: f64,
-    rng: &mut Rng,
-) -> GrayImage {
-    let g = (1.6f64 * 1.6 + blur * blur).sqrt();
-    let amp = 1.6 * 1.6 / (g * g);
-    let s2 = 2.0 * g * g;
-    let mut img = GrayImage::from_fn(size, size, |x, y| {
-        let (px, py) = (x as f64 - d[0], y as f64 - d[1]);
-        let v: f64 = grains
-            .iter()
-            .filter(|q| (q.0 - px).abs() < 4.0 * g && (q.1 - py).abs() < 4.0 * g)
-            .map(|q| q.2 * amp * (-((q.0 - px).powi(2) + (q.1 - py).powi(2)) / s2).exp())
-            .sum();
-        (128.0 + 35.0 * (v - 3.1)) as f32
-    });
-    for v in &mut img.data {
-        *v = (*v + (sigma * rng.normal()) as f32)
-            .round()
-            .clamp(0.0, 255.0);
-    }
-    img
-}
-
-fn grains(rng: &mut Rng, size: f64) -> Vec<(f64, f64, f64)> {
-    let count = (size * size / (2.0 * 1.6 * 1.6)) as usize;
-    (0..count)
-        .map(|_| (rng.unit() * size, rng.unit() * size, 0.5 + rng.unit()))
-        .collect()
+fn pattern(rng: &mut NoiseSource) -> Speckle {
+    Speckle::new(rng, 64.0, 1.6)
 }
 
 fn speed() {
@@ -112,15 +63,15 @@ fn speed() {
 fn bias_curve() {
     println!("bias against the shift's fraction (x; speckle, 21×21, σ = 2, 40 trials each):");
     println!("  fraction   five-term   six-term    refined");
-    let mut rng = Rng(21);
+    let mut rng = NoiseSource::new(21);
     for tenth in 0..=10 {
         let f = tenth as f64 / 10.0;
         let mut sums = [0.0; 3];
         let trials = 40;
         for _ in 0..trials {
-            let g = grains(&mut rng, 64.0);
-            let a = Prepared::new(speckle(&g, 64, [0.0, 0.0], 2.0, 0.0, &mut rng));
-            let b = Prepared::new(speckle(&g, 64, [f, 0.0], 2.0, 0.0, &mut rng));
+            let g = pattern(&mut rng);
+            let a = Prepared::new(g.image(64, [0.0, 0.0], 2.0, 0.0, &mut rng));
+            let b = Prepared::new(g.image(64, [f, 0.0], 2.0, 0.0, &mut rng));
             for (k, method) in [
                 SubPixel::Quadratic(Quadratic::FiveTerm),
                 SubPixel::Quadratic(Quadratic::SixTerm),
@@ -153,7 +104,7 @@ fn thesis_figures_7_3_and_7_4() {
         "figs. 7.3–7.4: σ of the 1-D peak location (samples) over 30 trials, sine period 32 samples:"
     );
     println!("  samples   SNR 1    SNR 3");
-    let mut rng = Rng(73);
+    let mut rng = NoiseSource::new(73);
     for n in [16usize, 32, 64, 128, 256, 512] {
         let mut spreads = Vec::new();
         for snr in [1.0, 3.0] {
@@ -194,9 +145,9 @@ fn thesis_figures_7_3_and_7_4() {
 /// Eq. 7.7: the peak ZNCC of a template against its own image, blurred and noisy.
 fn thesis_equation_7_7() {
     println!("eq. 7.7: peak ZNCC of speckle (contrast σ ≈ 45 levels), 21×21:");
-    let mut rng = Rng(77);
-    let g = grains(&mut rng, 64.0);
-    let clean = speckle(&g, 64, [0.0, 0.0], 0.0, 0.0, &mut rng);
+    let mut rng = NoiseSource::new(77);
+    let g = pattern(&mut rng);
+    let clean = g.image(64, [0.0, 0.0], 0.0, 0.0, &mut rng);
     let t = clean.patch(22, 22, 21, 21).expect("inside");
     let peak = |img: &GrayImage| {
         let sat = SummedArea::new(img);
@@ -206,7 +157,7 @@ fn thesis_equation_7_7() {
     for n in [0.0, 5.0, 10.0, 20.0, 40.0] {
         print!(
             "  {n:>4}: {:.3}",
-            peak(&speckle(&g, 64, [0.0, 0.0], n, 0.0, &mut rng))
+            peak(&g.image(64, [0.0, 0.0], n, 0.0, &mut rng))
         );
     }
     println!();
@@ -214,7 +165,7 @@ fn thesis_equation_7_7() {
     for b in [0.0, 0.5, 1.0, 1.5, 2.0] {
         print!(
             "  {b:>4}: {:.3}",
-            peak(&speckle(&g, 64, [0.0, 0.0], 0.0, b, &mut rng))
+            peak(&g.image(64, [0.0, 0.0], 0.0, b, &mut rng))
         );
     }
     println!();
@@ -222,16 +173,16 @@ fn thesis_equation_7_7() {
 
 /// Chapter 9: 40 measurements of the same still scene, each frame with new noise.
 fn repeatability() {
-    let mut rng = Rng(9);
-    let g = grains(&mut rng, 64.0);
-    let reference = Prepared::new(speckle(&g, 64, [0.0, 0.0], 2.0, 0.0, &mut rng));
+    let mut rng = NoiseSource::new(9);
+    let g = pattern(&mut rng);
+    let reference = Prepared::new(g.image(64, [0.0, 0.0], 2.0, 0.0, &mut rng));
     let s = Settings {
         search: 4,
         ..Settings::default()
     };
     let xs: Vec<f64> = (0..40)
         .filter_map(|_| {
-            let b = Prepared::new(speckle(&g, 64, [0.0, 0.0], 2.0, 0.0, &mut rng));
+            let b = Prepared::new(g.image(64, [0.0, 0.0], 2.0, 0.0, &mut rng));
             match_point(&reference, &b, [32, 32], [0, 0], &s)
                 .ok()
                 .map(|m| m.displacement[0])

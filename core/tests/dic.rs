@@ -1,67 +1,11 @@
 //! The matcher against known sub-pixel shifts of a speckle pattern that is a
-//! continuous function (Gaussian grains at random places), so a shifted image is
-//! exact, not interpolated: bias, RMS, and whether the predicted σ is honest.
+//! continuous function (`dic::speckle`), so a shifted image is exact, not
+//! interpolated: bias, RMS, and whether the predicted σ is honest.
 
 use gyrolens_core::dic::gray::GrayImage;
 use gyrolens_core::dic::matcher::{Prepared, Settings, SubPixel, match_point};
 use gyrolens_core::dic::peak::Quadratic;
-
-/// A deterministic generator (SplitMix64) with uniform and normal draws.
-struct Rng(u64);
-
-impl Rng {
-    fn unit(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    fn normal(&mut self) -> f64 {
-        let (u1, u2) = (self.unit().max(1e-300), self.unit());
-        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
-    }
-}
-
-/// Speckle: Gaussian grains of radius `grain` px, ~1 per `grain²·2` px².
-struct Speckle {
-    grains: Vec<(f64, f64, f64)>,
-    grain: f64,
-}
-
-impl Speckle {
-    fn new(rng: &mut Rng, size: f64, grain: f64) -> Self {
-        let count = (size * size / (2.0 * grain * grain)) as usize;
-        let grains = (0..count)
-            .map(|_| (rng.unit() * size, rng.unit() * size, 0.5 + rng.unit()))
-            .collect();
-        Self { grains, grain }
-    }
-
-    /// The image of the speckle moved by `d` (content at x appears at x + d), with noise σ.
-    fn image(&self, size: usize, d: [f64; 2], sigma: f64, rng: &mut Rng) -> GrayImage {
-        let s2 = 2.0 * self.grain * self.grain;
-        let mut img = GrayImage::from_fn(size, size, |x, y| {
-            let (px, py) = (x as f64 - d[0], y as f64 - d[1]);
-            let v: f64 = self
-                .grains
-                .iter()
-                .filter(|g| {
-                    (g.0 - px).abs() < 4.0 * self.grain && (g.1 - py).abs() < 4.0 * self.grain
-                })
-                .map(|g| g.2 * (-((g.0 - px).powi(2) + (g.1 - py).powi(2)) / s2).exp())
-                .sum();
-            (128.0 + 35.0 * (v - 3.1)) as f32
-        });
-        for v in &mut img.data {
-            *v = (*v + (sigma * rng.normal()) as f32)
-                .round()
-                .clamp(0.0, 255.0);
-        }
-        img
-    }
-}
+use gyrolens_core::dic::speckle::{NoiseSource, Speckle};
 
 struct Stats {
     bias: [f64; 2],
@@ -70,7 +14,7 @@ struct Stats {
 }
 
 fn measure(sub_pixel: SubPixel, trials: usize, seed: u64) -> Stats {
-    let mut rng = Rng(seed);
+    let mut rng = NoiseSource::new(seed);
     let size = 64;
     let settings = Settings {
         sub_pixel,
@@ -80,9 +24,9 @@ fn measure(sub_pixel: SubPixel, trials: usize, seed: u64) -> Stats {
     let (mut errors, mut normalized) = (Vec::new(), Vec::new());
     for _ in 0..trials {
         let speckle = Speckle::new(&mut rng, size as f64, 1.6);
-        let d = [rng.unit() * 4.0 - 2.0, rng.unit() * 4.0 - 2.0];
-        let a = Prepared::new(speckle.image(size, [0.0, 0.0], 2.0, &mut rng));
-        let b = Prepared::new(speckle.image(size, d, 2.0, &mut rng));
+        let d = [rng.uniform() * 4.0 - 2.0, rng.uniform() * 4.0 - 2.0];
+        let a = Prepared::new(speckle.image(size, [0.0, 0.0], 2.0, 0.0, &mut rng));
+        let b = Prepared::new(speckle.image(size, d, 2.0, 0.0, &mut rng));
         let m = match_point(&a, &b, [32, 32], [0, 0], &settings).expect("speckle matches");
         for (k, truth) in d.iter().enumerate() {
             let e = m.displacement[k] - truth;
@@ -232,7 +176,7 @@ fn refined_matches_of_a_rendered_scene_are_unbiased() {
 #[test]
 fn flat_periodic_and_edge_of_window_matches_are_rejected_with_the_reason() {
     use gyrolens_core::dic::matcher::Rejection;
-    let mut rng = Rng(11);
+    let mut rng = NoiseSource::new(11);
     let settings = Settings {
         search: 6,
         ..Settings::default()
@@ -256,8 +200,8 @@ fn flat_periodic_and_edge_of_window_matches_are_rejected_with_the_reason() {
     );
     // Speckle moved 6 px, searched ±6 around 0: the best integer peak is on the edge.
     let speckle = Speckle::new(&mut rng, 64.0, 1.6);
-    let a = Prepared::new(speckle.image(64, [0.0, 0.0], 2.0, &mut rng));
-    let b = Prepared::new(speckle.image(64, [6.0, 0.3], 2.0, &mut rng));
+    let a = Prepared::new(speckle.image(64, [0.0, 0.0], 2.0, 0.0, &mut rng));
+    let b = Prepared::new(speckle.image(64, [6.0, 0.3], 2.0, 0.0, &mut rng));
     let r = match_point(&a, &b, [32, 32], [0, 0], &settings);
     assert!(
         matches!(r, Err(Rejection::EdgeOfWindow { dx: 6, .. })),

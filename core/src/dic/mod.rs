@@ -9,5 +9,6 @@ pub mod gray;
 pub mod matcher;
 pub mod peak;
 pub mod refine;
+pub mod speckle;
 pub mod spline;
 pub mod surface;
