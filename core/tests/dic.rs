@@ -210,6 +210,24 @@ fn flat_periodic_and_edge_of_window_matches_are_rejected_with_the_reason() {
     // Searched around the right prediction, it matches.
     let m = match_point(&a, &b, [32, 32], [6, 0], &settings).unwrap();
     assert!((m.displacement[0] - 6.0).abs() < 0.05 && (m.displacement[1] - 0.3).abs() < 0.05);
+    // A single straight edge fixes only the direction across it: never a number.
+    let step: Vec<f32> = (0..64 * 64)
+        .map(|i| {
+            let x = (i % 64) as f64;
+            (130.0 + 50.0 * ((x - 31.7) / 1.2).tanh() + 2.0 * rng.normal()).round() as f32
+        })
+        .collect();
+    let edge = Prepared::new(GrayImage::from_fn(64, 64, |x, y| step[y * 64 + x]));
+    let r = match_point(&edge, &edge, [32, 32], [0, 0], &settings);
+    assert!(
+        matches!(
+            r,
+            Err(Rejection::Aperture { .. }
+                | Rejection::EdgeOfWindow { .. }
+                | Rejection::Ambiguous { .. })
+        ),
+        "{r:?}"
+    );
     // A template that does not fit in the image.
     let r = match_point(&a, &b, [3, 32], [0, 0], &settings);
     assert!(matches!(r, Err(Rejection::OffImage)), "{r:?}");

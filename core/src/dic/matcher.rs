@@ -67,6 +67,9 @@ pub struct Settings {
     pub min_correlation: f32,
     /// Smallest ratio of the peak to the best separate peak.
     pub min_peak_ratio: f32,
+    /// Largest ratio of the σ along the worst-determined direction to the σ across
+    /// it (a template holding a single straight edge fixes only one direction).
+    pub max_sigma_ratio: f64,
 }
 
 impl Default for Settings {
@@ -79,6 +82,7 @@ impl Default for Settings {
             min_texture: 10.0,
             min_correlation: 0.5,
             min_peak_ratio: 1.1,
+            max_sigma_ratio: 4.0,
         }
     }
 }
@@ -137,6 +141,16 @@ pub enum Rejection {
     Ambiguous {
         /// Best over second best.
         ratio: f32,
+    },
+    /// Only one direction is determined: the template holds a straight edge (the aperture problem).
+    #[error(
+        "aperture: σ {along:.3} px along the least-determined direction, {across:.3} px across it"
+    )]
+    Aperture {
+        /// σ along the least-determined direction, px.
+        along: f64,
+        /// σ across it, px.
+        across: f64,
     },
     /// No sub-pixel peak could be fitted.
     #[error("sub-pixel peak: {0}")]
@@ -274,6 +288,13 @@ pub fn match_point(
             (refined.displacement, refined.covariance)
         }
     };
+    // The covariance's principal σs.
+    let [[a, b], [_, d]] = covariance;
+    let (mean, half) = ((a + d) / 2.0, (((a - d) / 2.0).powi(2) + b * b).sqrt());
+    let (along, across) = ((mean + half).max(0.0).sqrt(), (mean - half).max(0.0).sqrt());
+    if !(along <= settings.max_sigma_ratio * across) {
+        return Err(Rejection::Aperture { along, across });
+    }
     Ok(Match {
         point: [point[0] as f64, point[1] as f64],
         displacement,
