@@ -235,3 +235,60 @@ fn the_suite_holds_every_scenario_with_its_truth() {
     let clip = Clip::open(&dir.join("axes-yXz.mp4"), &mut |_| {}).unwrap();
     assert_eq!(clip.messages().count(), 6);
 }
+
+#[test]
+fn render_and_dic_refuse_to_overwrite_their_inputs() {
+    let dir = scratch("inputs");
+    let lens = dir.join("lens.json");
+    std::fs::copy(
+        gyrolens_tests::bin::workspace_root().join("assets/demo_lens.json"),
+        &lens,
+    )
+    .unwrap();
+    let before = std::fs::read(&lens).unwrap();
+    let link = dir.join("link.json");
+    std::fs::hard_link(&lens, &link).unwrap();
+    let (l, k) = (lens.to_str().unwrap(), link.to_str().unwrap());
+    for out in [l, k] {
+        let r = run(&[
+            "render",
+            "--lens",
+            l,
+            "--size",
+            "64x36",
+            "--seconds",
+            "0.1",
+            "-o",
+            out,
+        ]);
+        assert_eq!(r.code, Some(2), "{}", r.stderr);
+        assert!(r.stderr.contains("refusing to overwrite"), "{}", r.stderr);
+        let r = run(&[
+            "render",
+            "--lens",
+            l,
+            "--size",
+            "64x36",
+            "--seconds",
+            "0.1",
+            "-o",
+            dir.join("x.mp4").to_str().unwrap(),
+            "--truth",
+            out,
+        ]);
+        assert_eq!(r.code, Some(2), "{}", r.stderr);
+    }
+    assert_eq!(
+        std::fs::read(&lens).unwrap(),
+        before,
+        "the input is untouched"
+    );
+    let png = dir.join("a.png");
+    gyrolens_core::image::RgbaImage::new(64, 64)
+        .write_png(&png)
+        .unwrap();
+    let p = png.to_str().unwrap();
+    let r = run(&["dic", p, p, "--png", p]);
+    assert_eq!(r.code, Some(2), "{}", r.stderr);
+    assert!(r.stderr.contains("refusing to overwrite"), "{}", r.stderr);
+}

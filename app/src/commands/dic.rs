@@ -154,6 +154,17 @@ pub fn run(args: &DicArgs) -> Result<(), Failure> {
             args.template
         )));
     }
+    if let Some(png) = &args.png {
+        let inputs: Vec<&Path> = [
+            Some(args.a.as_path()),
+            args.b.as_deref(),
+            args.points.as_deref(),
+        ]
+        .into_iter()
+        .flatten()
+        .collect();
+        super::refuse_overwriting(png, &inputs)?;
+    }
     let (a, b) = match (&args.b, args.frames.is_empty()) {
         (Some(b), true) => (still(&args.a)?, still(b)?),
         (None, false) => frames(&args.a, &args.frames)?,

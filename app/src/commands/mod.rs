@@ -29,6 +29,28 @@ pub fn open_clip(path: &Path) -> Result<Clip, Failure> {
     })
 }
 
+/// Whether two paths name the same existing file (by device and inode, so hard
+/// links and different spellings count).
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt as _;
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
+        _ => false,
+    }
+}
+
+/// Refuses to write `output` when it is one of `inputs` (usage error).
+pub fn refuse_overwriting(output: &Path, inputs: &[&Path]) -> Result<(), Failure> {
+    match inputs.iter().find(|i| same_file(output, i)) {
+        Some(i) => Err(Failure::Usage(anyhow::anyhow!(
+            "{} is an input ({}): refusing to overwrite it",
+            output.display(),
+            i.display()
+        ))),
+        None => Ok(()),
+    }
+}
+
 /// A buffered writer to a file, or to standard output when no path is given.
 pub fn output(path: Option<&Path>) -> Result<Box<dyn Write>, Failure> {
     Ok(match path {

@@ -296,6 +296,14 @@ pub fn run(args: &RenderArgs) -> Result<(), Failure> {
         .output
         .as_deref()
         .ok_or_else(|| usage("-o is required".into()))?;
+    let lens: Vec<&Path> = args.lens.iter().map(|p| p.as_path()).collect();
+    super::refuse_overwriting(out, &lens)?;
+    if let Some(truth) = &args.truth {
+        super::refuse_overwriting(truth, &lens)?;
+        if truth == out {
+            return Err(usage("--truth and -o name the same file".into()));
+        }
+    }
     let mut reporter = Reporter::with_unit("rendering", "frames");
     let report = write_clip(
         &config,

@@ -125,9 +125,11 @@ pub fn write_clip(
     file.sync_all().map_err(io_err(&partial.0))?;
     std::fs::rename(&partial.0, out).map_err(io_err(out))?;
     if let Some(path) = truth_json {
-        let mut f = File::create(path).map_err(io_err(path))?;
+        let partial = TempFile(beside(path, "part"));
+        let mut f = File::create(&partial.0).map_err(io_err(&partial.0))?;
         f.write_all(TruthRecord::of(&renderer).to_json().as_bytes())
-            .map_err(io_err(path))?;
+            .map_err(io_err(&partial.0))?;
+        std::fs::rename(&partial.0, path).map_err(io_err(path))?;
     }
     let bytes = std::fs::metadata(out).map_err(io_err(out))?.len();
     Ok(ClipReport {

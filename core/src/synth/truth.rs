@@ -153,13 +153,7 @@ impl Truth {
 
     /// The readout-order index of the line holding pixel (x, y).
     pub fn readout_line(&self, x: u32, y: u32) -> u32 {
-        let (w, h) = (self.cfg.width, self.cfg.height);
-        match self.cfg.readout_direction {
-            ReadoutDirection::TopToBottom => y,
-            ReadoutDirection::BottomToTop => h.saturating_sub(1).saturating_sub(y),
-            ReadoutDirection::LeftToRight => x,
-            ReadoutDirection::RightToLeft => w.saturating_sub(1).saturating_sub(x),
-        }
+        self.readout_position([f64::from(x), f64::from(y)]).max(0.0) as u32
     }
 
     /// The readout-order position of a point in the image, continuous: a row (or
