@@ -49,9 +49,9 @@ pub struct DicArgs {
     /// Template side, px (odd).
     #[arg(long, default_value_t = 21)]
     pub template: usize,
-    /// Search radius, px.
-    #[arg(long, default_value_t = 16)]
-    pub search: usize,
+    /// Search radius, px (2–256).
+    #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u64).range(2..=256))]
+    pub search: u64,
     /// Sub-pixel method.
     #[arg(long, value_enum, default_value_t = MethodArg::Refined)]
     pub method: MethodArg,
@@ -183,7 +183,7 @@ pub fn run(args: &DicArgs) -> Result<(), Failure> {
     }
     let settings = Settings {
         template: args.template,
-        search: args.search,
+        search: args.search as usize,
         normalization: if args.plain_ncc {
             Normalization::Plain
         } else {

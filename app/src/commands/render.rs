@@ -70,8 +70,8 @@ pub struct RenderArgs {
     /// Exposure time, µs (default 1/240 s).
     #[arg(long)]
     pub exposure: Option<f64>,
-    /// Sub-samples per exposure for motion blur (1: none).
-    #[arg(long, default_value_t = 1)]
+    /// Sub-samples per exposure for motion blur (1: none; at most 64).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=64))]
     pub exposure_samples: u32,
     /// Sensor noise, σ in levels of 0–255.
     #[arg(long, default_value_t = 0.0)]
@@ -228,6 +228,12 @@ pub fn config(args: &RenderArgs) -> Result<RenderConfig, Failure> {
             args.readout
         )));
     }
+    if !(args.translation.is_finite() && args.translation >= 0.0) {
+        return Err(usage(format!(
+            "--translation must be a factor of 0 or more, got {}",
+            args.translation
+        )));
+    }
     if !((0.0..=1.0).contains(&args.vignetting) && (0.0..=100.0).contains(&args.noise)) {
         return Err(usage(
             "--vignetting takes 0–1 and --noise 0–100 levels".into(),
@@ -268,7 +274,7 @@ pub fn config(args: &RenderArgs) -> Result<RenderConfig, Failure> {
             targets,
             ..SceneConfig::default()
         },
-        exposure_samples: args.exposure_samples.clamp(1, 64),
+        exposure_samples: args.exposure_samples,
         noise_sigma: args.noise,
         vignetting: args.vignetting,
         ..RenderConfig::default()
