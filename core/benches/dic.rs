@@ -1,5 +1,5 @@
 //! The matcher's speed and the thesis's experiments, printed.
-//! Run with `cargo bench -p gyrolens-core --bench dic`.
+//! Run with `cargo bench -p gyrolens-core --bench dic [-- speed|bias|figures|noise|repeatability]`.
 //!
 //! - matches per second for 21×21 templates over ±16 and ±8 px on two frames of
 //!   a rendered 1280×720 clip (both cores);
@@ -24,6 +24,7 @@ fn pattern(rng: &mut NoiseSource) -> Speckle {
 }
 
 fn speed() {
+    println!("matcher speed on two cores (rendered 1280×720 frames, grid every 12 px):");
     let config = RenderConfig {
         synth: SynthConfig {
             frames: 2,
@@ -195,11 +196,23 @@ fn repeatability() {
     );
 }
 
+/// Runs the parts named on the command line (`speed`, `bias`, `figures`,
+/// `noise`, `repeatability`), or all of them.
 fn main() {
-    println!("matcher speed on two cores (rendered 1280×720 frames, grid every 12 px):");
-    speed();
-    bias_curve();
-    thesis_figures_7_3_and_7_4();
-    thesis_equation_7_7();
-    repeatability();
+    let wanted: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with("--"))
+        .collect();
+    let parts: [(&str, fn()); 5] = [
+        ("speed", speed),
+        ("bias", bias_curve),
+        ("figures", thesis_figures_7_3_and_7_4),
+        ("noise", thesis_equation_7_7),
+        ("repeatability", repeatability),
+    ];
+    for (name, run) in parts {
+        if wanted.is_empty() || wanted.iter().any(|w| w == name) {
+            run();
+        }
+    }
 }

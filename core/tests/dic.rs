@@ -50,6 +50,10 @@ fn measure(sub_pixel: SubPixel, trials: usize, seed: u64) -> Stats {
 }
 
 fn check(name: &str, s: &Stats) {
+    eprintln!(
+        "{name}: bias ({:+.4}, {:+.4}) px, RMS {:.4} px, sd(error/σ) {:.3}",
+        s.bias[0], s.bias[1], s.rms, s.normalized_sd
+    );
     assert!(
         s.bias[0].abs() <= 0.02 && s.bias[1].abs() <= 0.02,
         "{name}: bias {:?}",
@@ -163,14 +167,15 @@ fn refined_matches_of_a_rendered_scene_are_unbiased() {
     let sd =
         (normalized.iter().map(|v| (v - m).powi(2)).sum::<f64>() / normalized.len() as f64).sqrt();
     let bias = mean(&errors);
+    eprintln!("rendered scene: bias {bias:+.4} px, RMS {rms:.4} px, sd(error/σ) {sd:.3}");
     assert!(
         bias.abs() <= 0.02 && rms <= 0.05,
         "rendered scene: bias {bias:.4}, RMS {rms:.4} px"
     );
     // The renderer's texture is bilinear between texels: that sub-pixel structure is
-    // an error the noise model does not cover, so σ comes out about 1.4× too small
+    // an error the noise model does not cover, so σ comes out about 1.26× too small
     // here (it is honest on the continuous speckle above). Keep it from growing.
-    assert!(sd < 1.6, "rendered scene: sd(error/σ) = {sd:.3}");
+    assert!(sd < 1.45, "rendered scene: sd(error/σ) = {sd:.3}");
 }
 
 #[test]

@@ -270,21 +270,7 @@ pub fn match_point(
     let (displacement, covariance) = match settings.sub_pixel {
         SubPixel::Quadratic(_) => (coarse, peak.covariance),
         SubPixel::Refined => {
-            // Interpolate only the part of B the template can reach.
-            let margin = 4;
-            let (px0, py0) = (
-                (bx - r - margin).max(0) as usize,
-                (by - r - margin).max(0) as usize,
-            );
-            let size = side + 2 * settings.search + 2 * margin as usize;
-            let (pw, ph) = (
-                size.min(b.image.width - px0),
-                size.min(b.image.height - py0),
-            );
-            let patch = b.image.patch(px0, py0, pw, ph).ok_or(Rejection::OffImage)?;
-            let spline = Spline::new(&patch);
-            let origin = [x0 as f64 - px0 as f64, y0 as f64 - py0 as f64];
-            let refined = refine(&template, &spline, origin, coarse)?;
+            let refined = refine(a.spline(), [x0, y0], side, b.spline(), coarse)?;
             (refined.displacement, refined.covariance)
         }
     };

@@ -114,6 +114,93 @@ impl Spline {
         }
         (v, [gx, gy])
     }
+
+    /// The values on the `w × h` grid (x + i, y + j), row by row into `out`, or
+    /// `false` when part of it leaves the area. Every point shares one fraction, so
+    /// this is one separable 4-tap filter: far cheaper than `w × h` calls of
+    /// [`Self::sample`].
+    pub fn sample_grid(&self, corner: [f64; 2], w: usize, h: usize, out: &mut [f64]) -> bool {
+        let [x, y] = corner;
+        if !self.grid_fits(corner, w, h, out.len()) {
+            return false;
+        }
+        let (x0, y0) = (x.floor(), y.floor());
+        let (wx, _) = weights(x - x0);
+        let (wy, _) = weights(y - y0);
+        self.filter_grid([x0 as usize - 1, y0 as usize - 1], [w, h], wx, wy, out);
+        true
+    }
+
+    /// The values and gradients on the whole-pixel `w × h` grid whose top-left
+    /// point is `corner`, row by row, or `false` when part of it leaves the area.
+    pub fn gradient_grid(
+        &self,
+        corner: [usize; 2],
+        w: usize,
+        h: usize,
+        values: &mut [f64],
+        gradients: &mut [[f64; 2]],
+    ) -> bool {
+        let origin = [corner[0] as f64, corner[1] as f64];
+        if !self.grid_fits(origin, w, h, values.len().min(gradients.len())) {
+            return false;
+        }
+        let (weight, slope) = weights(0.0);
+        let start = [corner[0] - 1, corner[1] - 1];
+        self.filter_grid(start, [w, h], weight, weight, values);
+        let mut along = vec![0.0; w * h];
+        self.filter_grid(start, [w, h], slope, weight, &mut along);
+        for (g, v) in gradients.iter_mut().zip(&along) {
+            g[0] = *v;
+        }
+        self.filter_grid(start, [w, h], weight, slope, &mut along);
+        for (g, v) in gradients.iter_mut().zip(&along) {
+            g[1] = *v;
+        }
+        true
+    }
+
+    /// Whether a `w × h` grid from `corner` lies inside and fits `room` outputs.
+    fn grid_fits(&self, corner: [f64; 2], w: usize, h: usize, room: usize) -> bool {
+        let [x, y] = corner;
+        w > 0
+            && h > 0
+            && room >= w * h
+            && self.contains(x, y)
+            && self.contains(x + (w - 1) as f64, y + (h - 1) as f64)
+    }
+
+    /// Σ wy[j] Σ wx[i] c(start + (i, j) + (column, row)) for every point of a
+    /// `size` grid: a horizontal then a vertical 4-tap pass.
+    fn filter_grid(
+        &self,
+        start: [usize; 2],
+        size: [usize; 2],
+        wx: [f64; 4],
+        wy: [f64; 4],
+        out: &mut [f64],
+    ) {
+        let ([xi, yi], [w, h]) = (start, size);
+        let mut rows = vec![0.0; (h + 3) * w];
+        for (r, row) in rows.chunks_exact_mut(w).enumerate() {
+            let line = &self.coefficients[(yi + r) * self.width + xi..][..w + 3];
+            for (i, v) in row.iter_mut().enumerate() {
+                *v = wx[0] * line[i]
+                    + wx[1] * line[i + 1]
+                    + wx[2] * line[i + 2]
+                    + wx[3] * line[i + 3];
+            }
+        }
+        for (j, line) in out.chunks_exact_mut(w).take(h).enumerate() {
+            let taps = [0, 1, 2, 3].map(|k| &rows[(j + k) * w..][..w]);
+            for (i, v) in line.iter_mut().enumerate() {
+                *v = wy[0] * taps[0][i]
+                    + wy[1] * taps[1][i]
+                    + wy[2] * taps[2][i]
+                    + wy[3] * taps[3][i];
+            }
+        }
+    }
 }
 
 #[cfg(test)]
@@ -133,6 +220,33 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn a_grid_equals_its_points_sampled_one_by_one() {
+        let img = GrayImage::from_fn(30, 26, |x, y| ((x * 37 + y * 91) % 53) as f32 * 3.0);
+        let s = Spline::new(&img);
+        let mut grid = vec![0.0; 7 * 5];
+        assert!(s.sample_grid([4.37, 6.81], 7, 5, &mut grid));
+        for j in 0..5 {
+            for i in 0..7 {
+                let (v, _) = s.sample(4.37 + i as f64, 6.81 + j as f64);
+                assert!((grid[j * 7 + i] - v).abs() < 1e-9, "({i}, {j})");
+            }
+        }
+        let (mut values, mut gradients) = (vec![0.0; 35], vec![[0.0; 2]; 35]);
+        assert!(s.gradient_grid([4, 6], 7, 5, &mut values, &mut gradients));
+        for j in 0..5 {
+            for i in 0..7 {
+                let (v, g) = s.sample((4 + i) as f64, (6 + j) as f64);
+                let k = j * 7 + i;
+                assert!((values[k] - v).abs() < 1e-9, "({i}, {j})");
+                assert!((gradients[k][0] - g[0]).abs() < 1e-9, "({i}, {j})");
+                assert!((gradients[k][1] - g[1]).abs() < 1e-9, "({i}, {j})");
+            }
+        }
+        assert!(!s.sample_grid([0.5, 6.0], 7, 5, &mut grid));
+        assert!(!s.sample_grid([22.5, 6.0], 7, 5, &mut grid));
     }
 
     #[test]
