@@ -7,6 +7,17 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 
+/// Lets a closed pipe end the program as it ends other command-line tools
+/// (`gyrolens dic … | head`): Rust ignores SIGPIPE, which turns every later
+/// `println!` into a panic.
+fn restore_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: called first in main, before any thread exists; SIG_DFL is a valid action.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 /// Inspect, check, export and inject Gyroflow protobuf telemetry.
 #[derive(Debug, Parser)]
 #[command(name = "gyrolens", version, about, long_about = None, args_conflicts_with_subcommands = true)]
@@ -326,6 +337,7 @@ fn run_lens(command: LensCommand) -> Result<(), Failure> {
 
 /// Parses the command line and runs it.
 pub fn main() -> ExitCode {
+    restore_sigpipe();
     let cli = Cli::parse();
     let Some(command) = cli.command else {
         return finish(gui::run(cli.file));

@@ -39,6 +39,12 @@ fn speed() {
     let mut renderer = Renderer::new(&config);
     let a = Prepared::new(GrayImage::from_rgba(&renderer.render_frame(0)));
     let b = Prepared::new(GrayImage::from_rgba(&renderer.render_frame(1)));
+    let start = std::time::Instant::now();
+    let _ = (a.spline(), b.spline());
+    println!(
+        "  the two frames' B-splines (made once per frame, on first refinement): {:.0} ms",
+        start.elapsed().as_secs_f64() * 1e3
+    );
     for search in [16, 8] {
         for sub_pixel in [SubPixel::Refined, SubPixel::Quadratic(Quadratic::SixTerm)] {
             let settings = Settings {
@@ -47,15 +53,21 @@ fn speed() {
                 ..Settings::default()
             };
             let points = grid_points(1280, 720, 12, &settings);
-            let start = std::time::Instant::now();
-            let field = match_field(&a, &b, &points, |_| [0, 0], &settings);
-            let t = start.elapsed().as_secs_f64();
-            let matched = field.iter().filter(|f| f.result.is_ok()).count();
+            // Best and median of five runs: the machine's other load only slows a run.
+            let mut rates = Vec::new();
+            let mut matched = 0;
+            for _ in 0..5 {
+                let start = std::time::Instant::now();
+                let field = match_field(&a, &b, &points, |_| [0, 0], &settings);
+                rates.push(points.len() as f64 / start.elapsed().as_secs_f64());
+                matched = field.iter().filter(|f| f.result.is_ok()).count();
+            }
+            rates.sort_by(f64::total_cmp);
             println!(
-                "  21×21, ±{search} px, {sub_pixel:?}: {:.0} matches/s ({} points, {matched} matched, {:.0} ms)",
-                points.len() as f64 / t,
+                "  21×21, ±{search} px, {sub_pixel:?}: {:.0} matches/s best, {:.0} median of 5 ({} points, {matched} matched)",
+                rates[4],
+                rates[2],
                 points.len(),
-                t * 1e3
             );
         }
     }

@@ -173,7 +173,7 @@ fn refined_matches_of_a_rendered_scene_are_unbiased() {
         "rendered scene: bias {bias:.4}, RMS {rms:.4} px"
     );
     // The renderer's texture is bilinear between texels: that sub-pixel structure is
-    // an error the noise model does not cover, so σ comes out about 1.26× too small
+    // an error the noise model does not cover, so σ comes out about 1.27× too small
     // here (it is honest on the continuous speckle above). Keep it from growing.
     assert!(sd < 1.45, "rendered scene: sd(error/σ) = {sd:.3}");
 }

@@ -8,6 +8,7 @@ use eframe::egui;
 use gyrolens_core::export::{CsvStream, write_csv_range};
 
 use super::document::{Document, Loading, Source};
+use super::matching::Matching;
 use super::panels::{findings, inspector, json_path, metadata};
 use super::plots::{TimelineState, timelines};
 use super::preview::{LensOffer, Preview};
@@ -63,6 +64,8 @@ pub struct GyrolensApp {
     pub preview: Preview,
     /// The lens workbench.
     pub workbench: Workbench,
+    /// The matching view.
+    pub matching: Matching,
     timeline: TimelineState,
     frame_entry: String,
     png_outcome: std::sync::Arc<std::sync::Mutex<Option<String>>>,
@@ -82,6 +85,7 @@ impl GyrolensApp {
             marked_us: None,
             preview: Preview::default(),
             workbench: Workbench::default(),
+            matching: Matching::default(),
             timeline: TimelineState::default(),
             frame_entry: String::new(),
             png_outcome: Default::default(),
@@ -252,6 +256,7 @@ impl GyrolensApp {
                 (Mode::Inspect, "Inspect"),
                 (Mode::Preview, "Preview"),
                 (Mode::Workbench, "Lens workbench"),
+                (Mode::Matching, "Matching"),
             ] {
                 ui.selectable_value(&mut self.settings.mode, mode, label);
             }
@@ -418,6 +423,13 @@ impl GyrolensApp {
                 }
                 return;
             }
+            Mode::Matching => {
+                self.draw_matching(ui);
+                for c in commands {
+                    self.apply(&ctx, c);
+                }
+                return;
+            }
         }
         let Some(doc) = &self.doc else {
             egui::CentralPanel::default().show(ui, |ui| {
@@ -534,6 +546,24 @@ impl GyrolensApp {
                 });
             });
         egui::CentralPanel::default().show(ui, |ui| self.workbench.main_panel(ui));
+    }
+}
+
+impl GyrolensApp {
+    fn draw_matching(&mut self, ui: &mut egui::Ui) {
+        egui::Panel::left("matching controls")
+            .default_size(340.0)
+            .resizable(true)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    self.matching.controls(ui, self.selected);
+                });
+            });
+        let doc = self.doc.as_ref();
+        egui::CentralPanel::default().show(ui, |ui| {
+            self.matching
+                .view(ui, doc, self.selected, self.settings.decoder);
+        });
     }
 }
 

@@ -2,6 +2,8 @@
 
 pub mod app;
 pub mod document;
+pub mod frames;
+pub mod matching;
 mod panels;
 pub mod plots;
 pub mod preview;

@@ -30,6 +30,8 @@ pub enum View {
     Preview,
     /// The lens workbench with the clip's lens refit into GenericPolynomial.
     Workbench,
+    /// The sub-pixel matches between the frame and the next, one hovered.
+    Matching,
 }
 
 impl View {
@@ -50,6 +52,7 @@ impl View {
             }
             View::Preview => s.mode = Mode::Preview,
             View::Workbench => s.mode = Mode::Workbench,
+            View::Matching => s.mode = Mode::Matching,
         }
         s
     }
@@ -102,8 +105,46 @@ pub fn harness(source: Source, view: View, frame: usize) -> Harness<'static, Gyr
         app.workbench.auto_terms = false;
         app.workbench.terms = 4;
     }
+    if view == View::Matching {
+        settle_matching(&mut harness);
+        // Hover the grid point nearest the picture's centre to show its numbers.
+        let app = harness.state();
+        let target = app.matching.field().and_then(|field| {
+            let b = app.doc.as_ref()?.clip.video.as_ref()?;
+            let centre = [f64::from(b.width) / 2.0, f64::from(b.height) / 2.0];
+            field
+                .iter()
+                .filter(|f| f.result.is_ok())
+                .min_by(|p, q| {
+                    let d = |f: &&gyrolens_core::dic::field::FieldPoint| {
+                        (f.point[0] as f64 - centre[0]).hypot(f.point[1] as f64 - centre[1])
+                    };
+                    d(p).total_cmp(&d(q))
+                })
+                .and_then(|f| {
+                    app.matching
+                        .screen_position([f.point[0] as f64, f.point[1] as f64])
+                })
+        });
+        if let Some(p) = target {
+            harness.hover_at(p);
+        }
+    }
     harness.run_steps(4);
     harness
+}
+
+/// Runs frames until the matching view has measured the field it wants.
+pub fn settle_matching(harness: &mut Harness<'static, GyrolensApp>) {
+    for _ in 0..20 {
+        harness.run_steps(2);
+        if !harness.state().matching.busy() {
+            break;
+        }
+        let ctx = harness.ctx.clone();
+        harness.state_mut().matching.wait_for_field(&ctx);
+    }
+    harness.run_steps(2);
 }
 
 /// Runs frames until the preview has made the picture it wants (each frame

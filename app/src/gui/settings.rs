@@ -37,6 +37,8 @@ pub enum Mode {
     Preview,
     /// The lens-fitting workbench.
     Workbench,
+    /// Sub-pixel matching between the selected frame and the next.
+    Matching,
 }
 
 /// How a plot's series are transformed.

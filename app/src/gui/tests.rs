@@ -184,6 +184,7 @@ fn snapshots_of_the_main_views() {
         ("rolling_shutter", Source::Demo, View::RollingShutter),
         ("preview", Source::Demo, View::Preview),
         ("workbench", Source::Demo, View::Workbench),
+        ("matching", Source::Demo, View::Matching),
         (
             "findings",
             Source::File(workspace_file("assets/broken.mp4")),

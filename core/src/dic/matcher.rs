@@ -160,6 +160,22 @@ pub enum Rejection {
     Refine(#[from] RefineError),
 }
 
+impl Rejection {
+    /// A short name of the reason, for counts and legends.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Rejection::OffImage => "off the image",
+            Rejection::Flat { .. } => "flat",
+            Rejection::EdgeOfWindow { .. } => "edge of the window",
+            Rejection::LowCorrelation { .. } => "low correlation",
+            Rejection::Ambiguous { .. } => "ambiguous",
+            Rejection::Aperture { .. } => "aperture (single edge)",
+            Rejection::Peak(_) => "no peak fit",
+            Rejection::Refine(_) => "refinement failed",
+        }
+    }
+}
+
 /// The template's mean squared central-difference gradient.
 fn texture(t: &GrayImage) -> f64 {
     let (mut sum, mut n) = (0.0, 0usize);
@@ -176,23 +192,24 @@ fn texture(t: &GrayImage) -> f64 {
 
 /// The best peak over the highest local maximum at least 3 px away (∞ when none is positive).
 fn peak_ratio(surface: &Surface, best: (f32, i64, i64)) -> f32 {
+    let side = surface.side();
     let r = surface.radius as i64;
+    let v = &surface.values;
+    let (bx, by) = ((best.1 + r) as usize, (best.2 + r) as usize);
     let mut second = f32::NEG_INFINITY;
-    for dy in -r..=r {
-        for dx in -r..=r {
-            if (dx - best.1).abs().max((dy - best.2).abs()) < 3 {
+    for y in 0..side {
+        for x in 0..side {
+            let value = v[y * side + x];
+            // Only a value above the best separate peak so far can replace it (NaN never).
+            if !(value > second) || x.abs_diff(bx).max(y.abs_diff(by)) < 3 {
                 continue;
             }
-            let Some(v) = surface.at(dx, dy).filter(|v| v.is_finite()) else {
-                continue;
-            };
-            let is_local_max = (-1..=1).all(|j| {
-                (-1..=1).all(|i| {
-                    (i == 0 && j == 0) || surface.at(dx + i, dy + j).is_none_or(|w| !(w > v))
-                })
+            let rows = y.saturating_sub(1)..=(y + 1).min(side - 1);
+            let is_local_max = rows.into_iter().all(|j| {
+                (x.saturating_sub(1)..=(x + 1).min(side - 1)).all(|i| !(v[j * side + i] > value))
             });
             if is_local_max {
-                second = second.max(v);
+                second = value;
             }
         }
     }
@@ -200,6 +217,18 @@ fn peak_ratio(surface: &Surface, best: (f32, i64, i64)) -> f32 {
         best.0 / second
     } else {
         f32::INFINITY
+    }
+}
+
+/// Rejects a covariance whose σ along its worst direction exceeds `limit` × the σ across it.
+fn check_aperture(covariance: &[[f64; 2]; 2], limit: f64) -> Result<(), Rejection> {
+    let [[a, b], [_, d]] = *covariance;
+    let (mean, half) = ((a + d) / 2.0, (((a - d) / 2.0).powi(2) + b * b).sqrt());
+    let (along, across) = ((mean + half).max(0.0).sqrt(), (mean - half).max(0.0).sqrt());
+    if along <= limit * across {
+        Ok(())
+    } else {
+        Err(Rejection::Aperture { along, across })
     }
 }
 
@@ -267,20 +296,23 @@ pub fn match_point(
         peak.position[0] + predicted[0] as f64,
         peak.position[1] + predicted[1] as f64,
     ];
+    let limit = settings.max_sigma_ratio;
     let (displacement, covariance) = match settings.sub_pixel {
-        SubPixel::Quadratic(_) => (coarse, peak.covariance),
+        SubPixel::Quadratic(_) => {
+            check_aperture(&peak.covariance, limit)?;
+            (coarse, peak.covariance)
+        }
         SubPixel::Refined => {
+            // A pronounced single edge shows in the peak's shape already; refining
+            // along it would only wander (Gauss–Newton swings along a valley). The
+            // quadratic's σs are rougher than the refinement's, hence the looser
+            // limit first; the refined covariance is held to the limit itself.
+            check_aperture(&peak.covariance, 2.0 * limit)?;
             let refined = refine(a.spline(), [x0, y0], side, b.spline(), coarse)?;
+            check_aperture(&refined.covariance, limit)?;
             (refined.displacement, refined.covariance)
         }
     };
-    // The covariance's principal σs.
-    let [[a, b], [_, d]] = covariance;
-    let (mean, half) = ((a + d) / 2.0, (((a - d) / 2.0).powi(2) + b * b).sqrt());
-    let (along, across) = ((mean + half).max(0.0).sqrt(), (mean - half).max(0.0).sqrt());
-    if !(along <= settings.max_sigma_ratio * across) {
-        return Err(Rejection::Aperture { along, across });
-    }
     Ok(Match {
         point: [point[0] as f64, point[1] as f64],
         displacement,

@@ -8,12 +8,15 @@ use super::gray::GrayImage;
 /// The pole of the cubic B-spline's inverse filter, √3 − 2.
 const POLE: f64 = -0.267_949_192_431_122_7;
 
-/// B-spline coefficients of a grey patch, with its value and gradient anywhere inside.
+/// B-spline coefficients of a grey patch, with its value and gradient anywhere
+/// inside. The coefficients are kept as `f32` (made in `f64`): their rounding,
+/// ~10⁻⁵ levels, is far below any image's noise, and half the memory and twice
+/// the vector width make matching faster.
 #[derive(Debug, Clone)]
 pub struct Spline {
     width: usize,
     height: usize,
-    coefficients: Vec<f64>,
+    coefficients: Vec<f32>,
 }
 
 /// In-place conversion of samples to cubic B-spline coefficients along one line
@@ -45,6 +48,49 @@ fn prefilter(line: &mut [f64]) {
     }
 }
 
+/// [`prefilter`] down every column of a row-major `width`-wide image at once:
+/// the same recursions, run row by row over all columns (cache-friendly and
+/// vectorizable, unlike walking each column).
+fn prefilter_columns(c: &mut [f64], width: usize) {
+    if width == 0 {
+        return;
+    }
+    let n = c.len() / width;
+    if n < 2 {
+        return;
+    }
+    let gain = (1.0 - POLE) * (1.0 - 1.0 / POLE);
+    c.iter_mut().for_each(|v| *v *= gain);
+    let horizon = n.min(30);
+    let mut first = c[..width].to_vec();
+    let mut zn = POLE;
+    for k in 1..horizon {
+        for (f, v) in first.iter_mut().zip(&c[k * width..(k + 1) * width]) {
+            *f += zn * v;
+        }
+        zn *= POLE;
+    }
+    c[..width].copy_from_slice(&first);
+    for k in 1..n {
+        let (done, rest) = c.split_at_mut(k * width);
+        let previous = &done[(k - 1) * width..];
+        for (v, p) in rest[..width].iter_mut().zip(previous) {
+            *v += POLE * p;
+        }
+    }
+    let end = POLE / (POLE * POLE - 1.0);
+    let (head, last) = c.split_at_mut((n - 1) * width);
+    for (v, p) in last.iter_mut().zip(&head[(n - 2) * width..]) {
+        *v = end * (POLE * p + *v);
+    }
+    for k in (0..n - 1).rev() {
+        let (head, tail) = c.split_at_mut((k + 1) * width);
+        for (v, next) in head[k * width..].iter_mut().zip(&tail[..width]) {
+            *v = POLE * (next - *v);
+        }
+    }
+}
+
 /// The cubic B-spline weights of the four samples around fraction `t` ∈ [0, 1),
 /// and their derivatives.
 fn weights(t: f64) -> ([f64; 4], [f64; 4]) {
@@ -72,20 +118,11 @@ impl Spline {
         for row in c.chunks_mut(w.max(1)) {
             prefilter(row);
         }
-        let mut column = vec![0.0; h];
-        for x in 0..w {
-            for y in 0..h {
-                column[y] = c[y * w + x];
-            }
-            prefilter(&mut column);
-            for y in 0..h {
-                c[y * w + x] = column[y];
-            }
-        }
+        prefilter_columns(&mut c, w);
         Self {
             width: w,
             height: h,
-            coefficients: c,
+            coefficients: c.into_iter().map(|v| v as f32).collect(),
         }
     }
 
@@ -105,8 +142,8 @@ impl Spline {
             let row = &self.coefficients[(yi + j) * self.width + xi..][..4];
             let (mut rv, mut rd) = (0.0, 0.0);
             for i in 0..4 {
-                rv += wx[i] * row[i];
-                rd += dx[i] * row[i];
+                rv += wx[i] * f64::from(row[i]);
+                rd += dx[i] * f64::from(row[i]);
             }
             v += wy[j] * rv;
             gx += wy[j] * rd;
@@ -115,47 +152,54 @@ impl Spline {
         (v, [gx, gy])
     }
 
-    /// The values on the `w × h` grid (x + i, y + j), row by row into `out`, or
-    /// `false` when part of it leaves the area. Every point shares one fraction, so
-    /// this is one separable 4-tap filter: far cheaper than `w × h` calls of
-    /// [`Self::sample`].
-    pub fn sample_grid(&self, corner: [f64; 2], w: usize, h: usize, out: &mut [f64]) -> bool {
+    /// The values and gradients on the `w × h` grid (x + i, y + j), row by row,
+    /// or `false` when part of it leaves the area. Every point shares one
+    /// fraction, so this is three separable 4-tap filters: far cheaper than
+    /// `w × h` calls of [`Self::sample`].
+    pub fn gradient_grid(
+        &self,
+        corner: [f64; 2],
+        w: usize,
+        h: usize,
+        values: &mut [f32],
+        gradients: &mut [[f32; 2]],
+    ) -> bool {
         let [x, y] = corner;
-        if !self.grid_fits(corner, w, h, out.len()) {
+        if !self.grid_fits(corner, w, h, values.len().min(gradients.len())) {
             return false;
         }
         let (x0, y0) = (x.floor(), y.floor());
-        let (wx, _) = weights(x - x0);
-        let (wy, _) = weights(y - y0);
-        self.filter_grid([x0 as usize - 1, y0 as usize - 1], [w, h], wx, wy, out);
-        true
-    }
-
-    /// The values and gradients on the whole-pixel `w × h` grid whose top-left
-    /// point is `corner`, row by row, or `false` when part of it leaves the area.
-    pub fn gradient_grid(
-        &self,
-        corner: [usize; 2],
-        w: usize,
-        h: usize,
-        values: &mut [f64],
-        gradients: &mut [[f64; 2]],
-    ) -> bool {
-        let origin = [corner[0] as f64, corner[1] as f64];
-        if !self.grid_fits(origin, w, h, values.len().min(gradients.len())) {
-            return false;
+        let single = |w: [f64; 4]| w.map(|v| v as f32);
+        let ((wx, dx), (wy, dy)) = (weights(x - x0), weights(y - y0));
+        let (wx, dx, wy, dy) = (single(wx), single(dx), single(wy), single(dy));
+        let (xi, yi) = (x0 as usize - 1, y0 as usize - 1);
+        // Two horizontal passes (value and slope weights) over the h + 3 rows
+        // the 4 × 4 supports touch, then three vertical ones.
+        let mut rows = vec![0f32; 2 * (h + 3) * w];
+        let (level, slope) = rows.split_at_mut((h + 3) * w);
+        for r in 0..h + 3 {
+            let line = &self.coefficients[(yi + r) * self.width + xi..][..w + 3];
+            let (lv, ls) = (&mut level[r * w..][..w], &mut slope[r * w..][..w]);
+            for (i, (v, d)) in lv.iter_mut().zip(ls.iter_mut()).enumerate() {
+                let c = &line[i..i + 4];
+                *v = wx[0] * c[0] + wx[1] * c[1] + wx[2] * c[2] + wx[3] * c[3];
+                *d = dx[0] * c[0] + dx[1] * c[1] + dx[2] * c[2] + dx[3] * c[3];
+            }
         }
-        let (weight, slope) = weights(0.0);
-        let start = [corner[0] - 1, corner[1] - 1];
-        self.filter_grid(start, [w, h], weight, weight, values);
-        let mut along = vec![0.0; w * h];
-        self.filter_grid(start, [w, h], slope, weight, &mut along);
-        for (g, v) in gradients.iter_mut().zip(&along) {
-            g[0] = *v;
-        }
-        self.filter_grid(start, [w, h], weight, slope, &mut along);
-        for (g, v) in gradients.iter_mut().zip(&along) {
-            g[1] = *v;
+        let taps = |rows: &[f32], j: usize, k: [f32; 4], out: &mut [f32]| {
+            let [r0, r1, r2, r3] = [0, 1, 2, 3].map(|m| &rows[(j + m) * w..][..w]);
+            for (i, o) in out.iter_mut().enumerate() {
+                *o = k[0] * r0[i] + k[1] * r1[i] + k[2] * r2[i] + k[3] * r3[i];
+            }
+        };
+        let (mut gx, mut gy) = (vec![0f32; w], vec![0f32; w]);
+        for (j, out) in values.chunks_exact_mut(w).take(h).enumerate() {
+            taps(level, j, wy, out);
+            taps(slope, j, wy, &mut gx);
+            taps(level, j, dy, &mut gy);
+            for ((g, x), y) in gradients[j * w..][..w].iter_mut().zip(&gx).zip(&gy) {
+                *g = [*x, *y];
+            }
         }
         true
     }
@@ -168,38 +212,6 @@ impl Spline {
             && room >= w * h
             && self.contains(x, y)
             && self.contains(x + (w - 1) as f64, y + (h - 1) as f64)
-    }
-
-    /// Σ wy[j] Σ wx[i] c(start + (i, j) + (column, row)) for every point of a
-    /// `size` grid: a horizontal then a vertical 4-tap pass.
-    fn filter_grid(
-        &self,
-        start: [usize; 2],
-        size: [usize; 2],
-        wx: [f64; 4],
-        wy: [f64; 4],
-        out: &mut [f64],
-    ) {
-        let ([xi, yi], [w, h]) = (start, size);
-        let mut rows = vec![0.0; (h + 3) * w];
-        for (r, row) in rows.chunks_exact_mut(w).enumerate() {
-            let line = &self.coefficients[(yi + r) * self.width + xi..][..w + 3];
-            for (i, v) in row.iter_mut().enumerate() {
-                *v = wx[0] * line[i]
-                    + wx[1] * line[i + 1]
-                    + wx[2] * line[i + 2]
-                    + wx[3] * line[i + 3];
-            }
-        }
-        for (j, line) in out.chunks_exact_mut(w).take(h).enumerate() {
-            let taps = [0, 1, 2, 3].map(|k| &rows[(j + k) * w..][..w]);
-            for (i, v) in line.iter_mut().enumerate() {
-                *v = wy[0] * taps[0][i]
-                    + wy[1] * taps[1][i]
-                    + wy[2] * taps[2][i]
-                    + wy[3] * taps[3][i];
-            }
-        }
     }
 }
 
@@ -215,9 +227,24 @@ mod tests {
             for x in 2..21 {
                 let (v, _) = s.sample(x as f64, y as f64);
                 assert!(
-                    (v - f64::from(img.at(x, y))).abs() < 1e-6,
+                    (v - f64::from(img.at(x, y))).abs() < 1e-3,
                     "({x}, {y}): {v}"
                 );
+            }
+        }
+    }
+
+    #[test]
+    fn columns_are_prefiltered_as_each_column_alone() {
+        let (w, h) = (7, 40);
+        let data: Vec<f64> = (0..w * h).map(|i| ((i * 37) % 53) as f64).collect();
+        let mut together = data.clone();
+        prefilter_columns(&mut together, w);
+        for x in 0..w {
+            let mut column: Vec<f64> = (0..h).map(|y| data[y * w + x]).collect();
+            prefilter(&mut column);
+            for y in 0..h {
+                assert!((together[y * w + x] - column[y]).abs() < 1e-9, "({x}, {y})");
             }
         }
     }
@@ -226,27 +253,25 @@ mod tests {
     fn a_grid_equals_its_points_sampled_one_by_one() {
         let img = GrayImage::from_fn(30, 26, |x, y| ((x * 37 + y * 91) % 53) as f32 * 3.0);
         let s = Spline::new(&img);
-        let mut grid = vec![0.0; 7 * 5];
-        assert!(s.sample_grid([4.37, 6.81], 7, 5, &mut grid));
+        let (mut values, mut gradients) = (vec![0f32; 35], vec![[0f32; 2]; 35]);
+        assert!(s.gradient_grid([4.37, 6.81], 7, 5, &mut values, &mut gradients));
         for j in 0..5 {
             for i in 0..7 {
-                let (v, _) = s.sample(4.37 + i as f64, 6.81 + j as f64);
-                assert!((grid[j * 7 + i] - v).abs() < 1e-9, "({i}, {j})");
-            }
-        }
-        let (mut values, mut gradients) = (vec![0.0; 35], vec![[0.0; 2]; 35]);
-        assert!(s.gradient_grid([4, 6], 7, 5, &mut values, &mut gradients));
-        for j in 0..5 {
-            for i in 0..7 {
-                let (v, g) = s.sample((4 + i) as f64, (6 + j) as f64);
+                let (v, g) = s.sample(4.37 + i as f64, 6.81 + j as f64);
                 let k = j * 7 + i;
-                assert!((values[k] - v).abs() < 1e-9, "({i}, {j})");
-                assert!((gradients[k][0] - g[0]).abs() < 1e-9, "({i}, {j})");
-                assert!((gradients[k][1] - g[1]).abs() < 1e-9, "({i}, {j})");
+                assert!((f64::from(values[k]) - v).abs() < 1e-4, "({i}, {j})");
+                assert!(
+                    (f64::from(gradients[k][0]) - g[0]).abs() < 1e-4,
+                    "({i}, {j})"
+                );
+                assert!(
+                    (f64::from(gradients[k][1]) - g[1]).abs() < 1e-4,
+                    "({i}, {j})"
+                );
             }
         }
-        assert!(!s.sample_grid([0.5, 6.0], 7, 5, &mut grid));
-        assert!(!s.sample_grid([22.5, 6.0], 7, 5, &mut grid));
+        assert!(!s.gradient_grid([0.5, 6.0], 7, 5, &mut values, &mut gradients));
+        assert!(!s.gradient_grid([22.5, 6.0], 7, 5, &mut values, &mut gradients));
     }
 
     #[test]

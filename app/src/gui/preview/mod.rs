@@ -84,7 +84,7 @@ pub struct Preview {
     cpu: Option<(Vec<u8>, egui::TextureHandle)>,
     cpu_job: Option<(Vec<u8>, std::sync::mpsc::Receiver<RgbaImage>)>,
     cpu_failed: Option<Vec<u8>>,
-    frames: picture::SharedFrames,
+    frames: crate::gui::frames::SharedFrames,
     dragging_divider: bool,
 }
 

@@ -2,19 +2,18 @@
 //! (through the chosen decoder), a still image, or a synthetic target.
 
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::sync::mpsc::{Receiver, TryRecvError, channel};
-use std::sync::{Arc, Mutex};
 
 use gyrolens_core::clip::Clip;
 use gyrolens_core::image::RgbaImage;
 use gyrolens_core::lens::Lens;
 use gyrolens_core::picture::{
-    DecoderPreference, PictureError, TargetPattern, VideoFrames, choose_decoder, find_ffmpeg,
-    read_still, synthetic_target,
+    DecoderPreference, PictureError, TargetPattern, read_still, synthetic_target,
 };
-use gyrolens_core::source::FileSource;
 
-use crate::gui::document::{DEMO_CLIP, Source};
+use crate::gui::document::Source;
+use crate::gui::frames::{SharedFrames, decode_frame};
 
 /// Which picture to show.
 #[derive(Debug, Clone, PartialEq)]
@@ -98,9 +97,6 @@ impl Job {
     }
 }
 
-/// The video decoder kept between pictures.
-pub type SharedFrames = Arc<Mutex<Option<VideoFrames>>>;
-
 fn make(
     key: &PictureKey,
     clip: Option<&Clip>,
@@ -113,37 +109,10 @@ fn make(
             decoder,
         } => {
             let clip = clip.ok_or(PictureError::NoVideo)?;
-            let video = clip.video.as_ref().ok_or(PictureError::NoVideo)?;
-            let file = match source {
-                Source::File(p) => Some(p.clone()),
-                Source::Demo => None,
-            };
-            let ffmpeg = find_ffmpeg();
-            let choice = choose_decoder(*decoder, &video.codec, file.is_some(), ffmpeg.as_deref())?;
-            let mut frames = frames
-                .lock()
-                .map_err(|_| PictureError::NoDecoder("the decoder failed earlier".into()))?;
-            let frames = match &mut *frames {
-                Some(f) if *f.decoder() == choice.decoder => f,
-                slot => slot.insert(VideoFrames::new(choice.decoder.clone())),
-            };
-            let image = match &file {
-                Some(path) => {
-                    let bytes = FileSource::open(path).map_err(|e| {
-                        PictureError::NoDecoder(format!("cannot open {}: {e}", path.display()))
-                    })?;
-                    frames.frame(clip, &bytes, Some(path), *frame)?
-                }
-                None => frames.frame(clip, &DEMO_CLIP, None, *frame)?,
-            };
+            let decoded = decode_frame(source, clip, frames, *frame, *decoder)?;
             Ok(Made {
-                image: Arc::new(image),
-                origin: format!(
-                    "frame {} decoded by {} ({})",
-                    frame + 1,
-                    choice.decoder.describe(),
-                    choice.reason
-                ),
+                image: Arc::new(decoded.image),
+                origin: decoded.origin,
             })
         }
         PictureKey::Still(path) => Ok(Made {
