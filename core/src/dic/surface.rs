@@ -156,16 +156,14 @@ pub fn correlate_with(
             continue;
         }
         let count = (last - first + 1) as usize;
-        acc[..count].fill(0.0);
-        for j in 0..th {
-            let line = &image.data[(top as usize + j) * image.width..][..image.width];
-            for (i, &tv) in t[j * tw..(j + 1) * tw].iter().enumerate() {
-                let src = &line[first as usize + i..first as usize + i + count];
-                for (a, &s) in acc[..count].iter_mut().zip(src) {
-                    *a += tv * s;
-                }
-            }
-        }
+        sums_of_products_row(
+            &t,
+            tw,
+            image,
+            top as usize,
+            first as usize,
+            &mut acc[..count],
+        );
         for (k, &sum_of_products) in acc[..count].iter().enumerate() {
             let u = first + k as i64;
             values[row * side + (u - x + r) as usize] =
@@ -173,6 +171,47 @@ pub fn correlate_with(
         }
     }
     Surface { radius, values }
+}
+
+/// Σ t(i, j)·image(left + k + i, top + j) for every k < `out.len()`: one row of
+/// the surface. Outputs go eight at a time, so that their running sums stay in
+/// registers while the template is swept (the summation order per output is
+/// the plain one, row by row).
+fn sums_of_products_row(
+    t: &[f32],
+    tw: usize,
+    image: &GrayImage,
+    top: usize,
+    left: usize,
+    out: &mut [f32],
+) {
+    const LANES: usize = 8;
+    let th = t.len() / tw.max(1);
+    let mut k0 = 0;
+    while k0 < out.len() {
+        let width = (out.len() - k0).min(LANES);
+        let mut sums = [0f32; LANES];
+        for j in 0..th {
+            let line = &image.data[(top + j) * image.width + left + k0..][..tw - 1 + width];
+            let row = &t[j * tw..(j + 1) * tw];
+            if width == LANES {
+                for (i, &tv) in row.iter().enumerate() {
+                    let src: &[f32; LANES] = line[i..i + LANES].try_into().expect("eight lanes");
+                    for (s, &v) in sums.iter_mut().zip(src) {
+                        *s += tv * v;
+                    }
+                }
+            } else {
+                for (i, &tv) in row.iter().enumerate() {
+                    for (s, &v) in sums[..width].iter_mut().zip(&line[i..i + width]) {
+                        *s += tv * v;
+                    }
+                }
+            }
+        }
+        out[k0..k0 + width].copy_from_slice(&sums[..width]);
+        k0 += width;
+    }
 }
 
 #[cfg(test)]
