@@ -175,6 +175,8 @@ enum Command {
     },
     /// Sub-pixel displacements between two images (or two frames of a clip), each with its σ.
     Dic(Box<commands::dic::DicArgs>),
+    /// The telemetry against the pixels: the gyro's time offset with its σ, and the IMU axes among all 48.
+    Verify(Box<commands::verify::VerifyArgs>),
     /// Render a ground-truth clip: the video a known motion, lens and rolling shutter
     /// record, with the telemetry of the same truth (faults planted on request).
     Render(Box<commands::render::RenderArgs>),
@@ -401,6 +403,7 @@ pub fn main() -> ExitCode {
         }
         Command::Render(args) => commands::render::run(&args),
         Command::Dic(args) => commands::dic::run(&args),
+        Command::Verify(args) => commands::verify::run(&args),
         Command::Synth {
             frames,
             fps,

@@ -28,4 +28,5 @@ pub mod synth;
 pub mod timeline;
 pub mod timing;
 pub mod undistort;
+pub mod verify;
 pub mod video;

@@ -12,10 +12,7 @@ use gyrolens_core::dic::gray::GrayImage;
 use gyrolens_core::dic::matcher::{Prepared, Settings, SubPixel};
 use gyrolens_core::dic::peak::Quadratic;
 use gyrolens_core::dic::surface::Normalization;
-use gyrolens_core::picture::{
-    DecoderPreference, VideoFrames, choose_decoder, find_ffmpeg, read_still,
-};
-use gyrolens_core::source::FileSource;
+use gyrolens_core::picture::read_still;
 
 use crate::Failure;
 
@@ -83,29 +80,14 @@ fn frames(path: &Path, wanted: &[usize]) -> Result<(GrayImage, GrayImage), Failu
         )));
     };
     let clip = super::open_clip(path)?;
-    let codec = clip
-        .video
-        .as_ref()
-        .map(|v| v.codec.clone())
-        .ok_or_else(|| Failure::Unreadable(anyhow!("{} has no video track", path.display())))?;
-    let choice = choose_decoder(
-        DecoderPreference::Auto,
-        &codec,
-        true,
-        find_ffmpeg().as_deref(),
-    )
-    .map_err(|e| Failure::Unreadable(e.into()))?;
-    let source =
-        FileSource::open(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let mut video = VideoFrames::new(choice.decoder);
+    let mut video = super::GrayFrames::open(path, &clip)?;
     let mut frame = |n: usize, clip: &Clip| -> Result<GrayImage, Failure> {
         let index = n
             .checked_sub(1)
             .ok_or_else(|| usage("frames are numbered from 1".into()))?;
-        let img = video
-            .frame(clip, &source, Some(path), index)
-            .map_err(|e| Failure::Unreadable(anyhow!("frame {n}: {e}")))?;
-        Ok(GrayImage::from_rgba(&img))
+        video
+            .frame(clip, index)
+            .map_err(|e| Failure::Unreadable(anyhow!("frame {n}: {e}")))
     };
     Ok((frame(fa, &clip)?, frame(fb, &clip)?))
 }

@@ -9,6 +9,7 @@ pub mod inject;
 pub mod lens;
 pub mod render;
 pub mod synth;
+pub mod verify;
 
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
@@ -27,6 +28,55 @@ pub fn open_clip(path: &Path) -> Result<Clip, Failure> {
         ClipError::Io { .. } => Failure::Usage(e.into()),
         other => Failure::Unreadable(other.into()),
     })
+}
+
+/// A clip's video frames decoded one at a time as grey images, through the
+/// decoder chosen automatically (ffmpeg when there is one, else the built-in).
+pub struct GrayFrames {
+    video: gyrolens_core::picture::VideoFrames,
+    source: gyrolens_core::source::FileSource,
+    path: std::path::PathBuf,
+}
+
+impl GrayFrames {
+    /// The frames of `clip`, read from `path`.
+    pub fn open(path: &Path, clip: &Clip) -> Result<Self, Failure> {
+        use gyrolens_core::picture::{DecoderPreference, VideoFrames, choose_decoder, find_ffmpeg};
+        let codec = clip
+            .video
+            .as_ref()
+            .map(|v| v.codec.clone())
+            .ok_or_else(|| {
+                Failure::Unreadable(anyhow::anyhow!("{} has no video track", path.display()))
+            })?;
+        let choice = choose_decoder(
+            DecoderPreference::Auto,
+            &codec,
+            true,
+            find_ffmpeg().as_deref(),
+        )
+        .map_err(|e| Failure::Unreadable(e.into()))?;
+        let source = gyrolens_core::source::FileSource::open(path)
+            .with_context(|| format!("cannot read {}", path.display()))?;
+        Ok(Self {
+            video: VideoFrames::new(choice.decoder),
+            source,
+            path: path.to_path_buf(),
+        })
+    }
+
+    /// Frame `index` (0-based) of `clip`, grey.
+    pub fn frame(
+        &mut self,
+        clip: &Clip,
+        index: usize,
+    ) -> Result<gyrolens_core::dic::gray::GrayImage, String> {
+        let img = self
+            .video
+            .frame(clip, &self.source, Some(&self.path), index)
+            .map_err(|e| e.to_string())?;
+        Ok(gyrolens_core::dic::gray::GrayImage::from_rgba(&img))
+    }
 }
 
 /// Whether two paths name the same existing file (by device and inode, so hard

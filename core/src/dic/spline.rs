@@ -3,6 +3,8 @@
 //! bilinear or Keys' bicubic, adds almost no position bias on smooth textures,
 //! which sub-pixel matching needs.
 
+use rayon::prelude::*;
+
 use super::gray::GrayImage;
 
 /// The pole of the cubic B-spline's inverse filter, √3 − 2.
@@ -115,9 +117,7 @@ impl Spline {
     pub fn new(image: &GrayImage) -> Self {
         let (w, h) = (image.width, image.height);
         let mut c: Vec<f64> = image.data.iter().map(|&v| f64::from(v)).collect();
-        for row in c.chunks_mut(w.max(1)) {
-            prefilter(row);
-        }
+        c.par_chunks_mut(w.max(1)).for_each(prefilter);
         prefilter_columns(&mut c, w);
         Self {
             width: w,

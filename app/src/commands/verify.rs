@@ -1,0 +1,225 @@
+//! `gyrolens verify`: the telemetry checked against the pixels — the gyro's
+//! time offset with its σ (over the clip and per window, with the drift) and
+//! the IMU axis mapping ranked among all 48 with its margin.
+
+use std::path::PathBuf;
+
+use anyhow::anyhow;
+use gyrolens_core::verify::clip::{VerifyReport, VerifySettings, verify_clip};
+use gyrolens_core::verify::fit::{CONFIDENT_MARGIN, OffsetEstimate};
+
+use crate::Failure;
+use crate::progress::Reporter;
+
+/// How the report is printed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum VerifyFormat {
+    /// For people.
+    Text,
+    /// For tools.
+    Json,
+}
+
+/// What `gyrolens verify` was asked.
+#[derive(Debug, clap::Args)]
+pub struct VerifyArgs {
+    /// The clip (video with Gyroflow telemetry).
+    pub clip: PathBuf,
+    /// Start, s since the first frame.
+    #[arg(long)]
+    pub from: Option<f64>,
+    /// End, s since the first frame.
+    #[arg(long)]
+    pub to: Option<f64>,
+    /// Template grid spacing, px (default: about 300 templates a frame).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(8..=1024))]
+    pub grid: Option<u64>,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = VerifyFormat::Text)]
+    pub format: VerifyFormat,
+}
+
+/// The frame range of `[from, to]` s since the first frame.
+fn frame_range(
+    clip: &gyrolens_core::clip::Clip,
+    from: Option<f64>,
+    to: Option<f64>,
+) -> Result<std::ops::Range<usize>, Failure> {
+    for (name, v) in [("--from", from), ("--to", to)] {
+        if v.is_some_and(|s| !s.is_finite() || s < 0.0) {
+            return Err(Failure::Usage(anyhow!("{name} must be a time ≥ 0 s")));
+        }
+    }
+    let starts: Vec<f64> = (0..clip.frames.len())
+        .map(|n| clip.frame(n).map_or(f64::NAN, |f| f.start_timestamp_us))
+        .collect();
+    let origin = starts.first().copied().unwrap_or(0.0);
+    let since = |n: usize| (starts[n] - origin) * 1e-6;
+    let first = from.map_or(0, |s| {
+        (0..starts.len())
+            .find(|&n| since(n) >= s)
+            .unwrap_or(starts.len())
+    });
+    let end = to.map_or(starts.len(), |s| {
+        (0..starts.len())
+            .rfind(|&n| since(n) <= s)
+            .map_or(0, |n| n + 1)
+    });
+    if end < first + 2 {
+        return Err(Failure::Usage(anyhow!(
+            "the range holds fewer than two frames (the clip has {} frames over {:.3} s)",
+            starts.len(),
+            starts.len().checked_sub(1).map_or(0.0, since)
+        )));
+    }
+    Ok(first..end)
+}
+
+/// The offset in words.
+fn offset_words(o: &OffsetEstimate) -> String {
+    if !o.observable {
+        return format!(
+            "not observable (σ {:.2} ms: the motion does not fix it)",
+            o.sigma_ms
+        );
+    }
+    let (sign, word) = if o.offset_ms >= 0.0 {
+        (1.0, "late")
+    } else {
+        (-1.0, "early")
+    };
+    format!(
+        "gyro is {:.3} ± {:.3} ms {word}",
+        sign * o.offset_ms,
+        o.sigma_ms
+    )
+}
+
+fn print_text(name: &str, r: &VerifyReport) {
+    println!(
+        "verify {name}: frames {}–{}, {} matches in {} frame pairs",
+        r.frames.0, r.frames.1, r.observations, r.pairs
+    );
+    println!("stabilizers: {}", r.stabilizers);
+    match &r.offset {
+        Some(o) => println!(
+            "time offset: {} (declared IMU axes {}; residual variance {:.2}, {} matches used)",
+            offset_words(o),
+            r.declared,
+            o.residual_variance,
+            o.used
+        ),
+        None => println!("time offset: nothing to fit (too few matches inside the gyro's span)"),
+    }
+    match &r.drift {
+        Some(d) => println!(
+            "drift: {:+.3} ± {:.3} ms/min over {} windows",
+            d.ms_per_min,
+            d.sigma_ms_per_min,
+            r.windows.iter().filter(|w| w.observable).count()
+        ),
+        None => {
+            println!("drift: not observable (fewer than two windows with an observable offset)")
+        }
+    }
+    let scores = &r.ranking.scores;
+    if let [best, second, ..] = scores.as_slice() {
+        let verdict = if !r.ranking.confident {
+            format!(
+                "not observable: {} and {} fit about as well (margin {:.1}, {} needed)",
+                best.mapping, second.mapping, r.ranking.margin, CONFIDENT_MARGIN
+            )
+        } else if best.mapping == r.declared {
+            format!(
+                "{} fits best, as declared; next {}, margin {:.0}",
+                best.mapping, second.mapping, r.ranking.margin
+            )
+        } else {
+            format!(
+                "look like {}, not {} as declared: margin {:.0} over {}",
+                best.mapping, r.declared, r.ranking.margin, second.mapping
+            )
+        };
+        println!("IMU axes: {verdict}");
+    }
+    if !r.windows.is_empty() {
+        println!("windows:");
+        println!("  frames        middle s   offset ms    σ ms");
+        for w in &r.windows {
+            println!(
+                "  {:>5}–{:<5} {:>9.2} {:>11} {:>7.3}",
+                w.first_frame,
+                w.last_frame,
+                w.middle_s,
+                if w.observable {
+                    format!("{:+.3}", w.offset_ms)
+                } else {
+                    "—".into()
+                },
+                w.sigma_ms
+            );
+        }
+    }
+}
+
+fn json(r: &VerifyReport) -> serde_json::Value {
+    let offset = |o: &OffsetEstimate| {
+        serde_json::json!({
+            "offset_ms": o.offset_ms,
+            "sigma_ms": o.sigma_ms,
+            "observable": o.observable,
+            "residual_variance": o.residual_variance,
+            "used": o.used,
+        })
+    };
+    serde_json::json!({
+        "frames": [r.frames.0, r.frames.1],
+        "pairs": r.pairs,
+        "observations": r.observations,
+        "declared_imu_orientation": r.declared.to_string(),
+        "stabilizers": r.stabilizers,
+        "offset": r.offset.as_ref().map(offset),
+        "drift": r.drift,
+        "windows": r.windows,
+        "imu_orientation": {
+            "best": r.ranking.scores.first().map(|s| s.mapping.to_string()),
+            "margin": r.ranking.margin,
+            "confident": r.ranking.confident,
+            "ranked": r.ranking.scores.iter().map(|s| serde_json::json!({
+                "imu_orientation": s.mapping.to_string(),
+                "cost": s.offset.cost,
+                "offset_ms": s.offset.offset_ms,
+            })).collect::<Vec<_>>(),
+        },
+    })
+}
+
+/// Runs `gyrolens verify`.
+pub fn run(args: &VerifyArgs) -> Result<(), Failure> {
+    let clip = super::open_clip(&args.clip)?;
+    let frames = frame_range(&clip, args.from, args.to)?;
+    let mut video = super::GrayFrames::open(&args.clip, &clip)?;
+    let settings = VerifySettings {
+        frames,
+        grid: args.grid.map(|g| g as usize),
+        ..VerifySettings::default()
+    };
+    let mut reporter = Reporter::with_unit("matching", "frame pairs");
+    let report = verify_clip(
+        &clip,
+        &mut |n| video.frame(&clip, n),
+        &settings,
+        &mut |done, total| reporter.count(done, total),
+    )
+    .map_err(|e| Failure::Unreadable(anyhow!("{}: {e}", args.clip.display())))?;
+    drop(reporter);
+    let name = args.clip.file_name().map_or_else(
+        || args.clip.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    match args.format {
+        VerifyFormat::Text => print_text(&name, &report),
+        VerifyFormat::Json => println!("{:#}", json(&report)),
+    }
+    Ok(())
+}

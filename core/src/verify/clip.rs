@@ -1,0 +1,257 @@
+//! A whole clip verified: its frames matched pair by pair, the time offset
+//! fitted under the declared IMU mapping over the whole span and per window
+//! (with the drift between windows), and the 48 mappings ranked.
+
+use serde::Serialize;
+
+use super::fit::{MappingRanking, OffsetEstimate, estimate_offset, rank_mappings};
+use super::gyro::GyroPath;
+use super::observe::{
+    FrameTimes, Observation, Stabilization, VerifyError, frame_lens, observe_pair,
+};
+use crate::axes::AxisMapping;
+use crate::clip::Clip;
+use crate::dic::gray::GrayImage;
+use crate::dic::matcher::{Prepared, Settings};
+
+/// What a verification uses.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VerifySettings {
+    /// Frames to use, 0-based, end exclusive (clamped to the clip).
+    pub frames: std::ops::Range<usize>,
+    /// Grid spacing of the templates, px (`None`: about 300 templates a frame).
+    pub grid: Option<usize>,
+    /// The matcher's settings.
+    pub matcher: Settings,
+    /// The time offsets searched, ± ms.
+    pub range_ms: f64,
+    /// Frames per window of the per-window offsets.
+    pub window_frames: usize,
+    /// At most this many observations for the mapping ranking (spread evenly).
+    pub ranking_observations: usize,
+}
+
+impl Default for VerifySettings {
+    fn default() -> Self {
+        Self {
+            frames: 0..usize::MAX,
+            grid: None,
+            matcher: Settings {
+                search: 12,
+                ..Settings::default()
+            },
+            range_ms: 50.0,
+            window_frames: 45,
+            ranking_observations: 1500,
+        }
+    }
+}
+
+/// The offset fitted over one stretch of the clip.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct WindowOffset {
+    /// First frame, 1-based.
+    pub first_frame: usize,
+    /// Last frame, 1-based.
+    pub last_frame: usize,
+    /// The window's middle, s since the first frame.
+    pub middle_s: f64,
+    /// The fit (its curve left out).
+    pub offset_ms: f64,
+    /// Its σ, ms.
+    pub sigma_ms: f64,
+    /// Whether the window's motion fixes it.
+    pub observable: bool,
+}
+
+/// A linear drift of the offset along the clip.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Drift {
+    /// ms of offset gained per minute.
+    pub ms_per_min: f64,
+    /// Its σ.
+    pub sigma_ms_per_min: f64,
+}
+
+/// Everything a verification found.
+#[derive(Debug, Clone)]
+pub struct VerifyReport {
+    /// Frames used, 1-based, inclusive.
+    pub frames: (usize, usize),
+    /// Frame pairs matched.
+    pub pairs: usize,
+    /// Matches kept.
+    pub observations: usize,
+    /// The mapping the header declares.
+    pub declared: AxisMapping,
+    /// What was done with the stabilizers.
+    pub stabilizers: &'static str,
+    /// The offset under the declared mapping (`None`: nothing to fit).
+    pub offset: Option<OffsetEstimate>,
+    /// Per-window offsets.
+    pub windows: Vec<WindowOffset>,
+    /// The drift, from two or more observable windows.
+    pub drift: Option<Drift>,
+    /// The 48 mappings ranked.
+    pub ranking: MappingRanking,
+}
+
+/// The clip's gyro samples (time µs, raw deg/s), in time order as stored.
+pub fn raw_gyro(clip: &Clip) -> Vec<(f64, [f64; 3])> {
+    let imu = &clip.streams.imu;
+    imu.time_us
+        .iter()
+        .zip(&imu.values)
+        .map(|(&t, v)| (t, v.gyro_dps.map(f64::from)))
+        .collect()
+}
+
+/// The mapping the header declares (`XYZ` when it declares none or one that is no mapping).
+pub fn declared_mapping(clip: &Clip) -> AxisMapping {
+    clip.header()
+        .and_then(|h| h.camera.as_ref())
+        .and_then(|c| c.imu_orientation.as_deref())
+        .and_then(|s| AxisMapping::parse(s).ok())
+        .unwrap_or_else(|| AxisMapping::parse("XYZ").expect("XYZ is a mapping"))
+}
+
+/// A weighted straight-line fit of offset against time: the slope and its σ.
+fn drift(windows: &[WindowOffset]) -> Option<Drift> {
+    let usable: Vec<&WindowOffset> = windows.iter().filter(|w| w.observable).collect();
+    if usable.len() < 2 {
+        return None;
+    }
+    let (mut sw, mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for w in &usable {
+        let weight = 1.0 / (w.sigma_ms * w.sigma_ms).max(1e-12);
+        let x = w.middle_s / 60.0;
+        sw += weight;
+        sx += weight * x;
+        sy += weight * w.offset_ms;
+        sxx += weight * x * x;
+        sxy += weight * x * w.offset_ms;
+    }
+    let det = sw * sxx - sx * sx;
+    (det > 0.0).then(|| Drift {
+        ms_per_min: (sw * sxy - sx * sy) / det,
+        sigma_ms_per_min: (sw / det).sqrt(),
+    })
+}
+
+/// Verifies `clip`, whose frames `frame(n)` (0-based) supplies, calling
+/// `progress(done, total)` after each frame pair.
+pub fn verify_clip(
+    clip: &Clip,
+    frame: &mut dyn FnMut(usize) -> Result<GrayImage, String>,
+    settings: &VerifySettings,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<VerifyReport, VerifyError> {
+    let count = clip.frames.len();
+    let (first, end) = (settings.frames.start, settings.frames.end.min(count));
+    if first + 1 >= end {
+        return Err(VerifyError::NoFrame(first + 2));
+    }
+    let raw = raw_gyro(clip);
+    let declared = declared_mapping(clip);
+    let path = GyroPath::integrate(raw.iter().map(|&(t, r)| (t, declared.apply(r))))
+        .ok_or(VerifyError::NoGyro)?;
+    let decode = |frame: &mut dyn FnMut(usize) -> Result<GrayImage, String>, n: usize| {
+        frame(n)
+            .map(Prepared::new)
+            .map_err(|message| VerifyError::Decode {
+                frame: n + 1,
+                message,
+            })
+    };
+    let mut previous = decode(frame, first)?;
+    let size = (previous.image.width as u32, previous.image.height as u32);
+    let times = FrameTimes::new(clip, size)?;
+    let lens = frame_lens(clip, first, size)?;
+    let grid = settings.grid.unwrap_or_else(|| {
+        ((f64::from(size.0) * f64::from(size.1) / 300.0).sqrt() as usize).max(16)
+    });
+    let stabilization = Stabilization::from_clip(clip, size);
+    let mut observations: Vec<Observation> = Vec::new();
+    for n in first + 1..end {
+        let next = decode(frame, n)?;
+        observations.extend(observe_pair(
+            &times,
+            &stabilization,
+            &lens,
+            (n - 1, &previous),
+            (n, &next),
+            grid,
+            &settings.matcher,
+        )?);
+        previous = next;
+        progress(n - first, end - first - 1);
+    }
+    let offset = estimate_offset(&observations, &path, &lens, settings.range_ms, 0.5);
+    let origin_us = clip.frame(0).map_or(0.0, |f| f.start_timestamp_us);
+    let windows: Vec<WindowOffset> = (first..end - 1)
+        .step_by(settings.window_frames.max(2))
+        .filter_map(|start| {
+            let stop = (start + settings.window_frames.max(2)).min(end - 1);
+            let inside: Vec<Observation> = observations
+                .iter()
+                .filter(|o| (start..stop).contains(&o.frame_a))
+                .cloned()
+                .collect();
+            let fit = estimate_offset(&inside, &path, &lens, settings.range_ms, 0.5)?;
+            let middle_us = inside.iter().map(|o| o.time_a_us).sum::<f64>() / inside.len() as f64;
+            Some(WindowOffset {
+                first_frame: start + 1,
+                last_frame: stop + 1,
+                middle_s: (middle_us - origin_us) * 1e-6,
+                offset_ms: fit.offset_ms,
+                sigma_ms: fit.sigma_ms,
+                observable: fit.observable,
+            })
+        })
+        .collect();
+    let stride = (observations.len() / settings.ranking_observations.max(1)).max(1);
+    let sample: Vec<Observation> = observations.iter().step_by(stride).cloned().collect();
+    let ranking = rank_mappings(&sample, &raw, &lens, settings.range_ms.min(20.0), 1.0);
+    Ok(VerifyReport {
+        frames: (first + 1, end),
+        pairs: end - first - 1,
+        observations: observations.len(),
+        declared,
+        stabilizers: clip
+            .frame(first)
+            .map_or("no frame metadata", |f| stabilization.describe(f)),
+        offset,
+        drift: drift(&windows),
+        windows,
+        ranking,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn window(middle_s: f64, offset_ms: f64) -> WindowOffset {
+        WindowOffset {
+            first_frame: 1,
+            last_frame: 2,
+            middle_s,
+            offset_ms,
+            sigma_ms: 0.1,
+            observable: true,
+        }
+    }
+
+    #[test]
+    fn the_drift_is_the_slope_of_the_window_offsets() {
+        let windows = [window(0.0, 1.0), window(30.0, 1.5), window(60.0, 2.0)];
+        let d = drift(&windows).unwrap();
+        assert!((d.ms_per_min - 1.0).abs() < 1e-9, "{d:?}");
+        // σ of a slope through three points 0.5 min apart, each ±0.1 ms.
+        assert!(
+            (d.sigma_ms_per_min - 0.1 / 0.5f64.sqrt()).abs() < 1e-9,
+            "{d:?}"
+        );
+        assert!(drift(&windows[..1]).is_none());
+    }
+}

@@ -1,0 +1,130 @@
+//! The camera's orientation from its gyro: body-frame rates (deg/s, each the
+//! rate at its timestamp) integrated to camera-to-world rotations in the lens's
+//! (OpenCV) axes, readable at any time inside the samples' span.
+//!
+//! Between samples i and i + 1 the rate is taken as linear in time, so the
+//! rotation over [tᵢ, t] is exp(ω̄·(t − tᵢ)) with ω̄ the mean rate over that
+//! stretch, ωᵢ + (ωᵢ₊₁ − ωᵢ)·(t − tᵢ)/(2Δt). Holding each sample until the next
+//! instead would shift the path by half a sample period: a 0.5 ms bias of the
+//! time offset at 1 kHz.
+
+use nalgebra::{UnitQuaternion, Vector3};
+
+use crate::axes::camera_from_body;
+
+/// A gyro's integrated orientation path.
+#[derive(Debug, Clone)]
+pub struct GyroPath {
+    times_us: Vec<f64>,
+    rates: Vec<Vector3<f64>>,
+    orientations: Vec<UnitQuaternion<f64>>,
+}
+
+impl GyroPath {
+    /// Integrates `samples` (time µs, body-frame rate deg/s), skipping any whose
+    /// time does not increase or whose rate is not finite; `None` with fewer
+    /// than two usable samples.
+    pub fn integrate(samples: impl IntoIterator<Item = (f64, [f64; 3])>) -> Option<Self> {
+        let mut times_us = Vec::new();
+        let mut rates = Vec::new();
+        for (t, dps) in samples {
+            let increasing = times_us.last().is_none_or(|&last| t > last);
+            if t.is_finite() && increasing && dps.iter().all(|v| v.is_finite()) {
+                times_us.push(t);
+                rates.push(Vector3::from(camera_from_body(dps.map(f64::to_radians))));
+            }
+        }
+        if times_us.len() < 2 {
+            return None;
+        }
+        let mut orientations = Vec::with_capacity(times_us.len());
+        orientations.push(UnitQuaternion::identity());
+        for i in 1..times_us.len() {
+            let dt = (times_us[i] - times_us[i - 1]) * 1e-6;
+            let mean = (rates[i - 1] + rates[i]) * 0.5;
+            let step = UnitQuaternion::from_scaled_axis(mean * dt);
+            orientations.push(orientations[i - 1] * step);
+        }
+        Some(Self {
+            times_us,
+            rates,
+            orientations,
+        })
+    }
+
+    /// The time span covered, µs.
+    pub fn span_us(&self) -> (f64, f64) {
+        (self.times_us[0], self.times_us[self.times_us.len() - 1])
+    }
+
+    /// The camera-to-world rotation at `t_us` (the first sample's orientation is
+    /// the identity), or `None` outside the samples' span.
+    pub fn orientation(&self, t_us: f64) -> Option<UnitQuaternion<f64>> {
+        let (first, last) = self.span_us();
+        if !(t_us >= first && t_us <= last) {
+            return None;
+        }
+        let i = self
+            .times_us
+            .partition_point(|&s| s <= t_us)
+            .saturating_sub(1);
+        let i = i.min(self.times_us.len() - 2);
+        let dt = (self.times_us[i + 1] - self.times_us[i]) * 1e-6;
+        let into = (t_us - self.times_us[i]) * 1e-6;
+        let mean = self.rates[i] + (self.rates[i + 1] - self.rates[i]) * (into / (2.0 * dt));
+        Some(self.orientations[i] * UnitQuaternion::from_scaled_axis(mean * into))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::SynthConfig;
+    use crate::synth::truth::Truth;
+
+    #[test]
+    fn the_integrated_gyro_turns_as_the_true_camera_does() {
+        let config = SynthConfig {
+            frames: 30,
+            imu_noise: false,
+            ..SynthConfig::default()
+        };
+        let truth = Truth::new(&config);
+        let t0 = truth.frame_start_us(0);
+        let samples = (0..1000).map(|i| {
+            let t = t0 + f64::from(i) * 1000.0;
+            (t, truth.gyro_dps(t))
+        });
+        let path = GyroPath::integrate(samples).expect("a path");
+        let start = truth.camera_to_world(t0);
+        let mut turned = 0.0f64;
+        for t in [12_345.6, 250_000.0, 511_111.1, 998_000.0].map(|d| t0 + d) {
+            let expected =
+                UnitQuaternion::from_rotation_matrix(&(start.inverse() * truth.camera_to_world(t)));
+            let got = path.orientation(t).unwrap();
+            let error = (expected.inverse() * got).angle();
+            turned = turned.max(expected.angle());
+            assert!(error < 2e-5, "at {t}: {error} rad off");
+        }
+        assert!(turned > 0.01, "the camera turned ({turned} rad)");
+        assert!(path.orientation(t0 - 1.0).is_none());
+        assert!(path.orientation(t0 + 999_001.0).is_none());
+    }
+
+    #[test]
+    fn unusable_samples_are_skipped() {
+        let samples = [
+            (0.0, [0.0, 0.0, 90.0]),
+            (0.0, [1.0, 1.0, 1.0]),
+            (500.0, [f64::NAN, 0.0, 0.0]),
+            (1000.0, [0.0, 0.0, 90.0]),
+        ];
+        let path = GyroPath::integrate(samples).unwrap();
+        // 90 °/s about body Z (camera −z) for 1 ms.
+        let q = path.orientation(1000.0).unwrap();
+        let expected =
+            UnitQuaternion::from_scaled_axis(Vector3::new(0.0, 0.0, -1e-3 * 90f64.to_radians()));
+        assert!((q.inverse() * expected).angle() < 1e-12);
+        assert!(GyroPath::integrate([(0.0, [0.0; 3])]).is_none());
+    }
+}

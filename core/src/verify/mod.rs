@@ -1,0 +1,10 @@
+//! The telemetry checked against the pixels: frame pairs matched with the
+//! sub-pixel matcher ([`crate::dic`]), each match's two points turned into rays
+//! at their rows' exposure-midpoint times, and the gyro's rotation between
+//! those times fitted to them: the time offset with its σ, and the IMU axis
+//! mapping ranked over all 48 with the margin between the best and the next.
+
+pub mod clip;
+pub mod fit;
+pub mod gyro;
+pub mod observe;

@@ -1,0 +1,360 @@
+//! Observations: a grid of templates of one frame matched in a later one, each
+//! match's first point turned into a ray through the lens, and both points
+//! given the time their row was exposed (the spec's row readout instant less
+//! half the exposure, readout direction respected).
+
+use crate::clip::Clip;
+use crate::dic::field::{grid_points, match_field};
+use crate::dic::matcher::{Prepared, Settings};
+use crate::lens::Lens;
+use crate::lens::source::{LensSourceError, lens_from_clip};
+use crate::schema::FrameMetadata;
+use crate::schema::header::clip_metadata::ReadoutDirection;
+use crate::timing::exposure_us;
+
+/// One match between two frames, ready to be compared with the gyro.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Observation {
+    /// Frame A, 0-based.
+    pub frame_a: usize,
+    /// Frame B, 0-based.
+    pub frame_b: usize,
+    /// The template's centre in A, px, with the stabilizers taken out.
+    pub point_a: [f64; 2],
+    /// Where it was found in B, px, with the stabilizers taken out.
+    pub point_b: [f64; 2],
+    /// The covariance of `point_b`, px².
+    pub covariance: [[f64; 2]; 2],
+    /// The ray of `point_a` through A's lens (camera axes, unit length).
+    pub ray_a: [f64; 3],
+    /// When `point_a`'s row was exposed (its exposure midpoint), camera clock µs.
+    pub time_a_us: f64,
+    /// When `point_b`'s row was exposed, µs.
+    pub time_b_us: f64,
+}
+
+/// Why a clip cannot be verified.
+#[derive(Debug, thiserror::Error)]
+pub enum VerifyError {
+    /// No header, so no frame size or readout direction.
+    #[error("the clip has no header (frame size and readout direction unknown)")]
+    NoHeader,
+    /// No frame with this number.
+    #[error("there is no frame {0}")]
+    NoFrame(usize),
+    /// No usable gyro samples.
+    #[error("the clip has fewer than two usable gyro samples")]
+    NoGyro,
+    /// The lens data is unusable.
+    #[error("lens: {0}")]
+    Lens(#[from] LensSourceError),
+    /// A frame could not be decoded.
+    #[error("frame {frame}: {message}")]
+    Decode {
+        /// The frame, 1-based.
+        frame: usize,
+        /// What went wrong.
+        message: String,
+    },
+}
+
+/// The fraction of the readout at which the visual point `(x, y)` of a
+/// `width × height` frame is read.
+pub fn readout_fraction(
+    direction: ReadoutDirection,
+    [x, y]: [f64; 2],
+    width: u32,
+    height: u32,
+) -> f64 {
+    let along = |v: f64, n: u32| if n > 1 { v / f64::from(n - 1) } else { 0.0 };
+    match direction {
+        ReadoutDirection::TopToBottom => along(y, height),
+        ReadoutDirection::BottomToTop => 1.0 - along(y, height),
+        ReadoutDirection::LeftToRight => along(x, width),
+        ReadoutDirection::RightToLeft => 1.0 - along(x, width),
+    }
+}
+
+/// When the row holding `point` was exposed: its readout instant
+/// start + f·(end − start), less half the exposure.
+pub fn exposure_time_us(frame: &FrameMetadata, exposure: f64, fraction: f64) -> f64 {
+    frame.start_timestamp_us + fraction * (frame.end_timestamp_us - frame.start_timestamp_us)
+        - exposure / 2.0
+}
+
+/// What the timing of a clip's frames takes: its readout direction, exposure
+/// per frame and the frames' size in the pictures.
+pub struct FrameTimes<'a> {
+    clip: &'a Clip,
+    direction: ReadoutDirection,
+    size: (u32, u32),
+}
+
+impl<'a> FrameTimes<'a> {
+    /// The timing of `clip`'s frames, read in pictures of `size` px.
+    pub fn new(clip: &'a Clip, size: (u32, u32)) -> Result<Self, VerifyError> {
+        let header = clip.header().ok_or(VerifyError::NoHeader)?;
+        let meta = header.clip.as_ref().ok_or(VerifyError::NoHeader)?;
+        Ok(Self {
+            clip,
+            direction: meta.frame_readout_direction(),
+            size,
+        })
+    }
+
+    /// When `point` of frame `frame` (0-based) was exposed, µs.
+    pub fn time_us(&self, frame: usize, point: [f64; 2]) -> Result<f64, VerifyError> {
+        let meta = self
+            .clip
+            .frame(frame)
+            .ok_or(VerifyError::NoFrame(frame + 1))?;
+        let clip_meta = self.clip.header().and_then(|h| h.clip.as_ref());
+        let exposure = exposure_us(meta, clip_meta).map_or(0.0, |(e, _)| e);
+        let fraction = readout_fraction(self.direction, point, self.size.0, self.size.1);
+        Ok(exposure_time_us(meta, exposure, fraction))
+    }
+}
+
+/// What the stabilizers did, from the clip's OIS and IBIS samples: the image
+/// content's displacement (px, the spec's unified sign convention) and the IBIS
+/// roll at any time, to take out of a measured point.
+pub struct Stabilization {
+    ois_nm: Vec<(f64, [f64; 2])>,
+    /// IBIS shift x, y (nm) and roll (degrees).
+    ibis: Vec<(f64, [f64; 3])>,
+    pitch_nm: Option<[f64; 2]>,
+    size: (u32, u32),
+}
+
+/// Linear interpolation of time-ordered samples at `t`, held at the ends.
+fn interpolate<const N: usize>(samples: &[(f64, [f64; N])], t: f64) -> [f64; N] {
+    let Some(first) = samples.first() else {
+        return [0.0; N];
+    };
+    let i = samples.partition_point(|s| s.0 <= t);
+    if i == 0 {
+        return first.1;
+    }
+    if i == samples.len() {
+        return samples[i - 1].1;
+    }
+    let ((t0, a), (t1, b)) = (samples[i - 1], samples[i]);
+    let f = if t1 > t0 { (t - t0) / (t1 - t0) } else { 0.0 };
+    std::array::from_fn(|k| a[k] + f * (b[k] - a[k]))
+}
+
+impl Stabilization {
+    /// The stabilizer record of `clip`, for pictures of `size` px.
+    pub fn from_clip(clip: &Clip, size: (u32, u32)) -> Self {
+        let s = &clip.streams;
+        fn ordered<const N: usize>(mut v: Vec<(f64, [f64; N])>) -> Vec<(f64, [f64; N])> {
+            v.retain(|x| x.0.is_finite() && x.1.iter().all(|c| c.is_finite()));
+            v.sort_by(|a, b| a.0.total_cmp(&b.0));
+            v
+        }
+        let ois = ordered(
+            s.ois
+                .time_us
+                .iter()
+                .zip(&s.ois.values)
+                .map(|(&t, v)| (t, v.map(f64::from)))
+                .collect(),
+        );
+        let ibis = ordered(
+            s.ibis
+                .time_us
+                .iter()
+                .zip(&s.ibis.values)
+                .map(|(&t, v)| {
+                    let [x, y] = v.shift_nm.map(f64::from);
+                    (t, [x, y, f64::from(v.roll_deg)])
+                })
+                .collect(),
+        );
+        let pitch_nm = clip
+            .header()
+            .and_then(|h| h.camera.as_ref())
+            .map(|c| [f64::from(c.pixel_pitch_x_nm), f64::from(c.pixel_pitch_y_nm)])
+            .filter(|p| p[0] > 0.0 && p[1] > 0.0);
+        Self {
+            ois_nm: ois,
+            ibis,
+            pitch_nm,
+            size,
+        }
+    }
+
+    /// What is done with the stabilizers for `frame`, in words.
+    pub fn describe(&self, frame: &FrameMetadata) -> &'static str {
+        match (
+            self.ois_nm.is_empty() && self.ibis.is_empty(),
+            self.px_per_nm(frame).is_some(),
+        ) {
+            (true, _) => "no OIS or IBIS recorded",
+            (false, true) => "OIS and IBIS shifts (and IBIS roll) taken out",
+            (false, false) => {
+                "OIS/IBIS recorded but not taken out: the pixel pitch or the crop size is missing"
+            }
+        }
+    }
+
+    /// Image px per sensor nm for `frame` (frame size over crop size times pitch).
+    fn px_per_nm(&self, frame: &FrameMetadata) -> Option<[f64; 2]> {
+        let pitch = self.pitch_nm?;
+        let crop = [f64::from(frame.crop_width?), f64::from(frame.crop_height?)];
+        (crop[0] > 0.0 && crop[1] > 0.0).then(|| {
+            [
+                f64::from(self.size.0) / (crop[0] * pitch[0]),
+                f64::from(self.size.1) / (crop[1] * pitch[1]),
+            ]
+        })
+    }
+
+    /// Where `point` of `frame`, exposed at `t_us`, would be without the
+    /// stabilizers: the shifts taken off and the IBIS roll turned back about
+    /// the principal point `centre`; and the rotation (cos, sin) applied.
+    pub fn remove(
+        &self,
+        frame: &FrameMetadata,
+        point: [f64; 2],
+        t_us: f64,
+        centre: [f64; 2],
+    ) -> ([f64; 2], [f64; 2]) {
+        let Some(scale) = self.px_per_nm(frame) else {
+            return (point, [1.0, 0.0]);
+        };
+        let ois = interpolate(&self.ois_nm, t_us);
+        let ibis = interpolate(&self.ibis, t_us);
+        let shift = [(ois[0] + ibis[0]) * scale[0], (ois[1] + ibis[1]) * scale[1]];
+        let (sin, cos) = ibis[2].to_radians().sin_cos();
+        let d = [
+            point[0] - shift[0] - centre[0],
+            point[1] - shift[1] - centre[1],
+        ];
+        (
+            [
+                cos * d[0] - sin * d[1] + centre[0],
+                sin * d[0] + cos * d[1] + centre[1],
+            ],
+            [cos, sin],
+        )
+    }
+}
+
+/// The lens of frame `frame` (0-based), scaled to pictures of `size` px.
+pub fn frame_lens(clip: &Clip, frame: usize, size: (u32, u32)) -> Result<Lens, VerifyError> {
+    Ok(lens_from_clip(clip, frame + 1)?
+        .lens
+        .scaled_to(size.0, size.1))
+}
+
+/// The median displacement of a few widely searched templates: where to look
+/// for the rest (a gyro prediction would assume the mapping being tested).
+fn coarse_prediction(a: &Prepared, b: &Prepared, settings: &Settings) -> [i64; 2] {
+    let wide = Settings {
+        search: 48,
+        ..*settings
+    };
+    let (w, h) = (a.image.width, a.image.height);
+    // A handful of points (about 3 × 2): a wide search is costly.
+    let spacing = (w.max(h) / 3).max(1);
+    let points = grid_points(w, h, spacing, &wide);
+    let found: Vec<[f64; 2]> = match_field(a, b, &points, |_| [0, 0], &wide)
+        .into_iter()
+        .filter_map(|f| f.result.ok().map(|m| m.displacement))
+        .collect();
+    if found.is_empty() {
+        return [0, 0];
+    }
+    let median = |k: usize| {
+        let mut v: Vec<f64> = found.iter().map(|d| d[k]).collect();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2].round() as i64
+    };
+    [median(0), median(1)]
+}
+
+/// The observations between frames `frame_a` and `frame_b` (0-based) of `clip`,
+/// whose pictures are `a` and `b`: templates every `grid` px.
+pub fn observe_pair(
+    times: &FrameTimes<'_>,
+    stabilization: &Stabilization,
+    lens: &Lens,
+    (frame_a, a): (usize, &Prepared),
+    (frame_b, b): (usize, &Prepared),
+    grid: usize,
+    settings: &Settings,
+) -> Result<Vec<Observation>, VerifyError> {
+    let predicted = coarse_prediction(a, b, settings);
+    let points = grid_points(a.image.width, a.image.height, grid, settings);
+    let mut out = Vec::new();
+    let meta = |n: usize| times.clip.frame(n).ok_or(VerifyError::NoFrame(n + 1));
+    let (meta_a, meta_b) = (meta(frame_a)?, meta(frame_b)?);
+    let centre = [lens.k.cx, lens.k.cy];
+    for f in match_field(a, b, &points, |_| predicted, settings) {
+        let Ok(m) = f.result else { continue };
+        let seen_b = [
+            m.point[0] + m.displacement[0],
+            m.point[1] + m.displacement[1],
+        ];
+        let (time_a_us, time_b_us) = (
+            times.time_us(frame_a, m.point)?,
+            times.time_us(frame_b, seen_b)?,
+        );
+        let (point_a, _) = stabilization.remove(meta_a, m.point, time_a_us, centre);
+        let (point_b, [cos, sin]) = stabilization.remove(meta_b, seen_b, time_b_us, centre);
+        let Some(ray) = lens.unproject_px(point_a) else {
+            continue;
+        };
+        let norm = (ray[0] * ray[0] + ray[1] * ray[1] + ray[2] * ray[2]).sqrt();
+        // The covariance turned with the point: R Σ Rᵀ.
+        let [[xx, xy], [_, yy]] = m.covariance;
+        let covariance = [
+            [
+                cos * cos * xx - 2.0 * cos * sin * xy + sin * sin * yy,
+                cos * sin * (xx - yy) + (cos * cos - sin * sin) * xy,
+            ],
+            [
+                cos * sin * (xx - yy) + (cos * cos - sin * sin) * xy,
+                sin * sin * xx + 2.0 * cos * sin * xy + cos * cos * yy,
+            ],
+        ];
+        out.push(Observation {
+            frame_a,
+            frame_b,
+            point_a,
+            point_b,
+            covariance,
+            ray_a: ray.map(|v| v / norm),
+            time_a_us,
+            time_b_us,
+        });
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_readout_fraction_follows_the_direction() {
+        use ReadoutDirection as D;
+        let p = [99.0, 30.0];
+        assert_eq!(readout_fraction(D::TopToBottom, p, 100, 61), 0.5);
+        assert_eq!(readout_fraction(D::BottomToTop, p, 100, 61), 0.5);
+        assert_eq!(readout_fraction(D::LeftToRight, p, 100, 61), 1.0);
+        assert_eq!(readout_fraction(D::RightToLeft, p, 100, 61), 0.0);
+        assert_eq!(readout_fraction(D::TopToBottom, [0.0, 0.0], 1, 1), 0.0);
+    }
+
+    #[test]
+    fn a_row_is_exposed_half_an_exposure_before_it_is_read() {
+        let frame = FrameMetadata {
+            start_timestamp_us: 1000.0,
+            end_timestamp_us: 9000.0,
+            ..FrameMetadata::default()
+        };
+        assert_eq!(exposure_time_us(&frame, 2000.0, 0.25), 2000.0);
+    }
+}
