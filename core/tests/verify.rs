@@ -184,3 +184,26 @@ fn the_stabilizers_are_taken_out_before_the_gyro_is_compared() {
     assert!((fit.offset_ms - 2.5).abs() < 0.25, "{fit:?}");
     assert!(fit.residual_variance < 5.0, "{fit:?}");
 }
+
+#[test]
+fn a_wrongly_declared_readout_time_is_measured() {
+    use gyrolens_core::verify::fit::estimate_readout;
+    // The sensor reads in 8 ms; the file says 12 ms.
+    let (clip, observations) = measure(MotionPreset::Handheld, &["readout_us=12000"]);
+    let lens = frame_lens(&clip, 0, SIZE).unwrap();
+    let gyro = path(&clip, declared(&clip));
+    let offset = estimate_offset(&observations, &gyro, &lens, 20.0, 0.5).unwrap();
+    let readout = estimate_readout(&observations, &gyro, &lens, &offset, 20.0).expect("a fit");
+    eprintln!(
+        "readout: {:.0} ± {:.0} µs (declared {:.0}), offset {:.3} ms",
+        readout.readout_us, readout.sigma_us, readout.declared_us, readout.offset_ms
+    );
+    assert_eq!(readout.declared_us, 12000.0);
+    assert!(readout.observable, "{readout:?}");
+    assert!((readout.readout_us - 8000.0).abs() < 400.0, "{readout:?}");
+    assert!(
+        (readout.readout_us - 8000.0).abs() < 4.0 * readout.sigma_us + 50.0,
+        "{readout:?}"
+    );
+    assert!(readout.offset_ms.abs() < 0.3, "{readout:?}");
+}

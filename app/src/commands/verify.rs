@@ -111,6 +111,26 @@ fn print_text(name: &str, r: &VerifyReport) {
         ),
         None => println!("time offset: nothing to fit (too few matches inside the gyro's span)"),
     }
+    match &r.readout {
+        Some(ro) if ro.observable => println!(
+            "readout time: {:.3} ± {:.3} ms (declared {:.3} ms{}), fitted with the offset ({:+.3} ms)",
+            ro.readout_us * 1e-3,
+            ro.sigma_us * 1e-3,
+            ro.declared_us * 1e-3,
+            if (ro.readout_us - ro.declared_us).abs() > 3.0 * ro.sigma_us {
+                ": it differs"
+            } else {
+                ""
+            },
+            ro.offset_ms
+        ),
+        Some(ro) => println!(
+            "readout time: not observable (σ {:.2} ms: the motion does not fix it; declared {:.3} ms)",
+            ro.sigma_us * 1e-3,
+            ro.declared_us * 1e-3
+        ),
+        None => println!("readout time: nothing to fit"),
+    }
     match &r.drift {
         Some(d) => println!(
             "drift: {:+.3} ± {:.3} ms/min over {} windows",
@@ -179,6 +199,13 @@ fn json(r: &VerifyReport) -> serde_json::Value {
         "declared_imu_orientation": r.declared.to_string(),
         "stabilizers": r.stabilizers,
         "offset": r.offset.as_ref().map(offset),
+        "readout": r.readout.as_ref().map(|ro| serde_json::json!({
+            "readout_us": ro.readout_us,
+            "sigma_us": ro.sigma_us,
+            "declared_us": ro.declared_us,
+            "offset_ms": ro.offset_ms,
+            "observable": ro.observable,
+        })),
         "drift": r.drift,
         "windows": r.windows,
         "imu_orientation": {

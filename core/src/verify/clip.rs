@@ -4,7 +4,10 @@
 
 use serde::Serialize;
 
-use super::fit::{MappingRanking, OffsetEstimate, estimate_offset, rank_mappings};
+use super::fit::{
+    MappingRanking, OffsetEstimate, ReadoutEstimate, estimate_offset, estimate_readout,
+    rank_mappings,
+};
 use super::gyro::GyroPath;
 use super::observe::{
     FrameTimes, Observation, Stabilization, VerifyError, frame_lens, observe_pair,
@@ -88,6 +91,8 @@ pub struct VerifyReport {
     pub stabilizers: &'static str,
     /// The offset under the declared mapping (`None`: nothing to fit).
     pub offset: Option<OffsetEstimate>,
+    /// The readout time fitted with the offset.
+    pub readout: Option<ReadoutEstimate>,
     /// Per-window offsets.
     pub windows: Vec<WindowOffset>,
     /// The drift, from two or more observable windows.
@@ -187,6 +192,9 @@ pub fn verify_clip(
         progress(n - first, end - first - 1);
     }
     let offset = estimate_offset(&observations, &path, &lens, settings.range_ms, 0.5);
+    let readout = offset
+        .as_ref()
+        .and_then(|o| estimate_readout(&observations, &path, &lens, o, settings.range_ms));
     let origin_us = clip.frame(0).map_or(0.0, |f| f.start_timestamp_us);
     let windows: Vec<WindowOffset> = (first..end - 1)
         .step_by(settings.window_frames.max(2))
@@ -221,6 +229,7 @@ pub fn verify_clip(
             .frame(first)
             .map_or("no frame metadata", |f| stabilization.describe(f)),
         offset,
+        readout,
         drift: drift(&windows),
         windows,
         ranking,

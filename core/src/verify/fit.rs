@@ -34,8 +34,19 @@ pub const CONFIDENT_MARGIN: f64 = 25.0;
 
 /// The residual (predicted − measured point in B, px) of one observation at offset `offset_us`.
 fn residual(o: &Observation, path: &GyroPath, lens: &Lens, offset_us: f64) -> Option<[f64; 2]> {
-    let ra = path.orientation(o.time_a_us + offset_us)?;
-    let rb = path.orientation(o.time_b_us + offset_us)?;
+    residual_at(o, path, lens, offset_us, [o.time_a_us, o.time_b_us])
+}
+
+/// [`residual`] with the two rows' times given.
+fn residual_at(
+    o: &Observation,
+    path: &GyroPath,
+    lens: &Lens,
+    offset_us: f64,
+    [time_a, time_b]: [f64; 2],
+) -> Option<[f64; 2]> {
+    let ra = path.orientation(time_a + offset_us)?;
+    let rb = path.orientation(time_b + offset_us)?;
     let ray = rb.inverse() * (ra * Vector3::from(o.ray_a));
     let q = lens.project_px([ray.x, ray.y, ray.z])?;
     Some([q[0] - o.point_b[0], q[1] - o.point_b[1]])
@@ -150,16 +161,14 @@ fn gauss_newton(
     (tau_us, sums)
 }
 
-/// The block-jackknife σ of τ, the blocks up to ten runs of consecutive frames:
-/// matches of one frame pair share its errors (the codec's, the scene's), so
-/// their count overstates what they know; the scatter of the fits that leave
-/// one block out does not. 0 with fewer than three blocks.
-fn jackknife_sigma_us(
-    set: &[(&Observation, [[f64; 2]; 2])],
-    path: &GyroPath,
-    lens: &Lens,
-    tau_us: f64,
-    limits: (f64, f64),
+/// The block-jackknife σ of a fitted quantity, the blocks up to ten runs of
+/// consecutive frames: matches of one frame pair share its errors (the
+/// codec's, the scene's), so their count overstates what they know; the
+/// scatter of the fits that leave one block out does not. `refit(rest)` fits
+/// the quantity without a block. 0 with fewer than three blocks.
+fn jackknife_sigma<'a>(
+    set: &[(&'a Observation, [[f64; 2]; 2])],
+    refit: impl Fn(&[(&'a Observation, [[f64; 2]; 2])]) -> f64,
 ) -> f64 {
     let mut frames: Vec<usize> = set.iter().map(|(o, _)| o.frame_a).collect();
     frames.sort_unstable();
@@ -176,7 +185,7 @@ fn jackknife_sigma_us(
                 .filter(|(o, _)| block_of(o.frame_a) != b)
                 .copied()
                 .collect();
-            gauss_newton(&rest, path, lens, tau_us, limits, 4).0
+            refit(&rest)
         })
         .collect();
     let mean = fits.iter().sum::<f64>() / blocks as f64;
@@ -253,7 +262,9 @@ fn fit_offset(
         f64::INFINITY
     };
     let sigma_us = if jackknife {
-        formal_us.max(jackknife_sigma_us(&set, path, lens, tau_us, limits))
+        formal_us.max(jackknife_sigma(&set, |rest| {
+            gauss_newton(rest, path, lens, tau_us, limits, 4).0
+        }))
     } else {
         formal_us
     };
@@ -267,6 +278,118 @@ fn fit_offset(
         used: set.len(),
         curve,
     })
+}
+
+/// The frames' readout time fitted together with the offset.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReadoutEstimate {
+    /// The readout time, µs.
+    pub readout_us: f64,
+    /// Its 1σ, µs.
+    pub sigma_us: f64,
+    /// What the frames declare (their median end − start), µs.
+    pub declared_us: f64,
+    /// The offset fitted with it, ms.
+    pub offset_ms: f64,
+    /// Whether the motion fixes it (σ ≤ [`OBSERVABLE_READOUT_SIGMA_US`]).
+    pub observable: bool,
+}
+
+/// A readout time whose σ exceeds this is not observable, µs.
+pub const OBSERVABLE_READOUT_SIGMA_US: f64 = 500.0;
+
+/// Fits the readout time and the offset together by Gauss–Newton (Cauchy
+/// weights) from the declared readout and `offset`; σ from s²·(JᵀWJ)⁻¹.
+pub fn estimate_readout(
+    observations: &[Observation],
+    path: &GyroPath,
+    lens: &Lens,
+    offset: &OffsetEstimate,
+    range_ms: f64,
+) -> Option<ReadoutEstimate> {
+    let all = usable(observations, path, range_ms * 1e3 + 5e3);
+    let spread = (all.len() / FIT_OBSERVATIONS).max(1);
+    let set: Vec<(&Observation, [[f64; 2]; 2])> = all.into_iter().step_by(spread).collect();
+    if set.len() < 3 {
+        return None;
+    }
+    let mut declared: Vec<f64> = set.iter().map(|(o, _)| o.declared_readout_us[0]).collect();
+    declared.sort_by(f64::total_cmp);
+    let declared_us = declared[declared.len() / 2];
+    let start = (offset.offset_ms * 1e3, declared_us);
+    let (tau, readout, formal_us) = readout_gauss_newton(&set, path, lens, start, 12)?;
+    let sigma_us = formal_us.max(jackknife_sigma(&set, |rest| {
+        readout_gauss_newton(rest, path, lens, (tau, readout), 4).map_or(readout, |f| f.1)
+    }));
+    Some(ReadoutEstimate {
+        readout_us: readout,
+        sigma_us,
+        declared_us,
+        offset_ms: tau * 1e-3,
+        observable: sigma_us <= OBSERVABLE_READOUT_SIGMA_US,
+    })
+}
+
+/// Gauss–Newton on (τ, readout) from `start` (µs, µs): the final pair and the
+/// readout's formal σ, s²·(JᵀWJ)⁻¹.
+fn readout_gauss_newton(
+    set: &[(&Observation, [[f64; 2]; 2])],
+    path: &GyroPath,
+    lens: &Lens,
+    start: (f64, f64),
+    iterations: usize,
+) -> Option<(f64, f64, f64)> {
+    let c2 = CAUCHY_SCALE * CAUCHY_SCALE;
+    let (mut tau, mut readout) = start;
+    let (h_tau, h_readout) = (20.0, 50.0);
+    let mut result = None;
+    for _ in 0..iterations {
+        // Σ JᵀWJ (xx, xy, yy), Σ JᵀWe (x, y), Σ w·d², n.
+        let sums = set
+            .par_iter()
+            .filter_map(|(o, w)| {
+                let at = |dt: f64, dr: f64| {
+                    residual_at(o, path, lens, tau + dt, o.times_with_readout(readout + dr))
+                };
+                let e = at(0.0, 0.0)?;
+                let (tp, tm) = (at(h_tau, 0.0)?, at(-h_tau, 0.0)?);
+                let (rp, rm) = (at(0.0, h_readout)?, at(0.0, -h_readout)?);
+                let jt = [
+                    (tp[0] - tm[0]) / (2.0 * h_tau),
+                    (tp[1] - tm[1]) / (2.0 * h_tau),
+                ];
+                let jr = [
+                    (rp[0] - rm[0]) / (2.0 * h_readout),
+                    (rp[1] - rm[1]) / (2.0 * h_readout),
+                ];
+                let d2 = quadratic(w, e, e);
+                let weight = 1.0 / (1.0 + d2 / c2);
+                Some([
+                    weight * quadratic(w, jt, jt),
+                    weight * quadratic(w, jt, jr),
+                    weight * quadratic(w, jr, jr),
+                    weight * quadratic(w, jt, e),
+                    weight * quadratic(w, jr, e),
+                    weight * d2,
+                    1.0,
+                ])
+            })
+            .reduce(|| [0.0; 7], |a, b| std::array::from_fn(|k| a[k] + b[k]));
+        let [xx, xy, yy, bx, by, wd2, n] = sums;
+        let det = xx * yy - xy * xy;
+        if !(det > 0.0) || n < 3.0 {
+            return None;
+        }
+        let (step_tau, step_readout) = (-(yy * bx - xy * by) / det, -(xx * by - xy * bx) / det);
+        tau += step_tau.clamp(-2e3, 2e3);
+        readout = (readout + step_readout.clamp(-5e3, 5e3)).max(0.0);
+        let s2 = wd2 / (n - 2.0).max(1.0);
+        result = Some((tau, readout, (s2 * xx / det).sqrt()));
+        if step_tau.abs() < 0.01 && step_readout.abs() < 0.05 {
+            break;
+        }
+    }
+    result
 }
 
 /// One axis mapping's fit.

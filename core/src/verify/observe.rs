@@ -31,6 +31,21 @@ pub struct Observation {
     pub time_a_us: f64,
     /// When `point_b`'s row was exposed, µs.
     pub time_b_us: f64,
+    /// How far through its frame's readout each point's row is (0 first row, 1 last), A and B.
+    pub readout_fraction: [f64; 2],
+    /// The declared readout time (end − start timestamp) of frames A and B, µs.
+    pub declared_readout_us: [f64; 2],
+}
+
+impl Observation {
+    /// The two rows' times if the frames' readout took `readout_us` instead of
+    /// what they declare (the first row's time unchanged).
+    pub fn times_with_readout(&self, readout_us: f64) -> [f64; 2] {
+        [
+            self.time_a_us + self.readout_fraction[0] * (readout_us - self.declared_readout_us[0]),
+            self.time_b_us + self.readout_fraction[1] * (readout_us - self.declared_readout_us[1]),
+        ]
+    }
 }
 
 /// Why a clip cannot be verified.
@@ -100,6 +115,11 @@ impl<'a> FrameTimes<'a> {
             direction: meta.frame_readout_direction(),
             size,
         })
+    }
+
+    /// How far through the readout `point`'s row is, 0–1.
+    pub fn fraction(&self, point: [f64; 2]) -> f64 {
+        readout_fraction(self.direction, point, self.size.0, self.size.1)
     }
 
     /// When `point` of frame `frame` (0-based) was exposed, µs.
@@ -328,6 +348,11 @@ pub fn observe_pair(
             ray_a: ray.map(|v| v / norm),
             time_a_us,
             time_b_us,
+            readout_fraction: [times.fraction(m.point), times.fraction(seen_b)],
+            declared_readout_us: [
+                meta_a.end_timestamp_us - meta_a.start_timestamp_us,
+                meta_b.end_timestamp_us - meta_b.start_timestamp_us,
+            ],
         });
     }
     Ok(out)
