@@ -207,3 +207,30 @@ fn a_wrongly_declared_readout_time_is_measured() {
     );
     assert!(readout.offset_ms.abs() < 0.3, "{readout:?}");
 }
+
+#[test]
+fn a_reversed_readout_direction_is_found() {
+    use gyrolens_core::schema::header::clip_metadata::ReadoutDirection;
+    use gyrolens_core::verify::fit::rank_directions;
+    // Read top to bottom; the file says bottom to top.
+    let (clip, observations) = measure(MotionPreset::Handheld, &["readout_direction=BottomToTop"]);
+    let lens = frame_lens(&clip, 0, SIZE).unwrap();
+    let gyro = path(&clip, declared(&clip));
+    let offset = estimate_offset(&observations, &gyro, &lens, 20.0, 0.5).unwrap();
+    let ranking = rank_directions(&observations, &gyro, &lens, &offset, 20.0);
+    eprintln!(
+        "directions: {:?}, margin {:.0}",
+        ranking
+            .scores
+            .iter()
+            .map(|s| s.direction)
+            .collect::<Vec<_>>(),
+        ranking.margin
+    );
+    assert_eq!(ranking.scores[0].direction, ReadoutDirection::TopToBottom);
+    assert!(ranking.confident, "margin {}", ranking.margin);
+    assert!(
+        (ranking.scores[0].readout_us - 8000.0).abs() < 500.0,
+        "{ranking:?}"
+    );
+}

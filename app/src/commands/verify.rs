@@ -131,6 +131,34 @@ fn print_text(name: &str, r: &VerifyReport) {
         ),
         None => println!("readout time: nothing to fit"),
     }
+    if let Some(d) = &r.directions
+        && let [best, second, ..] = d.scores.as_slice()
+    {
+        let declared = r.declared_direction;
+        let name = |x: &gyrolens_core::verify::fit::DirectionScore| x.direction.as_str_name();
+        let verdict = if !d.confident {
+            format!(
+                "not observable: {} and {} fit about as well (margin {:.1})",
+                name(best),
+                name(second),
+                d.margin
+            )
+        } else if best.direction == declared {
+            format!(
+                "{} fits best, as declared; margin {:.0}",
+                name(best),
+                d.margin
+            )
+        } else {
+            format!(
+                "looks like {}, not {} as declared: margin {:.0}",
+                name(best),
+                declared.as_str_name(),
+                d.margin
+            )
+        };
+        println!("readout direction: {verdict}");
+    }
     match &r.drift {
         Some(d) => println!(
             "drift: {:+.3} ± {:.3} ms/min over {} windows",
@@ -205,6 +233,12 @@ fn json(r: &VerifyReport) -> serde_json::Value {
             "declared_us": ro.declared_us,
             "offset_ms": ro.offset_ms,
             "observable": ro.observable,
+        })),
+        "readout_direction": r.directions.as_ref().map(|d| serde_json::json!({
+            "declared": r.declared_direction.as_str_name(),
+            "best": d.scores.first().map(|s| s.direction.as_str_name()),
+            "margin": d.margin,
+            "confident": d.confident,
         })),
         "drift": r.drift,
         "windows": r.windows,

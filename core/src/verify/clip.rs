@@ -5,8 +5,8 @@
 use serde::Serialize;
 
 use super::fit::{
-    MappingRanking, OffsetEstimate, ReadoutEstimate, estimate_offset, estimate_readout,
-    rank_mappings,
+    DirectionRanking, MappingRanking, OffsetEstimate, ReadoutEstimate, estimate_offset,
+    estimate_readout, rank_directions, rank_mappings,
 };
 use super::gyro::GyroPath;
 use super::observe::{
@@ -16,6 +16,7 @@ use crate::axes::AxisMapping;
 use crate::clip::Clip;
 use crate::dic::gray::GrayImage;
 use crate::dic::matcher::{Prepared, Settings};
+use crate::schema::header::clip_metadata::ReadoutDirection;
 
 /// What a verification uses.
 #[derive(Debug, Clone, PartialEq)]
@@ -87,12 +88,16 @@ pub struct VerifyReport {
     pub observations: usize,
     /// The mapping the header declares.
     pub declared: AxisMapping,
+    /// The readout direction the header declares.
+    pub declared_direction: ReadoutDirection,
     /// What was done with the stabilizers.
     pub stabilizers: &'static str,
     /// The offset under the declared mapping (`None`: nothing to fit).
     pub offset: Option<OffsetEstimate>,
     /// The readout time fitted with the offset.
     pub readout: Option<ReadoutEstimate>,
+    /// The four readout directions ranked (empty without an offset fit).
+    pub directions: Option<DirectionRanking>,
     /// Per-window offsets.
     pub windows: Vec<WindowOffset>,
     /// The drift, from two or more observable windows.
@@ -195,6 +200,9 @@ pub fn verify_clip(
     let readout = offset
         .as_ref()
         .and_then(|o| estimate_readout(&observations, &path, &lens, o, settings.range_ms));
+    let directions = offset
+        .as_ref()
+        .map(|o| rank_directions(&observations, &path, &lens, o, settings.range_ms));
     let origin_us = clip.frame(0).map_or(0.0, |f| f.start_timestamp_us);
     let windows: Vec<WindowOffset> = (first..end - 1)
         .step_by(settings.window_frames.max(2))
@@ -225,11 +233,18 @@ pub fn verify_clip(
         pairs: end - first - 1,
         observations: observations.len(),
         declared,
+        declared_direction: clip
+            .header()
+            .and_then(|h| h.clip.as_ref())
+            .map_or(ReadoutDirection::TopToBottom, |c| {
+                c.frame_readout_direction()
+            }),
         stabilizers: clip
             .frame(first)
             .map_or("no frame metadata", |f| stabilization.describe(f)),
         offset,
         readout,
+        directions,
         drift: drift(&windows),
         windows,
         ranking,

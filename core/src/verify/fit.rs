@@ -21,6 +21,7 @@ use super::gyro::GyroPath;
 use super::observe::Observation;
 use crate::axes::AxisMapping;
 use crate::lens::Lens;
+use crate::schema::header::clip_metadata::ReadoutDirection;
 
 /// The most observations a fit uses.
 pub const FIT_OBSERVATIONS: usize = 20_000;
@@ -317,9 +318,9 @@ pub fn estimate_readout(
     declared.sort_by(f64::total_cmp);
     let declared_us = declared[declared.len() / 2];
     let start = (offset.offset_ms * 1e3, declared_us);
-    let (tau, readout, formal_us) = readout_gauss_newton(&set, path, lens, start, 12)?;
+    let (tau, readout, formal_us, _) = readout_gauss_newton(&set, path, lens, None, start, 12)?;
     let sigma_us = formal_us.max(jackknife_sigma(&set, |rest| {
-        readout_gauss_newton(rest, path, lens, (tau, readout), 4).map_or(readout, |f| f.1)
+        readout_gauss_newton(rest, path, lens, None, (tau, readout), 4).map_or(readout, |f| f.1)
     }));
     Some(ReadoutEstimate {
         readout_us: readout,
@@ -330,15 +331,17 @@ pub fn estimate_readout(
     })
 }
 
-/// Gauss–Newton on (τ, readout) from `start` (µs, µs): the final pair and the
-/// readout's formal σ, s²·(JᵀWJ)⁻¹.
+/// Gauss–Newton on (τ, readout) from `start` (µs, µs), rows read in
+/// `direction` (`None`: as declared): the final pair, the readout's formal σ
+/// s²·(JᵀWJ)⁻¹, and the robust cost and s² at the end.
 fn readout_gauss_newton(
     set: &[(&Observation, [[f64; 2]; 2])],
     path: &GyroPath,
     lens: &Lens,
+    direction: Option<ReadoutDirection>,
     start: (f64, f64),
     iterations: usize,
-) -> Option<(f64, f64, f64)> {
+) -> Option<(f64, f64, f64, (f64, f64))> {
     let c2 = CAUCHY_SCALE * CAUCHY_SCALE;
     let (mut tau, mut readout) = start;
     let (h_tau, h_readout) = (20.0, 50.0);
@@ -349,7 +352,11 @@ fn readout_gauss_newton(
             .par_iter()
             .filter_map(|(o, w)| {
                 let at = |dt: f64, dr: f64| {
-                    residual_at(o, path, lens, tau + dt, o.times_with_readout(readout + dr))
+                    let times = match direction {
+                        Some(d) => o.times_with(d, readout + dr),
+                        None => o.times_with_readout(readout + dr),
+                    };
+                    residual_at(o, path, lens, tau + dt, times)
                 };
                 let e = at(0.0, 0.0)?;
                 let (tp, tm) = (at(h_tau, 0.0)?, at(-h_tau, 0.0)?);
@@ -384,12 +391,95 @@ fn readout_gauss_newton(
         tau += step_tau.clamp(-2e3, 2e3);
         readout = (readout + step_readout.clamp(-5e3, 5e3)).max(0.0);
         let s2 = wd2 / (n - 2.0).max(1.0);
-        result = Some((tau, readout, (s2 * xx / det).sqrt()));
+        result = Some((tau, readout, (s2 * xx / det).sqrt(), (0.0, s2)));
         if step_tau.abs() < 0.01 && step_readout.abs() < 0.05 {
             break;
         }
     }
-    result
+    let (tau, readout, sigma, (_, s2)) = result?;
+    let cost: f64 = set
+        .par_iter()
+        .map(|(o, w)| {
+            let times = match direction {
+                Some(d) => o.times_with(d, readout),
+                None => o.times_with_readout(readout),
+            };
+            match residual_at(o, path, lens, tau, times) {
+                Some(e) => c2 * (quadratic(w, e, e) / c2).ln_1p(),
+                None => c2 * (1e6f64).ln_1p(),
+            }
+        })
+        .sum();
+    Some((tau, readout, sigma, (cost, s2)))
+}
+
+/// One readout direction's fit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DirectionScore {
+    /// The direction.
+    pub direction: ReadoutDirection,
+    /// Its robust cost with the offset and readout time fitted.
+    pub cost: f64,
+    /// The readout time fitted with it, µs.
+    pub readout_us: f64,
+}
+
+/// The four readout directions ranked.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DirectionRanking {
+    /// Best (lowest cost) first.
+    pub scores: Vec<DirectionScore>,
+    /// The second's cost over the best's, in units of the best's residual variance.
+    pub margin: f64,
+    /// Whether the margin reaches [`CONFIDENT_MARGIN`].
+    pub confident: bool,
+}
+
+/// Fits the offset and readout time for each readout direction and ranks them.
+pub fn rank_directions(
+    observations: &[Observation],
+    path: &GyroPath,
+    lens: &Lens,
+    offset: &OffsetEstimate,
+    range_ms: f64,
+) -> DirectionRanking {
+    let all = usable(observations, path, range_ms * 1e3 + 5e3);
+    let spread = (all.len() / FIT_OBSERVATIONS).max(1);
+    let set: Vec<(&Observation, [[f64; 2]; 2])> = all.into_iter().step_by(spread).collect();
+    let declared = set
+        .first()
+        .map_or(8000.0, |(o, _)| o.declared_readout_us[0]);
+    let mut fits: Vec<(DirectionScore, f64)> = [
+        ReadoutDirection::TopToBottom,
+        ReadoutDirection::BottomToTop,
+        ReadoutDirection::LeftToRight,
+        ReadoutDirection::RightToLeft,
+    ]
+    .into_iter()
+    .filter_map(|direction| {
+        let start = (offset.offset_ms * 1e3, declared);
+        let (_, readout_us, _, (cost, s2)) =
+            readout_gauss_newton(&set, path, lens, Some(direction), start, 12)?;
+        Some((
+            DirectionScore {
+                direction,
+                cost,
+                readout_us,
+            },
+            s2,
+        ))
+    })
+    .collect();
+    fits.sort_by(|a, b| a.0.cost.total_cmp(&b.0.cost));
+    let margin = match fits.as_slice() {
+        [(best, s2), (second, _), ..] => (second.cost - best.cost) / s2.max(1e-12),
+        _ => 0.0,
+    };
+    DirectionRanking {
+        scores: fits.into_iter().map(|f| f.0).collect(),
+        margin,
+        confident: margin >= CONFIDENT_MARGIN,
+    }
 }
 
 /// One axis mapping's fit.

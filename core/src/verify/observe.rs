@@ -35,6 +35,10 @@ pub struct Observation {
     pub readout_fraction: [f64; 2],
     /// The declared readout time (end − start timestamp) of frames A and B, µs.
     pub declared_readout_us: [f64; 2],
+    /// The two points as recorded (stabilizers left in), px.
+    pub seen: [[f64; 2]; 2],
+    /// The pictures' size, px.
+    pub frame_size: [u32; 2],
 }
 
 impl Observation {
@@ -45,6 +49,16 @@ impl Observation {
             self.time_a_us + self.readout_fraction[0] * (readout_us - self.declared_readout_us[0]),
             self.time_b_us + self.readout_fraction[1] * (readout_us - self.declared_readout_us[1]),
         ]
+    }
+
+    /// The two rows' times if the frames were read in `direction` over `readout_us`.
+    pub fn times_with(&self, direction: ReadoutDirection, readout_us: f64) -> [f64; 2] {
+        let declared = [self.time_a_us, self.time_b_us];
+        let [w, h] = self.frame_size;
+        std::array::from_fn(|k| {
+            let first_row = declared[k] - self.readout_fraction[k] * self.declared_readout_us[k];
+            first_row + readout_fraction(direction, self.seen[k], w, h) * readout_us
+        })
     }
 }
 
@@ -349,6 +363,8 @@ pub fn observe_pair(
             time_a_us,
             time_b_us,
             readout_fraction: [times.fraction(m.point), times.fraction(seen_b)],
+            seen: [m.point, seen_b],
+            frame_size: [times.size.0, times.size.1],
             declared_readout_us: [
                 meta_a.end_timestamp_us - meta_a.start_timestamp_us,
                 meta_b.end_timestamp_us - meta_b.start_timestamp_us,
