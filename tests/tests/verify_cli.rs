@@ -51,3 +51,33 @@ fn a_range_without_two_frames_is_a_usage_error() {
     assert_eq!(r.code, Some(2), "{}", r.stderr);
     assert!(r.stderr.contains("fewer than two frames"), "{}", r.stderr);
 }
+
+#[test]
+fn a_readout_longer_than_the_frame_period_is_flagged() {
+    let dir = std::env::temp_dir().join(format!("gyrolens-verify-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let clip = dir.join("long_readout.mp4");
+    let rendered = run(&[
+        "render",
+        "--preset",
+        "handheld",
+        "--size",
+        "320x240",
+        "--seconds",
+        "0.4",
+        "--fault",
+        "readout_us=40000",
+        "-o",
+        clip.to_str().unwrap(),
+    ]);
+    assert_eq!(rendered.code, Some(0), "{}", rendered.stderr);
+    let r = run(&["verify", clip.to_str().unwrap()]);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    assert!(
+        r.stdout.contains(
+            "the declared 40.000 ms is longer than the frame period (33.333 ms): impossible"
+        ),
+        "{}",
+        r.stdout
+    );
+}

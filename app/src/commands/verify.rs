@@ -131,6 +131,27 @@ fn print_text(name: &str, r: &VerifyReport) {
         ),
         None => println!("readout time: nothing to fit"),
     }
+    if let Some(period) = r.frame_period_us {
+        let measured = r
+            .readout
+            .as_ref()
+            .filter(|ro| ro.observable && ro.readout_us - 3.0 * ro.sigma_us > period)
+            .map(|ro| ro.readout_us);
+        let declared = r
+            .readout
+            .as_ref()
+            .map(|ro| ro.declared_us)
+            .filter(|&d| d > period);
+        for (what, value) in [("measured", measured), ("declared", declared)] {
+            if let Some(v) = value {
+                println!(
+                    "readout time: the {what} {:.3} ms is longer than the frame period ({:.3} ms): impossible",
+                    v * 1e-3,
+                    period * 1e-3
+                );
+            }
+        }
+    }
     if let Some(d) = &r.directions
         && let [best, second, ..] = d.scores.as_slice()
     {
@@ -240,6 +261,7 @@ fn json(r: &VerifyReport) -> serde_json::Value {
             "margin": d.margin,
             "confident": d.confident,
         })),
+        "frame_period_us": r.frame_period_us,
         "drift": r.drift,
         "windows": r.windows,
         "imu_orientation": {

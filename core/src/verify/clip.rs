@@ -96,7 +96,9 @@ pub struct VerifyReport {
     pub offset: Option<OffsetEstimate>,
     /// The readout time fitted with the offset.
     pub readout: Option<ReadoutEstimate>,
-    /// The four readout directions ranked (empty without an offset fit).
+    /// The median frame period over the frames used, µs (a readout cannot be longer).
+    pub frame_period_us: Option<f64>,
+    /// The four readout directions ranked (`None` without an offset fit).
     pub directions: Option<DirectionRanking>,
     /// Per-window offsets.
     pub windows: Vec<WindowOffset>,
@@ -123,6 +125,20 @@ pub fn declared_mapping(clip: &Clip) -> AxisMapping {
         .and_then(|c| c.imu_orientation.as_deref())
         .and_then(|s| AxisMapping::parse(s).ok())
         .unwrap_or_else(|| AxisMapping::parse("XYZ").expect("XYZ is a mapping"))
+}
+
+/// The median difference of consecutive frames' start timestamps over `frames`, µs.
+fn frame_period_us(clip: &Clip, frames: std::ops::Range<usize>) -> Option<f64> {
+    let starts: Vec<f64> = frames
+        .filter_map(|n| clip.frame(n).map(|f| f.start_timestamp_us))
+        .collect();
+    let mut steps: Vec<f64> = starts
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .filter(|d| d.is_finite() && *d > 0.0)
+        .collect();
+    steps.sort_by(f64::total_cmp);
+    steps.get(steps.len() / 2).copied()
 }
 
 /// A weighted straight-line fit of offset against time: the slope and its σ.
@@ -244,6 +260,7 @@ pub fn verify_clip(
             .map_or("no frame metadata", |f| stabilization.describe(f)),
         offset,
         readout,
+        frame_period_us: frame_period_us(clip, first..end),
         directions,
         drift: drift(&windows),
         windows,
