@@ -85,6 +85,10 @@ enum Command {
         /// Print the rule table instead of checking a file.
         #[arg(long)]
         rules: bool,
+        /// Also check the telemetry against the pictures (`gyrolens verify`'s
+        /// measurement, as OPTICAL_* findings).
+        #[arg(long)]
+        optical: bool,
     },
     /// Summarize a clip: camera, lens, clip, streams with measured rates, video, errors.
     Info {
@@ -299,6 +303,16 @@ pub enum Failure {
     Silent(u8),
 }
 
+impl Failure {
+    /// The error behind the failure, as words.
+    pub fn message(&self) -> String {
+        match self {
+            Failure::Unreadable(e) | Failure::Usage(e) => format!("{e:#}"),
+            Failure::Silent(code) => format!("failed (exit {code})"),
+        }
+    }
+}
+
 impl<E: Into<anyhow::Error>> From<E> for Failure {
     fn from(e: E) -> Self {
         Failure::Usage(e.into())
@@ -353,6 +367,7 @@ pub fn main() -> ExitCode {
             max_per_code,
             strict,
             rules,
+            optical,
         } => commands::check::run(&commands::check::CheckArgs {
             file: file.as_deref(),
             format,
@@ -361,6 +376,7 @@ pub fn main() -> ExitCode {
             max_per_code,
             strict,
             rules,
+            optical,
         }),
         Command::Info { file, json } => commands::info::run(&file, json),
         Command::Export {

@@ -81,3 +81,117 @@ fn a_readout_longer_than_the_frame_period_is_flagged() {
         r.stdout
     );
 }
+
+/// The codes of the findings of a `check --format json` report, with their severities.
+fn optical_findings(report: &str) -> Vec<(String, String)> {
+    let v: serde_json::Value = serde_json::from_str(report).unwrap();
+    v["findings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| {
+            (
+                f["code"].as_str().unwrap().to_owned(),
+                f["severity"].as_str().unwrap().to_owned(),
+            )
+        })
+        .filter(|(code, _)| code.starts_with("OPTICAL_"))
+        .collect()
+}
+
+#[test]
+fn check_optical_finds_nothing_above_info_on_the_demo() {
+    let clip = demo_clip();
+    let r = run(&[
+        "check",
+        "--optical",
+        clip.to_str().unwrap(),
+        "--format",
+        "json",
+    ]);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    let findings = optical_findings(&r.stdout);
+    assert!(
+        findings.iter().any(|(c, _)| c == "OPTICAL_SUMMARY"),
+        "{findings:?}"
+    );
+    assert!(
+        findings.iter().all(|(_, s)| s == "info"),
+        "{findings:?}\n{}",
+        r.stdout
+    );
+}
+
+/// Renders a short hand-held clip (OIS and IBIS on) with `faults` planted
+/// into `dir` and runs `check --optical --format json` on it.
+fn check_optical_with(dir: &std::path::Path, name: &str, faults: &[&str]) -> (Option<i32>, String) {
+    let clip = dir.join(name);
+    let mut args = vec![
+        "render",
+        "--preset",
+        "handheld",
+        "--size",
+        "320x240",
+        "--seconds",
+        "0.5",
+        "-o",
+        clip.to_str().unwrap(),
+    ];
+    for fault in faults {
+        args.extend(["--fault", fault]);
+    }
+    let rendered = run(&args);
+    assert_eq!(rendered.code, Some(0), "{}", rendered.stderr);
+    let r = run(&[
+        "check",
+        "--optical",
+        clip.to_str().unwrap(),
+        "--format",
+        "json",
+    ]);
+    (r.code, r.stdout)
+}
+
+#[test]
+fn check_optical_reports_planted_faults_as_findings() {
+    let dir = std::env::temp_dir().join(format!("gyrolens-optical-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (name, faults, expected) in [
+        (
+            "late_and_remapped.mp4",
+            &["gyro_offset_ms=4", "imu_axes=yXz"][..],
+            &[
+                ("OPTICAL_TIME_OFFSET", "warning"),
+                ("OPTICAL_IMU_ORIENTATION", "error"),
+            ][..],
+        ),
+        (
+            "ois_reversed.mp4",
+            &["ois_sign"][..],
+            &[("OPTICAL_OIS_SIGN", "error")][..],
+        ),
+    ] {
+        let (code, report) = check_optical_with(&dir, name, faults);
+        // Errors found: exit 1.
+        assert_eq!(code, Some(1), "{name}: {report}");
+        let findings = optical_findings(&report);
+        for (code, severity) in expected {
+            assert!(
+                findings.iter().any(|(c, s)| c == code && s == severity),
+                "{name}: {code} missing: {findings:?}\n{report}"
+            );
+        }
+        let unexpected: Vec<_> = findings
+            .iter()
+            .filter(|(c, s)| s != "info" && !expected.iter().any(|(e, _)| e == c))
+            .collect();
+        assert!(unexpected.is_empty(), "{name}: {unexpected:?}\n{report}");
+        if name == "late_and_remapped.mp4" {
+            assert!(
+                report.contains("the IMU axes look like yXz, not XYZ as declared"),
+                "{report}"
+            );
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -5,6 +5,8 @@ use std::path::Path;
 
 use gyrolens_core::check::{self, Options, RULES, Severity, rule_for};
 use gyrolens_core::clip::Clip;
+use gyrolens_core::verify::clip::VerifySettings;
+use gyrolens_core::verify::findings;
 
 use super::{finish, output, written};
 use crate::progress::Reporter;
@@ -57,6 +59,8 @@ pub struct CheckArgs<'a> {
     pub strict: bool,
     /// Print the rule table instead.
     pub rules: bool,
+    /// Add the optical check's findings.
+    pub optical: bool,
 }
 
 /// Runs the checker or prints the rule table.
@@ -110,7 +114,16 @@ pub fn run(args: &CheckArgs<'_>) -> Result<(), Failure> {
     let mut reporter = Reporter::new("decoding");
     let read = Clip::open(file, &mut |p| reporter.update(p));
     drop(reporter);
-    let report = check::check_read(&file.display().to_string(), size, &read, &options);
+    let report = match &read {
+        Ok(clip) if args.optical => {
+            let verified = super::verify::measure(file, clip, VerifySettings::default());
+            let outcome = verified.as_ref().map_err(Failure::message);
+            check::check_clip_and(clip, &options, |sink| {
+                findings::emit(outcome.as_ref().copied().map_err(String::as_str), sink)
+            })
+        }
+        _ => check::check_read(&file.display().to_string(), size, &read, &options),
+    };
     let text = match args.format {
         CheckFormat::Json => check::report_json(&report) + "\n",
         _ => {

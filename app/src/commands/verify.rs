@@ -6,6 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::anyhow;
 use gyrolens_core::verify::clip::{VerifyReport, VerifySettings, verify_clip};
+use gyrolens_core::verify::findings::findings;
 use gyrolens_core::verify::fit::{CONFIDENT_MARGIN, OffsetEstimate};
 
 use crate::Failure;
@@ -101,6 +102,19 @@ fn print_text(name: &str, r: &VerifyReport) {
         r.frames.0, r.frames.1, r.observations, r.pairs
     );
     println!("stabilizers: {}", r.stabilizers);
+    if r.fitted_mapping != r.declared || r.corrected_stabilizers {
+        let mut how = Vec::new();
+        if r.fitted_mapping != r.declared {
+            how.push(format!(
+                "IMU axes {} (the ranking's best)",
+                r.fitted_mapping
+            ));
+        }
+        if r.corrected_stabilizers {
+            how.push("the OIS/IBIS records read with their fitted gains".to_owned());
+        }
+        println!("fits below use: {}", how.join(" and "));
+    }
     match &r.offset {
         Some(o) => println!(
             "time offset: {} (declared IMU axes {}; residual variance {:.2}, {} matches used)",
@@ -117,11 +131,7 @@ fn print_text(name: &str, r: &VerifyReport) {
             ro.readout_us * 1e-3,
             ro.sigma_us * 1e-3,
             ro.declared_us * 1e-3,
-            if (ro.readout_us - ro.declared_us).abs() > 3.0 * ro.sigma_us {
-                ": it differs"
-            } else {
-                ""
-            },
+            if ro.differs() { ": it differs" } else { "" },
             ro.offset_ms
         ),
         Some(ro) => println!(
@@ -131,26 +141,12 @@ fn print_text(name: &str, r: &VerifyReport) {
         ),
         None => println!("readout time: nothing to fit"),
     }
-    if let Some(period) = r.frame_period_us {
-        let measured = r
-            .readout
-            .as_ref()
-            .filter(|ro| ro.observable && ro.readout_us - 3.0 * ro.sigma_us > period)
-            .map(|ro| ro.readout_us);
-        let declared = r
-            .readout
-            .as_ref()
-            .map(|ro| ro.declared_us)
-            .filter(|&d| d > period);
-        for (what, value) in [("measured", measured), ("declared", declared)] {
-            if let Some(v) = value {
-                println!(
-                    "readout time: the {what} {:.3} ms is longer than the frame period ({:.3} ms): impossible",
-                    v * 1e-3,
-                    period * 1e-3
-                );
-            }
-        }
+    for (what, value) in r.readouts_too_long() {
+        println!(
+            "readout time: the {what} {:.3} ms is longer than the frame period ({:.3} ms): impossible",
+            value * 1e-3,
+            r.frame_period_us.unwrap_or(0.0) * 1e-3
+        );
     }
     if let Some(d) = &r.directions
         && let [best, second, ..] = d.scores.as_slice()
@@ -191,6 +187,7 @@ fn print_text(name: &str, r: &VerifyReport) {
             println!("drift: not observable (fewer than two windows with an observable offset)")
         }
     }
+    print_gains(r);
     let scores = &r.ranking.scores;
     if let [best, second, ..] = scores.as_slice() {
         let verdict = if !r.ranking.confident {
@@ -231,6 +228,67 @@ fn print_text(name: &str, r: &VerifyReport) {
     }
 }
 
+/// The gyro scale, the stabilizer records and the lens-data lag in words.
+fn print_gains(r: &VerifyReport) {
+    match &r.gyro_scale {
+        Some(g) if g.observable => println!(
+            "gyro scale: the true rotation is {:.4} ± {:.4} × the gyro's{}",
+            g.scale,
+            g.sigma,
+            if g.differs() { ": it differs" } else { "" }
+        ),
+        Some(g) if g.confounded => println!(
+            "gyro scale: not observable (it trades against the OIS/IBIS gains corrected below)"
+        ),
+        Some(g) => println!("gyro scale: not observable (σ {:.3})", g.sigma),
+        None => println!("gyro scale: not observable"),
+    }
+    for (gain, name) in [
+        (r.stabilizer_gains.ois.as_ref(), "OIS"),
+        (r.stabilizer_gains.ibis.as_ref(), "IBIS"),
+    ] {
+        let Some(g) = gain else { continue };
+        let sign = if g.sign_reversed() {
+            "its sign is reversed"
+        } else if g.sign_known {
+            "its sign is right"
+        } else {
+            "its sign is not observable"
+        };
+        println!(
+            "{name}: the picture moves {:.3} ± {:.3} × the record ({sign}; shifts up to {:.2} px), lag {}",
+            g.scale,
+            g.scale_sigma,
+            g.largest_shift_px,
+            if g.lag_observable {
+                format!("{:+.2} ± {:.2} ms", g.lag_ms, g.lag_sigma_ms)
+            } else {
+                "not observable".into()
+            }
+        );
+    }
+    if let Some(lag) = &r.lens_lag {
+        let verdict = match lag.scores.as_slice() {
+            _ if !lag.observable => format!(
+                "not observable (the recorded focal length changes by {:.2} %)",
+                lag.focal_spread * 100.0
+            ),
+            [best, ..] if lag.confident => format!(
+                "{:+} frame(s){}; margin {:.0}",
+                best.frames,
+                if best.frames == 0 {
+                    ", as recorded"
+                } else {
+                    ""
+                },
+                lag.margin
+            ),
+            _ => format!("not observable (margin {:.1})", lag.margin),
+        };
+        println!("lens-data lag: {verdict}");
+    }
+}
+
 fn json(r: &VerifyReport) -> serde_json::Value {
     let offset = |o: &OffsetEstimate| {
         serde_json::json!({
@@ -246,6 +304,8 @@ fn json(r: &VerifyReport) -> serde_json::Value {
         "pairs": r.pairs,
         "observations": r.observations,
         "declared_imu_orientation": r.declared.to_string(),
+        "fitted_imu_orientation": r.fitted_mapping.to_string(),
+        "corrected_stabilizers": r.corrected_stabilizers,
         "stabilizers": r.stabilizers,
         "offset": r.offset.as_ref().map(offset),
         "readout": r.readout.as_ref().map(|ro| serde_json::json!({
@@ -264,6 +324,11 @@ fn json(r: &VerifyReport) -> serde_json::Value {
         "frame_period_us": r.frame_period_us,
         "drift": r.drift,
         "windows": r.windows,
+        "gyro_scale": r.gyro_scale,
+        "ois": r.stabilizer_gains.ois,
+        "ibis": r.stabilizer_gains.ibis,
+        "lens_lag": r.lens_lag,
+        "findings": findings(r),
         "imu_orientation": {
             "best": r.ranking.scores.first().map(|s| s.mapping.to_string()),
             "margin": r.ranking.margin,
@@ -277,25 +342,33 @@ fn json(r: &VerifyReport) -> serde_json::Value {
     })
 }
 
+/// Verifies `clip`, read from `path`, with a progress bar on standard error.
+pub fn measure(
+    path: &std::path::Path,
+    clip: &gyrolens_core::clip::Clip,
+    settings: VerifySettings,
+) -> Result<VerifyReport, Failure> {
+    let mut video = super::GrayFrames::open(path, clip)?;
+    let mut reporter = Reporter::with_unit("matching", "frame pairs");
+    verify_clip(
+        clip,
+        &mut |n| video.frame(clip, n),
+        &settings,
+        &mut |done, total| reporter.count(done, total),
+    )
+    .map_err(|e| Failure::Unreadable(anyhow!("{}: {e}", path.display())))
+}
+
 /// Runs `gyrolens verify`.
 pub fn run(args: &VerifyArgs) -> Result<(), Failure> {
     let clip = super::open_clip(&args.clip)?;
     let frames = frame_range(&clip, args.from, args.to)?;
-    let mut video = super::GrayFrames::open(&args.clip, &clip)?;
     let settings = VerifySettings {
         frames,
         grid: args.grid.map(|g| g as usize),
         ..VerifySettings::default()
     };
-    let mut reporter = Reporter::with_unit("matching", "frame pairs");
-    let report = verify_clip(
-        &clip,
-        &mut |n| video.frame(&clip, n),
-        &settings,
-        &mut |done, total| reporter.count(done, total),
-    )
-    .map_err(|e| Failure::Unreadable(anyhow!("{}: {e}", args.clip.display())))?;
-    drop(reporter);
+    let report = measure(&args.clip, &clip, settings)?;
     let name = args.clip.file_name().map_or_else(
         || args.clip.display().to_string(),
         |n| n.to_string_lossy().into_owned(),

@@ -154,13 +154,19 @@ pub struct Sink<'a> {
 }
 
 impl<'a> Sink<'a> {
-    fn new(options: &'a Options) -> Self {
+    /// An empty sink applying `options`.
+    pub fn new(options: &'a Options) -> Self {
         Self {
             options,
             findings: Vec::new(),
             counts: BTreeMap::new(),
             truncated: false,
         }
+    }
+
+    /// The findings kept, in the order emitted.
+    pub fn into_findings(self) -> Vec<Finding> {
+        self.findings
     }
 
     /// Reports a finding of rule `code`.
@@ -267,6 +273,11 @@ fn finish(
 
 /// Checks a decoded clip against every rule.
 pub fn check_clip(clip: &Clip, options: &Options) -> Report {
+    check_clip_and(clip, options, |_| {})
+}
+
+/// [`check_clip`], `more` adding findings of its own (the optical check's).
+pub fn check_clip_and(clip: &Clip, options: &Options, more: impl FnOnce(&mut Sink<'_>)) -> Report {
     let mut sink = Sink::new(options);
     let ctx = context::Context::new(clip);
     container::check(&ctx, &mut sink);
@@ -277,6 +288,7 @@ pub fn check_clip(clip: &Clip, options: &Options) -> Report {
     orientation::check(&ctx, &mut sink);
     stabilizer::check(&ctx, &mut sink);
     gps::check(&ctx, &mut sink);
+    more(&mut sink);
     let table = measured::table(&ctx);
     finish(&clip.file_name, clip.file_size, sink, table)
 }

@@ -8,7 +8,12 @@ use super::fit::{
     DirectionRanking, MappingRanking, OffsetEstimate, ReadoutEstimate, estimate_offset,
     estimate_readout, rank_directions, rank_mappings,
 };
+use super::gains::{
+    GainEstimate, GyroScaleEstimate, StabilizerEstimates, estimate_gyro_scale, estimate_stabilizers,
+};
 use super::gyro::GyroPath;
+use super::lens_lag::{LensLagRanking, rank_lens_lags};
+use super::model::{Context, FrameLenses, Gain, Model, SIGNIFICANCE};
 use super::observe::{
     FrameTimes, Observation, Stabilization, VerifyError, frame_lens, observe_pair,
 };
@@ -106,6 +111,43 @@ pub struct VerifyReport {
     pub drift: Option<Drift>,
     /// The 48 mappings ranked.
     pub ranking: MappingRanking,
+    /// The factor the gyro's rates need (`None` without an offset fit).
+    pub gyro_scale: Option<GyroScaleEstimate>,
+    /// The OIS and IBIS records' gains.
+    pub stabilizer_gains: StabilizerEstimates,
+    /// The lens data's lag ranked (`None` without an offset fit).
+    pub lens_lag: Option<LensLagRanking>,
+    /// The mapping the offset, readout, scale and lag fits use: the declared
+    /// one, or the ranking's best when it confidently contradicts it.
+    pub fitted_mapping: AxisMapping,
+    /// Whether those fits read the OIS/IBIS records with their fitted gains
+    /// (because the pictures contradict the records).
+    pub corrected_stabilizers: bool,
+}
+
+impl Drift {
+    /// Whether the offset drifts by more than 0.5 ms/min and 4σ.
+    pub fn significant(&self) -> bool {
+        self.ms_per_min.abs() > SIGNIFICANCE * self.sigma_ms_per_min && self.ms_per_min.abs() > 0.5
+    }
+}
+
+impl VerifyReport {
+    /// The readout times longer than the frame period: ("measured" or
+    /// "declared", µs). The measured one counts when it exceeds by 4σ.
+    pub fn readouts_too_long(&self) -> Vec<(&'static str, f64)> {
+        let (Some(period), Some(ro)) = (self.frame_period_us, &self.readout) else {
+            return Vec::new();
+        };
+        let mut out = Vec::new();
+        if ro.observable && ro.readout_us - SIGNIFICANCE * ro.sigma_us > period {
+            out.push(("measured", ro.readout_us));
+        }
+        if ro.declared_us > period {
+            out.push(("declared", ro.declared_us));
+        }
+        out
+    }
 }
 
 /// The clip's gyro samples (time µs, raw deg/s), in time order as stored.
@@ -192,7 +234,12 @@ pub fn verify_clip(
     let mut previous = decode(frame, first)?;
     let size = (previous.image.width as u32, previous.image.height as u32);
     let times = FrameTimes::new(clip, size)?;
-    let lens = frame_lens(clip, first, size)?;
+    let lenses = FrameLenses::new(
+        first,
+        (first..end)
+            .map(|n| frame_lens(clip, n, size))
+            .collect::<Result<_, _>>()?,
+    );
     let grid = settings.grid.unwrap_or_else(|| {
         ((f64::from(size.0) * f64::from(size.1) / 300.0).sqrt() as usize).max(16)
     });
@@ -203,7 +250,7 @@ pub fn verify_clip(
         observations.extend(observe_pair(
             &times,
             &stabilization,
-            &lens,
+            [lenses.at(n - 1, 0), lenses.at(n, 0)],
             (n - 1, &previous),
             (n, &next),
             grid,
@@ -212,13 +259,108 @@ pub fn verify_clip(
         previous = next;
         progress(n - first, end - first - 1);
     }
-    let offset = estimate_offset(&observations, &path, &lens, settings.range_ms, 0.5);
+    let range = settings.range_ms;
+    let base = Context {
+        path: &path,
+        lenses: &lenses,
+        stabilization: &stabilization,
+        assumed: Model::recorded(0.0),
+    };
+    // First under the declared mapping and the stabilizers as recorded: a
+    // stabilizer record that is wrong (a reversed OIS sign makes the picture
+    // move against the gyro) would mislead the mapping ranking, so its
+    // fitted gains are taken before the mappings are ranked.
+    let first_offset = estimate_offset(&observations, &base, range, 0.5);
+    let first_gains = first_offset
+        .as_ref()
+        .map(|o| estimate_stabilizers(&observations, &base, o, range))
+        .unwrap_or_default();
+    let stride = (observations.len() / settings.ranking_observations.max(1)).max(1);
+    let sample: Vec<Observation> = observations.iter().step_by(stride).cloned().collect();
+    let rank = |assumed: Model| {
+        let ranking = rank_mappings(
+            &sample,
+            &raw,
+            &Context { assumed, ..base },
+            range.min(20.0),
+            1.0,
+        );
+        (ranking, assumed)
+    };
+    // Gains fitted under a wrong mapping are wrong too: the mappings are
+    // ranked with the record as it is and as the first fit reads it, and the
+    // reading whose best mapping fits better is kept.
+    let (ranking, assumed) = {
+        let recorded = rank(base.assumed);
+        let corrected = corrected(&first_gains);
+        if corrected == base.assumed {
+            recorded
+        } else {
+            let alternative = rank(corrected);
+            let best =
+                |r: &MappingRanking| r.scores.first().map_or(f64::INFINITY, |s| s.offset.cost);
+            if best(&alternative.0) < best(&recorded.0) {
+                alternative
+            } else {
+                recorded
+            }
+        }
+    };
+    // Then under the mapping the pictures confirm.
+    let fitted_mapping = ranking.contradicts(declared).unwrap_or(declared);
+    let remapped = (fitted_mapping != declared)
+        .then(|| GyroPath::integrate(raw.iter().map(|&(t, r)| (t, fitted_mapping.apply(r)))))
+        .flatten();
+    let recorded = Context {
+        path: remapped.as_ref().unwrap_or(&path),
+        ..base
+    };
+    // When the mapping or the stabilizer reading changed, the gains are
+    // fitted again from the better offset, and the offset from the better gains.
+    let (offset, stabilizer_gains, assumed) = if remapped.is_some() || assumed != base.assumed {
+        let guess = estimate_offset(
+            &observations,
+            &Context {
+                assumed,
+                ..recorded
+            },
+            range,
+            0.5,
+        );
+        let gains = guess
+            .as_ref()
+            .map(|o| estimate_stabilizers(&observations, &recorded, o, range))
+            .unwrap_or_default();
+        let assumed = corrected(&gains);
+        let offset = estimate_offset(
+            &observations,
+            &Context {
+                assumed,
+                ..recorded
+            },
+            range,
+            0.5,
+        );
+        (offset, gains, assumed)
+    } else {
+        (first_offset, first_gains, assumed)
+    };
+    let ctx = Context {
+        assumed,
+        ..recorded
+    };
     let readout = offset
         .as_ref()
-        .and_then(|o| estimate_readout(&observations, &path, &lens, o, settings.range_ms));
+        .and_then(|o| estimate_readout(&observations, &ctx, o, range));
     let directions = offset
         .as_ref()
-        .map(|o| rank_directions(&observations, &path, &lens, o, settings.range_ms));
+        .map(|o| rank_directions(&observations, &ctx, o, range));
+    let gyro_scale = offset
+        .as_ref()
+        .and_then(|o| estimate_gyro_scale(&observations, &ctx, o, range));
+    let lens_lag = offset
+        .as_ref()
+        .map(|o| rank_lens_lags(&observations, &ctx, o, range));
     let origin_us = clip.frame(0).map_or(0.0, |f| f.start_timestamp_us);
     let windows: Vec<WindowOffset> = (first..end - 1)
         .step_by(settings.window_frames.max(2))
@@ -229,7 +371,7 @@ pub fn verify_clip(
                 .filter(|o| (start..stop).contains(&o.frame_a))
                 .cloned()
                 .collect();
-            let fit = estimate_offset(&inside, &path, &lens, settings.range_ms, 0.5)?;
+            let fit = estimate_offset(&inside, &ctx, range, 0.5)?;
             let middle_us = inside.iter().map(|o| o.time_a_us).sum::<f64>() / inside.len() as f64;
             Some(WindowOffset {
                 first_frame: start + 1,
@@ -241,9 +383,6 @@ pub fn verify_clip(
             })
         })
         .collect();
-    let stride = (observations.len() / settings.ranking_observations.max(1)).max(1);
-    let sample: Vec<Observation> = observations.iter().step_by(stride).cloned().collect();
-    let ranking = rank_mappings(&sample, &raw, &lens, settings.range_ms.min(20.0), 1.0);
     Ok(VerifyReport {
         frames: (first + 1, end),
         pairs: end - first - 1,
@@ -265,7 +404,33 @@ pub fn verify_clip(
         drift: drift(&windows),
         windows,
         ranking,
+        gyro_scale,
+        stabilizer_gains,
+        lens_lag,
+        fitted_mapping,
+        corrected_stabilizers: assumed != base.assumed,
     })
+}
+
+/// The reading of the stabilizer records the pictures establish: a record
+/// whose sign, scale or lag the fit contradicts is read with its fitted gain.
+fn corrected(gains: &StabilizerEstimates) -> Model {
+    let gain = |g: &Option<GainEstimate>| match g {
+        Some(g) if g.sign_reversed() || g.scale_differs() || g.lag_differs() => Gain {
+            scale: g.scale,
+            lag_us: if g.lag_observable {
+                g.lag_ms * 1e3
+            } else {
+                0.0
+            },
+        },
+        _ => Gain::RECORDED,
+    };
+    Model {
+        ois: gain(&gains.ois),
+        ibis: gain(&gains.ibis),
+        ..Model::recorded(0.0)
+    }
 }
 
 #[cfg(test)]

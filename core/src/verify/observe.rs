@@ -12,6 +12,8 @@ use crate::schema::FrameMetadata;
 use crate::schema::header::clip_metadata::ReadoutDirection;
 use crate::timing::exposure_us;
 
+use super::model::Gain;
+
 /// One match between two frames, ready to be compared with the gyro.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Observation {
@@ -39,6 +41,8 @@ pub struct Observation {
     pub seen: [[f64; 2]; 2],
     /// The pictures' size, px.
     pub frame_size: [u32; 2],
+    /// Image px per sensor nm of frames A and B (`None`: the stabilizers could not be taken out).
+    pub px_per_nm: [Option<[f64; 2]>; 2],
 }
 
 impl Observation {
@@ -254,11 +258,30 @@ impl Stabilization {
         t_us: f64,
         centre: [f64; 2],
     ) -> ([f64; 2], [f64; 2]) {
-        let Some(scale) = self.px_per_nm(frame) else {
+        self.remove_with(
+            self.px_per_nm(frame),
+            point,
+            t_us,
+            centre,
+            (Gain::RECORDED, Gain::RECORDED),
+        )
+    }
+
+    /// [`Stabilization::remove`] at `px_per_nm` image px per sensor nm
+    /// (`None`: nothing removed), the OIS and IBIS records read through `gains`.
+    pub fn remove_with(
+        &self,
+        px_per_nm: Option<[f64; 2]>,
+        point: [f64; 2],
+        t_us: f64,
+        centre: [f64; 2],
+        (ois_gain, ibis_gain): (Gain, Gain),
+    ) -> ([f64; 2], [f64; 2]) {
+        let Some(scale) = px_per_nm else {
             return (point, [1.0, 0.0]);
         };
-        let ois = interpolate(&self.ois_nm, t_us);
-        let ibis = interpolate(&self.ibis, t_us);
+        let ois = interpolate(&self.ois_nm, t_us + ois_gain.lag_us).map(|v| v * ois_gain.scale);
+        let ibis = interpolate(&self.ibis, t_us + ibis_gain.lag_us).map(|v| v * ibis_gain.scale);
         let shift = [(ois[0] + ibis[0]) * scale[0], (ois[1] + ibis[1]) * scale[1]];
         let (sin, cos) = ibis[2].to_radians().sin_cos();
         let d = [
@@ -272,6 +295,31 @@ impl Stabilization {
             ],
             [cos, sin],
         )
+    }
+
+    /// Whether any OIS or any IBIS samples are recorded.
+    pub fn recorded(&self) -> (bool, bool) {
+        (!self.ois_nm.is_empty(), !self.ibis.is_empty())
+    }
+
+    /// The largest image shift (px) the OIS and the IBIS records make at the
+    /// first point of any observation of `set`.
+    pub fn largest_shift(&self, set: &[Observation]) -> (f64, f64) {
+        let shift = |samples: &[(f64, [f64; 3])], o: &Observation| {
+            let Some(scale) = o.px_per_nm[0] else {
+                return 0.0;
+            };
+            let v = interpolate(samples, o.time_a_us);
+            (v[0] * scale[0]).hypot(v[1] * scale[1])
+        };
+        let ois: Vec<(f64, [f64; 3])> = self
+            .ois_nm
+            .iter()
+            .map(|&(t, [x, y])| (t, [x, y, 0.0]))
+            .collect();
+        set.iter().fold((0.0f64, 0.0f64), |(o_max, i_max), o| {
+            (o_max.max(shift(&ois, o)), i_max.max(shift(&self.ibis, o)))
+        })
     }
 }
 
@@ -313,7 +361,7 @@ fn coarse_prediction(a: &Prepared, b: &Prepared, settings: &Settings) -> [i64; 2
 pub fn observe_pair(
     times: &FrameTimes<'_>,
     stabilization: &Stabilization,
-    lens: &Lens,
+    [lens_a, lens_b]: [&Lens; 2],
     (frame_a, a): (usize, &Prepared),
     (frame_b, b): (usize, &Prepared),
     grid: usize,
@@ -324,7 +372,6 @@ pub fn observe_pair(
     let mut out = Vec::new();
     let meta = |n: usize| times.clip.frame(n).ok_or(VerifyError::NoFrame(n + 1));
     let (meta_a, meta_b) = (meta(frame_a)?, meta(frame_b)?);
-    let centre = [lens.k.cx, lens.k.cy];
     for f in match_field(a, b, &points, |_| predicted, settings) {
         let Ok(m) = f.result else { continue };
         let seen_b = [
@@ -335,9 +382,10 @@ pub fn observe_pair(
             times.time_us(frame_a, m.point)?,
             times.time_us(frame_b, seen_b)?,
         );
-        let (point_a, _) = stabilization.remove(meta_a, m.point, time_a_us, centre);
-        let (point_b, [cos, sin]) = stabilization.remove(meta_b, seen_b, time_b_us, centre);
-        let Some(ray) = lens.unproject_px(point_a) else {
+        let centre = |lens: &Lens| [lens.k.cx, lens.k.cy];
+        let (point_a, _) = stabilization.remove(meta_a, m.point, time_a_us, centre(lens_a));
+        let (point_b, [cos, sin]) = stabilization.remove(meta_b, seen_b, time_b_us, centre(lens_b));
+        let Some(ray) = lens_a.unproject_px(point_a) else {
             continue;
         };
         let norm = (ray[0] * ray[0] + ray[1] * ray[1] + ray[2] * ray[2]).sqrt();
@@ -368,6 +416,10 @@ pub fn observe_pair(
             declared_readout_us: [
                 meta_a.end_timestamp_us - meta_a.start_timestamp_us,
                 meta_b.end_timestamp_us - meta_b.start_timestamp_us,
+            ],
+            px_per_nm: [
+                stabilization.px_per_nm(meta_a),
+                stabilization.px_per_nm(meta_b),
             ],
         });
     }

@@ -1,0 +1,458 @@
+//! The model every fit of [`super::fit`] and [`super::gains`] shares: where the
+//! second frame should show a matched point, given a time offset, a readout
+//! time and direction, a gyro scale, OIS and IBIS gains and lags, and a
+//! lens-data lag; its robust cost; and one Gauss–Newton fitter over any
+//! subset of those parameters.
+//!
+//! The residual of an observation is the predicted minus the matched point in
+//! frame B, px, weighed by the match's information matrix (the inverse of its
+//! covariance) under a Cauchy loss of scale 3σ, so that wrong matches and
+//! moving objects do not pull. A parameter's formal covariance is s²·(JᵀWJ)⁻¹,
+//! s² the weighted residual variance: a covariance that is too small, or a
+//! model that does not fit, widens it instead of hiding.
+
+use nalgebra::{DMatrix, DVector, UnitQuaternion, Vector3};
+use rayon::prelude::*;
+
+use super::gyro::GyroPath;
+use super::observe::{Observation, Stabilization};
+use crate::lens::Lens;
+use crate::schema::header::clip_metadata::ReadoutDirection;
+
+/// How many σ a difference from the declared value takes to be a finding:
+/// the jackknife's σ from ten blocks is itself uncertain by about a quarter,
+/// and a clip is tested for a dozen quantities at once, so 3σ would raise
+/// false alarms on clean clips.
+pub const SIGNIFICANCE: f64 = 4.0;
+
+/// The Cauchy loss's scale, in σ.
+pub const CAUCHY_SCALE: f64 = 3.0;
+
+/// How a stabilizer's record is read: the shift (and roll) actually applied
+/// at `t` is `scale` × the record at `t + lag_us`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gain {
+    /// The factor on the recorded values (1: as recorded; −1: sign reversed).
+    pub scale: f64,
+    /// How late the record is, µs (positive: a motion is stamped after it happened).
+    pub lag_us: f64,
+}
+
+impl Gain {
+    /// The record as it stands.
+    pub const RECORDED: Gain = Gain {
+        scale: 1.0,
+        lag_us: 0.0,
+    };
+}
+
+/// One candidate explanation of the telemetry.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Model {
+    /// The gyro's lateness, µs.
+    pub offset_us: f64,
+    /// The readout direction (`None`: as declared).
+    pub direction: Option<ReadoutDirection>,
+    /// The readout time, µs (`None`: as each frame declares).
+    pub readout_us: Option<f64>,
+    /// The factor on the gyro's rates (1: as recorded).
+    pub gyro_scale: f64,
+    /// How the OIS record is read.
+    pub ois: Gain,
+    /// How the IBIS record is read (shift and roll).
+    pub ibis: Gain,
+    /// Frame n's true lens is the one recorded for frame n + `lens_lag`.
+    pub lens_lag: i64,
+}
+
+impl Model {
+    /// The telemetry as recorded, the gyro `offset_us` late.
+    pub fn recorded(offset_us: f64) -> Self {
+        Self {
+            offset_us,
+            direction: None,
+            readout_us: None,
+            gyro_scale: 1.0,
+            ois: Gain::RECORDED,
+            ibis: Gain::RECORDED,
+            lens_lag: 0,
+        }
+    }
+
+    /// Whether the stabilizers and lenses are taken as recorded (the points
+    /// and rays stored in the observations hold).
+    fn stored_points_hold(&self) -> bool {
+        self.ois == Gain::RECORDED && self.ibis == Gain::RECORDED && self.lens_lag == 0
+    }
+}
+
+/// A parameter a fit may vary.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Param {
+    /// [`Model::offset_us`].
+    Offset,
+    /// [`Model::readout_us`] (must be `Some` in the start model).
+    Readout,
+    /// [`Model::gyro_scale`].
+    GyroScale,
+    /// The OIS gain's scale.
+    OisScale,
+    /// The OIS gain's lag.
+    OisLag,
+    /// The IBIS gain's scale.
+    IbisScale,
+    /// The IBIS gain's lag.
+    IbisLag,
+}
+
+impl Param {
+    /// The parameter's value in `m`.
+    pub fn value(self, m: &Model) -> f64 {
+        match self {
+            Param::Offset => m.offset_us,
+            Param::Readout => m.readout_us.unwrap_or(0.0),
+            Param::GyroScale => m.gyro_scale,
+            Param::OisScale => m.ois.scale,
+            Param::OisLag => m.ois.lag_us,
+            Param::IbisScale => m.ibis.scale,
+            Param::IbisLag => m.ibis.lag_us,
+        }
+    }
+
+    fn set(self, m: &mut Model, v: f64) {
+        match self {
+            Param::Offset => m.offset_us = v,
+            Param::Readout => m.readout_us = Some(v.max(0.0)),
+            Param::GyroScale => m.gyro_scale = v,
+            Param::OisScale => m.ois.scale = v,
+            Param::OisLag => m.ois.lag_us = v,
+            Param::IbisScale => m.ibis.scale = v,
+            Param::IbisLag => m.ibis.lag_us = v,
+        }
+    }
+
+    /// The central-difference step and the largest step per iteration.
+    fn steps(self) -> (f64, f64) {
+        match self {
+            Param::Offset | Param::OisLag | Param::IbisLag => (20.0, 2e3),
+            Param::Readout => (50.0, 5e3),
+            Param::GyroScale | Param::OisScale | Param::IbisScale => (1e-3, 0.5),
+        }
+    }
+
+    /// A step below this has converged.
+    fn tolerance(self) -> f64 {
+        match self {
+            Param::Offset | Param::OisLag | Param::IbisLag => 0.01,
+            Param::Readout => 0.05,
+            Param::GyroScale | Param::OisScale | Param::IbisScale => 1e-6,
+        }
+    }
+}
+
+/// The lens of every frame, as recorded.
+#[derive(Debug, Clone)]
+pub struct FrameLenses {
+    first: usize,
+    lenses: Vec<Lens>,
+}
+
+impl FrameLenses {
+    /// The lenses of frames `first`, `first + 1`, … (0-based).
+    pub fn new(first: usize, lenses: Vec<Lens>) -> Self {
+        Self { first, lenses }
+    }
+
+    /// One lens for every frame.
+    pub fn constant(lens: Lens) -> Self {
+        Self::new(0, vec![lens])
+    }
+
+    /// The lens recorded for frame `frame + lag`, held at the ends.
+    pub fn at(&self, frame: usize, lag: i64) -> &Lens {
+        let wanted = frame as i64 + lag - self.first as i64;
+        let last = self.lenses.len().saturating_sub(1) as i64;
+        &self.lenses[wanted.clamp(0, last) as usize]
+    }
+
+    /// The spread of the recorded focal length over the frames, relative to its median:
+    /// (max − min) / median, 0 when it never changes.
+    pub fn focal_spread(&self) -> f64 {
+        let mut f: Vec<f64> = self.lenses.iter().map(|l| l.k.fx).collect();
+        f.sort_by(f64::total_cmp);
+        match (f.first(), f.last()) {
+            (Some(lo), Some(hi)) if f[f.len() / 2] > 0.0 => (hi - lo) / f[f.len() / 2],
+            _ => 0.0,
+        }
+    }
+}
+
+/// What the model is evaluated against.
+#[derive(Clone, Copy)]
+pub struct Context<'a> {
+    /// The integrated gyro, under the mapping being tested.
+    pub path: &'a GyroPath,
+    /// The frames' lenses.
+    pub lenses: &'a FrameLenses,
+    /// The stabilizers' record.
+    pub stabilization: &'a Stabilization,
+    /// How the telemetry is read beyond what a fit varies (the stabilizer
+    /// gains and lens lag established so far; its offset is not used).
+    pub assumed: Model,
+}
+
+impl Context<'_> {
+    /// The assumed model with the gyro `offset_us` late.
+    pub fn start(&self, offset_us: f64) -> Model {
+        Model {
+            offset_us,
+            ..self.assumed
+        }
+    }
+}
+
+/// An observation with its information matrix.
+pub type Weighted<'a> = (&'a Observation, [[f64; 2]; 2]);
+
+/// The inverse of a 2 × 2 covariance, or `None` when it is not positive definite.
+pub fn information(c: &[[f64; 2]; 2]) -> Option<[[f64; 2]; 2]> {
+    let det = c[0][0] * c[1][1] - c[0][1] * c[1][0];
+    (det > 0.0 && c[0][0] > 0.0).then(|| {
+        [
+            [c[1][1] / det, -c[0][1] / det],
+            [-c[1][0] / det, c[0][0] / det],
+        ]
+    })
+}
+
+/// aᵀ W b.
+pub fn quadratic(w: &[[f64; 2]; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    a[0] * (w[0][0] * b[0] + w[0][1] * b[1]) + a[1] * (w[1][0] * b[0] + w[1][1] * b[1])
+}
+
+/// The observations usable at every offset within ±`range_us`, with their information matrices.
+pub fn usable<'a>(
+    observations: &'a [Observation],
+    path: &GyroPath,
+    range_us: f64,
+) -> Vec<Weighted<'a>> {
+    let (first, last) = path.span_us();
+    observations
+        .iter()
+        .filter(|o| {
+            let (lo, hi) = (o.time_a_us.min(o.time_b_us), o.time_a_us.max(o.time_b_us));
+            lo - range_us >= first && hi + range_us <= last
+        })
+        .filter_map(|o| information(&o.covariance).map(|w| (o, w)))
+        .collect()
+}
+
+/// The two rows' times under `m`.
+fn times(o: &Observation, m: &Model) -> [f64; 2] {
+    match (m.direction, m.readout_us) {
+        (None, None) => [o.time_a_us, o.time_b_us],
+        (None, Some(r)) => o.times_with_readout(r),
+        (Some(d), r) => o.times_with(d, r.unwrap_or(o.declared_readout_us[0])),
+    }
+}
+
+/// The residual (predicted − measured point in B, px) of `o` under `m`.
+pub fn residual(o: &Observation, ctx: &Context<'_>, m: &Model) -> Option<[f64; 2]> {
+    let [time_a, time_b] = times(o, m);
+    let ra = ctx.path.orientation(time_a + m.offset_us)?;
+    let rb = ctx.path.orientation(time_b + m.offset_us)?;
+    let mut turn: UnitQuaternion<f64> = rb.inverse() * ra;
+    if m.gyro_scale != 1.0 {
+        turn = turn.powf(m.gyro_scale);
+    }
+    let lens_b = ctx.lenses.at(o.frame_b, m.lens_lag);
+    let (ray_a, point_b) = if m.stored_points_hold() {
+        (Vector3::from(o.ray_a), o.point_b)
+    } else {
+        let lens_a = ctx.lenses.at(o.frame_a, m.lens_lag);
+        let remove = |k: usize, lens: &Lens, t: f64| {
+            ctx.stabilization
+                .remove_with(
+                    o.px_per_nm[k],
+                    o.seen[k],
+                    t,
+                    [lens.k.cx, lens.k.cy],
+                    (m.ois, m.ibis),
+                )
+                .0
+        };
+        let point_a = remove(0, lens_a, time_a);
+        let ray = Vector3::from(lens_a.unproject_px(point_a)?);
+        (ray, remove(1, lens_b, time_b))
+    };
+    let ray = turn * ray_a;
+    let q = lens_b.project_px([ray.x, ray.y, ray.z])?;
+    Some([q[0] - point_b[0], q[1] - point_b[1]])
+}
+
+/// The robust cost Σ c²·ln(1 + d²/c²) under `m` (d² the Mahalanobis distance);
+/// an observation the model cannot place costs as a distance of 1000σ.
+pub fn cost(set: &[Weighted<'_>], ctx: &Context<'_>, m: &Model) -> f64 {
+    let c2 = CAUCHY_SCALE * CAUCHY_SCALE;
+    set.par_iter()
+        .map(|(o, w)| match residual(o, ctx, m) {
+            Some(e) => c2 * (quadratic(w, e, e) / c2).ln_1p(),
+            None => c2 * (1e6f64).ln_1p(),
+        })
+        .sum()
+}
+
+/// A fitted model.
+#[derive(Debug, Clone)]
+pub struct Fitted {
+    /// The model at the end.
+    pub model: Model,
+    /// The free parameters' covariance, s²·(JᵀWJ)⁻¹, in their units (µs, 1).
+    pub covariance: DMatrix<f64>,
+    /// The weighted residual variance s² (1 when the covariances are honest and the model fits).
+    pub residual_variance: f64,
+    /// The robust cost at the end.
+    pub cost: f64,
+    /// Observations the model could place.
+    pub used: usize,
+}
+
+impl Fitted {
+    /// The formal 1σ of free parameter `k`.
+    pub fn sigma(&self, k: usize) -> f64 {
+        let v = self.covariance[(k, k)];
+        if v.is_finite() && v >= 0.0 {
+            v.sqrt()
+        } else {
+            f64::INFINITY
+        }
+    }
+}
+
+/// Gauss–Newton with Cauchy weights w = 1 / (1 + d²/c²) on the `free`
+/// parameters of `start`, at most `iterations` steps. `None` when fewer than
+/// three observations can be placed.
+pub fn fit(
+    set: &[Weighted<'_>],
+    ctx: &Context<'_>,
+    start: Model,
+    free: &[Param],
+    iterations: usize,
+) -> Option<Fitted> {
+    let c2 = CAUCHY_SCALE * CAUCHY_SCALE;
+    let p = free.len();
+    let mut model = start;
+    let mut last = None;
+    for _ in 0..iterations.max(1) {
+        let at = |k: usize, dv: f64| {
+            let mut m = model;
+            free[k].set(&mut m, free[k].value(&model) + dv);
+            m
+        };
+        let shifted: Vec<(Model, Model, f64)> = (0..p)
+            .map(|k| {
+                let h = free[k].steps().0;
+                (at(k, h), at(k, -h), h)
+            })
+            .collect();
+        // JᵀWJ (p × p, row-major), JᵀWe, Σ w·d², n.
+        let zero = || (vec![0.0; p * p], vec![0.0; p], 0.0, 0.0);
+        let (h, g, wd2, n) = set
+            .par_iter()
+            .filter_map(|(o, w)| {
+                let e = residual(o, ctx, &model)?;
+                let mut j = Vec::with_capacity(p);
+                for (plus, minus, h) in &shifted {
+                    let (a, b) = (residual(o, ctx, plus)?, residual(o, ctx, minus)?);
+                    j.push([(a[0] - b[0]) / (2.0 * h), (a[1] - b[1]) / (2.0 * h)]);
+                }
+                let d2 = quadratic(w, e, e);
+                let weight = 1.0 / (1.0 + d2 / c2);
+                let mut h = vec![0.0; p * p];
+                let mut g = vec![0.0; p];
+                for r in 0..p {
+                    g[r] = weight * quadratic(w, j[r], e);
+                    for c in 0..p {
+                        h[r * p + c] = weight * quadratic(w, j[r], j[c]);
+                    }
+                }
+                Some((h, g, weight * d2, 1.0))
+            })
+            .reduce(zero, |mut a, b| {
+                a.0.iter_mut().zip(&b.0).for_each(|(x, y)| *x += y);
+                a.1.iter_mut().zip(&b.1).for_each(|(x, y)| *x += y);
+                (a.0, a.1, a.2 + b.2, a.3 + b.3)
+            });
+        if n < 3.0 {
+            return None;
+        }
+        let hessian = DMatrix::from_row_slice(p, p, &h);
+        let inverse = hessian.clone().try_inverse()?;
+        let step = -(&inverse * DVector::from_vec(g));
+        let s2 = wd2 / (n - p as f64).max(1.0);
+        last = Some((inverse * s2, s2, n as usize));
+        let mut converged = true;
+        for (k, param) in free.iter().enumerate() {
+            let limit = param.steps().1;
+            let v = param.value(&model) + step[k].clamp(-limit, limit);
+            param.set(&mut model, v);
+            converged &= step[k].abs() < param.tolerance();
+        }
+        if converged {
+            break;
+        }
+    }
+    let (covariance, residual_variance, used) = last?;
+    Some(Fitted {
+        model,
+        covariance,
+        residual_variance,
+        cost: cost(set, ctx, &model),
+        used,
+    })
+}
+
+/// The block-jackknife σ of fitted quantities, the blocks up to ten runs of
+/// consecutive frames: matches of one frame pair share its errors (the
+/// codec's, the scene's), so their count overstates what they know; the
+/// scatter of the fits that leave one block out does not. `refit(rest)` fits
+/// the quantities without a block. `None` with fewer than three blocks.
+pub fn jackknife<'a>(
+    set: &[Weighted<'a>],
+    refit: impl Fn(&[Weighted<'a>]) -> Vec<f64>,
+) -> Option<Vec<f64>> {
+    let mut frames: Vec<usize> = set.iter().map(|(o, _)| o.frame_a).collect();
+    frames.sort_unstable();
+    frames.dedup();
+    let blocks = frames.len().min(10);
+    if blocks < 3 {
+        return None;
+    }
+    let block_of = |frame: usize| frames.partition_point(|&f| f < frame) * blocks / frames.len();
+    let fits: Vec<Vec<f64>> = (0..blocks)
+        .map(|b| {
+            let rest: Vec<Weighted<'a>> = set
+                .iter()
+                .filter(|(o, _)| block_of(o.frame_a) != b)
+                .copied()
+                .collect();
+            refit(&rest)
+        })
+        .collect();
+    let n = blocks as f64;
+    let columns = fits.iter().map(Vec::len).min().unwrap_or(0);
+    Some(
+        (0..columns)
+            .map(|k| {
+                let mean = fits.iter().map(|f| f[k]).sum::<f64>() / n;
+                let spread: f64 = fits.iter().map(|f| (f[k] - mean).powi(2)).sum();
+                ((n - 1.0) / n * spread).sqrt()
+            })
+            .collect(),
+    )
+}
+
+/// [`jackknife`] of one quantity; 0 with fewer than three blocks.
+pub fn jackknife_sigma<'a>(set: &[Weighted<'a>], refit: impl Fn(&[Weighted<'a>]) -> f64) -> f64 {
+    jackknife(set, |rest| vec![refit(rest)]).map_or(0.0, |s| s[0])
+}
