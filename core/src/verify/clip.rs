@@ -318,30 +318,18 @@ pub fn verify_clip(
     // When the mapping or the stabilizer reading changed, the gains are
     // fitted again from the better offset, and the offset from the better gains.
     let (offset, stabilizer_gains, assumed) = if remapped.is_some() || assumed != base.assumed {
-        let guess = estimate_offset(
-            &observations,
-            &Context {
+        let offset_with = |assumed: Model| {
+            let ctx = Context {
                 assumed,
                 ..recorded
-            },
-            range,
-            0.5,
-        );
-        let gains = guess
-            .as_ref()
-            .map(|o| estimate_stabilizers(&observations, &recorded, o, range))
+            };
+            estimate_offset(&observations, &ctx, range, 0.5)
+        };
+        let gains = offset_with(assumed)
+            .map(|o| estimate_stabilizers(&observations, &recorded, &o, range))
             .unwrap_or_default();
         let assumed = corrected(&gains);
-        let offset = estimate_offset(
-            &observations,
-            &Context {
-                assumed,
-                ..recorded
-            },
-            range,
-            0.5,
-        );
-        (offset, gains, assumed)
+        (offset_with(assumed), gains, assumed)
     } else {
         (first_offset, first_gains, assumed)
     };
