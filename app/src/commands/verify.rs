@@ -96,12 +96,14 @@ fn offset_words(o: &OffsetEstimate) -> String {
     )
 }
 
-fn print_text(name: &str, r: &VerifyReport) {
-    println!(
+/// The report in words, a line each (what `verify` prints and the app shows).
+pub fn describe(name: &str, r: &VerifyReport) -> Vec<String> {
+    let mut out = Vec::new();
+    out.push(format!(
         "verify {name}: frames {}–{}, {} matches in {} frame pairs",
         r.frames.0, r.frames.1, r.observations, r.pairs
-    );
-    println!("stabilizers: {}", r.stabilizers);
+    ));
+    out.push(format!("stabilizers: {}", r.stabilizers));
     if r.fitted_mapping != r.declared || r.corrected_stabilizers {
         let mut how = Vec::new();
         if r.fitted_mapping != r.declared {
@@ -113,40 +115,42 @@ fn print_text(name: &str, r: &VerifyReport) {
         if r.corrected_stabilizers {
             how.push("the OIS/IBIS records read with their fitted gains".to_owned());
         }
-        println!("fits below use: {}", how.join(" and "));
+        out.push(format!("fits below use: {}", how.join(" and ")));
     }
     match &r.offset {
-        Some(o) => println!(
+        Some(o) => out.push(format!(
             "time offset: {} (declared IMU axes {}; residual variance {:.2}, {} matches used)",
             offset_words(o),
             r.declared,
             o.residual_variance,
             o.used
+        )),
+        None => out.push(
+            "time offset: nothing to fit (too few matches inside the gyro's span)".to_owned(),
         ),
-        None => println!("time offset: nothing to fit (too few matches inside the gyro's span)"),
     }
     match &r.readout {
-        Some(ro) if ro.observable => println!(
+        Some(ro) if ro.observable => out.push(format!(
             "readout time: {:.3} ± {:.3} ms (declared {:.3} ms{}), fitted with the offset ({:+.3} ms)",
             ro.readout_us * 1e-3,
             ro.sigma_us * 1e-3,
             ro.declared_us * 1e-3,
             if ro.differs() { ": it differs" } else { "" },
             ro.offset_ms
-        ),
-        Some(ro) => println!(
+        )),
+        Some(ro) => out.push(format!(
             "readout time: not observable (σ {:.2} ms: the motion does not fix it; declared {:.3} ms)",
             ro.sigma_us * 1e-3,
             ro.declared_us * 1e-3
-        ),
-        None => println!("readout time: nothing to fit"),
+        )),
+        None => out.push("readout time: nothing to fit".to_owned()),
     }
     for (what, value) in r.readouts_too_long() {
-        println!(
+        out.push(format!(
             "readout time: the {what} {:.3} ms is longer than the frame period ({:.3} ms): impossible",
             value * 1e-3,
             r.frame_period_us.unwrap_or(0.0) * 1e-3
-        );
+        ));
     }
     if let Some(d) = &r.directions
         && let [best, second, ..] = d.scores.as_slice()
@@ -174,20 +178,20 @@ fn print_text(name: &str, r: &VerifyReport) {
                 d.margin
             )
         };
-        println!("readout direction: {verdict}");
+        out.push(format!("readout direction: {verdict}"));
     }
     match &r.drift {
-        Some(d) => println!(
+        Some(d) => out.push(format!(
             "drift: {:+.3} ± {:.3} ms/min over {} windows",
             d.ms_per_min,
             d.sigma_ms_per_min,
             r.windows.iter().filter(|w| w.observable).count()
+        )),
+        None => out.push(
+            "drift: not observable (fewer than two windows with an observable offset)".to_owned(),
         ),
-        None => {
-            println!("drift: not observable (fewer than two windows with an observable offset)")
-        }
     }
-    print_gains(r);
+    describe_gains(r, &mut out);
     let scores = &r.ranking.scores;
     if let [best, second, ..] = scores.as_slice() {
         let verdict = if !r.ranking.confident {
@@ -206,13 +210,13 @@ fn print_text(name: &str, r: &VerifyReport) {
                 best.mapping, r.declared, r.ranking.margin, second.mapping
             )
         };
-        println!("IMU axes: {verdict}");
+        out.push(format!("IMU axes: {verdict}"));
     }
     if !r.windows.is_empty() {
-        println!("windows:");
-        println!("  frames        middle s   offset ms    σ ms");
+        out.push("windows:".to_owned());
+        out.push("  frames        middle s   offset ms    σ ms".to_owned());
         for w in &r.windows {
-            println!(
+            out.push(format!(
                 "  {:>5}–{:<5} {:>9.2} {:>11} {:>7.3}",
                 w.first_frame,
                 w.last_frame,
@@ -223,25 +227,27 @@ fn print_text(name: &str, r: &VerifyReport) {
                     "—".into()
                 },
                 w.sigma_ms
-            );
+            ));
         }
     }
+    out
 }
 
 /// The gyro scale, the stabilizer records and the lens-data lag in words.
-fn print_gains(r: &VerifyReport) {
+fn describe_gains(r: &VerifyReport, out: &mut Vec<String>) {
     match &r.gyro_scale {
-        Some(g) if g.observable => println!(
+        Some(g) if g.observable => out.push(format!(
             "gyro scale: the true rotation is {:.4} ± {:.4} × the gyro's{}",
             g.scale,
             g.sigma,
             if g.differs() { ": it differs" } else { "" }
-        ),
-        Some(g) if g.confounded => println!(
+        )),
+        Some(g) if g.confounded => out.push(
             "gyro scale: not observable (it trades against the OIS/IBIS gains corrected below)"
+                .to_owned(),
         ),
-        Some(g) => println!("gyro scale: not observable (σ {:.3})", g.sigma),
-        None => println!("gyro scale: not observable"),
+        Some(g) => out.push(format!("gyro scale: not observable (σ {:.3})", g.sigma)),
+        None => out.push("gyro scale: not observable".to_owned()),
     }
     for (gain, name) in [
         (r.stabilizer_gains.ois.as_ref(), "OIS"),
@@ -255,7 +261,7 @@ fn print_gains(r: &VerifyReport) {
         } else {
             "its sign is not observable"
         };
-        println!(
+        out.push(format!(
             "{name}: the picture moves {:.3} ± {:.3} × the record ({sign}; shifts up to {:.2} px), lag {}",
             g.scale,
             g.scale_sigma,
@@ -265,7 +271,7 @@ fn print_gains(r: &VerifyReport) {
             } else {
                 "not observable".into()
             }
-        );
+        ));
     }
     if let Some(lag) = &r.lens_lag {
         let verdict = match lag.scores.as_slice() {
@@ -285,7 +291,7 @@ fn print_gains(r: &VerifyReport) {
             ),
             _ => format!("not observable (margin {:.1})", lag.margin),
         };
-        println!("lens-data lag: {verdict}");
+        out.push(format!("lens-data lag: {verdict}"));
     }
 }
 
@@ -374,7 +380,11 @@ pub fn run(args: &VerifyArgs) -> Result<(), Failure> {
         |n| n.to_string_lossy().into_owned(),
     );
     match args.format {
-        VerifyFormat::Text => print_text(&name, &report),
+        VerifyFormat::Text => {
+            for line in describe(&name, &report) {
+                println!("{line}");
+            }
+        }
         VerifyFormat::Json => println!("{:#}", json(&report)),
     }
     Ok(())

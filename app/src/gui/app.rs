@@ -9,6 +9,7 @@ use gyrolens_core::export::{CsvStream, write_csv_range};
 
 use super::document::{Document, Loading, Source};
 use super::matching::Matching;
+use super::optical::Optical;
 use super::panels::{findings, inspector, json_path, metadata};
 use super::plots::{TimelineState, timelines};
 use super::preview::{LensOffer, Preview};
@@ -66,6 +67,8 @@ pub struct GyrolensApp {
     pub workbench: Workbench,
     /// The matching view.
     pub matching: Matching,
+    /// The optical check view.
+    pub optical: Optical,
     timeline: TimelineState,
     frame_entry: String,
     png_outcome: std::sync::Arc<std::sync::Mutex<Option<String>>>,
@@ -86,6 +89,7 @@ impl GyrolensApp {
             preview: Preview::default(),
             workbench: Workbench::default(),
             matching: Matching::default(),
+            optical: Optical::default(),
             timeline: TimelineState::default(),
             frame_entry: String::new(),
             png_outcome: Default::default(),
@@ -257,6 +261,7 @@ impl GyrolensApp {
                 (Mode::Preview, "Preview"),
                 (Mode::Workbench, "Lens workbench"),
                 (Mode::Matching, "Matching"),
+                (Mode::Optical, "Optical"),
             ] {
                 ui.selectable_value(&mut self.settings.mode, mode, label);
             }
@@ -430,6 +435,13 @@ impl GyrolensApp {
                 }
                 return;
             }
+            Mode::Optical => {
+                self.draw_optical(ui);
+                for c in commands {
+                    self.apply(&ctx, c);
+                }
+                return;
+            }
         }
         let Some(doc) = &self.doc else {
             egui::CentralPanel::default().show(ui, |ui| {
@@ -563,6 +575,24 @@ impl GyrolensApp {
         egui::CentralPanel::default().show(ui, |ui| {
             self.matching
                 .view(ui, doc, self.selected, self.settings.decoder);
+        });
+    }
+}
+
+impl GyrolensApp {
+    fn draw_optical(&mut self, ui: &mut egui::Ui) {
+        egui::Panel::left("optical controls")
+            .default_size(420.0)
+            .resizable(true)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    self.optical.controls(ui, &mut self.selected);
+                });
+            });
+        let doc = self.doc.as_ref();
+        egui::CentralPanel::default().show(ui, |ui| {
+            self.optical
+                .view(ui, doc, &mut self.selected, self.settings.decoder);
         });
     }
 }

@@ -4,6 +4,7 @@ pub mod app;
 pub mod document;
 pub mod frames;
 pub mod matching;
+pub mod optical;
 mod panels;
 pub mod plots;
 pub mod preview;

@@ -32,6 +32,8 @@ pub enum View {
     Workbench,
     /// The sub-pixel matches between the frame and the next, one hovered.
     Matching,
+    /// The optical check: the telemetry against the pixels.
+    Optical,
 }
 
 impl View {
@@ -53,6 +55,7 @@ impl View {
             View::Preview => s.mode = Mode::Preview,
             View::Workbench => s.mode = Mode::Workbench,
             View::Matching => s.mode = Mode::Matching,
+            View::Optical => s.mode = Mode::Optical,
         }
         s
     }
@@ -130,8 +133,24 @@ pub fn harness(source: Source, view: View, frame: usize) -> Harness<'static, Gyr
             harness.hover_at(p);
         }
     }
+    if view == View::Optical {
+        settle_optical(&mut harness);
+    }
     harness.run_steps(4);
     harness
+}
+
+/// Runs frames until the optical check has its report and its picture.
+pub fn settle_optical(harness: &mut Harness<'static, GyrolensApp>) {
+    for _ in 0..200 {
+        harness.run_steps(2);
+        if !harness.state().optical.busy() {
+            break;
+        }
+        harness.state_mut().optical.wait_for_report();
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    harness.run_steps(2);
 }
 
 /// Runs frames until the matching view has measured the field it wants.

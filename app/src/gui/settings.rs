@@ -39,6 +39,8 @@ pub enum Mode {
     Workbench,
     /// Sub-pixel matching between the selected frame and the next.
     Matching,
+    /// The telemetry checked against the pixels.
+    Optical,
 }
 
 /// How a plot's series are transformed.

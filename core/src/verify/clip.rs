@@ -13,7 +13,9 @@ use super::gains::{
 };
 use super::gyro::GyroPath;
 use super::lens_lag::{LensLagRanking, rank_lens_lags};
-use super::model::{Context, FrameLenses, Gain, Model, SIGNIFICANCE};
+use super::model::{
+    Context, FrameLenses, Gain, Model, SIGNIFICANCE, information, quadratic, residual,
+};
 use super::observe::{
     FrameTimes, Observation, Stabilization, VerifyError, frame_lens, observe_pair,
 };
@@ -82,6 +84,43 @@ pub struct Drift {
     pub sigma_ms_per_min: f64,
 }
 
+/// What a verification's fits were made from, for views that draw them.
+#[derive(Debug, Clone)]
+pub struct Evidence {
+    /// Every match kept.
+    pub observations: Vec<Observation>,
+    /// The gyro integrated under [`VerifyReport::fitted_mapping`].
+    pub path: GyroPath,
+    /// The raw gyro samples (time µs, deg/s).
+    pub raw_gyro: Vec<(f64, [f64; 3])>,
+    /// The frames' lenses.
+    pub lenses: FrameLenses,
+    /// The stabilizers' record.
+    pub stabilization: Stabilization,
+    /// How the stabilizer records were read.
+    pub assumed: Model,
+}
+
+impl Evidence {
+    /// The context the fits used.
+    pub fn context(&self) -> Context<'_> {
+        Context {
+            path: &self.path,
+            lenses: &self.lenses,
+            stabilization: &self.stabilization,
+            assumed: self.assumed,
+        }
+    }
+
+    /// How far (Mahalanobis distance, σ) `o` lies from the model with the
+    /// gyro `offset_us` late; `None` when the model cannot place it.
+    pub fn distance(&self, o: &Observation, offset_us: f64) -> Option<f64> {
+        let ctx = self.context();
+        let e = residual(o, &ctx, &ctx.start(offset_us))?;
+        Some(quadratic(&information(&o.covariance)?, e, e).sqrt())
+    }
+}
+
 /// Everything a verification found.
 #[derive(Debug, Clone)]
 pub struct VerifyReport {
@@ -123,6 +162,8 @@ pub struct VerifyReport {
     /// Whether those fits read the OIS/IBIS records with their fitted gains
     /// (because the pictures contradict the records).
     pub corrected_stabilizers: bool,
+    /// What the fits were made from.
+    pub evidence: Evidence,
 }
 
 impl Drift {
@@ -397,6 +438,14 @@ pub fn verify_clip(
         lens_lag,
         fitted_mapping,
         corrected_stabilizers: assumed != base.assumed,
+        evidence: Evidence {
+            observations,
+            path: remapped.unwrap_or(path),
+            raw_gyro: raw,
+            lenses,
+            stabilization,
+            assumed,
+        },
     })
 }
 

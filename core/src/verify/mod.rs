@@ -14,3 +14,4 @@ pub mod gyro;
 pub mod lens_lag;
 pub mod model;
 pub mod observe;
+pub mod rates;

@@ -156,6 +156,7 @@ impl<'a> FrameTimes<'a> {
 /// What the stabilizers did, from the clip's OIS and IBIS samples: the image
 /// content's displacement (px, the spec's unified sign convention) and the IBIS
 /// roll at any time, to take out of a measured point.
+#[derive(Debug, Clone)]
 pub struct Stabilization {
     ois_nm: Vec<(f64, [f64; 2])>,
     /// IBIS shift x, y (nm) and roll (degrees).

@@ -1,0 +1,45 @@
+//! The optical check driven through the real app on the demo clip: it runs in
+//! the background, shows core's verification of the clip, and a click on a
+//! window selects its first frame.
+
+use egui_kittest::kittest::Queryable as _;
+use gyrolens_core::picture::DecoderPreference;
+
+use crate::gui::document::Source;
+use crate::gui::screenshot::settle_optical;
+use crate::gui::settings::{Mode, Settings};
+use crate::gui::tests::app;
+
+#[test]
+fn the_view_shows_the_demo_verified_and_a_window_selects_its_frame() {
+    let settings = Settings {
+        mode: Mode::Optical,
+        decoder: DecoderPreference::BuiltIn,
+        ..Settings::default()
+    };
+    let mut h = app(Source::Demo, settings);
+    h.state_mut().selected = 60;
+    settle_optical(&mut h);
+    let v = h.state().optical.verified().expect("a verification");
+    let report = &v.report;
+    assert_eq!(report.frames, (1, 90));
+    assert_eq!(report.ranking.scores[0].mapping.to_string(), "XYZ");
+    let offset = report.offset.as_ref().expect("an offset");
+    assert!(
+        offset.observable && offset.offset_ms.abs() < 0.3,
+        "{offset:?}"
+    );
+    // One measured rate per frame pair, close to the gyro's.
+    assert!(v.pixel_rates.len() > 80, "{}", v.pixel_rates.len());
+    assert!(
+        v.findings
+            .iter()
+            .all(|f| f.severity == gyrolens_core::check::Severity::Info),
+        "{:?}",
+        v.findings
+    );
+    h.get_by_label("OPTICAL_SUMMARY");
+    h.get_by_label("1–46").click();
+    h.run_steps(2);
+    assert_eq!(h.state().selected, 0);
+}
