@@ -1,10 +1,13 @@
 //! The optical verification's speed and accuracy on rendered clips.
-//! Run with `cargo bench -p gyrolens-core --bench verify [-- speed|accuracy]`.
+//! Run with `cargo bench -p gyrolens-core --bench verify [-- speed|accuracy|suite]`.
 //!
 //! - speed: a 10 s 1280×720 30 fps clip verified (frames rendered on demand; the
 //!   rendering time is measured apart and left out);
 //! - accuracy: planted gyro offsets on 1.5 s 640×360 clips (OIS and IBIS on),
-//!   the error of each estimate against its σ, and the IMU axes found.
+//!   the error of each estimate against its σ, and the IMU axes found;
+//! - suite: every scenario of `gyrolens render --suite` (2 s 640×360 clips),
+//!   the findings above info against the planted fault, the offsets' and
+//!   readouts' errors against their σ, the mappings found.
 
 use gyrolens_core::clip::Clip;
 use gyrolens_core::container::{SampleTiming, telemetry_only_mp4};
@@ -16,6 +19,11 @@ use gyrolens_core::verify::clip::{VerifyReport, VerifySettings, verify_clip};
 
 /// Verifies a rendered clip; returns the report and the seconds spent verifying (rendering excluded).
 fn verify_rendered(config: &RenderConfig) -> (VerifyReport, f64) {
+    verify_rendered_with(config, &VerifySettings::default())
+}
+
+/// [`verify_rendered`] with `settings`.
+fn verify_rendered_with(config: &RenderConfig, settings: &VerifySettings) -> (VerifyReport, f64) {
     let messages = synthesize(&config.synth);
     let bytes = telemetry_only_mp4(
         &messages,
@@ -34,7 +42,7 @@ fn verify_rendered(config: &RenderConfig) -> (VerifyReport, f64) {
             rendering += t.elapsed().as_secs_f64();
             Ok(image)
         },
-        &VerifySettings::default(),
+        settings,
         &mut |_, _| {},
     )
     .expect("verified");
@@ -122,13 +130,138 @@ fn accuracy() {
     );
 }
 
-/// Runs the parts named on the command line (`speed`, `accuracy`), or both.
+/// The finding a scenario of the suite must raise (`None`: none above info).
+fn expected_code(name: &str) -> Option<&'static str> {
+    if let Some(mapping) = name.strip_prefix("axes-") {
+        return (mapping != "XYZ").then_some("OPTICAL_IMU_ORIENTATION");
+    }
+    Some(match name {
+        "offset-4ms" => "OPTICAL_TIME_OFFSET",
+        "drift-50ppm" => "OPTICAL_CLOCK_DRIFT",
+        "gyro-scale" | "gyro-rad-s" => "OPTICAL_GYRO_SCALE",
+        "readout-declared-long" => "OPTICAL_READOUT_TIME",
+        "readout-direction" => "OPTICAL_READOUT_DIRECTION",
+        "ois-sign" => "OPTICAL_OIS_SIGN",
+        "ois-scale" => "OPTICAL_OIS_SCALE",
+        "ois-lag" => "OPTICAL_OIS_LAG",
+        "ibis-sign" => "OPTICAL_IBIS_SIGN",
+        "lens-lag" => "OPTICAL_LENS_LAG",
+        _ => return None,
+    })
+}
+
+/// Median and 95th percentile of `v` (sorted in place).
+fn median_p95(v: &mut [f64]) -> (f64, f64) {
+    v.sort_by(f64::total_cmp);
+    let at = |q: f64| {
+        v.get(((v.len() as f64 - 1.0) * q).round() as usize)
+            .copied()
+    };
+    (at(0.5).unwrap_or(f64::NAN), at(0.95).unwrap_or(f64::NAN))
+}
+
+/// The standard deviation of `v`.
+fn sd(v: &[f64]) -> f64 {
+    let n = v.len().max(1) as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt()
+}
+
+fn suite() {
+    use gyrolens_core::check::Severity;
+    use gyrolens_core::render::suite::scenarios;
+    use gyrolens_core::verify::findings::findings;
+    let base = config(60, (640, 360), 11, &[]);
+    let settings = VerifySettings {
+        window_frames: 30,
+        ..VerifySettings::default()
+    };
+    println!("suite: the scenarios of `render --suite`, 2 s 640×360 clips:");
+    println!(
+        "  {:<24} {:<26} {:<10} {:>16} {:>16}",
+        "scenario", "expected", "verdict", "offset ms", "readout ms"
+    );
+    let (mut offset_errors, mut offset_z, mut readout_z) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut right, mut total, mut readout_within) = (0, 0, (0, 0));
+    for scenario in scenarios(&base) {
+        let (report, _) = verify_rendered_with(&scenario.config, &settings);
+        let raised: Vec<&str> = findings(&report)
+            .iter()
+            .filter(|f| f.severity > Severity::Info)
+            .map(|f| f.code)
+            .collect();
+        let expected = expected_code(&scenario.name);
+        let ok = match expected {
+            Some(code) => raised.contains(&code),
+            None => raised.is_empty(),
+        };
+        total += 1;
+        right += usize::from(ok);
+        let truth_offset = if scenario.name == "offset-4ms" {
+            4.0
+        } else {
+            0.0
+        };
+        let offset = report.offset.as_ref().filter(|o| o.observable);
+        let timed = !matches!(scenario.name.as_str(), "drift-50ppm" | "gyro-rad-s");
+        if let (Some(o), true) = (offset, timed) {
+            offset_errors.push((o.offset_ms - truth_offset).abs());
+            offset_z.push((o.offset_ms - truth_offset) / o.sigma_ms);
+        }
+        let truth_readout = scenario.config.synth.readout_us;
+        let readout = report.readout.as_ref().filter(|r| r.observable);
+        if let Some(r) = readout {
+            readout_z.push((r.readout_us - truth_readout) / r.sigma_us);
+            if scenario.name.starts_with("readout-") {
+                readout_within.1 += 1;
+                let tolerance = (0.02 * truth_readout).max(100.0);
+                readout_within.0 += usize::from((r.readout_us - truth_readout).abs() <= tolerance);
+            }
+        }
+        println!(
+            "  {:<24} {:<26} {:<10} {:>16} {:>16}{}",
+            scenario.name,
+            expected.unwrap_or("nothing above info"),
+            if ok { "ok" } else { "WRONG" },
+            offset.map_or("not observable".into(), |o| format!(
+                "{:+.3}±{:.3}",
+                o.offset_ms, o.sigma_ms
+            )),
+            readout.map_or("not observable".into(), |r| format!(
+                "{:.3}±{:.3}",
+                r.readout_us * 1e-3,
+                r.sigma_us * 1e-3
+            )),
+            if ok {
+                String::new()
+            } else {
+                format!("  raised {raised:?}")
+            }
+        );
+    }
+    let (median, p95) = median_p95(&mut offset_errors);
+    println!("  findings right on {right} of {total} scenarios");
+    println!(
+        "  offset: median |error| {median:.3} ms, 95th percentile {p95:.3} ms over {} clips; sd(error/σ) {:.2}",
+        offset_errors.len(),
+        sd(&offset_z)
+    );
+    println!(
+        "  readout: within max(2 %, 0.1 ms) on {} of {} readout clips; sd(error/σ) {:.2} over {} clips",
+        readout_within.0,
+        readout_within.1,
+        sd(&readout_z),
+        readout_z.len()
+    );
+}
+
+/// Runs the parts named on the command line (`speed`, `accuracy`, `suite`), or all.
 fn main() {
     let wanted: Vec<String> = std::env::args()
         .skip(1)
         .filter(|a| !a.starts_with("--"))
         .collect();
-    let parts: [(&str, fn()); 2] = [("accuracy", accuracy), ("speed", speed)];
+    let parts: [(&str, fn()); 3] = [("accuracy", accuracy), ("speed", speed), ("suite", suite)];
     for (name, run) in parts {
         if wanted.is_empty() || wanted.iter().any(|w| w == name) {
             run();

@@ -80,8 +80,8 @@ fn frame_range(
 fn offset_words(o: &OffsetEstimate) -> String {
     if !o.observable {
         return format!(
-            "not observable (σ {:.2} ms: the motion does not fix it)",
-            o.sigma_ms
+            "not observable (σ {:.2} ms, rate changes {:.1}× the gyro's noise, next best offset {:.1} s² worse: the motion does not fix it)",
+            o.sigma_ms, o.excitation.change, o.ambiguity_margin
         );
     }
     let (sign, word) = if o.offset_ms >= 0.0 {
@@ -159,7 +159,7 @@ pub fn describe(name: &str, r: &VerifyReport) -> Vec<String> {
         let name = |x: &gyrolens_core::verify::fit::DirectionScore| x.direction.as_str_name();
         let verdict = if !d.confident {
             format!(
-                "not observable: {} and {} fit about as well (margin {:.1})",
+                "not observable: the motion does not tell {} from {} (margin {:.1})",
                 name(best),
                 name(second),
                 d.margin
@@ -301,6 +301,8 @@ fn json(r: &VerifyReport) -> serde_json::Value {
             "offset_ms": o.offset_ms,
             "sigma_ms": o.sigma_ms,
             "observable": o.observable,
+            "excitation": o.excitation,
+            "ambiguity_margin": o.ambiguity_margin,
             "residual_variance": o.residual_variance,
             "used": o.used,
         })

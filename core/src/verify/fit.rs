@@ -50,8 +50,17 @@ pub struct OffsetEstimate {
     pub offset_ms: f64,
     /// Its 1σ, ms.
     pub sigma_ms: f64,
-    /// Whether the motion fixes it (σ ≤ [`OBSERVABLE_SIGMA_MS`]).
+    /// Whether the motion fixes it: σ ≤ [`OBSERVABLE_SIGMA_MS`] and no other
+    /// offset fits nearly as well ([`OffsetEstimate::ambiguity_margin`] ≥
+    /// [`CONFIDENT_MARGIN`]).
     pub observable: bool,
+    /// How far the motion stands above the gyro's noise.
+    pub excitation: Excitation,
+    /// How much worse the best offset away from the estimate (beyond 2 ms + 3σ)
+    /// fits, in units of the residual variance: a still camera or a constant
+    /// pan leaves the cost flat but for the gyro's noise, whose local minima
+    /// a curvature-based σ would take for knowledge.
+    pub ambiguity_margin: f64,
     /// The robust cost at the estimate.
     pub cost: f64,
     /// The weighted residual variance s² (1 when the covariances are honest and the model fits).
@@ -109,10 +118,22 @@ fn fit_offset(
         formal_us
     };
     let sigma_ms = sigma_us * 1e-3;
+    let exclusion_ms = 2.0 + 3.0 * sigma_ms;
+    let elsewhere = curve
+        .iter()
+        .filter(|(ms, _)| (ms - tau_us * 1e-3).abs() > exclusion_ms)
+        .map(|p| p.1)
+        .fold(f64::INFINITY, f64::min);
+    let ambiguity_margin = (elsewhere - best.1) / fitted.residual_variance.max(1e-12);
+    let excitation = Excitation::of(&set, ctx.path);
     Some(OffsetEstimate {
         offset_ms: tau_us * 1e-3,
         sigma_ms,
-        observable: sigma_ms <= OBSERVABLE_SIGMA_MS,
+        observable: sigma_ms <= OBSERVABLE_SIGMA_MS
+            && ambiguity_margin >= CONFIDENT_MARGIN
+            && excitation.change >= MIN_EXCITATION,
+        excitation,
+        ambiguity_margin,
         cost: fitted.cost,
         residual_variance: fitted.residual_variance,
         used: set.len(),
@@ -126,6 +147,41 @@ impl OffsetEstimate {
         self.observable
             && self.offset_ms.abs() > SIGNIFICANCE * self.sigma_ms
             && self.offset_ms.abs() > OFFSET_TOLERANCE_MS
+    }
+}
+
+/// How far above its noise the gyro's signal must stand for a fit to be
+/// observable (see [`Excitation`]).
+pub const MIN_EXCITATION: f64 = 10.0;
+
+/// How much the motion stands above the gyro's noise over a set of matches:
+/// a still camera's or a constant pan's gyro shows little but its noise,
+/// which a fit would otherwise align with the pictures' own errors.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct Excitation {
+    /// RMS rate at the matches' rows over the noise (what the readout time, the
+    /// gyro scale and the mapping need).
+    pub rate: f64,
+    /// RMS change of rate between each match's two rows over the noise of
+    /// such a change, √2σ (what the time offset needs).
+    pub change: f64,
+}
+
+impl Excitation {
+    /// The excitation of `set` under `path`.
+    pub fn of(set: &[Weighted<'_>], path: &GyroPath) -> Self {
+        let noise = path.noise_rad_s().max(1e-9);
+        let n = set.len().max(1) as f64;
+        let (mut rate, mut change) = (0.0, 0.0);
+        for (o, _) in set {
+            let (a, b) = (path.rate(o.time_a_us), path.rate(o.time_b_us));
+            rate += (0.5 * (a + b)).norm_squared();
+            change += (b - a).norm_squared();
+        }
+        Self {
+            rate: (rate / n).sqrt() / noise,
+            change: (change / n).sqrt() / (2f64.sqrt() * noise),
+        }
     }
 }
 
@@ -195,7 +251,8 @@ pub fn estimate_readout(
         sigma_us,
         declared_us,
         offset_ms: fitted.model.offset_us * 1e-3,
-        observable: sigma_us <= OBSERVABLE_READOUT_SIGMA_US,
+        observable: sigma_us <= OBSERVABLE_READOUT_SIGMA_US
+            && Excitation::of(&set, ctx.path).rate >= MIN_EXCITATION,
     })
 }
 
@@ -264,7 +321,8 @@ pub fn rank_directions(
     DirectionRanking {
         scores: fits.into_iter().map(|f| f.0).collect(),
         margin,
-        confident: margin >= CONFIDENT_MARGIN,
+        confident: margin >= CONFIDENT_MARGIN
+            && Excitation::of(&set, ctx.path).rate >= MIN_EXCITATION,
     }
 }
 

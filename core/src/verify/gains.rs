@@ -10,7 +10,7 @@
 
 use serde::Serialize;
 
-use super::fit::{OffsetEstimate, fit_set};
+use super::fit::{Excitation, MIN_EXCITATION, OffsetEstimate, fit_set};
 use super::model::{
     Context, Fitted, Gain, Model, Param, SIGNIFICANCE, Weighted, cost, fit, jackknife,
     jackknife_sigma,
@@ -85,6 +85,7 @@ pub fn estimate_gyro_scale(
     let free = [Param::Offset, Param::GyroScale];
     let fitted = fit(&set, ctx, start, &free, 12)?;
     let scale = fitted.model.gyro_scale;
+    let excited = Excitation::of(&set, ctx.path).rate >= MIN_EXCITATION;
     let sigma = fitted.sigma(1).max(jackknife_sigma(&set, |rest| {
         fit(rest, ctx, fitted.model, &free, 4).map_or(scale, |f| f.model.gyro_scale)
     }));
@@ -92,7 +93,9 @@ pub fn estimate_gyro_scale(
         scale,
         sigma,
         offset_ms: fitted.model.offset_us * 1e-3,
-        observable: sigma <= OBSERVABLE_SCALE_SIGMA * scale.abs().max(1e-9) && !confounded,
+        observable: sigma <= OBSERVABLE_SCALE_SIGMA * scale.abs().max(1e-9)
+            && !confounded
+            && excited,
         confounded,
     })
 }

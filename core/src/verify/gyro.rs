@@ -52,6 +52,42 @@ impl GyroPath {
         })
     }
 
+    /// The rate at `t_us` (camera axes, rad/s), linear between samples and
+    /// held at the ends.
+    pub fn rate(&self, t_us: f64) -> Vector3<f64> {
+        let i = self.times_us.partition_point(|&s| s <= t_us);
+        if i == 0 {
+            return self.rates[0];
+        }
+        if i == self.times_us.len() {
+            return self.rates[i - 1];
+        }
+        let (t0, t1) = (self.times_us[i - 1], self.times_us[i]);
+        let f = (t_us - t0) / (t1 - t0);
+        self.rates[i - 1] + (self.rates[i] - self.rates[i - 1]) * f
+    }
+
+    /// The gyro's white noise, rad/s per sample: from the second differences
+    /// dᵢ = ωᵢ − (ωᵢ₋₁ + ωᵢ₊₁)/2, whose variance is 1.5σ² for white noise and
+    /// nearly nothing for a hand's motion at the IMU's rate; robust (the
+    /// median absolute value), the median over the three axes.
+    pub fn noise_rad_s(&self) -> f64 {
+        let mut per_axis: Vec<f64> = (0..3)
+            .map(|k| {
+                let mut d: Vec<f64> = self
+                    .rates
+                    .windows(3)
+                    .map(|w| (w[1][k] - 0.5 * (w[0][k] + w[2][k])).abs())
+                    .collect();
+                d.sort_by(f64::total_cmp);
+                d.get(d.len() / 2)
+                    .map_or(0.0, |m| m * 1.4826 / 1.5f64.sqrt())
+            })
+            .collect();
+        per_axis.sort_by(f64::total_cmp);
+        per_axis[1]
+    }
+
     /// The time span covered, µs.
     pub fn span_us(&self) -> (f64, f64) {
         (self.times_us[0], self.times_us[self.times_us.len() - 1])
