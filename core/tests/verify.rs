@@ -175,6 +175,25 @@ fn a_still_camera_cannot_tell_the_offset() {
 }
 
 #[test]
+fn a_constant_pan_cannot_tell_the_offset_but_tells_the_gyro_scale() {
+    use gyrolens_core::verify::gains::estimate_gyro_scale;
+    // A constant rate turns the camera as much between any two instants of
+    // the same spacing: moving the gyro in time changes nothing but its noise.
+    let m = measure(
+        MotionPreset::ConstantRate {
+            rate_dps: [0.0, 40.0, 0.0],
+        },
+        &[],
+    );
+    let fit = estimate_offset(&m.observations, &m.ctx(), 20.0, 0.5).expect("a fit");
+    eprintln!("pan: {fit:?}");
+    assert!(!fit.observable, "{fit:?}");
+    assert!(fit.excitation.change < 10.0, "{fit:?}");
+    let scale = estimate_gyro_scale(&m.observations, &m.ctx(), &fit, 20.0).expect("a fit");
+    assert!(scale.observable && (scale.scale - 1.0).abs() < 0.01, "{scale:?}");
+}
+
+#[test]
 fn a_wrongly_declared_mounting_is_found_with_a_margin() {
     let m = measure(MotionPreset::Handheld, &["imu_axes=yXz"]);
     let ranking = rank_mappings(&m.observations, &raw_gyro(&m.clip), &m.ctx(), 10.0, 1.0);
