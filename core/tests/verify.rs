@@ -190,7 +190,10 @@ fn a_constant_pan_cannot_tell_the_offset_but_tells_the_gyro_scale() {
     assert!(!fit.observable, "{fit:?}");
     assert!(fit.excitation.change < 10.0, "{fit:?}");
     let scale = estimate_gyro_scale(&m.observations, &m.ctx(), &fit, 20.0).expect("a fit");
-    assert!(scale.observable && (scale.scale - 1.0).abs() < 0.01, "{scale:?}");
+    assert!(
+        scale.observable && (scale.scale - 1.0).abs() < 0.01,
+        "{scale:?}"
+    );
 }
 
 #[test]

@@ -4,6 +4,7 @@
 
 use serde::Serialize;
 
+use super::fit::fit_set;
 use super::fit::{
     DirectionRanking, MappingRanking, OffsetEstimate, ReadoutEstimate, estimate_offset,
     estimate_readout, rank_directions, rank_mappings,
@@ -14,7 +15,7 @@ use super::gains::{
 use super::gyro::GyroPath;
 use super::lens_lag::{LensLagRanking, rank_lens_lags};
 use super::model::{
-    Context, FrameLenses, Gain, Model, SIGNIFICANCE, information, quadratic, residual,
+    Context, FrameLenses, Gain, Model, SIGNIFICANCE, cost, information, quadratic, residual,
 };
 use super::observe::{
     FrameTimes, Observation, Stabilization, VerifyError, frame_lens, observe_pair,
@@ -316,6 +317,17 @@ pub fn verify_clip(
         .as_ref()
         .map(|o| estimate_stabilizers(&observations, &base, o, range))
         .unwrap_or_default();
+    let first_scale = first_offset
+        .as_ref()
+        .and_then(|o| estimate_gyro_scale(&observations, &base, o, range));
+    let first_reading = best_reading(
+        &observations,
+        &base,
+        first_offset.as_ref(),
+        &first_gains,
+        first_scale.as_ref(),
+        range,
+    );
     let stride = (observations.len() / settings.ranking_observations.max(1)).max(1);
     let sample: Vec<Observation> = observations.iter().step_by(stride).cloned().collect();
     let rank = |assumed: Model| {
@@ -328,16 +340,15 @@ pub fn verify_clip(
         );
         (ranking, assumed)
     };
-    // Gains fitted under a wrong mapping are wrong too: the mappings are
-    // ranked with the record as it is and as the first fit reads it, and the
-    // reading whose best mapping fits better is kept.
+    // Gains (or a scale) fitted under a wrong mapping are wrong too: the
+    // mappings are ranked with the record as it is and as the first fits read
+    // it, and the reading whose best mapping fits better is kept.
     let (ranking, assumed) = {
         let recorded = rank(base.assumed);
-        let corrected = corrected(&first_gains);
-        if corrected == base.assumed {
+        if first_reading == base.assumed {
             recorded
         } else {
-            let alternative = rank(corrected);
+            let alternative = rank(first_reading);
             let best =
                 |r: &MappingRanking| r.scores.first().map_or(f64::INFINITY, |s| s.offset.cost);
             if best(&alternative.0) < best(&recorded.0) {
@@ -356,9 +367,12 @@ pub fn verify_clip(
         path: remapped.as_ref().unwrap_or(&path),
         ..base
     };
-    // When the mapping or the stabilizer reading changed, the gains are
-    // fitted again from the better offset, and the offset from the better gains.
-    let (offset, stabilizer_gains, assumed) = if remapped.is_some() || assumed != base.assumed {
+    let gains_read = assumed.ois != Gain::RECORDED || assumed.ibis != Gain::RECORDED;
+    let scaled = assumed.gyro_scale != 1.0;
+    // When the mapping or the reading changed, the gains are fitted again
+    // (against the record, the gyro read at its fitted scale) from the better
+    // offset, and the offset from the better reading.
+    let (offset, stabilizer_gains, assumed) = if remapped.is_some() || gains_read || scaled {
         let offset_with = |assumed: Model| {
             let ctx = Context {
                 assumed,
@@ -366,10 +380,20 @@ pub fn verify_clip(
             };
             estimate_offset(&observations, &ctx, range, 0.5)
         };
+        let record = Model {
+            gyro_scale: assumed.gyro_scale,
+            ..base.assumed
+        };
         let gains = offset_with(assumed)
-            .map(|o| estimate_stabilizers(&observations, &recorded, &o, range))
+            .map(|o| {
+                let ctx = Context {
+                    assumed: record,
+                    ..recorded
+                };
+                estimate_stabilizers(&observations, &ctx, &o, range)
+            })
             .unwrap_or_default();
-        let assumed = corrected(&gains);
+        let assumed = if scaled { record } else { corrected(&gains) };
         (offset_with(assumed), gains, assumed)
     } else {
         (first_offset, first_gains, assumed)
@@ -437,7 +461,7 @@ pub fn verify_clip(
         stabilizer_gains,
         lens_lag,
         fitted_mapping,
-        corrected_stabilizers: assumed != base.assumed,
+        corrected_stabilizers: assumed.ois != Gain::RECORDED || assumed.ibis != Gain::RECORDED,
         evidence: Evidence {
             observations,
             path: remapped.unwrap_or(path),
@@ -447,6 +471,46 @@ pub fn verify_clip(
             assumed,
         },
     })
+}
+
+/// A wrong gyro scale and wrong stabilizer gains can pass for each other (a
+/// shift of the picture looks like a small turn): of the telemetry as
+/// recorded, read with the stabilizer gains fitted, and read with the gyro
+/// scale fitted, the reading whose model costs least on the matches.
+fn best_reading(
+    observations: &[Observation],
+    base: &Context<'_>,
+    offset: Option<&super::fit::OffsetEstimate>,
+    gains: &StabilizerEstimates,
+    scale: Option<&GyroScaleEstimate>,
+    range_ms: f64,
+) -> Model {
+    let set = fit_set(observations, base.path, range_ms * 1e3 + 5e3);
+    let stride = (set.len() / 4000).max(1);
+    let common: Vec<_> = set.into_iter().step_by(stride).collect();
+    let tau = offset.map_or(0.0, |o| o.offset_ms * 1e3);
+    let mut candidates = vec![Model::recorded(tau)];
+    let read = corrected(gains);
+    if read != Model::recorded(0.0) {
+        candidates.push(Model {
+            offset_us: tau,
+            ..read
+        });
+    }
+    if let Some(g) = scale.filter(|g| g.differs()) {
+        candidates.push(Model {
+            gyro_scale: g.scale,
+            ..Model::recorded(g.offset_ms * 1e3)
+        });
+    }
+    candidates
+        .into_iter()
+        .map(|m| (cost(&common, base, &m), m))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map_or(base.assumed, |(_, m)| Model {
+            offset_us: 0.0,
+            ..m
+        })
 }
 
 /// The reading of the stabilizer records the pictures establish: a record

@@ -79,10 +79,16 @@ impl Model {
         }
     }
 
-    /// Whether the stabilizers and lenses are taken as recorded (the points
-    /// and rays stored in the observations hold).
-    fn stored_points_hold(&self) -> bool {
-        self.ois == Gain::RECORDED && self.ibis == Gain::RECORDED && self.lens_lag == 0
+    /// Whether the points and rays stored in `o` hold under this model: the
+    /// stabilizers and lenses taken as recorded, and, when stabilizer shifts
+    /// were taken out of `o`, its rows timed as declared (the shifts are read
+    /// at the rows' times).
+    fn stored_points_hold(&self, o: &Observation) -> bool {
+        let stabilized = o.px_per_nm.iter().any(Option::is_some);
+        self.ois == Gain::RECORDED
+            && self.ibis == Gain::RECORDED
+            && self.lens_lag == 0
+            && (!stabilized || (self.direction.is_none() && self.readout_us.is_none()))
     }
 }
 
@@ -266,7 +272,7 @@ pub fn residual(o: &Observation, ctx: &Context<'_>, m: &Model) -> Option<[f64; 2
         turn = turn.powf(m.gyro_scale);
     }
     let lens_b = ctx.lenses.at(o.frame_b, m.lens_lag);
-    let (ray_a, point_b) = if m.stored_points_hold() {
+    let (ray_a, point_b) = if m.stored_points_hold(o) {
         (Vector3::from(o.ray_a), o.point_b)
     } else {
         let lens_a = ctx.lenses.at(o.frame_a, m.lens_lag);
