@@ -139,7 +139,8 @@ pub struct VerifyReport {
     pub stabilizers: &'static str,
     /// The offset under the declared mapping (`None`: nothing to fit).
     pub offset: Option<OffsetEstimate>,
-    /// The readout time fitted with the offset.
+    /// The readout time fitted with the offset, along the readout direction
+    /// the pictures confirm (the declared one unless the ranking contradicts it).
     pub readout: Option<ReadoutEstimate>,
     /// The median frame period over the frames used, µs (a readout cannot be longer).
     pub frame_period_us: Option<f64>,
@@ -402,12 +403,28 @@ pub fn verify_clip(
         assumed,
         ..recorded
     };
-    let readout = offset
-        .as_ref()
-        .and_then(|o| estimate_readout(&observations, &ctx, o, range));
     let directions = offset
         .as_ref()
         .map(|o| rank_directions(&observations, &ctx, o, range));
+    let declared_direction = clip
+        .header()
+        .and_then(|h| h.clip.as_ref())
+        .map_or(ReadoutDirection::TopToBottom, |c| {
+            c.frame_readout_direction()
+        });
+    // The readout time is measured along the direction the pictures confirm.
+    let along = Context {
+        assumed: Model {
+            direction: directions
+                .as_ref()
+                .and_then(|d| d.contradicts(declared_direction)),
+            ..ctx.assumed
+        },
+        ..ctx
+    };
+    let readout = offset
+        .as_ref()
+        .and_then(|o| estimate_readout(&observations, &along, o, range));
     let gyro_scale = offset
         .as_ref()
         .and_then(|o| estimate_gyro_scale(&observations, &ctx, o, range));
@@ -441,12 +458,7 @@ pub fn verify_clip(
         pairs: end - first - 1,
         observations: observations.len(),
         declared,
-        declared_direction: clip
-            .header()
-            .and_then(|h| h.clip.as_ref())
-            .map_or(ReadoutDirection::TopToBottom, |c| {
-                c.frame_readout_direction()
-            }),
+        declared_direction,
         stabilizers: clip
             .frame(first)
             .map_or("no frame metadata", |f| stabilization.describe(f)),
