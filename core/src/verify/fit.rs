@@ -24,6 +24,8 @@ use crate::schema::header::clip_metadata::ReadoutDirection;
 
 /// The most observations a fit uses.
 pub const FIT_OBSERVATIONS: usize = 20_000;
+/// The most observations the readout-direction ranking uses.
+const RANKING_OBSERVATIONS: usize = 4_000;
 /// An offset whose σ exceeds this is not observable, ms.
 pub const OBSERVABLE_SIGMA_MS: f64 = 1.0;
 /// The cost difference, in units of the residual variance, that makes a mapping
@@ -285,7 +287,12 @@ pub fn rank_directions(
     offset: &OffsetEstimate,
     range_ms: f64,
 ) -> DirectionRanking {
-    let set = fit_set(observations, ctx.path, range_ms * 1e3 + 5e3);
+    // A ranking needs a margin, not precision: at most RANKING_OBSERVATIONS
+    // (each residual may unproject both points again, the stabilizers read
+    // at the moved rows' times).
+    let all = fit_set(observations, ctx.path, range_ms * 1e3 + 5e3);
+    let stride = (all.len() / RANKING_OBSERVATIONS).max(1);
+    let set: Vec<Weighted<'_>> = all.into_iter().step_by(stride).collect();
     let declared = set
         .first()
         .map_or(8000.0, |(o, _)| o.declared_readout_us[0]);
