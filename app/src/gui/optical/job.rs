@@ -131,6 +131,8 @@ fn run(
 
 /// A picture being decoded for the view.
 pub struct PictureJob {
+    /// The clip and decoder it is for.
+    pub key: VerifyKey,
     /// The frame, 0-based.
     pub frame: usize,
     slot: Arc<Mutex<Option<Result<RgbaImage, String>>>>,
@@ -146,8 +148,9 @@ impl PictureJob {
         notify: impl Fn() + Send + 'static,
     ) -> Self {
         let slot = Arc::new(Mutex::new(None));
-        let (out, key) = (Arc::clone(&slot), key.clone());
+        let (out, job_key) = (Arc::clone(&slot), key.clone());
         std::thread::spawn(move || {
+            let key = job_key;
             let picture = decode_frame(&key.source, &clip, &frames, frame, key.decoder)
                 .map(|f| f.image)
                 .map_err(|e| e.to_string());
@@ -156,7 +159,11 @@ impl PictureJob {
             }
             notify();
         });
-        Self { frame, slot }
+        Self {
+            key: key.clone(),
+            frame,
+            slot,
+        }
     }
 
     /// The picture once decoded.

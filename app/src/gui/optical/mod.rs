@@ -39,7 +39,8 @@ pub struct Optical {
     failed: Option<VerifyKey>,
     frames: super::frames::SharedFrames,
     picture_frames: super::frames::SharedFrames,
-    picture: Option<(usize, egui::TextureHandle, [u32; 2])>,
+    /// The picture drawn on: what it is of, which frame, its texture and size.
+    picture: Option<(VerifyKey, usize, egui::TextureHandle, [u32; 2])>,
     picture_job: Option<PictureJob>,
 }
 
@@ -88,7 +89,11 @@ impl Optical {
             source: doc.source.clone(),
             decoder,
         };
-        let have = self.verified.as_ref().is_some_and(|v| v.key == key);
+        // A verification of the clip open before is dropped, never shown for this one.
+        if self.verified.as_ref().is_some_and(|v| v.key != key) {
+            self.verified = None;
+        }
+        let have = self.verified.is_some();
         let running = self.job.as_ref().is_some_and(|j| j.key == key);
         if !have && !running && self.job.is_none() && self.failed.as_ref() != Some(&key) {
             let repaint = ctx.clone();
@@ -227,8 +232,13 @@ impl Optical {
     ) {
         let Some(doc) = doc else { return };
         let wanted = selected + 1;
-        if let Some(picture) = self.picture_job.as_ref().and_then(PictureJob::take) {
-            let frame = self.picture_job.take().map_or(wanted, |j| j.frame);
+        let key = VerifyKey {
+            source: doc.source.clone(),
+            decoder,
+        };
+        if let Some(picture) = self.picture_job.as_ref().and_then(PictureJob::take)
+            && let Some(job) = self.picture_job.take()
+        {
             match picture {
                 Ok(image) => {
                     let colour = egui::ColorImage::from_rgba_unmultiplied(
@@ -240,18 +250,17 @@ impl Optical {
                         colour,
                         egui::TextureOptions::LINEAR,
                     );
-                    self.picture = Some((frame, texture, [image.width, image.height]));
+                    self.picture = Some((job.key, job.frame, texture, [image.width, image.height]));
                 }
                 Err(e) => self.error = Some(e),
             }
         }
-        let shown = self.picture.as_ref().map(|p| p.0);
-        if shown != Some(wanted) && self.picture_job.is_none() && wanted < doc.clip.frames.len() {
+        let shown = self
+            .picture
+            .as_ref()
+            .is_some_and(|p| p.0 == key && p.1 == wanted);
+        if !shown && self.picture_job.is_none() && wanted < doc.clip.frames.len() {
             let repaint = ui.ctx().clone();
-            let key = VerifyKey {
-                source: doc.source.clone(),
-                decoder,
-            };
             self.picture_job = Some(PictureJob::start(
                 &key,
                 Arc::clone(&doc.clip),
@@ -260,7 +269,12 @@ impl Optical {
                 move || repaint.request_repaint(),
             ));
         }
-        let (Some(v), Some((_, texture, [w, h]))) = (&self.verified, &self.picture) else {
+        // Only the open clip's picture of this frame, never a previous clip's.
+        let picture = self
+            .picture
+            .as_ref()
+            .filter(|p| p.0 == key && p.1 == wanted);
+        let (Some(v), Some((_, _, texture, [w, h]))) = (&self.verified, picture) else {
             ui.centered_and_justified(|ui| ui.spinner());
             return;
         };

@@ -8,7 +8,7 @@ use gyrolens_core::picture::DecoderPreference;
 use crate::gui::document::Source;
 use crate::gui::screenshot::settle_optical;
 use crate::gui::settings::{Mode, Settings};
-use crate::gui::tests::app;
+use crate::gui::tests::{app, workspace_file};
 
 #[test]
 fn the_view_shows_the_demo_verified_and_a_window_selects_its_frame() {
@@ -42,4 +42,26 @@ fn the_view_shows_the_demo_verified_and_a_window_selects_its_frame() {
     h.get_by_label("1–46").click();
     h.run_steps(2);
     assert_eq!(h.state().selected, 0);
+
+    // A second clip opened after the first is verified anew; the first's
+    // report is never shown for it.
+    let second = Source::File(workspace_file("assets/broken.mp4"));
+    let ctx = h.ctx.clone();
+    h.state_mut().load(&ctx, second.clone());
+    h.state_mut().wait_for_load();
+    h.run_steps(1);
+    assert!(
+        h.state()
+            .optical
+            .verified()
+            .is_none_or(|v| v.key.source == second),
+        "the demo's report is shown for the second clip"
+    );
+    settle_optical(&mut h);
+    let v = h
+        .state()
+        .optical
+        .verified()
+        .expect("the second clip verified");
+    assert_eq!(v.key.source, second);
 }
