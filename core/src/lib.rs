@@ -22,6 +22,7 @@ pub mod profile;
 pub mod render;
 pub mod schema;
 pub mod source;
+pub mod stabilize;
 pub mod streams;
 pub mod summary;
 pub mod synth;

@@ -298,6 +298,25 @@ impl Stabilization {
         )
     }
 
+    /// What the stabilizers did at `t_us` in `frame`, read through `gains`:
+    /// the image shift (px, the spec's `uv_source = uv_output + shift`) and
+    /// the IBIS roll (degrees); `None` when the pixel pitch or the crop size
+    /// is missing, so that shifts in nm cannot become px.
+    pub fn applied(
+        &self,
+        frame: &FrameMetadata,
+        t_us: f64,
+        (ois_gain, ibis_gain): (Gain, Gain),
+    ) -> Option<([f64; 2], f64)> {
+        let scale = self.px_per_nm(frame)?;
+        let ois = interpolate(&self.ois_nm, t_us + ois_gain.lag_us).map(|v| v * ois_gain.scale);
+        let ibis = interpolate(&self.ibis, t_us + ibis_gain.lag_us).map(|v| v * ibis_gain.scale);
+        Some((
+            [(ois[0] + ibis[0]) * scale[0], (ois[1] + ibis[1]) * scale[1]],
+            ibis[2],
+        ))
+    }
+
     /// Whether any OIS or any IBIS samples are recorded.
     pub fn recorded(&self) -> (bool, bool) {
         (!self.ois_nm.is_empty(), !self.ibis.is_empty())

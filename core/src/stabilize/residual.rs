@@ -1,0 +1,231 @@
+//! Residual motion: how far a stabilized frame's content moved from the frame
+//! before beyond what the virtual camera's own turn explains, measured by
+//! image matches on a grid. With right telemetry it is the matcher's noise;
+//! a late gyro, a wrong axis or readout leaves the camera's motion in.
+
+use nalgebra::{UnitQuaternion, Vector3};
+
+use crate::dic::field::{grid_points, match_field};
+use crate::dic::gray::GrayImage;
+use crate::dic::matcher::{Prepared, Settings};
+use crate::image::RgbaImage;
+use crate::lens::Intrinsics;
+
+/// The grid spacing of the matches, px.
+pub const GRID_SPACING: usize = 40;
+
+/// What the matches between two stabilized frames came to.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ResidualMotion {
+    /// The mean length of the residual displacements, px.
+    pub mean_px: f64,
+    /// The standard error of that mean, px.
+    pub sigma_px: f64,
+    /// The mean residual displacement vector, px (a shift or a lag shows here;
+    /// a roll averages out of it, not out of `mean_px`).
+    pub mean_vector_px: [f64; 2],
+    /// The largest residual, px.
+    pub largest_px: f64,
+    /// Matches used.
+    pub matched: usize,
+    /// Grid points tried (inside both pictures).
+    pub points: usize,
+}
+
+/// Whether the `side × side` square around `(x, y)` is all opaque.
+fn opaque(image: &RgbaImage, [x, y]: [usize; 2], side: usize) -> bool {
+    let half = side / 2;
+    let (w, h) = (image.width as usize, image.height as usize);
+    if x < half || y < half || x + half >= w || y + half >= h {
+        return false;
+    }
+    (y - half..=y + half).all(|row| {
+        let start = (row * w + x - half) * 4;
+        image.data[start..start + side * 4]
+            .chunks_exact(4)
+            .all(|p| p[3] == 255)
+    })
+}
+
+/// Where the virtual camera's `turn` (a ray of the first frame to the
+/// second's) moves output pixel `p`, as a displacement, px.
+fn expected_displacement(
+    output: &Intrinsics,
+    turn: &UnitQuaternion<f64>,
+    [u, v]: [f64; 2],
+) -> Option<[f64; 2]> {
+    let ray = Vector3::new(
+        (u - output.cx) / output.fx,
+        (v - output.cy) / output.fy,
+        1.0,
+    );
+    let r = turn * ray;
+    (r.z > 1e-6).then(|| {
+        [
+            output.fx * r.x / r.z + output.cx - u,
+            output.fy * r.y / r.z + output.cy - v,
+        ]
+    })
+}
+
+/// The residual motion from stabilized frame `a` to `b` (same size), whose
+/// virtual cameras differ by `turn`; `None` when nothing matched.
+pub fn residual_motion(
+    a: &RgbaImage,
+    b: &RgbaImage,
+    output: &Intrinsics,
+    turn: &UnitQuaternion<f64>,
+    settings: &Settings,
+) -> Option<ResidualMotion> {
+    if (a.width, a.height) != (b.width, b.height) {
+        return None;
+    }
+    let (w, h) = (a.width as usize, a.height as usize);
+    let points: Vec<[usize; 2]> = grid_points(w, h, GRID_SPACING, settings)
+        .into_iter()
+        .filter(|&p| opaque(a, p, settings.template) && opaque(b, p, settings.template))
+        .collect();
+    let predicted = |p: [usize; 2]| expected_displacement(output, turn, [p[0] as f64, p[1] as f64]);
+    let (fa, fb) = (
+        Prepared::new(GrayImage::from_rgba(a)),
+        Prepared::new(GrayImage::from_rgba(b)),
+    );
+    let field = match_field(
+        &fa,
+        &fb,
+        &points,
+        |p| predicted(p).map_or([0, 0], |d| d.map(|v| v.round() as i64)),
+        settings,
+    );
+    let residuals: Vec<[f64; 2]> = field
+        .iter()
+        .filter_map(|f| {
+            let m = f.result.as_ref().ok()?;
+            let e = predicted(f.point)?;
+            Some([m.displacement[0] - e[0], m.displacement[1] - e[1]])
+        })
+        .collect();
+    let n = residuals.len();
+    if n == 0 {
+        return None;
+    }
+    let lengths: Vec<f64> = residuals.iter().map(|r| r[0].hypot(r[1])).collect();
+    let mean = lengths.iter().sum::<f64>() / n as f64;
+    let variance = lengths.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / (n.max(2) - 1) as f64;
+    let mean_vector = [0, 1].map(|k| residuals.iter().map(|r| r[k]).sum::<f64>() / n as f64);
+    Some(ResidualMotion {
+        mean_px: mean,
+        sigma_px: (variance / n as f64).sqrt(),
+        mean_vector_px: mean_vector,
+        largest_px: lengths.iter().copied().fold(0.0, f64::max),
+        matched: n,
+        points: points.len(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A smooth random pattern (forty plane waves of random frequency,
+    /// direction and phase) shifted right by `dx`.
+    fn speckle(width: u32, height: u32, dx: f64) -> RgbaImage {
+        let mut seed = 0x2545_f491_u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let waves: Vec<[f64; 4]> = (0..40)
+            .map(|_| {
+                let (k, a) = (0.08 + 0.5 * next(), std::f64::consts::TAU * next());
+                [
+                    k * a.cos(),
+                    k * a.sin(),
+                    std::f64::consts::TAU * next(),
+                    0.0,
+                ]
+            })
+            .collect();
+        let mut img = RgbaImage::new(width, height);
+        for y in 0..height {
+            for x in 0..width {
+                let (u, v) = (f64::from(x) - dx, f64::from(y));
+                let sum: f64 = waves
+                    .iter()
+                    .map(|w| (w[0] * u + w[1] * v + w[2]).sin())
+                    .sum();
+                let l = (128.0 + 16.0 * sum).clamp(0.0, 255.0) as u8;
+                let i = (y as usize * width as usize + x as usize) * 4;
+                img.data[i..i + 4].copy_from_slice(&[l, l, l, 255]);
+            }
+        }
+        img
+    }
+
+    fn output() -> Intrinsics {
+        Intrinsics {
+            fx: 3000.0,
+            fy: 3000.0,
+            cx: 159.5,
+            cy: 119.5,
+        }
+    }
+
+    #[test]
+    fn a_shift_is_residual_unless_the_virtual_camera_turned_by_it() {
+        let (a, b) = (speckle(320, 240, 0.0), speckle(320, 240, 1.5));
+        let settings = Settings::default();
+        let still = UnitQuaternion::identity();
+        let r = residual_motion(&a, &b, &output(), &still, &settings).unwrap();
+        assert!((r.mean_px - 1.5).abs() < 0.05, "{r:?}");
+        assert!((r.mean_vector_px[0] - 1.5).abs() < 0.05 && r.mean_vector_px[1].abs() < 0.05);
+        // A turn about +y by atan(1.5 / f) moves the picture 1.5 px right (a long
+        // focal length, so that it is the same shift everywhere).
+        let turn =
+            UnitQuaternion::from_scaled_axis(Vector3::new(0.0, (1.5f64 / 3000.0).atan(), 0.0));
+        let r = residual_motion(&a, &b, &output(), &turn, &settings).unwrap();
+        assert!(r.mean_px < 0.1, "{r:?}");
+        assert!(r.matched > 20 && r.matched <= r.points);
+    }
+
+    #[test]
+    fn transparent_borders_are_not_matched() {
+        let a = speckle(320, 240, 0.0);
+        let mut b = a.clone();
+        for p in b.data.chunks_exact_mut(4).take(320 * 120) {
+            p[3] = 0;
+        }
+        let all = residual_motion(
+            &a,
+            &a,
+            &output(),
+            &UnitQuaternion::identity(),
+            &Settings::default(),
+        )
+        .unwrap();
+        let half = residual_motion(
+            &a,
+            &b,
+            &output(),
+            &UnitQuaternion::identity(),
+            &Settings::default(),
+        )
+        .unwrap();
+        assert!(
+            half.points < all.points * 2 / 3,
+            "{} of {}",
+            half.points,
+            all.points
+        );
+        assert!(
+            residual_motion(
+                &a,
+                &RgbaImage::new(10, 10),
+                &output(),
+                &UnitQuaternion::identity(),
+                &Settings::default()
+            )
+            .is_none()
+        );
+    }
+}
