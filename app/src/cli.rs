@@ -181,6 +181,9 @@ enum Command {
     Dic(Box<commands::dic::DicArgs>),
     /// The telemetry against the pixels: the gyro's time offset with its σ, and the IMU axes among all 48.
     Verify(Box<commands::verify::VerifyArgs>),
+    /// Stabilize a clip through its telemetry (locked or smoothed) into a video or PNGs,
+    /// with the residual motion of each frame: what is left shows what the telemetry gets wrong.
+    Stabilize(Box<commands::stabilize::StabilizeArgs>),
     /// Render a ground-truth clip: the video a known motion, lens and rolling shutter
     /// record, with the telemetry of the same truth (faults planted on request).
     Render(Box<commands::render::RenderArgs>),
@@ -420,6 +423,7 @@ pub fn main() -> ExitCode {
         Command::Render(args) => commands::render::run(&args),
         Command::Dic(args) => commands::dic::run(&args),
         Command::Verify(args) => commands::verify::run(&args),
+        Command::Stabilize(args) => commands::stabilize::run(&args),
         Command::Synth {
             frames,
             fps,

@@ -17,6 +17,7 @@ pub mod fit;
 pub mod image;
 pub mod lens;
 pub mod motion;
+pub mod partial;
 pub mod picture;
 pub mod profile;
 pub mod render;

@@ -80,13 +80,13 @@ fn frames(path: &Path, wanted: &[usize]) -> Result<(GrayImage, GrayImage), Failu
         )));
     };
     let clip = super::open_clip(path)?;
-    let mut video = super::GrayFrames::open(path, &clip)?;
+    let mut video = super::ClipPictures::open(path, &clip)?;
     let mut frame = |n: usize, clip: &Clip| -> Result<GrayImage, Failure> {
         let index = n
             .checked_sub(1)
             .ok_or_else(|| usage("frames are numbered from 1".into()))?;
         video
-            .frame(clip, index)
+            .gray(clip, index)
             .map_err(|e| Failure::Unreadable(anyhow!("frame {n}: {e}")))
     };
     Ok((frame(fa, &clip)?, frame(fb, &clip)?))

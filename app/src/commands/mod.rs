@@ -8,6 +8,7 @@ pub mod info;
 pub mod inject;
 pub mod lens;
 pub mod render;
+pub mod stabilize;
 pub mod synth;
 pub mod verify;
 
@@ -30,15 +31,15 @@ pub fn open_clip(path: &Path) -> Result<Clip, Failure> {
     })
 }
 
-/// A clip's video frames decoded one at a time as grey images, through the
+/// A clip's video frames decoded one at a time (in colour or grey), through the
 /// decoder chosen automatically (ffmpeg when there is one, else the built-in).
-pub struct GrayFrames {
+pub struct ClipPictures {
     video: gyrolens_core::picture::VideoFrames,
     source: gyrolens_core::source::FileSource,
     path: std::path::PathBuf,
 }
 
-impl GrayFrames {
+impl ClipPictures {
     /// The frames of `clip`, read from `path`.
     pub fn open(path: &Path, clip: &Clip) -> Result<Self, Failure> {
         use gyrolens_core::picture::{DecoderPreference, VideoFrames, choose_decoder, find_ffmpeg};
@@ -65,17 +66,26 @@ impl GrayFrames {
         })
     }
 
+    /// Frame `index` (0-based) of `clip`, in colour.
+    pub fn rgba(
+        &mut self,
+        clip: &Clip,
+        index: usize,
+    ) -> Result<gyrolens_core::image::RgbaImage, String> {
+        self.video
+            .frame(clip, &self.source, Some(&self.path), index)
+            .map_err(|e| e.to_string())
+    }
+
     /// Frame `index` (0-based) of `clip`, grey.
-    pub fn frame(
+    pub fn gray(
         &mut self,
         clip: &Clip,
         index: usize,
     ) -> Result<gyrolens_core::dic::gray::GrayImage, String> {
-        let img = self
-            .video
-            .frame(clip, &self.source, Some(&self.path), index)
-            .map_err(|e| e.to_string())?;
-        Ok(gyrolens_core::dic::gray::GrayImage::from_rgba(&img))
+        Ok(gyrolens_core::dic::gray::GrayImage::from_rgba(
+            &self.rgba(clip, index)?,
+        ))
     }
 }
 

@@ -144,7 +144,8 @@ fn size(text: &str) -> Result<(u32, u32), Failure> {
     Ok((w, h))
 }
 
-fn direction(text: &str) -> Result<ReadoutDirection, Failure> {
+/// A readout direction by its schema name, or a usage error.
+pub fn direction(text: &str) -> Result<ReadoutDirection, Failure> {
     ReadoutDirection::from_str_name(text).ok_or_else(|| {
         usage(format!(
             "--readout-direction {text:?}: use TopToBottom, BottomToTop, LeftToRight or RightToLeft"
@@ -281,13 +282,20 @@ pub fn config(args: &RenderArgs) -> Result<RenderConfig, Failure> {
     })
 }
 
-fn settings(args: &RenderArgs) -> VideoSettings {
-    VideoSettings {
-        encoder: match args.encoder {
+impl EncoderArg {
+    /// The core's encoder choice.
+    pub fn choice(self) -> EncoderChoice {
+        match self {
             EncoderArg::Auto => EncoderChoice::Auto,
             EncoderArg::Ffmpeg => EncoderChoice::Ffmpeg,
             EncoderArg::Openh264 => EncoderChoice::OpenH264,
-        },
+        }
+    }
+}
+
+fn settings(args: &RenderArgs) -> VideoSettings {
+    VideoSettings {
+        encoder: args.encoder.choice(),
         crf: args.crf,
     }
 }

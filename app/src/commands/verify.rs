@@ -356,11 +356,11 @@ pub fn measure(
     clip: &gyrolens_core::clip::Clip,
     settings: VerifySettings,
 ) -> Result<VerifyReport, Failure> {
-    let mut video = super::GrayFrames::open(path, clip)?;
+    let mut video = super::ClipPictures::open(path, clip)?;
     let mut reporter = Reporter::with_unit("matching", "frame pairs");
     verify_clip(
         clip,
-        &mut |n| video.frame(clip, n),
+        &mut |n| video.gray(clip, n),
         &settings,
         &mut |done, total| reporter.count(done, total),
     )

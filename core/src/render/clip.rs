@@ -5,12 +5,13 @@
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use super::encode::{EncodeError, EncoderChoice, VideoWriter};
 use super::record::TruthRecord;
 use super::{RenderConfig, Renderer};
 use crate::container::{WriteError, inject};
+use crate::partial::Partial;
 use crate::source::FileSource;
 use crate::synth::synthesize;
 
@@ -69,23 +70,6 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> ClipError + '_ {
     }
 }
 
-/// A hidden file name beside `path` for work in progress.
-fn beside(path: &Path, suffix: &str) -> PathBuf {
-    let name = path
-        .file_name()
-        .map_or_else(|| "clip".into(), |n| n.to_string_lossy().into_owned());
-    path.with_file_name(format!(".{name}.{suffix}"))
-}
-
-/// Removes a temporary file when dropped.
-struct TempFile(PathBuf);
-
-impl Drop for TempFile {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.0);
-    }
-}
-
 /// Renders the clip of `config` to `out` (and its truth to `truth_json`), calling
 /// `progress(done, total)` after each frame.
 pub fn write_clip(
@@ -97,7 +81,7 @@ pub fn write_clip(
 ) -> Result<ClipReport, ClipError> {
     let synth = &config.synth;
     let mut renderer = Renderer::new(config);
-    let video_path = TempFile(beside(out, "video.mp4"));
+    let video_path = Partial::beside(out, "video.mp4");
     let mut writer = VideoWriter::create(
         &video_path.0,
         synth.width,
@@ -115,7 +99,7 @@ pub fn write_clip(
     writer.finish()?;
     let messages = synthesize(synth);
     let source = FileSource::open(&video_path.0).map_err(io_err(&video_path.0))?;
-    let partial = TempFile(beside(out, "part"));
+    let partial = Partial::beside(out, "part");
     let file = File::create(&partial.0).map_err(io_err(&partial.0))?;
     let mut writer = BufWriter::new(file);
     inject(&source, &messages, false, &mut writer)?;
@@ -123,13 +107,13 @@ pub fn write_clip(
         .into_inner()
         .map_err(|e| io_err(&partial.0)(e.into_error()))?;
     file.sync_all().map_err(io_err(&partial.0))?;
-    std::fs::rename(&partial.0, out).map_err(io_err(out))?;
+    partial.finish(out).map_err(io_err(out))?;
     if let Some(path) = truth_json {
-        let partial = TempFile(beside(path, "part"));
+        let partial = Partial::beside(path, "part");
         let mut f = File::create(&partial.0).map_err(io_err(&partial.0))?;
         f.write_all(TruthRecord::of(&renderer).to_json().as_bytes())
             .map_err(io_err(&partial.0))?;
-        std::fs::rename(&partial.0, path).map_err(io_err(path))?;
+        partial.finish(path).map_err(io_err(path))?;
     }
     let bytes = std::fs::metadata(out).map_err(io_err(out))?.len();
     Ok(ClipReport {

@@ -6,6 +6,8 @@
 //! gyro, a flipped axis or a wrong readout shows as motion that is left over,
 //! which [`residual`] measures with image matches.
 
+pub mod clip;
+pub mod estimates;
 pub mod frame;
 pub mod orientation;
 pub mod plan;

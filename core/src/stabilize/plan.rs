@@ -27,10 +27,10 @@ pub const LINE_ROUNDS: usize = 3;
 /// A readout that replaces the declared one.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Readout {
-    /// The direction lines are read in.
-    pub direction: ReadoutDirection,
-    /// First to last line, µs.
-    pub readout_us: f64,
+    /// The direction lines are read in (`None`: as declared).
+    pub direction: Option<ReadoutDirection>,
+    /// First to last line, µs (`None`: as each frame declares).
+    pub readout_us: Option<f64>,
 }
 
 /// How to stabilize: where the orientation comes from, how the virtual camera
@@ -135,7 +135,10 @@ impl Stabilizer {
         let declared = meta.map_or(ReadoutDirection::TopToBottom, |m| {
             m.frame_readout_direction()
         });
-        let direction = settings.readout.map_or(declared, |r| r.direction);
+        let direction = settings
+            .readout
+            .and_then(|r| r.direction)
+            .unwrap_or(declared);
         let timing: Vec<Option<FrameTiming>> = (0..clip.frames.len())
             .map(|n| {
                 let f = clip.frame(n)?;
@@ -147,7 +150,10 @@ impl Stabilizer {
                 let exposure = if exposure.is_finite() { exposure } else { 0.0 };
                 Some(FrameTiming {
                     first_line_us: start - exposure / 2.0,
-                    readout_us: settings.readout.map_or(end - start, |r| r.readout_us),
+                    readout_us: settings
+                        .readout
+                        .and_then(|r| r.readout_us)
+                        .unwrap_or(end - start),
                 })
             })
             .collect();

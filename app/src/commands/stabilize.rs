@@ -1,0 +1,426 @@
+//! `gyrolens stabilize`: a clip's frames seen from a locked or smoothed
+//! virtual camera through its own telemetry (declared, corrected by hand, or
+//! as `verify` measures it), written as a video or PNGs, with the residual
+//! motion of each frame: the artefact to attach to a bug report.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::anyhow;
+use gyrolens_core::axes::AxisMapping;
+use gyrolens_core::clip::Clip;
+use gyrolens_core::partial::Partial;
+use gyrolens_core::render::encode::VideoWriter;
+use gyrolens_core::stabilize::clip::{FrameResidual, stabilize_frames};
+use gyrolens_core::stabilize::estimates::with_estimates;
+use gyrolens_core::stabilize::orientation::OrientationSource;
+use gyrolens_core::stabilize::plan::{Readout, StabilizeSettings, Stabilizer};
+use gyrolens_core::stabilize::smooth::Smoothing;
+use gyrolens_core::verify::clip::VerifySettings;
+
+use super::render::{EncoderArg, direction};
+use crate::Failure;
+use crate::progress::Reporter;
+
+/// How the virtual camera follows the real one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ModeArg {
+    /// Held at the first frame's orientation (or --lock-frame's).
+    Locked,
+    /// A two-way low-pass of the camera's path (--time-constant).
+    Smooth,
+}
+
+/// Where the orientation comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SourceArg {
+    /// The fused quaternions (the gyro when the clip has none).
+    Quaternions,
+    /// The raw gyro, integrated under the IMU orientation.
+    Gyro,
+}
+
+/// What the command line asked for.
+#[derive(Debug, clap::Args)]
+pub struct StabilizeArgs {
+    /// The clip.
+    pub clip: PathBuf,
+    /// Frames to stabilize, 1-based and inclusive: A-B (default: all).
+    #[arg(long, value_name = "A-B")]
+    pub frames: Option<String>,
+    /// How the virtual camera follows the real one.
+    #[arg(long, value_enum, default_value_t = ModeArg::Locked)]
+    pub mode: ModeArg,
+    /// The smoothing's time constant, s (with --mode smooth).
+    #[arg(long, default_value_t = 0.5)]
+    pub time_constant: f64,
+    /// The frame a locked camera holds, 1-based (default: the first stabilized).
+    #[arg(long)]
+    pub lock_frame: Option<usize>,
+    /// The orientation's source.
+    #[arg(long, value_enum, default_value_t = SourceArg::Quaternions)]
+    pub source: SourceArg,
+    /// How late the gyro's (and quaternions') clock is, ms.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub offset_ms: f64,
+    /// Read the gyro under this IMU orientation instead of the declared one, e.g. yXz.
+    #[arg(long)]
+    pub imu_orientation: Option<String>,
+    /// Readout time, µs, instead of what the frames declare.
+    #[arg(long)]
+    pub readout_us: Option<f64>,
+    /// Readout direction instead of the declared one.
+    #[arg(long)]
+    pub readout_direction: Option<String>,
+    /// Leave the OIS and IBIS shifts in.
+    #[arg(long)]
+    pub no_stabilizers: bool,
+    /// Measure the telemetry against the pixels first and stabilize with what
+    /// it finds (offset, IMU orientation, readout, stabilizer gains).
+    #[arg(long)]
+    pub verified: bool,
+    /// Output field-of-view scale (> 1 shows more, < 1 crops).
+    #[arg(long, default_value_t = 1.0)]
+    pub fov: f64,
+    /// Print each frame's residual motion.
+    #[arg(long)]
+    pub per_frame: bool,
+    /// Video encoder (for an .mp4 output).
+    #[arg(long, value_enum, default_value_t = EncoderArg::Auto)]
+    pub encoder: EncoderArg,
+    /// libx264 quality (lower is better).
+    #[arg(long, default_value_t = 18, value_parser = clap::value_parser!(u8).range(0..=51))]
+    pub crf: u8,
+    /// The video to write (.mp4), or a folder (ending in /, or existing) for PNGs.
+    #[arg(short, long)]
+    pub output: PathBuf,
+}
+
+fn usage(message: String) -> Failure {
+    Failure::Usage(anyhow!(message))
+}
+
+/// The 0-based frame range of `--frames A-B` over `count` frames.
+fn frames(text: Option<&str>, count: usize) -> Result<std::ops::Range<usize>, Failure> {
+    let Some(text) = text else {
+        return Ok(0..count);
+    };
+    let bad = || {
+        usage(format!(
+            "--frames {text:?}: use A-B, 1-based and inclusive, e.g. 1-30"
+        ))
+    };
+    let (a, b) = text.split_once('-').ok_or_else(bad)?;
+    let (a, b) = (
+        a.trim().parse::<usize>().map_err(|_| bad())?,
+        b.trim().parse::<usize>().map_err(|_| bad())?,
+    );
+    if a == 0 || b < a {
+        return Err(bad());
+    }
+    if b > count {
+        return Err(usage(format!(
+            "--frames {text}: the clip has {count} frames"
+        )));
+    }
+    Ok(a - 1..b)
+}
+
+/// The stabilization settings the arguments ask for (before `--verified`).
+fn settings(
+    args: &StabilizeArgs,
+    range: &std::ops::Range<usize>,
+) -> Result<StabilizeSettings, Failure> {
+    if !(args.fov.is_finite() && args.fov > 0.05 && args.fov <= 20.0) {
+        return Err(usage(format!(
+            "--fov {}: use a scale from 0.05 to 20",
+            args.fov
+        )));
+    }
+    if !(args.time_constant.is_finite() && args.time_constant >= 0.0) {
+        return Err(usage("--time-constant must be a time ≥ 0 s".into()));
+    }
+    if !args.offset_ms.is_finite() {
+        return Err(usage("--offset-ms must be a number".into()));
+    }
+    let mapping = args
+        .imu_orientation
+        .as_deref()
+        .map(AxisMapping::parse)
+        .transpose()
+        .map_err(|e| usage(format!("--imu-orientation: {e}")))?;
+    if args
+        .readout_us
+        .is_some_and(|r| !(r.is_finite() && r >= 0.0))
+    {
+        return Err(usage("--readout-us must be a time ≥ 0 µs".into()));
+    }
+    let readout = match (&args.readout_direction, args.readout_us) {
+        (None, None) => None,
+        (d, readout_us) => Some(Readout {
+            direction: d.as_deref().map(direction).transpose()?,
+            readout_us,
+        }),
+    };
+    let reference = match args.lock_frame {
+        Some(0) => return Err(usage("--lock-frame is 1-based".into())),
+        Some(n) => n - 1,
+        None => range.start,
+    };
+    Ok(StabilizeSettings {
+        source: match args.source {
+            SourceArg::Quaternions => OrientationSource::Quaternions,
+            SourceArg::Gyro => OrientationSource::Gyro,
+        },
+        smoothing: match args.mode {
+            ModeArg::Locked => Smoothing::Locked,
+            ModeArg::Smooth => Smoothing::LowPass {
+                time_constant_s: args.time_constant,
+            },
+        },
+        reference_frame: reference,
+        offset_ms: args.offset_ms,
+        mapping,
+        readout,
+        stabilizers: if args.no_stabilizers {
+            None
+        } else {
+            StabilizeSettings::default().stabilizers
+        },
+        fov_scale: args.fov,
+    })
+}
+
+/// Where the stabilized frames go.
+enum Sink {
+    Video(Box<VideoWriter>, Partial),
+    Pictures(PathBuf),
+}
+
+impl Sink {
+    /// Whether `out` names a folder (else an .mp4), or a usage error.
+    fn is_folder(out: &Path) -> Result<bool, Failure> {
+        let folder = out.as_os_str().to_string_lossy().ends_with('/') || out.is_dir();
+        if !folder
+            && out
+                .extension()
+                .is_none_or(|e| !e.eq_ignore_ascii_case("mp4"))
+        {
+            return Err(usage(format!(
+                "{}: write an .mp4, or a folder (ending in /) for PNGs",
+                out.display()
+            )));
+        }
+        Ok(folder)
+    }
+
+    fn open(out: &Path, size: (u32, u32), fps: f64, args: &StabilizeArgs) -> Result<Self, Failure> {
+        if Self::is_folder(out)? {
+            std::fs::create_dir_all(out)
+                .map_err(|e| usage(format!("cannot create {}: {e}", out.display())))?;
+            return Ok(Sink::Pictures(out.to_path_buf()));
+        }
+        let partial = Partial::beside(out, "part.mp4");
+        let writer = VideoWriter::create(
+            &partial.0,
+            size.0,
+            size.1,
+            fps,
+            args.crf,
+            args.encoder.choice(),
+        )
+        .map_err(|e| usage(e.to_string()))?;
+        Ok(Sink::Video(Box::new(writer), partial))
+    }
+
+    fn write(
+        &mut self,
+        frame: usize,
+        picture: &gyrolens_core::image::RgbaImage,
+    ) -> Result<(), String> {
+        match self {
+            Sink::Video(writer, _) => writer.write(picture).map_err(|e| e.to_string()),
+            Sink::Pictures(dir) => {
+                let path = dir.join(format!("frame_{:05}.png", frame + 1));
+                let partial = Partial::beside(&path, "part");
+                picture.write_png(&partial.0).map_err(|e| e.to_string())?;
+                partial
+                    .finish(&path)
+                    .map_err(|e| format!("{}: {e}", path.display()))
+            }
+        }
+    }
+
+    /// Finishes the output; what was written, in words.
+    fn finish(self, out: &Path, count: usize) -> Result<String, Failure> {
+        match self {
+            Sink::Video(writer, partial) => {
+                let encoder = writer.description().to_string();
+                writer.finish().map_err(|e| usage(e.to_string()))?;
+                partial
+                    .finish(out)
+                    .map_err(|e| usage(format!("{}: {e}", out.display())))?;
+                Ok(format!(
+                    "wrote {} ({count} frames, {encoder})",
+                    out.display()
+                ))
+            }
+            Sink::Pictures(dir) => Ok(format!(
+                "wrote {count} PNGs to {} (frame_NNNNN.png, 1-based)",
+                dir.display()
+            )),
+        }
+    }
+}
+
+/// The clip's frame rate from its video's frame times (30 without).
+fn frame_rate(clip: &Clip) -> f64 {
+    let times = clip
+        .video
+        .as_ref()
+        .map(|v| v.frame_times_us.clone())
+        .unwrap_or_default();
+    let mut steps: Vec<f64> = times
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .filter(|d| d.is_finite() && *d > 0.0)
+        .collect();
+    steps.sort_by(f64::total_cmp);
+    steps.get(steps.len() / 2).map_or(30.0, |d| 1e6 / d)
+}
+
+/// The settings in words.
+fn describe(settings: &StabilizeSettings) -> String {
+    let mode = match settings.smoothing {
+        Smoothing::Locked => format!("locked to frame {}", settings.reference_frame + 1),
+        Smoothing::LowPass { time_constant_s } => format!("smoothed over {time_constant_s} s"),
+    };
+    let stabilizers = if settings.stabilizers.is_some() {
+        "OIS/IBIS taken out"
+    } else {
+        "OIS/IBIS left in"
+    };
+    format!(
+        "{mode}, orientation from the {}, gyro {:+.3} ms late, {stabilizers}",
+        settings.source.name(),
+        settings.offset_ms
+    )
+}
+
+/// The residual motion, summed up in lines.
+fn summary(residuals: &[FrameResidual], per_frame: bool) -> Vec<String> {
+    let mut lines = Vec::new();
+    if per_frame {
+        lines.push("  frame   mean px   ± px   largest px   matches".to_owned());
+        for r in residuals {
+            lines.push(match r.motion {
+                Some(m) => format!(
+                    "  {:>5}   {:>7.3}   {:>4.3}   {:>10.3}   {:>4}/{}",
+                    r.frame + 1,
+                    m.mean_px,
+                    m.sigma_px,
+                    m.largest_px,
+                    m.matched,
+                    m.points
+                ),
+                None => format!("  {:>5}   no matches", r.frame + 1),
+            });
+        }
+    }
+    let measured: Vec<(usize, f64)> = residuals
+        .iter()
+        .filter_map(|r| r.motion.map(|m| (r.frame, m.mean_px)))
+        .collect();
+    if measured.is_empty() {
+        lines.push("residual motion: not observable (no frame pair matched)".into());
+        return lines;
+    }
+    let mut sorted: Vec<f64> = measured.iter().map(|m| m.1).collect();
+    sorted.sort_by(f64::total_cmp);
+    let mean = sorted.iter().sum::<f64>() / sorted.len() as f64;
+    let worst = measured
+        .iter()
+        .copied()
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .expect("not empty");
+    let over = measured.iter().filter(|m| m.1 > 1.0).count();
+    lines.push(format!(
+        "residual motion frame to frame (image matches, beyond the virtual camera's turn): mean {mean:.3} px, median {:.3} px, largest {:.3} px (frame {}); {over} of {} frames over 1 px",
+        sorted[sorted.len() / 2],
+        worst.1,
+        worst.0 + 1,
+        measured.len()
+    ));
+    lines
+}
+
+/// Runs `gyrolens stabilize`.
+pub fn run(args: &StabilizeArgs) -> Result<(), Failure> {
+    super::refuse_overwriting(&args.output, &[&args.clip])?;
+    Sink::is_folder(&args.output)?;
+    let clip = super::open_clip(&args.clip)?;
+    let range = frames(args.frames.as_deref(), clip.frames.len())?;
+    if range.is_empty() {
+        return Err(usage(format!("{} has no frames", args.clip.display())));
+    }
+    let mut settings = settings(args, &range)?;
+    if args.verified {
+        let verify = VerifySettings {
+            frames: range.clone(),
+            ..VerifySettings::default()
+        };
+        let report = super::verify::measure(&args.clip, &clip, verify)?;
+        let (measured, changed) = with_estimates(settings, &report);
+        settings = measured;
+        if changed.is_empty() {
+            println!("verified: the pictures agree with the declared telemetry (or cannot tell)");
+        } else {
+            println!("verified: stabilizing with {}", changed.join("; "));
+        }
+    }
+    let mut pictures = super::ClipPictures::open(&args.clip, &clip)?;
+    let first = pictures
+        .rgba(&clip, range.start)
+        .map_err(|e| Failure::Unreadable(anyhow!("frame {}: {e}", range.start + 1)))?;
+    let size = (first.width, first.height);
+    if settings.source == OrientationSource::Quaternions
+        && clip.streams.quaternions.values.len() < 2
+    {
+        println!("the clip has no quaternions: the orientation comes from the gyro");
+        settings.source = OrientationSource::Gyro;
+    }
+    let stabilizer = Stabilizer::new(&clip, size, settings)
+        .map_err(|e| Failure::Unreadable(anyhow!("{}: {e}", args.clip.display())))?;
+    let name = args.clip.file_name().map_or_else(
+        || args.clip.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    println!(
+        "stabilize {name}: frames {}–{}, {}",
+        range.start + 1,
+        range.end,
+        describe(stabilizer.settings())
+    );
+    let mut sink = Sink::open(&args.output, size, frame_rate(&clip), args)?;
+    let mut first = Some(first);
+    let mut reporter = Reporter::with_unit("stabilizing", "frames");
+    let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
+    let residuals = stabilize_frames(
+        &clip,
+        &stabilizer,
+        range.clone(),
+        &mut |n| match first.take() {
+            Some(p) if n == range.start => Ok(p),
+            _ => pictures.rgba(&clip, n),
+        },
+        &mut |n, picture| sink.write(n, picture),
+        &mut |done, total| reporter.count(done, total),
+        threads,
+    )
+    .map_err(|e| Failure::Unreadable(anyhow!("{name}: {e}")))?;
+    drop(reporter);
+    println!("{}", sink.finish(&args.output, range.len())?);
+    for line in summary(&residuals, args.per_frame) {
+        println!("{line}");
+    }
+    Ok(())
+}

@@ -1,0 +1,56 @@
+//! Files that appear only when complete: written under a hidden name beside
+//! their target and renamed into place, the partial file removed on failure.
+
+use std::path::{Path, PathBuf};
+
+/// A hidden file name beside `path` for work in progress (`.NAME.SUFFIX`).
+pub fn beside(path: &Path, suffix: &str) -> PathBuf {
+    let name = path
+        .file_name()
+        .map_or_else(|| "file".into(), |n| n.to_string_lossy().into_owned());
+    path.with_file_name(format!(".{name}.{suffix}"))
+}
+
+/// A file being written: removed when dropped unless [`Partial::finish`] renamed it.
+#[derive(Debug)]
+pub struct Partial(pub PathBuf);
+
+impl Partial {
+    /// A partial file beside `target`.
+    pub fn beside(target: &Path, suffix: &str) -> Self {
+        Self(beside(target, suffix))
+    }
+
+    /// Renames the finished file to `target`.
+    pub fn finish(self, target: &Path) -> std::io::Result<()> {
+        std::fs::rename(&self.0, target)
+    }
+}
+
+impl Drop for Partial {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_partial_file_is_renamed_when_finished_and_removed_when_not() {
+        let dir = std::env::temp_dir().join(format!("gyrolens-partial-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let target = dir.join("out.bin");
+        let p = Partial::beside(&target, "part");
+        assert_eq!(p.0, dir.join(".out.bin.part"));
+        std::fs::write(&p.0, b"done").unwrap();
+        p.finish(&target).unwrap();
+        assert_eq!(std::fs::read(&target).unwrap(), b"done");
+        let q = Partial::beside(&target, "part");
+        std::fs::write(&q.0, b"half").unwrap();
+        drop(q);
+        assert!(!dir.join(".out.bin.part").exists());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

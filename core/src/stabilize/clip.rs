@@ -1,0 +1,84 @@
+//! A run of frames stabilized: each decoded, planned and remapped, handed on
+//! (to a video, a folder of PNGs, the app), and its residual motion against
+//! the frame before measured.
+
+use crate::clip::Clip;
+use crate::dic::matcher::Settings;
+use crate::image::RgbaImage;
+
+use super::frame::stabilize_picture;
+use super::plan::{StabilizeError, Stabilizer, virtual_turn};
+use super::residual::{ResidualMotion, residual_motion};
+
+/// One stabilized frame's residual motion against the one before.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrameResidual {
+    /// The frame, 0-based.
+    pub frame: usize,
+    /// The motion beyond the virtual camera's (`None`: nothing matched).
+    pub motion: Option<ResidualMotion>,
+}
+
+/// Why a run of frames could not be stabilized.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// A frame could not be planned or remapped.
+    #[error(transparent)]
+    Stabilize(#[from] StabilizeError),
+    /// A frame could not be decoded.
+    #[error("frame {frame}: {message}")]
+    Decode {
+        /// The frame, 1-based.
+        frame: usize,
+        /// What went wrong.
+        message: String,
+    },
+    /// The stabilized frame could not be handed on.
+    #[error("frame {frame}: {message}")]
+    Output {
+        /// The frame, 1-based.
+        frame: usize,
+        /// What went wrong.
+        message: String,
+    },
+}
+
+/// Stabilizes `frames` (0-based) of `clip`, whose pictures `picture(n)`
+/// supplies, handing each to `output(n, picture)` and calling
+/// `progress(done, total)`; the residual motion of each frame after the first.
+#[allow(clippy::too_many_arguments)]
+pub fn stabilize_frames(
+    clip: &Clip,
+    stabilizer: &Stabilizer,
+    frames: std::ops::Range<usize>,
+    picture: &mut dyn FnMut(usize) -> Result<RgbaImage, String>,
+    output: &mut dyn FnMut(usize, &RgbaImage) -> Result<(), String>,
+    progress: &mut dyn FnMut(usize, usize),
+    threads: usize,
+) -> Result<Vec<FrameResidual>, RunError> {
+    let total = frames.len();
+    let mut residuals = Vec::new();
+    let mut previous: Option<(usize, RgbaImage)> = None;
+    let settings = Settings::default();
+    for (done, n) in frames.enumerate() {
+        let recorded = picture(n).map_err(|message| RunError::Decode {
+            frame: n + 1,
+            message,
+        })?;
+        let plan = stabilizer.plan(clip, n)?;
+        let stabilized = stabilize_picture(&recorded, &plan, threads)?;
+        output(n, &stabilized).map_err(|message| RunError::Output {
+            frame: n + 1,
+            message,
+        })?;
+        if let Some((p, before)) = &previous {
+            let motion = virtual_turn(stabilizer, *p, n).and_then(|turn| {
+                residual_motion(before, &stabilized, &plan.output, &turn, &settings)
+            });
+            residuals.push(FrameResidual { frame: n, motion });
+        }
+        previous = Some((n, stabilized));
+        progress(done + 1, total);
+    }
+    Ok(residuals)
+}
