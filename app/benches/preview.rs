@@ -1,14 +1,20 @@
 //! Preview frame time for a 3840×2160 source on whatever wgpu adapter exists
 //! (a software rasterizer on machines without a GPU): the WGSL undistortion of
-//! the full 4K output, of a window-sized view, and uploading a new 4K picture.
+//! the full 4K output, of a window-sized view, and uploading a new 4K picture;
+//! then the Stabilized mode on a 1280×720 clip as playback draws it (a new
+//! picture and line table each frame, the plan made on the CPU).
 //! Run with `cargo bench -p gyrolens --bench preview`.
 
 use std::time::Instant;
 
 use gyrolens::gui::preview::renderer::{
-    Offscreen, Overlay, UndistortRenderer, Uniforms, headless_render_state,
+    LineTable, Offscreen, Overlay, UndistortRenderer, Uniforms, headless_render_state,
 };
+use gyrolens_core::clip::Clip;
+use gyrolens_core::container::{SampleTiming, telemetry_only_mp4};
 use gyrolens_core::lens::{Intrinsics, Lens, Model};
+use gyrolens_core::stabilize::plan::{StabilizeSettings, Stabilizer};
+use gyrolens_core::synth::{SynthConfig, synthesize};
 use gyrolens_core::undistort::checkerboard;
 
 /// Median of `runs` timings of `f`, seconds.
@@ -48,7 +54,8 @@ fn main() {
         focal_length_mm: None,
     };
     let picture = checkerboard(w, h, 96);
-    let mut renderer = UndistortRenderer::new(device, eframe::wgpu::TextureFormat::Rgba8Unorm);
+    let mut renderer =
+        UndistortRenderer::new(device, queue, eframe::wgpu::TextureFormat::Rgba8Unorm);
     let mut generation = 0;
     let upload = median(5, || {
         generation += 1;
@@ -90,5 +97,49 @@ fn main() {
     println!(
         "  uploading a new 3840×2160 picture: {:.1} ms",
         upload * 1e3
+    );
+    stabilized(device, queue);
+}
+
+/// Playback of the Stabilized mode at 1280×720: per frame a plan, its line
+/// table and a new picture uploaded, and the draw.
+fn stabilized(device: &eframe::wgpu::Device, queue: &eframe::wgpu::Queue) {
+    let (w, h) = (1280, 720);
+    let config = SynthConfig {
+        frames: 60,
+        width: w,
+        height: h,
+        ..SynthConfig::default()
+    };
+    let messages = synthesize(&config);
+    let bytes = telemetry_only_mp4(
+        &messages,
+        &SampleTiming::constant_rate(30.0, messages.len()),
+    )
+    .expect("a clip");
+    let clip = Clip::read("bench.mp4", &bytes, &mut |_| {}).expect("decodes");
+    let stabilizer =
+        Stabilizer::new(&clip, (w, h), StabilizeSettings::default()).expect("stabilizes");
+    let pictures = [checkerboard(w, h, 40), checkerboard(w, h, 48)];
+    let mut renderer =
+        UndistortRenderer::new(device, queue, eframe::wgpu::TextureFormat::Rgba8Unorm);
+    let offscreen = Offscreen::new(device, (w, h));
+    let mut n = 0usize;
+    let frame = median(21, || {
+        n += 1;
+        let plan = stabilizer.plan(&clip, n % 60).expect("a plan");
+        let table = LineTable::of(&plan);
+        let uniforms = Uniforms::whole_image(&plan.lens, 1.0, &Overlay::default())
+            .expect("uniforms")
+            .stabilized(&table);
+        renderer.set_picture(device, queue, &pictures[n % 2], n as u64);
+        renderer.set_lines(device, queue, &table, n as u64);
+        renderer.set_uniforms(queue, &uniforms);
+        offscreen.draw(device, queue, &renderer).expect("draws");
+    });
+    println!(
+        "  stabilized 1280×720 playback (plan, table, picture upload, draw): {:.1} ms per frame ({:.0} fps)",
+        frame * 1e3,
+        1.0 / frame
     );
 }

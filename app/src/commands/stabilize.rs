@@ -413,7 +413,7 @@ pub fn run(args: &StabilizeArgs) -> Result<(), Failure> {
             _ => pictures.rgba(&clip, n),
         },
         &mut |n, picture| sink.write(n, picture),
-        &mut |done, total| reporter.count(done, total),
+        &mut |done, total, _| reporter.count(done, total),
         threads,
     )
     .map_err(|e| Failure::Unreadable(anyhow!("{name}: {e}")))?;

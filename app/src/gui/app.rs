@@ -528,13 +528,24 @@ impl GyrolensApp {
 impl GyrolensApp {
     fn draw_preview(&mut self, ui: &mut egui::Ui) {
         let doc = self.doc.as_ref();
+        // The optical check's measurements, when they are of this clip.
+        let report = self
+            .optical
+            .verified()
+            .filter(|v| doc.is_some_and(|d| d.source == v.key.source))
+            .map(|v| &v.report);
         egui::Panel::left("preview controls")
             .default_size(330.0)
             .resizable(true)
             .show(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| {
-                    self.preview
-                        .controls(ui, &mut self.settings.decoder, doc.is_some());
+                    self.preview.controls(
+                        ui,
+                        &mut self.settings.decoder,
+                        doc,
+                        self.selected,
+                        report,
+                    );
                 });
             });
         let offer = LensOffer {
@@ -542,8 +553,14 @@ impl GyrolensApp {
             fit: self.workbench.fit().map(|f| &f.lens),
         };
         egui::CentralPanel::default().show(ui, |ui| {
-            self.preview
-                .view(ui, doc, self.selected, self.settings.decoder, &offer);
+            self.preview.view(
+                ui,
+                doc,
+                &mut self.selected,
+                self.settings.decoder,
+                &offer,
+                report,
+            );
         });
     }
 

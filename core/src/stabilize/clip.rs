@@ -45,7 +45,8 @@ pub enum RunError {
 
 /// Stabilizes `frames` (0-based) of `clip`, whose pictures `picture(n)`
 /// supplies, handing each to `output(n, picture)` and calling
-/// `progress(done, total)`; the residual motion of each frame after the first.
+/// `progress(done, total, residual)` after each (the residual motion against
+/// the frame before; `None` for the first); the residual motions, in order.
 #[allow(clippy::too_many_arguments)]
 pub fn stabilize_frames(
     clip: &Clip,
@@ -53,7 +54,7 @@ pub fn stabilize_frames(
     frames: std::ops::Range<usize>,
     picture: &mut dyn FnMut(usize) -> Result<RgbaImage, String>,
     output: &mut dyn FnMut(usize, &RgbaImage) -> Result<(), String>,
-    progress: &mut dyn FnMut(usize, usize),
+    progress: &mut dyn FnMut(usize, usize, Option<&FrameResidual>),
     threads: usize,
 ) -> Result<Vec<FrameResidual>, RunError> {
     let total = frames.len();
@@ -71,14 +72,15 @@ pub fn stabilize_frames(
             frame: n + 1,
             message,
         })?;
-        if let Some((p, before)) = &previous {
-            let motion = virtual_turn(stabilizer, *p, n).and_then(|turn| {
+        let residual = previous.as_ref().map(|(p, before)| FrameResidual {
+            frame: n,
+            motion: virtual_turn(stabilizer, *p, n).and_then(|turn| {
                 residual_motion(before, &stabilized, &plan.output, &turn, &settings)
-            });
-            residuals.push(FrameResidual { frame: n, motion });
-        }
+            }),
+        });
+        progress(done + 1, total, residual.as_ref());
+        residuals.extend(residual);
         previous = Some((n, stabilized));
-        progress(done + 1, total);
     }
     Ok(residuals)
 }

@@ -5,6 +5,7 @@
 
 pub mod picture;
 pub mod renderer;
+pub mod stabilized;
 
 use std::sync::Arc;
 
@@ -14,11 +15,15 @@ use gyrolens_core::image::RgbaImage;
 use gyrolens_core::lens::Lens;
 use gyrolens_core::lens::source::lens_from_clip;
 use gyrolens_core::picture::{DecoderPreference, TargetPattern};
+use gyrolens_core::stabilize::frame::stabilize_picture;
+use gyrolens_core::stabilize::plan::FramePlan;
 use gyrolens_core::timing::readout_marks;
 use gyrolens_core::undistort::{output_intrinsics, source_position, undistort};
+use gyrolens_core::verify::clip::VerifyReport;
 
 use self::picture::{Job, Made, PictureChoice, PictureKey};
 use self::renderer::{Overlay, PreviewCallback, Uniforms};
+use self::stabilized::{Ready, Stabilized};
 use super::document::Document;
 use crate::theme;
 
@@ -77,6 +82,12 @@ pub struct Preview {
     /// The largest texture side the GPU takes, px; 0 without the GPU
     /// pipeline (a CPU rendering is shown then).
     pub max_texture_side: u32,
+    /// The Stabilized mode.
+    pub stabilized: Stabilized,
+    /// Whether the clip plays (a frame on as soon as the last one is shown,
+    /// at most at the clip's frame rate).
+    pub playing: bool,
+    last_step: Option<std::time::Instant>,
     picture: Option<(PictureKey, Made)>,
     generation: u64,
     job: Option<Job>,
@@ -103,6 +114,9 @@ impl Default for Preview {
             still_entry: String::new(),
             readout: None,
             max_texture_side: 0,
+            stabilized: Stabilized::default(),
+            playing: false,
+            last_step: None,
             picture: None,
             generation: 0,
             job: None,
@@ -233,13 +247,17 @@ impl Preview {
         }
     }
 
-    /// The controls, in a side panel.
+    /// The controls, in a side panel; `report` is the optical check's, for
+    /// stabilizing with the measured telemetry.
     pub fn controls(
         &mut self,
         ui: &mut egui::Ui,
         decoder: &mut DecoderPreference,
-        have_clip: bool,
+        doc: Option<&Document>,
+        frame: usize,
+        report: Option<&VerifyReport>,
     ) {
+        let have_clip = doc.is_some();
         ui.heading("Preview");
         ui.label("Picture");
         ui.horizontal_wrapped(|ui| {
@@ -313,6 +331,13 @@ impl Preview {
         });
         ui.add(egui::Slider::new(&mut self.fov_scale, 0.5..=3.0).text("FOV scale"));
         ui.separator();
+        if self.choice == PictureChoice::VideoFrame && self.lens_choice == LensChoice::Clip {
+            self.stabilized.controls(ui, doc, frame, *decoder, report);
+        } else {
+            ui.add_enabled(false, egui::Checkbox::new(&mut false, "Stabilized"))
+                .on_disabled_hover_text("stabilizing takes a video frame and the clip's lens");
+        }
+        ui.separator();
         ui.checkbox(&mut self.split, "Before/after divider");
         if self.split {
             ui.add(egui::Slider::new(&mut self.split_at, 0.0..=1.0).text("Divider"));
@@ -344,15 +369,92 @@ impl Preview {
         ui.label(egui::RichText::new("drag to pan, scroll to zoom, double-click to fit").small());
     }
 
-    /// The picture, undistorted, filling `ui`.
+    /// The play controls: first frame, a frame back, play/pause, a frame on.
+    fn transport(&mut self, ui: &mut egui::Ui, doc: Option<&Document>, selected: &mut usize) {
+        let Some(doc) = doc.filter(|_| self.choice == PictureChoice::VideoFrame) else {
+            self.playing = false;
+            return;
+        };
+        let last = doc.clip.frames.len().saturating_sub(1);
+        ui.horizontal(|ui| {
+            if ui.button("|<").on_hover_text("first frame").clicked() {
+                *selected = 0;
+            }
+            if ui.button("<").on_hover_text("a frame back").clicked() {
+                *selected = selected.saturating_sub(1);
+            }
+            let label = if self.playing { "Pause" } else { "Play" };
+            if ui.button(label).clicked() {
+                self.playing = !self.playing;
+                if self.playing && *selected >= last {
+                    *selected = 0;
+                }
+                self.last_step = None;
+            }
+            if ui.button(">").on_hover_text("a frame on").clicked() {
+                *selected = (*selected + 1).min(last);
+            }
+            ui.label(format!("frame {} of {}", *selected + 1, last + 1));
+        });
+    }
+
+    /// While playing: the next frame once this one is shown and its time is up.
+    fn advance(&mut self, ctx: &egui::Context, doc: Option<&Document>, selected: &mut usize) {
+        let Some(doc) = doc.filter(|_| self.playing) else {
+            return;
+        };
+        let shown = matches!(
+            &self.picture,
+            Some((PictureKey::Video { frame, .. }, _)) if *frame == *selected
+        );
+        if !shown || self.job.is_some() {
+            return;
+        }
+        let period = doc
+            .frame_starts_us
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .find(|d| d.is_finite() && *d > 0.0)
+            .map_or(1.0 / 30.0, |us| us * 1e-6);
+        let period = std::time::Duration::from_secs_f64(period.min(1.0));
+        let now = std::time::Instant::now();
+        match self.last_step {
+            Some(t) if now.duration_since(t) < period => {
+                ctx.request_repaint_after(period - now.duration_since(t));
+            }
+            _ => {
+                if *selected + 1 >= doc.clip.frames.len() {
+                    self.playing = false;
+                    return;
+                }
+                *selected += 1;
+                self.last_step = Some(now);
+                ctx.request_repaint();
+            }
+        }
+    }
+
+    /// Whether the view stabilizes now.
+    fn stabilizing(&self) -> bool {
+        self.stabilized.on
+            && self.choice == PictureChoice::VideoFrame
+            && self.lens_choice == LensChoice::Clip
+    }
+
+    /// The picture, undistorted (or stabilized), filling `ui`; with play
+    /// controls that move `selected`.
+    #[allow(clippy::too_many_arguments)]
     pub fn view(
         &mut self,
         ui: &mut egui::Ui,
         doc: Option<&Document>,
-        frame: usize,
+        selected: &mut usize,
         decoder: DecoderPreference,
         offer: &LensOffer<'_>,
+        report: Option<&VerifyReport>,
     ) {
+        self.transport(ui, doc, selected);
+        let frame = *selected;
         let lens = self.lens(doc, frame, offer);
         let key = self.wanted(doc, frame, decoder, lens.as_ref().ok());
         self.update_picture(ui.ctx(), key, doc);
@@ -363,8 +465,13 @@ impl Preview {
                     format!("({x:.1}, {y:.1})")
                 })
             };
+            let output = if self.stabilizing() {
+                "stabilized"
+            } else {
+                "undistorted"
+            };
             ui.label(format!(
-                "cursor: undistorted {} px · distorted {} px",
+                "cursor: {output} {} px · recorded {} px",
                 fmt(p.undistorted),
                 fmt(p.distorted)
             ));
@@ -385,6 +492,22 @@ impl Preview {
             return;
         };
         let image = Arc::clone(&made.image);
+        let size = (image.width, image.height);
+        let ready: Option<Ready> = match (self.stabilizing(), doc) {
+            (true, Some(doc)) => {
+                match self
+                    .stabilized
+                    .prepare(doc, frame, size, self.fov_scale, report)
+                {
+                    Ok(r) => Some(r),
+                    Err(e) => {
+                        ui.colored_label(theme::GAP, format!("Cannot stabilize: {e}"));
+                        return;
+                    }
+                }
+            }
+            _ => None,
+        };
         let fits_gpu = image.width.max(image.height) <= self.max_texture_side;
         if self.max_texture_side == 0 {
             ui.label("CPU rendering (no GPU pipeline here): the divider's left side and the rolling-shutter overlay need the GPU");
@@ -431,7 +554,14 @@ impl Preview {
         let painter = ui.painter_at(rect);
         painter.rect_filled(rect, 0.0, Color32::from_gray(30));
         if fits_gpu {
-            match Uniforms::new(&lens, self.fov_scale, origin, span, &overlay) {
+            let uniforms =
+                Uniforms::new(&lens, self.fov_scale, origin, span, &overlay).map(
+                    |u| match &ready {
+                        Some(r) => u.stabilized(&r.lines),
+                        None => u,
+                    },
+                );
+            match uniforms {
                 Ok(uniforms) => {
                     painter.add(egui_wgpu::Callback::new_paint_callback(
                         rect,
@@ -439,6 +569,7 @@ impl Preview {
                             picture: image,
                             generation: self.generation,
                             uniforms,
+                            lines: ready.as_ref().map(|r| (Arc::clone(&r.lines), r.generation)),
                         },
                     ));
                 }
@@ -453,7 +584,8 @@ impl Preview {
                 }
             }
         } else {
-            self.cpu_view(ui, &painter, &image, &lens, rect, origin, span);
+            let plan = ready.as_ref().map(|r| (Arc::clone(&r.plan), r.generation));
+            self.cpu_view(ui, &painter, &image, &lens, plan, rect, origin, span);
         }
         if self.split {
             painter.line_segment(
@@ -470,12 +602,28 @@ impl Preview {
                 );
             };
             label(divider_x - 8.0, "as recorded", egui::Align2::RIGHT_TOP);
-            label(divider_x + 8.0, "undistorted", egui::Align2::LEFT_TOP);
+            let right = if ready.is_some() {
+                "stabilized"
+            } else {
+                "undistorted"
+            };
+            label(divider_x + 8.0, right, egui::Align2::LEFT_TOP);
         }
         self.readout = response.hover_pos().map(|p| {
             let [u, v] = to_output(p).map(f64::from);
-            readout(&lens, self.fov_scale, [u, v], f64::from(split_u))
+            match &ready {
+                Some(r) if u >= f64::from(split_u) => PixelReadout {
+                    undistorted: Some([u, v]),
+                    distorted: r.plan.source_position(u, v),
+                },
+                Some(_) => PixelReadout {
+                    undistorted: None,
+                    distorted: Some([u, v]),
+                },
+                None => readout(&lens, self.fov_scale, [u, v], f64::from(split_u)),
+            }
         });
+        self.advance(ui.ctx(), doc, selected);
     }
 
     /// Pan, zoom and divider dragging.
@@ -529,7 +677,8 @@ impl Preview {
         }
     }
 
-    /// Without the GPU pipeline: core's CPU undistortion as a texture (no overlays).
+    /// Without the GPU pipeline: core's CPU undistortion (or stabilization,
+    /// through `plan` and its generation) as a texture (no overlays).
     #[allow(clippy::too_many_arguments)]
     fn cpu_view(
         &mut self,
@@ -537,13 +686,18 @@ impl Preview {
         painter: &egui::Painter,
         image: &Arc<RgbaImage>,
         lens: &Lens,
+        plan: Option<(Arc<FramePlan>, u64)>,
         rect: Rect,
         origin: [f32; 2],
         span: [f32; 2],
     ) {
         let key = format!(
-            "{}|{:?}|{}|{}",
-            self.generation, lens, self.fov_scale, self.grid
+            "{}|{:?}|{}|{}|{:?}",
+            self.generation,
+            lens,
+            self.fov_scale,
+            self.grid,
+            plan.as_ref().map(|p| p.1)
         )
         .into_bytes();
         // The CPU undistortion runs off the UI thread, one at a time; the last
@@ -578,7 +732,13 @@ impl Preview {
             let ctx = ui.ctx().clone();
             std::thread::spawn(move || {
                 let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
-                let _ = sender.send(undistort(&image, &lens, fov, grid, threads));
+                let out = match plan {
+                    Some((plan, _)) => stabilize_picture(&image, &plan, threads).ok(),
+                    None => Some(undistort(&image, &lens, fov, grid, threads)),
+                };
+                if let Some(out) = out {
+                    let _ = sender.send(out);
+                }
                 ctx.request_repaint();
             });
             self.cpu_job = Some((key, receiver));

@@ -8,6 +8,7 @@ use eframe::egui_wgpu::{self, wgpu};
 use gyrolens_core::image::RgbaImage;
 use gyrolens_core::lens::Lens;
 use gyrolens_core::lens::series::ShaderModel;
+use gyrolens_core::stabilize::plan::FramePlan;
 use gyrolens_core::timing::{MarkStream, ReadoutMark};
 use gyrolens_core::undistort::output_intrinsics;
 
@@ -15,9 +16,14 @@ use gyrolens_core::undistort::output_intrinsics;
 pub const MAX_TERMS: usize = 16;
 /// Readout marks the shader takes (more are thinned evenly).
 pub const MAX_MARKS: usize = 64;
-/// Size of the shader's `Params` block in vec4s: seven vec4 fields, then the
+/// Size of the shader's `Params` block in vec4s: eight vec4 fields, then the
 /// coefficients (4), tilt rows (3), mark lines (16) and mark kinds (16).
-const UNIFORM_VEC4S: usize = 7 + MAX_TERMS / 4 + 3 + 2 * MAX_MARKS / 4;
+const UNIFORM_VEC4S: usize = 8 + MAX_TERMS / 4 + 3 + 2 * MAX_MARKS / 4;
+/// Where the stabilization vec4 (on, line count, lines are rows) sits, in floats.
+const STABILIZATION_AT: usize = 7 * 4;
+/// Texels per line of the stabilization table (rotation rows with the shift
+/// and roll cos in their w, then the roll sin).
+const TEXELS_PER_LINE: u32 = 4;
 /// The grid spacing of the CPU undistortion, output px.
 pub const GRID_SPACING: u32 = 64;
 
@@ -113,6 +119,7 @@ impl Uniforms {
             overlay.outside[0],
             overlay.outside[1],
         ]);
+        v.extend([0.0; 4]);
         let mut coeffs = [0.0f32; MAX_TERMS];
         for (slot, c) in coeffs.iter_mut().zip(&series) {
             *slot = *c as f32;
@@ -144,8 +151,60 @@ impl Uniforms {
         Self::new(lens, fov_scale, [-0.5, -0.5], span, overlay)
     }
 
+    /// The same view stabilized through `lines` (each output pixel's ray
+    /// turned by its line's rotation before the lens, then the stabilizers'
+    /// shift and roll applied): the table must be the one drawn with.
+    pub fn stabilized(mut self, lines: &LineTable) -> Self {
+        self.0[STABILIZATION_AT..STABILIZATION_AT + 4].copy_from_slice(&[
+            1.0,
+            lines.count as f32,
+            f32::from(u8::from(lines.along_rows)),
+            0.0,
+        ]);
+        self
+    }
+
     fn bytes(&self) -> Vec<u8> {
         self.0.iter().flat_map(|x| x.to_le_bytes()).collect()
+    }
+}
+
+/// A frame's stabilization, line by line, as the shader reads it (an
+/// `Rgba32Float` texture of [`TEXELS_PER_LINE`] × lines).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LineTable {
+    texels: Vec<f32>,
+    count: u32,
+    along_rows: bool,
+}
+
+impl LineTable {
+    /// The table of `plan`.
+    pub fn of(plan: &FramePlan) -> Self {
+        let mut texels = Vec::with_capacity(plan.lines.len() * 16);
+        for l in &plan.lines {
+            let m = &l.rotation;
+            texels.extend([m[(0, 0)], m[(0, 1)], m[(0, 2)], l.shift_px[0]].map(|x| x as f32));
+            texels.extend([m[(1, 0)], m[(1, 1)], m[(1, 2)], l.shift_px[1]].map(|x| x as f32));
+            texels.extend([m[(2, 0)], m[(2, 1)], m[(2, 2)], l.roll[0]].map(|x| x as f32));
+            texels.extend([l.roll[1] as f32, 0.0, 0.0, 0.0]);
+        }
+        Self {
+            count: plan.lines.len() as u32,
+            texels,
+            along_rows: plan.along_rows,
+        }
+    }
+
+    /// One identity line (what an unstabilized draw binds).
+    fn identity() -> Self {
+        Self {
+            texels: vec![
+                1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0,
+            ],
+            count: 1,
+            along_rows: true,
+        }
     }
 }
 
@@ -159,22 +218,70 @@ fn thin(marks: &[ReadoutMark]) -> Vec<ReadoutMark> {
         .collect()
 }
 
-/// The pipeline, its uniform buffer and the current source picture.
+/// The pipeline, its uniform buffer, the current source picture and line table.
 pub struct UndistortRenderer {
     pipeline: wgpu::RenderPipeline,
     layout: wgpu::BindGroupLayout,
     uniforms: wgpu::Buffer,
-    picture: Option<Picture>,
+    picture: Option<(u64, wgpu::TextureView)>,
+    lines: (u64, wgpu::TextureView),
+    bind_group: Option<wgpu::BindGroup>,
 }
 
-struct Picture {
-    generation: u64,
-    bind_group: wgpu::BindGroup,
+/// A texture of `size` and `format` holding `bytes` (rows of `row_bytes`).
+fn texture_with(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    (size, format, row_bytes): (wgpu::Extent3d, wgpu::TextureFormat, u32),
+    bytes: &[u8],
+) -> wgpu::TextureView {
+    let texture = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("gyrolens preview"),
+        size,
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    if !bytes.is_empty() {
+        queue.write_texture(
+            texture.as_image_copy(),
+            bytes,
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(row_bytes),
+                rows_per_image: None,
+            },
+            size,
+        );
+    }
+    texture.create_view(&wgpu::TextureViewDescriptor::default())
+}
+
+/// The line table's texture.
+fn lines_texture(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    table: &LineTable,
+) -> wgpu::TextureView {
+    let bytes: Vec<u8> = table.texels.iter().flat_map(|x| x.to_le_bytes()).collect();
+    texture_with(
+        device,
+        queue,
+        (
+            extent((TEXELS_PER_LINE, table.count.max(1))),
+            wgpu::TextureFormat::Rgba32Float,
+            TEXELS_PER_LINE * 16,
+        ),
+        &bytes,
+    )
 }
 
 impl UndistortRenderer {
     /// The pipeline for render targets of `format`.
-    pub fn new(device: &wgpu::Device, format: wgpu::TextureFormat) -> Self {
+    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, format: wgpu::TextureFormat) -> Self {
         let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("gyrolens undistort"),
             source: wgpu::ShaderSource::Wgsl(include_str!("undistort.wgsl").into()),
@@ -192,16 +299,8 @@ impl UndistortRenderer {
                     },
                     count: None,
                 },
-                wgpu::BindGroupLayoutEntry {
-                    binding: 1,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                        multisampled: false,
-                    },
-                    count: None,
-                },
+                texture_entry(1),
+                texture_entry(2),
             ],
         });
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -240,11 +339,14 @@ impl UndistortRenderer {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
+        let lines = (0, lines_texture(device, queue, &LineTable::identity()));
         Self {
             pipeline,
             layout,
             uniforms,
             picture: None,
+            lines,
+            bind_group: None,
         }
     }
 
@@ -256,42 +358,46 @@ impl UndistortRenderer {
         image: &RgbaImage,
         generation: u64,
     ) {
-        if self
-            .picture
-            .as_ref()
-            .is_some_and(|p| p.generation == generation)
-        {
+        if self.picture.as_ref().is_some_and(|p| p.0 == generation) {
             return;
         }
-        let size = wgpu::Extent3d {
-            width: image.width.max(1),
-            height: image.height.max(1),
-            depth_or_array_layers: 1,
+        let size = extent((image.width.max(1), image.height.max(1)));
+        let bytes = if image.width > 0 && image.height > 0 {
+            &image.data[..]
+        } else {
+            &[]
         };
-        let texture = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("gyrolens preview source"),
-            size,
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::Rgba8Unorm,
-            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-            view_formats: &[],
-        });
-        if image.width > 0 && image.height > 0 {
-            queue.write_texture(
-                texture.as_image_copy(),
-                &image.data,
-                wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(image.width * 4),
-                    rows_per_image: None,
-                },
-                size,
-            );
+        let view = texture_with(
+            device,
+            queue,
+            (size, wgpu::TextureFormat::Rgba8Unorm, image.width * 4),
+            bytes,
+        );
+        self.picture = Some((generation, view));
+        self.bind(device);
+    }
+
+    /// Uploads the line table unless table `generation` is already there (0
+    /// is the identity table bound at first).
+    pub fn set_lines(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        table: &LineTable,
+        generation: u64,
+    ) {
+        if self.lines.0 == generation {
+            return;
         }
-        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+        self.lines = (generation, lines_texture(device, queue, table));
+        self.bind(device);
+    }
+
+    fn bind(&mut self, device: &wgpu::Device) {
+        let Some((_, picture)) = &self.picture else {
+            return;
+        };
+        self.bind_group = Some(device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("gyrolens undistort"),
             layout: &self.layout,
             entries: &[
@@ -301,14 +407,14 @@ impl UndistortRenderer {
                 },
                 wgpu::BindGroupEntry {
                     binding: 1,
-                    resource: wgpu::BindingResource::TextureView(&view),
+                    resource: wgpu::BindingResource::TextureView(picture),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::TextureView(&self.lines.1),
                 },
             ],
-        });
-        self.picture = Some(Picture {
-            generation,
-            bind_group,
-        });
+        }));
     }
 
     /// Writes the uniforms for the next draw.
@@ -318,11 +424,25 @@ impl UndistortRenderer {
 
     /// Draws into the pass's current viewport; nothing before a picture is set.
     pub fn draw(&self, pass: &mut wgpu::RenderPass<'_>) {
-        if let Some(picture) = &self.picture {
+        if let Some(bind_group) = &self.bind_group {
             pass.set_pipeline(&self.pipeline);
-            pass.set_bind_group(0, &picture.bind_group, &[]);
+            pass.set_bind_group(0, bind_group, &[]);
             pass.draw(0..3, 0..1);
         }
+    }
+}
+
+/// A fragment-stage, non-filterable float texture at `binding`.
+fn texture_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::FRAGMENT,
+        ty: wgpu::BindingType::Texture {
+            sample_type: wgpu::TextureSampleType::Float { filterable: false },
+            view_dimension: wgpu::TextureViewDimension::D2,
+            multisampled: false,
+        },
+        count: None,
     }
 }
 
@@ -460,16 +580,21 @@ fn wait(device: &wgpu::Device, submission: wgpu::SubmissionIndex) -> Result<(), 
 }
 
 /// Renders `image` through the shader offscreen into a `size` RGBA8 image and
-/// reads it back.
+/// reads it back (stabilized through `lines` when given, with uniforms made
+/// [`Uniforms::stabilized`] by the same table).
 pub fn render_offscreen(
     device: &wgpu::Device,
     queue: &wgpu::Queue,
     image: &RgbaImage,
     uniforms: &Uniforms,
+    lines: Option<&LineTable>,
     size: (u32, u32),
 ) -> Result<RgbaImage, String> {
-    let mut renderer = UndistortRenderer::new(device, wgpu::TextureFormat::Rgba8Unorm);
+    let mut renderer = UndistortRenderer::new(device, queue, wgpu::TextureFormat::Rgba8Unorm);
     renderer.set_picture(device, queue, image, 0);
+    if let Some(table) = lines {
+        renderer.set_lines(device, queue, table, 1);
+    }
     renderer.set_uniforms(queue, uniforms);
     let offscreen = Offscreen::new(device, size);
     offscreen.draw(device, queue, &renderer)?;
@@ -485,6 +610,8 @@ pub struct PreviewCallback {
     pub generation: u64,
     /// The uniforms of this frame.
     pub uniforms: Uniforms,
+    /// The stabilization's line table and its generation (`None`: not stabilized).
+    pub lines: Option<(Arc<LineTable>, u64)>,
 }
 
 impl egui_wgpu::CallbackTrait for PreviewCallback {
@@ -498,6 +625,9 @@ impl egui_wgpu::CallbackTrait for PreviewCallback {
     ) -> Vec<wgpu::CommandBuffer> {
         if let Some(renderer) = resources.get_mut::<UndistortRenderer>() {
             renderer.set_picture(device, queue, &self.picture, self.generation);
+            if let Some((table, generation)) = &self.lines {
+                renderer.set_lines(device, queue, table, *generation);
+            }
             renderer.set_uniforms(queue, &self.uniforms);
         }
         Vec::new()
@@ -517,7 +647,11 @@ impl egui_wgpu::CallbackTrait for PreviewCallback {
 
 /// Installs the preview pipeline into eframe's wgpu renderer.
 pub fn install(render_state: &egui_wgpu::RenderState) {
-    let renderer = UndistortRenderer::new(&render_state.device, render_state.target_format);
+    let renderer = UndistortRenderer::new(
+        &render_state.device,
+        &render_state.queue,
+        render_state.target_format,
+    );
     render_state
         .renderer
         .write()

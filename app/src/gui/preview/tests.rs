@@ -108,8 +108,15 @@ fn the_shader_matches_the_cpu_undistortion_for_every_model() {
                 },
             )
             .unwrap();
-            let gpu =
-                render_offscreen(&state.device, &state.queue, &src, &uniforms, (640, 360)).unwrap();
+            let gpu = render_offscreen(
+                &state.device,
+                &state.queue,
+                &src,
+                &uniforms,
+                None,
+                (640, 360),
+            )
+            .unwrap();
             let out = output_intrinsics(&lens, fov);
             let (mut sum, mut worst, mut skipped, mut covered) = (0u64, 0u8, 0, 0);
             for y in 0..360 {
@@ -137,6 +144,105 @@ fn the_shader_matches_the_cpu_undistortion_for_every_model() {
             assert!(worst < 4, "{name}: worst difference {worst}/255");
             assert!(skipped < 200, "{name}: {skipped} pixels on a coverage edge");
         }
+    }
+}
+
+#[test]
+fn the_shader_stabilizes_as_the_cpu_does() {
+    use gyrolens_core::clip::Clip;
+    use gyrolens_core::container::{SampleTiming, telemetry_only_mp4};
+    use gyrolens_core::motion::MotionPreset;
+    use gyrolens_core::render::{RenderConfig, Renderer};
+    use gyrolens_core::stabilize::frame::stabilize_picture;
+    use gyrolens_core::stabilize::plan::{StabilizeSettings, Stabilizer};
+    use gyrolens_core::stabilize::smooth::Smoothing;
+    use gyrolens_core::synth::{SynthConfig, synthesize};
+
+    use super::renderer::LineTable;
+
+    let Some(state) = render_state() else { return };
+    let (w, h) = (320, 240);
+    let config = RenderConfig {
+        synth: SynthConfig {
+            frames: 6,
+            width: w,
+            height: h,
+            motion: MotionPreset::Vibration {
+                hz: 4.0,
+                amplitude_deg: 2.0,
+            },
+            ..SynthConfig::default()
+        },
+        ..RenderConfig::default()
+    };
+    let messages = synthesize(&config.synth);
+    let bytes = telemetry_only_mp4(
+        &messages,
+        &SampleTiming::constant_rate(30.0, messages.len()),
+    )
+    .unwrap();
+    let clip = Clip::read("gpu.mp4", &bytes, &mut |_| {}).unwrap();
+    let picture = Renderer::new(&config).render_frame(4);
+    for (smoothing, fov) in [
+        (Smoothing::Locked, 1.0),
+        (
+            Smoothing::LowPass {
+                time_constant_s: 0.2,
+            },
+            1.3,
+        ),
+    ] {
+        let settings = StabilizeSettings {
+            smoothing,
+            fov_scale: fov,
+            ..StabilizeSettings::default()
+        };
+        let plan = Stabilizer::new(&clip, (w, h), settings)
+            .unwrap()
+            .plan(&clip, 4)
+            .unwrap();
+        let cpu = stabilize_picture(&picture, &plan, 2).unwrap();
+        let table = LineTable::of(&plan);
+        let uniforms = Uniforms::whole_image(&plan.lens, fov, &Overlay::default())
+            .unwrap()
+            .stabilized(&table);
+        let gpu = render_offscreen(
+            &state.device,
+            &state.queue,
+            &picture,
+            &uniforms,
+            Some(&table),
+            (w, h),
+        )
+        .unwrap();
+        // Pixels both cover, and how many only one does (the coverage edge).
+        let (mut sum, mut both, mut one) = (0u64, 0usize, 0usize);
+        for y in 0..h {
+            for x in 0..w {
+                let (a, b) = (cpu.pixel(x, y), gpu.pixel(x, y));
+                match (a[3] > 0, b[3] > 0) {
+                    (true, true) => {
+                        both += 1;
+                        sum += (0..3).map(|k| u64::from(a[k].abs_diff(b[k]))).sum::<u64>();
+                    }
+                    (false, false) => {}
+                    _ => one += 1,
+                }
+            }
+        }
+        let mean = sum as f64 / (both as f64 * 3.0);
+        println!(
+            "{smoothing:?}, fov {fov}: mean {mean:.4}/255 over {both} px, {one} on one side only"
+        );
+        assert!(
+            both > (w * h) as usize / 2,
+            "{smoothing:?}: {both} px covered"
+        );
+        assert!(mean < 0.5, "{smoothing:?}: mean difference {mean:.3}/255");
+        assert!(
+            one < (w + h) as usize,
+            "{smoothing:?}: {one} px covered by one only"
+        );
     }
 }
 

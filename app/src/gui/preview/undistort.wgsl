@@ -1,5 +1,8 @@
 // Undistortion preview: output pixel -> pinhole ray -> source model forward ->
 // bilinear sample, the same math as gyrolens_core::undistort (f32 here).
+// Stabilized, the ray is first turned by the rotation of the line it lands on
+// and the stabilizers' shift and roll applied after the lens, the same math
+// as gyrolens_core::stabilize::plan (the line found three times over).
 // Also the split view (left of the divider: the picture as recorded), the grid
 // overlay and the rolling-shutter overlay (rows tinted by readout time, lines
 // where IMU/OIS/IBIS samples fall).
@@ -12,6 +15,7 @@ struct Params {
     model: vec4<f32>,   // kind (0 θ series, 1 tan θ series, 2 OpenCV standard), terms, radial limit (rad), split u
     flags: vec4<f32>,   // grid spacing (0: none), tint (0/1), mark count, vertical readout (0/1)
     style: vec4<f32>,   // mark half width (source px), tint strength, outside grey, outside alpha
+    stab: vec4<f32>,    // stabilized (0/1), line count, lines are rows (0/1), unused
     coeffs: array<vec4<f32>, 4>,
     tilt: array<vec4<f32>, 3>,
     marks: array<vec4<f32>, 16>,
@@ -20,6 +24,8 @@ struct Params {
 
 @group(0) @binding(0) var<uniform> p: Params;
 @group(0) @binding(1) var source: texture_2d<f32>;
+// Per line: rotation rows (xyz) with shift x, shift y and roll cos in w; then roll sin.
+@group(0) @binding(2) var lines: texture_2d<f32>;
 
 struct VertexOut {
     @builtin(position) position: vec4<f32>,
@@ -83,6 +89,46 @@ fn project(a: f32, b: f32) -> vec3<f32> {
     return vec3<f32>(p.src_k.x * n.x + p.src_k.z, p.src_k.y * n.y + p.src_k.w, 1.0);
 }
 
+// Texel k of the line transform at fractional line l, linear between lines.
+fn line_texel(l: f32, k: i32) -> vec4<f32> {
+    let last = max(p.stab.y - 1.0, 0.0);
+    let at = clamp(l, 0.0, last);
+    let i0 = min(floor(at), max(last - 1.0, 0.0));
+    let i1 = min(i0 + 1.0, last);
+    let a = textureLoad(lines, vec2<i32>(k, i32(i0)), 0);
+    let b = textureLoad(lines, vec2<i32>(k, i32(i1)), 0);
+    return mix(a, b, at - i0);
+}
+
+// The recorded-picture position a stabilized output pixel shows; z = 0 when its ray misses the lens.
+fn stabilized(out_px: vec2<f32>) -> vec3<f32> {
+    let ray = vec3<f32>((out_px.x - p.out_k.z) / p.out_k.x, (out_px.y - p.out_k.w) / p.out_k.y, 1.0);
+    let rows = p.stab.z > 0.5;
+    var line = select(out_px.x, out_px.y, rows);
+    var seen = vec3<f32>(0.0, 0.0, 0.0);
+    for (var k = 0; k < 3; k = k + 1) {
+        let m0 = line_texel(line, 0);
+        let m1 = line_texel(line, 1);
+        let m2 = line_texel(line, 2);
+        let m3 = line_texel(line, 3);
+        let r = vec3<f32>(dot(m0.xyz, ray), dot(m1.xyz, ray), dot(m2.xyz, ray));
+        if (r.z <= 0.0) {
+            return vec3<f32>(0.0, 0.0, 0.0);
+        }
+        let q = project(r.x / r.z, r.y / r.z);
+        if (q.z == 0.0) {
+            return q;
+        }
+        let d = q.xy - p.src_k.zw;
+        let c = m2.w;
+        let s = m3.x;
+        let at = vec2<f32>(c * d.x + s * d.y, -s * d.x + c * d.y) + p.src_k.zw + vec2<f32>(m0.w, m1.w);
+        line = select(at.x, at.y, rows);
+        seen = vec3<f32>(at, 1.0);
+    }
+    return seen;
+}
+
 // Whether a position lies on the image: up to half a pixel past the edge pixels' centres.
 fn inside(pos: vec2<f32>, size: vec2<f32>) -> bool {
     return pos.x >= -0.5 && pos.y >= -0.5 && pos.x <= size.x - 0.5 && pos.y <= size.y - 0.5;
@@ -129,6 +175,8 @@ fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
     } else if (out_px.x < p.model.w) {
         // Left of the divider: the recorded picture, scaled to the output size.
         src_px = vec3<f32>((out_px + 0.5) * p.sizes.xy / p.sizes.zw - 0.5, 1.0);
+    } else if (p.stab.x > 0.5) {
+        src_px = stabilized(out_px);
     } else {
         let a = (out_px.x - p.out_k.z) / p.out_k.x;
         let b = (out_px.y - p.out_k.w) / p.out_k.y;

@@ -1,0 +1,88 @@
+//! The stabilization's CPU costs at 1280×720 (a rendered hand-held frame):
+//! making the stabilizer for a 10 s clip, planning a frame (a rotation per
+//! row), remapping a frame on the CPU (the reference the GPU preview is
+//! tested against), and measuring one frame pair's residual motion.
+//! Run with `cargo bench -p gyrolens-core --bench stabilize`.
+
+use std::time::Instant;
+
+use gyrolens_core::clip::Clip;
+use gyrolens_core::container::{SampleTiming, telemetry_only_mp4};
+use gyrolens_core::dic::matcher::Settings;
+use gyrolens_core::render::{RenderConfig, Renderer};
+use gyrolens_core::stabilize::frame::stabilize_picture;
+use gyrolens_core::stabilize::plan::{StabilizeSettings, Stabilizer, virtual_turn};
+use gyrolens_core::stabilize::residual::residual_motion;
+use gyrolens_core::synth::{SynthConfig, synthesize};
+
+/// Median of `runs` timings of `f`, seconds.
+fn median(runs: usize, mut f: impl FnMut()) -> f64 {
+    let mut times: Vec<f64> = (0..runs)
+        .map(|_| {
+            let start = Instant::now();
+            f();
+            start.elapsed().as_secs_f64()
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    times[times.len() / 2]
+}
+
+fn main() {
+    let (w, h) = (1280, 720);
+    let config = RenderConfig {
+        synth: SynthConfig {
+            frames: 300,
+            width: w,
+            height: h,
+            ..SynthConfig::default()
+        },
+        ..RenderConfig::default()
+    };
+    let messages = synthesize(&config.synth);
+    let bytes = telemetry_only_mp4(
+        &messages,
+        &SampleTiming::constant_rate(30.0, messages.len()),
+    )
+    .expect("a clip");
+    let clip = Clip::read("bench.mp4", &bytes, &mut |_| {}).expect("decodes");
+    let mut renderer = Renderer::new(&config);
+    let (a, b) = (renderer.render_frame(100), renderer.render_frame(101));
+    let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
+    let settings = StabilizeSettings::default();
+    let make = median(5, || {
+        Stabilizer::new(&clip, (w, h), settings).expect("a stabilizer");
+    });
+    let s = Stabilizer::new(&clip, (w, h), settings).expect("a stabilizer");
+    let plan = median(21, || {
+        s.plan(&clip, 100).expect("a plan");
+    });
+    let (pa, pb) = (s.plan(&clip, 100).unwrap(), s.plan(&clip, 101).unwrap());
+    let remap = median(7, || {
+        stabilize_picture(&a, &pa, threads).expect("remaps");
+    });
+    let (sa, sb) = (
+        stabilize_picture(&a, &pa, threads).unwrap(),
+        stabilize_picture(&b, &pb, threads).unwrap(),
+    );
+    let turn = virtual_turn(&s, 100, 101).expect("a turn");
+    let settings = Settings::default();
+    let residual = median(7, || {
+        residual_motion(&sa, &sb, &pb.output, &turn, &settings).expect("matches");
+    });
+    println!("stabilize, {w}×{h}, {threads} threads:");
+    println!(
+        "  stabilizer for a 10 s clip (quaternions, locked): {:.1} ms",
+        make * 1e3
+    );
+    println!("  plan of a frame ({h} rows): {:.2} ms", plan * 1e3);
+    println!(
+        "  CPU remap of a frame: {:.1} ms ({:.1} fps)",
+        remap * 1e3,
+        1.0 / remap
+    );
+    println!(
+        "  residual motion of a frame pair: {:.1} ms",
+        residual * 1e3
+    );
+}
