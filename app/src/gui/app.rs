@@ -12,6 +12,7 @@ use super::matching::Matching;
 use super::optical::Optical;
 use super::panels::{findings, inspector, json_path, metadata};
 use super::plots::{TimelineState, timelines};
+use super::preview::stabilized::residual_series;
 use super::preview::{LensOffer, Preview};
 use super::settings::{LeftTab, Mode, RightTab, Settings, Transform};
 use super::shutter::rolling_shutter;
@@ -509,6 +510,7 @@ impl GyrolensApp {
                     }
                 });
         }
+        let residual = residual_series(doc, &self.preview.stabilized.residuals());
         egui::CentralPanel::default().show(ui, |ui| {
             commands.extend(timelines(
                 ui,
@@ -517,6 +519,7 @@ impl GyrolensApp {
                 &mut self.timeline,
                 self.selected,
                 self.marked_us,
+                &residual,
             ));
         });
         for c in commands {

@@ -403,6 +403,7 @@ const MAX_MARKED_FRAMES: f64 = 40.0;
 const PLOT_HEIGHT: f32 = 130.0;
 
 /// Draws every visible plot; returns what the user asked for.
+#[allow(clippy::too_many_arguments)]
 pub fn timelines(
     ui: &mut egui::Ui,
     doc: &Document,
@@ -410,6 +411,7 @@ pub fn timelines(
     state: &mut TimelineState,
     selected: usize,
     marked_us: Option<f64>,
+    residual: &[[f64; 2]],
 ) -> Vec<Command> {
     let mut commands = Vec::new();
     let origin = doc.origin_us();
@@ -424,6 +426,17 @@ pub fn timelines(
     egui::ScrollArea::vertical()
         .id_salt("plots")
         .show(ui, |ui| {
+            if !residual.is_empty() {
+                residual_timeline(
+                    ui,
+                    group,
+                    residual,
+                    cursor_s,
+                    span_us,
+                    &mut commands,
+                    origin,
+                );
+            }
             for plot in doc.plots.iter().filter(|p| p.applies(settings)) {
                 let options = settings.plot(plot.id);
                 if options.hidden {
@@ -604,4 +617,44 @@ fn gps_track(ui: &mut egui::Ui, doc: &Document, selected: usize) {
                 );
             }
         });
+}
+
+/// The stabilized preview's residual motion (s since the first frame, px) on
+/// the shared time axis; a click selects the time.
+fn residual_timeline(
+    ui: &mut egui::Ui,
+    group: egui::Id,
+    residual: &[[f64; 2]],
+    cursor_s: Option<f64>,
+    span_us: f64,
+    commands: &mut Vec<Command>,
+    origin: f64,
+) {
+    ui.label(egui::RichText::new("Stabilized residual motion (Preview)").strong());
+    let response = Plot::new("stabilized residual")
+        .height(PLOT_HEIGHT)
+        .link_axis(group, [true, false])
+        .link_cursor(group, [true, false])
+        .legend(Legend::default())
+        .y_axis_label("px")
+        .y_axis_min_width(64.0)
+        .x_axis_label("time since the first frame (s)")
+        .include_x(-0.02 * span_us * 1e-6)
+        .include_x(1.02 * span_us * 1e-6)
+        .include_y(0.0)
+        .show(ui, |plot_ui| {
+            plot_ui.line(
+                Line::new("mean residual motion", PlotPoints::from(residual.to_vec()))
+                    .color(theme::series_color(0)),
+            );
+            if let Some(c) = cursor_s {
+                plot_ui.vline(VLine::new("", c).color(theme::CURSOR).width(1.5));
+            }
+            plot_ui.pointer_coordinate()
+        });
+    if response.response.clicked()
+        && let Some(p) = response.inner
+    {
+        commands.push(Command::SelectTime(origin + p.x * 1e6));
+    }
 }

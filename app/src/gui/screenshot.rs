@@ -28,6 +28,8 @@ pub enum View {
     RollingShutter,
     /// The undistortion preview of the frame, with divider, grid and readout overlay.
     Preview,
+    /// The preview stabilized through the telemetry, with the divider and the residual motion.
+    Stabilized,
     /// The lens workbench with the clip's lens refit into GenericPolynomial.
     Workbench,
     /// The sub-pixel matches between the frame and the next, one hovered.
@@ -52,7 +54,7 @@ impl View {
                 s.show_left = false;
                 s.right_tab = RightTab::RollingShutter;
             }
-            View::Preview => s.mode = Mode::Preview,
+            View::Preview | View::Stabilized => s.mode = Mode::Preview,
             View::Workbench => s.mode = Mode::Workbench,
             View::Matching => s.mode = Mode::Matching,
             View::Optical => s.mode = Mode::Optical,
@@ -99,6 +101,11 @@ pub fn harness(source: Source, view: View, frame: usize) -> Harness<'static, Gyr
         preview.shutter = true;
         preview.split_at = 0.4;
         settle_preview(&mut harness);
+    }
+    if view == View::Stabilized {
+        harness.state_mut().preview.stabilized.on = true;
+        settle_preview(&mut harness);
+        settle_residuals(&mut harness);
     }
     if view == View::Workbench {
         let app = harness.state_mut();
@@ -151,6 +158,25 @@ pub fn settle_optical(harness: &mut Harness<'static, GyrolensApp>) {
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
     harness.run_steps(2);
+}
+
+/// Measures the stabilized preview's residual motion over the clip and runs
+/// frames until it is done (two minutes at most).
+pub fn settle_residuals(harness: &mut Harness<'static, GyrolensApp>) {
+    let ctx = harness.ctx.clone();
+    let app = harness.state_mut();
+    if let Some(doc) = &app.doc {
+        app.preview
+            .stabilized
+            .measure(&ctx, doc, app.settings.decoder);
+    }
+    let start = std::time::Instant::now();
+    while harness.state().preview.stabilized.measuring()
+        && start.elapsed() < std::time::Duration::from_secs(120)
+    {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    harness.run_steps(3);
 }
 
 /// Runs frames until the matching view has measured the field it wants.

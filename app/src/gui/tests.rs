@@ -183,6 +183,7 @@ fn snapshots_of_the_main_views() {
         ("timelines", Source::Demo, View::Timelines),
         ("rolling_shutter", Source::Demo, View::RollingShutter),
         ("preview", Source::Demo, View::Preview),
+        ("stabilized", Source::Demo, View::Stabilized),
         ("workbench", Source::Demo, View::Workbench),
         ("matching", Source::Demo, View::Matching),
         (

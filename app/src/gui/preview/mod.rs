@@ -369,7 +369,7 @@ impl Preview {
         ui.label(egui::RichText::new("drag to pan, scroll to zoom, double-click to fit").small());
     }
 
-    /// The play controls: first frame, a frame back, play/pause, a frame on.
+    /// The play controls (the toolbar steps frames): first frame, play/pause.
     fn transport(&mut self, ui: &mut egui::Ui, doc: Option<&Document>, selected: &mut usize) {
         let Some(doc) = doc.filter(|_| self.choice == PictureChoice::VideoFrame) else {
             self.playing = false;
@@ -380,19 +380,19 @@ impl Preview {
             if ui.button("|<").on_hover_text("first frame").clicked() {
                 *selected = 0;
             }
-            if ui.button("<").on_hover_text("a frame back").clicked() {
-                *selected = selected.saturating_sub(1);
-            }
             let label = if self.playing { "Pause" } else { "Play" };
-            if ui.button(label).clicked() {
+            if ui
+                .button(label)
+                .on_hover_text(
+                    "a frame on as soon as this one is shown, at most at the clip's rate",
+                )
+                .clicked()
+            {
                 self.playing = !self.playing;
                 if self.playing && *selected >= last {
                     *selected = 0;
                 }
                 self.last_step = None;
-            }
-            if ui.button(">").on_hover_text("a frame on").clicked() {
-                *selected = (*selected + 1).min(last);
             }
             ui.label(format!("frame {} of {}", *selected + 1, last + 1));
         });

@@ -214,9 +214,16 @@ impl Stabilized {
         })
     }
 
+    /// Whether the residual motion is being measured.
+    pub fn measuring(&self) -> bool {
+        self.residuals
+            .as_ref()
+            .is_some_and(|r| !r.done.load(Ordering::Relaxed))
+    }
+
     /// Starts measuring the residual motion over the whole clip with the
     /// stabilizer in use (a run for other settings is stopped).
-    fn measure(&mut self, ctx: &egui::Context, doc: &Document, decoder: DecoderPreference) {
+    pub fn measure(&mut self, ctx: &egui::Context, doc: &Document, decoder: DecoderPreference) {
         let Some((key, Ok(stabilizer))) = &self.stabilizer else {
             return;
         };
@@ -400,9 +407,11 @@ fn residual_plot(ui: &mut egui::Ui, residuals: &[(usize, f64, f64)], frame: usiz
         worst.1,
         worst.0 + 1
     ));
-    if let Some(r) = residuals.iter().find(|r| r.0 == frame) {
-        ui.label(format!("this frame: {:.3} ± {:.3} px", r.1, r.2));
-    }
+    match residuals.iter().find(|r| r.0 == frame) {
+        Some(r) => ui.label(format!("this frame: {:.3} ± {:.3} px", r.1, r.2)),
+        None if frame == 0 => ui.label("this frame: the first (no frame before it)"),
+        None => ui.label("this frame: not measured (no matches)"),
+    };
     let points: PlotPoints = residuals.iter().map(|r| [(r.0 + 1) as f64, r.1]).collect();
     Plot::new("residual motion")
         .height(120.0)

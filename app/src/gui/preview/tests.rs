@@ -324,6 +324,154 @@ mod view {
     }
 
     #[test]
+    fn the_stabilized_mode_remaps_through_the_telemetry_and_its_offset() {
+        use gyrolens_core::stabilize::plan::{StabilizeSettings, Stabilizer};
+
+        let mut h = app(Source::Demo, preview_settings());
+        h.state_mut().preview.split = false;
+        settle(&mut h);
+        h.get_by_label("Stabilized (through the telemetry)").click();
+        settle(&mut h);
+        h.get_by_label("integrated gyro");
+        h.get_by_label("Measure residual motion");
+        h.get_by_label_contains("residual motion: not measured yet");
+        // Without an optical check there are no measurements to stabilize with.
+        h.get_by_label("measured").click();
+        h.run_steps(2);
+        assert_eq!(
+            h.state().preview.stabilized.telemetry,
+            crate::gui::preview::stabilized::Telemetry::Declared
+        );
+        let point = eframe::egui::pos2(1000.0, 400.0);
+        let read = |h: &mut App| {
+            h.hover_at(point);
+            h.run_steps(2);
+            let p = h.state().preview.readout.expect("a readout");
+            (p.undistorted.unwrap(), p.distorted.unwrap())
+        };
+        let (at, seen) = read(&mut h);
+        // Core's stabilization of frame 1 (locked to itself) says the same.
+        let expected = {
+            let app = h.state();
+            let doc = app.doc.as_ref().unwrap();
+            let video = doc.clip.video.as_ref().unwrap();
+            let s = Stabilizer::new(
+                &doc.clip,
+                (video.width, video.height),
+                StabilizeSettings::default(),
+            )
+            .unwrap();
+            s.plan(&doc.clip, 0)
+                .unwrap()
+                .source_position(at[0], at[1])
+                .unwrap()
+        };
+        assert!(
+            (seen[0] - expected[0]).abs() < 1e-9 && (seen[1] - expected[1]).abs() < 1e-9,
+            "{seen:?} vs {expected:?}"
+        );
+        // Twenty frames on, locked to frame 1, an extra offset moves where it samples.
+        h.state_mut().selected = 20;
+        settle(&mut h);
+        let (_, before) = read(&mut h);
+        h.state_mut().preview.stabilized.offset_ms = 10.0;
+        settle(&mut h);
+        let (_, after) = read(&mut h);
+        let moved = (after[0] - before[0]).hypot(after[1] - before[1]);
+        assert!(moved > 0.2, "a 10 ms offset moved the sample by {moved} px");
+    }
+
+    #[test]
+    fn residual_motion_is_measured_and_joins_the_timelines() {
+        let mut h = app(Source::Demo, preview_settings());
+        h.state_mut().preview.stabilized.on = true;
+        h.state_mut().selected = 10;
+        settle(&mut h);
+        h.get_by_label("Measure residual motion").click();
+        h.run_steps(2);
+        let start = std::time::Instant::now();
+        while h.state().preview.stabilized.measuring() {
+            assert!(
+                start.elapsed().as_secs() < 300,
+                "the measurement never ended"
+            );
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
+        h.run_steps(3);
+        let residuals = h.state().preview.stabilized.residuals();
+        assert_eq!(residuals.len(), 89, "every frame after the first");
+        let mean = residuals.iter().map(|r| r.1).sum::<f64>() / residuals.len() as f64;
+        assert!(
+            mean > 0.0 && mean < 1.0,
+            "the demo's telemetry is right: {mean} px"
+        );
+        h.get_by_label_contains("residual motion: mean");
+        h.get_by_label_contains("this frame: ");
+        h.state_mut().settings.mode = Mode::Inspect;
+        h.run_steps(3);
+        h.get_by_label("Stabilized residual motion (Preview)");
+    }
+
+    #[test]
+    fn the_optical_check_s_measurements_can_be_stabilized_with() {
+        let mut h = app(
+            Source::Demo,
+            Settings {
+                mode: Mode::Optical,
+                ..Settings::default()
+            },
+        );
+        crate::gui::screenshot::settle_optical(&mut h);
+        assert!(
+            h.state().optical.verified().is_some(),
+            "the optical check ran"
+        );
+        h.state_mut().settings.mode = Mode::Preview;
+        h.state_mut().preview.stabilized.on = true;
+        settle(&mut h);
+        h.get_by_label("measured").click();
+        settle(&mut h);
+        let changes = h.state().preview.stabilized.changes.clone();
+        // The demo's telemetry is right: at most its (observable) offset, well under a ms.
+        assert!(changes.len() <= 1, "{changes:?}");
+        if let Some(c) = changes.first() {
+            assert!(c.starts_with("offset "), "{c}");
+            h.get_by_label_contains("using offset ");
+        } else {
+            h.get_by_label_contains("the measurements agree with the declared telemetry");
+        }
+    }
+
+    #[test]
+    fn play_steps_through_the_frames() {
+        let mut h = app(Source::Demo, preview_settings());
+        settle(&mut h);
+        h.get_by_label("Play").click();
+        let start = std::time::Instant::now();
+        while h.state().selected < 3 {
+            assert!(
+                start.elapsed().as_secs() < 60,
+                "playing never got to frame 4"
+            );
+            h.run_steps(1);
+            h.state_mut().preview.wait_for_picture();
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        }
+        assert!(h.state().preview.playing);
+        h.run_steps(1);
+        h.get_by_label("Pause").click();
+        settle(&mut h);
+        let stopped = h.state().selected;
+        for _ in 0..3 {
+            settle(&mut h);
+        }
+        assert_eq!(h.state().selected, stopped);
+        h.get_by_label("|<").click();
+        h.run_steps(2);
+        assert_eq!(h.state().selected, 0);
+    }
+
+    #[test]
     fn the_cursor_reads_both_coordinates_and_they_round_trip() {
         let mut h = app(Source::Demo, preview_settings());
         h.state_mut().preview.split = false;
