@@ -10,11 +10,9 @@ use std::time::Instant;
 use gyrolens::gui::preview::renderer::{
     LineTable, Offscreen, Overlay, UndistortRenderer, Uniforms, headless_render_state,
 };
-use gyrolens_core::clip::Clip;
-use gyrolens_core::container::{SampleTiming, telemetry_only_mp4};
 use gyrolens_core::lens::{Intrinsics, Lens, Model};
 use gyrolens_core::stabilize::plan::{StabilizeSettings, Stabilizer};
-use gyrolens_core::synth::{SynthConfig, synthesize};
+use gyrolens_core::synth::{SynthConfig, synthesize_clip};
 use gyrolens_core::undistort::checkerboard;
 
 /// Median of `runs` timings of `f`, seconds.
@@ -111,13 +109,7 @@ fn stabilized(device: &eframe::wgpu::Device, queue: &eframe::wgpu::Queue) {
         height: h,
         ..SynthConfig::default()
     };
-    let messages = synthesize(&config);
-    let bytes = telemetry_only_mp4(
-        &messages,
-        &SampleTiming::constant_rate(30.0, messages.len()),
-    )
-    .expect("a clip");
-    let clip = Clip::read("bench.mp4", &bytes, &mut |_| {}).expect("decodes");
+    let clip = synthesize_clip(&config).expect("decodes");
     let stabilizer =
         Stabilizer::new(&clip, (w, h), StabilizeSettings::default()).expect("stabilizes");
     let pictures = [checkerboard(w, h, 40), checkerboard(w, h, 48)];

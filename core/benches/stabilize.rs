@@ -6,14 +6,12 @@
 
 use std::time::Instant;
 
-use gyrolens_core::clip::Clip;
-use gyrolens_core::container::{SampleTiming, telemetry_only_mp4};
 use gyrolens_core::dic::matcher::Settings;
 use gyrolens_core::render::{RenderConfig, Renderer};
 use gyrolens_core::stabilize::frame::stabilize_picture;
 use gyrolens_core::stabilize::plan::{StabilizeSettings, Stabilizer, virtual_turn};
 use gyrolens_core::stabilize::residual::residual_motion;
-use gyrolens_core::synth::{SynthConfig, synthesize};
+use gyrolens_core::synth::{SynthConfig, synthesize_clip};
 
 /// Median of `runs` timings of `f`, seconds.
 fn median(runs: usize, mut f: impl FnMut()) -> f64 {
@@ -39,13 +37,7 @@ fn main() {
         },
         ..RenderConfig::default()
     };
-    let messages = synthesize(&config.synth);
-    let bytes = telemetry_only_mp4(
-        &messages,
-        &SampleTiming::constant_rate(30.0, messages.len()),
-    )
-    .expect("a clip");
-    let clip = Clip::read("bench.mp4", &bytes, &mut |_| {}).expect("decodes");
+    let clip = synthesize_clip(&config.synth).expect("decodes");
     let mut renderer = Renderer::new(&config);
     let (a, b) = (renderer.render_frame(100), renderer.render_frame(101));
     let threads = std::thread::available_parallelism().map_or(2, |n| n.get());

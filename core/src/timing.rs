@@ -47,6 +47,18 @@ pub fn exposure_us(
     })
 }
 
+/// The median of the positive, finite steps between consecutive `times`
+/// (a frame period that one dropped or doubled frame does not move).
+pub fn median_step(times: &[f64]) -> Option<f64> {
+    let mut steps: Vec<f64> = times
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .filter(|d| d.is_finite() && *d > 0.0)
+        .collect();
+    steps.sort_by(f64::total_cmp);
+    steps.get(steps.len() / 2).copied()
+}
+
 /// Whether rows are read along the frame's height (`TopToBottom`, `BottomToTop`).
 pub fn is_vertical_readout(direction: ReadoutDirection) -> bool {
     matches!(
@@ -165,6 +177,14 @@ pub fn readout_marks(frame: &FrameMetadata, clip: &ClipMetadata) -> Vec<ReadoutM
 mod tests {
     use super::*;
     use crate::schema::{ImuData, LensOisData};
+
+    #[test]
+    fn the_median_step_ignores_a_dropped_frame_and_bad_stamps() {
+        let t = [0.0, 33.0, 66.0, 132.0, 165.0, f64::NAN, 198.0];
+        assert_eq!(median_step(&t), Some(33.0));
+        assert_eq!(median_step(&[5.0]), None);
+        assert_eq!(median_step(&[5.0, 5.0, 4.0]), None);
+    }
 
     #[test]
     fn marks_sit_on_the_row_exposed_at_the_sample_time() {

@@ -5,7 +5,6 @@
 
 use gyrolens_core::axes::AxisMapping;
 use gyrolens_core::clip::Clip;
-use gyrolens_core::container::{SampleTiming, telemetry_only_mp4};
 use gyrolens_core::dic::matcher::Settings;
 use gyrolens_core::image::RgbaImage;
 use gyrolens_core::motion::MotionPreset;
@@ -16,7 +15,7 @@ use gyrolens_core::stabilize::plan::{FramePlan, StabilizeSettings, Stabilizer};
 use gyrolens_core::stabilize::residual::{ResidualMotion, residual_motion};
 use gyrolens_core::synth::SynthConfig;
 use gyrolens_core::synth::faults::{Fault, Faults};
-use gyrolens_core::synth::synthesize;
+use gyrolens_core::synth::synthesize_clip;
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 
 const SIZE: (u32, u32) = (320, 240);
@@ -48,13 +47,7 @@ fn render(faults: &[&str], stabilizers: usize) -> Rendered {
         },
         ..RenderConfig::default()
     };
-    let messages = synthesize(&config.synth);
-    let bytes = telemetry_only_mp4(
-        &messages,
-        &SampleTiming::constant_rate(30.0, messages.len()),
-    )
-    .unwrap();
-    let clip = Clip::read("stabilize.mp4", &bytes, &mut |_| {}).unwrap();
+    let clip = synthesize_clip(&config.synth).unwrap();
     let mut renderer = Renderer::new(&config);
     let pictures = (0..FRAMES).map(|n| renderer.render_frame(n)).collect();
     Rendered {

@@ -4,13 +4,12 @@
 //! declared IMU mounting is found among the 48 with a margin.
 
 use gyrolens_core::clip::Clip;
-use gyrolens_core::container::{SampleTiming, telemetry_only_mp4};
 use gyrolens_core::dic::gray::GrayImage;
 use gyrolens_core::dic::matcher::{Prepared, Settings};
 use gyrolens_core::motion::MotionPreset;
 use gyrolens_core::render::{RenderConfig, Renderer};
 use gyrolens_core::synth::faults::{Fault, Faults};
-use gyrolens_core::synth::{SynthConfig, synthesize};
+use gyrolens_core::synth::{SynthConfig, synthesize_clip};
 use gyrolens_core::verify::clip::{declared_mapping, raw_gyro};
 use gyrolens_core::verify::fit::{OffsetEstimate, estimate_offset, rank_mappings};
 use gyrolens_core::verify::gyro::GyroPath;
@@ -97,13 +96,7 @@ fn measure_with(scenario: Scenario<'_>) -> Measured {
         noise_sigma: 1.0,
         ..RenderConfig::default()
     };
-    let messages = synthesize(&config.synth);
-    let bytes = telemetry_only_mp4(
-        &messages,
-        &SampleTiming::constant_rate(30.0, messages.len()),
-    )
-    .unwrap();
-    let clip = Clip::read("verify.mp4", &bytes, &mut |_| {}).unwrap();
+    let clip = synthesize_clip(&config.synth).unwrap();
     let mut renderer = Renderer::new(&config);
     let frames: Vec<Prepared> = (0..config.synth.frames)
         .map(|i| Prepared::new(GrayImage::from_rgba(&renderer.render_frame(i))))

@@ -274,18 +274,10 @@ impl Sink {
 
 /// The clip's frame rate from its video's frame times (30 without).
 fn frame_rate(clip: &Clip) -> f64 {
-    let times = clip
-        .video
+    clip.video
         .as_ref()
-        .map(|v| v.frame_times_us.clone())
-        .unwrap_or_default();
-    let mut steps: Vec<f64> = times
-        .windows(2)
-        .map(|w| w[1] - w[0])
-        .filter(|d| d.is_finite() && *d > 0.0)
-        .collect();
-    steps.sort_by(f64::total_cmp);
-    steps.get(steps.len() / 2).map_or(30.0, |d| 1e6 / d)
+        .and_then(|v| gyrolens_core::timing::median_step(&v.frame_times_us))
+        .map_or(30.0, |us| 1e6 / us)
 }
 
 /// The settings in words.

@@ -189,8 +189,7 @@ impl CameraTrack {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::container::{SampleTiming, telemetry_only_mp4};
-    use crate::synth::{SynthConfig, synthesize};
+    use crate::synth::{SynthConfig, synthesize_clip};
     use crate::verify::clip::declared_mapping;
 
     fn clip() -> Clip {
@@ -199,13 +198,7 @@ mod tests {
             imu_noise: false,
             ..SynthConfig::default()
         };
-        let messages = synthesize(&config);
-        let bytes = telemetry_only_mp4(
-            &messages,
-            &SampleTiming::constant_rate(30.0, messages.len()),
-        )
-        .unwrap();
-        Clip::read("o.mp4", &bytes, &mut |_| {}).unwrap()
+        synthesize_clip(&config).unwrap()
     }
 
     #[test]

@@ -333,17 +333,10 @@ pub fn virtual_turn(stabilizer: &Stabilizer, a: usize, b: usize) -> Option<UnitQ
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::container::{SampleTiming, telemetry_only_mp4};
-    use crate::synth::{SynthConfig, synthesize};
+    use crate::synth::{SynthConfig, synthesize_clip};
 
     fn clip(config: &SynthConfig) -> Clip {
-        let messages = synthesize(config);
-        let bytes = telemetry_only_mp4(
-            &messages,
-            &SampleTiming::constant_rate(30.0, messages.len()),
-        )
-        .unwrap();
-        Clip::read("p.mp4", &bytes, &mut |_| {}).unwrap()
+        synthesize_clip(config).unwrap()
     }
 
     #[test]

@@ -272,6 +272,16 @@ fn dropped_ticks(count: usize, ticks: usize, noise: &mut Noise) -> Vec<usize> {
     dropped
 }
 
+/// The telemetry of `cfg` as a decoded clip: a telemetry-only MP4 at its
+/// frame rate, read back (what tests and benchmarks stand on).
+pub fn synthesize_clip(cfg: &SynthConfig) -> Result<crate::clip::Clip, String> {
+    let messages = synthesize(cfg);
+    let timing = crate::container::SampleTiming::constant_rate(cfg.fps, messages.len());
+    let bytes =
+        crate::container::telemetry_only_mp4(&messages, &timing).map_err(|e| e.to_string())?;
+    crate::clip::Clip::read("synthetic.mp4", &bytes, &mut |_| {}).map_err(|e| e.to_string())
+}
+
 /// One `Main` message per frame; the first carries the header.
 pub fn synthesize(cfg: &SynthConfig) -> Vec<Main> {
     let truth = Truth::new(cfg);

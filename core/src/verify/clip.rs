@@ -217,13 +217,7 @@ fn frame_period_us(clip: &Clip, frames: std::ops::Range<usize>) -> Option<f64> {
     let starts: Vec<f64> = frames
         .filter_map(|n| clip.frame(n).map(|f| f.start_timestamp_us))
         .collect();
-    let mut steps: Vec<f64> = starts
-        .windows(2)
-        .map(|w| w[1] - w[0])
-        .filter(|d| d.is_finite() && *d > 0.0)
-        .collect();
-    steps.sort_by(f64::total_cmp);
-    steps.get(steps.len() / 2).copied()
+    crate::timing::median_step(&starts)
 }
 
 /// A weighted straight-line fit of offset against time: the slope and its σ.

@@ -149,14 +149,12 @@ fn the_shader_matches_the_cpu_undistortion_for_every_model() {
 
 #[test]
 fn the_shader_stabilizes_as_the_cpu_does() {
-    use gyrolens_core::clip::Clip;
-    use gyrolens_core::container::{SampleTiming, telemetry_only_mp4};
     use gyrolens_core::motion::MotionPreset;
     use gyrolens_core::render::{RenderConfig, Renderer};
     use gyrolens_core::stabilize::frame::stabilize_picture;
     use gyrolens_core::stabilize::plan::{StabilizeSettings, Stabilizer};
     use gyrolens_core::stabilize::smooth::Smoothing;
-    use gyrolens_core::synth::{SynthConfig, synthesize};
+    use gyrolens_core::synth::{SynthConfig, synthesize_clip};
 
     use super::renderer::LineTable;
 
@@ -175,13 +173,7 @@ fn the_shader_stabilizes_as_the_cpu_does() {
         },
         ..RenderConfig::default()
     };
-    let messages = synthesize(&config.synth);
-    let bytes = telemetry_only_mp4(
-        &messages,
-        &SampleTiming::constant_rate(30.0, messages.len()),
-    )
-    .unwrap();
-    let clip = Clip::read("gpu.mp4", &bytes, &mut |_| {}).unwrap();
+    let clip = synthesize_clip(&config.synth).unwrap();
     let picture = Renderer::new(&config).render_frame(4);
     for (smoothing, fov) in [
         (Smoothing::Locked, 1.0),
