@@ -18,6 +18,34 @@ fn restore_sigpipe() {
     }
 }
 
+/// Gives the process a private runtime directory when `XDG_RUNTIME_DIR` is
+/// unset or unusable: Wayland's client library, probed by the graphics stack
+/// even under X11 or headless, prints "XDG_RUNTIME_DIR is invalid or not set"
+/// each time it looks, and the app needs no Wayland socket to run.
+fn quiet_runtime_dir() {
+    let usable = std::env::var_os("XDG_RUNTIME_DIR")
+        .map(PathBuf::from)
+        .is_some_and(|d| d.is_absolute() && d.is_dir());
+    if usable {
+        return;
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::{DirBuilderExt as _, MetadataExt as _};
+        let dir =
+            std::env::temp_dir().join(format!("gyrolens-runtime-{}", unsafe { libc::getuid() }));
+        let _ = std::fs::DirBuilder::new().mode(0o700).create(&dir);
+        // Only a directory of our own, closed to others, will do.
+        let ours = std::fs::metadata(&dir).is_ok_and(|m| {
+            m.is_dir() && m.uid() == unsafe { libc::getuid() } && m.mode() & 0o077 == 0
+        });
+        if ours {
+            // SAFETY: called first in main, before any thread exists.
+            unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
+        }
+    }
+}
+
 /// Inspect, check, export and inject Gyroflow protobuf telemetry.
 #[derive(Debug, Parser)]
 #[command(name = "gyrolens", version, about, long_about = None, args_conflicts_with_subcommands = true)]
@@ -357,6 +385,7 @@ fn run_lens(command: LensCommand) -> Result<(), Failure> {
 /// Parses the command line and runs it.
 pub fn main() -> ExitCode {
     restore_sigpipe();
+    quiet_runtime_dir();
     let cli = Cli::parse();
     let Some(command) = cli.command else {
         return finish(gui::run(cli.file));
