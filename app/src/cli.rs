@@ -435,8 +435,9 @@ pub fn main() -> ExitCode {
             grid,
         } => {
             let source = lens.or(clip).unwrap_or_default();
-            commands::lens::load(&source, frame)
-                .and_then(|l| commands::lens::run_undistort(&l, &input, &output, fov, grid))
+            commands::lens::load(&source, frame).and_then(|l| {
+                commands::lens::run_undistort(&l, &input, &output, fov, grid, &source)
+            })
         }
         Command::Screenshot {
             file,

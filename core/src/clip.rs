@@ -328,6 +328,13 @@ impl Clip {
         self.samples[sample].message.frame.as_ref()
     }
 
+    /// The video frame (0-based) frame `n` belongs to: its sample's index in
+    /// the telemetry track, one sample per video frame, so that a sample that
+    /// could not be decoded shifts nothing after it.
+    pub fn video_frame(&self, n: usize) -> Option<usize> {
+        Some(self.samples[self.frames.get(n)?.sample].index)
+    }
+
     /// The telemetry track.
     pub fn telemetry_track(&self) -> &Track {
         &self.movie.tracks[self.telemetry.track_index]

@@ -106,7 +106,8 @@ impl Row {
 }
 
 /// Writes one stream as CSV: a header row with units, then one row per sample.
-/// `frame` is the 1-based frame the sample came from; `timestamp_given` is 0
+/// `frame` is the 1-based video frame the sample came from (its telemetry
+/// sample's place in the track, so an undecodable sample shifts nothing); `timestamp_given` is 0
 /// when the entry had no `sample_timestamp_us` and its time is the frame's middle.
 pub fn write_csv(clip: &Clip, stream: CsvStream, out: &mut dyn Write) -> io::Result<()> {
     write_csv_range(clip, stream, None, out)
@@ -122,8 +123,15 @@ pub fn write_csv_range(
 ) -> io::Result<()> {
     let inside = |t: f64| range.is_none_or(|(a, b)| t >= a && t <= b);
     let s = &clip.streams;
-    let common =
-        |frame: u32, t: f64, given: bool| Row::default().int(frame + 1).f64(t).int(u8::from(given));
+    // The video frame a sample belongs to (1-based), not its place among the
+    // frames that decoded.
+    let video_frame = |n: usize| clip.video_frame(n).unwrap_or(n) + 1;
+    let common = |frame: u32, t: f64, given: bool| {
+        Row::default()
+            .int(video_frame(frame as usize))
+            .f64(t)
+            .int(u8::from(given))
+    };
     match stream {
         CsvStream::Imu => {
             writeln!(
@@ -202,7 +210,7 @@ pub fn write_csv_range(
                 };
                 let v = &s.settings.values[n];
                 Row::default()
-                    .int(n + 1)
+                    .int(video_frame(n))
                     .int(m.frame_number)
                     .f64(m.start_timestamp_us)
                     .f64(m.end_timestamp_us)
@@ -232,6 +240,46 @@ mod tests {
     use super::*;
     use crate::container::{SampleTiming, telemetry_only_mp4};
     use crate::synth::{SynthConfig, synthesize};
+
+    #[test]
+    fn a_sample_that_does_not_decode_shifts_no_frame_number_after_it() {
+        let messages = synthesize(&SynthConfig {
+            frames: 8,
+            ..SynthConfig::default()
+        });
+        let mut file =
+            telemetry_only_mp4(&messages, &SampleTiming::constant_rate(30.0, 8)).unwrap();
+        let good = Clip::read("good.mp4", &file, &mut |_| {}).unwrap();
+        // Sample 5 (frame 5) made garbage: an unterminated field of type 7.
+        let s = &good.samples[4];
+        file[s.offset as usize..(s.offset + u64::from(s.size)) as usize].fill(0xff);
+        let clip = Clip::read("bad.mp4", &file, &mut |_| {}).unwrap();
+        assert_eq!(clip.frames.len(), 7);
+        assert_eq!(clip.decode_errors.len(), 1);
+        for stream in [CsvStream::Frames, CsvStream::Imu] {
+            let mut out = Vec::new();
+            write_csv(&clip, stream, &mut out).unwrap();
+            let text = String::from_utf8(out).unwrap();
+            let frames: std::collections::BTreeSet<&str> = text
+                .lines()
+                .skip(1)
+                .map(|l| l.split(',').next().unwrap())
+                .collect();
+            let expected: std::collections::BTreeSet<&str> =
+                ["1", "2", "3", "4", "6", "7", "8"].into_iter().collect();
+            assert_eq!(frames, expected, "{stream:?}");
+        }
+        let mut frames = Vec::new();
+        write_csv(&clip, CsvStream::Frames, &mut frames).unwrap();
+        let row6 = String::from_utf8(frames)
+            .unwrap()
+            .lines()
+            .nth(5)
+            .unwrap()
+            .to_owned();
+        // The sixth row is frame 6, as its own frame_number says.
+        assert!(row6.starts_with("6,6,"), "{row6}");
+    }
 
     #[test]
     fn a_range_keeps_only_the_samples_inside_it() {

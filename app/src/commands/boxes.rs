@@ -1,5 +1,6 @@
 //! `gyrolens boxes`: the box tree, like `mp4dump`.
 
+use std::io::Write as _;
 use std::path::Path;
 
 use anyhow::Context as _;
@@ -16,7 +17,7 @@ pub fn run(file: &Path, json: bool) -> Result<(), Failure> {
         FileSource::open(file).with_context(|| format!("cannot read {}", file.display()))?;
     let tree = BoxTree::read(&source);
     let nodes = dump(&source, &tree);
-    let mut out = output(None)?;
+    let mut out = output(None, &[])?;
     if json {
         let text = serde_json::to_string_pretty(&nodes)?;
         written(writeln!(out, "{text}"))?;

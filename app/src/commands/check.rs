@@ -1,6 +1,7 @@
 //! `gyrolens check`: the conformance checker.
 
 use std::collections::BTreeMap;
+use std::io::Write as _;
 use std::path::Path;
 
 use gyrolens_core::check::{self, Options, RULES, Severity, rule_for};
@@ -65,7 +66,7 @@ pub struct CheckArgs<'a> {
 
 /// Runs the checker or prints the rule table.
 pub fn run(args: &CheckArgs<'_>) -> Result<(), Failure> {
-    let mut out = output(None)?;
+    let mut out = output(None, &[])?;
     if args.rules {
         let text = match args.format {
             CheckFormat::Markdown => check::rules::markdown(),

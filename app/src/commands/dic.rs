@@ -187,9 +187,11 @@ pub fn run(args: &DicArgs) -> Result<(), Failure> {
     let field = match_field(&a, &b, &points, |_| [0, 0], &settings);
     let elapsed = start.elapsed().as_secs_f64();
     if let Some(png) = &args.png {
-        field_image(&b.image, &field, 10.0, 0.1)
-            .write_png(png)
-            .map_err(|e| Failure::Usage(e.into()))?;
+        super::write_file(
+            png,
+            &field_image(&b.image, &field, 10.0, 0.1).encode_png(),
+            &[],
+        )?;
     }
     if args.json {
         println!(

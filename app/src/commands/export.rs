@@ -20,7 +20,10 @@ pub fn run(
         )));
     }
     let clip = open_clip(file)?;
-    let mut out = output(out_path)?;
+    if let Some(notice) = skipped(&clip, format) {
+        eprintln!("{notice}");
+    }
+    let mut out = output(out_path, &[file])?;
     match format {
         ExportFormat::Jsonl => written(write_jsonl(clip.messages(), &mut out))?,
         ExportFormat::Csv => {
@@ -36,4 +39,44 @@ pub fn run(
         }
     }
     finish(out)
+}
+
+/// What the export leaves out: the samples that do not decode (each one
+/// video frame; rows keep their own frame numbers, JSONL has no line for them).
+fn skipped(clip: &gyrolens_core::clip::Clip, format: ExportFormat) -> Option<String> {
+    const LISTED: usize = 5;
+    let errors = &clip.decode_errors;
+    if errors.is_empty() {
+        return None;
+    }
+    let list: Vec<String> = errors
+        .iter()
+        .take(LISTED)
+        .map(|e| {
+            format!(
+                "sample {} (video frame {}) at byte {}: {}",
+                e.index + 1,
+                e.index + 1,
+                e.offset,
+                e.message
+            )
+        })
+        .collect();
+    let more = errors.len().saturating_sub(LISTED);
+    let how = match format {
+        ExportFormat::Jsonl => "JSONL has no line for them",
+        ExportFormat::Csv => "the other rows keep their video frame numbers",
+    };
+    Some(format!(
+        "gyrolens: skipped {} telemetry sample{} that {} not decode ({how}): {}{}",
+        errors.len(),
+        if errors.len() == 1 { "" } else { "s" },
+        if errors.len() == 1 { "does" } else { "do" },
+        list.join("; "),
+        if more > 0 {
+            format!("; and {more} more")
+        } else {
+            String::new()
+        }
+    ))
 }

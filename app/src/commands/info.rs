@@ -1,6 +1,7 @@
 //! `gyrolens info`: a readable summary of a clip.
 
 use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::Path;
 
 use gyrolens_core::clip::Clip;
@@ -16,7 +17,7 @@ use crate::Failure;
 pub fn run(file: &Path, json: bool) -> Result<(), Failure> {
     let clip = open_clip(file)?;
     let summary = ClipSummary::of(&clip);
-    let mut out = output(None)?;
+    let mut out = output(None, &[])?;
     let text = if json {
         serde_json::to_string_pretty(&summary)? + "\n"
     } else {

@@ -1,7 +1,7 @@
 //! `gyrolens inject`: mux JSONL telemetry into a video.
 
 use std::fs::File;
-use std::io::{BufWriter, Read as _, Write as _};
+use std::io::Read as _;
 use std::path::Path;
 
 use anyhow::Context as _;
@@ -27,30 +27,19 @@ pub fn run(video: &Path, telemetry: &Path, out_path: &Path, force: bool) -> Resu
         .with_context(|| format!("{} is not JSONL telemetry", telemetry.display()))?;
     let source =
         FileSource::open(video).with_context(|| format!("cannot read {}", video.display()))?;
-    if out_path.canonicalize().ok() == video.canonicalize().ok() && out_path.exists() {
-        return Err(Failure::Usage(anyhow::anyhow!(
-            "the output must not be the input video"
-        )));
+    let mut inputs = vec![video];
+    if telemetry != Path::new("-") {
+        inputs.push(telemetry);
     }
-    let file =
-        File::create(out_path).with_context(|| format!("cannot create {}", out_path.display()))?;
-    let mut out = BufWriter::new(file);
-    let report = match inject(&source, &messages, force, &mut out) {
-        Ok(report) => report,
-        Err(e) => {
-            drop(out);
-            let _ = std::fs::remove_file(out_path);
-            return Err(match e {
-                WriteError::Io(_) => Failure::Usage(e.into()),
-                other => Failure::Unreadable(
-                    anyhow::Error::new(other)
-                        .context(format!("cannot inject into {}", video.display())),
-                ),
-            });
-        }
-    };
-    out.flush()
-        .with_context(|| format!("cannot write {}", out_path.display()))?;
+    let mut out = super::output(Some(out_path), &inputs)?;
+    let report = inject(&source, &messages, force, &mut out).map_err(|e| match e {
+        WriteError::Io(_) => Failure::Usage(e.into()),
+        other => Failure::Unreadable(
+            anyhow::Error::new(other).context(format!("cannot inject into {}", video.display())),
+        ),
+    })?;
+    // Nothing is at `out_path` until the whole file is written.
+    super::finish(out)?;
     eprintln!(
         "wrote {}: telemetry track {} with {} samples ({} bytes) for {} video frames; {} bytes in all",
         out_path.display(),

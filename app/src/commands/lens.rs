@@ -2,6 +2,7 @@
 //! projection differences and CPU undistortion.
 
 use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::Path;
 
 use anyhow::Context as _;
@@ -179,7 +180,7 @@ fn render_fit(origin: &str, f: &FitResult) -> String {
 }
 
 fn print(text: &str) -> Result<(), Failure> {
-    let mut out = output(None)?;
+    let mut out = output(None, &[])?;
     written(out.write_all(text.as_bytes()))?;
     finish(out)
 }
@@ -243,8 +244,7 @@ pub fn export(
     let text = profile
         .to_json()
         .map_err(|e| Failure::Unreadable(e.into()))?;
-    std::fs::write(out_path, text + "\n")
-        .with_context(|| format!("cannot write {}", out_path.display()))?;
+    super::write_file(out_path, (text + "\n").as_bytes(), &[file])?;
     eprintln!(
         "wrote {} ({} {:?})",
         out_path.display(),
@@ -265,9 +265,7 @@ pub fn diff(
     let (la, lb) = (load(a, frame)?, load(b, frame)?);
     let d = projection_diff(&la.lens, &lb.lens, 64, 36);
     if let Some(path) = png {
-        d.heat_map(12)
-            .write_png(path)
-            .map_err(|e| Failure::Usage(e.into()))?;
+        super::write_file(path, &d.heat_map(12).encode_png(), &[a, b])?;
     }
     let text = if json {
         serde_json::to_string_pretty(&serde_json::json!({
@@ -303,7 +301,9 @@ pub fn run_undistort(
     out_path: &Path,
     fov: f64,
     grid: bool,
+    lens_file: &Path,
 ) -> Result<(), Failure> {
+    let inputs: &[&Path] = &[input, lens_file];
     if !(fov > 0.0 && fov.is_finite()) {
         return Err(Failure::Usage(anyhow::anyhow!(
             "--fov must be positive, got {fov}"
@@ -313,8 +313,7 @@ pub fn run_undistort(
     let scaled = lens.lens.scaled_to(src.width, src.height);
     let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
     let out = undistort(&src, &scaled, fov, grid, threads);
-    out.write_png(out_path)
-        .map_err(|e| Failure::Usage(e.into()))?;
+    super::write_file(out_path, &out.encode_png(), inputs)?;
     eprintln!(
         "wrote {} ({}×{}, {} through {})",
         out_path.display(),

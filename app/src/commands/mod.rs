@@ -111,23 +111,69 @@ pub fn refuse_overwriting(output: &Path, inputs: &[&Path]) -> Result<(), Failure
     }
 }
 
-/// A buffered writer to a file, or to standard output when no path is given.
-pub fn output(path: Option<&Path>) -> Result<Box<dyn Write>, Failure> {
+/// Where a command writes: standard output, or a file that appears only when
+/// complete (written beside it under a hidden name, flushed, synced and
+/// renamed, so a failure half way leaves whatever was there before).
+pub struct Output {
+    writer: Box<dyn Write>,
+    file: Option<(gyrolens_core::partial::Partial, std::path::PathBuf)>,
+}
+
+impl Write for Output {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        self.writer.write(buf)
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        self.writer.flush()
+    }
+}
+
+/// A buffered writer to `path` (refused when it is one of `inputs`, by file
+/// identity), or to standard output when no path is given.
+pub fn output(path: Option<&Path>, inputs: &[&Path]) -> Result<Output, Failure> {
     Ok(match path {
         Some(p) => {
-            let file = File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
-            Box::new(BufWriter::new(file))
+            refuse_overwriting(p, inputs)?;
+            let partial = gyrolens_core::partial::Partial::beside(p, "part");
+            let file = File::create(&partial.0)
+                .with_context(|| format!("cannot create {}", p.display()))?;
+            Output {
+                writer: Box::new(BufWriter::new(file)),
+                file: Some((partial, p.to_path_buf())),
+            }
         }
-        None => Box::new(BufWriter::new(io::stdout().lock())),
+        None => Output {
+            writer: Box::new(BufWriter::new(io::stdout().lock())),
+            file: None,
+        },
     })
 }
 
-/// Finishes writing, treating a closed pipe (`| head`) as success.
-pub fn finish(mut out: Box<dyn Write>) -> Result<(), Failure> {
-    match out.flush() {
-        Err(e) if e.kind() == io::ErrorKind::BrokenPipe => Ok(()),
-        other => Ok(other?),
+/// Finishes writing (a file is synced and renamed into place), treating a
+/// closed pipe (`| head`) as success.
+pub fn finish(mut out: Output) -> Result<(), Failure> {
+    match out.writer.flush() {
+        Err(e) if e.kind() == io::ErrorKind::BrokenPipe => return Ok(()),
+        other => other?,
     }
+    drop(out.writer);
+    if let Some((partial, target)) = out.file {
+        File::open(&partial.0)
+            .and_then(|f| f.sync_all())
+            .and_then(|()| partial.finish(&target))
+            .with_context(|| format!("cannot write {}", target.display()))?;
+    }
+    Ok(())
+}
+
+/// Writes `bytes` to `path` as [`output`] does: never over one of `inputs`,
+/// and only whole.
+pub fn write_file(path: &Path, bytes: &[u8], inputs: &[&Path]) -> Result<(), Failure> {
+    let mut out = output(Some(path), inputs)?;
+    out.write_all(bytes)
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    finish(out)
 }
 
 /// Maps a write error, treating a closed pipe as success.

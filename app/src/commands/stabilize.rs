@@ -371,7 +371,7 @@ pub fn run(args: &StabilizeArgs) -> Result<(), Failure> {
     }
     let mut pictures = super::ClipPictures::open(&args.clip, &clip)?;
     let first = pictures
-        .rgba(&clip, range.start)
+        .rgba(&clip, clip.video_frame(range.start).unwrap_or(range.start))
         .map_err(|e| Failure::Unreadable(anyhow!("frame {}: {e}", range.start + 1)))?;
     let size = (first.width, first.height);
     if settings.source == OrientationSource::Quaternions
@@ -402,7 +402,7 @@ pub fn run(args: &StabilizeArgs) -> Result<(), Failure> {
         range.clone(),
         &mut |n| match first.take() {
             Some(p) if n == range.start => Ok(p),
-            _ => pictures.rgba(&clip, n),
+            _ => pictures.rgba(&clip, clip.video_frame(n).unwrap_or(n)),
         },
         &mut |n, picture| sink.write(n, picture),
         &mut |done, total, _| reporter.count(done, total),

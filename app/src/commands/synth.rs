@@ -28,7 +28,7 @@ pub fn run(
         height,
         ..SynthConfig::default()
     });
-    let mut out = output(out_path)?;
+    let mut out = output(out_path, &[])?;
     written(write_jsonl(&messages, &mut out))?;
     finish(out)
 }

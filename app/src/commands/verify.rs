@@ -360,7 +360,7 @@ pub fn measure(
     let mut reporter = Reporter::with_unit("matching", "frame pairs");
     verify_clip(
         clip,
-        &mut |n| video.gray(clip, n),
+        &mut |n| video.gray(clip, clip.video_frame(n).unwrap_or(n)),
         &settings,
         &mut |done, total| reporter.count(done, total),
     )

@@ -24,8 +24,9 @@ pub struct DecodedFrame {
     pub origin: String,
 }
 
-/// Frame `frame` (0-based) of `clip`, read from `source`, through the decoder
-/// `decoder` asks for.
+/// The video frame that frame `frame` (0-based) of `clip` belongs to (see
+/// `Clip::video_frame`), read from `source`, through the decoder `decoder`
+/// asks for.
 pub fn decode_frame(
     source: &Source,
     clip: &Clip,
@@ -34,6 +35,7 @@ pub fn decode_frame(
     decoder: DecoderPreference,
 ) -> Result<DecodedFrame, PictureError> {
     let video = clip.video.as_ref().ok_or(PictureError::NoVideo)?;
+    let frame = clip.video_frame(frame).unwrap_or(frame);
     let file = match source {
         Source::File(p) => Some(p.clone()),
         Source::Demo => None,
