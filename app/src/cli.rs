@@ -18,6 +18,38 @@ fn restore_sigpipe() {
     }
 }
 
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn edits_count_insertions_deletions_substitutions_and_swaps() {
+        assert_eq!(edits("info", "info"), 0);
+        assert_eq!(edits("inof", "info"), 1);
+        assert_eq!(edits("chekc", "check"), 1);
+        assert_eq!(edits("chck", "check"), 1);
+        assert_eq!(edits("xcheck", "check"), 1);
+        assert_eq!(edits("boxes", "lens"), 4);
+        assert_eq!(edits("", "dic"), 3);
+    }
+
+    #[test]
+    fn a_mistyped_command_is_named_and_a_file_or_a_command_is_not() {
+        let args = |a: &[&str]| a.iter().map(std::ffi::OsString::from).collect::<Vec<_>>();
+        let m = mistyped_command(&args(&["gyrolens", "inof"])).unwrap();
+        assert!(m.contains("did you mean `gyrolens info`?"), "{m}");
+        let m = mistyped_command(&args(&["gyrolens", "chekc", "x.mp4"])).unwrap();
+        assert!(m.contains("did you mean `gyrolens check`?"), "{m}");
+        let m = mistyped_command(&args(&["gyrolens", "zzzzzzzz"])).unwrap();
+        assert!(!m.contains("did you mean"), "{m}");
+        assert!(mistyped_command(&args(&["gyrolens", "check", "x.mp4"])).is_none());
+        assert!(mistyped_command(&args(&["gyrolens", "clip.mp4"])).is_none());
+        assert!(mistyped_command(&args(&["gyrolens", "--help"])).is_none());
+        assert!(mistyped_command(&args(&["gyrolens", "help"])).is_none());
+        assert!(mistyped_command(&args(&["gyrolens"])).is_none());
+    }
+}
+
 /// Gives the process a private runtime directory when `XDG_RUNTIME_DIR` is
 /// unset or unusable: Wayland's client library, probed by the graphics stack
 /// even under X11 or headless, prints "XDG_RUNTIME_DIR is invalid or not set"
@@ -111,7 +143,7 @@ enum Command {
         #[arg(long)]
         strict: bool,
         /// Print the rule table instead of checking a file.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "file")]
         rules: bool,
         /// Also check the telemetry against the pictures (`gyrolens verify`'s
         /// measurement, as OPTICAL_* findings).
@@ -382,11 +414,74 @@ fn run_lens(command: LensCommand) -> Result<(), Failure> {
     }
 }
 
+/// The number of single-letter edits (insertions, deletions, substitutions,
+/// swaps of neighbours) between `a` and `b`.
+fn edits(a: &str, b: &str) -> usize {
+    let (a, b): (Vec<char>, Vec<char>) = (a.chars().collect(), b.chars().collect());
+    let mut d = vec![vec![0usize; b.len() + 1]; a.len() + 1];
+    for (i, row) in d.iter_mut().enumerate() {
+        row[0] = i;
+    }
+    for (j, cell) in d[0].iter_mut().enumerate() {
+        *cell = j;
+    }
+    for i in 1..=a.len() {
+        for j in 1..=b.len() {
+            let cost = usize::from(a[i - 1] != b[j - 1]);
+            d[i][j] = (d[i - 1][j] + 1)
+                .min(d[i][j - 1] + 1)
+                .min(d[i - 1][j - 1] + cost);
+            if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
+                d[i][j] = d[i][j].min(d[i - 2][j - 2] + 1);
+            }
+        }
+    }
+    d[a.len()][b.len()]
+}
+
+/// When the first argument is no file and looks like a mistyped command
+/// (`gyrolens inof`), what to say instead of opening the app on it.
+fn mistyped_command(args: &[std::ffi::OsString]) -> Option<String> {
+    use clap::CommandFactory as _;
+    let word = args.get(1)?.to_str()?;
+    let looks_like_a_command = !word.is_empty()
+        && !word.starts_with('-')
+        && word
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+    if !looks_like_a_command || std::path::Path::new(word).exists() {
+        return None;
+    }
+    let command = Cli::command();
+    let names: Vec<&str> = command.get_subcommands().map(|c| c.get_name()).collect();
+    if names.contains(&word) || word == "help" {
+        return None;
+    }
+    let best = names
+        .iter()
+        .map(|n| (edits(word, n), *n))
+        .min()
+        .filter(|(d, n)| *d <= 2.max(n.len() / 3));
+    Some(match best {
+        Some((_, name)) => format!(
+            "gyrolens: no such command or file: {word:?}; did you mean `gyrolens {name}`? (`gyrolens --help` lists the commands)"
+        ),
+        None => format!(
+            "gyrolens: no such command or file: {word:?} (`gyrolens --help` lists the commands)"
+        ),
+    })
+}
+
 /// Parses the command line and runs it.
 pub fn main() -> ExitCode {
     restore_sigpipe();
     quiet_runtime_dir();
-    let cli = Cli::parse();
+    let args: Vec<std::ffi::OsString> = std::env::args_os().collect();
+    if let Some(message) = mistyped_command(&args) {
+        eprintln!("{message}");
+        return ExitCode::from(2);
+    }
+    let cli = Cli::parse_from(args);
     let Some(command) = cli.command else {
         return finish(gui::run(cli.file));
     };

@@ -18,13 +18,16 @@ use crate::streams::Streams;
 #[derive(Debug, thiserror::Error)]
 pub enum ClipError {
     /// The file could not be opened or read.
-    #[error("cannot read {path}: {source}")]
+    #[error("cannot read {path}: {error}")]
     Io {
         /// The file.
         path: String,
         /// The I/O error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
+    /// The path is a directory.
+    #[error("{0} is a directory, not a clip")]
+    Directory(String),
     /// The file has no readable `moov`.
     #[error("{0}")]
     NotAMovie(String),
@@ -220,9 +223,12 @@ const MAX_SAMPLE_BYTES: u32 = 256 << 20;
 impl Clip {
     /// Opens and decodes a file.
     pub fn open(path: &Path, progress: &mut dyn FnMut(Progress)) -> Result<Self, ClipError> {
-        let source = FileSource::open(path).map_err(|source| ClipError::Io {
+        if path.is_dir() {
+            return Err(ClipError::Directory(path.display().to_string()));
+        }
+        let source = FileSource::open(path).map_err(|error| ClipError::Io {
             path: path.display().to_string(),
-            source,
+            error,
         })?;
         Self::read(&path.display().to_string(), &source, progress)
     }
@@ -236,15 +242,9 @@ impl Clip {
         let tree = BoxTree::read(source);
         let movie = Movie::read(source, &tree);
         if movie.moov_offset.is_none() {
-            return Err(ClipError::NotAMovie(format!(
-                "{file_name}: no moov box, so this is not a readable MP4/MOV movie ({} top-level boxes: {})",
-                tree.boxes.len(),
-                tree.boxes
-                    .iter()
-                    .map(|b| b.fourcc.to_string())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            )));
+            return Err(ClipError::NotAMovie(
+                crate::container::sniff::why_not_a_movie(file_name, source, &tree),
+            ));
         }
         let telemetry_candidates = find_telemetry_tracks(source, &movie);
         let Some(chosen) = telemetry_candidates.first().copied() else {

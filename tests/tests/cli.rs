@@ -258,5 +258,115 @@ fn a_file_that_is_not_a_movie_exits_1() {
     std::fs::write(&path, "these are not the boxes you are looking for").unwrap();
     let r = run(&["info", path.to_str().unwrap()]);
     assert_eq!(r.code, Some(1));
-    assert!(r.stderr.contains("no moov box"), "{}", r.stderr);
+    assert!(
+        r.stderr
+            .contains("this looks like a text file, not an MP4/MOV movie"),
+        "{}",
+        r.stderr
+    );
+}
+
+/// The README's exit-code table, one row per case: what is run, the code,
+/// and what it says.
+#[test]
+fn every_exit_code_is_the_documented_one() {
+    let garbage = temp("garbage.mp4");
+    std::fs::write(
+        &garbage,
+        (0..4000u32)
+            .map(|i| (i * 7919 % 251) as u8)
+            .collect::<Vec<u8>>(),
+    )
+    .unwrap();
+    let empty = temp("empty.mp4");
+    std::fs::write(&empty, b"").unwrap();
+    let jpeg = temp("photo.mp4");
+    std::fs::write(
+        &jpeg,
+        [&b"\xff\xd8\xff\xe0\x00\x10JFIF\x00"[..], &[7u8; 300]].concat(),
+    )
+    .unwrap();
+    let demo_bytes = std::fs::read(demo_clip()).unwrap();
+    let cut = temp("cut.mp4");
+    // The demo's moov sits after its mdat: cutting the mdat loses the index.
+    std::fs::write(&cut, &demo_bytes[..demo_bytes.len() / 2]).unwrap();
+    let text_json = temp("text.json");
+    std::fs::write(&text_json, "this is no profile").unwrap();
+    let binary_json = temp("binary.json");
+    std::fs::write(&binary_json, [0xffu8, 0xfe, 0x00, 0x81, 0x13]).unwrap();
+    let dir = std::env::temp_dir();
+    let (g, e, j, c, t, b, d) = (
+        garbage.to_str().unwrap(),
+        empty.to_str().unwrap(),
+        jpeg.to_str().unwrap(),
+        cut.to_str().unwrap(),
+        text_json.to_str().unwrap(),
+        binary_json.to_str().unwrap(),
+        dir.to_str().unwrap(),
+    );
+    let demo = demo();
+    let rows: Vec<(Vec<&str>, i32, &str)> = vec![
+        (vec!["info", &demo], 0, ""),
+        (vec!["boxes", &demo], 0, ""),
+        (
+            vec!["info", "/nonexistent/clip.mp4"],
+            2,
+            "cannot read /nonexistent/clip.mp4: No such file",
+        ),
+        (vec!["info", d], 2, "is a directory, not a clip"),
+        (vec!["boxes", d], 2, "is a directory, not a file"),
+        (vec!["info", g], 1, "no moov box"),
+        (vec!["boxes", g], 1, "no moov box"),
+        (vec!["info", e], 1, "the file is empty (0 bytes)"),
+        (vec!["boxes", e], 1, "the file is empty (0 bytes)"),
+        (
+            vec!["info", j],
+            1,
+            "this looks like a JPEG image, not an MP4/MOV movie",
+        ),
+        (vec!["info", c], 1, "the file looks cut short"),
+        (vec!["boxes", c], 1, "the file looks cut short"),
+        (vec!["check", c], 1, "the file looks cut short"),
+        (vec!["lens", "show", t], 1, "text.json"),
+        (vec!["lens", "show", b], 1, "not UTF-8 text"),
+        (
+            vec!["lens", "show", &demo, "--frame", "0"],
+            2,
+            "frame 0 does not exist",
+        ),
+        (
+            vec!["lens", "fit", &demo, "--to", "generic", "--terms", "13"],
+            2,
+            "takes 1 to 12 terms",
+        ),
+        (
+            vec!["lens", "fit", &demo, "--to", "generic", "--terms", "many"],
+            2,
+            "--terms takes a number",
+        ),
+        (vec!["check", &demo, "--rules"], 2, "cannot be used with"),
+        (vec!["inof"], 2, "did you mean `gyrolens info`?"),
+        (vec!["chekc", &demo], 2, "did you mean `gyrolens check`?"),
+        (vec!["frobnicate"], 2, "no such command or file"),
+        (
+            vec!["export", &demo, "--format", "jsonl", "--stream", "imu"],
+            2,
+            "--stream selects a CSV stream",
+        ),
+    ];
+    for (args, code, says) in rows {
+        let r = run(&args);
+        assert_eq!(r.code, Some(code), "{args:?}: {}", r.stderr);
+        // Errors go to standard error; `check` reports its findings on standard output.
+        let said = if args[0] == "check" && code == 1 {
+            &r.stdout
+        } else {
+            &r.stderr
+        };
+        assert!(said.contains(says), "{args:?}: {said}");
+        // Each message is said once.
+        if !says.is_empty() {
+            assert_eq!(said.matches(says).count(), 1, "{args:?}: {said}");
+        }
+    }
 }

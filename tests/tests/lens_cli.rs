@@ -136,7 +136,8 @@ fn lens_show_describes_the_demo_lens() {
         "--frame",
         "500",
     ]);
-    assert_eq!(bad.code, Some(1));
+    // Asking for a frame the clip lacks is a usage error.
+    assert_eq!(bad.code, Some(2));
     assert!(
         bad.stderr
             .contains("frame 500 does not exist: the clip has 90 frames"),
@@ -199,7 +200,8 @@ fn lens_fit_of_the_demo_into_nine_terms_is_exact() {
         "--max-angle",
         "95",
     ]);
-    assert_eq!(narrow.code, Some(1), "{}", narrow.stdout);
+    // A range the target cannot take is a usage error.
+    assert_eq!(narrow.code, Some(2), "{}", narrow.stdout);
     assert!(
         narrow.stderr.contains("pass a smaller --max-angle"),
         "{}",

@@ -6,11 +6,11 @@ use std::io::Write as _;
 use std::path::Path;
 
 use anyhow::Context as _;
-use gyrolens_core::fit::{DEFAULT_TOLERANCE_PX, FitResult, Target, Terms, refit};
+use gyrolens_core::fit::{DEFAULT_TOLERANCE_PX, FitError, FitResult, Target, Terms, refit};
 use gyrolens_core::image::RgbaImage;
 use gyrolens_core::lens::check::references_text;
 use gyrolens_core::lens::diff::projection_diff;
-use gyrolens_core::lens::source::{LoadedLens, lens_from_clip, lens_from_profile};
+use gyrolens_core::lens::source::{LensSourceError, LoadedLens, lens_from_clip, lens_from_profile};
 use gyrolens_core::lens::summary::{LensSummary, summarize};
 use gyrolens_core::profile::LensProfile;
 use gyrolens_core::undistort::undistort;
@@ -24,16 +24,29 @@ pub fn load(path: &Path, frame: usize) -> Result<LoadedLens, Failure> {
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("json"));
     if is_profile {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read {}", path.display()))?;
-        let profile = LensProfile::from_json(&text)
+        let bytes =
+            std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+        let text = std::str::from_utf8(&bytes).map_err(|e| {
+            Failure::Unreadable(anyhow::anyhow!(
+                "{}: not a lens profile: not UTF-8 text (byte {})",
+                path.display(),
+                e.valid_up_to()
+            ))
+        })?;
+        let profile = LensProfile::from_json(text)
             .map_err(|e| Failure::Unreadable(anyhow::anyhow!("{}: {e}", path.display())))?;
         lens_from_profile(profile, &path.display().to_string())
             .map_err(|e| Failure::Unreadable(anyhow::anyhow!("{}: {e}", path.display())))
     } else {
         let clip = open_clip(path)?;
-        lens_from_clip(&clip, frame)
-            .map_err(|e| Failure::Unreadable(anyhow::anyhow!("{}: {e}", path.display())))
+        lens_from_clip(&clip, frame).map_err(|e| {
+            let error = anyhow::anyhow!("{}: {e}", path.display());
+            // Asking for a frame the clip lacks is a usage error; bad lens data is not.
+            match e {
+                LensSourceError::NoFrame { .. } => Failure::Usage(error),
+                _ => Failure::Unreadable(error),
+            }
+        })
     }
 }
 
@@ -210,8 +223,11 @@ pub struct FitArgs<'a> {
 
 fn run_fit(loaded: &LoadedLens, args: &FitArgs<'_>) -> Result<FitResult, Failure> {
     let target = target(args.to, args.terms, args.tolerance)?;
-    refit(&loaded.lens, target, args.max_angle.map(f64::to_radians))
-        .map_err(|e| Failure::Unreadable(e.into()))
+    refit(&loaded.lens, target, args.max_angle.map(f64::to_radians)).map_err(|e| match e {
+        // What the command line asked for is out of range.
+        FitError::Terms(_) | FitError::RangeBeyondTarget { .. } => Failure::Usage(e.into()),
+        _ => Failure::Unreadable(e.into()),
+    })
 }
 
 /// `lens fit`.

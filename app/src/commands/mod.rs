@@ -26,7 +26,7 @@ use crate::progress::Reporter;
 pub fn open_clip(path: &Path) -> Result<Clip, Failure> {
     let mut reporter = Reporter::new("decoding");
     Clip::open(path, &mut |p| reporter.update(p)).map_err(|e| match e {
-        ClipError::Io { .. } => Failure::Usage(e.into()),
+        ClipError::Io { .. } | ClipError::Directory(_) => Failure::Usage(e.into()),
         other => Failure::Unreadable(other.into()),
     })
 }

@@ -139,7 +139,7 @@ fn a_broken_file_shows_an_error_in_the_window() {
     let h = app(Source::File(path), Settings::default());
     assert!(h.state().doc.is_none());
     h.get_by_label_contains("Could not open the file");
-    h.get_by_label_contains("no moov box");
+    h.get_by_label_contains("this looks like a text file, not an MP4/MOV movie");
 }
 
 #[test]

@@ -305,7 +305,7 @@ pub fn check_read(
         Err(error) => {
             let mut sink = Sink::new(options);
             match error {
-                ClipError::Io { .. } | ClipError::NotAMovie(_) => {
+                ClipError::Io { .. } | ClipError::Directory(_) | ClipError::NotAMovie(_) => {
                     sink.emit("NOT_A_MOVIE", error.to_string(), Location::default())
                 }
                 ClipError::NoTelemetryTrack {

@@ -3,6 +3,7 @@
 
 pub mod dump;
 pub mod movie;
+pub mod sniff;
 pub mod telemetry;
 pub mod track;
 pub mod tree;
