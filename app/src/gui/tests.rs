@@ -172,11 +172,50 @@ fn can_render() -> bool {
     render_state().is_some()
 }
 
+/// How closely a snapshot must match on the adapter in use. The references
+/// are drawn by Mesa's lavapipe (Vulkan, what `.ci/run` installs); llvmpipe
+/// through OpenGL rasterizes a few pixels of thin dashed lines differently
+/// (21 of the workbench's 1.3 million), so it may miss on a few dozen.
+fn snapshot_options(state: &eframe::egui_wgpu::RenderState) -> egui_kittest::SnapshotOptions {
+    let options = egui_kittest::SnapshotOptions::new();
+    match state.adapter.get_info().backend {
+        eframe::wgpu::Backend::Gl => options.max_failed_pixels(64),
+        _ => options,
+    }
+}
+
+/// Compares the harness's picture with the reference `app/tests/snapshots/NAME.png`
+/// in a copy under `target/snapshots/`, so that the failure images (`.diff.png`,
+/// `.new.png`) land there and not in the source tree; with `UPDATE_SNAPSHOTS`
+/// set, the new picture becomes the reference.
+fn check_snapshot(
+    h: &mut egui_kittest::Harness<'_, GyrolensApp>,
+    name: &str,
+    options: &egui_kittest::SnapshotOptions,
+    results: &mut egui_kittest::SnapshotResults,
+) {
+    let reference = workspace_file(&format!("app/tests/snapshots/{name}.png"));
+    let work = std::env::var_os("CARGO_TARGET_DIR")
+        .map_or_else(|| workspace_file("target"), std::path::PathBuf::from)
+        .join("snapshots");
+    std::fs::create_dir_all(&work).expect("target/snapshots");
+    let copy = work.join(format!("{name}.png"));
+    if reference.exists() {
+        std::fs::copy(&reference, &copy).expect("the reference copied");
+    }
+    let options = options.clone().output_path(&work);
+    results.add(h.try_snapshot_options(name, &options));
+    if std::env::var_os("UPDATE_SNAPSHOTS").is_some() && copy.exists() {
+        std::fs::copy(&copy, &reference).expect("the reference updated");
+    }
+}
+
 #[test]
 fn snapshots_of_the_main_views() {
-    if !can_render() {
+    let Some(state) = render_state() else {
         return;
-    }
+    };
+    let options = snapshot_options(&state);
     let mut results = egui_kittest::SnapshotResults::new();
     for (name, source, view) in [
         ("overview", Source::Demo, View::Overview),
@@ -193,12 +232,10 @@ fn snapshots_of_the_main_views() {
         ),
     ] {
         let mut h = harness(source, view, 9);
-        h.snapshot(name);
-        results.extend_harness(&mut h);
+        check_snapshot(&mut h, name, &options, &mut results);
     }
     // Zoomed in: frame boundaries, readout and exposure windows appear.
     let mut h = harness(Source::Demo, View::Timelines, 9);
     zoom_in(&mut h);
-    h.snapshot("timelines_zoomed");
-    results.extend_harness(&mut h);
+    check_snapshot(&mut h, "timelines_zoomed", &options, &mut results);
 }
