@@ -168,10 +168,6 @@ pub(crate) fn render_state() -> Option<eframe::egui_wgpu::RenderState> {
     }
 }
 
-fn can_render() -> bool {
-    render_state().is_some()
-}
-
 /// How closely a snapshot must match on the adapter in use. The references
 /// are drawn by Mesa's lavapipe (Vulkan, what `.ci/run` installs); llvmpipe
 /// through OpenGL rasterizes a few pixels of thin dashed lines differently
