@@ -106,6 +106,8 @@ pub enum StreamName {
     Ois,
     Ibis,
     Gps,
+    Eis,
+    Lens,
     Frames,
 }
 
@@ -168,6 +170,15 @@ enum Command {
         /// Stream for CSV (default: imu).
         #[arg(long, value_enum)]
         stream: Option<StreamName>,
+        /// Only these video frames, 1-based and inclusive: A-B.
+        #[arg(long, value_name = "A-B")]
+        frames: Option<String>,
+        /// Only from this time on, s since the first frame.
+        #[arg(long)]
+        from: Option<f64>,
+        /// Only up to this time, s since the first frame.
+        #[arg(long)]
+        to: Option<f64>,
         /// Output file (default: standard output).
         #[arg(short, long)]
         output: Option<PathBuf>,
@@ -510,8 +521,19 @@ pub fn main() -> ExitCode {
             file,
             format,
             stream,
+            frames,
+            from,
+            to,
             output,
-        } => commands::export::run(&file, format, stream, output.as_deref()),
+        } => commands::export::run(&commands::export::ExportArgs {
+            file: &file,
+            format,
+            stream,
+            frames: frames.as_deref(),
+            from,
+            to,
+            out_path: output.as_deref(),
+        }),
         Command::Inject {
             video,
             telemetry,

@@ -20,6 +20,37 @@ pub fn write_jsonl<'a>(
     Ok(())
 }
 
+/// The messages `selection` keeps, in sample order. When it leaves out the
+/// header's sample, the first message kept carries a copy of the header, so
+/// that the JSONL stands on its own (`inject` takes it as it is).
+pub fn selected_messages(clip: &Clip, selection: &Selection) -> Vec<Main> {
+    let keep = |s: &crate::clip::DecodedSample| {
+        let frames = selection
+            .frames
+            .as_ref()
+            .is_none_or(|r| r.contains(&s.index));
+        let time = selection.time_us.is_none_or(|(a, b)| {
+            s.message
+                .frame
+                .as_ref()
+                .is_some_and(|f| f.start_timestamp_us >= a && f.start_timestamp_us <= b)
+        });
+        frames && time
+    };
+    let mut kept: Vec<Main> = clip
+        .samples
+        .iter()
+        .filter(|s| keep(s))
+        .map(|s| s.message.clone())
+        .collect();
+    if let (Some(first), Some(header)) = (kept.first_mut(), clip.header())
+        && first.header.is_none()
+    {
+        first.header = Some(header.clone());
+    }
+    kept
+}
+
 /// A JSONL line that is not a `Main` message.
 #[derive(Debug, thiserror::Error)]
 #[error("line {line}: {message}")]
@@ -57,8 +88,23 @@ pub enum CsvStream {
     Ibis,
     /// GPS fixes.
     Gps,
+    /// Electronic stabilization entries.
+    Eis,
+    /// Lens entries: focal length, aperture, focus, intrinsics, model.
+    Lens,
     /// One row per frame: timestamps and camera settings.
     Frames,
+}
+
+/// Which samples an export keeps: those of some video frames (0-based,
+/// half-open) and/or inside a camera-clock time range (µs, inclusive; frames
+/// by their start time).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Selection {
+    /// The video frames kept (`None`: all).
+    pub frames: Option<std::ops::Range<usize>>,
+    /// The times kept (`None`: all).
+    pub time_us: Option<(f64, f64)>,
 }
 
 /// One CSV row; absent values (NaN) are empty cells, and each number is
@@ -99,6 +145,33 @@ impl Row {
         self
     }
 
+    /// A word (never holding a comma or a quote).
+    fn text(mut self, v: &str) -> Self {
+        self.sep();
+        self.0.push_str(v);
+        self
+    }
+
+    /// The GPS fields the stream does not hold: the fix type, the accuracies
+    /// and the velocity (empty cells where absent).
+    fn gps_detail(self, g: Option<&crate::schema::GpsData>) -> Self {
+        let f = |v: Option<f32>| v.unwrap_or(f32::NAN);
+        let Some(g) = g else {
+            return (0..7).fold(self, |r, _| r.f32(f32::NAN));
+        };
+        let fix = g
+            .fix_type
+            .and_then(|v| crate::schema::gps_data::FixType::try_from(v).ok())
+            .map_or("", |t| t.as_str_name());
+        self.text(fix)
+            .f32(f(g.horizontal_accuracy_m))
+            .f32(f(g.vertical_accuracy_m))
+            .f32(f(g.speed_accuracy_mps))
+            .f32(f(g.velocity_east_mps))
+            .f32(f(g.velocity_north_mps))
+            .f32(f(g.velocity_up_mps))
+    }
+
     fn write(mut self, out: &mut dyn Write) -> io::Result<()> {
         self.0.push('\n');
         out.write_all(self.0.as_bytes())
@@ -121,14 +194,34 @@ pub fn write_csv_range(
     range: Option<(f64, f64)>,
     out: &mut dyn Write,
 ) -> io::Result<()> {
-    let inside = |t: f64| range.is_none_or(|(a, b)| t >= a && t <= b);
+    let selection = Selection {
+        frames: None,
+        time_us: range,
+    };
+    write_csv_selected(clip, stream, &selection, out)
+}
+
+/// Like [`write_csv`], keeping only the samples `selection` keeps.
+pub fn write_csv_selected(
+    clip: &Clip,
+    stream: CsvStream,
+    selection: &Selection,
+    out: &mut dyn Write,
+) -> io::Result<()> {
     let s = &clip.streams;
-    // The video frame a sample belongs to (1-based), not its place among the
+    // The video frame a sample belongs to (0-based), not its place among the
     // frames that decoded.
-    let video_frame = |n: usize| clip.video_frame(n).unwrap_or(n) + 1;
+    let video_frame = |n: usize| clip.video_frame(n).unwrap_or(n);
+    let inside = |n: u32, t: f64| {
+        selection.time_us.is_none_or(|(a, b)| t >= a && t <= b)
+            && selection
+                .frames
+                .as_ref()
+                .is_none_or(|r| r.contains(&video_frame(n as usize)))
+    };
     let common = |frame: u32, t: f64, given: bool| {
         Row::default()
-            .int(video_frame(frame as usize))
+            .int(video_frame(frame as usize) + 1)
             .f64(t)
             .int(u8::from(given))
     };
@@ -139,7 +232,7 @@ pub fn write_csv_range(
                 "frame,time_us,timestamp_given,gyro_x_dps,gyro_y_dps,gyro_z_dps,accel_x_mps2,accel_y_mps2,accel_z_mps2,mag_x_ut,mag_y_ut,mag_z_ut"
             )?;
             let imu = &s.imu;
-            for i in (0..imu.len()).filter(|&i| inside(imu.time_us[i])) {
+            for i in (0..imu.len()).filter(|&i| inside(imu.frame[i], imu.time_us[i])) {
                 let v = &imu.values[i];
                 common(imu.frame[i], imu.time_us[i], imu.timestamp_given[i])
                     .f32s(&v.gyro_dps)
@@ -151,7 +244,7 @@ pub fn write_csv_range(
         CsvStream::Quaternions => {
             writeln!(out, "frame,time_us,timestamp_given,w,x,y,z")?;
             let q = &s.quaternions;
-            for i in (0..q.len()).filter(|&i| inside(q.time_us[i])) {
+            for i in (0..q.len()).filter(|&i| inside(q.frame[i], q.time_us[i])) {
                 common(q.frame[i], q.time_us[i], q.timestamp_given[i])
                     .f32s(&q.values[i])
                     .write(out)?;
@@ -160,7 +253,7 @@ pub fn write_csv_range(
         CsvStream::Ois => {
             writeln!(out, "frame,time_us,timestamp_given,shift_x_nm,shift_y_nm")?;
             let o = &s.ois;
-            for i in (0..o.len()).filter(|&i| inside(o.time_us[i])) {
+            for i in (0..o.len()).filter(|&i| inside(o.frame[i], o.time_us[i])) {
                 common(o.frame[i], o.time_us[i], o.timestamp_given[i])
                     .f32s(&o.values[i])
                     .write(out)?;
@@ -172,7 +265,7 @@ pub fn write_csv_range(
                 "frame,time_us,timestamp_given,shift_x_nm,shift_y_nm,roll_deg"
             )?;
             let b = &s.ibis;
-            for i in (0..b.len()).filter(|&i| inside(b.time_us[i])) {
+            for i in (0..b.len()).filter(|&i| inside(b.frame[i], b.time_us[i])) {
                 let v = &b.values[i];
                 common(b.frame[i], b.time_us[i], b.timestamp_given[i])
                     .f32s(&v.shift_nm)
@@ -183,10 +276,10 @@ pub fn write_csv_range(
         CsvStream::Gps => {
             writeln!(
                 out,
-                "frame,time_us,timestamp_given,latitude_deg,longitude_deg,altitude_m,speed_mps,track_deg,is_acquired,unix_time_s"
+                "frame,time_us,timestamp_given,latitude_deg,longitude_deg,altitude_m,speed_mps,track_deg,is_acquired,unix_time_s,fix_type,horizontal_accuracy_m,vertical_accuracy_m,speed_accuracy_mps,velocity_east_mps,velocity_north_mps,velocity_up_mps"
             )?;
             let g = &s.gps;
-            for i in (0..g.len()).filter(|&i| inside(g.time_us[i])) {
+            for i in (0..g.len()).filter(|&i| inside(g.frame[i], g.time_us[i])) {
                 let v = &g.values[i];
                 common(g.frame[i], g.time_us[i], g.timestamp_given[i])
                     .f64(v.latitude_deg)
@@ -196,6 +289,42 @@ pub fn write_csv_range(
                     .f32(v.track_deg)
                     .int(u8::from(v.is_acquired))
                     .f64(v.unix_time_s)
+                    .gps_detail(
+                        clip.frame(g.frame[i] as usize)
+                            .and_then(|m| m.gps.get(g.entry[i] as usize)),
+                    )
+                    .write(out)?;
+            }
+        }
+        CsvStream::Eis => {
+            writeln!(
+                out,
+                "frame,time_us,timestamp_given,kind,w,x,y,z,mesh_mean_shift_x_px,mesh_mean_shift_y_px"
+            )?;
+            let e = &s.eis;
+            for i in (0..e.len()).filter(|&i| inside(e.frame[i], e.time_us[i])) {
+                let v = &e.values[i];
+                common(e.frame[i], e.time_us[i], e.timestamp_given[i])
+                    .text(v.kind.name())
+                    .f32s(&v.quat_wxyz)
+                    .f32s(&v.mesh_mean_shift_px)
+                    .write(out)?;
+            }
+        }
+        CsvStream::Lens => {
+            writeln!(
+                out,
+                "frame,time_us,timestamp_given,focal_length_mm,f_number,focus_distance_mm,fx_px,fy_px,model"
+            )?;
+            let l = &s.lens;
+            for i in (0..l.len()).filter(|&i| inside(l.frame[i], l.time_us[i])) {
+                let v = &l.values[i];
+                common(l.frame[i], l.time_us[i], l.timestamp_given[i])
+                    .f32(v.focal_length_mm)
+                    .f32(v.f_number)
+                    .f32(v.focus_distance_mm)
+                    .f32s(&v.focal_px)
+                    .text(v.model)
                     .write(out)?;
             }
         }
@@ -205,12 +334,15 @@ pub fn write_csv_range(
                 "frame,frame_number,start_timestamp_us,end_timestamp_us,video_time_us,iso,exposure_us,shutter_speed_s,shutter_angle_deg,white_balance_k,white_balance_tint,digital_zoom,crop_x_px,crop_y_px,crop_width_px,crop_height_px,focal_length_mm,focus_distance_mm,imu_samples,ois_samples,ibis_samples"
             )?;
             for (n, f) in clip.frames.iter().enumerate() {
-                let Some(m) = clip.frame(n).filter(|m| inside(m.start_timestamp_us)) else {
+                let Some(m) = clip
+                    .frame(n)
+                    .filter(|m| inside(n as u32, m.start_timestamp_us))
+                else {
                     continue;
                 };
                 let v = &s.settings.values[n];
                 Row::default()
-                    .int(video_frame(n))
+                    .int(video_frame(n) + 1)
                     .int(m.frame_number)
                     .f64(m.start_timestamp_us)
                     .f64(m.end_timestamp_us)

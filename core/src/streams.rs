@@ -136,6 +136,18 @@ pub enum EisKind {
     Matrix4x4,
 }
 
+impl EisKind {
+    /// The variant's name, as exports write it.
+    pub fn name(self) -> &'static str {
+        match self {
+            EisKind::Missing => "missing",
+            EisKind::Quaternion => "quaternion",
+            EisKind::MeshWarp => "mesh_warp",
+            EisKind::Matrix4x4 => "matrix_4x4",
+        }
+    }
+}
+
 /// What is plottable of one EIS entry.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct EisValue {

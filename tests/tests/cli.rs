@@ -370,3 +370,81 @@ fn every_exit_code_is_the_documented_one() {
         }
     }
 }
+
+#[test]
+fn exports_select_frames_or_times_and_cover_eis_lens_and_gps_detail() {
+    let frames = run(&[
+        "export",
+        &demo(),
+        "--format",
+        "csv",
+        "--stream",
+        "lens",
+        "--frames",
+        "3-4",
+    ]);
+    assert_eq!(frames.code, Some(0), "{}", frames.stderr);
+    let rows: Vec<&str> = frames.stdout.lines().collect();
+    assert_eq!(
+        rows[0],
+        "frame,time_us,timestamp_given,focal_length_mm,f_number,focus_distance_mm,fx_px,fy_px,model"
+    );
+    assert_eq!(rows.len(), 3, "{}", frames.stdout);
+    assert!(
+        rows[1].starts_with("3,") && rows[2].starts_with("4,"),
+        "{}",
+        frames.stdout
+    );
+    assert!(rows[1].ends_with(",OpenCVFisheye"), "{}", rows[1]);
+    // Times are seconds since the first frame: the demo runs at 30 fps.
+    let times = run(&[
+        "export",
+        &demo(),
+        "--format",
+        "csv",
+        "--stream",
+        "frames",
+        "--from",
+        "1",
+        "--to",
+        "1.1",
+    ]);
+    let first: Vec<&str> = times
+        .stdout
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(first, ["31", "32", "33", "34"]);
+    let gps = run(&["export", &demo(), "--format", "csv", "--stream", "gps"]);
+    let header = gps.stdout.lines().next().unwrap();
+    assert!(header.ends_with(",fix_type,horizontal_accuracy_m,vertical_accuracy_m,speed_accuracy_mps,velocity_east_mps,velocity_north_mps,velocity_up_mps"), "{header}");
+    assert!(
+        gps.stdout.lines().nth(1).unwrap().contains(",Fix3D,"),
+        "{}",
+        gps.stdout
+    );
+    let eis = run(&["export", &demo(), "--format", "csv", "--stream", "eis"]);
+    assert_eq!(eis.code, Some(0));
+    assert!(
+        eis.stdout
+            .starts_with("frame,time_us,timestamp_given,kind,w,x,y,z,"),
+        "{}",
+        eis.stdout
+    );
+    // A JSONL excerpt carries the header, so it stands on its own.
+    let jsonl = run(&["export", &demo(), "--format", "jsonl", "--frames", "10-12"]);
+    let messages = read_jsonl(&jsonl.stdout).unwrap();
+    assert_eq!(messages.len(), 3);
+    assert!(messages[0].header.is_some());
+    assert_eq!(messages[0].frame.as_ref().unwrap().frame_number, 10);
+    for bad in [
+        &["--frames", "0-3"][..],
+        &["--frames", "5-999"],
+        &["--from", "2", "--to", "1"],
+        &["--from", "-1"],
+    ] {
+        let r = run(&[&["export", &demo(), "--format", "csv"][..], bad].concat());
+        assert_eq!(r.code, Some(2), "{bad:?}: {}", r.stderr);
+    }
+}

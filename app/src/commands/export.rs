@@ -2,40 +2,95 @@
 
 use std::path::Path;
 
-use gyrolens_core::export::{CsvStream, write_csv, write_jsonl};
+use gyrolens_core::clip::Clip;
+use gyrolens_core::export::{
+    CsvStream, Selection, selected_messages, write_csv_selected, write_jsonl,
+};
 
 use super::{finish, open_clip, output, written};
 use crate::{ExportFormat, Failure, StreamName};
 
+/// What `gyrolens export` was asked for.
+pub struct ExportArgs<'a> {
+    /// The clip.
+    pub file: &'a Path,
+    /// JSONL or CSV.
+    pub format: ExportFormat,
+    /// The CSV stream.
+    pub stream: Option<StreamName>,
+    /// `--frames A-B`.
+    pub frames: Option<&'a str>,
+    /// `--from`, s since the first frame.
+    pub from: Option<f64>,
+    /// `--to`, s since the first frame.
+    pub to: Option<f64>,
+    /// The output (standard output without).
+    pub out_path: Option<&'a Path>,
+}
+
+/// The selection `--frames`, `--from` and `--to` make on `clip`.
+fn selection(clip: &Clip, args: &ExportArgs<'_>) -> Result<Selection, Failure> {
+    let count = clip
+        .video
+        .as_ref()
+        .map_or(clip.telemetry.sample_count, |v| {
+            v.frame_count.max(clip.telemetry.sample_count)
+        });
+    let frames = args
+        .frames
+        .map(|text| super::frame_range(text, count))
+        .transpose()?;
+    for (name, v) in [("--from", args.from), ("--to", args.to)] {
+        if v.is_some_and(|s| !s.is_finite() || s < 0.0) {
+            return Err(Failure::Usage(anyhow::anyhow!(
+                "{name} must be a time ≥ 0 s"
+            )));
+        }
+    }
+    let time_us = match (args.from, args.to) {
+        (None, None) => None,
+        (from, to) => {
+            let origin = clip.frame(0).map_or(0.0, |f| f.start_timestamp_us);
+            let (a, b) = (from.unwrap_or(0.0), to.unwrap_or(f64::INFINITY));
+            if b < a {
+                return Err(Failure::Usage(anyhow::anyhow!("--to comes before --from")));
+            }
+            Some((origin + a * 1e6, origin + b * 1e6))
+        }
+    };
+    Ok(Selection { frames, time_us })
+}
+
 /// Runs the export.
-pub fn run(
-    file: &Path,
-    format: ExportFormat,
-    stream: Option<StreamName>,
-    out_path: Option<&Path>,
-) -> Result<(), Failure> {
-    if format == ExportFormat::Jsonl && stream.is_some() {
+pub fn run(args: &ExportArgs<'_>) -> Result<(), Failure> {
+    if args.format == ExportFormat::Jsonl && args.stream.is_some() {
         return Err(Failure::Usage(anyhow::anyhow!(
             "--stream selects a CSV stream; JSONL always holds every message"
         )));
     }
-    let clip = open_clip(file)?;
-    if let Some(notice) = skipped(&clip, format) {
+    let clip = open_clip(args.file)?;
+    let selection = selection(&clip, args)?;
+    if let Some(notice) = skipped(&clip, args.format) {
         eprintln!("{notice}");
     }
-    let mut out = output(out_path, &[file])?;
-    match format {
-        ExportFormat::Jsonl => written(write_jsonl(clip.messages(), &mut out))?,
+    let mut out = output(args.out_path, &[args.file])?;
+    match args.format {
+        ExportFormat::Jsonl => {
+            let messages = selected_messages(&clip, &selection);
+            written(write_jsonl(&messages, &mut out))?
+        }
         ExportFormat::Csv => {
-            let stream = match stream.unwrap_or(StreamName::Imu) {
+            let stream = match args.stream.unwrap_or(StreamName::Imu) {
                 StreamName::Imu => CsvStream::Imu,
                 StreamName::Quaternions => CsvStream::Quaternions,
                 StreamName::Ois => CsvStream::Ois,
                 StreamName::Ibis => CsvStream::Ibis,
                 StreamName::Gps => CsvStream::Gps,
+                StreamName::Eis => CsvStream::Eis,
+                StreamName::Lens => CsvStream::Lens,
                 StreamName::Frames => CsvStream::Frames,
             };
-            written(write_csv(&clip, stream, &mut out))?;
+            written(write_csv_selected(&clip, stream, &selection, &mut out))?;
         }
     }
     finish(out)
@@ -43,7 +98,7 @@ pub fn run(
 
 /// What the export leaves out: the samples that do not decode (each one
 /// video frame; rows keep their own frame numbers, JSONL has no line for them).
-fn skipped(clip: &gyrolens_core::clip::Clip, format: ExportFormat) -> Option<String> {
+fn skipped(clip: &Clip, format: ExportFormat) -> Option<String> {
     const LISTED: usize = 5;
     let errors = &clip.decode_errors;
     if errors.is_empty() {

@@ -183,3 +183,26 @@ pub fn written(result: io::Result<()>) -> Result<(), Failure> {
         other => Ok(other?),
     }
 }
+
+/// The 0-based frame range of `--frames A-B` (1-based, inclusive) over `count` frames.
+pub fn frame_range(text: &str, count: usize) -> Result<std::ops::Range<usize>, Failure> {
+    let bad = || {
+        Failure::Usage(anyhow::anyhow!(
+            "--frames {text:?}: use A-B, 1-based and inclusive, e.g. 1-30"
+        ))
+    };
+    let (a, b) = text.split_once('-').ok_or_else(bad)?;
+    let (a, b) = (
+        a.trim().parse::<usize>().map_err(|_| bad())?,
+        b.trim().parse::<usize>().map_err(|_| bad())?,
+    );
+    if a == 0 || b < a {
+        return Err(bad());
+    }
+    if b > count {
+        return Err(Failure::Usage(anyhow::anyhow!(
+            "--frames {text}: the clip has {count} frames"
+        )));
+    }
+    Ok(a - 1..b)
+}

@@ -99,32 +99,6 @@ fn usage(message: String) -> Failure {
     Failure::Usage(anyhow!(message))
 }
 
-/// The 0-based frame range of `--frames A-B` over `count` frames.
-fn frames(text: Option<&str>, count: usize) -> Result<std::ops::Range<usize>, Failure> {
-    let Some(text) = text else {
-        return Ok(0..count);
-    };
-    let bad = || {
-        usage(format!(
-            "--frames {text:?}: use A-B, 1-based and inclusive, e.g. 1-30"
-        ))
-    };
-    let (a, b) = text.split_once('-').ok_or_else(bad)?;
-    let (a, b) = (
-        a.trim().parse::<usize>().map_err(|_| bad())?,
-        b.trim().parse::<usize>().map_err(|_| bad())?,
-    );
-    if a == 0 || b < a {
-        return Err(bad());
-    }
-    if b > count {
-        return Err(usage(format!(
-            "--frames {text}: the clip has {count} frames"
-        )));
-    }
-    Ok(a - 1..b)
-}
-
 /// The stabilization settings the arguments ask for (before `--verified`).
 fn settings(
     args: &StabilizeArgs,
@@ -350,7 +324,10 @@ pub fn run(args: &StabilizeArgs) -> Result<(), Failure> {
     super::refuse_overwriting(&args.output, &[&args.clip])?;
     Sink::is_folder(&args.output)?;
     let clip = super::open_clip(&args.clip)?;
-    let range = frames(args.frames.as_deref(), clip.frames.len())?;
+    let range = match args.frames.as_deref() {
+        Some(text) => super::frame_range(text, clip.frames.len())?,
+        None => 0..clip.frames.len(),
+    };
     if range.is_empty() {
         return Err(usage(format!("{} has no frames", args.clip.display())));
     }

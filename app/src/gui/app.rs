@@ -207,6 +207,8 @@ impl GyrolensApp {
             ("ois", CsvStream::Ois),
             ("ibis", CsvStream::Ibis),
             ("gps", CsvStream::Gps),
+            ("eis", CsvStream::Eis),
+            ("lens", CsvStream::Lens),
             ("frames", CsvStream::Frames),
         ];
         let mut written = Vec::new();
