@@ -211,20 +211,25 @@ enum Command {
         #[command(subcommand)]
         command: LensCommand,
     },
-    /// Remap a PNG to a pinhole camera through a lens (bilinear, multithreaded).
+    /// Remap a picture (PNG or JPEG) to a pinhole camera through a lens, or
+    /// a clip's whole video through its own lens data, frame by frame.
     Undistort {
         /// A Gyroflow lens profile.
         #[arg(long, conflicts_with = "clip", required_unless_present = "clip")]
         lens: Option<PathBuf>,
-        /// A clip whose lens data to use.
+        /// A clip whose lens data to use (without INPUT: whose video to undistort).
         #[arg(long)]
         clip: Option<PathBuf>,
-        /// 1-based frame of the clip.
+        /// 1-based frame of the clip whose lens a picture is undistorted with.
         #[arg(long, default_value_t = 1)]
         frame: usize,
-        /// The input PNG.
-        input: PathBuf,
-        /// The output PNG.
+        /// With a clip and no INPUT: the frames, 1-based and inclusive, A-B.
+        #[arg(long, value_name = "A-B", requires = "clip", conflicts_with = "input")]
+        frames: Option<String>,
+        /// The input picture, PNG or JPEG (without it: the clip's video).
+        #[arg(required_unless_present = "clip")]
+        input: Option<PathBuf>,
+        /// The output: a PNG for a picture; an .mp4 or a folder (ending in /) for a clip.
         #[arg(short, long)]
         output: PathBuf,
         /// Divide the output focal length by this (1 = the source's own camera matrix).
@@ -546,16 +551,23 @@ pub fn main() -> ExitCode {
             lens,
             clip,
             frame,
+            frames,
             input,
             output,
             fov,
             grid,
-        } => {
-            let source = lens.or(clip).unwrap_or_default();
-            commands::lens::load(&source, frame).and_then(|l| {
-                commands::lens::run_undistort(&l, &input, &output, fov, grid, &source)
-            })
-        }
+        } => match (input, clip.as_ref().filter(|_| lens.is_none())) {
+            (None, Some(clip)) => {
+                commands::lens::run_undistort_clip(clip, frames.as_deref(), &output, fov, grid)
+            }
+            (input, _) => {
+                let source = lens.or(clip).unwrap_or_default();
+                let input = input.unwrap_or_default();
+                commands::lens::load(&source, frame).and_then(|l| {
+                    commands::lens::run_undistort(&l, &input, &output, fov, grid, &source)
+                })
+            }
+        },
         Command::Screenshot {
             file,
             view,

@@ -370,3 +370,45 @@ fn undistort_through_the_binary() {
     ]);
     assert_eq!(neither.code, Some(2));
 }
+
+#[test]
+fn undistort_takes_jpeg_stills_and_a_clip_s_whole_video() {
+    let clip = demo_clip();
+    let c = clip.to_str().unwrap();
+    // A JPEG still: the same picture as the PNG ffmpeg decoded from it, so
+    // the same undistortion within JPEG decoders' rounding.
+    let still = workspace_root().join("tests/fixtures/still");
+    let (jpeg_out, png_out) = (temp("still_jpeg.png"), temp("still_png.png"));
+    for (input, out) in [("frame1.jpg", &jpeg_out), ("frame1_ffmpeg.png", &png_out)] {
+        let r = run(&[
+            "undistort",
+            "--clip",
+            c,
+            still.join(input).to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(r.code, Some(0), "{input}: {}", r.stderr);
+    }
+    let (a, b) = (
+        RgbaImage::read_png(&jpeg_out).unwrap(),
+        RgbaImage::read_png(&png_out).unwrap(),
+    );
+    let (mean, _, _) = compare(&a, &b);
+    assert!(mean < 2.0, "JPEG and PNG undistortions differ by {mean}/255 on average");
+    // The clip's video, frame by frame through its own lens data.
+    let dir = temp("undistorted/");
+    let _ = std::fs::remove_dir_all(&dir);
+    let r = run(&["undistort", "--clip", c, "--frames", "2-4", "-o", &format!("{}/", dir.display())]);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    assert!(r.stderr.contains("wrote 3 PNGs"), "{}", r.stderr);
+    let second = RgbaImage::read_png(&dir.join("frame_00002.png")).unwrap();
+    assert_eq!((second.width, second.height), (640, 360));
+    let video = temp("undistorted.mp4");
+    let r = run(&["undistort", "--clip", c, "--frames", "1-3", "-o", video.to_str().unwrap()]);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    assert!(std::fs::metadata(&video).unwrap().len() > 1000);
+    let r = run(&["undistort", "--clip", c, "-o", c]);
+    assert_eq!(r.code, Some(2), "{}", r.stderr);
+    assert!(r.stderr.contains("refusing to overwrite"), "{}", r.stderr);
+}

@@ -7,7 +7,6 @@ use std::path::Path;
 
 use anyhow::Context as _;
 use gyrolens_core::fit::{DEFAULT_TOLERANCE_PX, FitError, FitResult, Target, Terms, refit};
-use gyrolens_core::image::RgbaImage;
 use gyrolens_core::lens::check::references_text;
 use gyrolens_core::lens::diff::projection_diff;
 use gyrolens_core::lens::source::{LensSourceError, LoadedLens, lens_from_clip, lens_from_profile};
@@ -325,7 +324,7 @@ pub fn run_undistort(
             "--fov must be positive, got {fov}"
         )));
     }
-    let src = RgbaImage::read_png(input).map_err(|e| Failure::Usage(e.into()))?;
+    let src = gyrolens_core::picture::read_still(input).map_err(|e| Failure::Usage(e.into()))?;
     let scaled = lens.lens.scaled_to(src.width, src.height);
     let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
     let out = undistort(&src, &scaled, fov, grid, threads);
@@ -338,5 +337,64 @@ pub fn run_undistort(
         scaled.model.projection().name(),
         lens.origin
     );
+    Ok(())
+}
+
+/// `undistort --clip CLIP` without a picture: every frame of the clip's video
+/// (or `--frames A-B`) undistorted through that frame's own lens data, into
+/// an MP4 or a folder of PNGs.
+pub fn run_undistort_clip(
+    clip_path: &Path,
+    frames: Option<&str>,
+    out_path: &Path,
+    fov: f64,
+    grid: bool,
+) -> Result<(), Failure> {
+    if !(fov > 0.0 && fov.is_finite()) {
+        return Err(Failure::Usage(anyhow::anyhow!(
+            "--fov must be positive, got {fov}"
+        )));
+    }
+    super::refuse_overwriting(out_path, &[clip_path])?;
+    super::frames::FrameSink::is_folder(out_path)?;
+    let clip = open_clip(clip_path)?;
+    let range = match frames {
+        Some(text) => super::frame_range(text, clip.frames.len())?,
+        None => 0..clip.frames.len(),
+    };
+    let mut pictures = super::ClipPictures::open(clip_path, &clip)?;
+    let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
+    let mut sink = None;
+    let mut reporter = crate::progress::Reporter::with_unit("undistorting", "frames");
+    for (done, n) in range.clone().enumerate() {
+        let failed = |e: String| {
+            Failure::Unreadable(anyhow::anyhow!(
+                "{}: frame {}: {e}",
+                clip_path.display(),
+                n + 1
+            ))
+        };
+        let src = pictures
+            .rgba(&clip, clip.video_frame(n).unwrap_or(n))
+            .map_err(failed)?;
+        let lens = gyrolens_core::verify::observe::frame_lens(&clip, n, (src.width, src.height))
+            .map_err(|e| failed(e.to_string()))?;
+        let out = undistort(&src, &lens, fov, grid, threads);
+        if sink.is_none() {
+            sink = Some(super::frames::FrameSink::open(
+                out_path,
+                (out.width, out.height),
+                super::frames::frame_rate(&clip),
+                (18, gyrolens_core::render::encode::EncoderChoice::Auto),
+            )?);
+        }
+        if let Some(sink) = sink.as_mut() {
+            sink.write(n, &out).map_err(failed)?;
+        }
+        reporter.count(done + 1, range.len());
+    }
+    drop(reporter);
+    let sink = sink.ok_or_else(|| Failure::Usage(anyhow::anyhow!("no frames to undistort")))?;
+    eprintln!("{}", sink.finish(out_path, range.len())?);
     Ok(())
 }

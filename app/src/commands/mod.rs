@@ -4,6 +4,7 @@ pub mod boxes;
 pub mod check;
 pub mod dic;
 pub mod export;
+pub mod frames;
 pub mod info;
 pub mod inject;
 pub mod lens;

@@ -3,13 +3,10 @@
 //! as `verify` measures it), written as a video or PNGs, with the residual
 //! motion of each frame: the artefact to attach to a bug report.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::anyhow;
 use gyrolens_core::axes::AxisMapping;
-use gyrolens_core::clip::Clip;
-use gyrolens_core::partial::Partial;
-use gyrolens_core::render::encode::VideoWriter;
 use gyrolens_core::stabilize::clip::{FrameResidual, stabilize_frames};
 use gyrolens_core::stabilize::estimates::with_estimates;
 use gyrolens_core::stabilize::orientation::OrientationSource;
@@ -17,6 +14,7 @@ use gyrolens_core::stabilize::plan::{Readout, StabilizeSettings, Stabilizer};
 use gyrolens_core::stabilize::smooth::Smoothing;
 use gyrolens_core::verify::clip::VerifySettings;
 
+use super::frames::{FrameSink, frame_rate};
 use super::render::{EncoderArg, direction};
 use crate::Failure;
 use crate::progress::Reporter;
@@ -164,96 +162,6 @@ fn settings(
     })
 }
 
-/// Where the stabilized frames go.
-enum Sink {
-    Video(Box<VideoWriter>, Partial),
-    Pictures(PathBuf),
-}
-
-impl Sink {
-    /// Whether `out` names a folder (else an .mp4), or a usage error.
-    fn is_folder(out: &Path) -> Result<bool, Failure> {
-        let folder = out.as_os_str().to_string_lossy().ends_with('/') || out.is_dir();
-        if !folder
-            && out
-                .extension()
-                .is_none_or(|e| !e.eq_ignore_ascii_case("mp4"))
-        {
-            return Err(usage(format!(
-                "{}: write an .mp4, or a folder (ending in /) for PNGs",
-                out.display()
-            )));
-        }
-        Ok(folder)
-    }
-
-    fn open(out: &Path, size: (u32, u32), fps: f64, args: &StabilizeArgs) -> Result<Self, Failure> {
-        if Self::is_folder(out)? {
-            std::fs::create_dir_all(out)
-                .map_err(|e| usage(format!("cannot create {}: {e}", out.display())))?;
-            return Ok(Sink::Pictures(out.to_path_buf()));
-        }
-        let partial = Partial::beside(out, "part.mp4");
-        let writer = VideoWriter::create(
-            &partial.0,
-            size.0,
-            size.1,
-            fps,
-            args.crf,
-            args.encoder.choice(),
-        )
-        .map_err(|e| usage(e.to_string()))?;
-        Ok(Sink::Video(Box::new(writer), partial))
-    }
-
-    fn write(
-        &mut self,
-        frame: usize,
-        picture: &gyrolens_core::image::RgbaImage,
-    ) -> Result<(), String> {
-        match self {
-            Sink::Video(writer, _) => writer.write(picture).map_err(|e| e.to_string()),
-            Sink::Pictures(dir) => {
-                let path = dir.join(format!("frame_{:05}.png", frame + 1));
-                let partial = Partial::beside(&path, "part");
-                picture.write_png(&partial.0).map_err(|e| e.to_string())?;
-                partial
-                    .finish(&path)
-                    .map_err(|e| format!("{}: {e}", path.display()))
-            }
-        }
-    }
-
-    /// Finishes the output; what was written, in words.
-    fn finish(self, out: &Path, count: usize) -> Result<String, Failure> {
-        match self {
-            Sink::Video(writer, partial) => {
-                let encoder = writer.description().to_string();
-                writer.finish().map_err(|e| usage(e.to_string()))?;
-                partial
-                    .finish(out)
-                    .map_err(|e| usage(format!("{}: {e}", out.display())))?;
-                Ok(format!(
-                    "wrote {} ({count} frames, {encoder})",
-                    out.display()
-                ))
-            }
-            Sink::Pictures(dir) => Ok(format!(
-                "wrote {count} PNGs to {} (frame_NNNNN.png, 1-based)",
-                dir.display()
-            )),
-        }
-    }
-}
-
-/// The clip's frame rate from its video's frame times (30 without).
-fn frame_rate(clip: &Clip) -> f64 {
-    clip.video
-        .as_ref()
-        .and_then(|v| gyrolens_core::timing::median_step(&v.frame_times_us))
-        .map_or(30.0, |us| 1e6 / us)
-}
-
 /// The settings in words.
 fn describe(settings: &StabilizeSettings) -> String {
     let mode = match settings.smoothing {
@@ -322,7 +230,7 @@ fn summary(residuals: &[FrameResidual], per_frame: bool) -> Vec<String> {
 /// Runs `gyrolens stabilize`.
 pub fn run(args: &StabilizeArgs) -> Result<(), Failure> {
     super::refuse_overwriting(&args.output, &[&args.clip])?;
-    Sink::is_folder(&args.output)?;
+    FrameSink::is_folder(&args.output)?;
     let clip = super::open_clip(&args.clip)?;
     let range = match args.frames.as_deref() {
         Some(text) => super::frame_range(text, clip.frames.len())?,
@@ -369,7 +277,12 @@ pub fn run(args: &StabilizeArgs) -> Result<(), Failure> {
         range.end,
         describe(stabilizer.settings())
     );
-    let mut sink = Sink::open(&args.output, size, frame_rate(&clip), args)?;
+    let mut sink = FrameSink::open(
+        &args.output,
+        size,
+        frame_rate(&clip),
+        (args.crf, args.encoder.choice()),
+    )?;
     let mut first = Some(first);
     let mut reporter = Reporter::with_unit("stabilizing", "frames");
     let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
