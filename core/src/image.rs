@@ -156,6 +156,14 @@ impl RgbaImage {
         ]
     }
 
+    /// Sets the pixel at (x, y); nothing outside the image.
+    pub fn put(&mut self, x: u32, y: u32, color: [u8; 4]) {
+        if x < self.width && y < self.height {
+            let i = (y as usize * self.width as usize + x as usize) * 4;
+            self.data[i..i + 4].copy_from_slice(&color);
+        }
+    }
+
     /// Bilinear sample in OpenCV's pixel convention (pixel (i, j)'s centre is at
     /// (i, j)); `None` more than half a pixel outside the image.
     pub fn sample_bilinear(&self, x: f64, y: f64) -> Option<[u8; 4]> {

@@ -329,7 +329,36 @@ fn lens_diff_writes_a_heat_map() {
         r.stdout
     );
     let img = RgbaImage::read_png(&png).unwrap();
-    assert_eq!((img.width, img.height), (64 * 12, 36 * 12));
+    // The 16:9 grid, then the colour scale under it: viridis from its dark end.
+    assert_eq!((img.width, img.height), (64 * 12, 36 * 12 + 26));
+    assert_eq!(img.pixel(0, 36 * 12 + 1), [255, 255, 255, 255]);
+    assert_eq!(img.pixel(0, 36 * 12 + 5), [68, 1, 84, 255]);
+    assert!(r.stdout.contains("colour scale under it"), "{}", r.stdout);
+
+    // A 4:3 lens: a 64×48 grid, and the different calibration sizes said.
+    let text = std::fs::read_to_string(workspace_root().join("assets/demo_lens.json")).unwrap();
+    let mut profile: serde_json::Value = serde_json::from_str(&text).unwrap();
+    profile["calib_dimension"] = serde_json::json!({"w": 640, "h": 480});
+    let four_three = temp("four_three.json");
+    std::fs::write(&four_three, profile.to_string()).unwrap();
+    let r = run(&[
+        "lens",
+        "diff",
+        four_three.to_str().unwrap(),
+        demo_clip().to_str().unwrap(),
+        "--png",
+        png.to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    assert!(r.stdout.contains("over a 64×48 grid"), "{}", r.stdout);
+    assert!(
+        r.stdout
+            .contains("B was calibrated at 640×360 and A at 640×480: their aspects differ"),
+        "{}",
+        r.stdout
+    );
+    let img = RgbaImage::read_png(&png).unwrap();
+    assert_eq!((img.width, img.height), (64 * 12, 48 * 12 + 26));
 }
 
 #[test]
@@ -395,17 +424,36 @@ fn undistort_takes_jpeg_stills_and_a_clip_s_whole_video() {
         RgbaImage::read_png(&png_out).unwrap(),
     );
     let (mean, _, _) = compare(&a, &b);
-    assert!(mean < 2.0, "JPEG and PNG undistortions differ by {mean}/255 on average");
+    assert!(
+        mean < 2.0,
+        "JPEG and PNG undistortions differ by {mean}/255 on average"
+    );
     // The clip's video, frame by frame through its own lens data.
     let dir = temp("undistorted/");
     let _ = std::fs::remove_dir_all(&dir);
-    let r = run(&["undistort", "--clip", c, "--frames", "2-4", "-o", &format!("{}/", dir.display())]);
+    let r = run(&[
+        "undistort",
+        "--clip",
+        c,
+        "--frames",
+        "2-4",
+        "-o",
+        &format!("{}/", dir.display()),
+    ]);
     assert_eq!(r.code, Some(0), "{}", r.stderr);
     assert!(r.stderr.contains("wrote 3 PNGs"), "{}", r.stderr);
     let second = RgbaImage::read_png(&dir.join("frame_00002.png")).unwrap();
     assert_eq!((second.width, second.height), (640, 360));
     let video = temp("undistorted.mp4");
-    let r = run(&["undistort", "--clip", c, "--frames", "1-3", "-o", video.to_str().unwrap()]);
+    let r = run(&[
+        "undistort",
+        "--clip",
+        c,
+        "--frames",
+        "1-3",
+        "-o",
+        video.to_str().unwrap(),
+    ]);
     assert_eq!(r.code, Some(0), "{}", r.stderr);
     assert!(std::fs::metadata(&video).unwrap().len() > 1000);
     let r = run(&["undistort", "--clip", c, "-o", c]);

@@ -8,7 +8,7 @@ use std::path::Path;
 use anyhow::Context as _;
 use gyrolens_core::fit::{DEFAULT_TOLERANCE_PX, FitError, FitResult, Target, Terms, refit};
 use gyrolens_core::lens::check::references_text;
-use gyrolens_core::lens::diff::projection_diff;
+use gyrolens_core::lens::diff::{grid_for, projection_diff, size_matching};
 use gyrolens_core::lens::source::{LensSourceError, LoadedLens, lens_from_clip, lens_from_profile};
 use gyrolens_core::lens::summary::{LensSummary, summarize};
 use gyrolens_core::profile::LensProfile;
@@ -278,7 +278,9 @@ pub fn diff(
     json: bool,
 ) -> Result<(), Failure> {
     let (la, lb) = (load(a, frame)?, load(b, frame)?);
-    let d = projection_diff(&la.lens, &lb.lens, 64, 36);
+    let (columns, rows) = grid_for(&la.lens, 64);
+    let d = projection_diff(&la.lens, &lb.lens, columns, rows);
+    let matching = size_matching(&la.lens, &lb.lens);
     if let Some(path) = png {
         super::write_file(path, &d.heat_map(12).encode_png(), &[a, b])?;
     }
@@ -286,12 +288,14 @@ pub fn diff(
         serde_json::to_string_pretty(&serde_json::json!({
             "a": la.origin, "b": lb.origin, "worst_px": d.worst_px, "rms_px": d.rms_px,
             "uncovered": d.uncovered, "grid": [d.grid_width, d.grid_height],
+            "size_matching": matching,
         }))? + "\n"
     } else {
         format!(
-            "{} vs {}\nProjection difference over a {}×{} grid of A's image: worst {:.4} px, RMS {:.4} px{}\n(no rotation between the two is fitted: a rotated camera shows up as a difference)\n",
+            "{} vs {}\n{}Projection difference over a {}×{} grid of A's image: worst {:.4} px, RMS {:.4} px{}\n(no rotation between the two is fitted: a rotated camera shows up as a difference){}\n",
             la.origin,
             lb.origin,
+            matching.map(|m| format!("{m}\n")).unwrap_or_default(),
             d.grid_width,
             d.grid_height,
             d.worst_px,
@@ -303,7 +307,13 @@ pub fn diff(
                 )
             } else {
                 String::new()
-            }
+            },
+            png.map(|p| format!(
+                "\nheat map: {} (colour scale under it: 0 px to the worst, {:.4} px)",
+                p.display(),
+                d.worst_px
+            ))
+            .unwrap_or_default()
         )
     };
     print(&text)

@@ -25,6 +25,40 @@ pub struct ProjectionDiff {
     pub uncovered: usize,
 }
 
+/// A grid of `columns` across `lens`'s image with as many rows as its aspect
+/// gives (square cells: a 4:3 lens is not stretched to 16:9).
+pub fn grid_for(lens: &Lens, columns: usize) -> (usize, usize) {
+    let columns = columns.max(1);
+    let rows = (columns as f64 * f64::from(lens.height) / f64::from(lens.width.max(1))).round();
+    (columns, (rows as usize).max(1))
+}
+
+/// How B's calibration was brought to A's image, in words (`None` when both
+/// are calibrated at the same size).
+pub fn size_matching(a: &Lens, b: &Lens) -> Option<String> {
+    if (a.width, a.height) == (b.width, b.height) {
+        return None;
+    }
+    let aspect = |l: &Lens| f64::from(l.width) / f64::from(l.height.max(1));
+    let same_aspect = (aspect(a) - aspect(b)).abs() < 1e-3 * aspect(a);
+    Some(if same_aspect {
+        format!(
+            "B was calibrated at {}×{} and is scaled to A's {}×{} (same aspect)",
+            b.width, b.height, a.width, a.height
+        )
+    } else {
+        format!(
+            "B was calibrated at {}×{} and A at {}×{}: their aspects differ, and B is stretched to A's size (x by {:.4}, y by {:.4}); if one is a crop of the other's sensor, the difference is not the lenses'",
+            b.width,
+            b.height,
+            a.width,
+            a.height,
+            f64::from(a.width) / f64::from(b.width.max(1)),
+            f64::from(a.height) / f64::from(b.height.max(1))
+        )
+    })
+}
+
 /// Compares A and B over a `grid_width × grid_height` grid spanning A's image.
 pub fn projection_diff(
     a: &Lens,
@@ -76,27 +110,116 @@ pub fn projection_diff(
 
 impl ProjectionDiff {
     /// A heat map of the difference, `scale` pixels per grid cell, from 0 to the
-    /// worst difference; uncovered cells are transparent.
+    /// worst difference (uncovered cells transparent), with its colour scale
+    /// labelled under it.
     pub fn heat_map(&self, scale: u32) -> RgbaImage {
-        let mut img = RgbaImage::new(
+        let map = self.map_image(scale);
+        let mut img = RgbaImage::new(map.width, map.height + COLOUR_BAR_HEIGHT);
+        img.data[..map.data.len()].copy_from_slice(&map.data);
+        self.colour_bar(&mut img, map.height);
+        img
+    }
+
+    /// The map alone, `scale` px per grid cell, coloured from 0 (dark) to
+    /// the worst difference (bright), transparent where uncovered (for views
+    /// that draw their own scale).
+    pub fn map_image(&self, scale: u32) -> RgbaImage {
+        let scale = scale.max(1);
+        let (w, h) = (
             self.grid_width as u32 * scale,
             self.grid_height as u32 * scale,
         );
+        let mut img = RgbaImage::new(w, h);
         let top = self.worst_px.max(1e-9);
-        for y in 0..img.height {
-            for x in 0..img.width {
+        for y in 0..h {
+            for x in 0..w {
                 let v =
                     self.values_px[(y / scale) as usize * self.grid_width + (x / scale) as usize];
-                let i = (y as usize * img.width as usize + x as usize) * 4;
                 let color = if v.is_nan() {
                     [0, 0, 0, 0]
                 } else {
                     let [r, g, b] = colormap(v / top);
                     [r, g, b, 255]
                 };
-                img.data[i..i + 4].copy_from_slice(&color);
+                img.put(x, y, color);
             }
         }
         img
+    }
+
+    /// The scale under the map: the colours from 0 to the worst difference,
+    /// labelled at both ends in px.
+    fn colour_bar(&self, img: &mut RgbaImage, top: u32) {
+        let w = img.width;
+        for y in top..img.height {
+            for x in 0..w {
+                img.put(x, y, [255, 255, 255, 255]);
+            }
+        }
+        let (bar_top, bar_h) = (top + 3, 8);
+        for x in 0..w {
+            let [r, g, b] = colormap(f64::from(x) / f64::from(w.saturating_sub(1).max(1)));
+            for y in bar_top..bar_top + bar_h {
+                img.put(x, y, [r, g, b, 255]);
+            }
+        }
+        let label_y = bar_top + bar_h + 2;
+        draw_text(img, 2, label_y, "0 PX");
+        let worst = format!("{:.3} PX", self.worst_px);
+        let width = text_width(&worst);
+        draw_text(img, w.saturating_sub(width + 2), label_y, &worst);
+    }
+}
+
+/// Height of the colour bar under a heat map, px.
+const COLOUR_BAR_HEIGHT: u32 = 26;
+
+/// Image pixels per font pixel of the labels.
+const FONT_SCALE: u32 = 2;
+
+/// A 3×5 pixel font for the scale's labels: digits, the point and "PX".
+fn glyph(c: char) -> Option<[u8; 5]> {
+    Some(match c {
+        '0' => [0b111, 0b101, 0b101, 0b101, 0b111],
+        '1' => [0b010, 0b110, 0b010, 0b010, 0b111],
+        '2' => [0b111, 0b001, 0b111, 0b100, 0b111],
+        '3' => [0b111, 0b001, 0b111, 0b001, 0b111],
+        '4' => [0b101, 0b101, 0b111, 0b001, 0b001],
+        '5' => [0b111, 0b100, 0b111, 0b001, 0b111],
+        '6' => [0b111, 0b100, 0b111, 0b101, 0b111],
+        '7' => [0b111, 0b001, 0b010, 0b010, 0b010],
+        '8' => [0b111, 0b101, 0b111, 0b101, 0b111],
+        '9' => [0b111, 0b101, 0b111, 0b001, 0b111],
+        '.' => [0b000, 0b000, 0b000, 0b000, 0b010],
+        'P' => [0b111, 0b101, 0b111, 0b100, 0b100],
+        'X' => [0b101, 0b101, 0b010, 0b101, 0b101],
+        ' ' => [0; 5],
+        _ => return None,
+    })
+}
+
+/// Pixels `text` takes across (glyphs 3 font pixels wide, 1 apart).
+fn text_width(text: &str) -> u32 {
+    (text.chars().count() as u32 * 4).saturating_sub(1) * FONT_SCALE
+}
+
+/// Draws `text` in black with its top-left corner at (x, y).
+fn draw_text(img: &mut RgbaImage, x: u32, y: u32, text: &str) {
+    for (k, c) in text.chars().enumerate() {
+        let Some(rows) = glyph(c) else { continue };
+        for (dy, row) in rows.iter().enumerate() {
+            for dx in 0..3u32 {
+                if row >> (2 - dx) & 1 == 0 {
+                    continue;
+                }
+                let (px, py) = (
+                    x + (k as u32 * 4 + dx) * FONT_SCALE,
+                    y + dy as u32 * FONT_SCALE,
+                );
+                for (sx, sy) in (0..FONT_SCALE).flat_map(|a| (0..FONT_SCALE).map(move |b| (a, b))) {
+                    img.put(px + sx, py + sy, [0, 0, 0, 255]);
+                }
+            }
+        }
     }
 }

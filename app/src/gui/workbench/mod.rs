@@ -13,7 +13,7 @@ use eframe::egui::{self, RichText};
 use gyrolens_core::fit::{DEFAULT_TOLERANCE_PX, FitResult, MAX_TERMS, Target, Terms, refit};
 use gyrolens_core::lens::Lens;
 use gyrolens_core::lens::check::{normalization, normalized, references_text};
-use gyrolens_core::lens::diff::{ProjectionDiff, projection_diff};
+use gyrolens_core::lens::diff::{ProjectionDiff, grid_for, projection_diff};
 use gyrolens_core::lens::source::{LoadedLens, lens_from_clip, lens_from_profile};
 use gyrolens_core::profile::LensProfile;
 
@@ -261,8 +261,9 @@ impl Workbench {
             .as_ref()
             .is_none_or(|(da, db, _, _)| *da != a || *db != b)
         {
-            let d = projection_diff(&a, &b, 64, 36);
-            let map = d.heat_map(6);
+            let (columns, rows) = grid_for(&a, 64);
+            let d = projection_diff(&a, &b, columns, rows);
+            let map = d.map_image(6);
             let image = egui::ColorImage::from_rgba_unmultiplied(
                 [map.width as usize, map.height as usize],
                 &map.data,
