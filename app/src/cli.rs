@@ -197,6 +197,9 @@ enum Command {
         /// Write even when the message count differs from the video's frame count.
         #[arg(long)]
         force: bool,
+        /// Replace the video's telemetry track instead of refusing.
+        #[arg(long)]
+        replace: bool,
     },
     /// Print the ISO-BMFF box tree with offsets, sizes and key fields.
     Boxes {
@@ -544,7 +547,13 @@ pub fn main() -> ExitCode {
             telemetry,
             output,
             force,
-        } => commands::inject::run(&video, &telemetry, &output, force),
+            replace,
+        } => commands::inject::run(
+            &video,
+            &telemetry,
+            &output,
+            gyrolens_core::container::InjectOptions { force, replace },
+        ),
         Command::Boxes { file, json } => commands::boxes::run(&file, json),
         Command::Lens { command } => run_lens(command),
         Command::Undistort {

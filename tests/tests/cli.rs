@@ -448,3 +448,43 @@ fn exports_select_frames_or_times_and_cover_eis_lens_and_gps_detail() {
         assert_eq!(r.code, Some(2), "{bad:?}: {}", r.stderr);
     }
 }
+
+#[test]
+fn inject_replace_swaps_the_telemetry_track() {
+    let jsonl = run(&["export", &demo(), "--format", "jsonl"]).stdout;
+    // Change every frame's number by nothing but the ISO: a visibly new telemetry.
+    let changed: String = jsonl.replace("\"iso\":100", "\"iso\":200");
+    assert_ne!(changed, jsonl);
+    let telemetry = temp("changed.jsonl");
+    std::fs::write(&telemetry, &changed).unwrap();
+    let out = temp("replaced.mp4");
+    let args = [
+        "inject",
+        "--video",
+        &demo(),
+        "--telemetry",
+        telemetry.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ];
+    let refused = run(&args);
+    assert_eq!(refused.code, Some(1));
+    assert!(
+        refused.stderr.contains("--replace swaps it"),
+        "{}",
+        refused.stderr
+    );
+    let r = run(&[&args[..], &["--replace"]].concat());
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    assert!(
+        r.stderr.contains("(track 2, the telemetry it had, is gone"),
+        "{}",
+        r.stderr
+    );
+    let back = run(&["export", out.to_str().unwrap(), "--format", "jsonl"]).stdout;
+    assert_eq!(read_jsonl(&back).unwrap(), read_jsonl(&changed).unwrap());
+    let check = run(&["check", out.to_str().unwrap()]);
+    assert_eq!(check.code, Some(0), "{}", check.stdout);
+    let boxes = run(&["boxes", out.to_str().unwrap()]).stdout;
+    assert_eq!(boxes.matches("[trak]").count(), 2, "{boxes}");
+}

@@ -5,14 +5,19 @@ use std::io::Read as _;
 use std::path::Path;
 
 use anyhow::Context as _;
-use gyrolens_core::container::{WriteError, inject};
+use gyrolens_core::container::{InjectOptions, WriteError, inject_with};
 use gyrolens_core::export::read_jsonl;
 use gyrolens_core::source::FileSource;
 
 use crate::Failure;
 
 /// Reads the telemetry, writes the output, reports what was written.
-pub fn run(video: &Path, telemetry: &Path, out_path: &Path, force: bool) -> Result<(), Failure> {
+pub fn run(
+    video: &Path,
+    telemetry: &Path,
+    out_path: &Path,
+    options: InjectOptions,
+) -> Result<(), Failure> {
     let mut text = String::new();
     if telemetry == Path::new("-") {
         std::io::stdin()
@@ -32,7 +37,7 @@ pub fn run(video: &Path, telemetry: &Path, out_path: &Path, force: bool) -> Resu
         inputs.push(telemetry);
     }
     let mut out = super::output(Some(out_path), &inputs)?;
-    let report = inject(&source, &messages, force, &mut out).map_err(|e| match e {
+    let report = inject_with(&source, &messages, options, &mut out).map_err(|e| match e {
         WriteError::Io(_) => Failure::Usage(e.into()),
         other => Failure::Unreadable(
             anyhow::Error::new(other).context(format!("cannot inject into {}", video.display())),
@@ -41,13 +46,16 @@ pub fn run(video: &Path, telemetry: &Path, out_path: &Path, force: bool) -> Resu
     // Nothing is at `out_path` until the whole file is written.
     super::finish(out)?;
     eprintln!(
-        "wrote {}: telemetry track {} with {} samples ({} bytes) for {} video frames; {} bytes in all",
+        "wrote {}: telemetry track {} with {} samples ({} bytes) for {} video frames; {} bytes in all{}",
         out_path.display(),
         report.track_id,
         report.samples,
         report.telemetry_bytes,
         report.video_frames,
-        report.output_bytes
+        report.output_bytes,
+        report.replaced.map_or_else(String::new, |id| format!(
+            " (track {id}, the telemetry it had, is gone; its samples stay in the file, unreferenced)"
+        ))
     );
     Ok(())
 }

@@ -13,4 +13,6 @@ pub use movie::{ContainerProblem, Movie};
 pub use telemetry::{DiscoveryRule, TelemetryCandidate, find_telemetry_tracks};
 pub use track::{Edit, SampleEntryInfo, SampleRef, Track};
 pub use tree::{BoxNode, BoxTree, FourCc};
-pub use writer::{InjectReport, SampleTiming, WriteError, inject, telemetry_only_mp4};
+pub use writer::{
+    InjectOptions, InjectReport, SampleTiming, WriteError, inject, inject_with, telemetry_only_mp4,
+};

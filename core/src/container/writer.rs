@@ -63,6 +63,8 @@ pub struct InjectReport {
     pub telemetry_bytes: u64,
     /// Total output size in bytes.
     pub output_bytes: u64,
+    /// The track id of the telemetry track replaced, if one was.
+    pub replaced: Option<u32>,
 }
 
 fn encode_err(what: &'static str) -> impl FnOnce(shiguredo_mp4::Error) -> WriteError {
@@ -385,13 +387,23 @@ fn free_box(size: u64) -> Vec<u8> {
 
 /// The old `moov` with `trak` appended and `mvhd.next_track_id` set, edited at
 /// the byte level so every existing box inside stays byte-identical.
-fn extended_moov(old: &[u8], moov: &BoxNode, trak: &[u8], next_track_id: u32) -> Vec<u8> {
+fn extended_moov(
+    old: &[u8],
+    moov: &BoxNode,
+    trak: &[u8],
+    next_track_id: u32,
+    dropped: Option<&BoxNode>,
+) -> Vec<u8> {
     let header = moov.header_size as usize;
     let mut body = old[header..].to_vec();
     if let Some(mvhd) = moov.child(b"mvhd") {
         // next_track_id is the last field of mvhd in both versions.
         let end = (mvhd.offset + mvhd.size - moov.offset) as usize - header;
         body[end - 4..end].copy_from_slice(&next_track_id.to_be_bytes());
+    }
+    if let Some(d) = dropped {
+        let start = (d.offset - moov.offset) as usize - header;
+        body.drain(start..start + d.size as usize);
     }
     body.extend_from_slice(trak);
     let size = (body.len() + 8) as u64;
@@ -421,6 +433,35 @@ pub fn inject(
     force: bool,
     out: &mut dyn Write,
 ) -> Result<InjectReport, WriteError> {
+    inject_with(
+        video,
+        messages,
+        InjectOptions {
+            force,
+            replace: false,
+        },
+        out,
+    )
+}
+
+/// What [`inject_with`] may do beyond a plain inject.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct InjectOptions {
+    /// Write even when the message count differs from the video's frame count.
+    pub force: bool,
+    /// Replace the input's telemetry track instead of refusing: its `trak`
+    /// leaves the `moov` (its samples stay in their `mdat`, unreferenced).
+    pub replace: bool,
+}
+
+/// [`inject`] with `options`.
+pub fn inject_with(
+    video: &dyn ByteSource,
+    messages: &[Main],
+    options: InjectOptions,
+    out: &mut dyn Write,
+) -> Result<InjectReport, WriteError> {
+    let force = options.force;
     let tree = BoxTree::read(video);
     let movie = Movie::read(video, &tree);
     if let Some(problem) = movie.problems.first() {
@@ -439,10 +480,13 @@ pub fn inject(
         .iter()
         .position(|t| &t.handler_type.0 == b"vide")
         .ok_or_else(|| WriteError::UnsuitableVideo("the input has no video track".into()))?;
-    if let Some(c) = super::find_telemetry_tracks(video, &movie).first() {
+    let existing = super::find_telemetry_tracks(video, &movie)
+        .first()
+        .map(|c| &movie.tracks[c.track_index]);
+    if let (Some(t), false) = (existing, options.replace) {
         return Err(WriteError::UnsuitableVideo(format!(
-            "the input already has a telemetry track (track {})",
-            movie.tracks[c.track_index].track_id
+            "the input already has a telemetry track (track {}); --replace swaps it",
+            t.track_id
         )));
     }
     let frames = movie.tracks[video_index].samples.len();
@@ -452,7 +496,15 @@ pub fn inject(
             frames,
         });
     }
-    let moov = tree.top(b"moov").expect("Movie::read found a moov");
+    let moov = tree
+        .top(b"moov")
+        .ok_or_else(|| WriteError::UnsuitableVideo("the input has no moov box".into()))?;
+    let dropped = existing.and_then(|t| moov.children.iter().find(|c| c.offset == t.offset));
+    if existing.is_some() && dropped.is_none() {
+        return Err(WriteError::UnsuitableVideo(
+            "the telemetry track to replace is not a trak of the top-level moov".into(),
+        ));
+    }
     let moov_bytes = video.read_range(moov.offset, moov.size)?;
     let last_box_end = tree.boxes.last().map_or(0, |b| b.offset + b.size);
     let moov_is_last = moov.offset + moov.size == last_box_end;
@@ -484,7 +536,7 @@ pub fn inject(
     )
     .encode_to_vec()
     .map_err(encode_err("trak"))?;
-    let new_moov = extended_moov(&moov_bytes, moov, &trak, track_id + 1);
+    let new_moov = extended_moov(&moov_bytes, moov, &trak, track_id + 1, dropped);
 
     copy_range(video, 0, moov.offset, out)?;
     if !moov_is_last {
@@ -501,5 +553,6 @@ pub fn inject(
         video_frames: frames,
         telemetry_bytes: data.len() as u64,
         output_bytes: data_offset + data.len() as u64 + new_moov.len() as u64,
+        replaced: dropped.and(existing.map(|t| t.track_id)),
     })
 }
