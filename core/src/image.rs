@@ -19,12 +19,12 @@ pub struct RgbaImage {
 #[derive(Debug, thiserror::Error)]
 pub enum ImageError {
     /// File I/O.
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     Io {
         /// The file.
         path: String,
         /// The error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// Not a PNG, or a PNG this reader does not handle.
     #[error("{path}: not a readable PNG: {message}")]
@@ -95,9 +95,9 @@ impl RgbaImage {
 
     /// Reads a PNG file.
     pub fn read_png(path: &Path) -> Result<Self, ImageError> {
-        let bytes = std::fs::read(path).map_err(|source| ImageError::Io {
+        let bytes = std::fs::read(path).map_err(|error| ImageError::Io {
             path: path.display().to_string(),
-            source,
+            error,
         })?;
         Self::decode_png(&bytes, &path.display().to_string())
     }
@@ -119,9 +119,9 @@ impl RgbaImage {
 
     /// Writes a PNG file.
     pub fn write_png(&self, path: &Path) -> Result<(), ImageError> {
-        std::fs::write(path, self.encode_png()).map_err(|source| ImageError::Io {
+        std::fs::write(path, self.encode_png()).map_err(|error| ImageError::Io {
             path: path.display().to_string(),
-            source,
+            error,
         })
     }
 

@@ -2,4 +2,5 @@
 //! tests do not depend on the writer they test) and a runner for the real binary.
 
 pub mod bin;
+pub mod examples;
 pub mod mp4;

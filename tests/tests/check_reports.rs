@@ -3,7 +3,6 @@
 //! broken files are pinned as snapshots.
 
 use gyrolens_core::check::rules::markdown;
-use gyrolens_core::schema::Main;
 use gyrolens_core::synth::{SynthConfig, synthesize};
 use gyrolens_tests::bin::{demo_clip, run, workspace_root};
 use gyrolens_tests::mp4::{Layout, TrackSpec, movie};
@@ -31,40 +30,6 @@ fn write(name: &str, bytes: &[u8]) -> String {
     path.display().to_string()
 }
 
-/// A camera under development: gyro in rad/s, an OIS frame without its last guard,
-/// a repeated header, a GPS speed that disagrees with its velocity, no pixel pitch y.
-fn firmware_bug_file() -> Vec<u8> {
-    let mut m: Vec<Main> = synthesize(&SynthConfig {
-        frames: 12,
-        ..SynthConfig::default()
-    });
-    for msg in &mut m {
-        for s in &mut msg.frame.as_mut().unwrap().imu {
-            s.gyroscope_x = s.gyroscope_x.to_radians();
-            s.gyroscope_y = s.gyroscope_y.to_radians();
-            s.gyroscope_z = s.gyroscope_z.to_radians();
-        }
-    }
-    m[4].frame.as_mut().unwrap().ois.pop();
-    m[6].header = m[0].header.clone();
-    m[0].frame.as_mut().unwrap().gps[0].speed_mps = Some(12.5);
-    m[0].header
-        .as_mut()
-        .unwrap()
-        .camera
-        .as_mut()
-        .unwrap()
-        .pixel_pitch_y_nm = 0;
-    let samples = m.iter().map(|x| x.encode_to_vec()).collect();
-    movie(
-        &[
-            TrackSpec::video(1, 12, 512, 15360),
-            TrackSpec::telemetry(2, samples, 512, 15360),
-        ],
-        &Layout::default(),
-    )
-}
-
 /// A container that loses its telemetry track: a size-0 box inside moov before the traks.
 fn broken_container_file() -> Vec<u8> {
     let m = synthesize(&SynthConfig {
@@ -90,7 +55,10 @@ fn stable(text: &str, path: &str) -> String {
 
 #[test]
 fn snapshot_of_a_firmware_bug_report() {
-    let path = write("firmware-bug.mp4", &firmware_bug_file());
+    let path = write(
+        "firmware-bug.mp4",
+        &gyrolens_tests::examples::firmware_bug(),
+    );
     let text = run(&["check", &path]);
     assert_eq!(text.code, Some(1), "{}", text.stderr);
     insta::assert_snapshot!("firmware_bug_text", stable(&text.stdout, &path));
@@ -177,7 +145,10 @@ fn exit_codes_follow_errors_and_strict() {
 
 #[test]
 fn the_text_report_is_not_coloured_when_piped() {
-    let path = write("firmware-bug-2.mp4", &firmware_bug_file());
+    let path = write(
+        "firmware-bug-2.mp4",
+        &gyrolens_tests::examples::firmware_bug(),
+    );
     let r = run(&["check", &path]);
     assert!(!r.stdout.contains('\x1b'));
 }

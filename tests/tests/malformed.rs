@@ -3,34 +3,10 @@
 
 use std::time::Duration;
 
-use gyrolens_core::synth::{SynthConfig, synthesize};
 use gyrolens_tests::bin::{Run, run_with_limit};
-use gyrolens_tests::mp4::{Layout, TrackSpec, movie};
-use prost::Message as _;
+use gyrolens_tests::mp4::Layout;
 
-fn samples(n: usize) -> Vec<Vec<u8>> {
-    synthesize(&SynthConfig {
-        frames: n,
-        ..SynthConfig::default()
-    })
-    .iter()
-    .map(|m| m.encode_to_vec())
-    .collect()
-}
-
-fn telemetry_file(layout: &Layout) -> Vec<u8> {
-    movie(&[TrackSpec::telemetry(1, samples(4), 1001, 30000)], layout)
-}
-
-/// Offset of the `nth` (0-based) box of type `fourcc` in `file`.
-fn find(file: &[u8], fourcc: &[u8; 4], nth: usize) -> usize {
-    file.windows(4)
-        .enumerate()
-        .filter(|(_, w)| w == fourcc)
-        .nth(nth)
-        .map(|(i, _)| i - 4)
-        .unwrap()
-}
+use gyrolens_tests::examples::{find, samples, telemetry_file};
 
 fn write(name: &str, bytes: &[u8]) -> String {
     let dir = std::env::temp_dir().join(format!("gyrolens-malformed-{}", std::process::id()));
@@ -52,12 +28,18 @@ fn check(name: &str, bytes: &[u8]) -> (Run, Run) {
         info.code,
         info.stderr
     );
-    assert_eq!(
-        boxes.code,
-        Some(0),
+    // `boxes` prints the tree whatever it holds, then exits 1 naming the first
+    // malformed box (or what the file is, when it is no movie).
+    assert!(
+        boxes.code == Some(0) && boxes.stderr.is_empty()
+            || boxes.code == Some(1) && boxes.stderr.starts_with("gyrolens: "),
         "{name}: boxes exit {:?}: {}",
         boxes.code,
         boxes.stderr
+    );
+    assert!(
+        !boxes.stdout.is_empty() || bytes.is_empty(),
+        "{name}: no tree"
     );
     assert!(!info.stderr.contains("panicked") && !boxes.stderr.contains("panicked"));
     (info, boxes)
@@ -65,13 +47,7 @@ fn check(name: &str, bytes: &[u8]) -> (Run, Run) {
 
 #[test]
 fn size_zero_child_inside_moov() {
-    let mut bad_child = vec![0, 0, 0, 0];
-    bad_child.extend_from_slice(b"udta");
-    bad_child.extend_from_slice(&[1, 2, 3, 4]);
-    let file = telemetry_file(&Layout {
-        moov_extra_before_traks: bad_child,
-        ..Layout::default()
-    });
+    let file = gyrolens_tests::examples::size0();
     let (info, boxes) = check("size0.mp4", &file);
     assert_eq!(info.code, Some(1));
     assert!(
@@ -109,10 +85,7 @@ fn samples_per_chunk_zero() {
 
 #[test]
 fn stsz_entry_claiming_4_gib() {
-    let mut file = telemetry_file(&Layout::default());
-    let stsz = find(&file, b"stsz", 0);
-    // header 8, version/flags 4, sample_size 4, sample_count 4, then entries: the third.
-    file[stsz + 28..stsz + 32].copy_from_slice(&u32::MAX.to_be_bytes());
+    let file = gyrolens_tests::examples::stsz4g();
     let (info, _) = check("stsz4g.mp4", &file);
     assert_eq!(info.code, Some(0), "{}", info.stderr);
     assert!(

@@ -12,7 +12,7 @@ use gyrolens_core::render::scene::{SceneConfig, Target};
 use gyrolens_core::render::{RenderConfig, Renderer};
 use gyrolens_core::source::FileSource;
 use gyrolens_core::synth::{SynthConfig, synthesize};
-use gyrolens_tests::bin::run;
+use gyrolens_tests::bin::{demo_clip, run};
 
 fn small() -> RenderConfig {
     RenderConfig {
@@ -291,4 +291,59 @@ fn render_and_dic_refuse_to_overwrite_their_inputs() {
     let r = run(&["dic", p, p, "--png", p]);
     assert_eq!(r.code, Some(2), "{}", r.stderr);
     assert!(r.stderr.contains("refusing to overwrite"), "{}", r.stderr);
+}
+
+/// The ffmpeg the bundled demo was encoded with (assets/README.md's recipe).
+const DEMO_FFMPEG: &str = "ffmpeg version 5.1.9-0+deb12u1";
+
+#[test]
+fn the_assets_recipe_remakes_the_demo_clip() {
+    let Some(ffmpeg) = find_ffmpeg() else {
+        eprintln!("notice: ffmpeg is not on PATH: the demo's recipe cannot be checked");
+        assert!(std::env::var_os("CI").is_none(), "CI installs ffmpeg");
+        return;
+    };
+    let out = scratch("demo").join("demo-remade.mp4");
+    let r = run(&[
+        "render",
+        "--preset",
+        "handheld",
+        "--size",
+        "640x360",
+        "--fps",
+        "30",
+        "--seconds",
+        "3",
+        "--target",
+        "chessboard:9x6:30mm:0.3",
+        "--crf",
+        "23",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    let demo = demo_clip();
+    let version = std::process::Command::new(&ffmpeg)
+        .arg("-version")
+        .output()
+        .map(|o| {
+            String::from_utf8_lossy(&o.stdout)
+                .lines()
+                .next()
+                .unwrap_or("")
+                .to_owned()
+        })
+        .unwrap_or_default();
+    if version.starts_with(DEMO_FFMPEG) {
+        assert!(
+            std::fs::read(&out).unwrap() == std::fs::read(&demo).unwrap(),
+            "the recipe no longer makes assets/demo.mp4 byte for byte"
+        );
+    } else {
+        // Another libx264 encodes other bytes; the telemetry is ours alone.
+        eprintln!("notice: {version:?} is not the demo's ffmpeg: comparing the telemetry only");
+    }
+    let jsonl =
+        |p: &std::path::Path| run(&["export", p.to_str().unwrap(), "--format", "jsonl"]).stdout;
+    assert_eq!(jsonl(&out), jsonl(&demo));
 }

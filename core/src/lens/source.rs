@@ -40,12 +40,12 @@ pub enum LensSourceError {
     #[error("the clip has no header, so the frame size is unknown")]
     NoHeader,
     /// The lens data is unusable.
-    #[error("frame {frame}: {source}")]
+    #[error("frame {frame}: {error}")]
     Lens {
         /// The frame.
         frame: usize,
         /// Why.
-        source: LensError,
+        error: LensError,
     },
     /// The profile is unusable.
     #[error("{0}")]
@@ -64,7 +64,7 @@ pub fn lens_from_clip(clip: &Clip, frame: usize) -> Result<LoadedLens, LensSourc
     let header = clip.header().ok_or(LensSourceError::NoHeader)?;
     let clip_meta = header.clip.as_ref().ok_or(LensSourceError::NoHeader)?;
     let lens = Lens::from_lens_data(data, clip_meta.frame_width, clip_meta.frame_height)
-        .map_err(|source| LensSourceError::Lens { frame, source })?;
+        .map_err(|error| LensSourceError::Lens { frame, error })?;
     let camera = header.camera.as_ref();
     let facts = ProfileFacts {
         camera_brand: camera.map(|c| c.camera_brand.clone()).unwrap_or_default(),

@@ -180,9 +180,9 @@ impl VideoFrames {
 /// Reads a still image, PNG or JPEG (by its signature).
 pub fn read_still(path: &Path) -> Result<RgbaImage, PictureError> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|source| ImageError::Io {
+    let bytes = std::fs::read(path).map_err(|error| ImageError::Io {
         path: name.clone(),
-        source,
+        error,
     })?;
     decode_still(&bytes, &name)
 }

@@ -54,19 +54,19 @@ pub enum ClipError {
     #[error("cannot add the telemetry track: {0}")]
     Inject(#[from] WriteError),
     /// A file could not be written.
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     Io {
         /// The file.
         path: String,
         /// The OS error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> ClipError + '_ {
-    move |source| ClipError::Io {
+    move |error| ClipError::Io {
         path: path.display().to_string(),
-        source,
+        error,
     }
 }
 

@@ -38,12 +38,12 @@ pub enum EncoderChoice {
 #[derive(Debug, thiserror::Error)]
 pub enum EncodeError {
     /// Reading or writing a file failed.
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     Io {
         /// The file.
         path: String,
         /// The OS error.
-        source: io::Error,
+        error: io::Error,
     },
     /// ffmpeg was asked for and cannot be used.
     #[error("ffmpeg: {0}")]
@@ -57,9 +57,9 @@ pub enum EncodeError {
 }
 
 fn io_err(path: &Path) -> impl FnOnce(io::Error) -> EncodeError + '_ {
-    move |source| EncodeError::Io {
+    move |error| EncodeError::Io {
         path: path.display().to_string(),
-        source,
+        error,
     }
 }
 
@@ -361,7 +361,7 @@ impl OpenH264Writer {
             .map_err(|e| EncodeError::Mux(e.to_string()))?;
         let mut file = self.file.into_inner().map_err(|e| EncodeError::Io {
             path: path.display().to_string(),
-            source: e.into_error(),
+            error: e.into_error(),
         })?;
         for (offset, bytes) in finalized.offset_and_bytes_pairs() {
             file.seek(SeekFrom::Start(offset)).map_err(io_err(path))?;

@@ -187,7 +187,7 @@ pub fn write_suite(
 ) -> Result<Vec<SuiteEntry>, ClipError> {
     let io = |path: &Path| {
         let path = path.display().to_string();
-        move |source| ClipError::Io { path, source }
+        move |error| ClipError::Io { path, error }
     };
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let list = scenarios(base);
