@@ -583,10 +583,17 @@ pub fn main() -> ExitCode {
             frame,
             output,
         } => {
-            let source = file.map_or(gui::document::Source::Demo, gui::document::Source::File);
-            gui::screenshot::screenshot(source, view, frame.saturating_sub(1), &output).map_err(
-                |e| Failure::Usage(anyhow::anyhow!("cannot render the {view:?} view: {e}")),
-            )
+            let inputs: Vec<&std::path::Path> = file.iter().map(|p| p.as_path()).collect();
+            let source = file
+                .clone()
+                .map_or(gui::document::Source::Demo, gui::document::Source::File);
+            commands::refuse_overwriting(&output, &inputs)
+                .and_then(|()| {
+                    gui::screenshot::screenshot(source, view, frame.saturating_sub(1)).map_err(
+                        |e| Failure::Usage(anyhow::anyhow!("cannot render the {view:?} view: {e}")),
+                    )
+                })
+                .and_then(|image| commands::write_file(&output, &image.encode_png(), &inputs))
         }
         Command::Render(args) => commands::render::run(&args),
         Command::Dic(args) => commands::dic::run(&args),

@@ -93,6 +93,8 @@ fn no_command_overwrites_its_input_even_through_a_hard_link() {
             s(&lens_link),
         ],
         vec!["stabilize", s(&clip), "-o", s(&clip_link)],
+        vec!["undistort", "--clip", s(&clip), "-o", s(&clip_link)],
+        vec!["screenshot", s(&clip), "-o", s(&clip_link)],
     ];
     for args in &cases {
         let r = run(args);

@@ -2,8 +2,6 @@
 //! real app and egui's wgpu renderer on whatever adapter exists (a software
 //! rasterizer such as Mesa's lavapipe on machines without a GPU).
 
-use std::path::Path;
-
 use clap::ValueEnum;
 use eframe::egui;
 use egui_kittest::Harness;
@@ -207,11 +205,11 @@ pub fn settle_preview(harness: &mut Harness<'static, GyrolensApp>) {
     harness.run_steps(1);
 }
 
-/// Renders `view` of `source` to a PNG at `output`.
-pub fn screenshot(source: Source, view: View, frame: usize, output: &Path) -> Result<(), String> {
+/// Renders `view` of `source` (for `gyrolens screenshot`, which writes it as a PNG).
+pub fn screenshot(source: Source, view: View, frame: usize) -> Result<RgbaImage, String> {
     let mut harness = harness(source, view, frame);
     let image = harness.render()?;
     let mut out = RgbaImage::new(image.width(), image.height());
     out.data = image.as_raw().clone();
-    out.write_png(output).map_err(|e| e.to_string())
+    Ok(out)
 }
