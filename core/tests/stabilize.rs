@@ -275,3 +275,19 @@ fn ois_left_in_moves_the_picture_by_its_recorded_shift() {
     }
     assert!(largest > 0.5, "OIS and IBIS shift the picture {largest} px");
 }
+
+#[test]
+fn a_gyro_written_in_rad_s_is_held_once_its_scale_is_given() {
+    let clip = render(&["gyro_rad_s"], 0);
+    let wrong = clip.stabilizer(locked(OrientationSource::Gyro));
+    let moved = clip.moved(&wrong, FRAMES - 1);
+    assert!(moved.mean_px > 3.0, "{moved:?}");
+    let right = clip.stabilizer(StabilizeSettings {
+        gyro_scale: 180.0 / std::f64::consts::PI,
+        ..locked(OrientationSource::Gyro)
+    });
+    for n in 1..FRAMES {
+        let m = clip.moved(&right, n);
+        assert!(m.largest_px < 0.3, "frame {n}: {m:?}");
+    }
+}

@@ -63,6 +63,9 @@ pub struct StabilizeArgs {
     /// Read the gyro under this IMU orientation instead of the declared one, e.g. yXz.
     #[arg(long)]
     pub imu_orientation: Option<String>,
+    /// A factor on the gyro's rates (57.2958 for a gyro written in rad/s).
+    #[arg(long, default_value_t = 1.0)]
+    pub gyro_scale: f64,
     /// Readout time, µs, instead of what the frames declare.
     #[arg(long)]
     pub readout_us: Option<f64>,
@@ -111,6 +114,9 @@ fn settings(
     if !(args.time_constant.is_finite() && args.time_constant >= 0.0) {
         return Err(usage("--time-constant must be a time ≥ 0 s".into()));
     }
+    if !(args.gyro_scale.is_finite() && args.gyro_scale > 0.0) {
+        return Err(usage("--gyro-scale must be a positive factor".into()));
+    }
     if !args.offset_ms.is_finite() {
         return Err(usage("--offset-ms must be a number".into()));
     }
@@ -152,6 +158,7 @@ fn settings(
         reference_frame: reference,
         offset_ms: args.offset_ms,
         mapping,
+        gyro_scale: args.gyro_scale,
         readout,
         stabilizers: if args.no_stabilizers {
             None

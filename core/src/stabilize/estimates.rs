@@ -1,5 +1,5 @@
 //! The telemetry as `verify` measured it, for stabilizing with: the offset it
-//! found, the mapping the pictures chose, the readout direction and time they
+//! found, the mapping the pictures chose, the gyro's scale, the readout direction and time they
 //! confirm, and the stabilizers' fitted gains, each taken only where it is
 //! observable and differs from what the clip declares.
 
@@ -29,6 +29,10 @@ pub fn with_estimates(
             "IMU orientation {} (declared {})",
             report.fitted_mapping, report.declared
         ));
+    }
+    if let Some(g) = report.gyro_scale.as_ref().filter(|g| g.differs()) {
+        out.gyro_scale = g.scale;
+        changed.push(format!("gyro scale ×{:.4} ± {:.4}", g.scale, g.sigma));
     }
     let direction = report
         .directions

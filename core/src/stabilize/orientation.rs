@@ -86,11 +86,13 @@ pub enum CameraTrack {
 }
 
 impl CameraTrack {
-    /// The track of `clip` from `source`; the gyro is read under `mapping`.
+    /// The track of `clip` from `source`; the gyro is read under `mapping`,
+    /// its rates multiplied by `gyro_scale` (1: as recorded).
     pub fn from_clip(
         clip: &Clip,
         source: OrientationSource,
         mapping: AxisMapping,
+        gyro_scale: f64,
     ) -> Result<Self, OrientationError> {
         let camera = clip.header().and_then(|h| h.camera.as_ref());
         match source {
@@ -130,7 +132,7 @@ impl CameraTrack {
                 let path = GyroPath::integrate(
                     raw_gyro(clip)
                         .into_iter()
-                        .map(|(t, r)| (t, mapping.apply(r))),
+                        .map(|(t, r)| (t, mapping.apply(r).map(|v| v * gyro_scale))),
                 )
                 .ok_or(OrientationError::NoGyro)?;
                 let rotation = camera
@@ -205,8 +207,9 @@ mod tests {
     fn the_quaternions_and_the_integrated_gyro_turn_alike() {
         let clip = clip();
         let mapping = declared_mapping(&clip);
-        let q = CameraTrack::from_clip(&clip, OrientationSource::Quaternions, mapping).unwrap();
-        let g = CameraTrack::from_clip(&clip, OrientationSource::Gyro, mapping).unwrap();
+        let q =
+            CameraTrack::from_clip(&clip, OrientationSource::Quaternions, mapping, 1.0).unwrap();
+        let g = CameraTrack::from_clip(&clip, OrientationSource::Gyro, mapping, 1.0).unwrap();
         let (first, last) = g.span_us();
         let t0 = first + 10_000.0;
         let mut turned = 0.0f64;
@@ -242,7 +245,7 @@ mod tests {
         clip.streams.quaternions = Default::default();
         let m = declared_mapping(&clip);
         assert_eq!(
-            CameraTrack::from_clip(&clip, OrientationSource::Quaternions, m).unwrap_err(),
+            CameraTrack::from_clip(&clip, OrientationSource::Quaternions, m, 1.0).unwrap_err(),
             OrientationError::NoQuaternions
         );
     }

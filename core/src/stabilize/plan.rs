@@ -49,6 +49,9 @@ pub struct StabilizeSettings {
     pub offset_ms: f64,
     /// The IMU mapping the gyro is read under (`None`: as declared).
     pub mapping: Option<AxisMapping>,
+    /// The factor on the gyro's rates (1: as recorded; 57.3 for a gyro
+    /// written in rad/s); the quaternions are taken as they are.
+    pub gyro_scale: f64,
     /// The readout (`None`: as each frame declares).
     pub readout: Option<Readout>,
     /// OIS and IBIS compensation and how their records are read (`None`: off).
@@ -65,6 +68,7 @@ impl Default for StabilizeSettings {
             reference_frame: 0,
             offset_ms: 0.0,
             mapping: None,
+            gyro_scale: 1.0,
             readout: None,
             stabilizers: Some((Gain::RECORDED, Gain::RECORDED)),
             fov_scale: 1.0,
@@ -130,7 +134,7 @@ impl Stabilizer {
         settings: StabilizeSettings,
     ) -> Result<Self, StabilizeError> {
         let mapping = settings.mapping.unwrap_or_else(|| declared_mapping(clip));
-        let track = CameraTrack::from_clip(clip, settings.source, mapping)?;
+        let track = CameraTrack::from_clip(clip, settings.source, mapping, settings.gyro_scale)?;
         let meta = clip.header().and_then(|h| h.clip.as_ref());
         let declared = meta.map_or(ReadoutDirection::TopToBottom, |m| {
             m.frame_readout_direction()
