@@ -7,7 +7,6 @@
 //! The broken files the examples read are shipped in `assets/examples/`, and
 //! a test checks that they are what their builders make.
 
-use std::path::Path;
 use std::process::Command;
 
 use gyrolens_tests::bin::{gyrolens_path, workspace_root};
@@ -148,7 +147,6 @@ fn every_readme_example_prints_what_the_readme_says() {
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n\n"));
-    let _ = Path::new(&scratch);
 }
 
 #[test]

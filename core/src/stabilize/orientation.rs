@@ -3,7 +3,7 @@
 //! conjugation), or from the raw gyro integrated under an IMU mapping (the
 //! spec's `imu_rotation` applied after it).
 
-use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion};
 
 use crate::axes::AxisMapping;
 use crate::clip::Clip;
@@ -179,13 +179,6 @@ impl CameraTrack {
             }
         }
     }
-
-    /// The rotation rate at `t_us`, camera axes, rad/s (a central difference
-    /// over 1 ms), for the telemetry-only motion estimate.
-    pub fn rate(&self, t_us: f64) -> Vector3<f64> {
-        let (a, b) = (self.at(t_us - 500.0), self.at(t_us + 500.0));
-        (a.inverse() * b).scaled_axis() / 1e-3
-    }
 }
 
 #[cfg(test)]
@@ -193,6 +186,7 @@ mod tests {
     use super::*;
     use crate::synth::{SynthConfig, synthesize_clip};
     use crate::verify::clip::declared_mapping;
+    use nalgebra::Vector3;
 
     fn clip() -> Clip {
         let config = SynthConfig {

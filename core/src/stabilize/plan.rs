@@ -195,11 +195,6 @@ impl Stabilizer {
         &self.settings
     }
 
-    /// The pictures' size, px.
-    pub fn size(&self) -> (u32, u32) {
-        self.size
-    }
-
     /// The virtual camera's orientation (camera-to-world) for `frame`.
     pub fn virtual_orientation(&self, frame: usize) -> Option<UnitQuaternion<f64>> {
         self.virtual_path.get(frame).copied().flatten()

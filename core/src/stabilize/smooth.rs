@@ -17,16 +17,6 @@ pub enum Smoothing {
     },
 }
 
-impl Smoothing {
-    /// The name used on the command line and in the app.
-    pub fn name(self) -> &'static str {
-        match self {
-            Smoothing::Locked => "locked",
-            Smoothing::LowPass { .. } => "smooth",
-        }
-    }
-}
-
 /// The virtual orientation of each of `samples` (time µs, camera-to-world),
 /// time-ordered; `reference` (an index into `samples`) is the frame a locked
 /// camera holds.

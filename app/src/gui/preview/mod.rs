@@ -410,11 +410,7 @@ impl Preview {
         if !shown || self.job.is_some() {
             return;
         }
-        let period = doc
-            .frame_starts_us
-            .windows(2)
-            .map(|w| w[1] - w[0])
-            .find(|d| d.is_finite() && *d > 0.0)
+        let period = gyrolens_core::timing::median_step(&doc.frame_starts_us)
             .map_or(1.0 / 30.0, |us| us * 1e-6);
         let period = std::time::Duration::from_secs_f64(period.min(1.0));
         let now = std::time::Instant::now();

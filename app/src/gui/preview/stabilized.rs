@@ -352,10 +352,7 @@ impl Stabilized {
             .residuals
             .as_ref()
             .is_some_and(|r| Some(&r.key) != current.as_ref());
-        let running = self
-            .residuals
-            .as_ref()
-            .is_some_and(|r| !r.done.load(Ordering::Relaxed));
+        let running = self.measuring();
         ui.horizontal(|ui| {
             let label = if running && !stale {
                 "measuring…"
