@@ -201,6 +201,18 @@ enum Command {
         #[arg(long)]
         replace: bool,
     },
+    /// Rebuild a readable movie from a recording cut short (no or a cut moov):
+    /// the telemetry always, the video when a good recording gives its setup.
+    Recover {
+        /// The damaged recording.
+        input: PathBuf,
+        /// A complete recording from the same camera and mode (its H.264 setup).
+        #[arg(long)]
+        reference: Option<PathBuf>,
+        /// The output file.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
     /// Print the ISO-BMFF box tree with offsets, sizes and key fields.
     Boxes {
         /// The file.
@@ -554,6 +566,11 @@ pub fn main() -> ExitCode {
             &output,
             gyrolens_core::container::InjectOptions { force, replace },
         ),
+        Command::Recover {
+            input,
+            reference,
+            output,
+        } => commands::recover::run(&input, reference.as_deref(), &output),
         Command::Boxes { file, json } => commands::boxes::run(&file, json),
         Command::Lens { command } => run_lens(command),
         Command::Undistort {

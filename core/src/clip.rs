@@ -6,6 +6,9 @@ use std::path::Path;
 use prost::Message as _;
 use serde::Serialize;
 
+use crate::container::recover::{
+    Recovery, missing_frames, recovered_track, sample_times_us, scan_telemetry,
+};
 use crate::container::{
     BoxTree, ContainerProblem, DiscoveryRule, Movie, SampleRef, TelemetryCandidate, Track,
     find_telemetry_tracks,
@@ -213,6 +216,8 @@ pub struct Clip {
     pub frames: Vec<FrameRef>,
     /// The streams, flattened.
     pub streams: Streams,
+    /// How the telemetry was recovered when the index could not be used.
+    pub recovery: Option<Recovery>,
 }
 
 /// Largest run of adjacent samples read from the file in one go.
@@ -233,7 +238,9 @@ impl Clip {
         Self::read(&path.display().to_string(), &source, progress)
     }
 
-    /// Decodes a clip from any byte source.
+    /// Decodes a clip from any byte source. When the index cannot be used
+    /// (no or a cut `moov`, no readable telemetry track), the telemetry is
+    /// recovered by scanning the data, and [`Clip::recovery`] says so.
     pub fn read(
         file_name: &str,
         source: &dyn ByteSource,
@@ -241,19 +248,109 @@ impl Clip {
     ) -> Result<Self, ClipError> {
         let tree = BoxTree::read(source);
         let movie = Movie::read(source, &tree);
-        if movie.moov_offset.is_none() {
-            return Err(ClipError::NotAMovie(
-                crate::container::sniff::why_not_a_movie(file_name, source, &tree),
-            ));
+        let indexed = if movie.moov_offset.is_none() {
+            let why = crate::container::sniff::why_not_a_movie(file_name, source, &tree);
+            Err(Box::new((ClipError::NotAMovie(why), tree, movie)))
+        } else {
+            Self::indexed(file_name, source, tree, movie, progress)
+        };
+        match indexed {
+            Ok(clip) => Ok(clip),
+            Err(failed) => match recovered(source, &failed.2) {
+                Some((track, recovery)) => {
+                    let (error, tree, mut movie) = *failed;
+                    let video = video_info(&movie);
+                    movie.tracks.push(track);
+                    let telemetry = TelemetryCandidate {
+                        track_index: movie.tracks.len() - 1,
+                        rule: DiscoveryRule::ScannedData,
+                    };
+                    let (samples, decode_errors) = decode_samples(
+                        source,
+                        &movie.tracks[telemetry.track_index],
+                        movie.movie_timescale,
+                        progress,
+                    );
+                    let mut clip = Self::assemble(
+                        file_name,
+                        source,
+                        tree,
+                        movie,
+                        vec![telemetry],
+                        video,
+                        samples,
+                        decode_errors,
+                    );
+                    clip.recovery = Some(Recovery {
+                        why: lowercase_start(
+                            &error.to_string().replace(&format!("{file_name}: "), ""),
+                        ),
+                        ..recovery
+                    });
+                    Ok(clip)
+                }
+                None => Err(failed.0),
+            },
         }
+    }
+
+    /// Decodes a clip through its index; on failure, gives back the tree and
+    /// movie for recovery.
+    fn indexed(
+        file_name: &str,
+        source: &dyn ByteSource,
+        tree: BoxTree,
+        movie: Movie,
+        progress: &mut dyn FnMut(Progress),
+    ) -> Result<Self, Box<(ClipError, BoxTree, Movie)>> {
         let telemetry_candidates = find_telemetry_tracks(source, &movie);
         let Some(chosen) = telemetry_candidates.first().copied() else {
-            return Err(ClipError::NoTelemetryTrack {
+            let error = ClipError::NoTelemetryTrack {
                 tracks: describe_tracks(&movie.tracks),
                 problems: problems_text(&movie, &[]),
                 located: movie.problems.clone(),
-            });
+            };
+            return Err(Box::new((error, tree, movie)));
         };
+        let track = &movie.tracks[chosen.track_index];
+        let video = video_info(&movie);
+        let (samples, decode_errors) =
+            decode_samples(source, track, movie.movie_timescale, progress);
+        if samples.is_empty() {
+            let error = ClipError::NoReadableSample {
+                track_id: track.track_id,
+                sample_count: track.samples.len(),
+                problems: problems_text(&movie, &decode_errors),
+                located: movie.problems.clone(),
+                sample_errors: decode_errors,
+            };
+            return Err(Box::new((error, tree, movie)));
+        }
+        Ok(Self::assemble(
+            file_name,
+            source,
+            tree,
+            movie,
+            telemetry_candidates,
+            video,
+            samples,
+            decode_errors,
+        ))
+    }
+
+    /// The clip from its decoded samples; the first candidate is the telemetry.
+    #[allow(clippy::too_many_arguments)]
+    fn assemble(
+        file_name: &str,
+        source: &dyn ByteSource,
+        tree: BoxTree,
+        movie: Movie,
+        telemetry_candidates: Vec<TelemetryCandidate>,
+        video: Option<VideoInfo>,
+        samples: Vec<DecodedSample>,
+        decode_errors: Vec<SampleError>,
+    ) -> Self {
+        let chosen = telemetry_candidates[0];
         let track = &movie.tracks[chosen.track_index];
         let telemetry = TelemetryInfo {
             track_index: chosen.track_index,
@@ -266,18 +363,6 @@ impl Clip {
             sample_count: track.samples.len(),
             total_bytes: track.samples.iter().map(|s| u64::from(s.size)).sum(),
         };
-        let video = video_info(&movie);
-        let (samples, decode_errors) =
-            decode_samples(source, track, movie.movie_timescale, progress);
-        if samples.is_empty() {
-            return Err(ClipError::NoReadableSample {
-                track_id: telemetry.track_id,
-                sample_count: telemetry.sample_count,
-                problems: problems_text(&movie, &decode_errors),
-                located: movie.problems.clone(),
-                sample_errors: decode_errors,
-            });
-        }
         let header_sample = samples.iter().position(|s| s.message.header.is_some());
         let frame_times = video.as_ref().map(|v| &v.frame_times_us);
         let frames: Vec<FrameRef> = samples
@@ -300,7 +385,7 @@ impl Clip {
         for (n, frame) in frame_metadata.iter().enumerate() {
             streams.push_frame(n as u32, frame, clip_meta);
         }
-        Ok(Clip {
+        Clip {
             file_name: file_name.to_owned(),
             file_size: source.len(),
             tree,
@@ -313,7 +398,8 @@ impl Clip {
             header_sample,
             frames,
             streams,
-        })
+            recovery: None,
+        }
     }
 
     /// The header of the first sample that has one.
@@ -344,6 +430,45 @@ impl Clip {
     pub fn messages(&self) -> impl Iterator<Item = &Main> {
         self.samples.iter().map(|s| &s.message)
     }
+}
+
+/// The telemetry found by scanning the data, as a track standing for the
+/// index and what the scan found; `None` when no intact message was found.
+fn recovered(source: &dyn ByteSource, movie: &Movie) -> Option<(Track, Recovery)> {
+    let scan = scan_telemetry(source);
+    if scan.samples.is_empty() {
+        return None;
+    }
+    let messages: Vec<Option<Main>> = scan
+        .samples
+        .iter()
+        .map(|s| {
+            source
+                .read_range(s.offset, u64::from(s.size))
+                .ok()
+                .and_then(|b| Main::decode(&b[..]).ok())
+        })
+        .collect();
+    let times = sample_times_us(&messages);
+    let mut track = recovered_track(&scan.samples, &times);
+    track.track_id = movie.tracks.iter().map(|t| t.track_id).max().unwrap_or(0) + 1;
+    let missing = missing_frames(&times);
+    Some((
+        track,
+        Recovery {
+            why: String::new(),
+            scan,
+            missing,
+        },
+    ))
+}
+
+/// `text` with its first letter in lower case, to continue a sentence.
+fn lowercase_start(text: &str) -> String {
+    let mut chars = text.chars();
+    chars.next().map_or_else(String::new, |c| {
+        c.to_lowercase().collect::<String>() + chars.as_str()
+    })
 }
 
 /// "3 tracks: #1 vide/avc1, #2 soun/mp4a, #3 meta/mebx".

@@ -112,6 +112,8 @@ pub struct ClipSummary {
     pub decode_errors: Vec<SampleError>,
     /// Container problems.
     pub container_problems: Vec<ContainerProblem>,
+    /// How the telemetry was recovered, when the index could not be used.
+    pub recovery: Option<crate::container::recover::Recovery>,
 }
 
 impl ClipSummary {
@@ -147,6 +149,7 @@ impl ClipSummary {
             file: clip.file_name.clone(),
             file_size: clip.file_size,
             fragmented: clip.movie.fragmented,
+            recovery: clip.recovery.clone(),
             header: clip.header().and_then(|h| serde_json::to_value(h).ok()),
             first_lens: clip
                 .frame(0)

@@ -324,9 +324,9 @@ fn every_exit_code_is_the_documented_one() {
             1,
             "this looks like a JPEG image, not an MP4/MOV movie",
         ),
-        (vec!["info", c], 1, "the file looks cut short"),
+        (vec!["info", c], 0, ""),
         (vec!["boxes", c], 1, "the file looks cut short"),
-        (vec!["check", c], 1, "the file looks cut short"),
+        (vec!["check", c], 1, "error RECOVERED_WITHOUT_INDEX"),
         (vec!["lens", "show", t], 1, "text.json"),
         (vec!["lens", "show", b], 1, "not UTF-8 text"),
         (

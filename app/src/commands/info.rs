@@ -160,6 +160,9 @@ fn render(clip: &Clip, s: &ClipSummary) -> String {
         t.track_id, t.handler, t.sample_entry, t.handler_name, t.samples, t.bytes, t.timescale
     );
     let _ = writeln!(o, "            found by {}", t.found_by);
+    if let Some(recovery) = &s.recovery {
+        let _ = writeln!(o, "Recovered   {}", recovery.describe());
+    }
     if !t.edits.is_empty() {
         let _ = writeln!(o, "            edit list: {}", edits_text(&t.edits));
     }

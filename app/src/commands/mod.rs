@@ -8,6 +8,7 @@ pub mod frames;
 pub mod info;
 pub mod inject;
 pub mod lens;
+pub mod recover;
 pub mod render;
 pub mod stabilize;
 pub mod synth;

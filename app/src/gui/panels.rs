@@ -218,6 +218,12 @@ pub fn metadata(ui: &mut egui::Ui, doc: &Document) {
             }
             ui.separator();
             ui.heading("Telemetry track");
+            if let Some(recovery) = &summary.recovery {
+                ui.colored_label(
+                    theme::GAP,
+                    format!("This file has no usable index: {}.", recovery.describe()),
+                );
+            }
             let t = &summary.telemetry;
             egui::Grid::new("telemetry").striped(true).show(ui, |ui| {
                 for (k, v) in [

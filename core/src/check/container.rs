@@ -54,7 +54,26 @@ pub fn check(ctx: &Context<'_>, sink: &mut Sink<'_>) {
         offset: Some(track.offset),
         ..Location::default()
     };
-    if clip.telemetry.sample_entry != "gyrf" {
+    if let Some(recovery) = &clip.recovery {
+        sink.emit(
+            "RECOVERED_WITHOUT_INDEX",
+            recovery.describe(),
+            Location::default(),
+        );
+        for damaged in &recovery.scan.damaged {
+            sink.emit(
+                "SAMPLE_DECODE_FAILED",
+                format!(
+                    "the message at offset {} does not survive whole: {}",
+                    damaged.offset, damaged.reason
+                ),
+                Location {
+                    offset: Some(damaged.offset),
+                    ..Location::default()
+                },
+            );
+        }
+    } else if clip.telemetry.sample_entry != "gyrf" {
         sink.emit(
             "TELEMETRY_SAMPLE_ENTRY_NOT_GYRF",
             format!(
@@ -66,7 +85,7 @@ pub fn check(ctx: &Context<'_>, sink: &mut Sink<'_>) {
             track_loc(),
         );
     }
-    if &track.handler_type.0 != b"meta" {
+    if &track.handler_type.0 != b"meta" && clip.recovery.is_none() {
         sink.emit(
             "TELEMETRY_HANDLER_NOT_META",
             format!(

@@ -46,6 +46,13 @@ pub const RULES: &[Rule] = &[
         "Write an MP4/MOV container with a moov box.",
     ),
     rule(
+        "RECOVERED_WITHOUT_INDEX",
+        Error,
+        "The file's index (moov) locates the telemetry samples.",
+        "Integration guide §1 Track Setup; ISO/IEC 14496-12 §8.2 moov",
+        "The recording was cut before its index was written: finish files on power loss, or rebuild one with `gyrolens recover`.",
+    ),
+    rule(
         "CONTAINER_MALFORMED",
         Error,
         "Every box fits its parent and every sample table is consistent.",

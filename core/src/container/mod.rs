@@ -3,6 +3,8 @@
 
 pub mod dump;
 pub mod movie;
+pub mod rebuild;
+pub mod recover;
 pub mod sniff;
 pub mod telemetry;
 pub mod track;

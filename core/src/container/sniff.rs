@@ -53,7 +53,6 @@ pub fn why_not_a_movie(file_name: &str, source: &dyn ByteSource, tree: &BoxTree)
             .boxes
             .iter()
             .find(|b| b.size > tree.file_size - b.offset.min(tree.file_size));
-        let found: Vec<String> = tree.boxes.iter().map(|b| b.fourcc.to_string()).collect();
         return match cut {
             Some(b) => format!(
                 "{file_name}: the file looks cut short: its {} box at byte {} claims {} bytes but only {} remain, and there is no moov box (the index a camera writes last); the recording was probably interrupted",
@@ -64,7 +63,7 @@ pub fn why_not_a_movie(file_name: &str, source: &dyn ByteSource, tree: &BoxTree)
             ),
             None => format!(
                 "{file_name}: there is no moov box (the index a camera writes last), only {}: the recording was probably interrupted before it was finished",
-                found.join(", ")
+                census(&tree.boxes)
             ),
         };
     }
@@ -90,6 +89,34 @@ pub fn why_not_a_movie(file_name: &str, source: &dyn ByteSource, tree: &BoxTree)
             format!("({})", listed.join(", "))
         }
     )
+}
+
+/// The kinds of box in `boxes`, in order of first appearance, with a count for
+/// repeated ones and at most six kinds ("ftyp, mdat ×40000").
+fn census(boxes: &[super::tree::BoxNode]) -> String {
+    let mut kinds: Vec<(super::tree::FourCc, usize)> = Vec::new();
+    for b in boxes {
+        match kinds.iter_mut().find(|(f, _)| *f == b.fourcc) {
+            Some((_, n)) => *n += 1,
+            None => kinds.push((b.fourcc, 1)),
+        }
+    }
+    let more = kinds.len().saturating_sub(6);
+    let mut words: Vec<String> = kinds
+        .iter()
+        .take(6)
+        .map(|(f, n)| {
+            if *n > 1 {
+                format!("{f} ×{n}")
+            } else {
+                f.to_string()
+            }
+        })
+        .collect();
+    if more > 0 {
+        words.push(format!("and {more} more kinds"));
+    }
+    words.join(", ")
 }
 
 #[cfg(test)]
@@ -134,5 +161,14 @@ mod tests {
             "{text}"
         );
         assert!(text.contains("no moov box"), "{text}");
+    }
+
+    #[test]
+    fn many_boxes_are_counted_not_listed() {
+        let file: Vec<u8> = (0..40_000).flat_map(|_| *b"\x00\x00\x00\x08mdat").collect();
+        assert_eq!(
+            why(&file),
+            "f: there is no moov box (the index a camera writes last), only mdat ×40000: the recording was probably interrupted before it was finished"
+        );
     }
 }

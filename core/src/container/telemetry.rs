@@ -17,6 +17,8 @@ pub enum DiscoveryRule {
     UpstreamGpmd,
     /// Last resort: a metadata/data track whose first sample starts with the magic string.
     MagicString,
+    /// No usable index: the messages were found by scanning the data.
+    ScannedData,
 }
 
 impl DiscoveryRule {
@@ -31,6 +33,9 @@ impl DiscoveryRule {
             }
             DiscoveryRule::MagicString => {
                 "first sample starts with the magic string 'GyroflowProtobuf' (no standard marking)"
+            }
+            DiscoveryRule::ScannedData => {
+                "scanning the data for messages starting with the magic string (the index was unusable)"
             }
         }
     }

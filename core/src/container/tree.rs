@@ -110,8 +110,7 @@ impl BoxTree {
     /// Every error in the tree, with the box path and offset of the box it belongs to.
     pub fn errors(&self) -> Vec<(String, u64, String)> {
         fn visit(nodes: &[BoxNode], prefix: &str, out: &mut Vec<(String, u64, String)>) {
-            for (i, node) in nodes.iter().enumerate() {
-                let name = path_segment(nodes, i);
+            for (node, name) in nodes.iter().zip(path_segments(nodes)) {
                 let path = if prefix.is_empty() {
                     name
                 } else {
@@ -120,7 +119,9 @@ impl BoxTree {
                 if let Some(error) = &node.error {
                     out.push((path.clone(), node.offset, error.clone()));
                 }
-                visit(&node.children, &path, out);
+                if !node.children.is_empty() {
+                    visit(&node.children, &path, out);
+                }
             }
         }
         let mut out = Vec::new();
@@ -132,16 +133,24 @@ impl BoxTree {
 /// Boxes that repeat among their siblings; their paths carry a 1-based index.
 const REPEATING: &[&[u8; 4]] = &[b"trak", b"moof", b"traf", b"trun", b"mdat"];
 
-/// The path segment of `nodes[i]`: its type, with `[n]` for repeating boxes
-/// (`trak[2]` is the second `trak` among its siblings).
-pub fn path_segment(nodes: &[BoxNode], i: usize) -> String {
-    let fourcc = nodes[i].fourcc;
-    if REPEATING.contains(&&fourcc.0) {
-        let n = nodes[..i].iter().filter(|b| b.fourcc == fourcc).count() + 1;
-        format!("{fourcc}[{n}]")
-    } else {
-        fourcc.to_string()
-    }
+/// The path segment of each of `nodes`: its type, with `[n]` for repeating
+/// boxes (`trak[2]` is the second `trak` among its siblings). One pass, so a
+/// level of many thousand boxes stays linear.
+pub fn path_segments(nodes: &[BoxNode]) -> Vec<String> {
+    let mut seen: std::collections::HashMap<FourCc, usize> = std::collections::HashMap::new();
+    nodes
+        .iter()
+        .map(|node| {
+            let fourcc = node.fourcc;
+            if REPEATING.contains(&&fourcc.0) {
+                let n = seen.entry(fourcc).or_insert(0);
+                *n += 1;
+                format!("{fourcc}[{n}]")
+            } else {
+                fourcc.to_string()
+            }
+        })
+        .collect()
 }
 
 /// How the payload of a container box starts before its first child.

@@ -7,9 +7,10 @@ use std::num::NonZeroU32;
 
 use prost::Message as _;
 use shiguredo_mp4::boxes::{
-    Brand, Co64Box, DinfBox, DrefBox, EdtsBox, ElstBox, ElstEntry, FtypBox, HdlrBox, MdhdBox,
-    MdiaBox, MediaHeader, MinfBox, MoovBox, MvhdBox, NmhdBox, SampleEntry, StblBox, StcoBox,
-    StscBox, StscEntry, StsdBox, StszBox, SttsBox, SttsEntry, TkhdBox, TrakBox, UnknownBox, UrlBox,
+    Brand, Co64Box, CttsBox, CttsEntry, DinfBox, DrefBox, EdtsBox, ElstBox, ElstEntry, FtypBox,
+    HdlrBox, MdhdBox, MdiaBox, MediaHeader, MinfBox, MoovBox, MvhdBox, NmhdBox, SampleEntry,
+    StblBox, StcoBox, StscBox, StscEntry, StsdBox, StssBox, StszBox, SttsBox, SttsEntry, TkhdBox,
+    TrakBox, UnknownBox, UrlBox, VmhdBox,
 };
 use shiguredo_mp4::{BoxSize, BoxType, Either, Encode, FixedPointNumber, Mp4FileTime};
 
@@ -67,7 +68,7 @@ pub struct InjectReport {
     pub replaced: Option<u32>,
 }
 
-fn encode_err(what: &'static str) -> impl FnOnce(shiguredo_mp4::Error) -> WriteError {
+pub(super) fn encode_err(what: &'static str) -> impl FnOnce(shiguredo_mp4::Error) -> WriteError {
     move |e| WriteError::Encode {
         what,
         reason: e.to_string(),
@@ -131,6 +132,64 @@ fn telemetry_trak(
     data_offset: u64,
     movie_timescale: u32,
 ) -> TrakBox {
+    let mut offsets = Vec::with_capacity(sizes.len());
+    let mut at = data_offset;
+    for &size in sizes {
+        offsets.push(at);
+        at += u64::from(size);
+    }
+    track_box(
+        &TrackSpec {
+            track_id,
+            handler: *b"meta",
+            handler_name: TELEMETRY_HANDLER_NAME,
+            entry: gyrf_entry(),
+            size: (0, 0),
+            sync: None,
+            composition_offsets: None,
+        },
+        timing,
+        sizes,
+        &offsets,
+        movie_timescale,
+    )
+}
+
+/// The `gyrf` sample entry: a plain SampleEntry, six reserved bytes and data_reference_index = 1.
+pub(super) fn gyrf_entry() -> SampleEntry {
+    SampleEntry::Unknown(UnknownBox {
+        box_type: BoxType::Normal(*b"gyrf"),
+        box_size: BoxSize::with_payload_size(BoxType::Normal(*b"gyrf"), 8),
+        payload: vec![0, 0, 0, 0, 0, 0, 0, 1],
+    })
+}
+
+/// What a written track is, beside its samples.
+pub(super) struct TrackSpec<'a> {
+    /// `tkhd` track id.
+    pub track_id: u32,
+    /// `hdlr` handler type: `meta` or `vide`.
+    pub handler: [u8; 4],
+    /// `hdlr` name.
+    pub handler_name: &'a str,
+    /// The one sample entry.
+    pub entry: SampleEntry,
+    /// Display width and height for `tkhd` (0 for telemetry).
+    pub size: (u16, u16),
+    /// 1-based numbers of the sync samples, or `None` when every sample is one.
+    pub sync: Option<Vec<NonZeroU32>>,
+    /// Each sample's composition offset (display minus decode time), when they are not all 0.
+    pub composition_offsets: Option<Vec<u32>>,
+}
+
+/// A `trak` for samples of `sizes` at `offsets` (adjacent samples share a chunk).
+pub(super) fn track_box(
+    spec: &TrackSpec<'_>,
+    timing: &SampleTiming,
+    sizes: &[u32],
+    offsets: &[u64],
+    movie_timescale: u32,
+) -> TrakBox {
     let media_duration: u64 = timing.durations.iter().map(|&d| u64::from(d)).sum();
     let to_movie = |ticks: u64| {
         (u128::from(ticks) * u128::from(movie_timescale) / u128::from(timing.timescale.max(1)))
@@ -156,24 +215,26 @@ fn telemetry_trak(
         .map(|e| e.edit_duration)
         .sum::<u64>()
         .max(to_movie(media_duration));
-    let total: u64 = sizes.iter().map(|&s| u64::from(s)).sum();
-    let chunk_offsets = if data_offset + total > u64::from(u32::MAX) {
+    let (chunk_starts, stsc) = chunks(sizes, offsets);
+    let chunk_offsets = if chunk_starts
+        .last()
+        .is_some_and(|&o| o > u64::from(u32::MAX))
+        || offsets
+            .last()
+            .zip(sizes.last())
+            .is_some_and(|(&o, &s)| o + u64::from(s) > u64::from(u32::MAX))
+    {
         Either::B(Co64Box {
-            chunk_offsets: vec![data_offset],
+            chunk_offsets: chunk_starts,
         })
     } else {
         Either::A(StcoBox {
-            chunk_offsets: vec![data_offset as u32],
+            chunk_offsets: chunk_starts.iter().map(|&o| o as u32).collect(),
         })
     };
-    // A plain SampleEntry: six reserved bytes and data_reference_index = 1.
-    let gyrf = SampleEntry::Unknown(UnknownBox {
-        box_type: BoxType::Normal(*b"gyrf"),
-        box_size: BoxSize::with_payload_size(BoxType::Normal(*b"gyrf"), 8),
-        payload: vec![0, 0, 0, 0, 0, 0, 0, 1],
-    });
-    let mut name = TELEMETRY_HANDLER_NAME.as_bytes().to_vec();
+    let mut name = spec.handler_name.as_bytes().to_vec();
     name.push(0);
+    let video = &spec.handler == b"vide";
     TrakBox {
         tkhd_box: TkhdBox {
             flag_track_enabled: true,
@@ -182,14 +243,14 @@ fn telemetry_trak(
             flag_track_size_is_aspect_ratio: false,
             creation_time: Mp4FileTime::default(),
             modification_time: Mp4FileTime::default(),
-            track_id,
+            track_id: spec.track_id,
             duration: track_duration,
             layer: 0,
             alternate_group: 0,
             volume: FixedPointNumber::new(0, 0),
             matrix: TkhdBox::DEFAULT_MATRIX,
-            width: FixedPointNumber::new(0, 0),
-            height: FixedPointNumber::new(0, 0),
+            width: FixedPointNumber::new(spec.size.0.min(i16::MAX as u16) as i16, 0),
+            height: FixedPointNumber::new(spec.size.1.min(i16::MAX as u16) as i16, 0),
         },
         edts_box: (!edits.is_empty()).then(|| EdtsBox {
             elst_box: Some(ElstBox { entries: edits }),
@@ -204,11 +265,18 @@ fn telemetry_trak(
                 language: Default::default(),
             },
             hdlr_box: HdlrBox {
-                handler_type: *b"meta",
+                handler_type: spec.handler,
                 name,
             },
             minf_box: MinfBox {
-                media_header: Some(MediaHeader::Nmhd(NmhdBox)),
+                media_header: Some(if video {
+                    MediaHeader::Vmhd(VmhdBox {
+                        graphicsmode: 0,
+                        opcolor: [0; 3],
+                    })
+                } else {
+                    MediaHeader::Nmhd(NmhdBox)
+                }),
                 dinf_box: DinfBox {
                     dref_box: DrefBox {
                         url_box: Some(UrlBox { location: None }),
@@ -218,23 +286,20 @@ fn telemetry_trak(
                 },
                 stbl_box: StblBox {
                     stsd_box: StsdBox {
-                        entries: vec![gyrf],
+                        entries: vec![spec.entry.clone()],
                     },
                     stts_box: stts_from(&timing.durations),
-                    ctts_box: None,
+                    ctts_box: spec.composition_offsets.as_deref().map(ctts_from),
                     cslg_box: None,
-                    stsc_box: StscBox {
-                        entries: vec![StscEntry {
-                            first_chunk: NonZeroU32::MIN,
-                            sample_per_chunk: sizes.len() as u32,
-                            sample_description_index: NonZeroU32::MIN,
-                        }],
-                    },
+                    stsc_box: stsc,
                     stsz_box: StszBox::Variable {
                         entry_sizes: sizes.to_vec(),
                     },
                     stco_or_co64_box: chunk_offsets,
-                    stss_box: None,
+                    stss_box: spec
+                        .sync
+                        .clone()
+                        .map(|sample_numbers| StssBox { sample_numbers }),
                     sdtp_box: None,
                     unknown_boxes: Vec::new(),
                 },
@@ -246,8 +311,57 @@ fn telemetry_trak(
     }
 }
 
+/// A version-0 `ctts` from per-sample offsets, run-length coded.
+fn ctts_from(offsets: &[u32]) -> CttsBox {
+    let mut entries: Vec<CttsEntry> = Vec::new();
+    for &offset in offsets {
+        match entries.last_mut() {
+            Some(last) if last.sample_offset == i64::from(offset) => last.sample_count += 1,
+            _ => entries.push(CttsEntry {
+                sample_count: 1,
+                sample_offset: i64::from(offset),
+            }),
+        }
+    }
+    CttsBox {
+        version: 0,
+        entries,
+    }
+}
+
+/// The chunk offsets (a chunk is a run of adjacent samples) and the `stsc`
+/// describing how many samples each holds.
+fn chunks(sizes: &[u32], offsets: &[u64]) -> (Vec<u64>, StscBox) {
+    let mut starts: Vec<u64> = Vec::new();
+    let mut counts: Vec<u32> = Vec::new();
+    let mut end = None;
+    for (&offset, &size) in offsets.iter().zip(sizes) {
+        if end == Some(offset) {
+            if let Some(last) = counts.last_mut() {
+                *last += 1;
+            }
+        } else {
+            starts.push(offset);
+            counts.push(1);
+        }
+        end = Some(offset + u64::from(size));
+    }
+    let mut entries: Vec<StscEntry> = Vec::new();
+    for (i, &count) in counts.iter().enumerate() {
+        if entries.last().is_some_and(|e| e.sample_per_chunk == count) {
+            continue;
+        }
+        entries.push(StscEntry {
+            first_chunk: NonZeroU32::new(i as u32 + 1).unwrap_or(NonZeroU32::MIN),
+            sample_per_chunk: count,
+            sample_description_index: NonZeroU32::MIN,
+        });
+    }
+    (starts, StscBox { entries })
+}
+
 /// An `mdat` header for `payload_len` bytes (64-bit when needed).
-fn mdat_header(payload_len: u64) -> Vec<u8> {
+pub(super) fn mdat_header(payload_len: u64) -> Vec<u8> {
     match u32::try_from(payload_len + 8) {
         Ok(size) => [&size.to_be_bytes()[..], b"mdat"].concat(),
         Err(_) => [
@@ -349,7 +463,7 @@ fn timing_matching_video(movie: &Movie, video: usize, count: usize) -> SampleTim
 }
 
 /// Copies `len` bytes at `offset` from `source` to `out`.
-fn copy_range(
+pub(super) fn copy_range(
     source: &dyn ByteSource,
     offset: u64,
     len: u64,

@@ -1,0 +1,216 @@
+//! Recordings cut short: every telemetry sample whose bytes survive is read
+//! back identical, from files cut at many points and with the `moov` removed;
+//! the rebuilt movie holds the surviving video samples byte for byte.
+
+use gyrolens_core::clip::Clip;
+use gyrolens_core::container::rebuild::{ReferenceVideo, rebuild};
+use gyrolens_core::container::{BoxTree, Movie};
+
+fn demo() -> Vec<u8> {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/demo.mp4");
+    std::fs::read(path).expect("the bundled demo clip")
+}
+
+/// The (offset, size) of every sample of the track with handler `handler`, from the index.
+fn indexed_samples(file: &[u8], handler: &[u8; 4]) -> Vec<(u64, u32)> {
+    let movie = Movie::read(&file, &BoxTree::read(&file));
+    let track = movie
+        .tracks
+        .iter()
+        .find(|t| &t.handler_type.0 == handler)
+        .expect("the track");
+    track.samples.iter().map(|s| (s.offset, s.size)).collect()
+}
+
+fn bytes_of(file: &[u8], (offset, size): (u64, u32)) -> &[u8] {
+    &file[offset as usize..offset as usize + size as usize]
+}
+
+fn moov_offset(file: &[u8]) -> usize {
+    BoxTree::read(&file).top(b"moov").expect("a moov").offset as usize
+}
+
+#[test]
+fn every_intact_sample_of_a_cut_recording_is_recovered_identical() {
+    let file = demo();
+    let telemetry = indexed_samples(&file, b"meta");
+    let moov = moov_offset(&file);
+    // Cut points through the video, the telemetry, the moov, and the moov removed.
+    let mut cuts: Vec<usize> = (1..=40).map(|k| moov * k / 41).collect();
+    cuts.extend([moov, moov + 100]);
+    let mut recovered_some = 0;
+    for cut in cuts {
+        let bytes = &file[..cut];
+        let survivors: Vec<(u64, u32)> = telemetry
+            .iter()
+            .copied()
+            .filter(|&(o, s)| o + u64::from(s) <= cut as u64)
+            .collect();
+        let clip = match Clip::read("cut.mp4", &bytes, &mut |_| {}) {
+            Ok(clip) => clip,
+            Err(e) => {
+                assert!(survivors.is_empty(), "cut at {cut}: {e}");
+                continue;
+            }
+        };
+        let recovery = clip.recovery.as_ref().expect("read by recovery");
+        assert!(recovery.describe().contains("recovered by scanning"));
+        let found: Vec<(u64, u32)> = clip.samples.iter().map(|s| (s.offset, s.size)).collect();
+        assert_eq!(found, survivors, "cut at {cut}");
+        for (sample, &place) in clip.samples.iter().zip(&survivors) {
+            let original: gyrolens_core::schema::Main =
+                prost::Message::decode(bytes_of(&file, place)).unwrap();
+            assert_eq!(sample.message, original, "cut at {cut}");
+        }
+        // A message cut in its middle is reported, not guessed.
+        let cut_in_a_message = telemetry
+            .iter()
+            .any(|&(o, s)| o + 18 <= cut as u64 && (cut as u64) < o + u64::from(s));
+        assert_eq!(
+            !recovery.scan.damaged.is_empty(),
+            cut_in_a_message,
+            "cut at {cut}: {:?}",
+            recovery.scan.damaged
+        );
+        recovered_some += 1;
+    }
+    assert!(recovered_some > 5);
+}
+
+#[test]
+fn frame_times_come_from_the_messages_and_gaps_are_named() {
+    let file = demo();
+    let telemetry = indexed_samples(&file, b"meta");
+    let moov = moov_offset(&file);
+    // Remove the moov and blank out samples 10 and 11 (a damaged stretch).
+    let mut bytes = file[..moov].to_vec();
+    for &(offset, size) in &telemetry[10..12] {
+        bytes[offset as usize..(offset + u64::from(size)) as usize].fill(0);
+    }
+    let clip = Clip::read("holed.mp4", &&bytes[..], &mut |_| {}).unwrap();
+    let recovery = clip.recovery.as_ref().unwrap();
+    assert_eq!(clip.samples.len(), telemetry.len() - 2);
+    assert_eq!(recovery.missing_count(), 2, "{:?}", recovery.missing);
+    assert_eq!(recovery.missing[0].after_sample, 9);
+    assert!(recovery.describe().contains("2 frames missing"));
+    let start = clip.frame(0).unwrap().start_timestamp_us;
+    for (n, f) in clip.frames.iter().enumerate() {
+        let stamp = clip.frame(n).unwrap().start_timestamp_us - start;
+        assert!((clip.samples[f.sample].container_time_us - stamp).abs() < 1.0);
+    }
+}
+
+#[test]
+fn the_rebuilt_movie_holds_the_surviving_samples_byte_for_byte() {
+    let file = demo();
+    let video = indexed_samples(&file, b"vide");
+    let telemetry = indexed_samples(&file, b"meta");
+    let reference = {
+        let movie = Movie::read(&&file[..], &BoxTree::read(&&file[..]));
+        ReferenceVideo::from_movie(&movie).unwrap()
+    };
+    let moov = moov_offset(&file);
+    let end_of = |(o, s): (u64, u32)| (o + u64::from(s)) as usize;
+    for cut in [moov, telemetry[60].0 as usize + 40, end_of(telemetry[5])] {
+        let damaged = &file[..cut];
+        let mut out = Vec::new();
+        let report = rebuild(&damaged, Some(&reference), &mut out).unwrap();
+        let survivors = |samples: &[(u64, u32)]| -> Vec<Vec<u8>> {
+            samples
+                .iter()
+                .filter(|&&(o, s)| o + u64::from(s) <= cut as u64)
+                .map(|&p| bytes_of(&file, p).to_vec())
+                .collect()
+        };
+        let rebuilt_video: Vec<Vec<u8>> = indexed_samples(&out, b"vide")
+            .into_iter()
+            .map(|p| bytes_of(&out, p).to_vec())
+            .collect();
+        assert_eq!(rebuilt_video, survivors(&video), "cut at {cut}");
+        let rebuilt_telemetry: Vec<Vec<u8>> = indexed_samples(&out, b"meta")
+            .into_iter()
+            .map(|p| bytes_of(&out, p).to_vec())
+            .collect();
+        assert_eq!(rebuilt_telemetry, survivors(&telemetry), "cut at {cut}");
+        assert_eq!(report.video_frames, Some(rebuilt_video.len()));
+        // The rebuilt file reads through its own index.
+        let clip = Clip::read("rebuilt.mp4", &&out[..], &mut |_| {}).unwrap();
+        assert!(clip.recovery.is_none());
+        assert_eq!(
+            clip.video.as_ref().unwrap().frame_count,
+            rebuilt_video.len()
+        );
+    }
+    // Cut inside the video, before any telemetry: nothing to rebuild, and it says so.
+    let error = rebuild(
+        &&file[..end_of(video[50])],
+        Some(&reference),
+        &mut Vec::new(),
+    );
+    assert_eq!(
+        error.unwrap_err().to_string(),
+        "no intact telemetry message was found in the data"
+    );
+}
+
+#[test]
+fn the_rebuilt_video_plays_in_the_original_order() {
+    let file = demo();
+    let reference = {
+        let movie = Movie::read(&&file[..], &BoxTree::read(&&file[..]));
+        ReferenceVideo::from_movie(&movie).unwrap()
+    };
+    let mut out = Vec::new();
+    rebuild(&&file[..moov_offset(&file)], Some(&reference), &mut out).unwrap();
+    let times = |bytes: &[u8]| {
+        let movie = Movie::read(&bytes, &BoxTree::read(&bytes));
+        let track = movie
+            .tracks
+            .iter()
+            .find(|t| &t.handler_type.0 == b"vide")
+            .unwrap()
+            .clone();
+        // Each sample's presentation time, in decode order (the B-frames' reordering).
+        track
+            .samples
+            .iter()
+            .map(|s| track.presentation_time_us(s, movie.movie_timescale).round() as i64)
+            .collect::<Vec<i64>>()
+    };
+    assert_eq!(times(&out), times(&file));
+}
+
+#[test]
+fn interleaved_video_and_telemetry_without_an_index_are_told_apart() {
+    let file = demo();
+    let video = indexed_samples(&file, b"vide");
+    let telemetry = indexed_samples(&file, b"meta");
+    // A camera's layout: each frame's video sample, then its telemetry sample,
+    // in one mdat, with no moov (the power went before it was written).
+    let mut body = Vec::new();
+    for (&v, &t) in video.iter().zip(&telemetry).take(30) {
+        body.extend_from_slice(bytes_of(&file, v));
+        body.extend_from_slice(bytes_of(&file, t));
+    }
+    let mut bytes = b"\x00\x00\x00\x10ftypisom\x00\x00\x00\x00".to_vec();
+    bytes.extend_from_slice(&((body.len() + 8) as u32).to_be_bytes());
+    bytes.extend_from_slice(b"mdat");
+    bytes.extend_from_slice(&body);
+    let reference = {
+        let movie = Movie::read(&&file[..], &BoxTree::read(&&file[..]));
+        ReferenceVideo::from_movie(&movie).unwrap()
+    };
+    let mut out = Vec::new();
+    let report = rebuild(&&bytes[..], Some(&reference), &mut out).unwrap();
+    assert_eq!(report.telemetry_samples, 30);
+    assert_eq!(report.video_frames, Some(30));
+    let rebuilt: Vec<Vec<u8>> = indexed_samples(&out, b"vide")
+        .into_iter()
+        .map(|p| bytes_of(&out, p).to_vec())
+        .collect();
+    let original: Vec<Vec<u8>> = video[..30]
+        .iter()
+        .map(|&p| bytes_of(&file, p).to_vec())
+        .collect();
+    assert_eq!(rebuilt, original);
+}
