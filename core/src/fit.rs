@@ -80,8 +80,13 @@ pub enum FitError {
     #[error("GenericPolynomial takes 1 to {MAX_TERMS} terms, got {0}")]
     Terms(usize),
     /// The range is empty or invalid.
-    #[error("the fit range is empty ({0}°)")]
-    EmptyRange(f64),
+    #[error("the fit range is empty ({range_deg}°): {why}")]
+    EmptyRange {
+        /// The range.
+        range_deg: f64,
+        /// What made it empty.
+        why: String,
+    },
     /// The least-squares system could not be solved.
     #[error("the least-squares system is singular")]
     Singular,
@@ -323,11 +328,28 @@ impl FitResult {
 /// (radians; default: the angle of the farthest image corner).
 pub fn refit(source: &Lens, target: Target, max_angle: Option<f64>) -> Result<FitResult, FitError> {
     let sp = source.model.projection();
-    let max = max_angle
-        .unwrap_or_else(|| source.field_of_view_half_angle())
-        .min(sp.radial_limit());
+    let wanted = max_angle.unwrap_or_else(|| source.field_of_view_half_angle());
+    let limit = sp.radial_limit();
+    let max = wanted.min(limit);
     if !(max > 0.0) {
-        return Err(FitError::EmptyRange(max.to_degrees()));
+        let why = if !(limit > 0.0) {
+            format!(
+                "the source's radial limit is {}°: its r(θ) stops increasing from the axis on, so no ray maps one to one (check the coefficients' signs)",
+                limit.to_degrees()
+            )
+        } else {
+            match max_angle {
+                Some(_) => format!("--max-angle is {}°", wanted.to_degrees()),
+                None => format!(
+                    "the image corner's ray angle is {}° (fx, fy or the size make it so)",
+                    wanted.to_degrees()
+                ),
+            }
+        };
+        return Err(FitError::EmptyRange {
+            range_deg: max.to_degrees(),
+            why,
+        });
     }
     let tan_based = matches!(target, Target::Poly3 | Target::Poly5 | Target::PtLens);
     if tan_based && max >= 89.0f64.to_radians() {

@@ -175,9 +175,10 @@ pub struct LensProfile {
     /// Legacy: GoPro SuperView flag.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub is_superview: Option<bool>,
-    /// Keys this reader does not know, kept for the round trip.
-    #[serde(flatten)]
-    pub extra: Map<String, Value>,
+    /// Top-level keys this reader does not know, kept as their JSON text for
+    /// the round trip (so a huge unknown array costs its text, not a tree).
+    #[serde(flatten, skip_deserializing)]
+    pub extra: UnknownKeys,
 }
 
 /// Why a profile is unusable.
@@ -194,10 +195,85 @@ pub enum ProfileError {
     Lens(#[from] LensError),
 }
 
+/// Unknown top-level keys of a profile, each with its value's JSON text, in file order.
+#[derive(Debug, Clone, Default)]
+pub struct UnknownKeys(pub Vec<(String, Box<serde_json::value::RawValue>)>);
+
+impl PartialEq for UnknownKeys {
+    fn eq(&self, other: &Self) -> bool {
+        self.0.len() == other.0.len()
+            && self
+                .0
+                .iter()
+                .zip(&other.0)
+                .all(|((a, x), (b, y))| a == b && x.get() == y.get())
+    }
+}
+
+impl Serialize for UnknownKeys {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap as _;
+        let mut map = serializer.serialize_map(Some(self.0.len()))?;
+        for (key, value) in &self.0 {
+            map.serialize_entry(key, value)?;
+        }
+        map.end()
+    }
+}
+
+/// Reads the values of the keys in `wanted` as raw JSON text, skipping the others.
+struct RawValuesOf<'a>(&'a [String]);
+
+impl<'de> serde::de::DeserializeSeed<'de> for RawValuesOf<'_> {
+    type Value = UnknownKeys;
+
+    fn deserialize<D: serde::Deserializer<'de>>(self, d: D) -> Result<UnknownKeys, D::Error> {
+        d.deserialize_map(self)
+    }
+}
+
+impl<'de> serde::de::Visitor<'de> for RawValuesOf<'_> {
+    type Value = UnknownKeys;
+
+    fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("a JSON object")
+    }
+
+    fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<UnknownKeys, A::Error> {
+        let mut found = Vec::new();
+        while let Some(key) = map.next_key::<String>()? {
+            if self.0.contains(&key) {
+                found.push((key, map.next_value::<Box<serde_json::value::RawValue>>()?));
+            } else {
+                map.next_value::<serde::de::IgnoredAny>()?;
+            }
+        }
+        Ok(UnknownKeys(found))
+    }
+}
+
 impl LensProfile {
-    /// Parses a profile.
+    /// Parses a profile (a UTF-8 byte-order mark before it is allowed). The
+    /// known fields are read in one pass; the keys that pass ignored are then
+    /// kept as their JSON text.
     pub fn from_json(text: &str) -> Result<Self, ProfileError> {
-        Ok(serde_json::from_str(text)?)
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+        let mut unknown = Vec::new();
+        let mut de = serde_json::Deserializer::from_str(text);
+        let mut profile: LensProfile = serde_ignored::deserialize(&mut de, |path| {
+            if let serde_ignored::Path::Map { parent, key } = path
+                && matches!(parent, serde_ignored::Path::Root)
+            {
+                unknown.push(key);
+            }
+        })?;
+        de.end()?;
+        if !unknown.is_empty() {
+            let mut de = serde_json::Deserializer::from_str(text);
+            profile.extra =
+                serde::de::DeserializeSeed::deserialize(RawValuesOf(&unknown), &mut de)?;
+        }
+        Ok(profile)
     }
 
     /// The profile as pretty JSON, after checking that Gyroflow would load it.
@@ -430,6 +506,38 @@ pub fn new_profile(lens: &Lens, facts: &ProfileFacts) -> LensProfile {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    const MINIMAL: &str = r#"{"calibrator_version":"1","calib_dimension":{"w":100,"h":80},"fisheye_params":{"camera_matrix":[[50,0,50],[0,50,40],[0,0,1]],"distortion_coeffs":[0.1,0,0,0]}"#;
+
+    #[test]
+    fn unknown_keys_are_kept_as_their_text_in_file_order() {
+        let text = format!(r#"{MINIMAL},"zeta":[1.50, 2e3],"alpha":{{"x":null}}}}"#);
+        let profile = LensProfile::from_json(&text).unwrap();
+        let keys: Vec<(&str, &str)> = profile
+            .extra
+            .0
+            .iter()
+            .map(|(k, v)| (k.as_str(), v.get()))
+            .collect();
+        assert_eq!(keys, [("zeta", "[1.50, 2e3]"), ("alpha", r#"{"x":null}"#)]);
+        let written = serde_json::to_string(&profile).unwrap();
+        assert!(
+            written.ends_with(r#""zeta":[1.50, 2e3],"alpha":{"x":null}}"#),
+            "{written}"
+        );
+        assert_eq!(LensProfile::from_json(&written).unwrap(), profile);
+    }
+
+    #[test]
+    fn a_byte_order_mark_is_allowed_and_trailing_text_is_not() {
+        let text = format!("\u{feff}{MINIMAL}}}");
+        assert_eq!(
+            LensProfile::from_json(&text).unwrap().lens().unwrap().width,
+            100
+        );
+        let error = LensProfile::from_json(&format!("{MINIMAL}}} x")).unwrap_err();
+        assert!(error.to_string().contains("trailing characters"), "{error}");
+    }
 
     #[test]
     fn civil_dates_match_known_days() {

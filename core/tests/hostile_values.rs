@@ -137,3 +137,36 @@ fn hostile_values_never_panic() {
         "{poked_files_with_errors} of 60 poked files had errors"
     );
 }
+
+#[test]
+fn every_model_refuses_more_coefficients_than_it_takes() {
+    use gyrolens_core::lens::Model;
+    let many = vec![0.01; 300_000];
+    for (id, allowed) in [
+        ("opencv_fisheye", 4),
+        ("opencv_standard", 14),
+        ("poly3", 1),
+        ("poly5", 2),
+        ("ptlens", 3),
+        ("generic_polynomial", 12),
+    ] {
+        assert!(Model::from_parts(id, &many[..allowed]).is_ok(), "{id}");
+        let error = Model::from_parts(id, &many).unwrap_err().to_string();
+        assert!(error.ends_with("coefficients, got 300000"), "{id}: {error}");
+    }
+    let error = Model::from_parts("generic_polynomial", &many[..13]).unwrap_err();
+    assert_eq!(
+        error.to_string(),
+        "GenericPolynomial takes 1 to 12 (as many as Gyroflow reads) coefficients, got 13"
+    );
+    let coefficients: Vec<String> = many.iter().map(|c| c.to_string()).collect();
+    let profile = format!(
+        r#"{{"calibrator_version":"1","calib_dimension":{{"w":100,"h":80}},"distortion_model":"generic_polynomial","fisheye_params":{{"camera_matrix":[[50,0,50],[0,50,40],[0,0,1]],"distortion_coeffs":[{}]}}}}"#,
+        coefficients.join(",")
+    );
+    let error = gyrolens_core::profile::LensProfile::from_json(&profile)
+        .unwrap()
+        .lens()
+        .unwrap_err();
+    assert!(error.to_string().contains("got 300000"), "{error}");
+}

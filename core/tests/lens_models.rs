@@ -347,3 +347,27 @@ fn field_of_view_comes_from_the_image_corners() {
     let corner = l.unproject_px([0.0, 0.0]).unwrap();
     assert!((angle_of(corner) - expected).abs() < 1e-9);
 }
+
+#[test]
+fn an_empty_fit_range_says_what_emptied_it() {
+    // r(θ) = −θ decreases from the axis on: no ray maps one to one.
+    let folding = lens(
+        Model::from_parts("generic_polynomial", &[-1.0]).unwrap(),
+        800.0,
+    );
+    let error = refit(&folding, Target::Generic(Terms::Fixed(4)), None).unwrap_err();
+    assert!(
+        error.to_string().contains("the source's radial limit is")
+            && error.to_string().contains("stops increasing"),
+        "{error}"
+    );
+    let plain = lens(
+        Model::from_parts("opencv_fisheye", &[0.0; 4]).unwrap(),
+        800.0,
+    );
+    let error = refit(&plain, Target::Generic(Terms::Fixed(4)), Some(0.0)).unwrap_err();
+    assert_eq!(
+        error.to_string(),
+        "the fit range is empty (0°): --max-angle is 0°"
+    );
+}

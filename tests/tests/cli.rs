@@ -209,8 +209,89 @@ fn inject_reports_the_line_of_bad_jsonl() {
         "-o",
         temp("x.mp4").to_str().unwrap(),
     ]);
-    assert_eq!(r.code, Some(2));
-    assert!(r.stderr.contains("line 2"), "{}", r.stderr);
+    assert_eq!(r.code, Some(1));
+    assert!(
+        r.stderr
+            .contains("line 2, column 11 (at frame): invalid type: integer `3`"),
+        "{}",
+        r.stderr
+    );
+}
+
+#[test]
+fn inject_refuses_messages_its_checker_would_fail_unless_forced() {
+    let good = run(&["export", &demo(), "--format", "jsonl"]).stdout;
+    let lines: Vec<&str> = good.lines().collect();
+    let out = temp("validated.mp4");
+    let inject = |name: &str, text: &str, force: bool| {
+        let path = temp(name);
+        std::fs::write(&path, text).unwrap();
+        let mut args = vec![
+            "inject".to_owned(),
+            "--video".into(),
+            demo(),
+            "--telemetry".into(),
+            path.to_str().unwrap().into(),
+            "-o".into(),
+            out.to_str().unwrap().into(),
+            "--replace".into(),
+        ];
+        if force {
+            args.push("--force".into());
+        }
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        run(&args)
+    };
+    let no_magic = good.replacen("\"magicString\":\"GyroflowProtobuf\",", "", 3);
+    let r = inject("no-magic.jsonl", &no_magic, false);
+    assert_eq!(r.code, Some(1), "{}", r.stderr);
+    assert!(
+        r.stderr.contains("would make a file its own checker fails (--force writes it anyway): line 1 (at magic_string): the magic string is \"\""),
+        "{}",
+        r.stderr
+    );
+    let mut empty = lines.clone();
+    empty[4] = "{}";
+    let r = inject("empty.jsonl", &(empty.join("\n") + "\n"), false);
+    assert!(
+        r.stderr.contains("line 5 (at magic_string)"),
+        "{}",
+        r.stderr
+    );
+    assert_eq!(
+        inject("empty.jsonl", &(empty.join("\n") + "\n"), true).code,
+        Some(0)
+    );
+    let mut headless = lines.clone();
+    headless.remove(0);
+    let r = inject("headless.jsonl", &(headless.join("\n") + "\n"), true);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    // A byte-order mark is fine; a byte that is not UTF-8 is named by line and column.
+    let r = inject("bom.jsonl", &format!("\u{feff}{good}"), false);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    let mut broken = good.clone().into_bytes();
+    let third = lines[0].len() + lines[1].len() + 2;
+    broken[third + 5] = 0xff;
+    let path = temp("latin.jsonl");
+    std::fs::write(&path, &broken).unwrap();
+    let r = run(&[
+        "inject",
+        "--video",
+        &demo(),
+        "--telemetry",
+        path.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--replace",
+    ]);
+    assert!(
+        r.stderr.contains(&format!(
+            "line 3, column 6: not UTF-8 text (byte {} of the file)",
+            third + 5
+        )),
+        "{}",
+        r.stderr
+    );
 }
 
 #[test]

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use anyhow::Context as _;
 use gyrolens_core::container::{InjectOptions, WriteError, inject_with};
-use gyrolens_core::export::read_jsonl;
+use gyrolens_core::export::{JsonlError, read_jsonl_numbered, utf8_text, validate_for_inject};
 use gyrolens_core::source::FileSource;
 
 use crate::Failure;
@@ -18,18 +18,34 @@ pub fn run(
     out_path: &Path,
     options: InjectOptions,
 ) -> Result<(), Failure> {
-    let mut text = String::new();
+    let mut bytes = Vec::new();
     if telemetry == Path::new("-") {
         std::io::stdin()
-            .read_to_string(&mut text)
+            .read_to_end(&mut bytes)
             .context("cannot read standard input")?;
     } else {
         File::open(telemetry)
-            .and_then(|mut f| f.read_to_string(&mut text))
+            .and_then(|mut f| f.read_to_end(&mut bytes))
             .with_context(|| format!("cannot read {}", telemetry.display()))?;
     }
-    let messages = read_jsonl(&text)
-        .with_context(|| format!("{} is not JSONL telemetry", telemetry.display()))?;
+    let not_telemetry = |e: JsonlError| {
+        Failure::Unreadable(
+            anyhow::Error::new(e)
+                .context(format!("{} is not JSONL telemetry", telemetry.display())),
+        )
+    };
+    let numbered = utf8_text(&bytes)
+        .and_then(read_jsonl_numbered)
+        .map_err(not_telemetry)?;
+    if !options.force {
+        validate_for_inject(&numbered).map_err(|e| {
+            Failure::Unreadable(anyhow::Error::new(e).context(format!(
+                "{} would make a file its own checker fails (--force writes it anyway)",
+                telemetry.display()
+            )))
+        })?;
+    }
+    let messages: Vec<_> = numbered.into_iter().map(|(_, m)| m).collect();
     let source =
         FileSource::open(video).with_context(|| format!("cannot read {}", video.display()))?;
     let mut inputs = vec![video];

@@ -89,7 +89,9 @@ fn check_entry(
             ctx.at(f, field("distortion.coefficients")),
         );
     }
-    if let Distortion::GenericPolynomial(_) = d {
+    if let Distortion::GenericPolynomial(_) = d
+        && c.len() <= crate::lens::MAX_GENERIC_COEFFICIENTS
+    {
         check_generic(ctx, f, i, lens, c, intr, sink);
     }
     if let (Some(f_mm), Some([fx, ..]), Some(camera), Some(meta), Some(crop_w)) = (

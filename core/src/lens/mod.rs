@@ -72,6 +72,9 @@ pub enum Model {
     Generic(Generic),
 }
 
+/// Most coefficients a GenericPolynomial has: Gyroflow reads at most 12.
+pub const MAX_GENERIC_COEFFICIENTS: usize = 12;
+
 fn exactly<const N: usize>(
     model: &'static str,
     expected: &'static str,
@@ -122,11 +125,11 @@ impl Model {
             "poly3" => Model::Poly3(Poly3::new(exactly::<1>("LensFunPoly3", "exactly 1", c)?[0])),
             "poly5" => Model::Poly5(Poly5::new(exactly::<2>("LensFunPoly5", "exactly 2", c)?)),
             "ptlens" => Model::PtLens(PtLens::new(exactly::<3>("LensFunPTLens", "exactly 3", c)?)),
-            "generic_polynomial" if c.is_empty() => {
+            "generic_polynomial" if c.is_empty() || c.len() > MAX_GENERIC_COEFFICIENTS => {
                 return Err(LensError::CoefficientCount {
                     model: "GenericPolynomial",
-                    expected: "at least 1",
-                    got: 0,
+                    expected: "1 to 12 (as many as Gyroflow reads)",
+                    got: c.len(),
                 });
             }
             "generic_polynomial" => Model::Generic(Generic::new(c.to_vec())),
@@ -319,7 +322,8 @@ pub fn coefficients(d: &Distortion) -> &[f32] {
     }
 }
 
-/// The coefficient counts a model allows, per the proto; `None` for any count.
+/// The coefficient counts a model allows, per the proto (and for
+/// GenericPolynomial, Gyroflow's reader); `None` for any count.
 pub fn allowed_coefficient_counts(d: &Distortion) -> Option<&'static [usize]> {
     match d {
         Distortion::NoDistortion(_) => Some(&[0]),
@@ -328,7 +332,8 @@ pub fn allowed_coefficient_counts(d: &Distortion) -> Option<&'static [usize]> {
         Distortion::LensfunPoly3(_) => Some(&[1]),
         Distortion::LensfunPoly5(_) => Some(&[2]),
         Distortion::LensfunPtlens(_) => Some(&[3]),
-        Distortion::GenericPolynomial(_) => None,
+        // As many as Gyroflow reads.
+        Distortion::GenericPolynomial(_) => Some(&[1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12]),
     }
 }
 
