@@ -336,6 +336,9 @@ enum LensCommand {
         /// 1-based frame of a clip.
         #[arg(long, default_value_t = 1)]
         frame: usize,
+        /// Read a profile's camera matrix as written, not as Gyroflow applies it.
+        #[arg(long)]
+        as_written: bool,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -364,6 +367,12 @@ enum LensCommand {
         /// The refit, when --to is given (no refit without it).
         #[command(flatten)]
         fit: FitOptions,
+        /// The lens's focal length, mm, written into the profile (Gyroflow uses it).
+        #[arg(long, value_name = "MM")]
+        focal_length: Option<f64>,
+        /// Write a refit that misses its tolerance or is not monotonic.
+        #[arg(long)]
+        force: bool,
         /// The profile to write.
         #[arg(short, long)]
         output: PathBuf,
@@ -416,7 +425,12 @@ impl<E: Into<anyhow::Error>> From<E> for Failure {
 fn run_lens(command: LensCommand) -> Result<(), Failure> {
     use commands::lens::{diff, export, fit, show};
     match command {
-        LensCommand::Show { file, frame, json } => show(&file, frame, json),
+        LensCommand::Show {
+            file,
+            frame,
+            as_written,
+            json,
+        } => show(&file, frame, as_written, json),
         LensCommand::Fit {
             file,
             frame,
@@ -433,8 +447,19 @@ fn run_lens(command: LensCommand) -> Result<(), Failure> {
             file,
             frame,
             fit: f,
+            focal_length,
+            force,
             output,
-        } => export(&file, frame, f.args().as_ref(), &output),
+        } => export(
+            &file,
+            frame,
+            f.args().as_ref(),
+            commands::lens::ExportOptions {
+                focal_length_mm: focal_length,
+                force,
+            },
+            &output,
+        ),
         LensCommand::Diff {
             a,
             b,

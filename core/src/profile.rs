@@ -451,18 +451,22 @@ pub fn today() -> String {
 }
 
 /// A Gyroflow-style identifier: brand-model-lens-WxH@fps×1000, lowercase, dashes.
-fn identifier(facts: &ProfileFacts, lens: &Lens) -> String {
+pub fn identifier(facts: &ProfileFacts, lens: &Lens) -> String {
     let fps = facts.fps.map_or(String::new(), |f| {
         format!("@{}", (f * 1000.0).round() as i64)
     });
-    let raw = format!(
-        "{}-{}-{}-{}x{}{fps}",
-        facts.camera_brand, facts.camera_model, facts.lens_model, lens.width, lens.height
-    );
-    raw.to_lowercase()
-        .split_whitespace()
-        .collect::<Vec<_>>()
-        .join("-")
+    let size = format!("{}x{}{fps}", lens.width, lens.height);
+    [
+        facts.camera_brand.as_str(),
+        &facts.camera_model,
+        &facts.lens_model,
+        &size,
+    ]
+    .iter()
+    .flat_map(|part| part.split_whitespace())
+    .map(str::to_lowercase)
+    .collect::<Vec<_>>()
+    .join("-")
 }
 
 /// A new profile for `lens`, which Gyroflow loads.

@@ -272,7 +272,15 @@ fn exported_profiles_load_back_and_keep_their_fields() {
         let original = LensProfile::from_json(&std::fs::read_to_string(&corpus).unwrap()).unwrap();
         let written = LensProfile::from_json(&std::fs::read_to_string(&refit).unwrap()).unwrap();
         assert_eq!(written.name, original.name);
-        assert_eq!(written.identifier, original.identifier);
+        // A refit is another profile: its own identifier, and no path in its note.
+        assert_eq!(
+            written.identifier.as_deref(),
+            Some("gopro-hero-2018-1920x1440@59940-generic-polynomial")
+        );
+        assert_eq!(
+            written.note.as_deref(),
+            Some("refit by gyrolens from GoPro_HERO 2018___1080p_4by3_1920x1440-59.94fps.json")
+        );
         assert_eq!(written.compatible_settings, original.compatible_settings);
         assert_eq!(written.model_id(), "generic_polynomial");
         let d = run(&[
@@ -459,4 +467,93 @@ fn undistort_takes_jpeg_stills_and_a_clip_s_whole_video() {
     let r = run(&["undistort", "--clip", c, "-o", c]);
     assert_eq!(r.code, Some(2), "{}", r.stderr);
     assert!(r.stderr.contains("refusing to overwrite"), "{}", r.stderr);
+}
+
+#[test]
+fn export_refuses_a_poor_refit_unless_forced_and_says_what_gyroflow_would_do() {
+    let demo = demo_clip();
+    let demo = demo.to_str().unwrap();
+    let out = temp("poor.json");
+    let _ = std::fs::remove_file(&out);
+    let o = out.to_str().unwrap();
+    let poor = run(&[
+        "lens", "export", demo, "--to", "generic", "--terms", "1", "-o", o,
+    ]);
+    assert_eq!(poor.code, Some(1), "{}", poor.stderr);
+    assert!(
+        poor.stderr.contains("the refit into GenericPolynomial is not good enough to export: its worst residual is 17.953 px, over the 0.05 px tolerance"),
+        "{}",
+        poor.stderr
+    );
+    assert!(!out.exists(), "a refused export writes nothing");
+    let folded = run(&["lens", "export", demo, "--to", "poly3", "-o", o]);
+    assert!(
+        folded.stderr.contains("r(θ) is not monotonic"),
+        "{}",
+        folded.stderr
+    );
+    let forced = run(&[
+        "lens",
+        "export",
+        demo,
+        "--to",
+        "poly3",
+        "--force",
+        "--focal-length",
+        "3.1",
+        "-o",
+        o,
+    ]);
+    assert_eq!(forced.code, Some(0), "{}", forced.stderr);
+    assert!(
+        forced
+            .stderr
+            .contains("warning: this poly3 profile has k1 < 0")
+    );
+    let written = LensProfile::from_json(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(written.focal_length, Some(Some(3.1)));
+    let show = run(&["lens", "show", o]);
+    assert!(
+        show.stdout
+            .contains("Warning      Gyroflow 1.6 computes this poly3's radial limit wrongly"),
+        "{}",
+        show.stdout
+    );
+    let bad = run(&["lens", "export", demo, "--focal-length", "-1", "-o", o]);
+    assert_eq!(bad.code, Some(2), "{}", bad.stderr);
+}
+
+#[test]
+fn profiles_are_read_as_gyroflow_applies_them_or_as_written() {
+    let mut profile: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(workspace_root().join("assets/demo_lens.json")).unwrap(),
+    )
+    .unwrap();
+    profile["fisheye_params"]["camera_matrix"][0][2] = serde_json::json!(330.0);
+    profile["crop"] = serde_json::json!(1.25);
+    let path = temp("off_centre.json");
+    std::fs::write(&path, profile.to_string()).unwrap();
+    let p = path.to_str().unwrap();
+    let gyroflow = run(&["lens", "show", p, "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&gyroflow.stdout).unwrap();
+    assert_eq!(v["cx"], 320.0);
+    let fx = profile["fisheye_params"]["camera_matrix"][0][0]
+        .as_f64()
+        .unwrap();
+    assert!((v["fx"].as_f64().unwrap() - fx / 1.25).abs() < 1e-9, "{v}");
+    assert_eq!(v["reading"].as_array().unwrap().len(), 2, "{v}");
+    let written = run(&["lens", "show", p, "--as-written", "--json"]);
+    let w: serde_json::Value = serde_json::from_str(&written.stdout).unwrap();
+    assert_eq!(w["cx"], 330.0);
+    assert_eq!(w["reading"][0], "as written in the file");
+    // A clip whose principal point is off centre exports as asymmetrical, so Gyroflow keeps it.
+    let out = temp("asymmetrical.json");
+    let r = run(&["lens", "export", p, "-o", out.to_str().unwrap()]);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    let exported = LensProfile::from_json(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(exported.crop, None, "the crop is applied to fx, fy already");
+    assert_eq!(
+        exported.asymmetrical, None,
+        "the Gyroflow reading is centred"
+    );
 }

@@ -45,11 +45,28 @@ fn check(name: &str, bytes: &[u8]) -> (Run, Run) {
     (info, boxes)
 }
 
+/// A file whose index is broken still opens, by recovery: `info` succeeds
+/// and its summary says why the index could not be used. Gives that text as
+/// the run's `stderr`, where the error used to be.
+fn recovered(info: Run) -> Run {
+    assert_eq!(info.code, Some(0), "{}", info.stderr);
+    let line = info
+        .stdout
+        .lines()
+        .find(|l| l.starts_with("Recovered   recovered by scanning the data"))
+        .unwrap_or_else(|| panic!("no Recovered line: {}", info.stdout))
+        .to_owned();
+    Run {
+        stderr: line,
+        ..info
+    }
+}
+
 #[test]
 fn size_zero_child_inside_moov() {
     let file = gyrolens_tests::examples::size0();
     let (info, boxes) = check("size0.mp4", &file);
-    assert_eq!(info.code, Some(1));
+    let info = recovered(info);
     assert!(
         info.stderr.contains("moov/udta at offset"),
         "{}",
@@ -70,7 +87,7 @@ fn samples_per_chunk_zero() {
     // header 8, version/flags 4, entry count 4, first_chunk 4 → samples_per_chunk
     file[stsc + 20..stsc + 24].copy_from_slice(&0u32.to_be_bytes());
     let (info, _) = check("spc0.mp4", &file);
-    assert_eq!(info.code, Some(1));
+    let info = recovered(info);
     assert!(
         info.stderr.contains("moov/trak[1]/mdia/minf/stbl"),
         "{}",
@@ -110,7 +127,7 @@ fn truncated_moov() {
     let file = telemetry_file(&Layout::default());
     let cut = &file[..file.len() - 120];
     let (info, boxes) = check("moovcut.mp4", cut);
-    assert_eq!(info.code, Some(1));
+    let info = recovered(info);
     assert!(info.stderr.contains("moov at offset"), "{}", info.stderr);
     assert!(info.stderr.contains("truncated?"), "{}", info.stderr);
     assert!(
@@ -149,7 +166,7 @@ fn box_larger_than_its_parent() {
     let stsd = find(&file, b"stsd", 0);
     file[stsd..stsd + 4].copy_from_slice(&0x7FFF_FFFFu32.to_be_bytes());
     let (info, boxes) = check("overrun.mp4", &file);
-    assert_eq!(info.code, Some(1));
+    let info = recovered(info);
     assert!(
         info.stderr
             .contains("moov/trak[1]/mdia/minf/stbl/stsd at offset"),
@@ -174,7 +191,7 @@ fn sample_pointing_past_end_of_file() {
     let stco = find(&file, b"stco", 0);
     file[stco + 16..stco + 20].copy_from_slice(&0xFFFF_FF00u32.to_be_bytes());
     let (info, _) = check("pasteof.mp4", &file);
-    assert_eq!(info.code, Some(1));
+    let info = recovered(info);
     assert!(
         info.stderr.contains("none could be decoded"),
         "{}",

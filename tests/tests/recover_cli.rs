@@ -32,7 +32,7 @@ fn a_cut_recording_is_read_by_recovery_and_says_so() {
     assert_eq!(info.code, Some(0), "{}", info.stderr);
     assert!(
         info.stdout
-            .contains("Recovered   recovered by scanning the data for telemetry messages, because the file looks cut short"),
+            .contains("Recovered   recovered by scanning the data for telemetry messages, because there is no moov box"),
         "{}",
         info.stdout
     );

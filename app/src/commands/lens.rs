@@ -9,7 +9,10 @@ use anyhow::Context as _;
 use gyrolens_core::fit::{DEFAULT_TOLERANCE_PX, FitError, FitResult, Target, Terms, refit};
 use gyrolens_core::lens::check::references_text;
 use gyrolens_core::lens::diff::{grid_for, projection_diff, size_matching};
-use gyrolens_core::lens::source::{LensSourceError, LoadedLens, lens_from_clip, lens_from_profile};
+use gyrolens_core::lens::gyroflow::{Reading, poly3_radial_limit_fails};
+use gyrolens_core::lens::source::{
+    LensSourceError, LoadedLens, lens_from_clip, lens_from_profile_read,
+};
 use gyrolens_core::lens::summary::{LensSummary, summarize};
 use gyrolens_core::profile::LensProfile;
 use gyrolens_core::undistort::undistort;
@@ -17,8 +20,14 @@ use gyrolens_core::undistort::undistort;
 use super::{finish, open_clip, output, written};
 use crate::Failure;
 
-/// Loads a lens from a profile (`.json`) or from a clip's lens data at `frame`.
+/// Loads a lens from a profile (`.json`, as Gyroflow applies it) or from a
+/// clip's lens data at `frame`.
 pub fn load(path: &Path, frame: usize) -> Result<LoadedLens, Failure> {
+    load_read(path, frame, Reading::Gyroflow)
+}
+
+/// [`load`], with a profile read as `reading` says.
+pub fn load_read(path: &Path, frame: usize, reading: Reading) -> Result<LoadedLens, Failure> {
     let is_profile = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("json"));
@@ -34,7 +43,7 @@ pub fn load(path: &Path, frame: usize) -> Result<LoadedLens, Failure> {
         })?;
         let profile = LensProfile::from_json(text)
             .map_err(|e| Failure::Unreadable(anyhow::anyhow!("{}: {e}", path.display())))?;
-        lens_from_profile(profile, &path.display().to_string())
+        lens_from_profile_read(profile, &path.display().to_string(), reading)
             .map_err(|e| Failure::Unreadable(anyhow::anyhow!("{}: {e}", path.display())))
     } else {
         let clip = open_clip(path)?;
@@ -197,14 +206,37 @@ fn print(text: &str) -> Result<(), Failure> {
     finish(out)
 }
 
-/// `lens show`.
-pub fn show(file: &Path, frame: usize, json: bool) -> Result<(), Failure> {
-    let loaded = load(file, frame)?;
-    let s = summarize(&loaded.lens, loaded.sensor);
-    print(&if json {
-        serde_json::to_string_pretty(&s)? + "\n"
+/// `lens show`: the lens, how a profile was read, and what Gyroflow would do wrong with it.
+pub fn show(file: &Path, frame: usize, as_written: bool, json: bool) -> Result<(), Failure> {
+    let reading = if as_written {
+        Reading::AsWritten
     } else {
-        render_summary(&loaded.origin, &s)
+        Reading::Gyroflow
+    };
+    let loaded = load_read(file, frame, reading)?;
+    let s = summarize(&loaded.lens, loaded.sensor);
+    let warnings: Vec<String> = loaded
+        .profile
+        .iter()
+        .filter(|p| poly3_radial_limit_fails(p))
+        .map(|_| "Gyroflow 1.6 computes this poly3's radial limit wrongly (k1 < 0) and renders the whole frame as background".to_owned())
+        .collect();
+    print(&if json {
+        let mut value = serde_json::to_value(&s)?;
+        if let Some(object) = value.as_object_mut() {
+            object.insert("reading".into(), serde_json::json!(loaded.reading));
+            object.insert("gyroflow_warnings".into(), serde_json::json!(warnings));
+        }
+        serde_json::to_string_pretty(&value)? + "\n"
+    } else {
+        let mut text = render_summary(&loaded.origin, &s);
+        for line in &loaded.reading {
+            let _ = writeln!(text, "Reading      {line}");
+        }
+        for warning in &warnings {
+            let _ = writeln!(text, "Warning      {warning}");
+        }
+        text
     })
 }
 
@@ -240,21 +272,59 @@ pub fn fit(file: &Path, frame: usize, args: &FitArgs<'_>, json: bool) -> Result<
     })
 }
 
+/// What `lens export` may change or allow beyond the lens.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ExportOptions {
+    /// The focal length to write, mm.
+    pub focal_length_mm: Option<f64>,
+    /// Write a refit that misses its tolerance or is not monotonic.
+    pub force: bool,
+}
+
 /// `lens export`: the lens (refit first with `--to`) as a Gyroflow profile.
+/// A refit that misses its tolerance or is not monotonic is refused unless
+/// forced; what Gyroflow would do differently is said on standard error.
 pub fn export(
     file: &Path,
     frame: usize,
     args: Option<&FitArgs<'_>>,
+    options: ExportOptions,
     out_path: &Path,
 ) -> Result<(), Failure> {
     let loaded = load(file, frame)?;
-    let (lens, rms) = match args {
+    let (mut lens, rms) = match args {
         Some(a) => {
             let f = run_fit(&loaded, a)?;
+            let mut problems = Vec::new();
+            let tolerance = a.tolerance.unwrap_or(DEFAULT_TOLERANCE_PX);
+            if !(f.worst_px <= tolerance) {
+                problems.push(format!(
+                    "its worst residual is {:.3} px, over the {tolerance} px tolerance (RMS {:.3} px)",
+                    f.worst_px, f.rms_px
+                ));
+            }
+            if !f.monotonic {
+                problems.push("r(θ) is not monotonic over the fit range".to_owned());
+            }
+            if !problems.is_empty() && !options.force {
+                return Err(Failure::Unreadable(anyhow::anyhow!(
+                    "the refit into {} is not good enough to export: {} (--force writes it anyway)",
+                    f.model,
+                    problems.join("; ")
+                )));
+            }
             (f.lens.clone(), f.rms_px)
         }
         None => (loaded.lens.clone(), loaded.facts.rms_error),
     };
+    if let Some(mm) = options.focal_length_mm {
+        if !(mm.is_finite() && mm > 0.0) {
+            return Err(Failure::Usage(anyhow::anyhow!(
+                "--focal-length takes a length in mm above 0, got {mm}"
+            )));
+        }
+        lens.focal_length_mm = Some(mm);
+    }
     let profile = loaded.export_profile(&lens, rms);
     let text = profile
         .to_json()
@@ -266,6 +336,9 @@ pub fn export(
         lens.model.projection().name(),
         lens.model.projection().coefficients()
     );
+    for warning in gyrolens_core::lens::gyroflow::export_warnings(&profile) {
+        eprintln!("warning: {warning}");
+    }
     Ok(())
 }
 

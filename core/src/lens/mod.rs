@@ -6,6 +6,7 @@ pub mod check;
 pub mod diff;
 pub mod fisheye;
 pub mod generic;
+pub mod gyroflow;
 pub mod lensfun;
 pub mod library;
 pub mod pinhole;

@@ -2,6 +2,7 @@
 //! profile; with the facts a profile written from it needs.
 
 use super::check::SensorGeometry;
+use super::gyroflow::{Reading, as_gyroflow_applies, prepare_for_export};
 use super::{Lens, LensError};
 use crate::clip::Clip;
 use crate::profile::{LensProfile, ProfileError, ProfileFacts};
@@ -20,6 +21,9 @@ pub struct LoadedLens {
     pub profile: Option<LensProfile>,
     /// Where it came from, in words.
     pub origin: String,
+    /// How a profile's camera matrix was read, in words ("as written", or
+    /// what Gyroflow's reading changed); empty for a clip.
+    pub reading: Vec<String>,
 }
 
 /// Why no lens could be had.
@@ -78,7 +82,12 @@ pub fn lens_from_clip(clip: &Clip, frame: usize) -> Result<LoadedLens, LensSourc
         crop_factor: camera.and_then(|c| c.crop_factor).map(f64::from),
         note: format!(
             "exported by gyrolens from {} (frame {frame})",
-            clip.file_name
+            std::path::Path::new(&clip.file_name)
+                .file_name()
+                .map_or_else(
+                    || clip.file_name.clone(),
+                    |f| f.to_string_lossy().into_owned()
+                )
         ),
         rms_error: 0.0,
     };
@@ -95,12 +104,40 @@ pub fn lens_from_clip(clip: &Clip, frame: usize) -> Result<LoadedLens, LensSourc
         sensor,
         profile: None,
         origin: format!("{} frame {frame}", clip.file_name),
+        reading: Vec::new(),
     })
 }
 
-/// The lens of a Gyroflow profile.
+/// The lens of a Gyroflow profile, as Gyroflow applies it.
 pub fn lens_from_profile(profile: LensProfile, name: &str) -> Result<LoadedLens, LensSourceError> {
-    let lens = profile.lens()?;
+    lens_from_profile_read(profile, name, Reading::Gyroflow)
+}
+
+/// The lens of a Gyroflow profile, in the given reading.
+pub fn lens_from_profile_read(
+    profile: LensProfile,
+    name: &str,
+    reading: Reading,
+) -> Result<LoadedLens, LensSourceError> {
+    let written = profile.lens()?;
+    let (lens, notes) = match reading {
+        Reading::Gyroflow => {
+            let (lens, changes) = as_gyroflow_applies(&profile, &written);
+            let notes = if changes.is_empty() {
+                vec!["as Gyroflow applies it, which is as written".to_owned()]
+            } else {
+                changes
+                    .into_iter()
+                    .map(|c| format!("as Gyroflow applies it: {c}"))
+                    .collect()
+            };
+            (lens, notes)
+        }
+        Reading::AsWritten => (written, vec!["as written in the file".to_owned()]),
+    };
+    let file_name = std::path::Path::new(name)
+        .file_name()
+        .map_or_else(|| name.to_owned(), |f| f.to_string_lossy().into_owned());
     let facts = ProfileFacts {
         camera_brand: profile.camera_brand.clone().unwrap_or_default(),
         camera_model: profile.camera_model.clone().unwrap_or_default(),
@@ -109,7 +146,7 @@ pub fn lens_from_profile(profile: LensProfile, name: &str) -> Result<LoadedLens,
         frame_readout_time_ms: profile.frame_readout_time.flatten(),
         frame_readout_direction: profile.frame_readout_direction.clone().flatten(),
         crop_factor: profile.crop_factor.flatten(),
-        note: format!("refit by gyrolens from {name}"),
+        note: format!("refit by gyrolens from {file_name}"),
         rms_error: profile.params().and_then(|p| p.rms_error).unwrap_or(0.0),
     };
     Ok(LoadedLens {
@@ -118,6 +155,7 @@ pub fn lens_from_profile(profile: LensProfile, name: &str) -> Result<LoadedLens,
         sensor: None,
         profile: Some(profile),
         origin: name.to_owned(),
+        reading: notes,
     })
 }
 
@@ -129,9 +167,23 @@ impl LoadedLens {
         match &self.profile {
             Some(p) => {
                 let mut p = p.clone();
+                let refit = lens.model != self.lens.model;
                 p.set_lens(lens, rms_px);
                 p.calibrator_version = Some(format!("gyrolens {}", env!("CARGO_PKG_VERSION")));
                 p.note = Some(self.facts.note.clone());
+                if refit {
+                    // Another model is another profile: it gets its own identifier.
+                    let base = p
+                        .identifier
+                        .clone()
+                        .filter(|i| !i.is_empty())
+                        .unwrap_or_else(|| crate::profile::identifier(&self.facts, lens));
+                    p.identifier = Some(format!(
+                        "{base}-{}",
+                        crate::profile::profile_model_id(&lens.model).replace('_', "-")
+                    ));
+                }
+                prepare_for_export(&mut p, lens);
                 p
             }
             None => {
@@ -139,7 +191,9 @@ impl LoadedLens {
                     rms_error: rms_px,
                     ..self.facts.clone()
                 };
-                crate::profile::new_profile(lens, &facts)
+                let mut p = crate::profile::new_profile(lens, &facts);
+                prepare_for_export(&mut p, lens);
+                p
             }
         }
     }

@@ -209,6 +209,7 @@ impl TypedLens {
             sensor: None,
             profile: None,
             origin: "typed".into(),
+            reading: Vec::new(),
         })
     }
 

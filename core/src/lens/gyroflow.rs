@@ -1,0 +1,143 @@
+//! A lens profile as Gyroflow applies it, and what Gyroflow would do with a
+//! profile we write: it places the principal point at the image centre unless
+//! the profile sets `asymmetrical`, divides fx and fy by `crop` when present,
+//! and (1.6) paints the whole frame as background for a `poly3` with k1 < 0,
+//! whose radial-limit search fails.
+
+use super::Lens;
+use crate::profile::LensProfile;
+
+/// Which reading of a profile's camera matrix to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Reading {
+    /// As Gyroflow applies it (the default: what users see in Gyroflow).
+    #[default]
+    Gyroflow,
+    /// The numbers as written in the file.
+    AsWritten,
+}
+
+/// Principal points closer than this to the centre count as centred, px.
+const CENTRED_PX: f64 = 0.5;
+
+/// `lens`, read from `profile` as written, the way Gyroflow applies it, and
+/// what that changed, in words (empty when nothing changed).
+pub fn as_gyroflow_applies(profile: &LensProfile, lens: &Lens) -> (Lens, Vec<String>) {
+    let mut applied = lens.clone();
+    let mut changes = Vec::new();
+    let centre = (f64::from(lens.width) / 2.0, f64::from(lens.height) / 2.0);
+    let off_centre =
+        (lens.k.cx - centre.0).abs() > CENTRED_PX || (lens.k.cy - centre.1).abs() > CENTRED_PX;
+    if profile.asymmetrical != Some(true) && off_centre {
+        changes.push(format!(
+            "principal point moved from ({:.2}, {:.2}) to the image centre ({:.1}, {:.1}), as `asymmetrical` is not set",
+            lens.k.cx, lens.k.cy, centre.0, centre.1
+        ));
+        applied.k.cx = centre.0;
+        applied.k.cy = centre.1;
+    }
+    if let Some(Some(crop)) = profile.crop
+        && crop.is_finite()
+        && crop > 0.0
+        && crop != 1.0
+    {
+        changes.push(format!(
+            "fx, fy divided by `crop` {crop}: {:.3}, {:.3} px become {:.3}, {:.3} px",
+            lens.k.fx,
+            lens.k.fy,
+            lens.k.fx / crop,
+            lens.k.fy / crop
+        ));
+        applied.k.fx /= crop;
+        applied.k.fy /= crop;
+    }
+    (applied, changes)
+}
+
+/// Whether the profile trips Gyroflow 1.6's `poly3` radial limit (k1 < 0).
+pub fn poly3_radial_limit_fails(profile: &LensProfile) -> bool {
+    profile.model_id() == "poly3"
+        && profile
+            .params()
+            .and_then(|p| p.distortion_coeffs.as_ref())
+            .and_then(|c| c.first())
+            .is_some_and(|&k1| k1 < 0.0)
+}
+
+/// What Gyroflow would do wrong, or lack, with a profile about to be written.
+pub fn export_warnings(profile: &LensProfile) -> Vec<String> {
+    let mut warnings = Vec::new();
+    if poly3_radial_limit_fails(profile) {
+        warnings.push(
+            "this poly3 profile has k1 < 0: Gyroflow 1.6 computes its radial limit wrongly and renders the whole frame as background; export GenericPolynomial instead (--to generic)"
+                .to_owned(),
+        );
+    }
+    if profile.focal_length.flatten().is_none() {
+        warnings.push(
+            "the profile has no focal length: give it with --focal-length MM (Gyroflow shows it and uses it to match profiles)"
+                .to_owned(),
+        );
+    }
+    warnings
+}
+
+/// Marks a profile whose principal point is off centre as `asymmetrical`, so
+/// Gyroflow keeps it where it is, and drops a `crop` already applied to fx, fy.
+pub fn prepare_for_export(profile: &mut LensProfile, lens: &Lens) {
+    let off_centre = (lens.k.cx - f64::from(lens.width) / 2.0).abs() > CENTRED_PX
+        || (lens.k.cy - f64::from(lens.height) / 2.0).abs() > CENTRED_PX;
+    if off_centre {
+        profile.asymmetrical = Some(true);
+    }
+    if matches!(profile.crop, Some(Some(c)) if c != 1.0) {
+        profile.crop = None;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lens::{Intrinsics, Model};
+
+    fn lens(cx: f64, cy: f64) -> Lens {
+        Lens {
+            model: Model::from_parts("opencv_fisheye", &[0.0; 4]).unwrap(),
+            k: Intrinsics {
+                fx: 1000.0,
+                fy: 1000.0,
+                cx,
+                cy,
+            },
+            width: 1920,
+            height: 1080,
+            focal_length_mm: None,
+        }
+    }
+
+    #[test]
+    fn the_principal_point_is_centred_unless_asymmetrical_and_crop_divides() {
+        let mut profile = LensProfile {
+            crop: Some(Some(1.25)),
+            ..LensProfile::default()
+        };
+        let (applied, changes) = as_gyroflow_applies(&profile, &lens(1000.0, 500.0));
+        assert_eq!((applied.k.cx, applied.k.cy), (960.0, 540.0));
+        assert_eq!((applied.k.fx, applied.k.fy), (800.0, 800.0));
+        assert_eq!(changes.len(), 2);
+        profile.asymmetrical = Some(true);
+        profile.crop = None;
+        let (applied, changes) = as_gyroflow_applies(&profile, &lens(1000.0, 500.0));
+        assert_eq!((applied.k.cx, applied.k.cy), (1000.0, 500.0));
+        assert!(changes.is_empty());
+    }
+
+    #[test]
+    fn an_off_centre_export_is_marked_asymmetrical() {
+        let mut profile = LensProfile::default();
+        prepare_for_export(&mut profile, &lens(960.2, 540.0));
+        assert_eq!(profile.asymmetrical, None);
+        prepare_for_export(&mut profile, &lens(970.0, 540.0));
+        assert_eq!(profile.asymmetrical, Some(true));
+    }
+}
