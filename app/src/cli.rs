@@ -120,15 +120,20 @@ pub enum CheckFormat {
     Json,
     /// The rule table as Markdown (with --rules).
     Markdown,
+    /// JUnit XML, one test case per file, for CI systems.
+    Junit,
 }
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Check a file against every rule of the spec.
+    /// Check files against every rule of the spec (folders: every clip in them).
     Check {
-        /// The MP4/MOV file.
-        #[arg(required_unless_present = "rules")]
-        file: Option<PathBuf>,
+        /// The MP4/MOV files, or folders of them (checked in parallel, with a summary table).
+        #[arg(required_unless_present = "rules", value_name = "FILE|DIR")]
+        files: Vec<PathBuf>,
+        /// Files checked at once when there are several (default: one per core).
+        #[arg(long, value_name = "N")]
+        jobs: Option<usize>,
         /// Output format.
         #[arg(long, value_enum, default_value_t = CheckFormat::Text)]
         format: CheckFormat,
@@ -145,7 +150,7 @@ enum Command {
         #[arg(long)]
         strict: bool,
         /// Print the rule table instead of checking a file.
-        #[arg(long, conflicts_with = "file")]
+        #[arg(long, conflicts_with = "files")]
         rules: bool,
         /// Also check the telemetry against the pictures (`gyrolens verify`'s
         /// measurement, as OPTICAL_* findings).
@@ -543,7 +548,8 @@ pub fn main() -> ExitCode {
     };
     let result = match command {
         Command::Check {
-            file,
+            files,
+            jobs,
             format,
             ignore,
             severity,
@@ -552,7 +558,8 @@ pub fn main() -> ExitCode {
             rules,
             optical,
         } => commands::check::run(&commands::check::CheckArgs {
-            file: file.as_deref(),
+            files: &files,
+            jobs,
             format,
             ignore: &ignore,
             severity: &severity,

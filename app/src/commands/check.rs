@@ -2,9 +2,9 @@
 
 use std::collections::BTreeMap;
 use std::io::Write as _;
-use std::path::Path;
+use std::path::PathBuf;
 
-use gyrolens_core::check::{self, Options, RULES, Severity, rule_for};
+use gyrolens_core::check::{self, Options, RULES, Severity, batch, rule_for};
 use gyrolens_core::clip::Clip;
 use gyrolens_core::verify::clip::VerifySettings;
 use gyrolens_core::verify::findings;
@@ -46,8 +46,10 @@ fn known(code: &str) -> Result<(), Failure> {
 
 /// The settings of one `check` run.
 pub struct CheckArgs<'a> {
-    /// File to check (required unless listing rules).
-    pub file: Option<&'a Path>,
+    /// Files or folders to check (required unless listing rules).
+    pub files: &'a [PathBuf],
+    /// Files checked at once in a batch.
+    pub jobs: Option<usize>,
     /// Output format.
     pub format: CheckFormat,
     /// Codes to ignore (comma lists allowed).
@@ -70,6 +72,11 @@ pub fn run(args: &CheckArgs<'_>) -> Result<(), Failure> {
     if args.rules {
         let text = match args.format {
             CheckFormat::Markdown => check::rules::markdown(),
+            CheckFormat::Junit => {
+                return Err(Failure::Usage(anyhow::anyhow!(
+                    "--format junit is for checking files"
+                )));
+            }
             CheckFormat::Json => serde_json::to_string_pretty(RULES)? + "\n",
             CheckFormat::Text => RULES
                 .iter()
@@ -84,11 +91,11 @@ pub fn run(args: &CheckArgs<'_>) -> Result<(), Failure> {
         written(out.write_all(text.as_bytes()))?;
         return finish(out);
     }
-    let Some(file) = args.file else {
+    if args.files.is_empty() {
         return Err(Failure::Usage(anyhow::anyhow!(
             "gyrolens check needs a FILE (or --rules)"
         )));
-    };
+    }
     if args.format == CheckFormat::Markdown {
         return Err(Failure::Usage(anyhow::anyhow!(
             "--format markdown is for --rules"
@@ -108,6 +115,10 @@ pub fn run(args: &CheckArgs<'_>) -> Result<(), Failure> {
         ignore,
         severity: severity_overrides(args.severity)?,
         max_per_code: args.max_per_code,
+    };
+    let file = match args.files {
+        [one] if !one.is_dir() && args.format != CheckFormat::Junit => one.as_path(),
+        many => return run_batch(many, args, &options, out),
     };
     let size = std::fs::metadata(file)
         .map_err(|e| Failure::Usage(anyhow::anyhow!("cannot read {}: {e}", file.display())))?
@@ -147,4 +158,102 @@ pub fn run(args: &CheckArgs<'_>) -> Result<(), Failure> {
     } else {
         Ok(())
     }
+}
+
+/// Checks many files (folders walked for clips) on `--jobs` workers, prints
+/// each file's line as it finishes on standard error, then the summary table
+/// (or JSON, or JUnit XML) on standard output; exit 1 when any file fails.
+fn run_batch(
+    paths: &[PathBuf],
+    args: &CheckArgs<'_>,
+    options: &Options,
+    mut out: super::Output,
+) -> Result<(), Failure> {
+    if args.optical {
+        return Err(Failure::Usage(anyhow::anyhow!(
+            "--optical checks one file at a time"
+        )));
+    }
+    let files = batch::collect_files(paths);
+    if files.is_empty() {
+        return Err(Failure::Usage(anyhow::anyhow!(
+            "no clips (.mp4, .mov, .m4v, .insv) under {}",
+            paths
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )));
+    }
+    let jobs = args.jobs.unwrap_or_else(|| {
+        std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
+    });
+    if jobs == 0 {
+        return Err(Failure::Usage(anyhow::anyhow!("--jobs takes 1 or more")));
+    }
+    let progress = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let finished = std::sync::atomic::AtomicUsize::new(0);
+    let entries = batch::check_many(&files, options, jobs, &|entry| {
+        let n = finished.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        if progress {
+            eprint!("\r\x1b[K[{n}/{}] {}", files.len(), entry.file);
+        }
+    });
+    if progress {
+        eprint!("\r\x1b[K");
+    }
+    let text = match args.format {
+        CheckFormat::Json => {
+            let reports: Vec<&check::Report> = entries.iter().map(|e| &e.report).collect();
+            serde_json::to_string_pretty(&serde_json::json!({
+                "files": entries.len(),
+                "failed": entries.iter().filter(|e| e.failed(args.strict)).count(),
+                "summary": entries.iter().map(|e| serde_json::json!({
+                    "file": e.file, "errors": e.errors, "warnings": e.warnings,
+                    "infos": e.infos, "worst_code": e.worst_code,
+                })).collect::<Vec<_>>(),
+                "reports": reports,
+            }))? + "\n"
+        }
+        CheckFormat::Junit => batch::junit_xml(&entries, args.strict),
+        _ => summary_table(&entries, args.strict),
+    };
+    written(out.write_all(text.as_bytes()))?;
+    finish(out)?;
+    if entries.iter().any(|e| e.failed(args.strict)) {
+        Err(Failure::Silent(1))
+    } else {
+        Ok(())
+    }
+}
+
+/// One line per file (errors, warnings, worst code), then the totals.
+fn summary_table(entries: &[batch::BatchEntry], strict: bool) -> String {
+    let width = entries
+        .iter()
+        .map(|e| e.file.chars().count())
+        .max()
+        .unwrap_or(4)
+        .max(4);
+    let mut text = format!(
+        "{:<width$}  {:>6}  {:>8}  worst\n",
+        "file", "errors", "warnings"
+    );
+    for e in entries {
+        text += &format!(
+            "{:<width$}  {:>6}  {:>8}  {}\n",
+            e.file,
+            e.errors,
+            e.warnings,
+            e.worst_code.unwrap_or("-")
+        );
+    }
+    let failed = entries.iter().filter(|e| e.failed(strict)).count();
+    text += &format!(
+        "\n{} files: {} failed, {} passed\n",
+        entries.len(),
+        failed,
+        entries.len() - failed
+    );
+    text
 }

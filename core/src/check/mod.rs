@@ -2,6 +2,7 @@
 //! report firmware engineers can act on (stable codes, severities, precise
 //! locations, hints that cite the spec).
 
+pub mod batch;
 mod container;
 mod context;
 mod frames;
