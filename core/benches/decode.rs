@@ -1,7 +1,8 @@
 //! Decoding benchmark: a synthetic 10-minute 60 fps clip with 1 kHz IMU and OIS
 //! and IBIS every frame, generated here (never committed). Reports wall time to a
 //! full `Clip`, MB/s of telemetry bytes, and peak heap during decoding against
-//! the telemetry size. Run with `cargo bench -p gyrolens-core --bench decode`.
+//! the telemetry size, and the CSV export of every stream (IMU: 600,000 rows).
+//! Run with `cargo bench -p gyrolens-core --bench decode`.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicIsize, Ordering};
@@ -101,4 +102,32 @@ fn main() {
         peak as f64 / 1e6,
         peak as f64 / telemetry_bytes as f64
     );
+    export(&clip);
+}
+
+/// Each CSV stream written to a sink, as `gyrolens export` writes it (through
+/// a 1 MiB buffer), best and median of 5.
+fn export(clip: &Clip) {
+    use gyrolens_core::export::{CsvStream, write_csv};
+    for (name, stream, rows) in [
+        ("imu", CsvStream::Imu, clip.streams.imu.len()),
+        (
+            "quaternions",
+            CsvStream::Quaternions,
+            clip.streams.quaternions.len(),
+        ),
+        ("ois", CsvStream::Ois, clip.streams.ois.len()),
+        ("frames", CsvStream::Frames, clip.frames.len()),
+    ] {
+        let (median, min) = common::time(5, || {
+            let mut out = std::io::BufWriter::with_capacity(1 << 20, std::io::sink());
+            write_csv(clip, stream, &mut out).expect("a sink takes everything");
+        });
+        println!(
+            "  export {name} to CSV: {rows} rows, min {:.0} ms, median {:.0} ms ({:.0} ns per row)",
+            min * 1e3,
+            median * 1e3,
+            median * 1e9 / rows.max(1) as f64
+        );
+    }
 }

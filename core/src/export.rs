@@ -2,7 +2,6 @@
 //! `gyroflow_proto_convert` interchange format) and per-stream CSV with units
 //! in the column names.
 
-use std::fmt::Write as _;
 use std::io::{self, Write};
 
 use crate::clip::Clip;
@@ -200,22 +199,27 @@ pub struct Selection {
     pub time_us: Option<(f64, f64)>,
 }
 
-/// One CSV row; absent values (NaN) are empty cells, and each number is
-/// printed at its own precision (an f32 field never shows f64 noise digits).
-#[derive(Default)]
-struct Row(String);
+/// One CSV row in a buffer reused for every row; absent values (NaN) are
+/// empty cells, and each number is printed at its own precision (an f32 field
+/// never shows f64 noise digits), exactly as `Display` prints it.
+struct Row<'a>(&'a mut Vec<u8>);
 
-impl Row {
+impl<'a> Row<'a> {
+    fn new(buf: &'a mut Vec<u8>) -> Self {
+        buf.clear();
+        Row(buf)
+    }
+
     fn sep(&mut self) {
         if !self.0.is_empty() {
-            self.0.push(',');
+            self.0.push(b',');
         }
     }
 
     fn f32(mut self, v: f32) -> Self {
         self.sep();
         if !v.is_nan() {
-            let _ = write!(self.0, "{v}");
+            push_display(self.0, v);
         }
         self
     }
@@ -223,7 +227,7 @@ impl Row {
     fn f64(mut self, v: f64) -> Self {
         self.sep();
         if !v.is_nan() {
-            let _ = write!(self.0, "{v}");
+            push_display(self.0, v);
         }
         self
     }
@@ -241,7 +245,7 @@ impl Row {
     /// A word (never holding a comma or a quote).
     fn text(mut self, v: &str) -> Self {
         self.sep();
-        self.0.push_str(v);
+        self.0.extend_from_slice(v.as_bytes());
         self
     }
 
@@ -265,9 +269,135 @@ impl Row {
             .f32(f(g.velocity_up_mps))
     }
 
-    fn write(mut self, out: &mut dyn Write) -> io::Result<()> {
-        self.0.push('\n');
-        out.write_all(self.0.as_bytes())
+    fn write(self, out: &mut dyn Write) -> io::Result<()> {
+        self.0.push(b'\n');
+        out.write_all(self.0)
+    }
+}
+
+/// The row's first cells: the 1-based video frame, the time and whether it was given.
+fn lead(buf: &mut Vec<u8>, video_frame: usize, t: f64, given: bool) -> Row<'_> {
+    Row::new(buf)
+        .int(video_frame + 1)
+        .f64(t)
+        .int(u8::from(given))
+}
+
+/// Appends `v` exactly as `Display` writes it, from ryu's shortest digits
+/// (several times faster). The two differ only on a tie between two shortest
+/// candidates: ryu rounds it to even, `Display` away from zero.
+fn push_display<F>(buf: &mut Vec<u8>, v: F)
+where
+    F: ryu::Float + std::str::FromStr + PartialEq + std::fmt::LowerExp + Copy + Finite,
+{
+    let start = buf.len();
+    push_plain(buf, ryu::Buffer::new().format(v));
+    if v.is_finite_value()
+        && let Some(up) = one_more_in_last_digit(&buf[start..])
+        && std::str::from_utf8(&up)
+            .ok()
+            .and_then(|t| t.parse::<F>().ok())
+            == Some(v)
+        && is_exact_tie(&buf[start..], v)
+    {
+        buf.truncate(start);
+        buf.extend_from_slice(&up);
+    }
+}
+
+/// Finite floats, for [`push_display`].
+trait Finite {
+    fn is_finite_value(&self) -> bool;
+}
+
+impl Finite for f32 {
+    fn is_finite_value(&self) -> bool {
+        self.is_finite()
+    }
+}
+
+impl Finite for f64 {
+    fn is_finite_value(&self) -> bool {
+        self.is_finite()
+    }
+}
+
+/// The plain decimal `text` with its last digit one higher (carrying), by magnitude.
+fn one_more_in_last_digit(text: &[u8]) -> Option<Vec<u8>> {
+    let mut up = text.to_vec();
+    let mut i = up.len();
+    loop {
+        i = i.checked_sub(1)?;
+        match up[i] {
+            b'9' => up[i] = b'0',
+            b'0'..=b'8' => {
+                up[i] += 1;
+                return Some(up);
+            }
+            b'.' => {}
+            _ => {
+                // Carried past the first digit (after a sign): one more digit.
+                up.insert(i + 1, b'1');
+                return Some(up);
+            }
+        }
+        if i == 0 {
+            up.insert(0, b'1');
+            return Some(up);
+        }
+    }
+}
+
+/// Whether `v` lies exactly halfway between `text` and the next candidate up:
+/// its exact decimal expansion is `text`'s digits, then a 5, then zeros.
+fn is_exact_tie<F: std::fmt::LowerExp>(text: &[u8], v: F) -> bool {
+    let significant: Vec<u8> = text
+        .iter()
+        .copied()
+        .filter(u8::is_ascii_digit)
+        .skip_while(|&d| d == b'0')
+        .collect();
+    let exact = format!("{:.40e}", v);
+    let digits: Vec<u8> = exact
+        .split('e')
+        .next()
+        .unwrap_or("")
+        .bytes()
+        .filter(u8::is_ascii_digit)
+        .collect();
+    digits.len() > significant.len()
+        && digits.starts_with(&significant)
+        && digits[significant.len()] == b'5'
+        && digits[significant.len() + 1..].iter().all(|&d| d == b'0')
+}
+
+/// Appends ryu's shortest round-trip digits as `Display` writes them: never
+/// an exponent, no ".0" on whole numbers ("1e-7" → "0.0000001", "1.0" → "1").
+fn push_plain(buf: &mut Vec<u8>, ryu: &str) {
+    let (sign, body) = match ryu.strip_prefix('-') {
+        Some(rest) => ("-", rest),
+        None => ("", ryu),
+    };
+    buf.extend_from_slice(sign.as_bytes());
+    let Some((mantissa, exponent)) = body.split_once('e') else {
+        buf.extend_from_slice(body.strip_suffix(".0").unwrap_or(body).as_bytes());
+        return;
+    };
+    let exponent: i64 = exponent.parse().unwrap_or(0);
+    let (int, frac) = mantissa.split_once('.').unwrap_or((mantissa, ""));
+    let digits: Vec<u8> = int.bytes().chain(frac.bytes()).collect();
+    let point = int.len() as i64 + exponent;
+    if point <= 0 {
+        buf.extend_from_slice(b"0.");
+        buf.extend(std::iter::repeat_n(b'0', (-point) as usize));
+        buf.extend_from_slice(&digits);
+    } else if point as usize >= digits.len() {
+        buf.extend_from_slice(&digits);
+        buf.extend(std::iter::repeat_n(b'0', point as usize - digits.len()));
+    } else {
+        buf.extend_from_slice(&digits[..point as usize]);
+        buf.push(b'.');
+        buf.extend_from_slice(&digits[point as usize..]);
     }
 }
 
@@ -312,12 +442,7 @@ pub fn write_csv_selected(
                 .as_ref()
                 .is_none_or(|r| r.contains(&video_frame(n as usize)))
     };
-    let common = |frame: u32, t: f64, given: bool| {
-        Row::default()
-            .int(video_frame(frame as usize) + 1)
-            .f64(t)
-            .int(u8::from(given))
-    };
+    let mut buf = Vec::with_capacity(256);
     match stream {
         CsvStream::Imu => {
             writeln!(
@@ -327,29 +452,44 @@ pub fn write_csv_selected(
             let imu = &s.imu;
             for i in (0..imu.len()).filter(|&i| inside(imu.frame[i], imu.time_us[i])) {
                 let v = &imu.values[i];
-                common(imu.frame[i], imu.time_us[i], imu.timestamp_given[i])
-                    .f32s(&v.gyro_dps)
-                    .f32s(&v.accel_mps2)
-                    .f32s(&v.mag_ut)
-                    .write(out)?;
+                lead(
+                    &mut buf,
+                    video_frame(imu.frame[i] as usize),
+                    imu.time_us[i],
+                    imu.timestamp_given[i],
+                )
+                .f32s(&v.gyro_dps)
+                .f32s(&v.accel_mps2)
+                .f32s(&v.mag_ut)
+                .write(out)?;
             }
         }
         CsvStream::Quaternions => {
             writeln!(out, "frame,time_us,timestamp_given,w,x,y,z")?;
             let q = &s.quaternions;
             for i in (0..q.len()).filter(|&i| inside(q.frame[i], q.time_us[i])) {
-                common(q.frame[i], q.time_us[i], q.timestamp_given[i])
-                    .f32s(&q.values[i])
-                    .write(out)?;
+                lead(
+                    &mut buf,
+                    video_frame(q.frame[i] as usize),
+                    q.time_us[i],
+                    q.timestamp_given[i],
+                )
+                .f32s(&q.values[i])
+                .write(out)?;
             }
         }
         CsvStream::Ois => {
             writeln!(out, "frame,time_us,timestamp_given,shift_x_nm,shift_y_nm")?;
             let o = &s.ois;
             for i in (0..o.len()).filter(|&i| inside(o.frame[i], o.time_us[i])) {
-                common(o.frame[i], o.time_us[i], o.timestamp_given[i])
-                    .f32s(&o.values[i])
-                    .write(out)?;
+                lead(
+                    &mut buf,
+                    video_frame(o.frame[i] as usize),
+                    o.time_us[i],
+                    o.timestamp_given[i],
+                )
+                .f32s(&o.values[i])
+                .write(out)?;
             }
         }
         CsvStream::Ibis => {
@@ -360,10 +500,15 @@ pub fn write_csv_selected(
             let b = &s.ibis;
             for i in (0..b.len()).filter(|&i| inside(b.frame[i], b.time_us[i])) {
                 let v = &b.values[i];
-                common(b.frame[i], b.time_us[i], b.timestamp_given[i])
-                    .f32s(&v.shift_nm)
-                    .f32(v.roll_deg)
-                    .write(out)?;
+                lead(
+                    &mut buf,
+                    video_frame(b.frame[i] as usize),
+                    b.time_us[i],
+                    b.timestamp_given[i],
+                )
+                .f32s(&v.shift_nm)
+                .f32(v.roll_deg)
+                .write(out)?;
             }
         }
         CsvStream::Gps => {
@@ -374,19 +519,24 @@ pub fn write_csv_selected(
             let g = &s.gps;
             for i in (0..g.len()).filter(|&i| inside(g.frame[i], g.time_us[i])) {
                 let v = &g.values[i];
-                common(g.frame[i], g.time_us[i], g.timestamp_given[i])
-                    .f64(v.latitude_deg)
-                    .f64(v.longitude_deg)
-                    .f32(v.altitude_m)
-                    .f32(v.speed_mps)
-                    .f32(v.track_deg)
-                    .int(u8::from(v.is_acquired))
-                    .f64(v.unix_time_s)
-                    .gps_detail(
-                        clip.frame(g.frame[i] as usize)
-                            .and_then(|m| m.gps.get(g.entry[i] as usize)),
-                    )
-                    .write(out)?;
+                lead(
+                    &mut buf,
+                    video_frame(g.frame[i] as usize),
+                    g.time_us[i],
+                    g.timestamp_given[i],
+                )
+                .f64(v.latitude_deg)
+                .f64(v.longitude_deg)
+                .f32(v.altitude_m)
+                .f32(v.speed_mps)
+                .f32(v.track_deg)
+                .int(u8::from(v.is_acquired))
+                .f64(v.unix_time_s)
+                .gps_detail(
+                    clip.frame(g.frame[i] as usize)
+                        .and_then(|m| m.gps.get(g.entry[i] as usize)),
+                )
+                .write(out)?;
             }
         }
         CsvStream::Eis => {
@@ -397,11 +547,16 @@ pub fn write_csv_selected(
             let e = &s.eis;
             for i in (0..e.len()).filter(|&i| inside(e.frame[i], e.time_us[i])) {
                 let v = &e.values[i];
-                common(e.frame[i], e.time_us[i], e.timestamp_given[i])
-                    .text(v.kind.name())
-                    .f32s(&v.quat_wxyz)
-                    .f32s(&v.mesh_mean_shift_px)
-                    .write(out)?;
+                lead(
+                    &mut buf,
+                    video_frame(e.frame[i] as usize),
+                    e.time_us[i],
+                    e.timestamp_given[i],
+                )
+                .text(v.kind.name())
+                .f32s(&v.quat_wxyz)
+                .f32s(&v.mesh_mean_shift_px)
+                .write(out)?;
             }
         }
         CsvStream::Lens => {
@@ -412,13 +567,18 @@ pub fn write_csv_selected(
             let l = &s.lens;
             for i in (0..l.len()).filter(|&i| inside(l.frame[i], l.time_us[i])) {
                 let v = &l.values[i];
-                common(l.frame[i], l.time_us[i], l.timestamp_given[i])
-                    .f32(v.focal_length_mm)
-                    .f32(v.f_number)
-                    .f32(v.focus_distance_mm)
-                    .f32s(&v.focal_px)
-                    .text(v.model)
-                    .write(out)?;
+                lead(
+                    &mut buf,
+                    video_frame(l.frame[i] as usize),
+                    l.time_us[i],
+                    l.timestamp_given[i],
+                )
+                .f32(v.focal_length_mm)
+                .f32(v.f_number)
+                .f32(v.focus_distance_mm)
+                .f32s(&v.focal_px)
+                .text(v.model)
+                .write(out)?;
             }
         }
         CsvStream::Frames => {
@@ -434,7 +594,7 @@ pub fn write_csv_selected(
                     continue;
                 };
                 let v = &s.settings.values[n];
-                Row::default()
+                Row::new(&mut buf)
                     .int(video_frame(n) + 1)
                     .int(m.frame_number)
                     .f64(m.start_timestamp_us)
@@ -463,6 +623,55 @@ pub fn write_csv_selected(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn numbers_are_written_exactly_as_display_writes_them() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut f64s: Vec<f64> = (0..200_000).map(|_| f64::from_bits(next())).collect();
+        let mut f32s: Vec<f32> = (0..200_000)
+            .map(|_| f32::from_bits(next() as u32))
+            .collect();
+        // Magnitudes people write, where the plain and exponent forms meet.
+        for k in -30..30 {
+            let p = 10f64.powi(k);
+            f64s.extend([p, -p, 1.5 * p, 1.0 / 3.0 * p, p - p * 1e-15]);
+            f32s.extend([p as f32, -(p as f32), 1.5 * p as f32]);
+        }
+        f64s.extend([
+            0.0,
+            -0.0,
+            1.0,
+            f64::MAX,
+            f64::MIN_POSITIVE,
+            5e-324,
+            f64::INFINITY,
+        ]);
+        f32s.extend([
+            0.0,
+            -0.0,
+            f32::MAX,
+            f32::MIN_POSITIVE,
+            1e-45,
+            f32::NEG_INFINITY,
+        ]);
+        let mut buf = Vec::new();
+        for v in f64s.into_iter().filter(|v| !v.is_nan()) {
+            buf.clear();
+            push_display(&mut buf, v);
+            assert_eq!(std::str::from_utf8(&buf).unwrap(), format!("{v}"), "{v:e}");
+        }
+        for v in f32s.into_iter().filter(|v| !v.is_nan()) {
+            buf.clear();
+            push_display(&mut buf, v);
+            assert_eq!(std::str::from_utf8(&buf).unwrap(), format!("{v}"), "{v:e}");
+        }
+    }
     use crate::container::{SampleTiming, telemetry_only_mp4};
     use crate::synth::{SynthConfig, synthesize};
 

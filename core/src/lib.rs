@@ -14,6 +14,7 @@ pub mod container;
 pub mod dic;
 pub mod export;
 pub mod fit;
+pub mod hostile;
 pub mod image;
 pub mod lens;
 pub mod motion;

@@ -141,12 +141,12 @@ pub fn output(path: Option<&Path>, inputs: &[&Path]) -> Result<Output, Failure> 
             let file = File::create(&partial.0)
                 .with_context(|| format!("cannot create {}", p.display()))?;
             Output {
-                writer: Box::new(BufWriter::new(file)),
+                writer: Box::new(BufWriter::with_capacity(1 << 20, file)),
                 file: Some((partial, p.to_path_buf())),
             }
         }
         None => Output {
-            writer: Box::new(BufWriter::new(io::stdout().lock())),
+            writer: Box::new(BufWriter::with_capacity(1 << 20, io::stdout().lock())),
             file: None,
         },
     })

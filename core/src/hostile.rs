@@ -1,0 +1,70 @@
+//! Entry points that feed arbitrary bytes to each reader, the way a camera
+//! under development or an attacker would: the fuzz targets (`fuzz/`) and the
+//! corpus replay test call these, so CI guards every crash ever found without
+//! a nightly toolchain. None may panic; what they return does not matter.
+
+use prost::Message as _;
+
+use crate::check::{Options, check_clip};
+use crate::clip::Clip;
+use crate::container::rebuild::rebuild;
+use crate::container::{BoxTree, Movie, SampleTiming, telemetry_only_mp4};
+use crate::export::{CsvStream, read_jsonl_numbered, utf8_text, validate_for_inject, write_csv};
+use crate::lens::gyroflow::as_gyroflow_applies;
+use crate::lens::summary::summarize;
+use crate::profile::LensProfile;
+use crate::summary::ClipSummary;
+
+/// A whole file: the box tree, its dump, the movie, the clip (with recovery),
+/// its summary, check and CSV export, and a rebuild of what survives.
+pub fn container(bytes: &[u8]) {
+    let tree = BoxTree::read(&bytes);
+    let _ = crate::container::dump::dump(&bytes, &tree);
+    let _ = Movie::read(&bytes, &tree);
+    if let Ok(clip) = Clip::read("fuzz.mp4", &bytes, &mut |_| {}) {
+        whole_clip(&clip);
+    }
+    let _ = rebuild(&bytes, None, &mut std::io::sink());
+}
+
+/// One telemetry sample: decoded, and when it decodes, checked as a clip of one frame.
+pub fn sample(bytes: &[u8]) {
+    let Ok(message) = crate::schema::Main::decode(bytes) else {
+        return;
+    };
+    if let Ok(file) = telemetry_only_mp4(&[message], &SampleTiming::constant_rate(30.0, 1))
+        && let Ok(clip) = Clip::read("fuzz.mp4", &&file[..], &mut |_| {})
+    {
+        whole_clip(&clip);
+    }
+}
+
+/// A lens profile: parsed, read as written and as Gyroflow applies it, summarized, written.
+pub fn profile(bytes: &[u8]) {
+    let Ok(text) = std::str::from_utf8(bytes) else {
+        return;
+    };
+    let Ok(profile) = LensProfile::from_json(text) else {
+        return;
+    };
+    if let Ok(lens) = profile.lens() {
+        let (applied, _) = as_gyroflow_applies(&profile, &lens);
+        let _ = summarize(&applied, None);
+    }
+    let _ = profile.to_json();
+}
+
+/// JSONL telemetry: read as `inject` reads it and validated.
+pub fn jsonl(bytes: &[u8]) {
+    if let Ok(numbered) = utf8_text(bytes).and_then(read_jsonl_numbered) {
+        let _ = validate_for_inject(&numbered);
+    }
+}
+
+fn whole_clip(clip: &Clip) {
+    let _ = ClipSummary::of(clip);
+    let _ = check_clip(clip, &Options::default());
+    for stream in [CsvStream::Imu, CsvStream::Lens, CsvStream::Frames] {
+        let _ = write_csv(clip, stream, &mut std::io::sink());
+    }
+}
