@@ -1,7 +1,9 @@
 //! A lens profile as Gyroflow applies it, and what Gyroflow would do with a
 //! profile we write: it places the principal point at the image centre unless
 //! the profile sets `asymmetrical`, divides fx and fy by `crop` when present,
-//! and (1.6) paints the whole frame as background for a `poly3` with k1 < 0,
+//! scales the matrix to the video size (an aspect change being a crop, see
+//! [`Lens::scaled_to`](super::Lens::scaled_to)), and (1.6) paints the whole
+//! frame as background for a `poly3` with k1 < 0,
 //! whose radial-limit search fails.
 
 use super::Lens;
@@ -130,6 +132,20 @@ mod tests {
         let (applied, changes) = as_gyroflow_applies(&profile, &lens(1000.0, 500.0));
         assert_eq!((applied.k.cx, applied.k.cy), (1000.0, 500.0));
         assert!(changes.is_empty());
+    }
+
+    #[test]
+    fn another_aspect_is_a_crop_of_the_calibration_frame() {
+        // 1920×1080 calibration on a 1440×1080 (4:3) video: the same scale
+        // vertically, 240 columns cut from each side.
+        let scaled = lens(960.0, 540.0).scaled_to(1440, 1080);
+        assert_eq!(
+            (scaled.k.fx, scaled.k.fy, scaled.k.cx, scaled.k.cy),
+            (1000.0, 1000.0, 720.0, 540.0)
+        );
+        // Half the size, same aspect: every number halves.
+        let half = lens(1000.0, 500.0).scaled_to(960, 540);
+        assert_eq!((half.k.fx, half.k.cx, half.k.cy), (500.0, 500.0, 250.0));
     }
 
     #[test]

@@ -248,20 +248,35 @@ impl Lens {
         })
     }
 
-    /// The same lens for an image of another size (intrinsics scaled per axis,
-    /// as Gyroflow scales a profile calibrated at another resolution).
+    /// The same lens for an image of another size, as Gyroflow scales a
+    /// profile calibrated at another resolution: by the same factor on both
+    /// axes, an aspect change being a crop of the sensor about the centre
+    /// (a 4:3 calibration on a 16:9 video loses rows at the top and bottom).
+    /// With the same aspect this is the plain per-axis scale.
     pub fn scaled_to(&self, width: u32, height: u32) -> Lens {
-        let (sx, sy) = (
-            f64::from(width) / f64::from(self.width.max(1)),
-            f64::from(height) / f64::from(self.height.max(1)),
-        );
+        let (w0, h0) = (f64::from(self.width.max(1)), f64::from(self.height.max(1)));
+        let (w, h) = (f64::from(width), f64::from(height));
+        let (sx, sy) = (w / w0, h / h0);
+        let same_aspect = (sx - sy).abs() <= 1e-9 * sx.max(sy);
+        let (fx, fy, cx, cy) = if same_aspect {
+            (
+                self.k.fx * sx,
+                self.k.fy * sy,
+                self.k.cx * sx,
+                self.k.cy * sy,
+            )
+        } else {
+            // The video is the centre of the calibration frame scaled to cover it.
+            let s = sx.max(sy);
+            (
+                self.k.fx * s,
+                self.k.fy * s,
+                self.k.cx * s - (w0 * s - w) / 2.0,
+                self.k.cy * s - (h0 * s - h) / 2.0,
+            )
+        };
         Lens {
-            k: Intrinsics {
-                fx: self.k.fx * sx,
-                fy: self.k.fy * sy,
-                cx: self.k.cx * sx,
-                cy: self.k.cy * sy,
-            },
+            k: Intrinsics { fx, fy, cx, cy },
             width,
             height,
             ..self.clone()
