@@ -409,7 +409,11 @@ fn every_exit_code_is_the_documented_one() {
         (vec!["boxes", c], 1, "the file looks cut short"),
         (vec!["check", c], 1, "error RECOVERED_WITHOUT_INDEX"),
         (vec!["lens", "show", t], 1, "text.json"),
-        (vec!["lens", "show", b], 1, "not UTF-8 text"),
+        (
+            vec!["lens", "show", b],
+            1,
+            "not a lens profile: line 1, column 1: not UTF-8 text (byte 0 of the file)",
+        ),
         (
             vec!["lens", "show", &demo, "--frame", "0"],
             2,

@@ -34,11 +34,10 @@ pub fn load_read(path: &Path, frame: usize, reading: Reading) -> Result<LoadedLe
     if is_profile {
         let bytes =
             std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-        let text = std::str::from_utf8(&bytes).map_err(|e| {
+        let text = gyrolens_core::export::utf8_text(&bytes).map_err(|e| {
             Failure::Unreadable(anyhow::anyhow!(
-                "{}: not a lens profile: not UTF-8 text (byte {})",
-                path.display(),
-                e.valid_up_to()
+                "{}: not a lens profile: {e}",
+                path.display()
             ))
         })?;
         let profile = LensProfile::from_json(text)
