@@ -288,37 +288,72 @@ fn lead(buf: &mut Vec<u8>, video_frame: usize, t: f64, given: bool) -> Row<'_> {
 /// candidates: ryu rounds it to even, `Display` away from zero.
 fn push_display<F>(buf: &mut Vec<u8>, v: F)
 where
-    F: ryu::Float + std::str::FromStr + PartialEq + std::fmt::LowerExp + Copy + Finite,
+    F: ryu::Float + std::str::FromStr + PartialEq + std::fmt::LowerExp + Copy + Binary,
 {
     let start = buf.len();
     push_plain(buf, ryu::Buffer::new().format(v));
-    if v.is_finite_value()
-        && let Some(up) = one_more_in_last_digit(&buf[start..])
+    let text = &buf[start..];
+    // A tie at one more decimal digit means v's exact expansion ends right
+    // there, in a 5: v has exactly one more binary fraction bit than the
+    // digits' decimal places (or is a large integer whose digits end in 0).
+    let places = text
+        .iter()
+        .position(|&c| c == b'.')
+        .map_or(0, |p| text.len() - p - 1);
+    let bits = v.fraction_bits();
+    let possible =
+        bits == Some(places + 1) || (places == 0 && bits == Some(0) && text.last() == Some(&b'0'));
+    if possible
+        && let Some(up) = one_more_in_last_digit(text)
         && std::str::from_utf8(&up)
             .ok()
             .and_then(|t| t.parse::<F>().ok())
             == Some(v)
-        && is_exact_tie(&buf[start..], v)
+        && is_exact_tie(text, v)
     {
         buf.truncate(start);
         buf.extend_from_slice(&up);
     }
 }
 
-/// Finite floats, for [`push_display`].
-trait Finite {
-    fn is_finite_value(&self) -> bool;
+/// The binary layout of a float, for [`push_display`].
+trait Binary {
+    /// How many binary digits its exact value has after the point (0 for an
+    /// integer); `None` for infinities.
+    fn fraction_bits(&self) -> Option<usize>;
 }
 
-impl Finite for f32 {
-    fn is_finite_value(&self) -> bool {
-        self.is_finite()
+/// Fraction bits of `mantissa · 2^exponent`.
+fn fraction_bits_of(mantissa: u64, exponent: i64) -> usize {
+    if mantissa == 0 {
+        return 0;
+    }
+    (-(exponent + i64::from(mantissa.trailing_zeros()))).max(0) as usize
+}
+
+impl Binary for f32 {
+    fn fraction_bits(&self) -> Option<usize> {
+        self.is_finite().then(|| {
+            let bits = self.to_bits();
+            let (exp, mant) = (i64::from((bits >> 23) & 0xff), u64::from(bits & 0x7f_ffff));
+            match exp {
+                0 => fraction_bits_of(mant, -149),
+                e => fraction_bits_of(mant | 1 << 23, e - 150),
+            }
+        })
     }
 }
 
-impl Finite for f64 {
-    fn is_finite_value(&self) -> bool {
-        self.is_finite()
+impl Binary for f64 {
+    fn fraction_bits(&self) -> Option<usize> {
+        self.is_finite().then(|| {
+            let bits = self.to_bits();
+            let (exp, mant) = (((bits >> 52) & 0x7ff) as i64, bits & ((1 << 52) - 1));
+            match exp {
+                0 => fraction_bits_of(mant, -1074),
+                e => fraction_bits_of(mant | 1 << 52, e - 1075),
+            }
+        })
     }
 }
 
