@@ -7,7 +7,7 @@ use prost::Message as _;
 use serde::Serialize;
 
 use crate::container::recover::{
-    Recovery, missing_frames, recovered_track, sample_times_us, scan_telemetry,
+    Recovery, missing_frames, recovered_track, scan_telemetry, scanned_times_us,
 };
 use crate::container::{
     BoxTree, ContainerProblem, DiscoveryRule, Movie, SampleRef, TelemetryCandidate, Track,
@@ -439,17 +439,7 @@ fn recovered(source: &dyn ByteSource, movie: &Movie) -> Option<(Track, Recovery)
     if scan.samples.is_empty() {
         return None;
     }
-    let messages: Vec<Option<Main>> = scan
-        .samples
-        .iter()
-        .map(|s| {
-            source
-                .read_range(s.offset, u64::from(s.size))
-                .ok()
-                .and_then(|b| Main::decode(&b[..]).ok())
-        })
-        .collect();
-    let times = sample_times_us(&messages);
+    let times = scanned_times_us(source, &scan);
     let mut track = recovered_track(&scan.samples, &times);
     track.track_id = movie.tracks.iter().map(|t| t.track_id).max().unwrap_or(0) + 1;
     let missing = missing_frames(&times);

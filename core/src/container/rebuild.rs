@@ -7,18 +7,15 @@
 use std::io::Write;
 use std::num::NonZeroU32;
 
-use prost::Message as _;
 use shiguredo_mp4::Encode;
 use shiguredo_mp4::boxes::{Brand, FtypBox, MoovBox, MvhdBox, SampleEntry};
 
 use super::movie::Movie;
-use super::recover::{FoundSample, RECOVERED_TIMESCALE, Scan, sample_times_us, scan_telemetry};
+use super::recover::{FoundSample, RECOVERED_TIMESCALE, Scan, scan_telemetry, scanned_times_us};
 use super::tree::BoxTree;
 use super::writer::{
-    SampleTiming, TELEMETRY_HANDLER_NAME, TrackSpec, WriteError, copy_range, encode_err,
-    gyrf_entry, mdat_header, track_box,
+    SampleTiming, TrackSpec, WriteError, copy_range, encode_err, mdat_header, track_box,
 };
-use crate::schema::Main;
 use crate::source::ByteSource;
 
 /// The video setup a good recording from the same camera supplies.
@@ -211,15 +208,7 @@ pub fn rebuild(
     }
     let sizes: Vec<u32> = scan.samples.iter().map(|s| s.size).collect();
     let timing = telemetry_timing(source, &scan);
-    let spec = TrackSpec {
-        track_id: traks.len() as u32 + 1,
-        handler: *b"meta",
-        handler_name: TELEMETRY_HANDLER_NAME,
-        entry: gyrf_entry(),
-        size: (0, 0),
-        sync: None,
-        composition_offsets: None,
-    };
+    let spec = TrackSpec::telemetry(traks.len() as u32 + 1);
     traks.push(track_box(
         &spec,
         &timing,
@@ -281,17 +270,7 @@ fn copy_runs(
 
 /// The telemetry samples' durations from their own timestamps, in µs.
 fn telemetry_timing(source: &dyn ByteSource, scan: &Scan) -> SampleTiming {
-    let messages: Vec<Option<Main>> = scan
-        .samples
-        .iter()
-        .map(|s| {
-            source
-                .read_range(s.offset, u64::from(s.size))
-                .ok()
-                .and_then(|b| Main::decode(&b[..]).ok())
-        })
-        .collect();
-    let times = sample_times_us(&messages);
+    let times = scanned_times_us(source, scan);
     let period = crate::timing::median_step(&times).unwrap_or(33_333.0);
     let durations = (0..times.len())
         .map(|i| {

@@ -313,6 +313,21 @@ pub fn sample_times_us(messages: &[Option<Main>]) -> Vec<f64> {
     times
 }
 
+/// [`sample_times_us`] of the messages a scan found, read from `source`.
+pub fn scanned_times_us(source: &dyn ByteSource, scan: &Scan) -> Vec<f64> {
+    let messages: Vec<Option<Main>> = scan
+        .samples
+        .iter()
+        .map(|s| {
+            source
+                .read_range(s.offset, u64::from(s.size))
+                .ok()
+                .and_then(|b| Main::decode(&b[..]).ok())
+        })
+        .collect();
+    sample_times_us(&messages)
+}
+
 /// Runs of frames missing between recovered samples: a gap between two
 /// consecutive timestamps of more than 1.5 typical frame periods.
 pub fn missing_frames(times_us: &[f64]) -> Vec<MissingFrames> {

@@ -139,15 +139,7 @@ fn telemetry_trak(
         at += u64::from(size);
     }
     track_box(
-        &TrackSpec {
-            track_id,
-            handler: *b"meta",
-            handler_name: TELEMETRY_HANDLER_NAME,
-            entry: gyrf_entry(),
-            size: (0, 0),
-            sync: None,
-            composition_offsets: None,
-        },
+        &TrackSpec::telemetry(track_id),
         timing,
         sizes,
         &offsets,
@@ -156,7 +148,7 @@ fn telemetry_trak(
 }
 
 /// The `gyrf` sample entry: a plain SampleEntry, six reserved bytes and data_reference_index = 1.
-pub(super) fn gyrf_entry() -> SampleEntry {
+fn gyrf_entry() -> SampleEntry {
     SampleEntry::Unknown(UnknownBox {
         box_type: BoxType::Normal(*b"gyrf"),
         box_size: BoxSize::with_payload_size(BoxType::Normal(*b"gyrf"), 8),
@@ -180,6 +172,21 @@ pub(super) struct TrackSpec<'a> {
     pub sync: Option<Vec<NonZeroU32>>,
     /// Each sample's composition offset (display minus decode time), when they are not all 0.
     pub composition_offsets: Option<Vec<u32>>,
+}
+
+impl TrackSpec<'static> {
+    /// The spec's telemetry track: `meta`, `gyrf`, every sample a sync sample.
+    pub(super) fn telemetry(track_id: u32) -> Self {
+        Self {
+            track_id,
+            handler: *b"meta",
+            handler_name: TELEMETRY_HANDLER_NAME,
+            entry: gyrf_entry(),
+            size: (0, 0),
+            sync: None,
+            composition_offsets: None,
+        }
+    }
 }
 
 /// A `trak` for samples of `sizes` at `offsets` (adjacent samples share a chunk).
