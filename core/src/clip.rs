@@ -256,6 +256,14 @@ impl Clip {
         };
         match indexed {
             Ok(clip) => Ok(clip),
+            // A sound index without telemetry is a video without telemetry:
+            // scanning all its bytes would find nothing, slowly.
+            Err(failed)
+                if matches!(failed.0, ClipError::NoTelemetryTrack { .. })
+                    && failed.2.problems.is_empty() =>
+            {
+                Err(failed.0)
+            }
             Err(failed) => match recovered(source, &failed.2) {
                 Some((track, recovery)) => {
                     let (error, tree, mut movie) = *failed;
