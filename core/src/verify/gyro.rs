@@ -16,6 +16,8 @@ use crate::axes::camera_from_body;
 #[derive(Debug, Clone)]
 pub struct GyroPath {
     times_us: Vec<f64>,
+    /// The mean sample interval, µs: where a time's sample is first looked for.
+    mean_step_us: f64,
     rates: Vec<Vector3<f64>>,
     orientations: Vec<UnitQuaternion<f64>>,
 }
@@ -45,17 +47,42 @@ impl GyroPath {
             let step = UnitQuaternion::from_scaled_axis(mean * dt);
             orientations.push(orientations[i - 1] * step);
         }
+        let mean_step_us =
+            (times_us[times_us.len() - 1] - times_us[0]) / (times_us.len() - 1) as f64;
         Some(Self {
             times_us,
+            mean_step_us,
             rates,
             orientations,
         })
     }
 
+    /// How many samples are stamped at or before `t_us`: guessed from the
+    /// mean interval and walked a few samples to the right place (the fits
+    /// ask millions of times), searched by halves when the stamps are uneven.
+    fn samples_up_to(&self, t_us: f64) -> usize {
+        let times = &self.times_us;
+        let guess = ((t_us - times[0]) / self.mean_step_us).floor();
+        if !(guess >= 0.0) {
+            return times.partition_point(|&s| s <= t_us);
+        }
+        let mut i = (guess as usize).saturating_add(1).min(times.len());
+        for _ in 0..8 {
+            if i > 0 && times[i - 1] > t_us {
+                i -= 1;
+            } else if i < times.len() && times[i] <= t_us {
+                i += 1;
+            } else {
+                return i;
+            }
+        }
+        times.partition_point(|&s| s <= t_us)
+    }
+
     /// The rate at `t_us` (camera axes, rad/s), linear between samples and
     /// held at the ends.
     pub fn rate(&self, t_us: f64) -> Vector3<f64> {
-        let i = self.times_us.partition_point(|&s| s <= t_us);
+        let i = self.samples_up_to(t_us);
         if i == 0 {
             return self.rates[0];
         }
@@ -100,10 +127,7 @@ impl GyroPath {
         if !(t_us >= first && t_us <= last) {
             return None;
         }
-        let i = self
-            .times_us
-            .partition_point(|&s| s <= t_us)
-            .saturating_sub(1);
+        let i = self.samples_up_to(t_us).saturating_sub(1);
         let i = i.min(self.times_us.len() - 2);
         let dt = (self.times_us[i + 1] - self.times_us[i]) * 1e-6;
         let into = (t_us - self.times_us[i]) * 1e-6;
@@ -145,6 +169,35 @@ mod tests {
         assert!(turned > 0.01, "the camera turned ({turned} rad)");
         assert!(path.orientation(t0 - 1.0).is_none());
         assert!(path.orientation(t0 + 999_001.0).is_none());
+    }
+
+    #[test]
+    fn a_time_finds_its_sample_on_even_and_uneven_stamps() {
+        // Even stamps, then a gap of 40 samples, then jittered ones.
+        let mut stamps: Vec<f64> = (0..100).map(|i| f64::from(i) * 1000.0).collect();
+        stamps
+            .extend((0..100).map(|i| 140_000.0 + f64::from(i) * 1000.0 + f64::from(i % 7) * 90.0));
+        let path = GyroPath::integrate(stamps.iter().map(|&t| (t, [1.0, 2.0, 3.0]))).unwrap();
+        let mut t = -2500.0;
+        while t < 250_000.0 {
+            let expected = stamps.partition_point(|&s| s <= t);
+            assert_eq!(path.samples_up_to(t), expected, "at {t}");
+            t += 137.3;
+        }
+        for t in [
+            0.0,
+            99_000.0,
+            140_000.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ] {
+            assert_eq!(
+                path.samples_up_to(t),
+                stamps.partition_point(|&s| s <= t),
+                "at {t}"
+            );
+        }
     }
 
     #[test]
