@@ -4,6 +4,7 @@
 //! declared IMU mounting is found among the 48 with a margin.
 
 use gyrolens_core::clip::Clip;
+use gyrolens_core::dic::field::grid_points;
 use gyrolens_core::dic::gray::GrayImage;
 use gyrolens_core::dic::matcher::{Prepared, Settings};
 use gyrolens_core::motion::MotionPreset;
@@ -113,19 +114,22 @@ fn measure_with(scenario: Scenario<'_>) -> Measured {
         search: 8,
         ..Settings::default()
     };
+    let points = grid_points(SIZE.0 as usize, SIZE.1 as usize, 24, &settings);
     let mut observations = Vec::new();
+    let mut hint = None;
     for n in 0..frames.len() - 1 {
-        let pair = observe_pair(
+        let (pair, next_hint) = observe_pair(
             &times,
             &stabilization,
-            [lenses.at(n, 0), lenses.at(n + 1, 0)],
-            (n, &frames[n]),
-            (n + 1, &frames[n + 1]),
-            24,
+            (n, &frames[n], lenses.at(n, 0)),
+            (n + 1, &frames[n + 1], lenses.at(n + 1, 0)),
+            &points,
+            hint.as_ref(),
             &settings,
         )
         .unwrap();
         observations.extend(pair);
+        hint = next_hint;
     }
     let path = GyroPath::integrate(
         raw_gyro(&clip)

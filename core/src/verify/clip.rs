@@ -10,20 +10,23 @@ use super::fit::{
     estimate_readout, rank_directions, rank_mappings,
 };
 use super::gains::{
-    GainEstimate, GyroScaleEstimate, StabilizerEstimates, estimate_gyro_scale, estimate_stabilizers,
+    GainEstimate, GyroScaleEstimate, StabilizerEstimates, estimate_gyro_scale,
+    estimate_stabilizers, offset_with_corrections,
 };
 use super::gyro::GyroPath;
 use super::lens_lag::{LensLagRanking, rank_lens_lags};
 use super::model::{
     Context, FrameLenses, Gain, Model, SIGNIFICANCE, cost, information, quadratic, residual,
+    with_stabilizers_read,
 };
 use super::observe::{
     FrameTimes, Observation, Stabilization, VerifyError, frame_lens, observe_pair,
 };
 use crate::axes::AxisMapping;
 use crate::clip::Clip;
+use crate::dic::field::grid_points;
 use crate::dic::gray::GrayImage;
-use crate::dic::matcher::{Prepared, Settings};
+use crate::dic::matcher::{Prepared, Settings, SubPixel};
 use crate::schema::header::clip_metadata::ReadoutDirection;
 
 /// What a verification uses.
@@ -31,7 +34,9 @@ use crate::schema::header::clip_metadata::ReadoutDirection;
 pub struct VerifySettings {
     /// Frames to use, 0-based, end exclusive (clamped to the clip).
     pub frames: std::ops::Range<usize>,
-    /// Grid spacing of the templates, px (`None`: about 300 templates a frame).
+    /// Grid spacing of the templates, px (`None`: about 300 templates a frame,
+    /// fewer, down to 100, on a clip long enough that [`MATCH_BUDGET`] would
+    /// be passed).
     pub grid: Option<usize>,
     /// The matcher's settings.
     pub matcher: Settings,
@@ -58,6 +63,16 @@ impl Default for VerifySettings {
         }
     }
 }
+
+/// About how many templates a clip's matching may take in all: the fits use a
+/// fraction of them (at most [`FIT_OBSERVATIONS`](super::fit::FIT_OBSERVATIONS)),
+/// and a 1.5 s window at 30 fps still gets 45 × 100 when a long clip is thinned.
+pub const MATCH_BUDGET: usize = 30_000;
+
+/// How much worse per match than the chosen reading a sign-reversed stabilizer
+/// reading may fit a quarter of the ranking sample and still be ranked on all
+/// of it (a reading that is right fits about as well per match on any part).
+const SCREEN_TOLERANCE: f64 = 1.5;
 
 /// The offset fitted over one stretch of the clip.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -261,14 +276,20 @@ pub fn verify_clip(
     let path = GyroPath::integrate(raw.iter().map(|&(t, r)| (t, declared.apply(r))))
         .ok_or(VerifyError::NoGyro)?;
     let decode = |frame: &mut dyn FnMut(usize) -> Result<GrayImage, String>, n: usize| {
-        frame(n)
-            .map(Prepared::new)
-            .map_err(|message| VerifyError::Decode {
-                frame: n + 1,
-                message,
-            })
+        frame(n).map_err(|message| VerifyError::Decode {
+            frame: n + 1,
+            message,
+        })
     };
-    let mut previous = decode(frame, first)?;
+    let refined = settings.matcher.sub_pixel == SubPixel::Refined;
+    let prepare = |image: GrayImage| {
+        let prepared = Prepared::new(image);
+        if refined {
+            prepared.spline();
+        }
+        prepared
+    };
+    let mut previous = prepare(decode(frame, first)?);
     let size = (previous.image.width as u32, previous.image.height as u32);
     let times = FrameTimes::new(clip, size)?;
     let lenses = FrameLenses::new(
@@ -278,23 +299,42 @@ pub fn verify_clip(
             .collect::<Result<_, _>>()?,
     );
     let grid = settings.grid.unwrap_or_else(|| {
-        ((f64::from(size.0) * f64::from(size.1) / 300.0).sqrt() as usize).max(16)
+        let templates = (MATCH_BUDGET / (end - first - 1)).clamp(100, 300) as f64;
+        ((f64::from(size.0) * f64::from(size.1) / templates).sqrt() as usize).max(16)
     });
     let stabilization = Stabilization::from_clip(clip, size);
+    let points = grid_points(size.0 as usize, size.1 as usize, grid, &settings.matcher);
     let mut observations: Vec<Observation> = Vec::new();
+    let mut hint = None;
+    let mut current = Prepared::new(decode(frame, first + 1)?);
     for n in first + 1..end {
-        let next = decode(frame, n)?;
-        observations.extend(observe_pair(
-            &times,
-            &stabilization,
-            [lenses.at(n - 1, 0), lenses.at(n, 0)],
-            (n - 1, &previous),
-            (n, &next),
-            grid,
-            &settings.matcher,
-        )?);
-        previous = next;
+        // The next picture is prepared while this pair is matched.
+        let upcoming = if n + 1 < end {
+            Some(decode(frame, n + 1)?)
+        } else {
+            None
+        };
+        let (upcoming, found) = rayon::join(
+            || upcoming.map(prepare),
+            || {
+                observe_pair(
+                    &times,
+                    &stabilization,
+                    (n - 1, &previous, lenses.at(n - 1, 0)),
+                    (n, &current, lenses.at(n, 0)),
+                    &points,
+                    hint.as_ref(),
+                    &settings.matcher,
+                )
+            },
+        );
+        let (found, next_hint) = found?;
+        observations.extend(found);
+        hint = next_hint;
         progress(n - first, end - first - 1);
+        if let Some(upcoming) = upcoming {
+            previous = std::mem::replace(&mut current, upcoming);
+        }
     }
     let range = settings.range_ms;
     let base = Context {
@@ -325,32 +365,75 @@ pub fn verify_clip(
     );
     let stride = (observations.len() / settings.ranking_observations.max(1)).max(1);
     let sample: Vec<Observation> = observations.iter().step_by(stride).cloned().collect();
-    let rank = |assumed: Model| {
+    let rank_on = |sample: &[Observation], assumed: Model| {
+        let (read, model) = with_stabilizers_read(sample, &Context { assumed, ..base });
         let ranking = rank_mappings(
-            &sample,
+            &read,
             &raw,
-            &Context { assumed, ..base },
+            &Context {
+                assumed: model,
+                ..base
+            },
             range.min(20.0),
-            1.0,
+            2.0,
         );
         (ranking, assumed)
     };
+    let rank = |assumed: Model| rank_on(&sample, assumed);
     // Gains (or a scale) fitted under a wrong mapping are wrong too: the
     // mappings are ranked with the record as it is and as the first fits read
     // it, and the reading whose best mapping fits better is kept.
+    let best = |r: &MappingRanking| r.scores.first().map_or(f64::INFINITY, |s| s.offset.cost);
     let (ranking, assumed) = {
         let recorded = rank(base.assumed);
-        if first_reading == base.assumed {
+        let chosen = if first_reading == base.assumed {
             recorded
         } else {
             let alternative = rank(first_reading);
-            let best =
-                |r: &MappingRanking| r.scores.first().map_or(f64::INFINITY, |s| s.offset.cost);
             if best(&alternative.0) < best(&recorded.0) {
                 alternative
             } else {
                 recorded
             }
+        };
+        // Gains fitted under a wrong mapping can be too wrong to read the
+        // records by, and a wrong record can make a wrong mapping look
+        // confident (a reversed OIS under a swapped gyro): the mappings are
+        // ranked once more for each record read with its sign reversed, the
+        // commonest stabilizer fault, and the reading that fits best is kept.
+        let (ois, ibis) = stabilization.recorded();
+        let removable = observations.iter().any(|o| o.px_per_nm[0].is_some());
+        if !removable {
+            chosen
+        } else {
+            let reversed = Gain {
+                scale: -1.0,
+                lag_us: 0.0,
+            };
+            let readings = [(true, false), (false, true), (true, true)]
+                .into_iter()
+                .filter(|&(o, i)| (o <= ois) && (i <= ibis))
+                .map(|(o, i)| Model {
+                    ois: if o { reversed } else { Gain::RECORDED },
+                    ibis: if i { reversed } else { Gain::RECORDED },
+                    ..base.assumed
+                });
+            // A reading that fits a quarter of the sample clearly worse per
+            // match than the chosen one fits all of it is not ranked in full.
+            let screen: Vec<Observation> = sample.iter().step_by(4).cloned().collect();
+            let per_match = |r: &MappingRanking| {
+                r.scores.first().map_or(f64::INFINITY, |s| {
+                    s.offset.cost / s.offset.used.max(1) as f64
+                })
+            };
+            let bar = SCREEN_TOLERANCE * per_match(&chosen.0);
+            readings
+                .filter(|&m| m != chosen.1)
+                .filter(|&m| per_match(&rank_on(&screen, m).0) < bar)
+                .map(rank)
+                .min_by(|a, b| best(&a.0).total_cmp(&best(&b.0)))
+                .filter(|r| best(&r.0) < best(&chosen.0))
+                .unwrap_or(chosen)
         }
     };
     // Then under the mapping the pictures confirm.
@@ -368,28 +451,7 @@ pub fn verify_clip(
     // (against the record, the gyro read at its fitted scale) from the better
     // offset, and the offset from the better reading.
     let (offset, stabilizer_gains, assumed) = if remapped.is_some() || gains_read || scaled {
-        let offset_with = |assumed: Model| {
-            let ctx = Context {
-                assumed,
-                ..recorded
-            };
-            estimate_offset(&observations, &ctx, range, 0.5)
-        };
-        let record = Model {
-            gyro_scale: assumed.gyro_scale,
-            ..base.assumed
-        };
-        let gains = offset_with(assumed)
-            .map(|o| {
-                let ctx = Context {
-                    assumed: record,
-                    ..recorded
-                };
-                estimate_stabilizers(&observations, &ctx, &o, range)
-            })
-            .unwrap_or_default();
-        let assumed = if scaled { record } else { corrected(&gains) };
-        (offset_with(assumed), gains, assumed)
+        refit_under(&observations, &recorded, assumed, range)
     } else {
         (first_offset, first_gains, assumed)
     };
@@ -419,6 +481,34 @@ pub fn verify_clip(
     let readout = offset
         .as_ref()
         .and_then(|o| estimate_readout(&observations, &along, o, range));
+    // A readout time or direction the pictures contradict moves every row:
+    // the gains and the offset are fitted again along the measured timing.
+    let timing = Model {
+        direction: along.assumed.direction,
+        readout_us: readout
+            .as_ref()
+            .filter(|r| r.differs())
+            .map(|r| r.readout_us),
+        ..assumed
+    };
+    let (offset, stabilizer_gains, assumed) = if timing == assumed {
+        (offset, stabilizer_gains, assumed)
+    } else {
+        let (offset, gains, assumed) = refit_under(&observations, &recorded, timing, range);
+        let measured = stabilizer_gains.ois.is_some() || stabilizer_gains.ibis.is_some();
+        (
+            offset,
+            if measured { gains } else { stabilizer_gains },
+            assumed,
+        )
+    };
+    let ctx = Context {
+        assumed,
+        ..recorded
+    };
+    // Every quantity the reading corrected is fitted again beside the
+    // offset, so that the offset's σ carries their trade-off with it.
+    let offset = offset.map(|o| offset_with_corrections(&observations, &ctx, o, range));
     let gyro_scale = offset
         .as_ref()
         .and_then(|o| estimate_gyro_scale(&observations, &ctx, o, range));
@@ -435,7 +525,7 @@ pub fn verify_clip(
                 .filter(|o| (start..stop).contains(&o.frame_a))
                 .cloned()
                 .collect();
-            let fit = estimate_offset(&inside, &ctx, range, 0.5)?;
+            let fit = estimate_offset(&inside, &ctx, range, 1.0)?;
             let middle_us = inside.iter().map(|o| o.time_a_us).sum::<f64>() / inside.len() as f64;
             Some(WindowOffset {
                 first_frame: start + 1,
@@ -479,6 +569,52 @@ pub fn verify_clip(
     })
 }
 
+/// The offset, the stabilizer gains and the reading they establish, under
+/// `reading` (a gyro scale, a readout time or direction the pictures
+/// confirmed, stabilizer gains): the offset first, then the gains against the
+/// record from it, then the offset again under the record read with the gains
+/// that differ (the gains stay as recorded when the reading scales the gyro:
+/// a shift of the picture and a small turn trade against each other).
+fn refit_under(
+    observations: &[Observation],
+    recorded: &Context<'_>,
+    reading: Model,
+    range_ms: f64,
+) -> (Option<OffsetEstimate>, StabilizerEstimates, Model) {
+    let offset_with = |assumed: Model| {
+        let ctx = Context {
+            assumed,
+            ..*recorded
+        };
+        estimate_offset(observations, &ctx, range_ms, 0.5)
+    };
+    let record = Model {
+        ois: Gain::RECORDED,
+        ibis: Gain::RECORDED,
+        ..reading
+    };
+    let gains = offset_with(reading)
+        .map(|o| {
+            let ctx = Context {
+                assumed: record,
+                ..*recorded
+            };
+            estimate_stabilizers(observations, &ctx, &o, range_ms)
+        })
+        .unwrap_or_default();
+    let assumed = if reading.gyro_scale != 1.0 {
+        record
+    } else {
+        let read = corrected(&gains);
+        Model {
+            ois: read.ois,
+            ibis: read.ibis,
+            ..record
+        }
+    };
+    (offset_with(assumed), gains, assumed)
+}
+
 /// A wrong gyro scale and wrong stabilizer gains can pass for each other (a
 /// shift of the picture looks like a small turn): of the telemetry as
 /// recorded, read with the stabilizer gains fitted, and read with the gyro
@@ -499,7 +635,7 @@ fn best_reading(
     let read = corrected(gains);
     if read != Model::recorded(0.0) {
         candidates.push(Model {
-            offset_us: tau,
+            offset_us: gains.offset_ms * 1e3,
             ..read
         });
     }

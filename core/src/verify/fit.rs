@@ -23,7 +23,7 @@ use crate::axes::AxisMapping;
 use crate::schema::header::clip_metadata::ReadoutDirection;
 
 /// The most observations a fit uses.
-pub const FIT_OBSERVATIONS: usize = 20_000;
+pub const FIT_OBSERVATIONS: usize = 10_000;
 /// The most observations the readout-direction ranking uses.
 const RANKING_OBSERVATIONS: usize = 4_000;
 /// An offset whose σ exceeds this is not observable, ms.

@@ -10,7 +10,7 @@
 
 use serde::Serialize;
 
-use super::fit::{Excitation, MIN_EXCITATION, OffsetEstimate, fit_set};
+use super::fit::{Excitation, MIN_EXCITATION, OBSERVABLE_SIGMA_MS, OffsetEstimate, fit_set};
 use super::model::{
     Context, Fitted, Gain, Model, Param, SIGNIFICANCE, Weighted, cost, fit, jackknife,
     jackknife_sigma,
@@ -148,6 +148,9 @@ pub struct StabilizerEstimates {
     pub ois: Option<GainEstimate>,
     /// The IBIS record's gain (shift and roll).
     pub ibis: Option<GainEstimate>,
+    /// The time offset fitted together with the gains, ms (the one a reading
+    /// of the records with these gains goes with).
+    pub offset_ms: f64,
 }
 
 /// Fits the OIS and IBIS records' scale and lag with the offset.
@@ -165,20 +168,25 @@ pub fn estimate_stabilizers(
     let all = fit_set(observations, ctx.path, range_ms * 1e3 + 5e3);
     let stride = (all.len() / GAIN_OBSERVATIONS).max(1);
     let set: Vec<Weighted<'_>> = all.into_iter().step_by(stride).collect();
-    let mut free = vec![Param::Offset];
+    // The readout time is free too: a wrong one moves the rows, whose times
+    // the records are read at, and a lag would take up what it moves.
+    let mut free = vec![Param::Offset, Param::Readout];
     if has_ois {
         free.extend([Param::OisScale, Param::OisLag]);
     }
     if has_ibis {
         free.extend([Param::IbisScale, Param::IbisLag]);
     }
-    let start = ctx.start(offset.offset_ms * 1e3);
+    let start = Model {
+        readout_us: ctx.assumed.readout_us.or_else(|| declared_readout_us(&set)),
+        ..ctx.start(offset.offset_ms * 1e3)
+    };
     // The scales first (the lags are only defined once the scales are near):
     // then everything together.
     let scales: Vec<Param> = free
         .iter()
         .copied()
-        .filter(|p| !matches!(p, Param::OisLag | Param::IbisLag))
+        .filter(|p| !matches!(p, Param::OisLag | Param::IbisLag | Param::Readout))
         .collect();
     let Some(near) = fit(&set, ctx, start, &scales, 8) else {
         return StabilizerEstimates::default();
@@ -208,7 +216,60 @@ pub fn estimate_stabilizers(
     StabilizerEstimates {
         ois: estimate(Param::OisScale, Param::OisLag, ois_shift),
         ibis: estimate(Param::IbisScale, Param::IbisLag, ibis_shift),
+        offset_ms: fitted.model.offset_us * 1e-3,
     }
+}
+
+/// `offset` refitted with every quantity `ctx`'s reading corrected (a readout
+/// time, a gyro scale, stabilizer gains) free beside it: fixed at their fitted
+/// values they would hide their trade-off with the offset (a late OIS record
+/// and a late gyro move the picture alike), and its σ would be too small.
+/// σ is the larger of the conditional one and the joint fit's.
+pub fn offset_with_corrections(
+    observations: &[Observation],
+    ctx: &Context<'_>,
+    offset: OffsetEstimate,
+    range_ms: f64,
+) -> OffsetEstimate {
+    let reading = ctx.assumed;
+    let mut free = vec![Param::Offset];
+    if reading.readout_us.is_some() {
+        free.push(Param::Readout);
+    }
+    if reading.gyro_scale != 1.0 {
+        free.push(Param::GyroScale);
+    }
+    if reading.ois != Gain::RECORDED {
+        free.extend([Param::OisScale, Param::OisLag]);
+    }
+    if reading.ibis != Gain::RECORDED {
+        free.extend([Param::IbisScale, Param::IbisLag]);
+    }
+    if free.len() == 1 {
+        return offset;
+    }
+    let all = fit_set(observations, ctx.path, range_ms * 1e3 + 5e3);
+    let stride = (all.len() / GAIN_OBSERVATIONS).max(1);
+    let set: Vec<Weighted<'_>> = all.into_iter().step_by(stride).collect();
+    let Some(fitted) = fit(&set, ctx, ctx.start(offset.offset_ms * 1e3), &free, 10) else {
+        return offset;
+    };
+    let sigma_ms = offset
+        .sigma_ms
+        .max(jackknife_sigmas(&set, ctx, &fitted, &free)[0] * 1e-3);
+    OffsetEstimate {
+        offset_ms: fitted.model.offset_us * 1e-3,
+        sigma_ms,
+        observable: offset.observable && sigma_ms <= OBSERVABLE_SIGMA_MS,
+        ..offset
+    }
+}
+
+/// The median readout time the frames of `set` declare, µs.
+fn declared_readout_us(set: &[Weighted<'_>]) -> Option<f64> {
+    let mut declared: Vec<f64> = set.iter().map(|(o, _)| o.declared_readout_us[0]).collect();
+    declared.sort_by(f64::total_cmp);
+    declared.get(declared.len() / 2).copied()
 }
 
 /// Each free parameter's σ: the larger of the formal one and the block

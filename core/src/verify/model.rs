@@ -275,25 +275,73 @@ pub fn residual(o: &Observation, ctx: &Context<'_>, m: &Model) -> Option<[f64; 2
     let (ray_a, point_b) = if m.stored_points_hold(o) {
         (Vector3::from(o.ray_a), o.point_b)
     } else {
-        let lens_a = ctx.lenses.at(o.frame_a, m.lens_lag);
-        let remove = |k: usize, lens: &Lens, t: f64| {
-            ctx.stabilization
-                .remove_with(
-                    o.px_per_nm[k],
-                    o.seen[k],
-                    t,
-                    [lens.k.cx, lens.k.cy],
-                    (m.ois, m.ibis),
-                )
-                .0
-        };
-        let point_a = remove(0, lens_a, time_a);
-        let ray = Vector3::from(lens_a.unproject_px(point_a)?);
-        (ray, remove(1, lens_b, time_b))
+        let (_, ray_a, point_b) = unstabilized(o, ctx, m, [time_a, time_b])?;
+        (Vector3::from(ray_a), point_b)
     };
     let ray = turn * ray_a;
     let q = lens_b.project_px([ray.x, ray.y, ray.z])?;
     Some([q[0] - point_b[0], q[1] - point_b[1]])
+}
+
+/// The points of `o` with the stabilizers' shifts taken out as `m` reads them,
+/// its rows seen at `times`: the point in A, its ray through A's lens, and the
+/// point in B.
+fn unstabilized(
+    o: &Observation,
+    ctx: &Context<'_>,
+    m: &Model,
+    [time_a, time_b]: [f64; 2],
+) -> Option<([f64; 2], [f64; 3], [f64; 2])> {
+    let remove = |k: usize, lens: &Lens, t: f64| {
+        ctx.stabilization
+            .remove_with(
+                o.px_per_nm[k],
+                o.seen[k],
+                t,
+                [lens.k.cx, lens.k.cy],
+                (m.ois, m.ibis),
+            )
+            .0
+    };
+    let lens_a = ctx.lenses.at(o.frame_a, m.lens_lag);
+    let point_a = remove(0, lens_a, time_a);
+    let ray_a = lens_a.unproject_px(point_a)?;
+    let point_b = remove(1, ctx.lenses.at(o.frame_b, m.lens_lag), time_b);
+    Some((point_a, ray_a, point_b))
+}
+
+/// `observations` with their stored points re-read as `ctx.assumed` reads the
+/// stabilizers, and the model under which they then hold: a fit of the offset
+/// alone (the mapping ranking) need not take the shifts out at every step.
+/// Unchanged when the assumed model reads the stabilizers as recorded, lags
+/// the lenses or re-times the rows (the shifts then move with the fit).
+pub fn with_stabilizers_read(
+    observations: &[Observation],
+    ctx: &Context<'_>,
+) -> (Vec<Observation>, Model) {
+    let m = ctx.assumed;
+    let recorded = Model {
+        ois: Gain::RECORDED,
+        ibis: Gain::RECORDED,
+        ..m
+    };
+    if recorded == m || m.lens_lag != 0 || m.direction.is_some() || m.readout_us.is_some() {
+        return (observations.to_vec(), m);
+    }
+    let read = observations
+        .iter()
+        .filter_map(|o| {
+            let (point_a, ray_a, point_b) = unstabilized(o, ctx, &m, [o.time_a_us, o.time_b_us])?;
+            let norm = (ray_a[0] * ray_a[0] + ray_a[1] * ray_a[1] + ray_a[2] * ray_a[2]).sqrt();
+            Some(Observation {
+                point_a,
+                ray_a: ray_a.map(|v| v / norm),
+                point_b,
+                ..o.clone()
+            })
+        })
+        .collect();
+    (read, recorded)
 }
 
 /// The robust cost Σ c²·ln(1 + d²/c²) under `m` (d² the Mahalanobis distance);

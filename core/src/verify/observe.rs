@@ -4,7 +4,7 @@
 //! half the exposure, readout direction respected).
 
 use crate::clip::Clip;
-use crate::dic::field::{grid_points, match_field};
+use crate::dic::field::{FieldPoint, FieldSummary, grid_points, match_field};
 use crate::dic::matcher::{Prepared, Settings};
 use crate::lens::Lens;
 use crate::lens::source::{LensSourceError, lens_from_clip};
@@ -376,23 +376,104 @@ fn coarse_prediction(a: &Prepared, b: &Prepared, settings: &Settings) -> [i64; 2
     [median(0), median(1)]
 }
 
+/// How the previous pair of frames matched: where to search first in the next.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PairHint {
+    /// Each template's displacement, px, in the order of the points matched.
+    displacements: Vec<Option<[i64; 2]>>,
+    /// The median displacement, px, for a template that did not match.
+    median: [i64; 2],
+    /// How many templates matched.
+    matched: usize,
+}
+
+impl PairHint {
+    /// How `field` matched; `None` when nothing did.
+    fn of(field: &[FieldPoint]) -> Option<Self> {
+        let summary = FieldSummary::of(field);
+        let round = |d: [f64; 2]| d.map(|v| v.round() as i64);
+        Some(Self {
+            displacements: field
+                .iter()
+                .map(|f| f.result.as_ref().ok().map(|m| round(m.displacement)))
+                .collect(),
+            median: round(summary.median_displacement?),
+            matched: summary.matched,
+        })
+    }
+
+    /// Where to search for the template at `index`.
+    fn at(&self, index: usize) -> [i64; 2] {
+        self.displacements
+            .get(index)
+            .copied()
+            .flatten()
+            .unwrap_or(self.median)
+    }
+}
+
+/// The field of `points` from `a` into `b`. Frame pairs follow each other
+/// closely, so each template is searched first around where it moved in the
+/// previous pair (`hint`), over half the search distance; when that finds
+/// fewer than three quarters of the previous pair's matches (a jolt, a cut),
+/// the whole distance is searched around a [`coarse_prediction`]. With how it
+/// matched, for the next pair.
+fn predicted_field(
+    a: &Prepared,
+    b: &Prepared,
+    points: &[[usize; 2]],
+    hint: Option<&PairHint>,
+    settings: &Settings,
+) -> (Vec<FieldPoint>, Option<PairHint>) {
+    let matched = |h: &Option<PairHint>| h.as_ref().map_or(0, |h| h.matched);
+    let near = Settings {
+        search: (settings.search / 2).max(2),
+        ..*settings
+    };
+    let hinted = hint.map(|h| {
+        let index = |p: [usize; 2]| points.binary_search_by(|q| (q[1], q[0]).cmp(&(p[1], p[0])));
+        let field = match_field(
+            a,
+            b,
+            points,
+            |p| index(p).map_or(h.median, |i| h.at(i)),
+            &near,
+        );
+        let next = PairHint::of(&field);
+        ((field, next), h.matched)
+    });
+    match hinted {
+        Some((found, before)) if 4 * matched(&found.1) >= 3 * before => found,
+        hinted => {
+            let predicted = coarse_prediction(a, b, settings);
+            let field = match_field(a, b, points, |_| predicted, settings);
+            let searched = (PairHint::of(&field), field);
+            match hinted {
+                Some((found, _)) if matched(&found.1) > matched(&searched.0) => found,
+                _ => (searched.1, searched.0),
+            }
+        }
+    }
+}
+
 /// The observations between frames `frame_a` and `frame_b` (0-based) of `clip`,
-/// whose pictures are `a` and `b`: templates every `grid` px.
+/// whose pictures are `a` and `b` and lenses `lens_a` and `lens_b`: templates
+/// at `points`, searched around the previous pair's displacement (`hint`,
+/// when it still holds); with the hint for the next pair.
 pub fn observe_pair(
     times: &FrameTimes<'_>,
     stabilization: &Stabilization,
-    [lens_a, lens_b]: [&Lens; 2],
-    (frame_a, a): (usize, &Prepared),
-    (frame_b, b): (usize, &Prepared),
-    grid: usize,
+    (frame_a, a, lens_a): (usize, &Prepared, &Lens),
+    (frame_b, b, lens_b): (usize, &Prepared, &Lens),
+    points: &[[usize; 2]],
+    hint: Option<&PairHint>,
     settings: &Settings,
-) -> Result<Vec<Observation>, VerifyError> {
-    let predicted = coarse_prediction(a, b, settings);
-    let points = grid_points(a.image.width, a.image.height, grid, settings);
+) -> Result<(Vec<Observation>, Option<PairHint>), VerifyError> {
+    let (field, next_hint) = predicted_field(a, b, points, hint, settings);
     let mut out = Vec::new();
     let meta = |n: usize| times.clip.frame(n).ok_or(VerifyError::NoFrame(n + 1));
     let (meta_a, meta_b) = (meta(frame_a)?, meta(frame_b)?);
-    for f in match_field(a, b, &points, |_| predicted, settings) {
+    for f in field {
         let Ok(m) = f.result else { continue };
         let seen_b = [
             m.point[0] + m.displacement[0],
@@ -443,7 +524,7 @@ pub fn observe_pair(
             ],
         });
     }
-    Ok(out)
+    Ok((out, next_hint))
 }
 
 #[cfg(test)]
