@@ -1,13 +1,14 @@
 //! The optical verification's speed and accuracy on rendered clips.
-//! Run with `cargo bench -p gyrolens-core --bench verify [-- speed|accuracy|suite]`.
+//! Run with `cargo bench -p gyrolens-core --bench verify [-- speed|accuracy|suite|inspect NAME…]`.
 //!
-//! - speed: a 10 s 1280×720 30 fps clip verified (frames rendered on demand; the
-//!   rendering time is measured apart and left out);
+//! - speed: a 10 s 1280×720 30 fps clip verified (its frames rendered first,
+//!   and the rendering left out of the time);
 //! - accuracy: planted gyro offsets on 1.5 s 640×360 clips (OIS and IBIS on),
 //!   the error of each estimate against its σ, and the IMU axes found;
 //! - suite: every scenario of `gyrolens render --suite` (2 s 640×360 clips),
 //!   the findings above info against the planted fault, the offsets' and
-//!   readouts' errors against their σ, the mappings found.
+//!   readouts' errors against their σ, the mappings found;
+//! - inspect: every estimate of the named suite scenarios.
 
 use gyrolens_core::clip::Clip;
 use gyrolens_core::container::{SampleTiming, telemetry_only_mp4};
@@ -31,22 +32,26 @@ fn verify_rendered_with(config: &RenderConfig, settings: &VerifySettings) -> (Ve
     )
     .expect("telemetry");
     let clip = Clip::read("bench.mp4", &bytes, &mut |_| {}).expect("clip");
+    // Every frame rendered first, so that the renderer's threads do not
+    // compete with the verification's for the two cores.
     let mut renderer = Renderer::new(config);
-    let mut rendering = 0.0;
+    let frames: Vec<GrayImage> = (0..clip.frames.len())
+        .map(|n| GrayImage::from_rgba(&renderer.render_frame(n)))
+        .collect();
     let start = std::time::Instant::now();
     let report = verify_clip(
         &clip,
         &mut |n| {
-            let t = std::time::Instant::now();
-            let image = GrayImage::from_rgba(&renderer.render_frame(n));
-            rendering += t.elapsed().as_secs_f64();
-            Ok(image)
+            frames
+                .get(n)
+                .cloned()
+                .ok_or_else(|| format!("no frame {n}"))
         },
         settings,
         &mut |_, _| {},
     )
     .expect("verified");
-    (report, start.elapsed().as_secs_f64() - rendering)
+    (report, start.elapsed().as_secs_f64())
 }
 
 fn config(frames: usize, size: (u32, u32), seed: u64, faults: &[String]) -> RenderConfig {
@@ -130,14 +135,18 @@ fn accuracy() {
     );
 }
 
-/// The finding a scenario of the suite must raise (`None`: none above info).
-fn expected_code(name: &str) -> Option<&'static str> {
+/// The findings above info a scenario of the suite must raise (no more, no fewer).
+fn expected_codes(name: &str) -> Vec<&'static str> {
     if let Some(mapping) = name.strip_prefix("axes-") {
-        return (mapping != "XYZ").then_some("OPTICAL_IMU_ORIENTATION");
+        return match mapping {
+            "XYZ" => vec![],
+            _ => vec!["OPTICAL_IMU_ORIENTATION"],
+        };
     }
-    Some(match name {
+    let code = match name {
+        "remapped-ois-reversed" => return vec!["OPTICAL_IMU_ORIENTATION", "OPTICAL_OIS_SIGN"],
         "offset-4ms" => "OPTICAL_TIME_OFFSET",
-        "drift-50ppm" => "OPTICAL_CLOCK_DRIFT",
+        "drift-500ppm" => "OPTICAL_CLOCK_DRIFT",
         "gyro-scale" | "gyro-rad-s" => "OPTICAL_GYRO_SCALE",
         "readout-declared-long" => "OPTICAL_READOUT_TIME",
         "readout-direction" => "OPTICAL_READOUT_DIRECTION",
@@ -146,8 +155,9 @@ fn expected_code(name: &str) -> Option<&'static str> {
         "ois-lag" => "OPTICAL_OIS_LAG",
         "ibis-sign" => "OPTICAL_IBIS_SIGN",
         "lens-lag" => "OPTICAL_LENS_LAG",
-        _ => return None,
-    })
+        _ => return vec![],
+    };
+    vec![code]
 }
 
 /// Median and 95th percentile of `v` (sorted in place).
@@ -167,15 +177,20 @@ fn sd(v: &[f64]) -> f64 {
     (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt()
 }
 
-fn suite() {
-    use gyrolens_core::check::Severity;
-    use gyrolens_core::render::suite::scenarios;
-    use gyrolens_core::verify::findings::findings;
-    let base = config(60, (640, 360), 11, &[]);
+/// The suite's base clip (2 s, 640×360) and the settings it is verified with.
+fn suite_base() -> (RenderConfig, VerifySettings) {
     let settings = VerifySettings {
         window_frames: 30,
         ..VerifySettings::default()
     };
+    (config(60, (640, 360), 11, &[]), settings)
+}
+
+fn suite() {
+    use gyrolens_core::check::Severity;
+    use gyrolens_core::render::suite::scenarios;
+    use gyrolens_core::verify::findings::findings;
+    let (base, settings) = suite_base();
     println!("suite: the scenarios of `render --suite`, 2 s 640×360 clips:");
     println!(
         "  {:<24} {:<26} {:<10} {:>16} {:>16}",
@@ -183,27 +198,43 @@ fn suite() {
     );
     let (mut offset_errors, mut offset_z, mut readout_z) = (Vec::new(), Vec::new(), Vec::new());
     let (mut right, mut total, mut readout_within) = (0, 0, (0, 0));
+    // Mappings: (confidently right, confidently wrong, not confident).
+    let mut mappings = (0, 0, 0);
     for scenario in scenarios(&base) {
         let (report, _) = verify_rendered_with(&scenario.config, &settings);
-        let raised: Vec<&str> = findings(&report)
+        let mut raised: Vec<&str> = findings(&report)
             .iter()
             .filter(|f| f.severity > Severity::Info)
             .map(|f| f.code)
             .collect();
-        let expected = expected_code(&scenario.name);
-        let ok = match expected {
-            Some(code) => raised.contains(&code),
-            None => raised.is_empty(),
-        };
+        raised.sort_unstable();
+        raised.dedup();
+        let mut expected = expected_codes(&scenario.name);
+        expected.sort_unstable();
+        let ok = raised == expected;
         total += 1;
         right += usize::from(ok);
+        let true_mapping = match scenario.name.strip_prefix("axes-") {
+            Some(m) => m,
+            None if scenario.name == "remapped-ois-reversed" => "yXZ",
+            None => "XYZ",
+        };
+        if let Some(best) = report.ranking.scores.first() {
+            let found = best.mapping.to_string() == true_mapping;
+            if report.ranking.confident {
+                mappings.0 += usize::from(found);
+                mappings.1 += usize::from(!found);
+            } else {
+                mappings.2 += 1;
+            }
+        }
         let truth_offset = if scenario.name == "offset-4ms" {
             4.0
         } else {
             0.0
         };
         let offset = report.offset.as_ref().filter(|o| o.observable);
-        let timed = !matches!(scenario.name.as_str(), "drift-50ppm" | "gyro-rad-s");
+        let timed = !matches!(scenario.name.as_str(), "drift-500ppm" | "gyro-rad-s");
         if let (Some(o), true) = (offset, timed) {
             offset_errors.push((o.offset_ms - truth_offset).abs());
             offset_z.push((o.offset_ms - truth_offset) / o.sigma_ms);
@@ -221,7 +252,11 @@ fn suite() {
         println!(
             "  {:<24} {:<26} {:<10} {:>16} {:>16}{}",
             scenario.name,
-            expected.unwrap_or("nothing above info"),
+            if expected.is_empty() {
+                "nothing above info".to_string()
+            } else {
+                expected.join(" ")
+            },
             if ok { "ok" } else { "WRONG" },
             offset.map_or("not observable".into(), |o| format!(
                 "{:+.3}±{:.3}",
@@ -242,6 +277,10 @@ fn suite() {
     let (median, p95) = median_p95(&mut offset_errors);
     println!("  findings right on {right} of {total} scenarios");
     println!(
+        "  IMU mapping: confidently right on {}, confidently wrong on {}, not confident on {}",
+        mappings.0, mappings.1, mappings.2
+    );
+    println!(
         "  offset: median |error| {median:.3} ms, 95th percentile {p95:.3} ms over {} clips; sd(error/σ) {:.2}",
         offset_errors.len(),
         sd(&offset_z)
@@ -255,12 +294,64 @@ fn suite() {
     );
 }
 
-/// Runs the parts named on the command line (`speed`, `accuracy`, `suite`), or all.
+/// Every estimate of the suite's scenarios named in `names`, for a closer look.
+fn inspect(names: &[String]) {
+    use gyrolens_core::render::suite::scenarios;
+    let (base, settings) = suite_base();
+    for scenario in scenarios(&base) {
+        if !names.contains(&scenario.name) {
+            continue;
+        }
+        let (r, seconds) = verify_rendered_with(&scenario.config, &settings);
+        println!("{} ({seconds:.1} s): {}", scenario.name, scenario.about);
+        if let Some(o) = &r.offset {
+            println!(
+                "  offset {:+.4} ± {:.4} ms (observable {}, s² {:.2})",
+                o.offset_ms, o.sigma_ms, o.observable, o.residual_variance
+            );
+        }
+        println!("  readout {:?}", r.readout);
+        println!(
+            "  directions {:?}",
+            r.directions
+                .as_ref()
+                .map(|d| (d.scores[0].direction, d.margin))
+        );
+        println!("  gyro scale {:?}", r.gyro_scale);
+        println!("  OIS {:?}", r.stabilizer_gains.ois);
+        println!("  IBIS {:?}", r.stabilizer_gains.ibis);
+        let top: Vec<String> = r
+            .ranking
+            .scores
+            .iter()
+            .take(3)
+            .map(|s| format!("{} {:.1}", s.mapping, s.offset.cost))
+            .collect();
+        println!(
+            "  mappings {top:?}, margin {:.1}, fitted {} corrected {}",
+            r.ranking.margin, r.fitted_mapping, r.corrected_stabilizers
+        );
+        for w in &r.windows {
+            println!(
+                "  window {}–{}: {:+.4} ± {:.4}",
+                w.first_frame, w.last_frame, w.offset_ms, w.sigma_ms
+            );
+        }
+        println!("  drift {:?}", r.drift);
+    }
+}
+
+/// Runs the parts named on the command line (`speed`, `accuracy`, `suite`), or all;
+/// `inspect NAME…` prints every estimate of the named suite scenarios.
 fn main() {
     let wanted: Vec<String> = std::env::args()
         .skip(1)
         .filter(|a| !a.starts_with("--"))
         .collect();
+    if wanted.first().is_some_and(|w| w == "inspect") {
+        inspect(&wanted[1..]);
+        return;
+    }
     let parts: [(&str, fn()); 3] = [("accuracy", accuracy), ("speed", speed), ("suite", suite)];
     for (name, run) in parts {
         if wanted.is_empty() || wanted.iter().any(|w| w == name) {

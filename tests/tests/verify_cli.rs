@@ -170,6 +170,17 @@ fn check_optical_reports_planted_faults_as_findings() {
             &["ois_sign"][..],
             &[("OPTICAL_OIS_SIGN", "error")][..],
         ),
+        // Faults that mislead each other: under the swapped gyro the OIS
+        // gains fit to nothing, and the reversed record makes a wrong mapping
+        // look confident unless the sign-reversed readings are tried.
+        (
+            "remapped_ois_reversed.mp4",
+            &["imu_axes=yXZ", "ois_sign"][..],
+            &[
+                ("OPTICAL_IMU_ORIENTATION", "error"),
+                ("OPTICAL_OIS_SIGN", "error"),
+            ][..],
+        ),
     ] {
         let (code, report) = check_optical_with(&dir, name, faults);
         // Errors found: exit 1.
@@ -189,6 +200,12 @@ fn check_optical_reports_planted_faults_as_findings() {
         if name == "late_and_remapped.mp4" {
             assert!(
                 report.contains("the IMU axes look like yXz, not XYZ as declared"),
+                "{report}"
+            );
+        }
+        if name == "remapped_ois_reversed.mp4" {
+            assert!(
+                report.contains("the IMU axes look like yXZ, not XYZ as declared"),
                 "{report}"
             );
         }

@@ -104,7 +104,7 @@ pub fn scenarios(base: &RenderConfig) -> Vec<Scenario> {
     }
     // (name, what it tests, faults, zoom)
     type FaultScenario = (&'static str, &'static str, Vec<Fault>, Option<(f64, f64)>);
-    let faults: [FaultScenario; 11] = [
+    let faults: [FaultScenario; 12] = [
         (
             "offset-4ms",
             "gyro 4 ms late",
@@ -112,9 +112,9 @@ pub fn scenarios(base: &RenderConfig) -> Vec<Scenario> {
             None,
         ),
         (
-            "drift-50ppm",
-            "IMU clock 50 ppm fast",
-            vec![Fault::ClockDriftPpm(50.0)],
+            "drift-500ppm",
+            "IMU clock 500 ppm fast (30 ms/min: 50 ppm, 3 ms/min, needs a clip of minutes)",
+            vec![Fault::ClockDriftPpm(500.0)],
             None,
         ),
         (
@@ -161,6 +161,15 @@ pub fn scenarios(base: &RenderConfig) -> Vec<Scenario> {
             None,
         ),
         (
+            "remapped-ois-reversed",
+            "raw IMU axes mapped by yXZ and OIS shifts with the wrong sign: faults that mislead each other",
+            vec![
+                Fault::ImuAxes(AxisMapping::parse("yXZ").expect("yXZ is a mapping")),
+                Fault::OisSign,
+            ],
+            None,
+        ),
+        (
             "lens-lag",
             "lens data 3 frames behind a 1.0→1.4 zoom",
             vec![Fault::LensLagFrames(3)],
@@ -173,6 +182,11 @@ pub fn scenarios(base: &RenderConfig) -> Vec<Scenario> {
             config.synth.zoom = zoom;
         }
         out.push(scenario(name.into(), about.into(), config));
+    }
+    // Each clip its own seed (its motion and its noise): the errors over the
+    // suite are then independent draws, as a σ's honesty needs.
+    for (k, s) in out.iter_mut().enumerate() {
+        s.config.synth.seed = base.synth.seed.wrapping_add(k as u64);
     }
     out
 }
