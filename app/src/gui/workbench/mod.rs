@@ -11,10 +11,10 @@ use std::time::Instant;
 
 use eframe::egui::{self, RichText};
 use gyrolens_core::fit::{DEFAULT_TOLERANCE_PX, FitResult, MAX_TERMS, Target, Terms, refit};
-use gyrolens_core::lens::Lens;
-use gyrolens_core::lens::check::{normalization, normalized, references_text};
+use gyrolens_core::lens::check::{SensorGeometry, normalization, normalized, references_text};
 use gyrolens_core::lens::diff::{ProjectionDiff, grid_for, projection_diff};
 use gyrolens_core::lens::source::{LoadedLens, lens_from_clip, lens_from_profile};
+use gyrolens_core::lens::{Lens, Model};
 use gyrolens_core::profile::LensProfile;
 
 pub use self::source::{LibraryState, TypedLens};
@@ -464,88 +464,45 @@ impl Workbench {
         }
     }
 
+    /// The normalization checks of the loaded lens and of the fit, each its
+    /// own block: a loaded GenericPolynomial may need the fix (its c₀ off 1)
+    /// even when the fit, whose c₀ is 1 by construction, does not.
     fn normalization_section(&mut self, ui: &mut egui::Ui) {
         ui.heading("Normalization");
-        let subject = self
-            .fit()
-            .map(|f| ("the fit", f.lens.clone()))
-            .or_else(|| self.source.as_ref().map(|s| ("the lens", s.lens.clone())));
-        let Some((what, lens)) = subject else { return };
-        let sensor = self.source.as_ref().and_then(|s| s.sensor);
-        let Some(n) = normalization(&lens, sensor) else {
-            ui.label(format!(
-                "{what} is {}; the normalization checks apply to GenericPolynomial",
-                lens.model.projection().name()
-            ));
-            return;
-        };
-        let mark = |ok: bool| if ok { "ok" } else { "PROBLEM" };
-        let m = &n.monotonicity;
-        ui.label(format!(
-            "{what}: c0 = {:.6} ({}), trailing zeros {}, focal_length_mm {}",
-            n.c0,
-            mark(n.c0_in_range),
-            n.trailing_zeros,
-            if n.focal_length_mm_present {
-                "set"
-            } else {
-                "MISSING"
-            },
-        ));
-        ui.label(format!(
-            "monotonic over the frame: {} (reaches r = {:.4} by θ = {:.2}°, farthest corner at r = {:.4})",
-            mark(m.monotonic),
-            m.reach,
-            m.radial_limit.to_degrees(),
-            m.corner_radius,
-        ));
-        // A source that itself folds over before the corners cannot be followed there.
-        if let Some(source) = &self.source {
-            let p = source.lens.model.projection();
-            let corner = gyrolens_core::lens::check::corner_radius(
-                &source.lens.k,
-                source.lens.width,
-                source.lens.height,
-            );
-            let source_reach = p.radius(p.radial_limit());
-            if !m.monotonic && source_reach < corner {
-                ui.colored_label(
-                    theme::GAP,
-                    format!(
-                        "the source lens itself stops increasing at θ = {:.2}° (r = {:.4}), short of the frame's corners (r = {corner:.4}): no model can follow it there, and the corners have no ray",
-                        p.radial_limit().to_degrees(),
-                        source_reach
-                    ),
-                );
-            }
-        }
-        if let Some(fc) = &n.focal_consistency {
-            ui.label(format!(
-                "fx {:.1} px vs {:.1} px expected from the focal length and sensor ({:+.2}%)",
-                fc.fx_px,
-                fc.expected_px,
-                fc.relative_error * 100.0
-            ));
-        }
-        ui.label(format!(
-            "nearest reference projections at the corner: {}",
-            references_text(&n.references)
-        ));
-        if let (Some(c), Some((fx, fy, mm))) = (&n.proposed_coefficients, n.proposed_focal) {
-            ui.label(format!(
-                "proposed fix: fold c0 into the focal lengths: fx {fx:.3}, fy {fy:.3}{}, coefficients {}",
-                mm.map_or(String::new(), |m| format!(", focal length {m:.4} mm")),
-                c.iter().map(|v| format!("{v:.6e}")).collect::<Vec<_>>().join(", ")
-            ));
-            let source_is_subject = self.fit().is_none();
-            if source_is_subject
-                && ui.button("Apply the fix to the lens").clicked()
+        let Some(source) = &self.source else { return };
+        let sensor = source.sensor;
+        let lens = source.lens.clone();
+        let fit = self.fit().map(|f| f.lens.clone());
+        let lens_generic = matches!(lens.model, Model::Generic(_));
+        if lens_generic || fit.is_none() {
+            let apply = normalization_block(ui, "the lens", &lens, sensor, true);
+            if apply
                 && let Some(s) = &mut self.source
                 && let Some(fixed) = normalized(&s.lens)
             {
                 s.lens = fixed;
                 s.origin = format!("{} (normalized)", s.origin);
             }
+        }
+        let Some(fit) = fit else { return };
+        if lens_generic {
+            ui.separator();
+        }
+        normalization_block(ui, "the fit", &fit, sensor, false);
+        // A source that itself folds over before the corners cannot be followed there.
+        let monotonic = normalization(&fit, sensor).is_none_or(|n| n.monotonicity.monotonic);
+        let p = lens.model.projection();
+        let corner = gyrolens_core::lens::check::corner_radius(&lens.k, lens.width, lens.height);
+        let source_reach = p.radius(p.radial_limit());
+        if !monotonic && source_reach < corner {
+            ui.colored_label(
+                theme::GAP,
+                format!(
+                    "the source lens itself stops increasing at θ = {:.2}° (r = {:.4}), short of the frame's corners (r = {corner:.4}): no model can follow it there, and the corners have no ray",
+                    p.radial_limit().to_degrees(),
+                    source_reach
+                ),
+            );
         }
     }
 
@@ -665,6 +622,69 @@ impl Workbench {
             ui.label(o);
         }
     }
+}
+
+/// The normalization checks of `lens` (`what`: "the lens", "the fit") as
+/// labels; with `fixable`, a button that applies the proposed fix, whose
+/// click it returns.
+fn normalization_block(
+    ui: &mut egui::Ui,
+    what: &str,
+    lens: &Lens,
+    sensor: Option<SensorGeometry>,
+    fixable: bool,
+) -> bool {
+    let Some(n) = normalization(lens, sensor) else {
+        ui.label(format!(
+            "{what} is {}; the normalization checks apply to GenericPolynomial",
+            lens.model.projection().name()
+        ));
+        return false;
+    };
+    let mark = |ok: bool| if ok { "ok" } else { "PROBLEM" };
+    let m = &n.monotonicity;
+    ui.label(format!(
+        "{what}: c0 = {:.6} ({}), trailing zeros {}, focal_length_mm {}",
+        n.c0,
+        mark(n.c0_in_range),
+        n.trailing_zeros,
+        if n.focal_length_mm_present {
+            "set"
+        } else {
+            "MISSING"
+        },
+    ));
+    ui.label(format!(
+        "monotonic over the frame: {} (reaches r = {:.4} by θ = {:.2}°, farthest corner at r = {:.4})",
+        mark(m.monotonic),
+        m.reach,
+        m.radial_limit.to_degrees(),
+        m.corner_radius,
+    ));
+    if let Some(fc) = &n.focal_consistency {
+        ui.label(format!(
+            "fx {:.1} px vs {:.1} px expected from the focal length and sensor ({:+.2}%)",
+            fc.fx_px,
+            fc.expected_px,
+            fc.relative_error * 100.0
+        ));
+    }
+    ui.label(format!(
+        "nearest reference projections at the corner: {}",
+        references_text(&n.references)
+    ));
+    let (Some(c), Some((fx, fy, mm))) = (&n.proposed_coefficients, n.proposed_focal) else {
+        return false;
+    };
+    ui.label(format!(
+        "proposed fix: fold c0 into the focal lengths: fx {fx:.3}, fy {fy:.3}{}, coefficients {}",
+        mm.map_or(String::new(), |m| format!(", focal length {m:.4} mm")),
+        c.iter()
+            .map(|v| format!("{v:.6e}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    ));
+    fixable && ui.button("Apply the fix to the lens").clicked()
 }
 
 #[cfg(test)]

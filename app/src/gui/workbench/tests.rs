@@ -170,6 +170,33 @@ fn typed_coefficients_make_a_lens_and_bad_ones_say_why() {
 }
 
 #[test]
+fn a_loaded_polynomial_off_unit_c0_is_checked_and_fixed_beside_its_fit() {
+    let mut h = app(Source::Demo, workbench_settings());
+    h.state_mut().workbench.typed.model = "generic_polynomial".into();
+    h.state_mut().workbench.typed.coefficients = "1.1 0.01 -0.02 0.001".into();
+    h.get_by_label("Use typed lens").click();
+    h.run_steps(3);
+    // The fit's c₀ is 1 by construction; the loaded lens's is not.
+    assert!(h.state().workbench.fit().is_some());
+    h.get_by_label_contains("the lens: c0 = 1.100000");
+    h.get_by_label_contains("the fit: c0 = 1.000000");
+    h.get_by_label("Apply the fix to the lens").click();
+    h.run_steps(3);
+    let source = h.state().workbench.source.as_ref().unwrap();
+    let Model::Generic(g) = &source.lens.model else {
+        panic!("the fix changed the model: {:?}", source.lens.model);
+    };
+    assert!((g.c[0] - 1.0).abs() < 1e-12, "c0 after the fix: {}", g.c[0]);
+    assert!(
+        (source.lens.k.fx - 1100.0).abs() < 1e-9,
+        "fx {}",
+        source.lens.k.fx
+    );
+    assert!(source.origin.ends_with("(normalized)"));
+    h.get_by_label_contains("the lens: c0 = 1.000000");
+}
+
+#[test]
 fn a_second_profile_is_compared_with_the_lens() {
     let mut h = app(Source::Demo, workbench_settings());
     h.get_by_label("From the clip at this frame").click();
