@@ -79,6 +79,18 @@ fn clicking_a_finding_selects_its_frame_and_field() {
 }
 
 #[test]
+fn a_frames_samples_show_as_a_table_with_their_offsets() {
+    let mut h = app(Source::Demo, Settings::default());
+    // A target inside the samples opens their list (as a finding's click does).
+    h.state_mut().target = Some(vec!["imu".into(), "3".into(), "gyroscopeX".into()]);
+    h.run_steps(3);
+    h.get_by_label_contains("imu [");
+    h.get_by_label("Δt µs");
+    h.get_by_label("gyroscopeX deg/s");
+    h.get_by_label("sampleTimestampUs µs");
+}
+
+#[test]
 fn hiding_a_plot_hides_it() {
     let mut h = app(Source::Demo, Settings::default());
     let before = h.query_all_by_label("Accelerometer").count();
