@@ -12,6 +12,7 @@ use super::matching::Matching;
 use super::optical::Optical;
 use super::panels::{findings, inspector, json_path, metadata};
 use super::plots::{TimelineState, timelines};
+use super::position::{Position, parse_position};
 use super::preview::stabilized::residual_series;
 use super::preview::{LensOffer, Preview};
 use super::settings::{LeftTab, Mode, RightTab, Settings, Transform};
@@ -72,6 +73,8 @@ pub struct GyrolensApp {
     pub optical: Optical,
     timeline: TimelineState,
     frame_entry: String,
+    /// Why the position box's entry could not be gone to.
+    frame_entry_error: Option<String>,
     png_outcome: std::sync::Arc<std::sync::Mutex<Option<String>>>,
 }
 
@@ -93,6 +96,7 @@ impl GyrolensApp {
             optical: Optical::default(),
             timeline: TimelineState::default(),
             frame_entry: String::new(),
+            frame_entry_error: None,
             png_outcome: Default::default(),
         };
         app.load(ctx, source);
@@ -336,15 +340,19 @@ impl GyrolensApp {
                         .hint_text("frame or 1.5s"),
                 );
                 if entry.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter)) {
-                    let text = self.frame_entry.trim();
-                    if let Some(seconds) = text
-                        .strip_suffix('s')
-                        .and_then(|s| s.trim().parse::<f64>().ok())
-                    {
-                        commands.push(Command::SelectTime(doc.origin_us() + seconds * 1e6));
-                    } else if let Ok(n) = text.parse::<usize>() {
-                        commands.push(Command::SelectFrame(n.saturating_sub(1)));
+                    match parse_position(&self.frame_entry, frames, doc.duration_us()) {
+                        Ok(Position::Frame(n)) => commands.push(Command::SelectFrame(n)),
+                        Ok(Position::Time(t)) => {
+                            commands.push(Command::SelectTime(doc.origin_us() + t));
+                        }
+                        Err(why) => self.frame_entry_error = Some(why),
                     }
+                }
+                if entry.changed() {
+                    self.frame_entry_error = None;
+                }
+                if let Some(why) = &self.frame_entry_error {
+                    ui.colored_label(theme::GAP, why);
                 }
                 if let Some(t) = doc.frame_starts_us.get(self.selected) {
                     ui.label(format!("t = {:.3} s", (t - doc.origin_us()) * 1e-6));
@@ -363,11 +371,16 @@ impl GyrolensApp {
             commands.push(Command::OpenDialog);
         }
         if !ctx.egui_wants_keyboard_input() {
-            if ctx.input(|i| i.key_pressed(egui::Key::ArrowRight)) {
-                commands.push(Command::SelectFrame(self.selected + 1));
-            }
-            if ctx.input(|i| i.key_pressed(egui::Key::ArrowLeft)) {
-                commands.push(Command::SelectFrame(self.selected.saturating_sub(1)));
+            // Every press moves one frame, however many arrive in one frame
+            // of the UI.
+            let presses = |key| ctx.input(|i| i.num_presses(key));
+            let (right, left) = (
+                presses(egui::Key::ArrowRight),
+                presses(egui::Key::ArrowLeft),
+            );
+            if right != left {
+                let target = (self.selected + right).saturating_sub(left);
+                commands.push(Command::SelectFrame(target));
             }
         }
         for file in ctx.input(|i| i.raw.dropped_files.clone()) {

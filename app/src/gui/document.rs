@@ -98,6 +98,13 @@ impl Document {
     pub fn origin_us(&self) -> f64 {
         self.frame_starts_us.first().copied().unwrap_or(0.0)
     }
+
+    /// From the first frame's start to the last frame's end, µs.
+    pub fn duration_us(&self) -> f64 {
+        let end = self.frame_ends_us.iter().copied().fold(f64::MIN, f64::max);
+        let last_start = self.frame_starts_us.last().copied().unwrap_or(0.0);
+        (end.max(last_start) - self.origin_us()).max(0.0)
+    }
 }
 
 /// A load in progress.

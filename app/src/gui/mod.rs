@@ -7,6 +7,7 @@ pub mod matching;
 pub mod optical;
 mod panels;
 pub mod plots;
+mod position;
 pub mod preview;
 pub mod screenshot;
 pub mod settings;

@@ -53,6 +53,42 @@ fn the_frame_selector_moves_the_cursor() {
 }
 
 #[test]
+fn every_arrow_press_moves_one_frame() {
+    let mut h = app(Source::Demo, Settings::default());
+    for _ in 0..3 {
+        h.key_press(eframe::egui::Key::ArrowRight);
+    }
+    h.run_steps(2);
+    assert_eq!(h.state().selected, 3);
+    h.key_press(eframe::egui::Key::ArrowLeft);
+    h.key_press(eframe::egui::Key::ArrowLeft);
+    h.run_steps(2);
+    assert_eq!(h.state().selected, 1);
+}
+
+#[test]
+fn the_position_box_takes_units_and_says_what_it_cannot_reach() {
+    let mut h = app(Source::Demo, Settings::default());
+    let go = |h: &mut Harness<'static, GyrolensApp>, text: &str| {
+        let entry = || eframe::egui::accesskit::Role::TextInput;
+        h.get_by_role(entry()).focus();
+        h.run_steps(1);
+        // Select what the box holds, so that the typing replaces it.
+        h.key_press_modifiers(eframe::egui::Modifiers::COMMAND, eframe::egui::Key::A);
+        h.run_steps(1);
+        h.get_by_role(entry()).type_text(text);
+        h.run_steps(1);
+        h.key_press(eframe::egui::Key::Enter);
+        h.run_steps(3);
+    };
+    go(&mut h, "1500ms");
+    assert_eq!(h.state().selected, 45);
+    go(&mut h, "999");
+    h.get_by_label_contains("frame 999 is past the last frame, 90");
+    assert_eq!(h.state().selected, 45);
+}
+
+#[test]
 fn clicking_a_finding_selects_its_frame_and_field() {
     let settings = Settings {
         left_tab: LeftTab::Findings,
