@@ -146,6 +146,7 @@ impl GyrolensApp {
                 self.error = None;
                 self.selected = 0;
                 self.target = None;
+                self.marked_us = None;
                 self.timeline = TimelineState::default();
             }
             Err(e) => self.error = Some(e),

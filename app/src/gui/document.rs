@@ -62,6 +62,9 @@ pub struct Document {
     pub frame_ends_us: Vec<f64>,
     /// The clip's summary (streams, rates, tracks), computed once.
     pub summary: ClipSummary,
+    /// Which load this is (each document its own): the views key their
+    /// remembered zoom and pan by it, so another file opens unzoomed.
+    pub generation: u64,
 }
 
 impl Document {
@@ -76,6 +79,7 @@ impl Document {
             .filter_map(|n| clip.frame(n).map(|f| f.end_timestamp_us))
             .collect();
         let summary = ClipSummary::of(&clip);
+        static LOADS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
         Self {
             source,
             clip: Arc::new(clip),
@@ -84,6 +88,7 @@ impl Document {
             frame_starts_us,
             frame_ends_us,
             summary,
+            generation: LOADS.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
         }
     }
 

@@ -399,6 +399,19 @@ pub struct TimelineState {
 
 /// Frames visible before frame boundaries are drawn.
 const MAX_MARKED_FRAMES: f64 = 40.0;
+/// What the mouse moves on a timeline: time alone. The plain wheel scrolls
+/// the column (a vertical scroll is not the plot's), Shift+wheel (a horizontal
+/// scroll) pans time, Ctrl+wheel zooms it, and the value axis follows the
+/// data shown.
+const TIME_ONLY: [bool; 2] = [true, false];
+/// Keeps the value axis fitted to the data shown: panning time (which egui_plot
+/// takes as leaving auto bounds on both axes) must not freeze it.
+fn follow_the_data(plot_ui: &mut egui_plot::PlotUi<'_>) {
+    let auto = plot_ui.auto_bounds();
+    if !auto.y {
+        plot_ui.set_auto_bounds([auto.x, true]);
+    }
+}
 /// Height of one plot, points.
 const PLOT_HEIGHT: f32 = 130.0;
 
@@ -420,7 +433,7 @@ pub fn timelines(
         .frame_starts_us
         .get(selected)
         .map(|t| (t - origin) * 1e-6);
-    let group = egui::Id::unique("timeline");
+    let group = egui::Id::unique(("timeline", doc.generation));
     let exposure = &doc.clip.streams.settings.values;
     let top = ui.cursor().min;
     egui::ScrollArea::vertical()
@@ -462,7 +475,7 @@ pub fn timelines(
                 };
                 let offset_s = options.offset_ms * 1e-3;
                 ui.label(egui::RichText::new(plot.title).strong());
-                let response = Plot::new(plot.id)
+                let response = Plot::new((plot.id, doc.generation))
                     .height(PLOT_HEIGHT)
                     .link_axis(group, [true, false])
                     .link_cursor(group, [true, false])
@@ -472,10 +485,14 @@ pub fn timelines(
                     .y_axis_min_width(64.0)
                     .x_axis_label("time since the first frame (s)")
                     .allow_double_click_reset(true)
+                    .allow_scroll(TIME_ONLY)
+                    .allow_zoom(TIME_ONLY)
+                    .allow_drag(TIME_ONLY)
                     // Auto bounds always take in the whole clip, so the first view is all of it.
                     .include_x(-0.02 * span_us * 1e-6)
                     .include_x(1.02 * span_us * 1e-6)
                     .show(ui, |plot_ui| {
+                        follow_the_data(plot_ui);
                         let b = plot_ui.plot_bounds();
                         let (mut t0, mut t1) = (
                             origin + (b.min()[0] - offset_s) * 1e6,
@@ -631,8 +648,11 @@ fn residual_timeline(
     origin: f64,
 ) {
     ui.label(egui::RichText::new("Stabilized residual motion (Preview)").strong());
-    let response = Plot::new("stabilized residual")
+    let response = Plot::new(("stabilized residual", group))
         .height(PLOT_HEIGHT)
+        .allow_scroll(TIME_ONLY)
+        .allow_zoom(TIME_ONLY)
+        .allow_drag(TIME_ONLY)
         .link_axis(group, [true, false])
         .link_cursor(group, [true, false])
         .legend(Legend::default())

@@ -4,7 +4,7 @@
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable as _;
 
-use super::app::GyrolensApp;
+use super::app::{Command, GyrolensApp};
 use super::document::Source;
 use super::screenshot::{SIZE, View, harness};
 use super::settings::{LeftTab, Settings};
@@ -160,6 +160,72 @@ fn zooming_a_plot_narrows_the_shared_time_window() {
         zoomed.1 - zoomed.0 < 0.5 * (full.1 - full.0),
         "{full:?} → {zoomed:?}"
     );
+}
+
+/// Scrolls the wheel `lines` over the gyroscope plot with `modifiers`, three times.
+fn wheel(h: &mut Harness<'static, GyrolensApp>, lines: f32, modifiers: eframe::egui::Modifiers) {
+    let over_gyro = h.get_by_label("Gyroscope").rect().center() + eframe::egui::vec2(200.0, 60.0);
+    for _ in 0..3 {
+        h.hover_at(over_gyro);
+        h.event(eframe::egui::Event::MouseWheel {
+            unit: eframe::egui::MouseWheelUnit::Line,
+            delta: eframe::egui::vec2(0.0, lines),
+            phase: eframe::egui::TouchPhase::Move,
+            modifiers,
+            source: eframe::egui::MouseWheelSource::Wheel,
+        });
+        h.run_steps(2);
+    }
+}
+
+#[test]
+fn the_wheel_scrolls_the_column_and_shift_wheel_pans_time() {
+    let mut h = app(Source::Demo, Settings::default());
+    zoom_in(&mut h);
+    h.run_steps(30);
+    let zoomed = h.state().timeline_window().expect("a visible window");
+    wheel(&mut h, -3.0, eframe::egui::Modifiers::SHIFT);
+    h.run_steps(30);
+    let panned = h.state().timeline_window().expect("a visible window");
+    let width = |w: (f64, f64)| w.1 - w.0;
+    assert!(
+        (width(panned) - width(zoomed)).abs() < 1e-6 * width(zoomed),
+        "{zoomed:?} → {panned:?}"
+    );
+    assert!(
+        (panned.0 - zoomed.0).abs() > 0.05 * width(zoomed),
+        "Shift+wheel did not pan time: {zoomed:?} → {panned:?}"
+    );
+    let top = h.get_by_label("Magnetometer").rect().top();
+    wheel(&mut h, -3.0, eframe::egui::Modifiers::NONE);
+    let scrolled = h.state().timeline_window().expect("a visible window");
+    assert_eq!(scrolled, panned, "the plain wheel moved the time window");
+    let moved = h.get_by_label("Magnetometer").rect().top();
+    assert!(
+        moved < top - 20.0,
+        "the column did not scroll: {top} → {moved}"
+    );
+}
+
+#[test]
+fn another_file_opens_unzoomed_and_unmarked() {
+    let broken = workspace_file("assets/broken.mp4");
+    let fresh = app(Source::File(broken.clone()), Settings::default());
+    let full = fresh.state().timeline_window().expect("a visible window");
+    let mut h = app(Source::Demo, Settings::default());
+    zoom_in(&mut h);
+    h.state_mut().marked_us = Some(1.0e6);
+    h.state_mut().apply_command(Command::Open(broken));
+    h.state_mut().wait_for_load();
+    h.run_steps(3);
+    let window = h.state().timeline_window().expect("a visible window");
+    // The whole clip, as a fresh window shows it (the layouts differ by a few px).
+    assert!(
+        window.0 <= full.0 + 0.01 * (full.1 - full.0)
+            && window.1 >= full.1 - 0.01 * (full.1 - full.0),
+        "{window:?} is not the whole clip {full:?}"
+    );
+    assert_eq!(h.state().marked_us, None);
 }
 
 /// Ctrl+scrolls over the gyroscope plot until a handful of frames fill the timelines.
