@@ -257,9 +257,89 @@ pub fn shift_nm_to_px(
     (f64::from(shift_nm) * frame_size_px / (crop_size_px * pixel_pitch_nm)) as f32
 }
 
+/// Why `header` does not let OIS/IBIS shifts be converted to pixels (the
+/// conversion needs the frame size and both pixel pitches); `None` when it does.
+pub fn shift_px_unavailable(header: Option<&crate::schema::Header>) -> Option<String> {
+    let Some(header) = header else {
+        return Some("the clip has no header".into());
+    };
+    let size = header
+        .clip
+        .as_ref()
+        .map(|c| (c.frame_width, c.frame_height));
+    if !size.is_some_and(|(w, h)| w > 0 && h > 0) {
+        return Some("the header has no frame_width × frame_height".into());
+    }
+    let pitch = header
+        .camera
+        .as_ref()
+        .map(|c| (c.pixel_pitch_x_nm, c.pixel_pitch_y_nm));
+    match pitch {
+        None => {
+            Some("the header has no camera metadata (pixel_pitch_x_nm, pixel_pitch_y_nm)".into())
+        }
+        Some((x, y)) if x == 0 || y == 0 => {
+            let unset: Vec<&str> = [("pixel_pitch_x_nm", x), ("pixel_pitch_y_nm", y)]
+                .into_iter()
+                .filter(|(_, v)| *v == 0)
+                .map(|(name, _)| name)
+                .collect();
+            Some(format!(
+                "the header's {} {} unset (a shift in pixels is nm · frame size / (crop size · pitch))",
+                unset.join(" and "),
+                if unset.len() > 1 { "are" } else { "is" }
+            ))
+        }
+        Some(_) => None,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_reason_shifts_have_no_pixels_names_the_missing_field() {
+        use crate::schema::Header;
+        use crate::schema::header::{CameraMetadata, ClipMetadata};
+        let header = |pitch: (u32, u32)| Header {
+            clip: Some(ClipMetadata {
+                frame_width: 1920,
+                frame_height: 1080,
+                ..Default::default()
+            }),
+            camera: Some(CameraMetadata {
+                pixel_pitch_x_nm: pitch.0,
+                pixel_pitch_y_nm: pitch.1,
+                ..Default::default()
+            }),
+            ..Default::default()
+        };
+        assert_eq!(shift_px_unavailable(Some(&header((1550, 1550)))), None);
+        let why = shift_px_unavailable(Some(&header((1550, 0)))).unwrap();
+        assert!(
+            why.starts_with("the header's pixel_pitch_y_nm is unset"),
+            "{why}"
+        );
+        let why = shift_px_unavailable(Some(&header((0, 0)))).unwrap();
+        assert!(
+            why.contains("pixel_pitch_x_nm and pixel_pitch_y_nm are unset"),
+            "{why}"
+        );
+        let no_size = Header {
+            clip: None,
+            ..header((1550, 1550))
+        };
+        assert!(
+            shift_px_unavailable(Some(&no_size))
+                .unwrap()
+                .contains("frame_width")
+        );
+        assert_eq!(
+            shift_px_unavailable(None).as_deref(),
+            Some("the clip has no header")
+        );
+    }
 
     #[test]
     fn reduction_keeps_extremes_and_drops_nan() {

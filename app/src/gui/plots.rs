@@ -9,7 +9,7 @@ use egui_plot::{Legend, Line, Plot, PlotPoints, Span, VLine};
 use gyrolens_core::clip::Clip;
 use gyrolens_core::timeline::{
     Pyramid, derivative_per_s, envelope_polyline, euler_deg, integral_s, reduce_min_max,
-    shift_nm_to_px,
+    shift_nm_to_px, shift_px_unavailable,
 };
 
 use super::app::Command;
@@ -81,6 +81,9 @@ pub struct PlotData {
     pub variant: Variant,
     /// The lines.
     pub series: Vec<Series>,
+    /// Why the plot has no lines although its stream has data (shifts in
+    /// pixels without the pixel pitch).
+    pub note: Option<String>,
 }
 
 fn column<T>(values: &[T], f: impl Fn(&T) -> f32) -> Vec<f32> {
@@ -101,7 +104,20 @@ impl PlotData {
             unit,
             variant,
             series,
+            note: None,
         }
+    }
+
+    /// This plot, explained by `note` when it has no data to draw.
+    fn noted(mut self, note: Option<String>) -> Self {
+        let empty = !self
+            .series
+            .iter()
+            .any(|s| s.values.iter().any(|v| v.is_finite()));
+        if empty {
+            self.note = note;
+        }
+        self
     }
 
     /// Every plot a clip can have (streams it lacks give plots without data, which are left out).
@@ -161,6 +177,13 @@ impl PlotData {
             .zip(&s.ibis.frame)
             .map(|(v, f)| to_px(v.shift_nm, *f))
             .collect();
+        // Why a stream with shifts (`recorded`) shows none in pixels.
+        let unavailable = shift_px_unavailable(header);
+        let no_px = |recorded: bool| {
+            recorded
+                .then(|| unavailable.as_ref().map(|why| format!("not shown in pixels: {why}; switch the shifts to nm (Plots menu) to see them")))
+                .flatten()
+        };
         let set = &s.settings.values;
         let gps = &s.gps.values;
         let eis = &s.eis.values;
@@ -240,7 +263,8 @@ impl PlotData {
                     Series::new("x", &to, column(&ois_px, |v| v[0])),
                     Series::new("y", &to, column(&ois_px, |v| v[1])),
                 ],
-            ),
+            )
+            .noted(no_px(!s.ois.values.is_empty())),
             PlotData::new(
                 "ibis",
                 "IBIS shift",
@@ -260,7 +284,8 @@ impl PlotData {
                     Series::new("x", &tb, column(&ibis_px, |v| v[0])),
                     Series::new("y", &tb, column(&ibis_px, |v| v[1])),
                 ],
-            ),
+            )
+            .noted(no_px(!s.ibis.values.is_empty())),
             PlotData::new(
                 "ibis_roll",
                 "IBIS roll",
@@ -370,9 +395,10 @@ impl PlotData {
         plots
             .into_iter()
             .filter(|p| {
-                p.series
-                    .iter()
-                    .any(|s| s.values.iter().any(|v| v.is_finite()))
+                p.note.is_some()
+                    || p.series
+                        .iter()
+                        .any(|s| s.values.iter().any(|v| v.is_finite()))
             })
             .collect()
     }
@@ -475,6 +501,10 @@ pub fn timelines(
                 };
                 let offset_s = options.offset_ms * 1e-3;
                 ui.label(egui::RichText::new(plot.title).strong());
+                if let Some(note) = &plot.note {
+                    ui.colored_label(theme::GAP, note);
+                    continue;
+                }
                 let response = Plot::new((plot.id, doc.generation))
                     .height(PLOT_HEIGHT)
                     .link_axis(group, [true, false])

@@ -127,6 +127,21 @@ fn a_frames_samples_show_as_a_table_with_their_offsets() {
 }
 
 #[test]
+fn shifts_in_pixels_say_why_they_are_missing() {
+    let settings = Settings {
+        shifts_in_px: true,
+        ..Settings::default()
+    };
+    let h = app(Source::File(workspace_file("assets/broken.mp4")), settings);
+    h.get_by_label("OIS shift (px)");
+    h.get_by_label("IBIS shift (px)");
+    let notes = h
+        .query_all_by_label_contains("not shown in pixels: the header's pixel_pitch_y_nm is unset")
+        .count();
+    assert_eq!(notes, 2, "one note for OIS, one for IBIS");
+}
+
+#[test]
 fn hiding_a_plot_hides_it() {
     let mut h = app(Source::Demo, Settings::default());
     let before = h.query_all_by_label("Accelerometer").count();
