@@ -313,7 +313,6 @@ mod tests {
                 pixel_pitch_y_nm: pitch.1,
                 ..Default::default()
             }),
-            ..Default::default()
         };
         assert_eq!(shift_px_unavailable(Some(&header((1550, 1550)))), None);
         let why = shift_px_unavailable(Some(&header((1550, 0)))).unwrap();
