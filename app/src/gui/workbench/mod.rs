@@ -11,7 +11,9 @@ use std::time::Instant;
 
 use eframe::egui::{self, RichText};
 use gyrolens_core::fit::{DEFAULT_TOLERANCE_PX, FitResult, MAX_TERMS, Target, Terms, refit};
-use gyrolens_core::lens::check::{SensorGeometry, normalization, normalized, references_text};
+use gyrolens_core::lens::check::{
+    Normalization, SensorGeometry, normalization, normalized, references_text,
+};
 use gyrolens_core::lens::diff::{ProjectionDiff, grid_for, projection_diff};
 use gyrolens_core::lens::source::{LoadedLens, lens_from_clip, lens_from_profile};
 use gyrolens_core::lens::{Lens, Model};
@@ -475,7 +477,7 @@ impl Workbench {
         let fit = self.fit().map(|f| f.lens.clone());
         let lens_generic = matches!(lens.model, Model::Generic(_));
         if lens_generic || fit.is_none() {
-            let apply = normalization_block(ui, "the lens", &lens, sensor, true);
+            let (apply, _) = normalization_block(ui, "the lens", &lens, sensor, true);
             if apply
                 && let Some(s) = &mut self.source
                 && let Some(fixed) = normalized(&s.lens)
@@ -488,9 +490,9 @@ impl Workbench {
         if lens_generic {
             ui.separator();
         }
-        normalization_block(ui, "the fit", &fit, sensor, false);
+        let (_, checked) = normalization_block(ui, "the fit", &fit, sensor, false);
         // A source that itself folds over before the corners cannot be followed there.
-        let monotonic = normalization(&fit, sensor).is_none_or(|n| n.monotonicity.monotonic);
+        let monotonic = checked.is_none_or(|n| n.monotonicity.monotonic);
         let p = lens.model.projection();
         let corner = gyrolens_core::lens::check::corner_radius(&lens.k, lens.width, lens.height);
         let source_reach = p.radius(p.radial_limit());
@@ -625,21 +627,22 @@ impl Workbench {
 }
 
 /// The normalization checks of `lens` (`what`: "the lens", "the fit") as
-/// labels; with `fixable`, a button that applies the proposed fix, whose
-/// click it returns.
+/// labels; with `fixable`, a button that applies the proposed fix. Returns
+/// whether the button was clicked, and the checks (`None` for a model they
+/// do not apply to).
 fn normalization_block(
     ui: &mut egui::Ui,
     what: &str,
     lens: &Lens,
     sensor: Option<SensorGeometry>,
     fixable: bool,
-) -> bool {
+) -> (bool, Option<Normalization>) {
     let Some(n) = normalization(lens, sensor) else {
         ui.label(format!(
             "{what} is {}; the normalization checks apply to GenericPolynomial",
             lens.model.projection().name()
         ));
-        return false;
+        return (false, None);
     };
     let mark = |ok: bool| if ok { "ok" } else { "PROBLEM" };
     let m = &n.monotonicity;
@@ -674,7 +677,7 @@ fn normalization_block(
         references_text(&n.references)
     ));
     let (Some(c), Some((fx, fy, mm))) = (&n.proposed_coefficients, n.proposed_focal) else {
-        return false;
+        return (false, Some(n));
     };
     ui.label(format!(
         "proposed fix: fold c0 into the focal lengths: fx {fx:.3}, fy {fy:.3}{}, coefficients {}",
@@ -684,7 +687,8 @@ fn normalization_block(
             .collect::<Vec<_>>()
             .join(", ")
     ));
-    fixable && ui.button("Apply the fix to the lens").clicked()
+    let clicked = fixable && ui.button("Apply the fix to the lens").clicked();
+    (clicked, Some(n))
 }
 
 #[cfg(test)]
