@@ -85,6 +85,17 @@ fn speed() {
         report.observations,
         report.pairs as f64 / seconds
     );
+    if let Some(o) = &report.offset {
+        println!(
+            "  offset {:.4} ± {:.4} ms (none planted)",
+            o.offset_ms, o.sigma_ms
+        );
+    }
+    let mut window_sigmas: Vec<f64> = report.windows.iter().map(|w| w.sigma_ms).collect();
+    window_sigmas.sort_by(f64::total_cmp);
+    if let Some(median) = window_sigmas.get(window_sigmas.len() / 2) {
+        println!("  {} windows, median σ {median:.4} ms", window_sigmas.len());
+    }
 }
 
 fn accuracy() {

@@ -62,27 +62,38 @@ pub struct SummedArea {
 }
 
 impl SummedArea {
-    /// The tables of `image`.
+    /// The tables of `image` (the two built at once, one a core).
     pub fn new(image: &GrayImage) -> Self {
         let stride = image.width + 1;
-        let mut sum = vec![0.0; stride * (image.height + 1)];
-        let mut sum_sq = sum.clone();
-        for y in 0..image.height {
-            let (mut row, mut row_sq) = (0.0, 0.0);
-            for x in 0..image.width {
-                let v = f64::from(image.at(x, y));
-                row += v;
-                row_sq += v * v;
-                let i = (y + 1) * stride + x + 1;
-                sum[i] = sum[i - stride] + row;
-                sum_sq[i] = sum_sq[i - stride] + row_sq;
-            }
-        }
+        let (sum, sum_sq) = rayon::join(
+            || Self::table(image, |v| v),
+            || Self::table(image, |v| v * v),
+        );
         Self {
             stride,
             sum,
             sum_sq,
         }
+    }
+
+    /// The summed-area table of `f(level)`, one zero row and column before the image's.
+    fn table(image: &GrayImage, f: impl Fn(f64) -> f64) -> Vec<f64> {
+        let stride = image.width + 1;
+        let mut table = vec![0.0; stride * (image.height + 1)];
+        let rows = image
+            .data
+            .chunks_exact(image.width.max(1))
+            .take(image.height);
+        for (y, levels) in rows.enumerate() {
+            let (done, rest) = table.split_at_mut((y + 1) * stride);
+            let above = &done[y * stride + 1..];
+            let mut row = 0.0;
+            for ((out, up), &v) in rest[1..stride].iter_mut().zip(above).zip(levels) {
+                row += f(f64::from(v));
+                *out = up + row;
+            }
+        }
+        table
     }
 
     /// Σ v and Σ v² over the `w × h` window at (x, y) (inside the image).

@@ -17,7 +17,7 @@ use super::gyro::GyroPath;
 use super::lens_lag::{LensLagRanking, rank_lens_lags};
 use super::model::{
     Context, FrameLenses, Gain, Model, SIGNIFICANCE, cost, information, quadratic, residual,
-    with_stabilizers_read,
+    spread, with_stabilizers_read,
 };
 use super::observe::{
     FrameTimes, Observation, Stabilization, VerifyError, frame_lens, observe_pair,
@@ -35,7 +35,7 @@ pub struct VerifySettings {
     /// Frames to use, 0-based, end exclusive (clamped to the clip).
     pub frames: std::ops::Range<usize>,
     /// Grid spacing of the templates, px (`None`: about 300 templates a frame,
-    /// fewer, down to 100, on a clip long enough that [`MATCH_BUDGET`] would
+    /// fewer, down to 60, on a clip long enough that [`MATCH_BUDGET`] would
     /// be passed).
     pub grid: Option<usize>,
     /// The matcher's settings.
@@ -66,8 +66,8 @@ impl Default for VerifySettings {
 
 /// About how many templates a clip's matching may take in all: the fits use a
 /// fraction of them (at most [`FIT_OBSERVATIONS`](super::fit::FIT_OBSERVATIONS)),
-/// and a 1.5 s window at 30 fps still gets 45 × 100 when a long clip is thinned.
-pub const MATCH_BUDGET: usize = 30_000;
+/// and a 1.5 s window at 30 fps still gets 45 × 60 when a long clip is thinned.
+pub const MATCH_BUDGET: usize = 20_000;
 
 /// How much worse per match than the chosen reading a sign-reversed stabilizer
 /// reading may fit a quarter of the ranking sample and still be ranked on all
@@ -299,7 +299,7 @@ pub fn verify_clip(
             .collect::<Result<_, _>>()?,
     );
     let grid = settings.grid.unwrap_or_else(|| {
-        let templates = (MATCH_BUDGET / (end - first - 1)).clamp(100, 300) as f64;
+        let templates = (MATCH_BUDGET / (end - first - 1)).clamp(60, 300) as f64;
         ((f64::from(size.0) * f64::from(size.1) / templates).sqrt() as usize).max(16)
     });
     let stabilization = Stabilization::from_clip(clip, size);
@@ -363,8 +363,7 @@ pub fn verify_clip(
         first_scale.as_ref(),
         range,
     );
-    let stride = (observations.len() / settings.ranking_observations.max(1)).max(1);
-    let sample: Vec<Observation> = observations.iter().step_by(stride).cloned().collect();
+    let sample = spread(&observations, settings.ranking_observations.max(1));
     let rank_on = |sample: &[Observation], assumed: Model| {
         let (read, model) = with_stabilizers_read(sample, &Context { assumed, ..base });
         let ranking = rank_mappings(
@@ -628,8 +627,7 @@ fn best_reading(
     range_ms: f64,
 ) -> Model {
     let set = fit_set(observations, base.path, range_ms * 1e3 + 5e3);
-    let stride = (set.len() / 4000).max(1);
-    let common: Vec<_> = set.into_iter().step_by(stride).collect();
+    let common = spread(&set, 4000);
     let tau = offset.map_or(0.0, |o| o.offset_ms * 1e3);
     let mut candidates = vec![Model::recorded(tau)];
     let read = corrected(gains);

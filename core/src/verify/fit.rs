@@ -16,7 +16,7 @@
 
 use super::gyro::GyroPath;
 use super::model::{
-    Context, Model, Param, SIGNIFICANCE, Weighted, cost, fit, jackknife_sigma, usable,
+    Context, Model, Param, SIGNIFICANCE, Weighted, cost, fit, jackknife_sigma, spread, usable,
 };
 use super::observe::Observation;
 use crate::axes::AxisMapping;
@@ -41,8 +41,7 @@ pub fn fit_set<'a>(
     range_us: f64,
 ) -> Vec<Weighted<'a>> {
     let all = usable(observations, path, range_us);
-    let spread = (all.len() / FIT_OBSERVATIONS).max(1);
-    all.into_iter().step_by(spread).collect()
+    spread(&all, FIT_OBSERVATIONS)
 }
 
 /// A fitted time offset.
@@ -98,14 +97,14 @@ fn fit_offset(
     }
     // The grid search on at most a few thousand observations spread evenly;
     // Gauss–Newton on all of them.
-    let stride = (set.len() / 3000).max(1);
-    let coarse: Vec<Weighted<'_>> = set.iter().step_by(stride).copied().collect();
+    let coarse = spread(&set, 3000);
+    let scale = set.len() as f64 / coarse.len() as f64;
     let steps = (range_ms / step_ms).ceil() as i64;
     let curve: Vec<(f64, f64)> = (-steps..=steps)
         .map(|k| {
             let ms = (k as f64 * step_ms).clamp(-range_ms, range_ms);
             let m = ctx.start(ms * 1e3);
-            (ms, cost(&coarse, ctx, &m) * stride as f64)
+            (ms, cost(&coarse, ctx, &m) * scale)
         })
         .collect();
     let best = curve.iter().copied().min_by(|a, b| a.1.total_cmp(&b.1))?;
@@ -291,8 +290,7 @@ pub fn rank_directions(
     // (each residual may unproject both points again, the stabilizers read
     // at the moved rows' times).
     let all = fit_set(observations, ctx.path, range_ms * 1e3 + 5e3);
-    let stride = (all.len() / RANKING_OBSERVATIONS).max(1);
-    let set: Vec<Weighted<'_>> = all.into_iter().step_by(stride).collect();
+    let set = spread(&all, RANKING_OBSERVATIONS);
     let declared = set
         .first()
         .map_or(8000.0, |(o, _)| o.declared_readout_us[0]);

@@ -13,7 +13,7 @@ use serde::Serialize;
 use super::fit::{Excitation, MIN_EXCITATION, OBSERVABLE_SIGMA_MS, OffsetEstimate, fit_set};
 use super::model::{
     Context, Fitted, Gain, Model, Param, SIGNIFICANCE, Weighted, cost, fit, jackknife,
-    jackknife_sigma,
+    jackknife_sigma, spread,
 };
 use super::observe::Observation;
 
@@ -65,8 +65,7 @@ pub fn estimate_gyro_scale(
 ) -> Option<GyroScaleEstimate> {
     let confounded = ctx.assumed.ois != Gain::RECORDED || ctx.assumed.ibis != Gain::RECORDED;
     let set = fit_set(observations, ctx.path, range_ms * 1e3 + 1e3);
-    let stride = (set.len() / 1000).max(1);
-    let coarse: Vec<Weighted<'_>> = set.iter().step_by(stride).copied().collect();
+    let coarse = spread(&set, 1000);
     let degrees = 180.0 / std::f64::consts::PI;
     let scales = [1.0 / degrees, 0.5, 1.0, 2.0, degrees];
     let mut starts: Vec<Model> = vec![ctx.start(offset.offset_ms * 1e3)];
@@ -166,8 +165,7 @@ pub fn estimate_stabilizers(
         return StabilizerEstimates::default();
     }
     let all = fit_set(observations, ctx.path, range_ms * 1e3 + 5e3);
-    let stride = (all.len() / GAIN_OBSERVATIONS).max(1);
-    let set: Vec<Weighted<'_>> = all.into_iter().step_by(stride).collect();
+    let set = spread(&all, GAIN_OBSERVATIONS);
     // The readout time is free too: a wrong one moves the rows, whose times
     // the records are read at, and a lag would take up what it moves.
     let mut free = vec![Param::Offset, Param::Readout];
@@ -249,8 +247,7 @@ pub fn offset_with_corrections(
         return offset;
     }
     let all = fit_set(observations, ctx.path, range_ms * 1e3 + 5e3);
-    let stride = (all.len() / GAIN_OBSERVATIONS).max(1);
-    let set: Vec<Weighted<'_>> = all.into_iter().step_by(stride).collect();
+    let set = spread(&all, GAIN_OBSERVATIONS);
     let Some(fitted) = fit(&set, ctx, ctx.start(offset.offset_ms * 1e3), &free, 10) else {
         return offset;
     };

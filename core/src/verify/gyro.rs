@@ -8,7 +8,7 @@
 //! instead would shift the path by half a sample period: a 0.5 ms bias of the
 //! time offset at 1 kHz.
 
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 use crate::axes::camera_from_body;
 
@@ -44,7 +44,7 @@ impl GyroPath {
         for i in 1..times_us.len() {
             let dt = (times_us[i] - times_us[i - 1]) * 1e-6;
             let mean = (rates[i - 1] + rates[i]) * 0.5;
-            let step = UnitQuaternion::from_scaled_axis(mean * dt);
+            let step = rotation(mean * dt);
             orientations.push(orientations[i - 1] * step);
         }
         let mean_step_us =
@@ -132,8 +132,24 @@ impl GyroPath {
         let dt = (self.times_us[i + 1] - self.times_us[i]) * 1e-6;
         let into = (t_us - self.times_us[i]) * 1e-6;
         let mean = self.rates[i] + (self.rates[i + 1] - self.rates[i]) * (into / (2.0 * dt));
-        Some(self.orientations[i] * UnitQuaternion::from_scaled_axis(mean * into))
+        Some(self.orientations[i] * rotation(mean * into))
     }
+}
+
+/// The rotation by the vector `v` (axis × angle, rad). A gyro turns the camera
+/// by well under a tenth of a radian between samples, where the half-angle's
+/// cosine and sin(x)/x series to x⁶ are exact to 10⁻¹⁵; they spare the square
+/// root and the trigonometry that the fits would otherwise pay millions of
+/// times. Larger turns take the closed form.
+fn rotation(v: Vector3<f64>) -> UnitQuaternion<f64> {
+    let half = v * 0.5;
+    let h2 = half.norm_squared();
+    if h2 > 0.0025 {
+        return UnitQuaternion::from_scaled_axis(v);
+    }
+    let cos = 1.0 - h2 / 2.0 * (1.0 - h2 / 12.0 * (1.0 - h2 / 30.0));
+    let sinc = 1.0 - h2 / 6.0 * (1.0 - h2 / 20.0 * (1.0 - h2 / 42.0));
+    UnitQuaternion::new_unchecked(Quaternion::from_parts(cos, half * sinc))
 }
 
 #[cfg(test)]
@@ -141,6 +157,24 @@ mod tests {
     use super::*;
     use crate::synth::SynthConfig;
     use crate::synth::truth::Truth;
+
+    #[test]
+    fn the_small_angle_rotation_is_the_closed_form() {
+        for (angle, axis) in [
+            (0.0, [1.0, 0.0, 0.0]),
+            (1e-7, [0.0, 1.0, 0.0]),
+            (0.01, [0.3, -0.5, 0.8]),
+            (0.0999, [-0.7, 0.1, 0.2]),
+            (0.1001, [0.2, 0.9, -0.4]),
+            (1.5, [0.0, 0.0, -1.0]),
+        ] {
+            let v = Vector3::from(axis).normalize() * angle;
+            let expected = UnitQuaternion::from_scaled_axis(v);
+            let got = rotation(v);
+            assert!((expected.inverse() * got).angle() < 1e-14, "{angle}");
+            assert!((got.into_inner().norm() - 1.0).abs() < 1e-14, "{angle}");
+        }
+    }
 
     #[test]
     fn the_integrated_gyro_turns_as_the_true_camera_does() {

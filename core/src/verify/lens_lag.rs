@@ -6,7 +6,7 @@
 use serde::Serialize;
 
 use super::fit::{CONFIDENT_MARGIN, OffsetEstimate, fit_set};
-use super::model::{Context, Model, Param, Weighted, fit};
+use super::model::{Context, Model, Param, fit, spread};
 use super::observe::Observation;
 
 /// The lags tried, ± frames.
@@ -61,8 +61,7 @@ pub fn rank_lens_lags(
         return ranking;
     }
     let all = fit_set(observations, ctx.path, range_ms * 1e3 + 1e3);
-    let stride = (all.len() / LAG_OBSERVATIONS).max(1);
-    let set: Vec<Weighted<'_>> = all.into_iter().step_by(stride).collect();
+    let set = spread(&all, LAG_OBSERVATIONS);
     let mut fits: Vec<(LensLagScore, f64)> = (-LAGS..=LAGS)
         .filter_map(|frames| {
             let start = Model {

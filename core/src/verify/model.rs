@@ -506,7 +506,39 @@ pub fn jackknife<'a>(
     )
 }
 
+/// At most `at_most` of `items`, spread evenly over them (all of them when
+/// there are no more): a fit's work grows with its set, while matches of the
+/// same frames beyond a few thousand add little knowledge.
+pub fn spread<T: Clone>(items: &[T], at_most: usize) -> Vec<T> {
+    let n = items.len();
+    if n <= at_most {
+        return items.to_vec();
+    }
+    (0..at_most)
+        .map(|i| items[i * n / at_most].clone())
+        .collect()
+}
+
 /// [`jackknife`] of one quantity; 0 with fewer than three blocks.
 pub fn jackknife_sigma<'a>(set: &[Weighted<'a>], refit: impl Fn(&[Weighted<'a>]) -> f64) -> f64 {
     jackknife(set, |rest| vec![refit(rest)]).map_or(0.0, |s| s[0])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_spread_takes_at_most_its_count_evenly() {
+        let items: Vec<usize> = (0..10).collect();
+        assert_eq!(spread(&items, 20), items);
+        assert_eq!(spread(&items, 10), items);
+        assert_eq!(spread(&items, 4), [0, 2, 5, 7]);
+        assert_eq!(spread(&items, 1), [0]);
+        assert!(spread(&items, 0).is_empty());
+        let many: Vec<usize> = (0..19_643).collect();
+        let taken = spread(&many, 10_000);
+        assert_eq!(taken.len(), 10_000);
+        assert!(taken.windows(2).all(|w| (1..=2).contains(&(w[1] - w[0]))));
+    }
 }

@@ -284,7 +284,12 @@ impl Stabilization {
         let ois = interpolate(&self.ois_nm, t_us + ois_gain.lag_us).map(|v| v * ois_gain.scale);
         let ibis = interpolate(&self.ibis, t_us + ibis_gain.lag_us).map(|v| v * ibis_gain.scale);
         let shift = [(ois[0] + ibis[0]) * scale[0], (ois[1] + ibis[1]) * scale[1]];
-        let (sin, cos) = ibis[2].to_radians().sin_cos();
+        // No roll is the common case, and the fits ask millions of times.
+        let (sin, cos) = if ibis[2] == 0.0 {
+            (0.0, 1.0)
+        } else {
+            ibis[2].to_radians().sin_cos()
+        };
         let d = [
             point[0] - shift[0] - centre[0],
             point[1] - shift[1] - centre[1],
