@@ -8,6 +8,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod axes;
+pub mod calibrate;
 pub mod check;
 pub mod clip;
 pub mod container;

@@ -1,0 +1,106 @@
+//! Calibration speed: a 9×6 chessboard found and its corners refined in 40
+//! rendered 1920×1080 views (the board at 40 poses, noise σ = 2 levels),
+//! and the corners' error against the truth. The lens fit is not timed yet.
+//! Run with `cargo bench -p gyrolens-core --bench calibrate`.
+
+use std::time::Instant;
+
+use gyrolens_core::calibrate::board::Board;
+use gyrolens_core::calibrate::detect::{ViewSettings, find_board};
+use gyrolens_core::dic::gray::GrayImage;
+use gyrolens_core::motion::MotionPreset;
+use gyrolens_core::render::scene::Target;
+use gyrolens_core::render::{RenderConfig, Renderer};
+use gyrolens_core::synth::SynthConfig;
+use gyrolens_core::synth::truth::Stabilizer;
+
+fn main() {
+    let board = Board::parse("9x6", "30mm").expect("board");
+    let none = Stabilizer::Fixed {
+        x_px: 0.0,
+        y_px: 0.0,
+        roll_deg: 0.0,
+    };
+    println!(
+        "calibrate: 40 views of a 9x6 board at 1920×1080, noise σ 2 levels (rendering excluded)"
+    );
+    let mut views = Vec::new();
+    for k in 0..40u32 {
+        let (yaw, pitch) = (
+            f64::from(k % 8) * 10.0 - 35.0,
+            f64::from(k / 8) * 12.0 - 24.0,
+        );
+        let distance = 0.3 + 0.05 * f64::from(k % 3);
+        let target = Target::parse(&format!("chessboard:9x6:30mm:{distance}:{yaw}:{pitch}"))
+            .expect("target");
+        let mut config = RenderConfig {
+            noise_sigma: 2.0,
+            ..RenderConfig::default()
+        };
+        config.synth = SynthConfig {
+            frames: 1,
+            width: 1920,
+            height: 1080,
+            motion: MotionPreset::Still,
+            ois: none,
+            ibis: none,
+            seed: u64::from(k),
+            ..SynthConfig::default()
+        };
+        config.scene.targets = vec![target];
+        let mut renderer = Renderer::new(&config);
+        let image = GrayImage::from_rgba(&renderer.render_frame(0));
+        let truth = renderer.truth();
+        let t = truth.frame_start_us(0);
+        let turn = truth.camera_to_world(t).inverse();
+        let lens = truth.lens_at(0);
+        let corners: Vec<[f64; 2]> = (0..6)
+            .flat_map(|j| (0..9).map(move |i| (i, j)))
+            .filter_map(|(i, j)| {
+                let p = turn * (target.point(i, j) - truth.position_m(t));
+                lens.project_px([p.x, p.y, p.z])
+            })
+            .collect();
+        views.push((image, corners));
+    }
+    let start = Instant::now();
+    let found: Vec<_> = views
+        .iter()
+        .map(|(image, _)| find_board(image, &board, &ViewSettings::default()))
+        .collect();
+    let seconds = start.elapsed().as_secs_f64();
+    let mut errors = Vec::new();
+    let mut rejected = 0;
+    for (view, (_, truth)) in found.iter().zip(&views) {
+        let Ok(view) = view else {
+            rejected += 1;
+            continue;
+        };
+        for c in &view.corners {
+            let p = c.corner.position;
+            let nearest = truth
+                .iter()
+                .map(|q| [p[0] - q[0], p[1] - q[1]])
+                .min_by(|a, b| a[0].hypot(a[1]).total_cmp(&b[0].hypot(b[1])))
+                .expect("truth");
+            errors.push(nearest);
+        }
+    }
+    let n = errors.len().max(1) as f64;
+    let bias = [0, 1].map(|a| errors.iter().map(|e| e[a]).sum::<f64>() / n);
+    let rms = (errors
+        .iter()
+        .map(|e| e[0] * e[0] + e[1] * e[1])
+        .sum::<f64>()
+        / n)
+        .sqrt();
+    println!(
+        "  detection and refinement: {seconds:.2} s ({:.0} ms a view), {} corners, {rejected} views turned down",
+        seconds * 1e3 / 40.0,
+        errors.len()
+    );
+    println!(
+        "  corner error against the truth: bias ({:+.4}, {:+.4}) px, rms {rms:.4} px",
+        bias[0], bias[1]
+    );
+}

@@ -1,0 +1,241 @@
+//! The board found in one view: its inner corners detected and labelled by
+//! the `calib-targets-chessboard` crate (ChESS corners, then a grid proven
+//! corner by corner, which leaves out what it cannot prove rather than guess),
+//! then each corner refined with its covariance ([`super::corner`]).
+
+use calib_targets_chessboard::{
+    ChessboardDetector, ChessboardParams, GrayImageView, default_chess_config, detect_corners,
+};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::board::Board;
+use super::corner::{CornerRejection, CornerSettings, RefinedCorner, refine_corner};
+use crate::dic::gray::GrayImage;
+
+/// One inner corner of the board, found and refined.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct BoardCorner {
+    /// Its (column, row) on the board. A partly seen board is labelled from
+    /// the first corner seen, which each view's own pose absorbs.
+    pub grid: [u32; 2],
+    /// The refined corner.
+    pub corner: RefinedCorner,
+}
+
+/// A corner the detector labelled that refinement turned down.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TurnedDown {
+    /// Its (column, row).
+    pub grid: [u32; 2],
+    /// Where the detector put it, px.
+    pub detected: [f64; 2],
+    /// Why.
+    pub why: CornerRejection,
+}
+
+/// The board in one view.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BoardView {
+    /// The refined corners, row by row.
+    pub corners: Vec<BoardCorner>,
+    /// The labelled corners refinement turned down.
+    pub turned_down: Vec<TurnedDown>,
+    /// The median edge blur of the refined corners, px: the view's sharpness.
+    pub blur_px: f64,
+    /// The median side of a square, px.
+    pub square_px: f64,
+}
+
+/// Why a view gives no usable board.
+#[derive(Debug, Clone, PartialEq, Serialize, thiserror::Error)]
+pub enum ViewRejection {
+    /// No chessboard was found.
+    #[error("no chessboard found")]
+    NoBoard,
+    /// The grid found has more corners along a side than the board.
+    #[error("the grid found is {found:?} corners, larger than the board's {board:?}")]
+    LargerThanBoard {
+        /// Columns × rows found.
+        found: [u32; 2],
+        /// The board's inner corners.
+        board: [u32; 2],
+    },
+    /// Too few corners survived refinement, or they lie along one line.
+    #[error(
+        "{refined} corners refined of {labelled} labelled (at least {needed}, over two rows and columns)"
+    )]
+    TooFewCorners {
+        /// Corners refined.
+        refined: usize,
+        /// Corners the detector labelled.
+        labelled: usize,
+        /// The least a view needs.
+        needed: usize,
+    },
+    /// The view is too blurred (motion or focus).
+    #[error("blurred: edges spread over {blur_px:.2} px (limit {limit_px:.2})")]
+    Blurred {
+        /// The median corner blur, px.
+        blur_px: f64,
+        /// The limit, px.
+        limit_px: f64,
+    },
+}
+
+/// What makes a view usable.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ViewSettings {
+    /// The corner refinement's settings (its window is narrowed where squares are small).
+    pub corner: CornerSettings,
+    /// The largest median corner blur of a usable view, px.
+    pub max_blur_px: f64,
+    /// The fewest refined corners of a usable view.
+    pub min_corners: usize,
+}
+
+impl Default for ViewSettings {
+    fn default() -> Self {
+        Self {
+            corner: CornerSettings::default(),
+            max_blur_px: 1.5,
+            min_corners: 12,
+        }
+    }
+}
+
+/// The image's levels as bytes, as the detector reads them.
+fn bytes(image: &GrayImage) -> Vec<u8> {
+    image
+        .data
+        .iter()
+        .map(|&v| v.round().clamp(0.0, 255.0) as u8)
+        .collect()
+}
+
+fn median(values: &mut [f64]) -> f64 {
+    values.sort_by(f64::total_cmp);
+    values.get(values.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
+/// Finds `board` in `image` and refines its corners.
+pub fn find_board(
+    image: &GrayImage,
+    board: &Board,
+    settings: &ViewSettings,
+) -> Result<BoardView, ViewRejection> {
+    let data = bytes(image);
+    let view = GrayImageView {
+        width: image.width,
+        height: image.height,
+        data: &data,
+    };
+    let cloud = detect_corners(&view, &default_chess_config());
+    let detector =
+        ChessboardDetector::new(ChessboardParams::default()).map_err(|_| ViewRejection::NoBoard)?;
+    let detection = detector.detect(&cloud).ok_or(ViewRejection::NoBoard)?;
+    let labelled: Vec<([i64; 2], [f64; 2], [f64; 2])> = detection
+        .corners
+        .iter()
+        .filter_map(|c| {
+            let axes = cloud.get(c.input_index)?.axes;
+            Some((
+                [i64::from(c.grid.u), i64::from(c.grid.v)],
+                [f64::from(c.position.x), f64::from(c.position.y)],
+                [f64::from(axes[0].angle), f64::from(axes[1].angle)],
+            ))
+        })
+        .collect();
+    let span = |k: usize| {
+        let (lo, hi) = labelled.iter().fold((i64::MAX, i64::MIN), |(lo, hi), c| {
+            (lo.min(c.0[k]), hi.max(c.0[k]))
+        });
+        (lo, (hi - lo + 1).max(0) as u32)
+    };
+    let ((u0, columns), (v0, rows)) = (span(0), span(1));
+    let [cols, rws] = board.inner;
+    // The detector's first axis may run along the board's rows or its columns.
+    let transposed = if columns <= cols && rows <= rws {
+        false
+    } else if columns <= rws && rows <= cols {
+        true
+    } else {
+        return Err(ViewRejection::LargerThanBoard {
+            found: [columns, rows],
+            board: board.inner,
+        });
+    };
+    let grid_of = |g: [i64; 2]| {
+        let (u, v) = ((g[0] - u0) as u32, (g[1] - v0) as u32);
+        if transposed { [v, u] } else { [u, v] }
+    };
+    // Each corner's window stays inside its squares: under 0.4 of the
+    // distance to its nearest labelled neighbour.
+    let nearest = |i: usize| {
+        labelled
+            .iter()
+            .enumerate()
+            .filter(|&(j, _)| j != i)
+            .map(|(_, o)| (o.1[0] - labelled[i].1[0]).hypot(o.1[1] - labelled[i].1[1]))
+            .fold(f64::INFINITY, f64::min)
+    };
+    let mut squares: Vec<f64> = (0..labelled.len()).map(nearest).collect();
+    let refined: Vec<_> = labelled
+        .par_iter()
+        .zip(&squares)
+        .map(|(&(g, detected, angles), square)| {
+            let half = ((0.4 * square).floor() as usize).clamp(3, settings.corner.half_window);
+            let corner_settings = CornerSettings {
+                half_window: half,
+                ..settings.corner
+            };
+            (
+                g,
+                detected,
+                refine_corner(image, detected, angles, &corner_settings),
+            )
+        })
+        .collect();
+    let mut corners = Vec::new();
+    let mut turned_down = Vec::new();
+    for (g, detected, result) in refined {
+        match result {
+            Ok(corner) => corners.push(BoardCorner {
+                grid: grid_of(g),
+                corner,
+            }),
+            Err(why) => turned_down.push(TurnedDown {
+                grid: grid_of(g),
+                detected,
+                why,
+            }),
+        }
+    }
+    corners.sort_by_key(|c| (c.grid[1], c.grid[0]));
+    let distinct = |k: usize| {
+        let mut v: Vec<u32> = corners.iter().map(|c| c.grid[k]).collect();
+        v.sort_unstable();
+        v.dedup();
+        v.len()
+    };
+    if corners.len() < settings.min_corners || distinct(0) < 2 || distinct(1) < 2 {
+        return Err(ViewRejection::TooFewCorners {
+            refined: corners.len(),
+            labelled: labelled.len(),
+            needed: settings.min_corners,
+        });
+    }
+    let blur_px = median(&mut corners.iter().map(|c| c.corner.blur_px).collect::<Vec<_>>());
+    if !(blur_px <= settings.max_blur_px) {
+        return Err(ViewRejection::Blurred {
+            blur_px,
+            limit_px: settings.max_blur_px,
+        });
+    }
+    Ok(BoardView {
+        corners,
+        turned_down,
+        blur_px,
+        square_px: median(&mut squares),
+    })
+}

@@ -1,0 +1,195 @@
+//! Chessboard views against the truth they were rendered from: where each
+//! inner corner is, how its labels map onto the board, how far the noise
+//! moves a corner against the σ the refinement claims, and which views are
+//! turned down. Expected corners are the truth's board points projected
+//! through the truth's lens, not anything the detector computes.
+
+use gyrolens_core::calibrate::board::Board;
+use gyrolens_core::calibrate::detect::{BoardView, ViewRejection, ViewSettings, find_board};
+use gyrolens_core::dic::gray::GrayImage;
+use gyrolens_core::motion::MotionPreset;
+use gyrolens_core::render::scene::Target;
+use gyrolens_core::render::{RenderConfig, Renderer};
+use gyrolens_core::synth::SynthConfig;
+use gyrolens_core::synth::truth::Stabilizer;
+
+/// Each inner corner's (column, row) and where the truth projects it, px.
+type TruthCorners = Vec<([u32; 2], [f64; 2])>;
+
+/// A still 640×360 view of `target` with sensor noise `noise` (levels), and
+/// the truth's projection of every inner corner (column, row).
+fn view(target: &str, noise: f64, seed: u64) -> (GrayImage, TruthCorners) {
+    let target = Target::parse(target).expect("target");
+    let none = Stabilizer::Fixed {
+        x_px: 0.0,
+        y_px: 0.0,
+        roll_deg: 0.0,
+    };
+    let mut config = RenderConfig {
+        noise_sigma: noise,
+        ..RenderConfig::default()
+    };
+    config.synth = SynthConfig {
+        frames: 1,
+        width: 640,
+        height: 360,
+        motion: MotionPreset::Still,
+        ois: none,
+        ibis: none,
+        seed,
+        ..SynthConfig::default()
+    };
+    config.scene.targets = vec![target];
+    let mut renderer = Renderer::new(&config);
+    let image = GrayImage::from_rgba(&renderer.render_frame(0));
+    let truth = renderer.truth();
+    let t = truth.frame_start_us(0);
+    let (turn, at) = (truth.camera_to_world(t).inverse(), truth.position_m(t));
+    let lens = truth.lens_at(0);
+    let mut corners = Vec::new();
+    for j in 0..6 {
+        for i in 0..9 {
+            let p = turn * (target.point(i, j) - at);
+            if let Some(q) = lens.project_px([p.x, p.y, p.z]) {
+                corners.push(([i, j], q));
+            }
+        }
+    }
+    (image, corners)
+}
+
+fn board() -> Board {
+    Board::parse("9x6", "30mm").expect("board")
+}
+
+/// Each found corner's error against the truth corner nearest it.
+fn errors(found: &BoardView, truth: &[([u32; 2], [f64; 2])]) -> TruthCorners {
+    found
+        .corners
+        .iter()
+        .map(|c| {
+            let p = c.corner.position;
+            let (grid, q) = truth
+                .iter()
+                .min_by(|a, b| {
+                    let d = |q: [f64; 2]| (q[0] - p[0]).hypot(q[1] - p[1]);
+                    d(a.1).total_cmp(&d(b.1))
+                })
+                .expect("truth corners");
+            (*grid, [p[0] - q[0], p[1] - q[1]])
+        })
+        .collect()
+}
+
+const POSES: [&str; 3] = [
+    "chessboard:9x6:30mm:0.6:25:15",
+    "chessboard:9x6:30mm:0.7:0:0",
+    "chessboard:9x6:30mm:0.55:-35:25",
+];
+
+#[test]
+fn rendered_corners_are_found_without_bias_and_their_sigma_is_the_noises() {
+    let mut all = Vec::new();
+    // Per pose and corner: the positions over the noisy renders and their σs.
+    let mut repeats: Vec<Vec<([f64; 2], [f64; 2])>> = Vec::new();
+    for (k, pose) in POSES.iter().enumerate() {
+        for seed in 0..5 {
+            let (image, truth) = view(pose, 2.0, 100 * k as u64 + seed);
+            let found = find_board(&image, &board(), &ViewSettings::default()).expect("a board");
+            assert_eq!(found.corners.len(), 54, "{pose}: {:?}", found.turned_down);
+            for (c, (_, e)) in found.corners.iter().zip(errors(&found, &truth)) {
+                assert!(e[0].hypot(e[1]) < 0.05, "{pose} {:?}: error {e:?}", c.grid);
+                all.push(e);
+                let index = k * 54 + (c.grid[1] * 9 + c.grid[0]) as usize;
+                if repeats.len() <= index {
+                    repeats.resize(index + 1, Vec::new());
+                }
+                let cov = c.corner.covariance;
+                repeats[index].push((c.corner.position, [cov[0][0].sqrt(), cov[1][1].sqrt()]));
+            }
+        }
+    }
+    let n = all.len() as f64;
+    let bias = [0, 1].map(|a| all.iter().map(|e| e[a]).sum::<f64>() / n);
+    let rms = (all.iter().map(|e| e[0] * e[0] + e[1] * e[1]).sum::<f64>() / n).sqrt();
+    assert!(
+        bias[0].abs() < 0.005 && bias[1].abs() < 0.005,
+        "bias {bias:?}"
+    );
+    assert!(rms < 0.02, "rms error {rms}");
+    // The noise's spread over renders of the same view against the claimed σ.
+    let mut ratios = Vec::new();
+    for corner in repeats.iter().filter(|r| r.len() == 5) {
+        for a in 0..2 {
+            let mean = corner.iter().map(|c| c.0[a]).sum::<f64>() / 5.0;
+            let spread = corner.iter().map(|c| (c.0[a] - mean).powi(2)).sum::<f64>() / 4.0;
+            let claimed = corner.iter().map(|c| c.1[a] * c.1[a]).sum::<f64>() / 5.0;
+            ratios.push(spread / claimed);
+        }
+    }
+    let ratio = (ratios.iter().sum::<f64>() / ratios.len() as f64).sqrt();
+    assert!(
+        (0.8..=1.25).contains(&ratio),
+        "spread / σ = {ratio} over {} axes",
+        ratios.len()
+    );
+}
+
+#[test]
+fn a_partly_seen_board_is_labelled_as_the_board_is_laid_out() {
+    // Close and turned: the board runs off the frame's right side.
+    let (image, truth) = view("chessboard:9x6:60mm:0.2:50:0", 1.0, 5);
+    assert!(
+        truth.iter().any(|(_, q)| q[0] > 640.0),
+        "part of the board is outside"
+    );
+    let found = find_board(&image, &board(), &ViewSettings::default()).expect("a board");
+    let matched = errors(&found, &truth);
+    assert!(found.corners.len() >= 12 && found.corners.len() < 54);
+    // The labels are the board's (column, row) up to one of the grid's own
+    // symmetries and a shift: the same one for every corner.
+    let symmetries: [fn([i64; 2]) -> [i64; 2]; 8] = [
+        |[u, v]| [u, v],
+        |[u, v]| [-u, v],
+        |[u, v]| [u, -v],
+        |[u, v]| [-u, -v],
+        |[u, v]| [v, u],
+        |[u, v]| [-v, u],
+        |[u, v]| [v, -u],
+        |[u, v]| [-v, -u],
+    ];
+    let consistent = symmetries.iter().any(|turn| {
+        let shift = |k: usize| {
+            let l = found.corners[k].grid.map(i64::from);
+            let t = turn(l);
+            let g = matched[k].0.map(i64::from);
+            [g[0] - t[0], g[1] - t[1]]
+        };
+        let first = shift(0);
+        (0..matched.len()).all(|k| shift(k) == first)
+    });
+    assert!(consistent, "labels do not follow the board");
+    for ((_, e), c) in matched.iter().zip(&found.corners) {
+        assert!(e[0].hypot(e[1]) < 0.05, "{:?}: {e:?}", c.grid);
+    }
+}
+
+#[test]
+fn a_blurred_view_is_turned_down_not_fitted() {
+    let (image, _) = view(POSES[1], 1.0, 9);
+    // A 9-pixel box blur along x, as a fast pan over the exposure would smear it.
+    let smeared = GrayImage::from_fn(image.width, image.height, |x, y| {
+        let (lo, hi) = (x.saturating_sub(4), (x + 4).min(image.width - 1));
+        (lo..=hi).map(|i| image.at(i, y)).sum::<f32>() / (hi - lo + 1) as f32
+    });
+    match find_board(&smeared, &board(), &ViewSettings::default()) {
+        Err(ViewRejection::Blurred { blur_px, .. }) => assert!(blur_px > 1.5),
+        Err(ViewRejection::NoBoard | ViewRejection::TooFewCorners { .. }) => {}
+        other => panic!("a smeared view was accepted: {other:?}"),
+    }
+    let flat = GrayImage::from_fn(640, 360, |_, _| 128.0);
+    assert_eq!(
+        find_board(&flat, &board(), &ViewSettings::default()),
+        Err(ViewRejection::NoBoard)
+    );
+}
