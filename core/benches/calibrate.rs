@@ -1,18 +1,20 @@
 //! Calibration speed: a 9×6 chessboard found and its corners refined in 40
 //! rendered 1920×1080 views (the board at 40 poses, noise σ = 2 levels),
-//! and the corners' error against the truth. The lens fit is not timed yet.
+//! the corners' error against the truth, then an OpenCVFisheye lens fitted to
+//! them all and its projection against the truth where the corners were seen.
 //! Run with `cargo bench -p gyrolens-core --bench calibrate`.
 
 use std::time::Instant;
 
 use gyrolens_core::calibrate::board::Board;
 use gyrolens_core::calibrate::detect::{ViewSettings, find_board};
+use gyrolens_core::calibrate::fit::{Kind, calibrate};
 use gyrolens_core::dic::gray::GrayImage;
 use gyrolens_core::motion::MotionPreset;
 use gyrolens_core::render::scene::Target;
 use gyrolens_core::render::{RenderConfig, Renderer};
 use gyrolens_core::synth::SynthConfig;
-use gyrolens_core::synth::truth::Stabilizer;
+use gyrolens_core::synth::truth::{Stabilizer, Truth};
 
 fn main() {
     let board = Board::parse("9x6", "30mm").expect("board");
@@ -102,5 +104,33 @@ fn main() {
     println!(
         "  corner error against the truth: bias ({:+.4}, {:+.4}) px, rms {rms:.4} px",
         bias[0], bias[1]
+    );
+    let usable: Vec<_> = found.into_iter().filter_map(Result::ok).collect();
+    let start = Instant::now();
+    let fitted = match calibrate(&usable, &board, [1920, 1080], Kind::Fisheye) {
+        Ok(f) => f,
+        Err(e) => {
+            println!("  fit: {e}");
+            return;
+        }
+    };
+    let seconds = start.elapsed().as_secs_f64();
+    let truth = Truth::new(&SynthConfig {
+        width: 1920,
+        height: 1080,
+        ..SynthConfig::default()
+    })
+    .lens_at(0);
+    let worst = views
+        .iter()
+        .flat_map(|(_, corners)| corners.iter())
+        .filter_map(|px| {
+            let q = fitted.lens.project_px(truth.unproject_px(*px)?)?;
+            Some((q[0] - px[0]).hypot(q[1] - px[1]))
+        })
+        .fold(0.0, f64::max);
+    println!(
+        "  OpenCVFisheye fit: {seconds:.2} s; rms {:.4} px, worst {:.4} px, {} outliers; worst miss of the truth where corners were seen {worst:.4} px",
+        fitted.rms_px, fitted.worst_px, fitted.outliers
     );
 }

@@ -6,12 +6,14 @@
 
 use gyrolens_core::calibrate::board::Board;
 use gyrolens_core::calibrate::detect::{BoardView, ViewRejection, ViewSettings, find_board};
+use gyrolens_core::calibrate::fit::{Kind, calibrate};
 use gyrolens_core::dic::gray::GrayImage;
+use gyrolens_core::lens::Lens;
 use gyrolens_core::motion::MotionPreset;
 use gyrolens_core::render::scene::Target;
 use gyrolens_core::render::{RenderConfig, Renderer};
 use gyrolens_core::synth::SynthConfig;
-use gyrolens_core::synth::truth::Stabilizer;
+use gyrolens_core::synth::truth::{Stabilizer, Truth};
 
 /// Each inner corner's (column, row) and where the truth projects it, px.
 type TruthCorners = Vec<([u32; 2], [f64; 2])>;
@@ -191,5 +193,149 @@ fn a_blurred_view_is_turned_down_not_fitted() {
     assert_eq!(
         find_board(&flat, &board(), &ViewSettings::default()),
         Err(ViewRejection::NoBoard)
+    );
+}
+
+/// The lens every view here is rendered through (the renderer's default).
+fn truth_lens() -> Lens {
+    Truth::new(&SynthConfig {
+        width: 640,
+        height: 360,
+        ..SynthConfig::default()
+    })
+    .lens_at(0)
+}
+
+/// Board poses that together fix a lens: turned each way, at three distances.
+const CALIBRATION_POSES: [(f64, f64); 8] = [
+    (0.0, 0.0),
+    (30.0, 0.0),
+    (-30.0, 0.0),
+    (0.0, 30.0),
+    (0.0, -30.0),
+    (25.0, 25.0),
+    (-25.0, -25.0),
+    (25.0, -25.0),
+];
+
+fn calibration_target(k: usize) -> String {
+    let (yaw, pitch) = CALIBRATION_POSES[k];
+    let distance = [0.35, 0.5, 0.45][k % 3];
+    format!("chessboard:9x6:30mm:{distance}:{yaw}:{pitch}")
+}
+
+#[test]
+fn a_fisheye_lens_is_recovered_where_the_corners_were_seen() {
+    let mut views = Vec::new();
+    let mut seen = Vec::new();
+    for k in 0..CALIBRATION_POSES.len() {
+        let (image, truth) = view(&calibration_target(k), 2.0, 40 + k as u64);
+        views.push(find_board(&image, &board(), &ViewSettings::default()).expect("a board"));
+        seen.extend(truth.iter().map(|t| t.1));
+    }
+    let fitted = calibrate(&views, &board(), [640, 360], Kind::Fisheye).expect("a lens");
+    let truth = truth_lens();
+    assert!(fitted.rms_px < 0.02, "rms {}", fitted.rms_px);
+    assert_eq!(fitted.outliers, 0);
+    assert_eq!(fitted.views.len(), 8);
+    assert!(
+        (fitted.lens.k.fx - truth.k.fx).abs() < 0.05,
+        "fx {}",
+        fitted.lens.k.fx
+    );
+    assert!(
+        (fitted.lens.k.cx - truth.k.cx).abs() < 0.05,
+        "cx {}",
+        fitted.lens.k.cx
+    );
+    for px in &seen {
+        let ray = truth.unproject_px(*px).expect("a ray");
+        let q = fitted.lens.project_px(ray).expect("projected");
+        let miss = (q[0] - px[0]).hypot(q[1] - px[1]);
+        assert!(
+            miss < 0.05,
+            "the fit misses the truth by {miss} px at {px:?}"
+        );
+    }
+    // Beyond the corners the coefficients are loosely held, and the map says so.
+    let centre = fitted.projection_sigma_px([320.0, 180.0]).expect("σ");
+    let corner = fitted.projection_sigma_px([20.0, 20.0]).expect("σ");
+    assert!(
+        centre < 0.05 && corner > 5.0 * centre,
+        "σ {centre} at the centre, {corner} at a corner"
+    );
+}
+
+/// Gaussian noise of σ `sigma` (SplitMix64 and Box–Muller) added to `image`.
+fn noisy(image: &GrayImage, sigma: f64, seed: u64) -> GrayImage {
+    let mut state = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    let mut uniform = move || {
+        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut out = image.clone();
+    for level in &mut out.data {
+        let (u, v) = (uniform().max(1e-300), uniform());
+        let g = (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos();
+        *level += (sigma * g) as f32;
+    }
+    out
+}
+
+#[test]
+fn the_projection_uncertainty_is_the_spread_over_noisy_repeats() {
+    let clean: Vec<(GrayImage, TruthCorners)> = (0..6)
+        .map(|k| view(&calibration_target(k), 0.0, 60 + k as u64))
+        .collect();
+    let truth = truth_lens();
+    // Directions where the corners were seen.
+    let mut rays: Vec<[f64; 3]> = clean
+        .iter()
+        .flat_map(|(_, t)| t.iter().step_by(7).map(|c| c.1))
+        .filter_map(|px| truth.unproject_px(px))
+        .collect();
+    rays.dedup();
+    let repeats = 16;
+    let mut projections = vec![Vec::new(); rays.len()];
+    let mut claimed = vec![0.0; rays.len()];
+    for r in 0..repeats {
+        let views: Vec<BoardView> = clean
+            .iter()
+            .enumerate()
+            .map(|(k, (image, _))| {
+                let image = noisy(image, 2.0, 1000 * r + k as u64);
+                find_board(&image, &board(), &ViewSettings::default()).expect("a board")
+            })
+            .collect();
+        let fitted = calibrate(&views, &board(), [640, 360], Kind::Fisheye).expect("a lens");
+        for (k, ray) in rays.iter().enumerate() {
+            let q = fitted.lens.project_px(*ray).expect("projected");
+            projections[k].push(q);
+            let px = truth.project_px(*ray).expect("projected");
+            claimed[k] += fitted.projection_sigma_px(px).expect("σ").powi(2) / repeats as f64;
+        }
+    }
+    let n = repeats as f64;
+    let (mut spread, mut predicted) = (0.0, 0.0);
+    for (qs, sigma2) in projections.iter().zip(&claimed) {
+        let mean = [0, 1].map(|a| qs.iter().map(|q| q[a]).sum::<f64>() / n);
+        spread += qs
+            .iter()
+            .map(|q| (q[0] - mean[0]).powi(2) + (q[1] - mean[1]).powi(2))
+            .sum::<f64>()
+            / (n - 1.0);
+        predicted += sigma2;
+    }
+    let ratio = (spread / predicted).sqrt();
+    eprintln!(
+        "spread / predicted σ = {ratio} over {} directions",
+        rays.len()
+    );
+    assert!(
+        (0.8..=1.25).contains(&ratio),
+        "spread / predicted σ = {ratio}"
     );
 }
