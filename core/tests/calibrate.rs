@@ -339,3 +339,27 @@ fn the_projection_uncertainty_is_the_spread_over_noisy_repeats() {
         "spread / predicted σ = {ratio}"
     );
 }
+
+#[test]
+fn models_are_compared_side_by_side_on_the_same_corners() {
+    let views: Vec<BoardView> = (0..CALIBRATION_POSES.len())
+        .map(|k| {
+            let (image, _) = view(&calibration_target(k), 2.0, 80 + k as u64);
+            find_board(&image, &board(), &ViewSettings::default()).expect("a board")
+        })
+        .collect();
+    let fisheye = calibrate(&views, &board(), [640, 360], Kind::Fisheye).expect("a fisheye");
+    let generic =
+        calibrate(&views, &board(), [640, 360], Kind::Generic { terms: 5 }).expect("a polynomial");
+    assert!(fisheye.rms_px < 0.02, "fisheye rms {}", fisheye.rms_px);
+    assert!(generic.rms_px < 0.02, "polynomial rms {}", generic.rms_px);
+    assert_eq!(generic.lens.model.projection().coefficients()[0], 1.0);
+    // Over the middle of the frame the board reached, the pinhole-based
+    // model follows the fisheye too.
+    let standard = calibrate(&views, &board(), [640, 360], Kind::Standard).expect("a standard");
+    assert!(standard.rms_px < 0.02, "standard rms {}", standard.rms_px);
+    assert!(matches!(
+        calibrate(&views[..2], &board(), [640, 360], Kind::Fisheye),
+        Err(gyrolens_core::calibrate::fit::CalibrationError::TooFewViews { views: 2, .. })
+    ));
+}
