@@ -11,6 +11,7 @@ use serde::Serialize;
 
 use super::board::Board;
 use super::corner::{CornerRejection, CornerSettings, RefinedCorner, refine_corner};
+use crate::dic::field::median;
 use crate::dic::gray::GrayImage;
 
 /// One inner corner of the board, found and refined.
@@ -111,11 +112,6 @@ fn bytes(image: &GrayImage) -> Vec<u8> {
         .iter()
         .map(|&v| v.round().clamp(0.0, 255.0) as u8)
         .collect()
-}
-
-fn median(values: &mut [f64]) -> f64 {
-    values.sort_by(f64::total_cmp);
-    values.get(values.len() / 2).copied().unwrap_or(f64::NAN)
 }
 
 /// Finds `board` in `image` and refines its corners.
@@ -225,7 +221,9 @@ pub fn find_board(
             needed: settings.min_corners,
         });
     }
-    let blur_px = median(&mut corners.iter().map(|c| c.corner.blur_px).collect::<Vec<_>>());
+    // Both medians are of at least `min_corners` values.
+    let blur_px = median(&mut corners.iter().map(|c| c.corner.blur_px).collect::<Vec<_>>())
+        .unwrap_or(f64::NAN);
     if !(blur_px <= settings.max_blur_px) {
         return Err(ViewRejection::Blurred {
             blur_px,
@@ -236,6 +234,6 @@ pub fn find_board(
         corners,
         turned_down,
         blur_px,
-        square_px: median(&mut squares),
+        square_px: median(&mut squares).unwrap_or(f64::NAN),
     })
 }

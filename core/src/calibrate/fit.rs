@@ -278,13 +278,14 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
             }
         }
         let lens = self.lens(&self.x);
+        let mut x = self.x.clone();
         for (k, s) in self.seen.iter().enumerate() {
             let first = self.intrinsics() + 6 * s.view;
             for p in first..first + 6 {
                 let h = self.step(p);
-                let mut x = self.x.clone();
                 x[p] += h;
                 let moved = self.residual(&x, lens.as_ref(), s);
+                x[p] = self.x[p];
                 j[(2 * k, p)] = (moved[0] - base[2 * k]) / h;
                 j[(2 * k + 1, p)] = (moved[1] - base[2 * k + 1]) / h;
             }
@@ -476,29 +477,18 @@ pub fn calibrate(
     let x = solve(&all, x);
     // The rule: a corner farther than OUTLIER_SIGMAS × the residual scale
     // (at least OUTLIER_SIGMAS of its own σ) is rejected, and the rest refitted once.
-    let scale_of = |seen: &[Seen], x: &DVector<f64>| {
-        let problem = Problem {
-            kind,
-            size,
-            seen,
-            x: x.clone(),
-        };
-        let r = problem.all_residuals(x);
-        let dof = (r.len() as f64 - x.len() as f64).max(1.0);
-        (r.norm_squared() / dof).sqrt()
-    };
-    let problem = Problem {
+    let r = Problem {
         kind,
         size,
         seen: &all,
         x: x.clone(),
-    };
-    let limit = OUTLIER_SIGMAS * scale_of(&all, &x).max(1.0);
-    let distance = |s: &Seen, x: &DVector<f64>| {
-        let r = problem.residual(x, problem.lens(x).as_ref(), s);
-        r[0].hypot(r[1])
-    };
-    let keep: Vec<bool> = all.iter().map(|s| distance(s, &x) <= limit).collect();
+    }
+    .all_residuals(&x);
+    let dof = (r.len() as f64 - x.len() as f64).max(1.0);
+    let limit = OUTLIER_SIGMAS * (r.norm_squared() / dof).sqrt().max(1.0);
+    let keep: Vec<bool> = (0..all.len())
+        .map(|k| r[2 * k].hypot(r[2 * k + 1]) <= limit)
+        .collect();
     let kept: Vec<Seen> = all
         .iter()
         .zip(&keep)
@@ -510,7 +500,7 @@ pub fn calibrate(
     } else {
         x
     };
-    summarize(kind, size, views.len(), &all, &keep, x)
+    summarize(kind, size, views.len(), &all, &kept, &keep, x)
 }
 
 /// The calibration's results at the solution `x`.
@@ -519,33 +509,32 @@ fn summarize(
     size: [u32; 2],
     views: usize,
     all: &[Seen],
+    kept: &[Seen],
     keep: &[bool],
     x: DVector<f64>,
 ) -> Result<Calibration, CalibrationError> {
-    let kept: Vec<Seen> = all
-        .iter()
-        .zip(keep)
-        .filter(|&(_, &k)| k)
-        .map(|(s, _)| *s)
-        .collect();
     let problem = Problem {
         kind,
         size,
-        seen: &kept,
+        seen: kept,
         x: x.clone(),
     };
     let lens = problem.lens(&x).ok_or(CalibrationError::Diverged)?;
     let mut residuals = Vec::with_capacity(all.len());
     for (s, &used) in all.iter().zip(keep) {
-        let q = problem
-            .project(&x, &lens, s)
-            .ok_or(CalibrationError::Diverged)?;
+        // A rejected corner the lens cannot project at all is listed as
+        // infinitely far; a used one means the fit failed.
+        let error = match problem.project(&x, &lens, s) {
+            Some(q) => [q[0] - s.px[0], q[1] - s.px[1]],
+            None if !used => [f64::INFINITY; 2],
+            None => return Err(CalibrationError::Diverged),
+        };
         let r = problem.residual(&x, Some(&lens), s);
         residuals.push(CornerResidual {
             view: s.view,
             grid: s.grid,
             seen: s.px,
-            error: [q[0] - s.px[0], q[1] - s.px[1]],
+            error,
             distance: r[0].hypot(r[1]),
             outlier: !used,
         });

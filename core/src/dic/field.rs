@@ -33,7 +33,7 @@ pub struct FieldSummary {
 }
 
 /// The median of `values` (sorted in place); `None` when empty.
-fn median(values: &mut [f64]) -> Option<f64> {
+pub(crate) fn median(values: &mut [f64]) -> Option<f64> {
     values.sort_by(f64::total_cmp);
     let n = values.len();
     match n {
