@@ -277,6 +277,10 @@ enum Command {
     Dic(Box<commands::dic::DicArgs>),
     /// The telemetry against the pixels: the gyro's time offset with its σ, and the IMU axes among all 48.
     Verify(Box<commands::verify::VerifyArgs>),
+    /// Calibrate a lens from a chessboard in a video or a folder of stills: the
+    /// views chosen, the lens fitted with its uncertainty and cross-validated,
+    /// a Gyroflow lens profile written.
+    Calibrate(Box<commands::calibrate::CalibrateArgs>),
     /// Stabilize a clip through its telemetry (locked or smoothed) into a video or PNGs,
     /// with the residual motion of each frame: what is left shows what the telemetry gets wrong.
     Stabilize(Box<commands::stabilize::StabilizeArgs>),
@@ -647,6 +651,7 @@ pub fn main() -> ExitCode {
         Command::Render(args) => commands::render::run(&args),
         Command::Dic(args) => commands::dic::run(&args),
         Command::Verify(args) => commands::verify::run(&args),
+        Command::Calibrate(args) => commands::calibrate::run(&args),
         Command::Stabilize(args) => commands::stabilize::run(&args),
         Command::Synth {
             frames,

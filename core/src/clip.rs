@@ -267,7 +267,7 @@ impl Clip {
             Err(failed) => match recovered(source, &failed.2) {
                 Some((track, recovery)) => {
                     let (error, tree, mut movie) = *failed;
-                    let video = video_info(&movie);
+                    let video = VideoInfo::of_movie(&movie);
                     movie.tracks.push(track);
                     let telemetry = TelemetryCandidate {
                         track_index: movie.tracks.len() - 1,
@@ -321,7 +321,7 @@ impl Clip {
             return Err(Box::new((error, tree, movie)));
         };
         let track = &movie.tracks[chosen.track_index];
-        let video = video_info(&movie);
+        let video = VideoInfo::of_movie(&movie);
         let (samples, decode_errors) =
             decode_samples(source, track, movie.movie_timescale, progress);
         if samples.is_empty() {
@@ -487,31 +487,35 @@ pub fn describe_tracks(tracks: &[Track]) -> String {
     format!("{} tracks: {}", tracks.len(), list.join(", "))
 }
 
-fn video_info(movie: &Movie) -> Option<VideoInfo> {
-    let (track_index, track) = movie
-        .tracks
-        .iter()
-        .enumerate()
-        .find(|(_, t)| &t.handler_type.0 == b"vide")?;
-    let entry = track.sample_entries.first();
-    let frame_times_us = track.sorted_presentation_times_us(movie.movie_timescale);
-    let frame_rate = match (frame_times_us.first(), frame_times_us.last()) {
-        (Some(first), Some(last)) if frame_times_us.len() > 1 && last > first => {
-            Some((frame_times_us.len() - 1) as f64 * 1e6 / (last - first))
-        }
-        _ => None,
-    };
-    Some(VideoInfo {
-        track_index,
-        track_id: track.track_id,
-        codec: entry.map(|e| e.fourcc.to_string()).unwrap_or_default(),
-        width: u32::from(entry.and_then(|e| e.width).unwrap_or(track.display_size.0)),
-        height: u32::from(entry.and_then(|e| e.height).unwrap_or(track.display_size.1)),
-        frame_count: track.samples.len(),
-        frame_times_us,
-        frame_rate,
-        duration_us: track.media_duration as f64 * 1e6 / f64::from(track.timescale.max(1)),
-    })
+impl VideoInfo {
+    /// The movie's first video track (`vide` handler), with its frame times
+    /// and rate; `None` when it has none.
+    pub fn of_movie(movie: &Movie) -> Option<VideoInfo> {
+        let (track_index, track) = movie
+            .tracks
+            .iter()
+            .enumerate()
+            .find(|(_, t)| &t.handler_type.0 == b"vide")?;
+        let entry = track.sample_entries.first();
+        let frame_times_us = track.sorted_presentation_times_us(movie.movie_timescale);
+        let frame_rate = match (frame_times_us.first(), frame_times_us.last()) {
+            (Some(first), Some(last)) if frame_times_us.len() > 1 && last > first => {
+                Some((frame_times_us.len() - 1) as f64 * 1e6 / (last - first))
+            }
+            _ => None,
+        };
+        Some(VideoInfo {
+            track_index,
+            track_id: track.track_id,
+            codec: entry.map(|e| e.fourcc.to_string()).unwrap_or_default(),
+            width: u32::from(entry.and_then(|e| e.width).unwrap_or(track.display_size.0)),
+            height: u32::from(entry.and_then(|e| e.height).unwrap_or(track.display_size.1)),
+            frame_count: track.samples.len(),
+            frame_times_us,
+            frame_rate,
+            duration_us: track.media_duration as f64 * 1e6 / f64::from(track.timescale.max(1)),
+        })
+    }
 }
 
 /// Reads and decodes every sample of the telemetry track, reading runs of

@@ -476,10 +476,19 @@ pub fn new_profile(lens: &Lens, facts: &ProfileFacts) -> LensProfile {
         h: lens.height,
     };
     let mut profile = LensProfile {
-        name: Some(format!(
-            "{} {} {} {}x{}",
-            facts.camera_brand, facts.camera_model, facts.lens_model, dims.w, dims.h
-        )),
+        name: Some(
+            [
+                facts.camera_brand.as_str(),
+                &facts.camera_model,
+                &facts.lens_model,
+                &format!("{}x{}", dims.w, dims.h),
+            ]
+            .iter()
+            .map(|part| part.trim())
+            .filter(|part| !part.is_empty())
+            .collect::<Vec<_>>()
+            .join(" "),
+        ),
         note: Some(facts.note.clone()),
         calibrated_by: Some("gyrolens".into()),
         camera_brand: Some(facts.camera_brand.clone()),

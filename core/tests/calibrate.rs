@@ -363,3 +363,143 @@ fn models_are_compared_side_by_side_on_the_same_corners() {
         Err(gyrolens_core::calibrate::fit::CalibrationError::TooFewViews { views: 2, .. })
     ));
 }
+
+/// A fresh folder under the system's temporary one.
+fn scratch(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("gyrolens-calib-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("a scratch folder");
+    dir
+}
+
+/// A grey level image as an opaque RGBA picture.
+fn rgba(image: &GrayImage) -> gyrolens_core::image::RgbaImage {
+    let mut out = gyrolens_core::image::RgbaImage::new(image.width as u32, image.height as u32);
+    for (px, v) in out.data.chunks_exact_mut(4).zip(&image.data) {
+        let v = v.round().clamp(0.0, 255.0) as u8;
+        px.copy_from_slice(&[v, v, v, 255]);
+    }
+    out
+}
+
+#[test]
+fn a_folder_of_stills_is_calibrated_judged_and_exported() {
+    use gyrolens_core::calibrate::input::Pictures;
+    use gyrolens_core::calibrate::session::{Outcome, SessionSettings, run_session};
+    let dir = scratch("stills");
+    for k in 0..CALIBRATION_POSES.len() {
+        let (image, _) = view(&calibration_target(k), 2.0, 120 + k as u64);
+        rgba(&image)
+            .write_png(&dir.join(format!("view{k}.png")))
+            .expect("written");
+    }
+    // A picture without a board is searched, listed and left out.
+    let (blank, _) = view("chessboard:9x6:30mm:0.4:0:0", 2.0, 7);
+    let empty = GrayImage::from_fn(blank.width, blank.height, |x, _| 100.0 + x as f32 * 0.1);
+    rgba(&empty)
+        .write_png(&dir.join("wall.png"))
+        .expect("written");
+    let mut pictures = Pictures::open(&dir).expect("the stills");
+    assert!(!pictures.is_video());
+    assert_eq!(pictures.len(), 9);
+    let settings = SessionSettings::new(board(), vec![Kind::Fisheye, Kind::Generic { terms: 5 }]);
+    let mut steps = 0;
+    let report = run_session(&mut pictures, &settings, &mut |_, _, _| steps += 1).expect("a run");
+    assert!(steps >= 9);
+    assert_eq!(report.size, [640, 360]);
+    assert_eq!(report.views.len(), 8);
+    let wall = report
+        .searched
+        .iter()
+        .find(|s| s.label == "wall.png")
+        .expect("listed");
+    assert_eq!(wall.outcome, Outcome::Rejected(ViewRejection::NoBoard));
+    let fisheye = report.exported().expect("a fisheye");
+    let truth = truth_lens();
+    for cell in 0..report.coverage.grid.cells() {
+        if report.coverage.values[cell].is_some_and(|n| n >= 3.0) {
+            let px = report.coverage.grid.centre(cell);
+            let q = fisheye
+                .calibration
+                .lens
+                .project_px(truth.unproject_px(px).expect("a ray"))
+                .expect("projected");
+            let miss = (q[0] - px[0]).hypot(q[1] - px[1]);
+            assert!(
+                miss < 0.05,
+                "the fit misses the truth by {miss} px at {px:?}"
+            );
+        }
+    }
+    let covered = report.coverage.fraction_positive();
+    assert!(
+        (0.05..0.9).contains(&covered),
+        "corners over {covered} of the frame"
+    );
+    // The polynomial says the same where corners were seen.
+    let generic = report.fits[1].result.as_ref().expect("a polynomial");
+    let apart = generic.against_first_seen_px.expect("compared");
+    assert!(apart < 0.05, "the models differ by {apart} px");
+    // Halves of 4 views each differ by about what their σ allow.
+    let cv = report.cross_validation.as_ref().expect("cross-validated");
+    assert_eq!((cv.halves[0].len(), cv.halves[1].len()), (4, 4));
+    let ratio = cv.ratio_seen.expect("a ratio");
+    assert!(
+        (0.2..4.0).contains(&ratio),
+        "halves differ {ratio}× their σ"
+    );
+    let profile = report
+        .profile(&gyrolens_core::profile::ProfileFacts::default())
+        .expect("a profile");
+    assert_eq!(profile.num_images, Some(8));
+    assert_eq!(profile.asymmetrical, Some(false), "the truth is centred");
+    assert_eq!(profile.fps, None);
+    let back = gyrolens_core::profile::LensProfile::from_json(&profile.to_json().expect("json"))
+        .expect("read back");
+    assert_eq!(back.lens().expect("a lens").k, fisheye.calibration.lens.k);
+}
+
+#[test]
+fn stills_of_another_size_stop_the_run_and_say_which() {
+    use gyrolens_core::calibrate::input::Pictures;
+    use gyrolens_core::calibrate::session::{SessionError, SessionSettings, run_session};
+    let dir = scratch("sizes");
+    let (image, _) = view(&calibration_target(0), 2.0, 5);
+    rgba(&image).write_png(&dir.join("a.png")).expect("written");
+    rgba(&GrayImage::from_fn(320, 180, |_, _| 50.0))
+        .write_png(&dir.join("b.png"))
+        .expect("written");
+    let mut pictures = Pictures::open(&dir).expect("the stills");
+    let settings = SessionSettings::new(board(), vec![Kind::Fisheye]);
+    match run_session(&mut pictures, &settings, &mut |_, _, _| {}) {
+        Err(SessionError::SizeChanged {
+            label,
+            found,
+            first,
+        }) => {
+            assert_eq!(
+                (label.as_str(), found, first),
+                ("b.png", [320, 180], [640, 360])
+            );
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn distinct_poses_are_chosen_over_repeats_of_one() {
+    use gyrolens_core::calibrate::maps::FrameGrid;
+    use gyrolens_core::calibrate::sample::choose_views;
+    let distinct: Vec<BoardView> = (0..CALIBRATION_POSES.len())
+        .map(|k| {
+            let (image, _) = view(&calibration_target(k), 2.0, 200 + k as u64);
+            find_board(&image, &board(), &ViewSettings::default()).expect("a board")
+        })
+        .collect();
+    // Eight copies of the first pose come first among the candidates.
+    let mut candidates: Vec<&BoardView> = vec![&distinct[0]; 8];
+    candidates.extend(distinct.iter().skip(1));
+    let chosen = choose_views(&candidates, &FrameGrid::new([640, 360], 16), 8);
+    assert_eq!(chosen.iter().filter(|&&k| k < 8).count(), 1, "{chosen:?}");
+    assert_eq!(chosen.len(), 8);
+}

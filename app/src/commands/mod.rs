@@ -1,6 +1,7 @@
 //! The command-line subcommands, each a thin layer over `gyrolens-core`.
 
 pub mod boxes;
+pub mod calibrate;
 pub mod check;
 pub mod dic;
 pub mod export;

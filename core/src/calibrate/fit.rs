@@ -29,7 +29,57 @@ pub enum Kind {
     },
 }
 
+/// Why a model name is not understood.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "unknown model {0:?}: use fisheye (opencv_fisheye), standard (opencv_standard) or generic[:TERMS] (generic_polynomial, 2–12 coefficients with c0 = 1, default 5)"
+)]
+pub struct UnknownKind(pub String);
+
 impl Kind {
+    /// Parses `fisheye`, `standard`, `generic[:TERMS]` or Gyroflow's ids
+    /// (`opencv_fisheye`, `opencv_standard`, `generic_polynomial[:TERMS]`).
+    pub fn parse(s: &str) -> Result<Self, UnknownKind> {
+        let unknown = || UnknownKind(s.to_owned());
+        let (name, terms) = match s.split_once(':') {
+            Some((n, t)) => (n, Some(t)),
+            None => (s, None),
+        };
+        match (name.to_ascii_lowercase().as_str(), terms) {
+            ("fisheye" | "opencv_fisheye", None) => Ok(Kind::Fisheye),
+            ("standard" | "opencv_standard", None) => Ok(Kind::Standard),
+            ("generic" | "generic_polynomial", terms) => {
+                let terms = match terms {
+                    None => 5,
+                    Some(t) => t.parse::<usize>().map_err(|_| unknown())?,
+                };
+                (2..=12)
+                    .contains(&terms)
+                    .then_some(Kind::Generic { terms })
+                    .ok_or_else(unknown)
+            }
+            _ => Err(unknown()),
+        }
+    }
+
+    /// The model's name for people: "OpenCVFisheye", "GenericPolynomial (5 coefficients)".
+    pub fn name(self) -> String {
+        match self {
+            Kind::Fisheye => "OpenCVFisheye".into(),
+            Kind::Standard => "OpenCVStandard".into(),
+            Kind::Generic { terms } => format!("GenericPolynomial ({terms} coefficients)"),
+        }
+    }
+
+    /// The names of the coefficients the model has, in order.
+    pub fn coefficient_names(self) -> Vec<String> {
+        match self {
+            Kind::Fisheye => ["k1", "k2", "k3", "k4"].map(String::from).to_vec(),
+            Kind::Standard => ["k1", "k2", "p1", "p2", "k3"].map(String::from).to_vec(),
+            Kind::Generic { terms } => (0..terms.clamp(2, 12)).map(|k| format!("c{k}")).collect(),
+        }
+    }
+
     /// Gyroflow's model id.
     pub fn id(self) -> &'static str {
         match self {
@@ -566,8 +616,8 @@ fn summarize(
         .ok_or(CalibrationError::Diverged)?;
     let n = problem.intrinsics();
     // The corners' noise carried through the fit (their covariances are
-    // the noise's); what the model misses shows in the residual variance
-    // and the residual pattern, not here.
+    // the noise's); what the model or the corners miss beyond the noise
+    // shows in the residual variance and in the cross-validation, not here.
     let covariance = inverse.view((0, 0), (n, n)).into_owned();
     Ok(Calibration {
         kind,
@@ -632,5 +682,36 @@ impl Calibration {
         }
         let c = &jac * &self.covariance * jac.transpose();
         Some((c[(0, 0)] + c[(1, 1)]).max(0.0).sqrt())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn model_names_parse_as_people_and_gyroflow_write_them() {
+        assert_eq!(Kind::parse("fisheye"), Ok(Kind::Fisheye));
+        assert_eq!(Kind::parse("OpenCV_Fisheye"), Ok(Kind::Fisheye));
+        assert_eq!(Kind::parse("opencv_standard"), Ok(Kind::Standard));
+        assert_eq!(Kind::parse("generic"), Ok(Kind::Generic { terms: 5 }));
+        assert_eq!(
+            Kind::parse("generic_polynomial:8"),
+            Ok(Kind::Generic { terms: 8 })
+        );
+        for bad in [
+            "generic:1",
+            "generic:13",
+            "generic:x",
+            "fisheye:4",
+            "poly",
+            "",
+        ] {
+            assert!(Kind::parse(bad).is_err(), "{bad}");
+        }
+        assert_eq!(
+            Kind::Generic { terms: 3 }.coefficient_names(),
+            ["c0", "c1", "c2"]
+        );
     }
 }

@@ -1,8 +1,16 @@
-//! A lens calibrated from a chessboard: the board found in each view
-//! ([`detect`]), its corners refined with a covariance each ([`corner`]), and
-//! the lens fitted to them jointly with every view's pose ([`fit`]).
+//! A lens calibrated from a chessboard: the pictures read ([`input`]), the
+//! views chosen among them ([`sample`]), the board found in each view
+//! ([`detect`]), its corners refined with a covariance each ([`corner`]), the
+//! lens fitted to them jointly with every view's pose ([`fit`]), judged over
+//! the frame ([`maps`], [`compare`]), and the whole run with its report and
+//! profile ([`session`]).
 
 pub mod board;
+pub mod compare;
 pub mod corner;
 pub mod detect;
 pub mod fit;
+pub mod input;
+pub mod maps;
+pub mod sample;
+pub mod session;

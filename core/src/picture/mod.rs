@@ -6,7 +6,8 @@ pub mod ffmpeg;
 
 use std::path::{Path, PathBuf};
 
-use crate::clip::Clip;
+use crate::clip::{Clip, VideoInfo};
+use crate::container::Movie;
 use crate::image::{ImageError, RgbaImage};
 use crate::lens::Lens;
 use crate::source::ByteSource;
@@ -156,6 +157,19 @@ impl VideoFrames {
         index: usize,
     ) -> Result<RgbaImage, PictureError> {
         let video = clip.video.as_ref().ok_or(PictureError::NoVideo)?;
+        self.movie_frame(&clip.movie, video, source, file, index)
+    }
+
+    /// Frame `index` (0-based, display order) of `video`, a video track of
+    /// `movie` (a clip's, or any movie's without telemetry), as RGBA.
+    pub fn movie_frame(
+        &mut self,
+        movie: &Movie,
+        video: &VideoInfo,
+        source: &dyn ByteSource,
+        file: Option<&Path>,
+        index: usize,
+    ) -> Result<RgbaImage, PictureError> {
         let times = &video.frame_times_us;
         if index >= times.len() {
             return Err(PictureError::NoFrame {
@@ -165,7 +179,7 @@ impl VideoFrames {
         }
         match &self.decoder {
             Decoder::BuiltIn => {
-                Ok(decode_frame(source, &clip.movie, video.track_index, index)?.to_rgba())
+                Ok(decode_frame(source, movie, video.track_index, index)?.to_rgba())
             }
             Decoder::Ffmpeg(ffmpeg) => {
                 let file = file.ok_or_else(|| {

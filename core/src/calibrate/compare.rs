@@ -1,0 +1,244 @@
+//! Two fitted lenses compared over the frame: each pixel is unprojected
+//! through the first and projected through the second, either as fitted or,
+//! as mrcal compares models, after the small rotation between their camera
+//! frames (which the views' poses absorb, so no corner can fix it) is taken
+//! out. The cross-validation fits two halves of the views apart and compares
+//! them as fitted, against what their projection σ allow: a difference much
+//! larger says the model or the corners' σ are wrong.
+
+use nalgebra::{Matrix3, Rotation3, Vector3};
+use serde::Serialize;
+
+use super::board::Board;
+use super::detect::BoardView;
+use super::fit::{Calibration, CalibrationError, Kind, MIN_VIEWS, calibrate};
+use super::maps::{FrameGrid, FrameMap};
+use crate::lens::Lens;
+
+/// Where `b` sees the direction `a` sees at `px`, after turning by `turn`.
+fn moved(a: &Lens, b: &Lens, turn: &Rotation3<f64>, px: [f64; 2]) -> Option<[f64; 2]> {
+    let ray = Vector3::from(a.unproject_px(px)?);
+    b.project_px((turn * ray).into())
+}
+
+/// The rotation that best maps `a`'s camera frame onto `b`'s over the
+/// pixels `at` (Gauss–Newton on the pixel differences, a few steps).
+fn alignment(a: &Lens, b: &Lens, at: &[[f64; 2]]) -> Rotation3<f64> {
+    let mut turn = Rotation3::identity();
+    for _ in 0..6 {
+        let (mut jtj, mut jtr) = (Matrix3::<f64>::zeros(), Vector3::<f64>::zeros());
+        for &px in at {
+            let Some(q) = moved(a, b, &turn, px) else {
+                continue;
+            };
+            let h = 1e-6;
+            let mut jac = nalgebra::Matrix2x3::<f64>::zeros();
+            let mut usable = true;
+            for k in 0..3 {
+                let mut axis = Vector3::zeros();
+                axis[k] = h;
+                match moved(a, b, &(Rotation3::new(axis) * turn), px) {
+                    Some(p) => {
+                        jac[(0, k)] = (p[0] - q[0]) / h;
+                        jac[(1, k)] = (p[1] - q[1]) / h;
+                    }
+                    None => usable = false,
+                }
+            }
+            if !usable {
+                continue;
+            }
+            let r = nalgebra::Vector2::new(q[0] - px[0], q[1] - px[1]);
+            jtj += jac.transpose() * jac;
+            jtr += jac.transpose() * r;
+        }
+        let Some(step) = jtj.lu().solve(&(-jtr)) else {
+            break;
+        };
+        turn = Rotation3::new(step) * turn;
+        if step.norm() < 1e-12 {
+            break;
+        }
+    }
+    turn
+}
+
+/// Whether two lenses' camera frames are turned onto each other before
+/// their projections are compared.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Frames {
+    /// As fitted: the difference includes what the views' poses could have
+    /// absorbed (as the projection σ does).
+    AsFitted,
+    /// Aligned by the rotation that best maps one onto the other where
+    /// corners were seen: only what no pose absorbs is left (as mrcal shows it).
+    Aligned,
+}
+
+/// How far `b`'s projection is from `a`'s at each cell of `grid`, px, with the
+/// frames as `frames` says (aligned over the cells `seen` marks, all cells
+/// when it marks none).
+pub fn projection_difference(
+    a: &Lens,
+    b: &Lens,
+    grid: FrameGrid,
+    seen: &FrameMap,
+    frames: Frames,
+) -> FrameMap {
+    if frames == Frames::AsFitted {
+        let none = Rotation3::identity();
+        return FrameMap::at_centres(grid, |px| {
+            moved(a, b, &none, px).map(|q| (q[0] - px[0]).hypot(q[1] - px[1]))
+        });
+    }
+    let mut at: Vec<[f64; 2]> = (0..grid.cells())
+        .filter(|&c| seen.values[c].is_some_and(|n| n > 0.0))
+        .map(|c| grid.centre(c))
+        .collect();
+    if at.is_empty() {
+        at = (0..grid.cells()).map(|c| grid.centre(c)).collect();
+    }
+    let turn = alignment(a, b, &at);
+    FrameMap::at_centres(grid, |px| {
+        moved(a, b, &turn, px).map(|q| (q[0] - px[0]).hypot(q[1] - px[1]))
+    })
+}
+
+/// Two halves of the views fitted apart and compared.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CrossValidation {
+    /// The views in each half (positions among the views fitted).
+    pub halves: [Vec<usize>; 2],
+    /// Each half's reprojection rms, px.
+    pub rms_px: [f64; 2],
+    /// The halves' projection difference at each cell, px.
+    pub difference: FrameMap,
+    /// What the halves' uncertainties allow at each cell: √(σ₁² + σ₂²), px.
+    pub expected: FrameMap,
+    /// The median difference over the cells where corners were seen, px.
+    pub median_seen_px: Option<f64>,
+    /// The largest difference there, px.
+    pub max_seen_px: Option<f64>,
+    /// The median of difference / expected there: about 1 when the model
+    /// fits and the corners' σ are honest; well above when they are not.
+    pub ratio_seen: Option<f64>,
+}
+
+/// Fits `kind` to two halves of `views` (alternate views, so that each half
+/// spans the recording) and compares them over `grid`; `seen` marks the
+/// cells where corners were seen.
+pub fn cross_validate(
+    views: &[BoardView],
+    board: &Board,
+    kind: Kind,
+    grid: FrameGrid,
+    seen: &FrameMap,
+) -> Result<CrossValidation, CalibrationError> {
+    if views.len() < 2 * MIN_VIEWS {
+        return Err(CalibrationError::TooFewViews {
+            views: views.len(),
+            needed: 2 * MIN_VIEWS,
+        });
+    }
+    let halves: [Vec<usize>; 2] = [0, 1].map(|h| (h..views.len()).step_by(2).collect());
+    let fit = |half: &[usize]| -> Result<Calibration, CalibrationError> {
+        let mine: Vec<BoardView> = half.iter().map(|&k| views[k].clone()).collect();
+        calibrate(&mine, board, grid.size, kind)
+    };
+    let (a, b) = rayon::join(|| fit(&halves[0]), || fit(&halves[1]));
+    let (a, b) = (a?, b?);
+    // As fitted, as the σ that says what the halves may differ by.
+    let difference = projection_difference(&a.lens, &b.lens, grid, seen, Frames::AsFitted);
+    let expected = FrameMap::at_centres(grid, |px| {
+        Some(a.projection_sigma_px(px)?.hypot(b.projection_sigma_px(px)?))
+    });
+    let ratio = FrameMap {
+        grid,
+        values: difference
+            .values
+            .iter()
+            .zip(&expected.values)
+            .map(|(d, e)| Some(d.as_ref()? / e.filter(|e| *e > 0.0)?))
+            .collect(),
+    };
+    Ok(CrossValidation {
+        rms_px: [a.rms_px, b.rms_px],
+        median_seen_px: difference.median_where(seen),
+        max_seen_px: difference.max_where(seen),
+        ratio_seen: ratio.median_where(seen),
+        halves,
+        difference,
+        expected,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lens::{Intrinsics, Model};
+
+    fn lens(fx: f64, cx: f64) -> Lens {
+        Lens {
+            model: Model::from_parts("opencv_fisheye", &[0.05, -0.01, 0.0, 0.0]).unwrap(),
+            k: Intrinsics {
+                fx,
+                fy: fx,
+                cx,
+                cy: 180.0,
+            },
+            width: 640,
+            height: 360,
+            focal_length_mm: None,
+        }
+    }
+
+    #[test]
+    fn a_lens_against_itself_differs_nowhere() {
+        let grid = FrameGrid::new([640, 360], 8);
+        let none = FrameMap::counts(grid, []);
+        let d = projection_difference(
+            &lens(400.0, 320.0),
+            &lens(400.0, 320.0),
+            grid,
+            &none,
+            Frames::Aligned,
+        );
+        assert!(d.values.iter().all(|v| v.is_some_and(|v| v < 1e-9)));
+    }
+
+    #[test]
+    fn a_shifted_principal_point_is_a_turn_and_is_aligned_away() {
+        // Near the centre a principal point 2 px over is a small rotation of
+        // the camera frame: aligned, only the distortion's share is left.
+        let grid = FrameGrid::new([640, 360], 8);
+        let all = FrameMap::counts(grid, (0..grid.cells()).map(|c| grid.centre(c)));
+        let d = projection_difference(
+            &lens(400.0, 320.0),
+            &lens(400.0, 322.0),
+            grid,
+            &all,
+            Frames::Aligned,
+        );
+        let unaligned = projection_difference(
+            &lens(400.0, 320.0),
+            &lens(400.0, 322.0),
+            grid,
+            &all,
+            Frames::AsFitted,
+        );
+        assert!((unaligned.at([320.0, 180.0]).unwrap() - 2.0).abs() < 0.05);
+        let worst = d.values.iter().flatten().fold(0.0f64, |a, &b| a.max(b));
+        assert!(worst < 0.25, "worst {worst} of the 2 px shift");
+        // A focal length 1 % longer is no rotation: it shows, growing outwards.
+        let d = projection_difference(
+            &lens(400.0, 320.0),
+            &lens(404.0, 320.0),
+            grid,
+            &all,
+            Frames::Aligned,
+        );
+        let corner = d.values[0].unwrap();
+        let centre = d.at([320.0, 180.0]).unwrap();
+        assert!(corner > 2.0 && corner > 5.0 * centre, "{corner} {centre}");
+    }
+}

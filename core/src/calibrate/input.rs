@@ -1,0 +1,166 @@
+//! Where a calibration's pictures come from: the frames of a video (any
+//! movie with a video track, telemetry or not) or a folder of stills (PNG,
+//! JPEG), read one at a time in grey.
+
+use std::path::{Path, PathBuf};
+
+use crate::clip::VideoInfo;
+use crate::container::Movie;
+use crate::container::tree::BoxTree;
+use crate::dic::gray::GrayImage;
+use crate::picture::{DecoderPreference, VideoFrames, choose_decoder, find_ffmpeg, read_still};
+use crate::source::FileSource;
+
+/// Why the pictures cannot be read.
+#[derive(Debug, thiserror::Error)]
+pub enum InputError {
+    /// The path cannot be read.
+    #[error("cannot read {path}: {error}")]
+    Io {
+        /// The path.
+        path: String,
+        /// The I/O error.
+        error: std::io::Error,
+    },
+    /// The folder holds no PNG or JPEG.
+    #[error("{0} holds no PNG or JPEG stills")]
+    NoStills(String),
+    /// The file is not a movie with a video track.
+    #[error("{path} has no video track ({tracks})")]
+    NoVideo {
+        /// The file.
+        path: String,
+        /// What tracks it has.
+        tracks: String,
+    },
+    /// No decoder can read the video here.
+    #[error("{0}")]
+    Decoder(String),
+}
+
+/// Pictures to calibrate from.
+pub enum Pictures {
+    /// A video's frames.
+    Video(Box<VideoPictures>),
+    /// Still images, in file-name order.
+    Stills(Vec<PathBuf>),
+}
+
+/// A video's frames through one decoder.
+pub struct VideoPictures {
+    path: PathBuf,
+    source: FileSource,
+    movie: Movie,
+    video: VideoInfo,
+    frames: VideoFrames,
+}
+
+/// Whether a file name is a still this reads.
+fn is_still(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "png" | "jpg" | "jpeg"))
+}
+
+impl Pictures {
+    /// A folder's stills, or a video file's frames.
+    pub fn open(path: &Path) -> Result<Self, InputError> {
+        let io = |error| InputError::Io {
+            path: path.display().to_string(),
+            error,
+        };
+        if path.is_dir() {
+            let mut stills: Vec<PathBuf> = std::fs::read_dir(path)
+                .map_err(io)?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.is_file() && is_still(p))
+                .collect();
+            stills.sort();
+            if stills.is_empty() {
+                return Err(InputError::NoStills(path.display().to_string()));
+            }
+            return Ok(Self::Stills(stills));
+        }
+        let source = FileSource::open(path).map_err(io)?;
+        let tree = BoxTree::read(&source);
+        let movie = Movie::read(&source, &tree);
+        let Some(video) = VideoInfo::of_movie(&movie) else {
+            return Err(InputError::NoVideo {
+                path: path.display().to_string(),
+                tracks: crate::clip::describe_tracks(&movie.tracks),
+            });
+        };
+        let choice = choose_decoder(
+            DecoderPreference::Auto,
+            &video.codec,
+            true,
+            find_ffmpeg().as_deref(),
+        )
+        .map_err(|e| InputError::Decoder(e.to_string()))?;
+        Ok(Self::Video(Box::new(VideoPictures {
+            path: path.to_path_buf(),
+            source,
+            movie,
+            video,
+            frames: VideoFrames::new(choice.decoder),
+        })))
+    }
+
+    /// How many pictures there are.
+    pub fn len(&self) -> usize {
+        match self {
+            Self::Video(v) => v.video.frame_times_us.len(),
+            Self::Stills(s) => s.len(),
+        }
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Whether these are a video's frames (neighbours alike, so sampled),
+    /// rather than stills (each its own view).
+    pub fn is_video(&self) -> bool {
+        matches!(self, Self::Video(_))
+    }
+
+    /// The video's frame rate, fps (`None` for stills).
+    pub fn fps(&self) -> Option<f64> {
+        match self {
+            Self::Video(v) => v.video.frame_rate,
+            Self::Stills(_) => None,
+        }
+    }
+
+    /// Picture `index` named for a person: "frame 12 (0.400 s)" or a file name.
+    pub fn label(&self, index: usize) -> String {
+        match self {
+            Self::Video(v) => {
+                let times = &v.video.frame_times_us;
+                let t = times.get(index).map_or(f64::NAN, |t| (t - times[0]) * 1e-6);
+                format!("frame {index} ({t:.3} s)")
+            }
+            Self::Stills(s) => s.get(index).map_or_else(String::new, |p| {
+                p.file_name()
+                    .map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into())
+            }),
+        }
+    }
+
+    /// Picture `index` in grey.
+    pub fn gray(&mut self, index: usize) -> Result<GrayImage, String> {
+        let label = self.label(index);
+        let rgba = match self {
+            Self::Video(v) => v
+                .frames
+                .movie_frame(&v.movie, &v.video, &v.source, Some(&v.path), index)
+                .map_err(|e| format!("{label}: {e}"))?,
+            Self::Stills(s) => {
+                let path = s.get(index).ok_or_else(|| format!("no still {index}"))?;
+                read_still(path).map_err(|e| e.to_string())?
+            }
+        };
+        Ok(GrayImage::from_rgba(&rgba))
+    }
+}

@@ -1,0 +1,383 @@
+//! A whole calibration run: pictures in, views chosen, each model fitted,
+//! the fit judged over the frame (coverage, uncertainty, cross-validation,
+//! the models against each other), and the Gyroflow profile out.
+
+use serde::Serialize;
+
+use super::board::Board;
+use super::compare::{CrossValidation, Frames, cross_validate, projection_difference};
+use super::detect::{BoardView, ViewRejection, ViewSettings, find_board};
+use super::fit::{Calibration, Kind, calibrate};
+use super::input::Pictures;
+use super::maps::{FrameGrid, FrameMap, GRID_COLUMNS};
+use super::sample::{choose_views, runs, sharpness};
+use crate::dic::gray::GrayImage;
+use crate::profile::{LensProfile, ProfileFacts, new_profile};
+
+/// What a run is asked.
+#[derive(Debug, Clone)]
+pub struct SessionSettings {
+    /// The board.
+    pub board: Board,
+    /// The models to fit; the first is the one exported.
+    pub kinds: Vec<Kind>,
+    /// The most views fitted.
+    pub max_views: usize,
+    /// The most video frames searched for the board (the sharpest of each run).
+    pub max_searched: usize,
+    /// What makes a view usable.
+    pub view: ViewSettings,
+}
+
+impl SessionSettings {
+    /// `board`, fitted by `kinds`, with the usual limits (40 views of at
+    /// most 120 frames searched).
+    pub fn new(board: Board, kinds: Vec<Kind>) -> Self {
+        Self {
+            board,
+            kinds,
+            max_views: 40,
+            max_searched: 120,
+            view: ViewSettings::default(),
+        }
+    }
+}
+
+/// What a run is doing, for a progress bar.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Stage {
+    /// Reading the pictures and scoring their sharpness.
+    Reading,
+    /// Fitting the models.
+    Fitting,
+}
+
+/// What became of one picture searched for the board.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub enum Outcome {
+    /// It could not be read.
+    Unreadable(String),
+    /// No usable board, and why.
+    Rejected(ViewRejection),
+    /// A usable board.
+    Found {
+        /// Corners refined.
+        corners: usize,
+        /// Median edge blur, px.
+        blur_px: f64,
+        /// Whether it is among the views fitted.
+        chosen: bool,
+    },
+}
+
+/// One picture searched for the board.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Searched {
+    /// Its index among the pictures.
+    pub index: usize,
+    /// Its name: "frame 12 (0.400 s)" or a file name.
+    pub label: String,
+    /// What became of it.
+    pub outcome: Outcome,
+}
+
+/// One model's fit.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModelFit {
+    /// The model.
+    pub kind: Kind,
+    /// The fit, or why there is none.
+    pub result: Result<FittedModel, String>,
+}
+
+/// A fitted model with what it says over the frame.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FittedModel {
+    /// fx, fy, cx, cy, px.
+    pub intrinsics: [f64; 4],
+    /// The model's coefficients.
+    pub coefficients: Vec<f64>,
+    /// The fit.
+    pub calibration: Calibration,
+    /// Its projection's 1σ at each cell, px.
+    pub uncertainty: FrameMap,
+    /// The largest 1σ where corners were seen, px.
+    pub uncertainty_seen_px: Option<f64>,
+    /// How far its projection is from the first model's at each cell, px,
+    /// the camera frames aligned (`None` for the first model itself).
+    pub against_first: Option<FrameMap>,
+    /// The largest of those differences where corners were seen, px.
+    pub against_first_seen_px: Option<f64>,
+}
+
+/// Everything a run found.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SessionReport {
+    /// The board.
+    pub board: Board,
+    /// The pictures' size, px (the first picture read).
+    pub size: [u32; 2],
+    /// How many pictures there were.
+    pub pictures: usize,
+    /// The video's frame rate, fps (`None` for stills).
+    pub fps: Option<f64>,
+    /// Every picture searched for the board, in order.
+    pub searched: Vec<Searched>,
+    /// The views fitted.
+    pub views: Vec<BoardView>,
+    /// Each fitted view's picture index.
+    pub view_pictures: Vec<usize>,
+    /// How many of the views' corners fall in each cell.
+    pub coverage: FrameMap,
+    /// Each model's fit, the exported one first.
+    pub fits: Vec<ModelFit>,
+    /// The first model fitted to two halves of the views apart, or why not.
+    pub cross_validation: Result<CrossValidation, String>,
+}
+
+/// Why a run gave no lens.
+#[derive(Debug, thiserror::Error)]
+pub enum SessionError {
+    /// No picture could be read.
+    #[error("no picture could be read ({0})")]
+    Unreadable(String),
+    /// Pictures differ in size.
+    #[error(
+        "{label} is {found:?} px, the first picture {first:?} px: pictures of one calibration share a size"
+    )]
+    SizeChanged {
+        /// The picture.
+        label: String,
+        /// Its size.
+        found: [u32; 2],
+        /// The first picture's.
+        first: [u32; 2],
+    },
+    /// No model was asked for.
+    #[error("no model to fit")]
+    NoModel,
+}
+
+/// A picture's size, px.
+fn size_of(image: &GrayImage) -> [u32; 2] {
+    [image.width as u32, image.height as u32]
+}
+
+/// The pictures searched for the board: every still, or the sharpest frame
+/// of each run of a video. Each comes with its index and its picture (or
+/// why it could not be read).
+fn searched_pictures(
+    pictures: &mut Pictures,
+    settings: &SessionSettings,
+    progress: &mut dyn FnMut(Stage, usize, usize),
+    mut found: impl FnMut(usize, Result<GrayImage, String>) -> Result<(), SessionError>,
+) -> Result<(), SessionError> {
+    let total = pictures.len();
+    if !pictures.is_video() {
+        for index in 0..total {
+            progress(Stage::Reading, index, total);
+            found(index, pictures.gray(index))?;
+        }
+        return Ok(());
+    }
+    for run in runs(total, settings.max_searched) {
+        let mut best: Option<(usize, f64, GrayImage)> = None;
+        let mut failure = None;
+        for index in run.clone() {
+            progress(Stage::Reading, index, total);
+            match pictures.gray(index) {
+                Ok(image) => {
+                    let score = sharpness(&image);
+                    if best.as_ref().is_none_or(|b| score > b.1) {
+                        best = Some((index, score, image));
+                    }
+                }
+                Err(e) => failure = failure.or(Some((index, e))),
+            }
+        }
+        match (best, failure) {
+            (Some((index, _, image)), _) => found(index, Ok(image))?,
+            (None, Some((index, e))) => found(index, Err(e))?,
+            (None, None) => {}
+        }
+    }
+    Ok(())
+}
+
+/// Runs a calibration over `pictures`.
+pub fn run_session(
+    pictures: &mut Pictures,
+    settings: &SessionSettings,
+    progress: &mut dyn FnMut(Stage, usize, usize),
+) -> Result<SessionReport, SessionError> {
+    let first_kind = *settings.kinds.first().ok_or(SessionError::NoModel)?;
+    let mut size: Option<[u32; 2]> = None;
+    let mut searched = Vec::new();
+    let mut found_views: Vec<(usize, BoardView)> = Vec::new();
+    let labels: Vec<String> = (0..pictures.len()).map(|i| pictures.label(i)).collect();
+    searched_pictures(pictures, settings, progress, |index, image| {
+        let label = labels[index].clone();
+        let outcome = match image {
+            Err(e) => Outcome::Unreadable(e),
+            Ok(image) => {
+                let here = size_of(&image);
+                let first = *size.get_or_insert(here);
+                if here != first {
+                    return Err(SessionError::SizeChanged {
+                        label,
+                        found: here,
+                        first,
+                    });
+                }
+                match find_board(&image, &settings.board, &settings.view) {
+                    Ok(view) => {
+                        let outcome = Outcome::Found {
+                            corners: view.corners.len(),
+                            blur_px: view.blur_px,
+                            chosen: false,
+                        };
+                        found_views.push((index, view));
+                        outcome
+                    }
+                    Err(why) => Outcome::Rejected(why),
+                }
+            }
+        };
+        searched.push(Searched {
+            index,
+            label,
+            outcome,
+        });
+        Ok(())
+    })?;
+    let size = size.ok_or_else(|| {
+        SessionError::Unreadable(
+            searched
+                .iter()
+                .find_map(|s| match &s.outcome {
+                    Outcome::Unreadable(e) => Some(e.clone()),
+                    _ => None,
+                })
+                .unwrap_or_else(|| "there are none".into()),
+        )
+    })?;
+    let grid = FrameGrid::new(size, GRID_COLUMNS);
+    let candidates: Vec<&BoardView> = found_views.iter().map(|(_, v)| v).collect();
+    let chosen = choose_views(&candidates, &grid, settings.max_views);
+    let view_pictures: Vec<usize> = chosen.iter().map(|&k| found_views[k].0).collect();
+    for s in &mut searched {
+        if let Outcome::Found { chosen, .. } = &mut s.outcome {
+            *chosen = view_pictures.contains(&s.index);
+        }
+    }
+    let views: Vec<BoardView> = chosen.iter().map(|&k| found_views[k].1.clone()).collect();
+    let coverage = FrameMap::counts(
+        grid,
+        views
+            .iter()
+            .flat_map(|v| v.corners.iter().map(|c| c.corner.position)),
+    );
+    let steps = settings.kinds.len() + 1;
+    let mut fits: Vec<ModelFit> = Vec::new();
+    for (k, &kind) in settings.kinds.iter().enumerate() {
+        progress(Stage::Fitting, k, steps);
+        let first = fits.first().and_then(|f: &ModelFit| f.result.as_ref().ok());
+        let result = calibrate(&views, &settings.board, size, kind)
+            .map(|c| fitted(c, grid, &coverage, first))
+            .map_err(|e| e.to_string());
+        fits.push(ModelFit { kind, result });
+    }
+    progress(Stage::Fitting, steps - 1, steps);
+    let cross_validation = cross_validate(&views, &settings.board, first_kind, grid, &coverage)
+        .map_err(|e| format!("not done: {e}"));
+    progress(Stage::Fitting, steps, steps);
+    Ok(SessionReport {
+        board: settings.board,
+        size,
+        pictures: pictures.len(),
+        fps: pictures.fps(),
+        searched,
+        views,
+        view_pictures,
+        coverage,
+        fits,
+        cross_validation,
+    })
+}
+
+/// A fit with its maps over `grid` (`seen` marks where corners were seen),
+/// compared with `first` when there is one.
+fn fitted(
+    calibration: Calibration,
+    grid: FrameGrid,
+    seen: &FrameMap,
+    first: Option<&FittedModel>,
+) -> FittedModel {
+    let uncertainty = FrameMap::at_centres(grid, |px| calibration.projection_sigma_px(px));
+    let against_first = first.map(|f| {
+        projection_difference(
+            &f.calibration.lens,
+            &calibration.lens,
+            grid,
+            seen,
+            Frames::Aligned,
+        )
+    });
+    let k = calibration.lens.k;
+    FittedModel {
+        intrinsics: [k.fx, k.fy, k.cx, k.cy],
+        coefficients: calibration.lens.model.projection().coefficients(),
+        uncertainty_seen_px: uncertainty.max_where(seen),
+        against_first_seen_px: against_first.as_ref().and_then(|d| d.max_where(seen)),
+        uncertainty,
+        against_first,
+        calibration,
+    }
+}
+
+/// How far the principal point must be from the frame's centre, in its own
+/// σ, to be written as off centre (`asymmetrical`): Gyroflow puts it at the
+/// centre otherwise.
+pub const ASYMMETRY_SIGMAS: f64 = 3.0;
+
+impl SessionReport {
+    /// The exported model's fit, when it succeeded.
+    pub fn exported(&self) -> Option<&FittedModel> {
+        self.fits.first()?.result.as_ref().ok()
+    }
+
+    /// Whether the exported fit's principal point is off the frame's centre
+    /// by more than [`ASYMMETRY_SIGMAS`] of its σ (the noise's σ grown by
+    /// the residual scatter when the corners scatter more than their own σ:
+    /// an off-centre claim must survive what the noise does not explain).
+    pub fn asymmetrical(&self) -> Option<bool> {
+        let fit = self.exported()?;
+        let c = &fit.calibration;
+        let centre = [f64::from(self.size[0]) / 2.0, f64::from(self.size[1]) / 2.0];
+        let off = [c.lens.k.cx - centre[0], c.lens.k.cy - centre[1]];
+        let scatter = c.residual_variance.max(1.0);
+        Some((0..2).any(|a| {
+            let sigma = (scatter * c.covariance[(2 + a, 2 + a)]).max(0.0).sqrt();
+            off[a].abs() > ASYMMETRY_SIGMAS * sigma
+        }))
+    }
+
+    /// The exported fit as a Gyroflow lens profile; `facts` name the camera
+    /// (their RMS is replaced by the fit's).
+    pub fn profile(&self, facts: &ProfileFacts) -> Option<LensProfile> {
+        let fit = self.exported()?;
+        let facts = ProfileFacts {
+            rms_error: fit.calibration.rms_px,
+            // As Gyroflow writes it: 29.97, not 29.970029970029973.
+            fps: facts
+                .fps
+                .or(self.fps)
+                .map(|f| (f * 1000.0).round() / 1000.0),
+            ..facts.clone()
+        };
+        let mut profile = new_profile(&fit.calibration.lens, &facts);
+        profile.num_images = Some(self.views.len() as u32);
+        profile.asymmetrical = self.asymmetrical();
+        Some(profile)
+    }
+}

@@ -1,0 +1,183 @@
+//! `gyrolens calibrate` on a rendered recording of a chessboard (the camera
+//! swinging ±20° before a 9×6 board, H.264, noise σ 2): the profile it
+//! writes projects as the rendering's lens does wherever the corners were
+//! seen, says what Gyroflow needs, and the usage errors name what is wrong.
+
+use std::path::{Path, PathBuf};
+
+use gyrolens_core::lens::{Intrinsics, Lens, Model};
+use gyrolens_core::profile::LensProfile;
+use gyrolens_tests::bin::{run, run_with_limit};
+
+fn scratch(name: &str) -> PathBuf {
+    let dir =
+        std::env::temp_dir().join(format!("gyrolens-calibrate-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Renders the recording into `dir`; returns the clip and its truth's JSON.
+fn recording(dir: &Path) -> (PathBuf, serde_json::Value) {
+    let (clip, truth) = (dir.join("board.mp4"), dir.join("board.truth.json"));
+    let r = run(&[
+        "render",
+        "--preset",
+        "vibration:0.5:20",
+        "--target",
+        "chessboard:9x6:30mm:0.4",
+        "--no-texture",
+        "--no-ois",
+        "--no-ibis",
+        "--readout",
+        "0",
+        "--seconds",
+        "2",
+        "--noise",
+        "2",
+        "-o",
+        clip.to_str().unwrap(),
+        "--truth",
+        truth.to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    let truth = serde_json::from_str(&std::fs::read_to_string(truth).unwrap()).unwrap();
+    (clip, truth)
+}
+
+/// The lens the truth file says the clip was rendered through.
+fn truth_lens(truth: &serde_json::Value) -> Lens {
+    let lens = &truth["lens"];
+    let numbers = |v: &serde_json::Value| -> Vec<f64> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    let k = numbers(&lens["intrinsics"]);
+    Lens {
+        model: Model::from_parts(
+            lens["model"].as_str().unwrap(),
+            &numbers(&lens["coefficients"]),
+        )
+        .unwrap(),
+        k: Intrinsics {
+            fx: k[0],
+            fy: k[1],
+            cx: k[2],
+            cy: k[3],
+        },
+        width: 640,
+        height: 360,
+        focal_length_mm: None,
+    }
+}
+
+#[test]
+fn a_recorded_board_gives_the_rendered_lens_where_its_corners_were_seen() {
+    let dir = scratch("video");
+    let (clip, truth) = recording(&dir);
+    let (profile, report) = (dir.join("lens.json"), dir.join("report.json"));
+    let r = run_with_limit(
+        &[
+            "calibrate",
+            clip.to_str().unwrap(),
+            "--board",
+            "9x6",
+            "--square",
+            "30mm",
+            "--model",
+            "fisheye",
+            "--model",
+            "generic:5",
+            "--camera-brand",
+            "Test",
+            "-o",
+            profile.to_str().unwrap(),
+            "--report",
+            report.to_str().unwrap(),
+        ],
+        std::time::Duration::from_secs(300),
+    );
+    assert_eq!(r.code, Some(0), "{}\n{}", r.stdout, r.stderr);
+    let out = &r.stdout;
+    assert!(
+        out.starts_with("calibrate board.mp4: 60 pictures 640×360 at 30.000 fps"),
+        "{out}"
+    );
+    assert!(out.contains("40 chosen by coverage and tilt"), "{out}");
+    assert!(
+        out.contains("GenericPolynomial (5 coefficients): rms"),
+        "{out}"
+    );
+    assert!(
+        out.contains("cross-validation (20 + 20 views fitted apart)"),
+        "{out}"
+    );
+
+    let written = LensProfile::from_json(&std::fs::read_to_string(&profile).unwrap()).unwrap();
+    assert_eq!(written.num_images, Some(40));
+    assert_eq!(written.fps, Some(30.0));
+    assert_eq!(written.asymmetrical, Some(false), "the truth is centred");
+    assert_eq!(
+        written.distortion_model,
+        Some(Some("opencv_fisheye".into()))
+    );
+    assert_eq!(written.name.as_deref(), Some("Test 640x360"));
+    let fitted = written.lens().unwrap();
+    let truth = truth_lens(&truth);
+
+    // Wherever the report's coverage saw corners, the written lens sends
+    // the truth's directions to the truth's pixels.
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let coverage = &report["coverage"];
+    let (columns, rows) = (
+        coverage["grid"]["columns"].as_u64().unwrap() as usize,
+        coverage["grid"]["rows"].as_u64().unwrap() as usize,
+    );
+    let mut worst = 0.0f64;
+    let mut seen = 0;
+    for (cell, n) in coverage["values"].as_array().unwrap().iter().enumerate() {
+        if n.as_f64().unwrap_or(0.0) < 3.0 {
+            continue;
+        }
+        seen += 1;
+        let px = [
+            ((cell % columns) as f64 + 0.5) * 640.0 / columns as f64,
+            ((cell / columns) as f64 + 0.5) * 360.0 / rows as f64,
+        ];
+        let q = fitted.project_px(truth.unproject_px(px).unwrap()).unwrap();
+        worst = worst.max((q[0] - px[0]).hypot(q[1] - px[1]));
+    }
+    eprintln!("fitted vs truth: worst {worst:.4} px over {seen} cells");
+    assert!(seen > 40, "{seen} cells saw corners");
+    assert!(worst < 0.1, "the fit misses the truth by {worst} px");
+    // Each view, its corners and their residuals are in the report.
+    assert_eq!(report["views"].as_array().unwrap().len(), 40);
+    assert!(report["fits"][0]["result"]["Ok"]["calibration"]["residuals"][0]["error"].is_array());
+}
+
+#[test]
+fn usage_errors_say_what_is_wrong() {
+    let dir = scratch("usage");
+    let empty = dir.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let cases: [(&[&str], &str); 4] = [
+        (&["--board", "9", "--square", "25mm"], "9"),
+        (
+            &["--board", "9x6", "--square", "25mm", "--model", "poly"],
+            "unknown model \"poly\"",
+        ),
+        (&["--board", "9x6", "--square", "0mm"], "0mm"),
+        (
+            &["--board", "9x6", "--square", "25mm"],
+            "holds no PNG or JPEG stills",
+        ),
+    ];
+    for (args, says) in cases {
+        let r = run(&[&["calibrate", empty.to_str().unwrap()][..], args].concat());
+        assert_eq!(r.code, Some(2), "{args:?}: {}", r.stderr);
+        assert!(r.stderr.contains(says), "{args:?}: {}", r.stderr);
+    }
+}
