@@ -10,19 +10,13 @@ use gyrolens_core::calibrate::board::Board;
 use gyrolens_core::calibrate::detect::{ViewSettings, find_board};
 use gyrolens_core::calibrate::fit::{Kind, calibrate};
 use gyrolens_core::dic::gray::GrayImage;
-use gyrolens_core::motion::MotionPreset;
 use gyrolens_core::render::scene::Target;
-use gyrolens_core::render::{RenderConfig, Renderer};
+use gyrolens_core::render::still::still_view;
 use gyrolens_core::synth::SynthConfig;
-use gyrolens_core::synth::truth::{Stabilizer, Truth};
+use gyrolens_core::synth::truth::Truth;
 
 fn main() {
     let board = Board::parse("9x6", "30mm").expect("board");
-    let none = Stabilizer::Fixed {
-        x_px: 0.0,
-        y_px: 0.0,
-        roll_deg: 0.0,
-    };
     println!(
         "calibrate: 40 views of a 9x6 board at 1920×1080, noise σ 2 levels (rendering excluded)"
     );
@@ -35,34 +29,9 @@ fn main() {
         let distance = 0.3 + 0.05 * f64::from(k % 3);
         let target = Target::parse(&format!("chessboard:9x6:30mm:{distance}:{yaw}:{pitch}"))
             .expect("target");
-        let mut config = RenderConfig {
-            noise_sigma: 2.0,
-            ..RenderConfig::default()
-        };
-        config.synth = SynthConfig {
-            frames: 1,
-            width: 1920,
-            height: 1080,
-            motion: MotionPreset::Still,
-            ois: none,
-            ibis: none,
-            seed: u64::from(k),
-            ..SynthConfig::default()
-        };
-        config.scene.targets = vec![target];
-        let mut renderer = Renderer::new(&config);
-        let image = GrayImage::from_rgba(&renderer.render_frame(0));
-        let truth = renderer.truth();
-        let t = truth.frame_start_us(0);
-        let turn = truth.camera_to_world(t).inverse();
-        let lens = truth.lens_at(0);
-        let corners: Vec<[f64; 2]> = (0..6)
-            .flat_map(|j| (0..9).map(move |i| (i, j)))
-            .filter_map(|(i, j)| {
-                let p = turn * (target.point(i, j) - truth.position_m(t));
-                lens.project_px([p.x, p.y, p.z])
-            })
-            .collect();
+        let (image, mut points) = still_view(&[target], [1920, 1080], 2.0, u64::from(k));
+        let image = GrayImage::from_rgba(&image);
+        let corners: Vec<[f64; 2]> = points.remove(0).into_iter().map(|p| p.1).collect();
         views.push((image, corners));
     }
     let start = Instant::now();

@@ -9,55 +9,20 @@ use gyrolens_core::calibrate::detect::{BoardView, ViewRejection, ViewSettings, f
 use gyrolens_core::calibrate::fit::{Kind, calibrate};
 use gyrolens_core::dic::gray::GrayImage;
 use gyrolens_core::lens::Lens;
-use gyrolens_core::motion::MotionPreset;
 use gyrolens_core::render::scene::Target;
-use gyrolens_core::render::{RenderConfig, Renderer};
+use gyrolens_core::render::still::{TruthPoints, still_view};
 use gyrolens_core::synth::SynthConfig;
-use gyrolens_core::synth::truth::{Stabilizer, Truth};
+use gyrolens_core::synth::truth::Truth;
 
 /// Each inner corner's (column, row) and where the truth projects it, px.
-type TruthCorners = Vec<([u32; 2], [f64; 2])>;
+type TruthCorners = TruthPoints;
 
 /// A still 640×360 view of `target` with sensor noise `noise` (levels), and
 /// the truth's projection of every inner corner (column, row).
 fn view(target: &str, noise: f64, seed: u64) -> (GrayImage, TruthCorners) {
     let target = Target::parse(target).expect("target");
-    let none = Stabilizer::Fixed {
-        x_px: 0.0,
-        y_px: 0.0,
-        roll_deg: 0.0,
-    };
-    let mut config = RenderConfig {
-        noise_sigma: noise,
-        ..RenderConfig::default()
-    };
-    config.synth = SynthConfig {
-        frames: 1,
-        width: 640,
-        height: 360,
-        motion: MotionPreset::Still,
-        ois: none,
-        ibis: none,
-        seed,
-        ..SynthConfig::default()
-    };
-    config.scene.targets = vec![target];
-    let mut renderer = Renderer::new(&config);
-    let image = GrayImage::from_rgba(&renderer.render_frame(0));
-    let truth = renderer.truth();
-    let t = truth.frame_start_us(0);
-    let (turn, at) = (truth.camera_to_world(t).inverse(), truth.position_m(t));
-    let lens = truth.lens_at(0);
-    let mut corners = Vec::new();
-    for j in 0..6 {
-        for i in 0..9 {
-            let p = turn * (target.point(i, j) - at);
-            if let Some(q) = lens.project_px([p.x, p.y, p.z]) {
-                corners.push(([i, j], q));
-            }
-        }
-    }
-    (image, corners)
+    let (image, mut points) = still_view(&[target], [640, 360], noise, seed);
+    (GrayImage::from_rgba(&image), points.remove(0))
 }
 
 fn board() -> Board {

@@ -220,7 +220,7 @@ fn describe_fit(fit: &ModelFit, first: bool, report: &SessionReport) -> Vec<Stri
     )];
     if c.residual_variance > 4.0 {
         lines.push(format!(
-            "  the corners scatter {:.1}× more than their σ (video compression, a model too simple): the σ below are the noise's alone; the cross-validation shows what else moves the lens",
+            "  the corners scatter {:.1}× more than their σ (compression, the corner model's own bias, a lens model too simple): the σ below are the noise's alone; the cross-validation shows what else moves the lens",
             c.residual_variance.sqrt()
         ));
     }

@@ -1,6 +1,7 @@
 //! The `gyrolens` desktop app (eframe, egui, egui_plot on wgpu).
 
 pub mod app;
+pub mod calibrate;
 pub mod document;
 pub mod frames;
 pub mod matching;

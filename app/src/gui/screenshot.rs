@@ -34,6 +34,9 @@ pub enum View {
     Matching,
     /// The optical check: the telemetry against the pixels.
     Optical,
+    /// The workbench's Calibrate section on rendered chessboard stills
+    /// (calibrated first, which takes a few seconds).
+    Calibration,
 }
 
 impl View {
@@ -53,7 +56,7 @@ impl View {
                 s.right_tab = RightTab::RollingShutter;
             }
             View::Preview | View::Stabilized => s.mode = Mode::Preview,
-            View::Workbench => s.mode = Mode::Workbench,
+            View::Workbench | View::Calibration => s.mode = Mode::Workbench,
             View::Matching => s.mode = Mode::Matching,
             View::Optical => s.mode = Mode::Optical,
         }
@@ -141,8 +144,37 @@ pub fn harness(source: Source, view: View, frame: usize) -> Harness<'static, Gyr
     if view == View::Optical {
         settle_optical(&mut harness);
     }
+    if view == View::Calibration {
+        settle_calibration(&mut harness);
+    }
     harness.run_steps(4);
     harness
+}
+
+/// Calibrates the demo stills (written to a temporary folder) and runs
+/// frames until the first view's picture is drawn.
+pub fn settle_calibration(harness: &mut Harness<'static, GyrolensApp>) {
+    let dir = std::env::temp_dir().join(format!("gyrolens-calibration-{}", std::process::id()));
+    if let Err(e) = super::calibrate::demo_stills(&dir) {
+        harness.state_mut().workbench.calibrator.error = Some(e);
+        return;
+    }
+    let ctx = harness.ctx.clone();
+    let calibrator = &mut harness.state_mut().workbench.calibrator;
+    calibrator.input_entry = dir.display().to_string();
+    calibrator.square_entry = "30mm".into();
+    calibrator.generic = true;
+    calibrator.start(&ctx);
+    calibrator.finish();
+    calibrator.overlay = super::calibrate::Overlay::Uncertainty;
+    for _ in 0..100 {
+        harness.run_steps(2);
+        if harness.state().workbench.calibrator.picture_shown() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    harness.run_steps(2);
 }
 
 /// Runs frames until the optical check has its report and its picture.

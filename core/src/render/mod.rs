@@ -23,6 +23,7 @@ pub mod clip;
 pub mod encode;
 pub mod record;
 pub mod scene;
+pub mod still;
 pub mod suite;
 
 use nalgebra::{Matrix3, Vector3};

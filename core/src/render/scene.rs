@@ -161,8 +161,8 @@ impl Target {
 }
 
 impl TargetPattern {
-    /// Grid counts and spacing of the pattern's points.
-    fn grid(&self) -> ([u32; 2], f64) {
+    /// Grid counts (columns × rows) and spacing (m) of the pattern's points.
+    pub fn grid(&self) -> ([u32; 2], f64) {
         match *self {
             TargetPattern::Chessboard { inner, square_m } => (inner, square_m),
             TargetPattern::DotGrid {

@@ -1,7 +1,8 @@
 //! The lens workbench: load a lens (clip, profile, a folder of profiles, or
 //! typed coefficients), refit it live into another model, see its residuals,
 //! r(θ) curves and normalization, compare it with a second lens, and export
-//! the result as a Gyroflow lens profile.
+//! the result as a Gyroflow lens profile; or make one from a chessboard
+//! (the Calibrate section, [`super::calibrate`]).
 
 mod plots;
 mod source;
@@ -20,6 +21,7 @@ use gyrolens_core::lens::{Lens, Model};
 use gyrolens_core::profile::LensProfile;
 
 pub use self::source::{LibraryState, TypedLens};
+use super::calibrate::Calibrator;
 use super::document::Document;
 use crate::theme;
 
@@ -110,6 +112,8 @@ pub struct Workbench {
     pub export_outcome: Option<String>,
     /// How long the last refit took, ms.
     pub refit_ms: Option<f64>,
+    /// The Calibrate section: a lens made from a chessboard.
+    pub calibrator: Calibrator,
     fit: Option<(FitRequest, Result<FitResult, String>)>,
     diff: Option<(Lens, Lens, ProjectionDiff, egui::TextureHandle)>,
 }
@@ -135,6 +139,7 @@ impl Default for Workbench {
             export_entry: String::new(),
             export_outcome: None,
             refit_ms: None,
+            calibrator: Calibrator::default(),
             fit: None,
             diff: None,
         }
@@ -336,10 +341,25 @@ impl Workbench {
         if let Some(lens) = self.typed.ui(ui) {
             self.set_source(lens);
         }
+        ui.separator();
+        if let Some(lens) = self.calibrator.section(ui) {
+            self.calibrator.showing = false;
+            self.set_source(lens);
+        }
     }
 
     /// The refit, plots, normalization, comparison and export.
     pub fn main_panel(&mut self, ui: &mut egui::Ui) {
+        if self.calibrator.result.is_some() {
+            ui.horizontal(|ui| {
+                ui.selectable_value(&mut self.calibrator.showing, false, "Lens");
+                ui.selectable_value(&mut self.calibrator.showing, true, "Calibration");
+            });
+            if self.calibrator.showing {
+                self.calibrator.main_view(ui);
+                return;
+            }
+        }
         if self.source.is_none() {
             ui.centered_and_justified(|ui| {
                 ui.label("Load a lens on the left: from the clip, a profile, a folder of profiles, or typed in.");
