@@ -2,7 +2,9 @@
 //! rendered 1920×1080 views (the board at 40 poses, noise σ = 2 levels),
 //! the corners' error against the truth, then an OpenCVFisheye lens fitted to
 //! them all and its projection against the truth where the corners were seen.
-//! Run with `cargo bench -p gyrolens-core --bench calibrate`.
+//! Run with `cargo bench -p gyrolens-core --bench calibrate`; with
+//! `CALIBRATE_VIEWS=DIR` the views and the truth's lens are also written
+//! there, for `core/benches/opencv_fisheye.py` to calibrate with OpenCV.
 
 use std::time::Instant;
 
@@ -20,6 +22,29 @@ fn main() {
     println!(
         "calibrate: 40 views of a 9x6 board at 1920×1080, noise σ 2 levels (rendering excluded)"
     );
+    // The views as PNGs, each with its corners as the truth projects them,
+    // and the truth's lens, for OpenCV's calibration to be run on the same
+    // pictures (`core/benches/opencv_fisheye.py`).
+    let export = std::env::var_os("CALIBRATE_VIEWS").map(std::path::PathBuf::from);
+    if let Some(dir) = &export {
+        std::fs::create_dir_all(dir).expect("the views' folder");
+        let truth = Truth::new(&SynthConfig {
+            width: 1920,
+            height: 1080,
+            ..SynthConfig::default()
+        })
+        .lens_at(0);
+        let k = truth.k;
+        let json = format!(
+            "{{\"size\": [1920, 1080], \"camera_matrix\": [[{}, 0, {}], [0, {}, {}], [0, 0, 1]], \"distortion_coeffs\": {:?}}}\n",
+            k.fx,
+            k.cx,
+            k.fy,
+            k.cy,
+            truth.model.projection().coefficients()
+        );
+        std::fs::write(dir.join("truth.json"), json).expect("the truth written");
+    }
     let mut views = Vec::new();
     for k in 0..40u32 {
         let (yaw, pitch) = (
@@ -29,9 +54,25 @@ fn main() {
         let distance = 0.3 + 0.05 * f64::from(k % 3);
         let target = Target::parse(&format!("chessboard:9x6:30mm:{distance}:{yaw}:{pitch}"))
             .expect("target");
-        let (image, mut points) = still_view(&[target], [1920, 1080], 2.0, u64::from(k));
+        let (image, mut points) = still_view(&[target], [1920, 1080], None, 2.0, u64::from(k));
+        if let Some(dir) = &export {
+            image
+                .write_png(&dir.join(format!("view{k:02}.png")))
+                .expect("a view written");
+        }
         let image = GrayImage::from_rgba(&image);
         let corners: Vec<[f64; 2]> = points.remove(0).into_iter().map(|p| p.1).collect();
+        if let Some(dir) = &export {
+            let list: Vec<String> = corners
+                .iter()
+                .map(|c| format!("[{}, {}]", c[0], c[1]))
+                .collect();
+            std::fs::write(
+                dir.join(format!("view{k:02}.json")),
+                format!("[{}]\n", list.join(", ")),
+            )
+            .expect("a view's corners written");
+        }
         views.push((image, corners));
     }
     let start = Instant::now();

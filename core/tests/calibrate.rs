@@ -20,8 +20,18 @@ type TruthCorners = TruthPoints;
 /// A still 640×360 view of `target` with sensor noise `noise` (levels), and
 /// the truth's projection of every inner corner (column, row).
 fn view(target: &str, noise: f64, seed: u64) -> (GrayImage, TruthCorners) {
+    view_through(None, target, noise, seed)
+}
+
+/// [`view`] through `lens` (`None`: the renderer's default).
+fn view_through(
+    lens: Option<&Lens>,
+    target: &str,
+    noise: f64,
+    seed: u64,
+) -> (GrayImage, TruthCorners) {
     let target = Target::parse(target).expect("target");
-    let (image, mut points) = still_view(&[target], [640, 360], noise, seed);
+    let (image, mut points) = still_view(&[target], [640, 360], lens, noise, seed);
     (GrayImage::from_rgba(&image), points.remove(0))
 }
 
@@ -467,4 +477,74 @@ fn distinct_poses_are_chosen_over_repeats_of_one() {
     let chosen = choose_views(&candidates, &FrameGrid::new([640, 360], 16), 8);
     assert_eq!(chosen.iter().filter(|&&k| k < 8).count(), 1, "{chosen:?}");
     assert_eq!(chosen.len(), 8);
+}
+
+#[test]
+fn every_model_is_recovered_from_views_through_a_lens_of_its_own_kind() {
+    use gyrolens_core::lens::{Intrinsics, Model};
+    let fisheye = truth_lens();
+    let generic = gyrolens_core::fit::refit(
+        &fisheye,
+        gyrolens_core::fit::Target::Generic(gyrolens_core::fit::Terms::Fixed(5)),
+        None,
+    )
+    .expect("a polynomial")
+    .lens;
+    // A standard lens with its principal point off the centre.
+    let standard = Lens {
+        model: Model::from_parts("opencv_standard", &[-0.28, 0.09, 0.0005, -0.0003, -0.01])
+            .expect("a model"),
+        k: Intrinsics {
+            fx: 420.0,
+            fy: 421.0,
+            cx: 326.0,
+            cy: 176.0,
+        },
+        width: 640,
+        height: 360,
+        focal_length_mm: None,
+    };
+    for (truth, kind) in [
+        (&standard, Kind::Standard),
+        (&generic, Kind::Generic { terms: 5 }),
+    ] {
+        let mut views = Vec::new();
+        let mut seen = Vec::new();
+        for k in 0..CALIBRATION_POSES.len() {
+            let (image, corners) =
+                view_through(Some(truth), &calibration_target(k), 2.0, 500 + k as u64);
+            views.push(find_board(&image, &board(), &ViewSettings::default()).expect("a board"));
+            seen.extend(corners.iter().map(|c| c.1));
+        }
+        let fitted = calibrate(&views, &board(), [640, 360], kind).expect("a lens");
+        let worst = seen
+            .iter()
+            .map(|px| {
+                let q = fitted
+                    .lens
+                    .project_px(truth.unproject_px(*px).expect("a ray"))
+                    .expect("projected");
+                (q[0] - px[0]).hypot(q[1] - px[1])
+            })
+            .fold(0.0, f64::max);
+        eprintln!(
+            "{}: worst miss of the truth {worst:.4} px where corners were seen",
+            kind.name()
+        );
+        assert!(
+            worst < 0.05,
+            "{}: misses the truth by {worst} px",
+            kind.name()
+        );
+        for (got, want, name) in [
+            (fitted.lens.k.cx, truth.k.cx, "cx"),
+            (fitted.lens.k.cy, truth.k.cy, "cy"),
+        ] {
+            assert!(
+                (got - want).abs() < 0.1,
+                "{}: {name} {got}, not {want}",
+                kind.name()
+            );
+        }
+    }
 }

@@ -158,6 +158,77 @@ fn a_recorded_board_gives_the_rendered_lens_where_its_corners_were_seen() {
     assert!(report["fits"][0]["result"]["Ok"]["calibration"]["residuals"][0]["error"].is_array());
 }
 
+/// How many of the pictures a report searched had a usable board, and how many it searched.
+fn usable(report: &Path) -> (usize, usize) {
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(report).unwrap()).unwrap();
+    let searched = report["searched"].as_array().unwrap();
+    let found = searched
+        .iter()
+        .filter(|s| s["outcome"].get("Found").is_some())
+        .count();
+    (found, searched.len())
+}
+
+#[test]
+fn the_sharpest_frame_of_each_run_is_searched() {
+    // A fast shake (7 Hz, ±1°) and a whole frame's exposure: the board is
+    // smeared except near the shake's turning points, twice a period.
+    let dir = scratch("blur");
+    let clip = dir.join("shaken.mp4");
+    let r = run(&[
+        "render",
+        "--preset",
+        "vibration:7:1",
+        "--target",
+        "chessboard:9x6:30mm:0.4",
+        "--no-texture",
+        "--no-ois",
+        "--no-ibis",
+        "--readout",
+        "0",
+        "--seconds",
+        "2",
+        "--noise",
+        "2",
+        "--exposure",
+        "33000",
+        "--exposure-samples",
+        "8",
+        "-o",
+        clip.to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    let mut fractions = Vec::new();
+    for searched in ["60", "15"] {
+        let report = dir.join(format!("report{searched}.json"));
+        let r = run(&[
+            "calibrate",
+            clip.to_str().unwrap(),
+            "--board",
+            "9x6",
+            "--square",
+            "30mm",
+            "--searched",
+            searched,
+            "--report",
+            report.to_str().unwrap(),
+        ]);
+        assert!(r.stdout.contains("blurred"), "{}\n{}", r.stdout, r.stderr);
+        let (found, of) = usable(&report);
+        assert_eq!(of.to_string(), searched);
+        fractions.push(found as f64 / of as f64);
+    }
+    eprintln!(
+        "usable: {:.2} of every frame, {:.2} of the sharpest of 4",
+        fractions[0], fractions[1]
+    );
+    assert!(
+        fractions[1] > 1.5 * fractions[0],
+        "the sharpest of each run is usable as often as any frame: {fractions:?}"
+    );
+}
+
 #[test]
 fn usage_errors_say_what_is_wrong() {
     let dir = scratch("usage");

@@ -34,7 +34,11 @@ pub struct CalibrateArgs {
     /// The most views fitted.
     #[arg(long, default_value_t = 40, value_parser = clap::value_parser!(u64).range(3..=500))]
     pub max_views: u64,
-    /// Camera brand, model and lens written into the profile.
+    /// The most video frames searched for the board: the frames are cut
+    /// into this many runs and the sharpest of each is searched.
+    #[arg(long, default_value_t = 120, value_parser = clap::value_parser!(u64).range(1..=100_000))]
+    pub searched: u64,
+    /// Camera brand written into the profile.
     #[arg(long, default_value = "")]
     pub camera_brand: String,
     /// Camera model written into the profile.
@@ -70,6 +74,7 @@ pub fn run(args: &CalibrateArgs) -> Result<(), Failure> {
     })?;
     let mut settings = SessionSettings::new(board, kinds);
     settings.max_views = args.max_views as usize;
+    settings.max_searched = args.searched as usize;
     let mut reading = Reporter::with_unit("reading", "pictures");
     let mut fitting = Reporter::with_unit("fitting", "steps");
     let report = run_session(
@@ -157,11 +162,7 @@ pub fn describe(name: &str, report: &SessionReport) -> Vec<String> {
     for s in &report.searched {
         match &s.outcome {
             Outcome::Found { .. } => found += 1,
-            Outcome::Rejected(r) => {
-                let key = r.to_string();
-                let key = key.split(':').next().unwrap_or_default().to_owned();
-                *why.entry(key).or_default() += 1;
-            }
+            Outcome::Rejected(r) => *why.entry(r.kind().to_owned()).or_default() += 1,
             Outcome::Unreadable(_) => *why.entry("unreadable".into()).or_default() += 1,
         }
     }

@@ -84,6 +84,19 @@ pub enum ViewRejection {
     },
 }
 
+impl ViewRejection {
+    /// The reason in a few words, the same for every view turned down for it
+    /// ("no chessboard", "blurred", …), for counts.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            ViewRejection::NoBoard => "no chessboard",
+            ViewRejection::LargerThanBoard { .. } => "a grid larger than the board",
+            ViewRejection::TooFewCorners { .. } => "too few corners",
+            ViewRejection::Blurred { .. } => "blurred",
+        }
+    }
+}
+
 /// What makes a view usable.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ViewSettings {

@@ -4,6 +4,7 @@
 use super::scene::Target;
 use super::{RenderConfig, Renderer};
 use crate::image::RgbaImage;
+use crate::lens::Lens;
 use crate::motion::MotionPreset;
 use crate::synth::SynthConfig;
 use crate::synth::truth::Stabilizer;
@@ -12,12 +13,14 @@ use crate::synth::truth::Stabilizer;
 pub type TruthPoints = Vec<([u32; 2], [f64; 2])>;
 
 /// One frame of `size` of `targets` seen by a camera that does not move,
-/// through the renderer's default lens, without OIS or IBIS, with sensor
-/// noise of σ `noise_sigma` levels (`seed` draws it); and where the truth
-/// projects every point of each target, in their order.
+/// through `lens` (scaled to the frame; `None`: the renderer's default),
+/// without OIS or IBIS, with sensor noise of σ `noise_sigma` levels (`seed`
+/// draws it); and where the truth projects every point of each target, in
+/// their order.
 pub fn still_view(
     targets: &[Target],
     size: [u32; 2],
+    lens: Option<&Lens>,
     noise_sigma: f64,
     seed: u64,
 ) -> (RgbaImage, Vec<TruthPoints>) {
@@ -38,6 +41,7 @@ pub fn still_view(
         ois: none,
         ibis: none,
         seed,
+        lens: lens.cloned(),
         ..SynthConfig::default()
     };
     config.scene.targets = targets.to_vec();
@@ -70,7 +74,7 @@ mod tests {
     #[test]
     fn a_facing_board_centred_on_the_axis_has_its_middle_corner_at_the_principal_point() {
         let target = Target::parse("chessboard:5x3:30mm:0.5").unwrap();
-        let (image, points) = still_view(&[target], [320, 180], 0.0, 1);
+        let (image, points) = still_view(&[target], [320, 180], None, 0.0, 1);
         assert_eq!((image.width, image.height), (320, 180));
         assert_eq!(points[0].len(), 15);
         let (grid, px) = points[0][7];

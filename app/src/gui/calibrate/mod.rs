@@ -482,7 +482,7 @@ pub fn demo_stills(dir: &std::path::Path) -> Result<(), String> {
         let distance = [0.35, 0.5, 0.45][k % 3];
         let target = Target::parse(&format!("chessboard:9x6:30mm:{distance}:{yaw}:{pitch}"))
             .map_err(|e| e.to_string())?;
-        let (image, _) = still_view(&[target], [640, 360], 2.0, 300 + k as u64);
+        let (image, _) = still_view(&[target], [640, 360], None, 2.0, 300 + k as u64);
         image
             .write_png(&dir.join(format!("view{k}.png")))
             .map_err(|e| e.to_string())?;
