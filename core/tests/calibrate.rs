@@ -548,3 +548,39 @@ fn every_model_is_recovered_from_views_through_a_lens_of_its_own_kind() {
         }
     }
 }
+
+#[test]
+fn a_mislabelled_view_is_left_out_whole_and_the_lens_still_found() {
+    let mut views = Vec::new();
+    let mut seen = Vec::new();
+    for k in 0..CALIBRATION_POSES.len() {
+        let (image, truth) = view(&calibration_target(k), 2.0, 700 + k as u64);
+        views.push(find_board(&image, &board(), &ViewSettings::default()).expect("a board"));
+        seen.extend(truth.iter().map(|t| t.1));
+    }
+    // A detector's bad day: one view's corners each given another's label.
+    let mut bad = views[3].clone();
+    let positions: Vec<_> = bad.corners.iter().map(|c| c.corner).collect();
+    let n = positions.len();
+    for (i, c) in bad.corners.iter_mut().enumerate() {
+        c.corner = positions[(i * 7 + 3) % n];
+    }
+    views.push(bad);
+    let fitted = calibrate(&views, &board(), [640, 360], Kind::Fisheye).expect("a lens");
+    assert_eq!(fitted.views[8].corners, 0, "{:?}", fitted.views[8]);
+    assert!(fitted.views[8].rms_px.is_nan());
+    assert!(fitted.outliers >= n, "{} outliers", fitted.outliers);
+    assert!(fitted.views[..8].iter().all(|v| v.corners >= 50));
+    let truth = truth_lens();
+    for px in &seen {
+        let q = fitted
+            .lens
+            .project_px(truth.unproject_px(*px).expect("a ray"))
+            .expect("projected");
+        let miss = (q[0] - px[0]).hypot(q[1] - px[1]);
+        assert!(
+            miss < 0.05,
+            "the fit misses the truth by {miss} px at {px:?}"
+        );
+    }
+}

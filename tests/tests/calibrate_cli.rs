@@ -1,5 +1,5 @@
 //! `gyrolens calibrate` on a rendered recording of a chessboard (the camera
-//! swinging ±20° before a 9×6 board, H.264, noise σ 2): the profile it
+//! swinging ±20° before a 9×6 board, lossless H.264, noise σ 2): the profile it
 //! writes projects as the rendering's lens does wherever the corners were
 //! seen, says what Gyroflow needs, and the usage errors name what is wrong.
 
@@ -34,6 +34,8 @@ fn recording(dir: &Path) -> (PathBuf, serde_json::Value) {
         "2",
         "--noise",
         "2",
+        "--crf",
+        "0",
         "-o",
         clip.to_str().unwrap(),
         "--truth",
@@ -152,7 +154,7 @@ fn a_recorded_board_gives_the_rendered_lens_where_its_corners_were_seen() {
     }
     eprintln!("fitted vs truth: worst {worst:.4} px over {seen} cells");
     assert!(seen > 40, "{seen} cells saw corners");
-    assert!(worst < 0.1, "the fit misses the truth by {worst} px");
+    assert!(worst < 0.05, "the fit misses the truth by {worst} px");
     // Each view, its corners and their residuals are in the report.
     assert_eq!(report["views"].as_array().unwrap().len(), 40);
     assert!(report["fits"][0]["result"]["Ok"]["calibration"]["residuals"][0]["error"].is_array());

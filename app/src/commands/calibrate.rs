@@ -263,6 +263,7 @@ fn describe_fit(fit: &ModelFit, first: bool, report: &SessionReport) -> Vec<Stri
             .views
             .iter()
             .enumerate()
+            .filter(|v| v.1.corners > 0)
             .max_by(|a, b| a.1.rms_px.total_cmp(&b.1.rms_px))
         {
             let picture = report.view_pictures.get(worst.0).copied().unwrap_or(0);

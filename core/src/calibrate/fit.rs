@@ -13,6 +13,7 @@ use serde::Serialize;
 
 use super::board::Board;
 use super::detect::BoardView;
+use crate::dic::field::median;
 use crate::lens::{Intrinsics, Lens, Model};
 
 /// The lens models a calibration fits.
@@ -117,7 +118,7 @@ impl Kind {
 pub struct ViewFit {
     /// Its corners used (outliers left out).
     pub corners: usize,
-    /// Their reprojection rms, px.
+    /// Their reprojection rms, px (NaN when the view was left out whole).
     pub rms_px: f64,
     /// The board's rotation into the camera (axis × angle, rad).
     pub rotation: [f64; 3],
@@ -194,6 +195,10 @@ pub const OUTLIER_SIGMAS: f64 = 5.0;
 
 /// The fewest views a calibration takes.
 pub const MIN_VIEWS: usize = 3;
+
+/// The fewest corners a view keeps after the outlier rule to stay in the fit
+/// (its pose has six parameters).
+pub const MIN_VIEW_CORNERS: usize = 6;
 
 /// One corner as the fit sees it.
 #[derive(Debug, Clone, Copy)]
@@ -453,18 +458,23 @@ fn start(kind: Kind, size: [u32; 2], seen: &[Seen], views: usize) -> Option<DVec
             x: x.clone(),
         };
         let lens = problem.lens(&x)?;
-        let mut complete = true;
+        // A view whose homography fails here starts a metre ahead, facing
+        // the camera; its corners then weigh in the median as misses.
+        let mut posed = 0;
         for v in 0..views {
             let mine: Vec<&Seen> = seen.iter().filter(|s| s.view == v).collect();
-            let Some((r, t)) = homography_pose(&lens, &mine) else {
-                complete = false;
-                break;
+            let (r, t) = match homography_pose(&lens, &mine) {
+                Some(pose) => {
+                    posed += 1;
+                    pose
+                }
+                None => (Vector3::zeros(), Vector3::new(0.0, 0.0, 1.0)),
             };
             for (i, value) in r.iter().chain(t.iter()).enumerate() {
                 x[n + 6 * v + i] = *value;
             }
         }
-        if !complete {
+        if posed < MIN_VIEWS.min(views) {
             continue;
         }
         let mut errors: Vec<f64> = seen
@@ -483,6 +493,21 @@ fn start(kind: Kind, size: [u32; 2], seen: &[Seen], views: usize) -> Option<DVec
     }
     best.map(|b| b.1)
 }
+
+/// The corners `keep` marks.
+fn kept_corners(all: &[Seen], keep: &[bool]) -> Vec<Seen> {
+    all.iter()
+        .zip(keep)
+        .filter(|&(_, &k)| k)
+        .map(|(s, _)| *s)
+        .collect()
+}
+
+/// The median distance of a 2-D unit Gaussian from its centre, √(2 ln 2).
+const RAYLEIGH_MEDIAN: f64 = 1.177_410_022_515_474_7;
+
+/// The most rounds of rejection and refit.
+const REJECTION_ROUNDS: usize = 4;
 
 /// Fits `kind` to the corners of `views` (each a [`BoardView`] of `board`)
 /// in frames of `size` (width, height).
@@ -524,32 +549,50 @@ pub fn calibrate(
             .minimize(problem);
         solved.x
     };
-    let x = solve(&all, x);
-    // The rule: a corner farther than OUTLIER_SIGMAS × the residual scale
-    // (at least OUTLIER_SIGMAS of its own σ) is rejected, and the rest refitted once.
-    let r = Problem {
-        kind,
-        size,
-        seen: &all,
-        x: x.clone(),
+    let mut x = solve(&all, x);
+    // The rule: a corner whose whitened distance passes OUTLIER_SIGMAS × the
+    // residual scale (and OUTLIER_SIGMAS of its own σ) is rejected, the scale
+    // being the kept corners' median distance over a 2-D unit Gaussian's
+    // (so a few gross misses cannot hide behind the scale they inflate); a
+    // view left with fewer than MIN_VIEW_CORNERS cannot fix its own pose
+    // and is left out whole. Refitted until the rejections settle.
+    let mut keep = vec![true; all.len()];
+    for _ in 0..REJECTION_ROUNDS {
+        let r = Problem {
+            kind,
+            size,
+            seen: &all,
+            x: x.clone(),
+        }
+        .all_residuals(&x);
+        let distance = |k: usize| r[2 * k].hypot(r[2 * k + 1]);
+        let mut kept_distances: Vec<f64> =
+            (0..all.len()).filter(|&k| keep[k]).map(distance).collect();
+        let scale = median(&mut kept_distances).unwrap_or(f64::INFINITY) / RAYLEIGH_MEDIAN;
+        let limit = OUTLIER_SIGMAS * scale.max(1.0);
+        let mut next: Vec<bool> = (0..all.len()).map(|k| distance(k) <= limit).collect();
+        for v in 0..views.len() {
+            let here = all
+                .iter()
+                .zip(&next)
+                .filter(|&(s, &k)| k && s.view == v)
+                .count();
+            if here < MIN_VIEW_CORNERS {
+                for (s, k) in all.iter().zip(next.iter_mut()) {
+                    if s.view == v {
+                        *k = false;
+                    }
+                }
+            }
+        }
+        if next == keep {
+            break;
+        }
+        keep = next;
+        let kept: Vec<Seen> = kept_corners(&all, &keep);
+        x = solve(&kept, x);
     }
-    .all_residuals(&x);
-    let dof = (r.len() as f64 - x.len() as f64).max(1.0);
-    let limit = OUTLIER_SIGMAS * (r.norm_squared() / dof).sqrt().max(1.0);
-    let keep: Vec<bool> = (0..all.len())
-        .map(|k| r[2 * k].hypot(r[2 * k + 1]) <= limit)
-        .collect();
-    let kept: Vec<Seen> = all
-        .iter()
-        .zip(&keep)
-        .filter(|&(_, &k)| k)
-        .map(|(s, _)| *s)
-        .collect();
-    let x = if kept.len() < all.len() {
-        solve(&kept, x)
-    } else {
-        x
-    };
+    let kept = kept_corners(&all, &keep);
     summarize(kind, size, views.len(), &all, &kept, &keep, x)
 }
 
@@ -599,8 +642,8 @@ fn summarize(
             let (r, t) = problem.pose(&x, v);
             ViewFit {
                 corners: mine.len(),
-                rms_px: (mine.iter().map(|r| squared(r)).sum::<f64>() / mine.len().max(1) as f64)
-                    .sqrt(),
+                // NaN for a view left out whole.
+                rms_px: (mine.iter().map(|r| squared(r)).sum::<f64>() / mine.len() as f64).sqrt(),
                 rotation: r.scaled_axis().into(),
                 translation_m: t.into(),
             }
@@ -610,7 +653,15 @@ fn summarize(
     let r = problem.all_residuals(&x);
     let dof = (r.len() as f64 - x.len() as f64).max(1.0);
     let residual_variance = r.norm_squared() / dof;
-    let information = j.transpose() * &j;
+    let mut information = j.transpose() * &j;
+    // A view whose corners were all left out leaves its pose free and
+    // unseen: those parameters are decoupled from the rest, so a unit there
+    // makes the matrix invertible without touching the intrinsics' block.
+    for c in 0..information.ncols() {
+        if information[(c, c)] == 0.0 {
+            information[(c, c)] = 1.0;
+        }
+    }
     let inverse = information
         .try_inverse()
         .ok_or(CalibrationError::Diverged)?;
