@@ -13,6 +13,7 @@ pub mod preview;
 pub mod screenshot;
 pub mod settings;
 mod shutter;
+pub mod ticks;
 pub mod workbench;
 
 use std::path::PathBuf;

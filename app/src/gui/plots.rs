@@ -5,7 +5,7 @@ use std::collections::HashMap;
 use std::sync::Arc;
 
 use eframe::egui;
-use egui_plot::{Legend, Line, Plot, PlotPoints, Span, VLine};
+use egui_plot::{Legend, Line, Plot, PlotPoints, Points, Span, VLine};
 use gyrolens_core::clip::Clip;
 use gyrolens_core::timeline::{
     Pyramid, derivative_per_s, envelope_polyline, euler_deg, integral_s, reduce_min_max,
@@ -15,6 +15,7 @@ use gyrolens_core::timeline::{
 use super::app::Command;
 use super::document::Document;
 use super::settings::{Settings, Transform};
+use super::ticks;
 use crate::theme;
 
 /// One line of a plot.
@@ -46,6 +47,30 @@ impl Series {
             .reduce(t0, t1, columns)
             .unwrap_or_else(|| reduce_min_max(&self.time_us, &self.values, t0, t1, columns));
         envelope_polyline(&reduced)
+    }
+
+    /// The samples (time µs, value) within `[t0, t1]`.
+    pub fn samples_between(&self, t0: f64, t1: f64) -> Vec<(f64, f64)> {
+        let from = self.time_us.partition_point(|&t| t < t0);
+        let to = self.time_us.partition_point(|&t| t <= t1);
+        (from..to.max(from))
+            .map(|k| (self.time_us[k], f64::from(self.values[k])))
+            .collect()
+    }
+
+    /// The sample nearest `t` µs (time, value), `None` when there are none.
+    pub fn nearest(&self, t: f64) -> Option<(f64, f64)> {
+        let k = self.time_us.partition_point(|&s| s < t);
+        [k.checked_sub(1), Some(k)]
+            .into_iter()
+            .flatten()
+            .filter(|&k| k < self.time_us.len())
+            .min_by(|&a, &b| {
+                (self.time_us[a] - t)
+                    .abs()
+                    .total_cmp(&(self.time_us[b] - t).abs())
+            })
+            .map(|k| (self.time_us[k], f64::from(self.values[k])))
     }
 
     fn transformed(&self, t: Transform) -> Series {
@@ -413,6 +438,59 @@ impl PlotData {
     }
 }
 
+/// A plot's title with its transform: "Gyroscope, derivative".
+pub fn transformed_title(title: &str, transform: Transform) -> String {
+    match transform {
+        Transform::None => title.to_owned(),
+        Transform::Derivative => format!("{title}, derivative"),
+        Transform::Integral => format!("{title}, integral"),
+    }
+}
+
+/// A unit with its transform: the integral of deg/s is deg, the derivative
+/// of deg/s is deg/s², of nm is nm/s.
+pub fn transformed_unit(unit: &str, transform: Transform) -> String {
+    if let Some(base) = unit.strip_suffix("/s²") {
+        return match transform {
+            Transform::None => unit.to_owned(),
+            Transform::Integral => format!("{base}/s"),
+            Transform::Derivative => format!("{base}/s³"),
+        };
+    }
+    let per_second = unit.strip_suffix("/s");
+    match (transform, per_second) {
+        (Transform::None, _) => unit.to_owned(),
+        (Transform::Integral, Some(base)) => base.trim_end().to_owned(),
+        (Transform::Integral, None) => format!("{unit}·s"),
+        (Transform::Derivative, Some(base)) => format!("{base}/s²"),
+        (Transform::Derivative, None) => format!("{unit}/s"),
+    }
+}
+
+/// Every series' value at the sample nearest `t` µs, with `unit`: "x 1.23, y -0.5, z 0 deg/s".
+fn values_at(series: &[Series], t: f64, unit: &str) -> String {
+    let values: Vec<String> = series
+        .iter()
+        .filter_map(|s| {
+            let (_, v) = s.nearest(t)?;
+            Some(format!("{} {}", s.name, significant(v)))
+        })
+        .collect();
+    format!("{} {unit}", values.join(", "))
+}
+
+/// `v` to four significant digits, without a trailing exponent for everyday sizes.
+fn significant(v: f64) -> String {
+    if !v.is_finite() {
+        return "–".into();
+    }
+    if v == 0.0 {
+        return "0".into();
+    }
+    let digits = (3 - v.abs().log10().floor() as i32).clamp(0, 9) as usize;
+    format!("{v:.digits$}")
+}
+
 /// Transient state of the timelines (caches of transformed series).
 #[derive(Default)]
 pub struct TimelineState {
@@ -476,6 +554,11 @@ pub fn timelines(
                     origin,
                 );
             }
+            let last_shown = doc
+                .plots
+                .iter()
+                .rfind(|p| p.applies(settings) && !settings.plot(p.id).hidden && p.note.is_none())
+                .map(|p| p.id);
             for plot in doc.plots.iter().filter(|p| p.applies(settings)) {
                 let options = settings.plot(plot.id);
                 if options.hidden {
@@ -494,26 +577,35 @@ pub fn timelines(
                                 .collect()
                         })
                 };
-                let unit = match options.transform {
-                    Transform::None => plot.unit.to_owned(),
-                    Transform::Derivative => format!("{} / s", plot.unit),
-                    Transform::Integral => format!("{} · s", plot.unit),
-                };
+                let unit = transformed_unit(plot.unit, options.transform);
                 let offset_s = options.offset_ms * 1e-3;
-                ui.label(egui::RichText::new(plot.title).strong());
+                ui.label(
+                    egui::RichText::new(transformed_title(plot.title, options.transform)).strong(),
+                );
                 if let Some(note) = &plot.note {
                     ui.colored_label(theme::GAP, note);
                     continue;
                 }
+                let last = Some(plot.id) == last_shown;
                 let response = Plot::new((plot.id, doc.generation))
                     .height(PLOT_HEIGHT)
                     .link_axis(group, [true, false])
                     .link_cursor(group, [true, false])
-                    .legend(Legend::default())
-                    .y_axis_label(unit)
+                    // In the order the series are recorded: x, y, z; roll, pitch, yaw.
+                    .legend(Legend::default().follow_insertion_order(true))
+                    .y_axis_label(unit.clone())
                     // Equal axis widths keep the stacked plots' time axes aligned.
-                    .y_axis_min_width(64.0)
-                    .x_axis_label("time since the first frame (s)")
+                    .y_axis_min_width(76.0)
+                    .x_grid_spacer(ticks::spacer(8.0))
+                    .y_grid_spacer(ticks::spacer(3.0))
+                    .x_axis_formatter(ticks::label)
+                    .y_axis_formatter(ticks::label)
+                    // One time label for the stack, under the last plot.
+                    .x_axis_label(if last {
+                        "time since the first frame (s)"
+                    } else {
+                        ""
+                    })
                     .allow_double_click_reset(true)
                     .allow_scroll(TIME_ONLY)
                     .allow_zoom(TIME_ONLY)
@@ -546,6 +638,19 @@ pub fn timelines(
                             if !points.is_empty() {
                                 plot_ui.line(
                                     Line::new(s.name, PlotPoints::from(points))
+                                        .color(theme::series_color(i)),
+                                );
+                            }
+                            // Zoomed in far enough to tell them apart, the samples themselves.
+                            let samples = s.samples_between(t0, t1);
+                            if !samples.is_empty() && samples.len() * 4 < columns {
+                                let at: Vec<[f64; 2]> = samples
+                                    .iter()
+                                    .map(|&(t, v)| [(t - origin) * 1e-6 + offset_s, v])
+                                    .collect();
+                                plot_ui.points(
+                                    Points::new(s.name, PlotPoints::from(at))
+                                        .radius(2.0)
                                         .color(theme::series_color(i)),
                                 );
                             }
@@ -591,6 +696,16 @@ pub fn timelines(
                     });
                 let (pointer, shown) = response.inner;
                 state.visible_us = Some(shown);
+                if let Some(p) = pointer
+                    && response.response.hovered()
+                {
+                    let t = origin + (p.x - offset_s) * 1e6;
+                    let values = values_at(series, t, &unit);
+                    response.response.clone().on_hover_text_at_pointer(format!(
+                        "{} at {:.4} s: {values}",
+                        plot.title, p.x
+                    ));
+                }
                 if response.response.clicked()
                     && let Some(p) = pointer
                 {
@@ -687,7 +802,7 @@ fn residual_timeline(
         .link_cursor(group, [true, false])
         .legend(Legend::default())
         .y_axis_label("px")
-        .y_axis_min_width(64.0)
+        .y_axis_min_width(76.0)
         .x_axis_label("time since the first frame (s)")
         .include_x(-0.02 * span_us * 1e-6)
         .include_x(1.02 * span_us * 1e-6)
@@ -706,5 +821,40 @@ fn residual_timeline(
         && let Some(p) = response.inner
     {
         commands.push(Command::SelectTime(origin + p.x * 1e6));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn transforms_name_their_units() {
+        assert_eq!(transformed_unit("deg/s", Transform::Integral), "deg");
+        assert_eq!(transformed_unit("deg/s", Transform::Derivative), "deg/s²");
+        assert_eq!(transformed_unit("m/s²", Transform::Integral), "m/s");
+        assert_eq!(transformed_unit("m/s²", Transform::Derivative), "m/s³");
+        assert_eq!(transformed_unit("nm", Transform::Derivative), "nm/s");
+        assert_eq!(transformed_unit("nm", Transform::Integral), "nm·s");
+        assert_eq!(transformed_unit("µT", Transform::None), "µT");
+        assert_eq!(
+            transformed_title("Gyroscope", Transform::Derivative),
+            "Gyroscope, derivative"
+        );
+    }
+
+    #[test]
+    fn the_nearest_sample_and_the_samples_in_a_window_are_found() {
+        let t = Arc::new(vec![0.0, 10.0, 20.0, 30.0]);
+        let s = Series::new("x", &t, vec![1.0, 2.0, 3.0, 4.0]);
+        assert_eq!(s.nearest(14.0), Some((10.0, 2.0)));
+        assert_eq!(s.nearest(16.0), Some((20.0, 3.0)));
+        assert_eq!(s.nearest(-5.0), Some((0.0, 1.0)));
+        assert_eq!(s.nearest(99.0), Some((30.0, 4.0)));
+        assert_eq!(s.samples_between(5.0, 20.0), vec![(10.0, 2.0), (20.0, 3.0)]);
+        assert!(s.samples_between(40.0, 50.0).is_empty());
+        assert_eq!(significant(1234.5678), "1235");
+        assert_eq!(significant(-0.012345), "-0.01235");
+        assert_eq!(significant(0.0), "0");
     }
 }

@@ -2,7 +2,7 @@
 //! snapshots of its main views rendered with wgpu on a software adapter.
 
 use egui_kittest::Harness;
-use egui_kittest::kittest::Queryable as _;
+use egui_kittest::kittest::{NodeT as _, Queryable as _};
 
 use super::app::{Command, GyrolensApp};
 use super::document::Source;
@@ -363,4 +363,45 @@ fn snapshots_of_the_main_views() {
     let mut h = harness(Source::Demo, View::Timelines, 9);
     zoom_in(&mut h);
     check_snapshot(&mut h, "timelines_zoomed", &options, &mut results);
+}
+
+#[test]
+fn hovering_a_plot_reads_every_series_at_the_pointer_with_its_unit() {
+    let mut h = app(Source::Demo, Settings::default());
+    let over_gyro = h.get_by_label("Gyroscope").rect().center() + eframe::egui::vec2(200.0, 60.0);
+    for _ in 0..4 {
+        h.hover_at(over_gyro);
+        h.run_steps(2);
+    }
+    let text = h
+        .get_by_label_contains("Gyroscope at ")
+        .accesskit_node()
+        .label()
+        .unwrap_or_default();
+    for part in ["x ", ", y ", ", z ", " deg/s"] {
+        assert!(text.contains(part), "{text:?} lacks {part:?}");
+    }
+}
+
+#[test]
+fn an_integrated_gyro_is_titled_and_measured_as_an_angle() {
+    let mut h = app(Source::Demo, Settings::default());
+    h.state_mut().apply_command(Command::SetTransform(
+        "gyro",
+        super::settings::Transform::Integral,
+    ));
+    h.run_steps(3);
+    h.get_by_label("Gyroscope, integral");
+    let over_gyro =
+        h.get_by_label("Gyroscope, integral").rect().center() + eframe::egui::vec2(200.0, 60.0);
+    for _ in 0..4 {
+        h.hover_at(over_gyro);
+        h.run_steps(2);
+    }
+    let text = h
+        .get_by_label_contains("Gyroscope at ")
+        .accesskit_node()
+        .label()
+        .unwrap_or_default();
+    assert!(text.ends_with(" deg"), "{text:?}");
 }

@@ -2,36 +2,16 @@
 //! r(θ) curves of the source, the fit and the reference projections.
 
 use eframe::egui;
-use egui_plot::{GridInput, GridMark, Legend, Line, Plot, PlotPoints, uniform_grid_spacer};
+use egui_plot::{Legend, Line, Plot, PlotPoints};
 use gyrolens_core::fit::FitResult;
 use gyrolens_core::lens::Lens;
 use gyrolens_core::lens::check::Reference;
 
+use crate::gui::ticks;
 use crate::theme;
 
 /// Points along each r(θ) curve.
 const CURVE_POINTS: usize = 200;
-
-/// Tick steps of 1, 2 or 5 × 10ⁿ giving about five labels across the range
-/// (egui_plot's default, powers of ten, leaves a small range with one label).
-fn nice_steps(input: GridInput) -> [f64; 3] {
-    let span = (input.bounds.1 - input.bounds.0).abs().max(1e-12);
-    let raw = span / 5.0;
-    let magnitude = 10f64.powf(raw.log10().floor());
-    let step = match raw / magnitude {
-        n if n < 1.5 => 1.0,
-        n if n < 3.5 => 2.0,
-        n if n < 7.5 => 5.0,
-        _ => 10.0,
-    } * magnitude;
-    [step / 5.0, step, step * 5.0]
-}
-
-/// A tick label with as many decimals as the tick spacing needs.
-fn tick(mark: GridMark, _range: &std::ops::RangeInclusive<f64>) -> String {
-    let decimals = (-mark.step_size.log10().floor()).max(0.0) as usize;
-    format!("{:.*}", decimals, mark.value)
-}
 
 /// Residual (px) against image radius (px).
 pub fn residuals(ui: &mut egui::Ui, fit: &FitResult) {
@@ -44,10 +24,10 @@ pub fn residuals(ui: &mut egui::Ui, fit: &FitResult) {
     Plot::new("fit residuals")
         .height(220.0)
         .x_axis_label("image radius, px")
-        .x_axis_formatter(tick)
-        .y_axis_formatter(tick)
-        .x_grid_spacer(uniform_grid_spacer(nice_steps))
-        .y_grid_spacer(uniform_grid_spacer(nice_steps))
+        .x_axis_formatter(ticks::label)
+        .y_axis_formatter(ticks::label)
+        .x_grid_spacer(ticks::spacer(5.0))
+        .y_grid_spacer(ticks::spacer(5.0))
         .y_axis_label("error, px")
         .show(ui, |plot| {
             plot.line(
@@ -81,10 +61,10 @@ pub fn radius_curves(ui: &mut egui::Ui, source: &Lens, fit: &Lens, max_deg: f64)
         .height(220.0)
         .legend(Legend::default())
         .x_axis_label("θ, °")
-        .x_axis_formatter(tick)
-        .y_axis_formatter(tick)
-        .x_grid_spacer(uniform_grid_spacer(nice_steps))
-        .y_grid_spacer(uniform_grid_spacer(nice_steps))
+        .x_axis_formatter(ticks::label)
+        .y_axis_formatter(ticks::label)
+        .x_grid_spacer(ticks::spacer(5.0))
+        .y_grid_spacer(ticks::spacer(5.0))
         .y_axis_label("r, px")
         .include_y(0.0)
         .show(ui, |plot| {
