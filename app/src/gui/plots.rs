@@ -58,6 +58,16 @@ impl Series {
             .collect()
     }
 
+    /// The samples within `[t0, t1]` and one either side (so that lines
+    /// and steps reach the window's edges).
+    pub fn samples_around(&self, t0: f64, t1: f64) -> Vec<(f64, f64)> {
+        let from = self.time_us.partition_point(|&t| t < t0).saturating_sub(1);
+        let to = (self.time_us.partition_point(|&t| t <= t1) + 1).min(self.time_us.len());
+        (from..to.max(from))
+            .map(|k| (self.time_us[k], f64::from(self.values[k])))
+            .collect()
+    }
+
     /// The sample nearest `t` µs (time, value), `None` when there are none.
     pub fn nearest(&self, t: f64) -> Option<(f64, f64)> {
         let k = self.time_us.partition_point(|&s| s < t);
@@ -109,6 +119,9 @@ pub struct PlotData {
     /// Why the plot has no lines although its stream has data (shifts in
     /// pixels without the pixel pitch).
     pub note: Option<String>,
+    /// Whether each value holds until the next (settings a frame carries,
+    /// drawn as steps rather than slopes between frames).
+    pub steps: bool,
 }
 
 fn column<T>(values: &[T], f: impl Fn(&T) -> f32) -> Vec<f32> {
@@ -130,7 +143,14 @@ impl PlotData {
             variant,
             series,
             note: None,
+            steps: false,
         }
+    }
+
+    /// This plot drawn as steps: each value holds until the next.
+    fn stepwise(mut self) -> Self {
+        self.steps = true;
+        self
     }
 
     /// This plot, explained by `note` when it has no data to draw.
@@ -342,7 +362,8 @@ impl PlotData {
                 "ISO",
                 Variant::Always,
                 vec![Series::new("ISO", &ts, column(set, |v| v.iso))],
-            ),
+            )
+            .stepwise(),
             PlotData::new(
                 "exposure",
                 "Exposure",
@@ -353,14 +374,16 @@ impl PlotData {
                     &ts,
                     column(set, |v| v.exposure_us as f32),
                 )],
-            ),
+            )
+            .stepwise(),
             PlotData::new(
                 "white_balance",
                 "White balance",
                 "K",
                 Variant::Always,
                 vec![Series::new("WB", &ts, column(set, |v| v.white_balance_k))],
-            ),
+            )
+            .stepwise(),
             PlotData::new(
                 "focal_length",
                 "Focal length",
@@ -371,7 +394,8 @@ impl PlotData {
                     &ts,
                     column(set, |v| v.focal_length_mm),
                 )],
-            ),
+            )
+            .stepwise(),
             PlotData::new(
                 "focus",
                 "Focus distance",
@@ -382,14 +406,16 @@ impl PlotData {
                     &ts,
                     column(set, |v| v.focus_distance_mm),
                 )],
-            ),
+            )
+            .stepwise(),
             PlotData::new(
                 "zoom",
                 "Digital zoom",
                 "ratio",
                 Variant::Always,
                 vec![Series::new("zoom", &ts, column(set, |v| v.digital_zoom))],
-            ),
+            )
+            .stepwise(),
             PlotData::new(
                 "crop",
                 "Crop",
@@ -436,6 +462,18 @@ impl PlotData {
             Variant::Shift { px } => px == settings.shifts_in_px,
         }
     }
+}
+
+/// The steps through `samples` (time, value): each value held until the next sample.
+pub fn stairs(samples: &[(f64, f64)]) -> Vec<[f64; 2]> {
+    let mut out = Vec::with_capacity(2 * samples.len());
+    for (k, &(t, v)) in samples.iter().enumerate() {
+        if k > 0 {
+            out.push([t, samples[k - 1].1]);
+        }
+        out.push([t, v]);
+    }
+    out
 }
 
 /// A plot's title with its transform: "Gyroscope, derivative".
@@ -630,8 +668,15 @@ pub fn timelines(
                         let columns = plot_ui.response().rect.width().max(10.0) as usize;
                         let shown = (origin + b.min()[0] * 1e6, origin + b.max()[0] * 1e6);
                         for (i, s) in series.iter().enumerate() {
-                            let points: Vec<[f64; 2]> = s
-                                .polyline(t0, t1, columns)
+                            let samples = s.samples_between(t0, t1);
+                            // Steps where the samples can be told apart; the
+                            // envelope where they are many to a column.
+                            let line = if plot.steps && samples.len() < columns {
+                                stairs(&s.samples_around(t0, t1))
+                            } else {
+                                s.polyline(t0, t1, columns)
+                            };
+                            let points: Vec<[f64; 2]> = line
                                 .into_iter()
                                 .map(|[t, v]| [(t - origin) * 1e-6 + offset_s, v])
                                 .collect();
@@ -642,7 +687,6 @@ pub fn timelines(
                                 );
                             }
                             // Zoomed in far enough to tell them apart, the samples themselves.
-                            let samples = s.samples_between(t0, t1);
                             if !samples.is_empty() && samples.len() * 4 < columns {
                                 let at: Vec<[f64; 2]> = samples
                                     .iter()
@@ -841,6 +885,37 @@ mod tests {
             transformed_title("Gyroscope", Transform::Derivative),
             "Gyroscope, derivative"
         );
+    }
+
+    #[test]
+    fn settings_are_drawn_as_steps_that_hold_each_value() {
+        assert_eq!(
+            stairs(&[(0.0, 100.0), (10.0, 200.0), (20.0, 200.0)]),
+            vec![
+                [0.0, 100.0],
+                [10.0, 100.0],
+                [10.0, 200.0],
+                [20.0, 200.0],
+                [20.0, 200.0]
+            ]
+        );
+        assert!(stairs(&[]).is_empty());
+        let t = Arc::new(vec![0.0, 10.0, 20.0, 30.0]);
+        let s = Series::new("x", &t, vec![1.0, 2.0, 3.0, 4.0]);
+        assert_eq!(s.samples_around(12.0, 18.0), vec![(10.0, 2.0), (20.0, 3.0)]);
+        assert_eq!(s.samples_around(-5.0, 0.0).len(), 2);
+        let clip = gyrolens_core::clip::Clip::read(
+            "demo.mp4",
+            &crate::gui::document::DEMO_CLIP,
+            &mut |_| {},
+        )
+        .expect("the demo clip");
+        let plots = PlotData::all(&clip);
+        let by = |id: &str| plots.iter().find(|p| p.id == id).map(|p| p.steps);
+        assert_eq!(by("gyro"), Some(false));
+        for id in ["iso", "exposure"] {
+            assert_eq!(by(id), Some(true), "{id} is not drawn as steps");
+        }
     }
 
     #[test]
