@@ -16,13 +16,14 @@ fn scratch(name: &str) -> PathBuf {
     dir
 }
 
-/// Renders the recording into `dir`; returns the clip and its truth's JSON.
-fn recording(dir: &Path) -> (PathBuf, serde_json::Value) {
-    let (clip, truth) = (dir.join("board.mp4"), dir.join("board.truth.json"));
-    let r = run(&[
+/// Renders a 2 s 640×360 clip of a 9×6 board of 30 mm squares 0.4 m away
+/// (no texture, OIS, IBIS or rolling shutter, noise σ 2) moved by `preset`,
+/// with `extra` arguments, to `clip`.
+fn render_board(clip: &Path, preset: &str, extra: &[&str]) {
+    let fixed = [
         "render",
         "--preset",
-        "vibration:0.5:20",
+        preset,
         "--target",
         "chessboard:9x6:30mm:0.4",
         "--no-texture",
@@ -34,14 +35,21 @@ fn recording(dir: &Path) -> (PathBuf, serde_json::Value) {
         "2",
         "--noise",
         "2",
-        "--crf",
-        "0",
         "-o",
         clip.to_str().unwrap(),
-        "--truth",
-        truth.to_str().unwrap(),
-    ]);
+    ];
+    let r = run(&[&fixed[..], extra].concat());
     assert_eq!(r.code, Some(0), "{}", r.stderr);
+}
+
+/// Renders the recording into `dir` (lossless); returns the clip and its truth's JSON.
+fn recording(dir: &Path) -> (PathBuf, serde_json::Value) {
+    let (clip, truth) = (dir.join("board.mp4"), dir.join("board.truth.json"));
+    render_board(
+        &clip,
+        "vibration:0.5:20",
+        &["--crf", "0", "--truth", truth.to_str().unwrap()],
+    );
     let truth = serde_json::from_str(&std::fs::read_to_string(truth).unwrap()).unwrap();
     (clip, truth)
 }
@@ -178,29 +186,11 @@ fn the_sharpest_frame_of_each_run_is_searched() {
     // smeared except near the shake's turning points, twice a period.
     let dir = scratch("blur");
     let clip = dir.join("shaken.mp4");
-    let r = run(&[
-        "render",
-        "--preset",
+    render_board(
+        &clip,
         "vibration:7:1",
-        "--target",
-        "chessboard:9x6:30mm:0.4",
-        "--no-texture",
-        "--no-ois",
-        "--no-ibis",
-        "--readout",
-        "0",
-        "--seconds",
-        "2",
-        "--noise",
-        "2",
-        "--exposure",
-        "33000",
-        "--exposure-samples",
-        "8",
-        "-o",
-        clip.to_str().unwrap(),
-    ]);
-    assert_eq!(r.code, Some(0), "{}", r.stderr);
+        &["--exposure", "33000", "--exposure-samples", "8"],
+    );
     let mut fractions = Vec::new();
     for searched in ["60", "15"] {
         let report = dir.join(format!("report{searched}.json"));

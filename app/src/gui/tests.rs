@@ -365,19 +365,23 @@ fn snapshots_of_the_main_views() {
     check_snapshot(&mut h, "timelines_zoomed", &options, &mut results);
 }
 
+/// The hover text of the plot titled `title` with the pointer held over it.
+fn hover_text(h: &mut Harness<'static, GyrolensApp>, title: &str) -> String {
+    let over = h.get_by_label(title).rect().center() + eframe::egui::vec2(200.0, 60.0);
+    for _ in 0..4 {
+        h.hover_at(over);
+        h.run_steps(2);
+    }
+    h.get_by_label_contains("Gyroscope at ")
+        .accesskit_node()
+        .label()
+        .unwrap_or_default()
+}
+
 #[test]
 fn hovering_a_plot_reads_every_series_at_the_pointer_with_its_unit() {
     let mut h = app(Source::Demo, Settings::default());
-    let over_gyro = h.get_by_label("Gyroscope").rect().center() + eframe::egui::vec2(200.0, 60.0);
-    for _ in 0..4 {
-        h.hover_at(over_gyro);
-        h.run_steps(2);
-    }
-    let text = h
-        .get_by_label_contains("Gyroscope at ")
-        .accesskit_node()
-        .label()
-        .unwrap_or_default();
+    let text = hover_text(&mut h, "Gyroscope");
     for part in ["x ", ", y ", ", z ", " deg/s"] {
         assert!(text.contains(part), "{text:?} lacks {part:?}");
     }
@@ -391,17 +395,6 @@ fn an_integrated_gyro_is_titled_and_measured_as_an_angle() {
         super::settings::Transform::Integral,
     ));
     h.run_steps(3);
-    h.get_by_label("Gyroscope, integral");
-    let over_gyro =
-        h.get_by_label("Gyroscope, integral").rect().center() + eframe::egui::vec2(200.0, 60.0);
-    for _ in 0..4 {
-        h.hover_at(over_gyro);
-        h.run_steps(2);
-    }
-    let text = h
-        .get_by_label_contains("Gyroscope at ")
-        .accesskit_node()
-        .label()
-        .unwrap_or_default();
+    let text = hover_text(&mut h, "Gyroscope, integral");
     assert!(text.ends_with(" deg"), "{text:?}");
 }
