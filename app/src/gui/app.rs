@@ -288,19 +288,24 @@ impl GyrolensApp {
                     }
                 }
             });
-            ui.menu_button("Plots", |ui| {
-                if let Some(doc) = &self.doc {
-                    for plot in doc.plots.iter().filter(|p| p.applies(&self.settings)) {
-                        let mut shown = !self.settings.plot(plot.id).hidden;
-                        if ui.checkbox(&mut shown, plot.title).changed() {
-                            commands.push(Command::TogglePlot(plot.id));
+            // The Plots menu stays open while boxes are ticked; a click outside closes it.
+            let stay_open = egui::containers::menu::MenuConfig::new()
+                .close_behavior(egui::PopupCloseBehavior::CloseOnClickOutside);
+            egui::containers::menu::MenuButton::new("Plots")
+                .config(stay_open)
+                .ui(ui, |ui| {
+                    if let Some(doc) = &self.doc {
+                        for plot in doc.plots.iter().filter(|p| p.applies(&self.settings)) {
+                            let mut shown = !self.settings.plot(plot.id).hidden;
+                            if ui.checkbox(&mut shown, plot.title).changed() {
+                                commands.push(Command::TogglePlot(plot.id));
+                            }
                         }
                     }
-                }
-                ui.separator();
-                ui.checkbox(&mut self.settings.euler, "Quaternions as Euler angles");
-                ui.checkbox(&mut self.settings.shifts_in_px, "OIS/IBIS in pixels");
-            });
+                    ui.separator();
+                    ui.checkbox(&mut self.settings.euler, "Quaternions as Euler angles");
+                    ui.checkbox(&mut self.settings.shifts_in_px, "OIS/IBIS in pixels");
+                });
             ui.menu_button("Export", |ui| {
                 if ui.button("Timelines as PNG…").clicked() {
                     commands.push(Command::ExportPng);

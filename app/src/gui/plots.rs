@@ -756,32 +756,37 @@ pub fn timelines(
                     commands.push(Command::SelectTime(origin + (p.x - offset_s) * 1e6));
                 }
                 let id = plot.id;
-                response.response.context_menu(|ui| {
-                    ui.label(egui::RichText::new(plot.title).strong());
-                    let mut t = options.transform;
-                    ui.radio_value(&mut t, Transform::None, "As recorded");
-                    ui.radio_value(&mut t, Transform::Derivative, "Derivative (per s)");
-                    ui.radio_value(&mut t, Transform::Integral, "Integral (over s)");
-                    if t != options.transform {
-                        commands.push(Command::SetTransform(id, t));
-                    }
-                    let mut offset = options.offset_ms;
-                    ui.horizontal(|ui| {
-                        ui.label("Time offset vs frames (ms)");
-                        ui.add(egui::DragValue::new(&mut offset).speed(0.1));
+                // Open while the offset is typed or a transform picked; a
+                // click outside (or a button that acts) closes it.
+                egui::Popup::context_menu(&response.response)
+                    .close_behavior(egui::PopupCloseBehavior::CloseOnClickOutside)
+                    .show(|ui| {
+                        ui.label(egui::RichText::new(plot.title).strong());
+                        let mut t = options.transform;
+                        ui.radio_value(&mut t, Transform::None, "As recorded");
+                        ui.radio_value(&mut t, Transform::Derivative, "Derivative (per s)");
+                        ui.radio_value(&mut t, Transform::Integral, "Integral (over s)");
+                        if t != options.transform {
+                            commands.push(Command::SetTransform(id, t));
+                        }
+                        let mut offset = options.offset_ms;
+                        ui.horizontal(|ui| {
+                            let label = ui.label("Time offset vs frames (ms)");
+                            ui.add(egui::DragValue::new(&mut offset).speed(0.1))
+                                .labelled_by(label.id);
+                        });
+                        if offset != options.offset_ms {
+                            commands.push(Command::SetOffset(id, offset));
+                        }
+                        if ui.button("Hide this plot").clicked() {
+                            commands.push(Command::TogglePlot(id));
+                            ui.close();
+                        }
+                        if ui.button("Export visible data as CSV…").clicked() {
+                            commands.push(Command::ExportCsv);
+                            ui.close();
+                        }
                     });
-                    if offset != options.offset_ms {
-                        commands.push(Command::SetOffset(id, offset));
-                    }
-                    if ui.button("Hide this plot").clicked() {
-                        commands.push(Command::TogglePlot(id));
-                        ui.close();
-                    }
-                    if ui.button("Export visible data as CSV…").clicked() {
-                        commands.push(Command::ExportCsv);
-                        ui.close();
-                    }
-                });
             }
             gps_track(ui, doc, selected);
         });

@@ -398,3 +398,51 @@ fn an_integrated_gyro_is_titled_and_measured_as_an_angle() {
     let text = hover_text(&mut h, "Gyroscope, integral");
     assert!(text.ends_with(" deg"), "{text:?}");
 }
+
+#[test]
+fn the_plots_menu_stays_open_while_boxes_are_ticked() {
+    use eframe::egui::accesskit::Role;
+    let mut h = app(Source::Demo, Settings::default());
+    h.get_by_label("Plots").click();
+    h.run_steps(2);
+    h.get_by_role_and_label(Role::CheckBox, "Accelerometer")
+        .click();
+    h.run_steps(2);
+    h.get_by_role_and_label(Role::CheckBox, "Magnetometer")
+        .click();
+    h.run_steps(2);
+    assert!(h.state().settings.plot("accel").hidden);
+    assert!(h.state().settings.plot("mag").hidden);
+}
+
+#[test]
+fn a_plot_menu_stays_open_while_its_offset_is_typed() {
+    use eframe::egui::{Event, Key, Modifiers, PointerButton};
+    let mut h = app(Source::Demo, Settings::default());
+    let over_gyro = h.get_by_label("Gyroscope").rect().center() + eframe::egui::vec2(200.0, 60.0);
+    h.hover_at(over_gyro);
+    for pressed in [true, false] {
+        h.event(Event::PointerButton {
+            pos: over_gyro,
+            button: PointerButton::Secondary,
+            pressed,
+            modifiers: Modifiers::NONE,
+        });
+    }
+    h.run_steps(3);
+    h.get_by_label("Derivative (per s)").click();
+    h.run_steps(3);
+    h.get_by_role_and_label(
+        eframe::egui::accesskit::Role::SpinButton,
+        "Time offset vs frames (ms)",
+    )
+    .click();
+    h.run_steps(2);
+    h.key_press_modifiers(Modifiers::COMMAND, Key::A);
+    h.event(Event::Text("12.5".into()));
+    h.key_press(Key::Enter);
+    h.run_steps(3);
+    let options = h.state().settings.plot("gyro");
+    assert_eq!(options.transform, super::settings::Transform::Derivative);
+    assert_eq!(options.offset_ms, 12.5);
+}
