@@ -39,9 +39,9 @@ pub enum Command {
     SetTransform(&'static str, Transform),
     /// Set a plot's time offset, ms.
     SetOffset(&'static str, f64),
-    /// Export the visible data as CSV.
+    /// Export the visible data as CSV (to the typed folder, else one chosen in a dialog).
     ExportCsv,
-    /// Export the timelines as PNG.
+    /// Export the timelines as PNG (to the typed file, else one chosen in a dialog).
     ExportPng,
 }
 
@@ -57,6 +57,8 @@ pub struct GyrolensApp {
     pub error: Option<String>,
     /// A short message (e.g. "no file dialog available").
     pub notice: Option<String>,
+    /// Where exports go when typed: a PNG file or a folder for the CSV files.
+    pub export_entry: String,
     /// Selected frame, 0-based.
     pub selected: usize,
     /// The inspector's target field (canonical-JSON path).
@@ -76,6 +78,8 @@ pub struct GyrolensApp {
     /// Why the position box's entry could not be gone to.
     frame_entry_error: Option<String>,
     png_outcome: std::sync::Arc<std::sync::Mutex<Option<String>>>,
+    /// A timelines PNG asked for, to be taken of the next frame.
+    pending_png: Option<PathBuf>,
 }
 
 impl GyrolensApp {
@@ -87,6 +91,7 @@ impl GyrolensApp {
             loading: None,
             error: None,
             notice: None,
+            export_entry: String::new(),
             selected: 0,
             target: None,
             marked_us: None,
@@ -98,6 +103,7 @@ impl GyrolensApp {
             frame_entry: String::new(),
             frame_entry_error: None,
             png_outcome: Default::default(),
+            pending_png: None,
         };
         app.load(ctx, source);
         app
@@ -192,20 +198,59 @@ impl GyrolensApp {
             Command::SetTransform(id, t) => self.settings.plot_mut(id).transform = t,
             Command::SetOffset(id, ms) => self.settings.plot_mut(id).offset_ms = ms,
             Command::ExportCsv => self.export_csv(),
-            Command::ExportPng => match rfd::FileDialog::new().set_file_name("timeline.png").save_file() {
-                Some(path) => self.request_png(ctx, path),
-                None => self.notice = Some("No file was chosen (or no file dialog is available here).".into()),
+            Command::ExportPng => match self.typed_export("timelines.png").or_else(|| {
+                rfd::FileDialog::new()
+                    .set_file_name("timelines.png")
+                    .save_file()
+            }) {
+                Some(path) => {
+                    self.pending_png = Some(path);
+                    ctx.request_repaint();
+                }
+                None => {
+                    self.notice = Some(
+                        "No file was chosen and no file dialog is available here: type a path in the Export menu."
+                            .into(),
+                    )
+                }
             },
         }
     }
 
+    /// The typed export path, if any: as typed for a PNG (`default_name` in
+    /// it when it is a folder); a folder for the CSV files (`default_name` "").
+    fn typed_export(&self, default_name: &str) -> Option<PathBuf> {
+        let typed = self.export_entry.trim();
+        if typed.is_empty() {
+            return None;
+        }
+        let path = PathBuf::from(typed);
+        Some(if path.is_dir() && !default_name.is_empty() {
+            path.join(default_name)
+        } else {
+            path
+        })
+    }
+
     fn export_csv(&mut self) {
-        let Some(doc) = &self.doc else { return };
-        let Some(dir) = rfd::FileDialog::new().pick_folder() else {
-            self.notice =
-                Some("No folder was chosen (or no file dialog is available here).".into());
+        if self.doc.is_none() {
+            return;
+        }
+        let Some(dir) = self
+            .typed_export("")
+            .or_else(|| rfd::FileDialog::new().pick_folder())
+        else {
+            self.notice = Some(
+                "No folder was chosen and no file dialog is available here: type a folder in the Export menu."
+                    .into(),
+            );
             return;
         };
+        if let Err(e) = std::fs::create_dir_all(&dir) {
+            self.notice = Some(format!("cannot make {}: {e}", dir.display()));
+            return;
+        }
+        let Some(doc) = &self.doc else { return };
         let streams = [
             ("imu", CsvStream::Imu),
             ("quaternions", CsvStream::Quaternions),
@@ -306,16 +351,27 @@ impl GyrolensApp {
                     ui.checkbox(&mut self.settings.euler, "Quaternions as Euler angles");
                     ui.checkbox(&mut self.settings.shifts_in_px, "OIS/IBIS in pixels");
                 });
-            ui.menu_button("Export", |ui| {
-                if ui.button("Timelines as PNG…").clicked() {
-                    commands.push(Command::ExportPng);
-                    ui.close();
-                }
-                if ui.button("Data as CSV…").clicked() {
-                    commands.push(Command::ExportCsv);
-                    ui.close();
-                }
-            });
+            let stay_open = egui::containers::menu::MenuConfig::new()
+                .close_behavior(egui::PopupCloseBehavior::CloseOnClickOutside);
+            egui::containers::menu::MenuButton::new("Export")
+                .config(stay_open)
+                .ui(ui, |ui| {
+                    let label = ui.label("to (empty: choose in a dialog)");
+                    ui.add(
+                        egui::TextEdit::singleline(&mut self.export_entry)
+                            .hint_text("PNG file, or a folder for the CSV files")
+                            .desired_width(280.0),
+                    )
+                    .labelled_by(label.id);
+                    if ui.button("Timelines as PNG").clicked() {
+                        commands.push(Command::ExportPng);
+                        ui.close();
+                    }
+                    if ui.button("Data as CSV").clicked() {
+                        commands.push(Command::ExportCsv);
+                        ui.close();
+                    }
+                });
             ui.toggle_value(&mut self.settings.show_left, "Left panel");
             ui.toggle_value(&mut self.settings.show_right, "Right panel");
             ui.separator();
@@ -406,6 +462,10 @@ impl GyrolensApp {
         }
         if let Some(message) = self.png_outcome.lock().ok().and_then(|mut m| m.take()) {
             self.notice = Some(message);
+        }
+        // Asked for last frame, taken of this one: the menu it was asked from has closed.
+        if let Some(path) = self.pending_png.take() {
+            self.request_png(&ctx, path);
         }
         let mut commands = self.shortcuts(&ctx);
         egui::Panel::top("toolbar").show(ui, |ui| commands.extend(self.toolbar(ui)));

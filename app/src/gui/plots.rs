@@ -578,6 +578,14 @@ pub fn timelines(
     let group = egui::Id::unique(("timeline", doc.generation));
     let exposure = &doc.clip.streams.settings.values;
     let top = ui.cursor().min;
+    // The file's name heads the stack, so an exported picture says what it shows.
+    let name = std::path::Path::new(&doc.clip.file_name)
+        .file_name()
+        .map_or_else(
+            || doc.clip.file_name.clone(),
+            |n| n.to_string_lossy().into_owned(),
+        );
+    ui.label(egui::RichText::new(name).small());
     egui::ScrollArea::vertical()
         .id_salt("plots")
         .show(ui, |ui| {

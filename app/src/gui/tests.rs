@@ -446,3 +446,50 @@ fn a_plot_menu_stays_open_while_its_offset_is_typed() {
     assert_eq!(options.transform, super::settings::Transform::Derivative);
     assert_eq!(options.offset_ms, 12.5);
 }
+
+#[test]
+fn csv_exports_go_to_a_typed_folder_without_a_dialog() {
+    let dir = std::env::temp_dir().join(format!("gyrolens-export-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut h = app(Source::Demo, Settings::default());
+    h.get_by_label("Export").click();
+    h.run_steps(2);
+    h.state_mut().export_entry = dir.display().to_string();
+    h.run_steps(1);
+    h.get_by_label("Data as CSV").click();
+    h.run_steps(3);
+    let notice = h.state().notice.clone().unwrap_or_default();
+    assert!(notice.starts_with("wrote 8 CSV files"), "{notice}");
+    let imu = std::fs::read_to_string(dir.join("imu.csv")).expect("imu.csv");
+    assert!(imu.lines().count() > 100, "{} lines", imu.lines().count());
+}
+
+#[test]
+fn the_timelines_png_goes_to_a_typed_file_with_the_file_name_on_it() {
+    if render_state().is_none() {
+        return;
+    }
+    let path = std::env::temp_dir().join(format!("gyrolens-export-{}.png", std::process::id()));
+    let _ = std::fs::remove_file(&path);
+    let mut h = harness(Source::Demo, View::Timelines, 0);
+    // In the toolbar and over the timelines (inside the exported picture).
+    assert_eq!(h.query_all_by_label("demo.mp4 (bundled)").count(), 2);
+    h.state_mut().export_entry = path.display().to_string();
+    h.get_by_label("Export").click();
+    h.run_steps(2);
+    h.get_by_label("Timelines as PNG").click();
+    for _ in 0..10 {
+        h.run_steps(2);
+        if path.exists() {
+            break;
+        }
+    }
+    let png = gyrolens_core::image::RgbaImage::read_png(&path)
+        .unwrap_or_else(|e| panic!("{e}; the app says {:?}", h.state().notice));
+    assert!(
+        png.width > 600 && png.height > 300,
+        "{}×{}",
+        png.width,
+        png.height
+    );
+}
