@@ -80,6 +80,8 @@ pub struct GyrolensApp {
     png_outcome: std::sync::Arc<std::sync::Mutex<Option<String>>>,
     /// A timelines PNG asked for, to be taken of the next frame.
     pending_png: Option<PathBuf>,
+    /// Which severities the findings panel lists.
+    pub findings_filter: super::panels::SeverityFilter,
 }
 
 impl GyrolensApp {
@@ -104,6 +106,7 @@ impl GyrolensApp {
             frame_entry_error: None,
             png_outcome: Default::default(),
             pending_png: None,
+            findings_filter: Default::default(),
         };
         app.load(ctx, source);
         app
@@ -561,7 +564,9 @@ impl GyrolensApp {
                     ui.separator();
                     match self.settings.left_tab {
                         LeftTab::Metadata => metadata(ui, doc),
-                        LeftTab::Findings => commands.extend(findings(ui, doc)),
+                        LeftTab::Findings => {
+                            commands.extend(findings(ui, doc, &mut self.findings_filter))
+                        }
                     }
                 });
         }

@@ -493,3 +493,25 @@ fn the_timelines_png_goes_to_a_typed_file_with_the_file_name_on_it() {
         png.height
     );
 }
+
+#[test]
+fn the_findings_panel_reads_as_the_report_and_filters_by_severity() {
+    use eframe::egui::accesskit::Role;
+    let settings = Settings {
+        left_tab: LeftTab::Findings,
+        ..Settings::default()
+    };
+    let mut h = app(Source::File(workspace_file("assets/broken.mp4")), settings);
+    h.get_by_label("Measured vs declared");
+    h.get_by_label("readout time");
+    h.get_by_label_contains(
+        "Spec: CameraMetadata.pixel_pitch_y_nm: Required — for square-pixel sensors",
+    );
+    h.get_by_label_contains("HEADER_REPEATED (1)");
+    h.get_by_role_and_label(Role::CheckBox, "7 warnings")
+        .click();
+    h.run_steps(3);
+    assert!(!h.state().findings_filter.warnings);
+    assert_eq!(h.query_all_by_label_contains("HEADER_REPEATED").count(), 0);
+    h.get_by_label_contains("PIXEL_PITCH_Y_MISSING (1)");
+}
