@@ -406,7 +406,7 @@ pub fn profile_model_id(model: &Model) -> &'static str {
 }
 
 /// What a written profile says about where its lens came from.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct ProfileFacts {
     /// Camera brand.
     pub camera_brand: String,

@@ -133,7 +133,17 @@ fn a_recorded_board_gives_the_rendered_lens_where_its_corners_were_seen() {
         written.distortion_model,
         Some(Some("opencv_fisheye".into()))
     );
-    assert_eq!(written.name.as_deref(), Some("Test 640x360"));
+    // The brand given wins; the rest comes from the clip's telemetry header.
+    assert_eq!(written.camera_brand.as_deref(), Some("Test"));
+    assert_eq!(written.camera_model.as_deref(), Some("Synthetic camera"));
+    assert_eq!(
+        written.frame_readout_direction,
+        Some(Some("TopToBottom".into()))
+    );
+    assert_eq!(
+        written.name.as_deref(),
+        Some("Test Synthetic camera Synthetic 2.8 mm fisheye 640x360")
+    );
     let fitted = written.lens().unwrap();
     let truth = truth_lens(&truth);
 

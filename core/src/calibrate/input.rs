@@ -4,11 +4,13 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::clip::VideoInfo;
+use crate::clip::{Clip, VideoInfo};
 use crate::container::Movie;
 use crate::container::tree::BoxTree;
 use crate::dic::gray::GrayImage;
+use crate::lens::source::clip_facts;
 use crate::picture::{DecoderPreference, VideoFrames, choose_decoder, find_ffmpeg, read_still};
+use crate::profile::ProfileFacts;
 use crate::source::FileSource;
 
 /// Why the pictures cannot be read.
@@ -53,6 +55,7 @@ pub struct VideoPictures {
     movie: Movie,
     video: VideoInfo,
     frames: VideoFrames,
+    camera: Option<ProfileFacts>,
 }
 
 /// Whether a file name is a still this reads.
@@ -97,12 +100,18 @@ impl Pictures {
             find_ffmpeg().as_deref(),
         )
         .map_err(|e| InputError::Decoder(e.to_string()))?;
+        // A Gyroflow clip's header names the camera and its readout.
+        let camera = Clip::read(&path.display().to_string(), &source, &mut |_| {})
+            .ok()
+            .as_ref()
+            .and_then(clip_facts);
         Ok(Self::Video(Box::new(VideoPictures {
             path: path.to_path_buf(),
             source,
             movie,
             video,
             frames: VideoFrames::new(choice.decoder),
+            camera,
         })))
     }
 
@@ -129,6 +138,15 @@ impl Pictures {
     pub fn fps(&self) -> Option<f64> {
         match self {
             Self::Video(v) => v.video.frame_rate,
+            Self::Stills(_) => None,
+        }
+    }
+
+    /// What the video's telemetry header says of the camera (brand, model,
+    /// lens, readout), when the video is a Gyroflow clip.
+    pub fn camera(&self) -> Option<&ProfileFacts> {
+        match self {
+            Self::Video(v) => v.camera.as_ref(),
             Self::Stills(_) => None,
         }
     }

@@ -121,6 +121,9 @@ pub struct SessionReport {
     pub pictures: usize,
     /// The video's frame rate, fps (`None` for stills).
     pub fps: Option<f64>,
+    /// What a Gyroflow clip's header says of its camera (brand, model, lens,
+    /// readout), written into the profile where the user gives nothing.
+    pub camera: Option<ProfileFacts>,
     /// Every picture searched for the board, in order.
     pub searched: Vec<Searched>,
     /// The views fitted.
@@ -296,6 +299,7 @@ pub fn run_session(
         size,
         pictures: pictures.len(),
         fps: pictures.fps(),
+        camera: pictures.camera().cloned(),
         searched,
         views,
         view_pictures,
@@ -363,17 +367,36 @@ impl SessionReport {
     }
 
     /// The exported fit as a Gyroflow lens profile; `facts` name the camera
-    /// (their RMS is replaced by the fit's).
+    /// (what they leave empty comes from the clip's header, when there is
+    /// one: names, readout, crop factor; their RMS is replaced by the fit's).
     pub fn profile(&self, facts: &ProfileFacts) -> Option<LensProfile> {
         let fit = self.exported()?;
+        let header = self.camera.clone().unwrap_or_default();
+        let or = |given: &String, known: String| {
+            if given.trim().is_empty() {
+                known
+            } else {
+                given.clone()
+            }
+        };
         let facts = ProfileFacts {
+            camera_brand: or(&facts.camera_brand, header.camera_brand),
+            camera_model: or(&facts.camera_model, header.camera_model),
+            lens_model: or(&facts.lens_model, header.lens_model),
+            frame_readout_time_ms: facts.frame_readout_time_ms.or(header.frame_readout_time_ms),
+            frame_readout_direction: facts
+                .frame_readout_direction
+                .clone()
+                .or(header.frame_readout_direction),
+            crop_factor: facts.crop_factor.or(header.crop_factor),
             rms_error: fit.calibration.rms_px,
             // As Gyroflow writes it: 29.97, not 29.970029970029973.
             fps: facts
                 .fps
                 .or(self.fps)
+                .or(header.fps)
                 .map(|f| (f * 1000.0).round() / 1000.0),
-            ..facts.clone()
+            note: facts.note.clone(),
         };
         let mut profile = new_profile(&fit.calibration.lens, &facts);
         profile.num_images = Some(self.views.len() as u32);

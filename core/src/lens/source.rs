@@ -56,6 +56,28 @@ pub enum LensSourceError {
     Profile(#[from] ProfileError),
 }
 
+/// What a clip's header says of its camera, for profiles made from it:
+/// brand, model, lens, frame rate, readout time and direction, crop factor
+/// (`None` without a header's clip metadata).
+pub fn clip_facts(clip: &Clip) -> Option<ProfileFacts> {
+    let header = clip.header()?;
+    let clip_meta = header.clip.as_ref()?;
+    let camera = header.camera.as_ref();
+    Some(ProfileFacts {
+        camera_brand: camera.map(|c| c.camera_brand.clone()).unwrap_or_default(),
+        camera_model: camera.map(|c| c.camera_model.clone()).unwrap_or_default(),
+        lens_model: camera.map(|c| c.lens_model.clone()).unwrap_or_default(),
+        fps: Some(f64::from(clip_meta.record_frame_rate)).filter(|f| *f > 0.0),
+        frame_readout_time_ms: Some(clip_meta.frame_readout_time_us / 1000.0).filter(|t| *t > 0.0),
+        frame_readout_direction: ReadoutDirection::try_from(clip_meta.frame_readout_direction)
+            .ok()
+            .map(|d| d.as_str_name().to_owned()),
+        crop_factor: camera.and_then(|c| c.crop_factor).map(f64::from),
+        note: String::new(),
+        rms_error: 0.0,
+    })
+}
+
 /// The first lens entry of 1-based frame `frame` of a clip.
 pub fn lens_from_clip(clip: &Clip, frame: usize) -> Result<LoadedLens, LensSourceError> {
     let meta = clip
@@ -71,15 +93,6 @@ pub fn lens_from_clip(clip: &Clip, frame: usize) -> Result<LoadedLens, LensSourc
         .map_err(|error| LensSourceError::Lens { frame, error })?;
     let camera = header.camera.as_ref();
     let facts = ProfileFacts {
-        camera_brand: camera.map(|c| c.camera_brand.clone()).unwrap_or_default(),
-        camera_model: camera.map(|c| c.camera_model.clone()).unwrap_or_default(),
-        lens_model: camera.map(|c| c.lens_model.clone()).unwrap_or_default(),
-        fps: Some(f64::from(clip_meta.record_frame_rate)).filter(|f| *f > 0.0),
-        frame_readout_time_ms: Some(clip_meta.frame_readout_time_us / 1000.0).filter(|t| *t > 0.0),
-        frame_readout_direction: ReadoutDirection::try_from(clip_meta.frame_readout_direction)
-            .ok()
-            .map(|d| d.as_str_name().to_owned()),
-        crop_factor: camera.and_then(|c| c.crop_factor).map(f64::from),
         note: format!(
             "exported by gyrolens from {} (frame {frame})",
             std::path::Path::new(&clip.file_name)
@@ -89,7 +102,7 @@ pub fn lens_from_clip(clip: &Clip, frame: usize) -> Result<LoadedLens, LensSourc
                     |f| f.to_string_lossy().into_owned()
                 )
         ),
-        rms_error: 0.0,
+        ..clip_facts(clip).unwrap_or_default()
     };
     let sensor = match (camera, meta.crop_width) {
         (Some(c), Some(w)) if c.pixel_pitch_x_nm > 0 => Some(SensorGeometry {
