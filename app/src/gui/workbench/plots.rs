@@ -2,7 +2,7 @@
 //! r(θ) curves of the source, the fit and the reference projections.
 
 use eframe::egui;
-use egui_plot::{Legend, Line, Plot, PlotPoints};
+use egui_plot::{Corner, Legend, Line, Plot, PlotPoints};
 use gyrolens_core::fit::FitResult;
 use gyrolens_core::lens::Lens;
 use gyrolens_core::lens::check::Reference;
@@ -59,7 +59,8 @@ pub fn radius_curves(ui: &mut egui::Ui, source: &Lens, fit: &Lens, max_deg: f64)
     let top = source_curve.iter().map(|p| p[1]).fold(0.0, f64::max) * 1.5;
     Plot::new("radius curves")
         .height(220.0)
-        .legend(Legend::default())
+        // Top left: the curves rise from the bottom left and part at the right.
+        .legend(Legend::default().position(Corner::LeftTop))
         .x_axis_label("θ, °")
         .x_axis_formatter(ticks::label)
         .y_axis_formatter(ticks::label)
