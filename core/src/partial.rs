@@ -27,6 +27,14 @@ impl Partial {
     }
 }
 
+/// Writes `bytes` to `target` so that it appears only when complete: a
+/// failure half way leaves whatever was there before.
+pub fn write_complete(target: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let partial = Partial::beside(target, "part");
+    std::fs::write(&partial.0, bytes)?;
+    partial.finish(target)
+}
+
 impl Drop for Partial {
     fn drop(&mut self) {
         let _ = std::fs::remove_file(&self.0);
@@ -36,6 +44,21 @@ impl Drop for Partial {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_complete_write_replaces_the_target_and_leaves_no_partial() {
+        let dir = std::env::temp_dir().join(format!("gyrolens-complete-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let target = dir.join("lens.json");
+        std::fs::write(&target, b"old").unwrap();
+        write_complete(&target, b"new").unwrap();
+        assert_eq!(std::fs::read(&target).unwrap(), b"new");
+        assert!(!beside(&target, "part").exists());
+        // A folder in the way fails the write and keeps the old file whole.
+        let blocked = dir.join("sub/none/lens.json");
+        assert!(write_complete(&blocked, b"x").is_err());
+        assert_eq!(std::fs::read(&target).unwrap(), b"new");
+    }
 
     #[test]
     fn a_partial_file_is_renamed_when_finished_and_removed_when_not() {

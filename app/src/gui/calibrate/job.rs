@@ -21,6 +21,9 @@ pub struct Calibrated {
     pub report: SessionReport,
     /// The report in words (as `gyrolens calibrate` prints it).
     pub lines: Vec<String>,
+    /// The pictures, kept open (the movie's index, its decoder, the clip's
+    /// header read once) for the view to show any of them.
+    pub pictures: Arc<Mutex<Pictures>>,
 }
 
 /// A calibration under way.
@@ -96,10 +99,11 @@ fn run(
         lines: crate::commands::calibrate::describe(&name, &report),
         report,
         input,
+        pictures: Arc::new(Mutex::new(pictures)),
     })
 }
 
-/// One picture of the pictures at `input`, read off the UI thread.
+/// One of a run's pictures, read off the UI thread.
 pub struct PictureJob {
     /// Its index among the pictures.
     pub index: usize,
@@ -107,14 +111,19 @@ pub struct PictureJob {
 }
 
 impl PictureJob {
-    /// Starts reading picture `index` of `input`.
-    pub fn start(input: PathBuf, index: usize, notify: impl Fn() + Send + 'static) -> Self {
+    /// Starts reading picture `index` of `pictures`.
+    pub fn start(
+        pictures: Arc<Mutex<Pictures>>,
+        index: usize,
+        notify: impl Fn() + Send + 'static,
+    ) -> Self {
         let slot = Arc::new(Mutex::new(None));
         let out = Arc::clone(&slot);
         std::thread::spawn(move || {
-            let picture = Pictures::open(&input)
-                .map_err(|e| e.to_string())
-                .and_then(|mut p| p.gray(index));
+            let picture = match pictures.lock() {
+                Ok(mut p) => p.gray(index),
+                Err(_) => Err("the pictures are unreadable after a failed read".into()),
+            };
             if let Ok(mut slot) = out.lock() {
                 *slot = Some(picture);
             }

@@ -10,6 +10,7 @@ mod job;
 mod tests;
 
 use std::path::PathBuf;
+use std::sync::Arc;
 
 use eframe::egui::{self, RichText};
 use gyrolens_core::calibrate::board::Board;
@@ -215,7 +216,8 @@ impl Calibrator {
                 .profile(&ProfileFacts::default())
                 .ok_or("no lens was fitted")?;
             let text = profile.to_json().map_err(|e| e.to_string())?;
-            std::fs::write(path, text + "\n").map_err(|e| format!("{}: {e}", path.display()))?;
+            gyrolens_core::partial::write_complete(path, (text + "\n").as_bytes())
+                .map_err(|e| format!("{}: {e}", path.display()))?;
             Ok::<_, String>(format!(
                 "wrote {} ({} views, asymmetrical: {})",
                 path.display(),
@@ -440,9 +442,11 @@ impl Calibrator {
         let asked = self.picture.as_ref().is_some_and(|j| j.index == index);
         if !shown && !asked {
             let ctx = ctx.clone();
-            self.picture = Some(PictureJob::start(done.input.clone(), index, move || {
-                ctx.request_repaint()
-            }));
+            self.picture = Some(PictureJob::start(
+                Arc::clone(&done.pictures),
+                index,
+                move || ctx.request_repaint(),
+            ));
         }
     }
 

@@ -240,7 +240,8 @@ impl Workbench {
                 .export_profile(&lens, rms)
                 .to_json()
                 .map_err(|e| e.to_string())?;
-            std::fs::write(path, text + "\n").map_err(|e| format!("{}: {e}", path.display()))?;
+            gyrolens_core::partial::write_complete(path, (text + "\n").as_bytes())
+                .map_err(|e| format!("{}: {e}", path.display()))?;
             Ok::<_, String>(format!(
                 "wrote {} ({} {:?})",
                 path.display(),
