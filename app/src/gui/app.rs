@@ -420,7 +420,13 @@ impl GyrolensApp {
                     ui.colored_label(theme::GAP, why);
                 }
                 if let Some(t) = doc.frame_starts_us.get(self.selected) {
-                    ui.label(format!("t = {:.3} s", (t - doc.origin_us()) * 1e-6));
+                    ui.label(format!("t = {:.3} s", (t - doc.origin_us()) * 1e-6))
+                        .on_hover_text(doc.both_times(*t));
+                    ui.label(
+                        egui::RichText::new(format!("camera {t:.0} µs"))
+                            .small()
+                            .weak(),
+                    );
                 }
                 ui.separator();
                 ui.label(doc.source.short_name())

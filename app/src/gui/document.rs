@@ -104,6 +104,17 @@ impl Document {
         self.frame_starts_us.first().copied().unwrap_or(0.0)
     }
 
+    /// A camera-clock time `t_us` in the app's time base, with the camera
+    /// clock beside it: "1.667 s since the first frame, camera 2000000 µs".
+    /// Findings and telemetry fields speak the camera clock; the timelines
+    /// and the toolbar count from the first frame.
+    pub fn both_times(&self, t_us: f64) -> String {
+        format!(
+            "{:.3} s since the first frame, camera {t_us:.0} µs",
+            (t_us - self.origin_us()) * 1e-6
+        )
+    }
+
     /// From the first frame's start to the last frame's end, µs.
     pub fn duration_us(&self) -> f64 {
         let end = self.frame_ends_us.iter().copied().fold(f64::MIN, f64::max);

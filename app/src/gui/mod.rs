@@ -3,6 +3,7 @@
 pub mod app;
 pub mod calibrate;
 pub mod document;
+mod findings_strip;
 pub mod frames;
 pub mod matching;
 pub mod optical;

@@ -487,7 +487,13 @@ pub fn findings(ui: &mut egui::Ui, doc: &Document, filter: &mut SeverityFilter) 
                             .enumerate()
                             .filter(|(_, f)| f.code == code)
                         {
-                            let text = format!("{} — {}", f.location, f.message);
+                            let since = f.location.time_us.map_or(String::new(), |t| {
+                                format!(
+                                    " ({:.3} s since the first frame)",
+                                    (t - doc.origin_us()) * 1e-6
+                                )
+                            });
+                            let text = format!("{}{since} — {}", f.location, f.message);
                             if ui.link(text).clicked() {
                                 commands.push(Command::ShowFinding(i));
                             }

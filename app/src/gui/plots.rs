@@ -545,7 +545,7 @@ const MAX_MARKED_FRAMES: f64 = 40.0;
 /// the column (a vertical scroll is not the plot's), Shift+wheel (a horizontal
 /// scroll) pans time, Ctrl+wheel zooms it, and the value axis follows the
 /// data shown.
-const TIME_ONLY: [bool; 2] = [true, false];
+pub(super) const TIME_ONLY: [bool; 2] = [true, false];
 /// Keeps the value axis fitted to the data shown: panning time (which egui_plot
 /// takes as leaving auto bounds on both axes) must not freeze it.
 fn follow_the_data(plot_ui: &mut egui_plot::PlotUi<'_>) {
@@ -600,6 +600,7 @@ pub fn timelines(
                     origin,
                 );
             }
+            super::findings_strip::findings_strip(ui, doc, group, span_us, &mut commands);
             let last_shown = doc
                 .plots
                 .iter()
@@ -754,7 +755,7 @@ pub fn timelines(
                     let t = origin + (p.x - offset_s) * 1e6;
                     let values = values_at(series, t, &unit);
                     response.response.clone().on_hover_text_at_pointer(format!(
-                        "{} at {:.4} s: {values}",
+                        "{} at {:.4} s (camera {t:.0} µs): {values}",
                         plot.title, p.x
                     ));
                 }

@@ -515,3 +515,56 @@ fn the_findings_panel_reads_as_the_report_and_filters_by_severity() {
     assert_eq!(h.query_all_by_label_contains("HEADER_REPEATED").count(), 0);
     h.get_by_label_contains("PIXEL_PITCH_Y_MISSING (1)");
 }
+
+#[test]
+fn the_findings_strip_marks_every_placed_finding_and_a_click_shows_it() {
+    let mut h = app(
+        Source::File(workspace_file("assets/broken.mp4")),
+        Settings::default(),
+    );
+    let label = h.get_by_label_contains("on the time axis)").rect();
+    // The strip lies under its title; sweep it from the right (away from
+    // frame 1, where the cursor already is) until a tick answers.
+    let y = label.bottom() + 20.0;
+    let mut found = None;
+    for step in 0..400 {
+        let x = super::screenshot::SIZE[0] - 20.0 - step as f32 * 6.0;
+        h.hover_at(eframe::egui::pos2(x, y));
+        h.run_steps(2);
+        if let Some(node) = h.query_by_label_contains("(click to show)") {
+            found = Some((x, node.accesskit_node().label().unwrap_or_default()));
+            break;
+        }
+    }
+    let (x, text) = found.expect("a tick answers the pointer");
+    h.drag_at(eframe::egui::pos2(x, y));
+    h.run_steps(1);
+    h.drop_at(eframe::egui::pos2(x, y));
+    h.run_steps(3);
+    let doc = h.state().doc.as_ref().unwrap();
+    let shown = doc
+        .report
+        .findings
+        .iter()
+        .find(|f| text.contains(f.code) && text.contains(&f.message))
+        .expect("the hover names a finding");
+    let frame = shown
+        .location
+        .frame
+        .or_else(|| shown.location.time_us.map(|t| doc.frame_at(t) + 1))
+        .unwrap();
+    assert!(frame > 1, "{text}");
+    assert_eq!(h.state().selected + 1, frame, "{text}");
+}
+
+#[test]
+fn times_show_since_the_first_frame_and_on_the_camera_clock() {
+    let settings = Settings {
+        left_tab: LeftTab::Findings,
+        ..Settings::default()
+    };
+    let h = app(Source::File(workspace_file("assets/broken.mp4")), settings);
+    // The finding speaks the camera clock; the panel adds the timelines' time.
+    h.get_by_label_contains("t=1666667 µs (0.667 s since the first frame)");
+    h.get_by_label("camera 1000000 µs");
+}
