@@ -108,6 +108,10 @@ pub struct Workbench {
     pub compare_error: Option<String>,
     /// Where to export.
     pub export_entry: String,
+    /// The exported lens's focal length, mm, as typed (empty: the lens's own).
+    pub export_focal_mm: String,
+    /// The exported profile's identifier, as typed (empty: a new one made for it).
+    pub export_identifier: String,
     /// What the last export did.
     pub export_outcome: Option<String>,
     /// How long the last refit took, ms.
@@ -137,6 +141,8 @@ impl Default for Workbench {
             compare_lens: None,
             compare_error: None,
             export_entry: String::new(),
+            export_focal_mm: String::new(),
+            export_identifier: String::new(),
             export_outcome: None,
             refit_ms: None,
             calibrator: Calibrator::default(),
@@ -231,22 +237,92 @@ impl Workbench {
             .map(|s| (s.lens.clone(), s.facts.rms_error))
     }
 
+    /// The profile an export writes, with what `lens show` and Gyroflow
+    /// would hold against it: the fit's shortcomings, a missing focal length,
+    /// an identifier the source already uses.
+    pub fn export_plan(&self) -> Result<(LensProfile, Vec<String>), String> {
+        let source = self.source.as_ref().ok_or("load a lens first")?;
+        let (mut lens, rms) = self.result_lens().ok_or("nothing to export")?;
+        let typed_mm = self.export_focal_mm.trim();
+        if !typed_mm.is_empty() {
+            match typed_mm.trim_end_matches("mm").trim().parse::<f64>() {
+                Ok(mm) if mm.is_finite() && mm > 0.0 => lens.focal_length_mm = Some(mm),
+                _ => {
+                    return Err(format!(
+                        "focal length: {typed_mm:?} is not a length in mm above 0"
+                    ));
+                }
+            }
+        }
+        let mut profile = source.export_profile(&lens, rms);
+        let identifier = self.export_identifier.trim();
+        if !identifier.is_empty() {
+            profile.identifier = Some(identifier.to_owned());
+        }
+        let mut warnings = Vec::new();
+        if let Some(f) = self.fit() {
+            if !f.monotonic {
+                warnings.push(
+                    "the fit's r(θ) is not monotonic over its range: it folds over".to_owned(),
+                );
+            }
+            if !f.met_tolerance {
+                warnings.push(format!(
+                    "the fit's worst residual, {:.3} px, is over the tolerance",
+                    f.worst_px
+                ));
+            }
+        }
+        let source_id = source
+            .profile
+            .as_ref()
+            .and_then(|p| p.identifier.as_deref());
+        if source_id.is_some() && source_id == profile.identifier.as_deref() {
+            warnings.push(
+                "the identifier is the source profile's: Gyroflow would take the two for one profile"
+                    .to_owned(),
+            );
+        }
+        // The CLI's advice names its flag; here the field is beside it.
+        warnings.extend(
+            gyrolens_core::lens::gyroflow::export_warnings(&profile)
+                .into_iter()
+                .map(|w| {
+                    w.replace(
+                        "give it with --focal-length MM",
+                        "type it in the focal length field",
+                    )
+                }),
+        );
+        Ok((profile, warnings))
+    }
+
     /// Writes the result as a Gyroflow lens profile to `path` (as `gyrolens lens export` does).
     pub fn export(&mut self, path: &Path) {
         let outcome = (|| {
-            let source = self.source.as_ref().ok_or("load a lens first")?;
-            let (lens, rms) = self.result_lens().ok_or("nothing to export")?;
-            let text = source
-                .export_profile(&lens, rms)
-                .to_json()
-                .map_err(|e| e.to_string())?;
+            let (profile, warnings) = self.export_plan()?;
+            let text = profile.to_json().map_err(|e| e.to_string())?;
             gyrolens_core::partial::write_complete(path, (text + "\n").as_bytes())
                 .map_err(|e| format!("{}: {e}", path.display()))?;
+            let written = profile
+                .lens()
+                .map(|l| {
+                    format!(
+                        " ({} {:?})",
+                        l.model.projection().name(),
+                        l.model.projection().coefficients()
+                    )
+                })
+                .unwrap_or_default();
             Ok::<_, String>(format!(
-                "wrote {} ({} {:?})",
+                "wrote {}{written}, identifier {}{}",
                 path.display(),
-                lens.model.projection().name(),
-                lens.model.projection().coefficients()
+                profile.identifier.as_deref().unwrap_or("(none)"),
+                if warnings.is_empty() {
+                    String::new()
+                } else {
+                    format!(", with {} warnings", warnings.len())
+                }
             ))
         })();
         self.export_outcome = Some(outcome.unwrap_or_else(|e| format!("not exported: {e}")));
@@ -613,12 +689,63 @@ impl Workbench {
 
     fn export_section(&mut self, ui: &mut egui::Ui) {
         ui.heading("Export");
+        let plan = self.export_plan();
+        let automatic = self
+            .source
+            .as_ref()
+            .and_then(|s| {
+                let (lens, rms) = self.result_lens()?;
+                s.export_profile(&lens, rms).identifier
+            })
+            .unwrap_or_default();
+        let own_mm = self
+            .result_lens()
+            .and_then(|(l, _)| l.focal_length_mm)
+            .map_or_else(
+                || "none: type it".to_owned(),
+                |mm| format!("{mm:.4} (the lens's)"),
+            );
+        egui::Grid::new("export fields")
+            .num_columns(2)
+            .show(ui, |ui| {
+                let label = ui.label("focal length, mm");
+                ui.add(
+                    egui::TextEdit::singleline(&mut self.export_focal_mm)
+                        .hint_text(own_mm)
+                        .desired_width(260.0),
+                )
+                .labelled_by(label.id);
+                ui.end_row();
+                let label = ui.label("identifier");
+                ui.add(
+                    egui::TextEdit::singleline(&mut self.export_identifier)
+                        .hint_text(automatic)
+                        .desired_width(260.0),
+                )
+                .labelled_by(label.id);
+                ui.end_row();
+            });
+        match &plan {
+            Ok((_, warnings)) => {
+                for w in warnings {
+                    ui.colored_label(
+                        theme::severity(gyrolens_core::check::Severity::Warning),
+                        format!("warning: {w}"),
+                    );
+                }
+            }
+            Err(e) => {
+                ui.colored_label(theme::GAP, e);
+            }
+        }
         ui.horizontal(|ui| {
+            let label = ui.label("to");
             ui.add(
                 egui::TextEdit::singleline(&mut self.export_entry)
                     .hint_text("output .json path")
                     .desired_width(260.0),
-            );
+            )
+            .labelled_by(label.id);
             if ui.button("Export profile").clicked() && !self.export_entry.trim().is_empty() {
                 let path = PathBuf::from(self.export_entry.trim());
                 self.export(&path);

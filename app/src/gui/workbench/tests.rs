@@ -82,7 +82,7 @@ fn a_profile_is_refit_as_the_terms_change_and_exported() {
     let out = temp("exported.json");
     let _ = std::fs::remove_file(&out);
     h.state_mut().workbench.export_entry = out.display().to_string();
-    h.get_by_label("Export profile").click();
+    h.get_by_label("Export profile").click_accesskit();
     h.run_steps(2);
     h.get_by_label_contains("wrote");
     let text = std::fs::read_to_string(&out).expect("the export was written");
@@ -220,4 +220,69 @@ fn a_second_profile_is_compared_with_the_lens() {
         .value()
         .unwrap_or_default();
     assert!(text.contains("worst 0.0000 px"), "{text}");
+}
+
+#[test]
+fn an_export_warns_takes_a_focal_length_and_gets_its_own_identifier() {
+    let mut h = app(Source::Demo, workbench_settings());
+    h.get_by_label("Use typed lens").click();
+    h.run_steps(3);
+    // A typed lens has no focal length: the export says so before it is written.
+    h.get_by_label_contains(
+        "warning: the profile has no focal length: type it in the focal length field",
+    );
+    h.get_by_role_and_label(Role::TextInput, "focal length, mm")
+        .focus();
+    h.run_steps(1);
+    h.get_by_role_and_label(Role::TextInput, "focal length, mm")
+        .type_text("abc");
+    h.run_steps(2);
+    h.get_by_label_contains("focal length: \"abc\" is not a length in mm above 0");
+    h.state_mut().workbench.export_focal_mm = "2.8 mm".into();
+    h.run_steps(2);
+    assert_eq!(
+        h.query_all_by_label_contains("has no focal length").count(),
+        0
+    );
+    h.state_mut().workbench.export_identifier = "my-lens-v2".into();
+    let out = temp("focal.json");
+    let _ = std::fs::remove_file(&out);
+    h.state_mut().workbench.export_entry = out.display().to_string();
+    h.get_by_label("Export profile").click_accesskit();
+    h.run_steps(2);
+    let outcome = h.state().workbench.export_outcome.clone();
+    assert!(
+        outcome
+            .as_deref()
+            .is_some_and(|o| o.contains("identifier my-lens-v2")),
+        "{outcome:?}"
+    );
+    let profile = LensProfile::from_json(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(profile.focal_length, Some(Some(2.8)));
+    assert_eq!(profile.identifier.as_deref(), Some("my-lens-v2"));
+
+    // A refit profile gets an identifier of its own; typing the source's back warns.
+    h.state_mut().workbench.export_identifier.clear();
+    h.state_mut().workbench.export_focal_mm.clear();
+    h.state_mut()
+        .workbench
+        .load_profile(&workspace_file("assets/demo_lens.json"));
+    h.run_steps(3);
+    let source_id = h
+        .state()
+        .workbench
+        .source
+        .as_ref()
+        .unwrap()
+        .profile
+        .as_ref()
+        .unwrap()
+        .identifier
+        .clone()
+        .unwrap();
+    let (planned, _) = h.state().workbench.export_plan().unwrap();
+    assert_ne!(planned.identifier.as_deref(), Some(source_id.as_str()));
+    h.state_mut().workbench.export_identifier = source_id;
+    h.run_steps(2);
+    h.get_by_label_contains("warning: the identifier is the source profile's");
 }
