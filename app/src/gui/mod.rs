@@ -5,6 +5,7 @@ pub mod calibrate;
 pub mod document;
 mod findings_strip;
 pub mod frames;
+mod heat;
 pub mod matching;
 pub mod optical;
 mod panels;

@@ -5,9 +5,9 @@
 use eframe::egui::{self, Color32, Pos2, Rect, Stroke, Vec2};
 use gyrolens_core::calibrate::maps::FrameMap;
 use gyrolens_core::calibrate::session::SessionReport;
-use gyrolens_core::image::colormap;
 
 use super::{Calibrator, Overlay};
+use crate::gui::heat::{self, Scale};
 use crate::theme;
 
 /// The tallest the frame is drawn, points.
@@ -123,50 +123,6 @@ fn residuals(
     ));
 }
 
-/// A map's colour scale: linear from 0, or logarithmic between the values'
-/// 5th and 95th percentiles (so a few cells far past the corners do not
-/// flatten the rest, and 0.01 px sits apart from 0.1 px).
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Scale {
-    low: f64,
-    high: f64,
-    log: bool,
-}
-
-impl Scale {
-    /// The scale of `map`.
-    fn of(map: &FrameMap, log: bool) -> Self {
-        let mut v: Vec<f64> = map
-            .values
-            .iter()
-            .flatten()
-            .copied()
-            .filter(|v| v.is_finite() && (!log || *v > 0.0))
-            .collect();
-        v.sort_by(f64::total_cmp);
-        let at = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
-        if v.is_empty() {
-            return Self {
-                low: 0.0,
-                high: 1.0,
-                log,
-            };
-        }
-        let high = at(0.95).max(1e-12);
-        let low = if log { at(0.05).min(high / 10.0) } else { 0.0 };
-        Self { low, high, log }
-    }
-
-    /// Where `v` falls, 0–1.
-    fn place(&self, v: f64) -> f64 {
-        if self.log {
-            (v.max(1e-300).ln() - self.low.ln()) / (self.high.ln() - self.low.ln())
-        } else {
-            (v - self.low) / (self.high - self.low)
-        }
-    }
-}
-
 /// Each cell in its colour (grey where it has no value), a dot in the cells
 /// `seen` marks (which also makes the scale logarithmic), and the colour bar
 /// with `unit` under the frame.
@@ -178,79 +134,24 @@ fn cells(
     seen: Option<&FrameMap>,
     unit: &str,
 ) {
-    let scale = Scale::of(map, seen.is_some());
-    let (cw, ch) = (
-        rect.width() / map.grid.columns as f32,
-        rect.height() / map.grid.rows as f32,
-    );
-    for (cell, value) in map.values.iter().enumerate() {
-        let (c, r) = (cell % map.grid.columns, cell / map.grid.columns);
-        let min = rect.min + Vec2::new(c as f32 * cw, r as f32 * ch);
-        let cell_rect = Rect::from_min_size(min, Vec2::new(cw, ch)).shrink(0.5);
-        let colour = match value {
-            Some(v) if v.is_finite() => {
-                let [r, g, b] = colormap(scale.place(*v));
-                Color32::from_rgb(r, g, b)
+    // Logarithmic where corners were seen: 0.01 px sits apart from 0.1 px.
+    let scale = Scale::of(map.values.iter().flatten().copied(), seen.is_some());
+    heat::cells(painter, rect, map.grid.columns, &map.values, scale);
+    if let Some(seen) = seen {
+        let (cw, ch) = (
+            rect.width() / map.grid.columns as f32,
+            rect.height() / map.grid.rows as f32,
+        );
+        for (cell, n) in seen.values.iter().enumerate() {
+            if n.is_some_and(|n| n > 0.0) {
+                let (c, r) = (cell % map.grid.columns, cell / map.grid.columns);
+                let centre = rect.min + Vec2::new((c as f32 + 0.5) * cw, (r as f32 + 0.5) * ch);
+                painter.circle_filled(centre, 2.0, Color32::WHITE);
             }
-            _ => Color32::from_gray(60),
-        };
-        painter.rect_filled(cell_rect, 0.0, colour);
-        if seen.is_some_and(|s| s.values[cell].is_some_and(|n| n > 0.0)) {
-            painter.circle_filled(cell_rect.center(), 2.0, Color32::WHITE);
         }
     }
-    colour_bar(ui, scale, unit, seen.is_some());
-}
-
-/// A horizontal colour bar over `scale` (values past its ends drawn as its ends).
-fn colour_bar(ui: &mut egui::Ui, scale: Scale, unit: &str, dots: bool) {
-    ui.horizontal_wrapped(|ui| {
-        ui.label(if scale.log {
-            format!("≤ {:.4}", scale.low)
-        } else {
-            "0".to_owned()
-        });
-        let (rect, _) = ui.allocate_exact_size(Vec2::new(200.0, 14.0), egui::Sense::hover());
-        let steps = 50;
-        for k in 0..steps {
-            let t = k as f64 / (steps - 1) as f64;
-            let [r, g, b] = colormap(t);
-            let x0 = rect.min.x + rect.width() * k as f32 / steps as f32;
-            let piece = Rect::from_min_max(
-                Pos2::new(x0, rect.min.y),
-                Pos2::new(x0 + rect.width() / steps as f32 + 0.5, rect.max.y),
-            );
-            ui.painter()
-                .rect_filled(piece, 0.0, Color32::from_rgb(r, g, b));
-        }
-        let kind = if scale.log { "logarithmic" } else { "linear" };
-        ui.label(format!("≥ {:.4} {unit} ({kind})", scale.high));
-        if dots {
-            ui.label("· white dots: cells where corners were seen · grey: the fitted lens maps no direction there");
-        }
-    });
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use gyrolens_core::calibrate::maps::FrameGrid;
-
-    #[test]
-    fn the_log_scale_spans_the_middle_of_the_values_and_places_them_in_order() {
-        let grid = FrameGrid::new([100, 100], 10);
-        let map = FrameMap::at_centres(grid, |p| Some(10f64.powf(p[0] / 25.0 - 2.0)));
-        let scale = Scale::of(&map, true);
-        assert!(
-            scale.low > 0.0 && scale.high > 10.0 * scale.low,
-            "{scale:?}"
-        );
-        assert!(scale.place(scale.low).abs() < 1e-9);
-        assert!((scale.place(scale.high) - 1.0).abs() < 1e-9);
-        assert!(scale.place(0.1) < scale.place(1.0));
-        let linear = Scale::of(&map, false);
-        assert_eq!(linear.low, 0.0);
-        let empty = FrameMap::at_centres(grid, |_| None);
-        assert_eq!(Scale::of(&empty, true).high, 1.0);
+    heat::colour_bar(ui, scale, unit);
+    if seen.is_some() {
+        ui.label("white dots: cells where corners were seen · grey: the fitted lens maps no direction there");
     }
 }

@@ -23,6 +23,7 @@ use gyrolens_core::profile::LensProfile;
 pub use self::source::{LibraryState, TypedLens};
 use super::calibrate::Calibrator;
 use super::document::Document;
+use crate::gui::heat::{self, Scale};
 use crate::theme;
 
 /// The model a refit goes into.
@@ -119,7 +120,7 @@ pub struct Workbench {
     /// The Calibrate section: a lens made from a chessboard.
     pub calibrator: Calibrator,
     fit: Option<(FitRequest, Result<FitResult, String>)>,
-    diff: Option<(Lens, Lens, ProjectionDiff, egui::TextureHandle)>,
+    diff: Option<(Lens, Lens, ProjectionDiff)>,
 }
 
 impl Default for Workbench {
@@ -337,25 +338,19 @@ impl Workbench {
     }
 
     /// The projection difference of the source and the comparison lens.
-    pub fn diff(&mut self, ctx: &egui::Context) -> Option<&ProjectionDiff> {
+    pub fn diff(&mut self) -> Option<&ProjectionDiff> {
         let a = self.source.as_ref()?.lens.clone();
         let b = self.compare_lens()?;
         if self
             .diff
             .as_ref()
-            .is_none_or(|(da, db, _, _)| *da != a || *db != b)
+            .is_none_or(|(da, db, _)| *da != a || *db != b)
         {
             let (columns, rows) = grid_for(&a, 64);
             let d = projection_diff(&a, &b, columns, rows);
-            let map = d.map_image(6);
-            let image = egui::ColorImage::from_rgba_unmultiplied(
-                [map.width as usize, map.height as usize],
-                &map.data,
-            );
-            let texture = ctx.load_texture("lens diff", image, egui::TextureOptions::NEAREST);
-            self.diff = Some((a, b, d, texture));
+            self.diff = Some((a, b, d));
         }
-        self.diff.as_ref().map(|(_, _, d, _)| d)
+        self.diff.as_ref().map(|(_, _, d)| d)
     }
 
     /// The source panel: where the lens comes from.
@@ -651,15 +646,34 @@ impl Workbench {
                 l.lens.model.projection().name()
             ));
         }
-        let ctx = ui.ctx().clone();
-        let Some(d) = self.diff(&ctx).cloned() else {
+        let (width, height) = match &self.source {
+            Some(s) => (f64::from(s.lens.width), f64::from(s.lens.height)),
+            None => return,
+        };
+        let Some(d) = self.diff().cloned() else {
             ui.label("Nothing to compare with yet.");
             return;
         };
+        let finite: Vec<f64> = d
+            .values_px
+            .iter()
+            .copied()
+            .filter(|v| v.is_finite())
+            .collect();
+        let mut sorted = finite.clone();
+        sorted.sort_by(f64::total_cmp);
+        let quantile = |q: f64| {
+            sorted
+                .get(((sorted.len().max(1) - 1) as f64 * q).round() as usize)
+                .copied()
+                .unwrap_or(0.0)
+        };
         ui.label(format!(
-            "projection difference over the frame: worst {:.4} px, RMS {:.4} px{}",
+            "projection difference over the frame: worst {:.4} px, RMS {:.4} px, median {:.4} px, 95th percentile {:.4} px{}",
             d.worst_px,
             d.rms_px,
+            quantile(0.5),
+            quantile(0.95),
             if d.uncovered > 0 {
                 format!(
                     ", {} of {} grid points outside one of the lenses",
@@ -670,20 +684,48 @@ impl Workbench {
                 String::new()
             }
         ));
-        if let Some((_, _, _, texture)) = &self.diff {
-            let width = ui.available_width().min(480.0);
-            let size = texture.size_vec2();
-            ui.add(
-                egui::Image::new(texture)
-                    .fit_to_exact_size(egui::vec2(width, width * size.y / size.x)),
+        // Robust: a few points where a lens folds over (tens of thousands of
+        // px) take the top colour instead of flattening the rest.
+        let scale = Scale::robust(&finite);
+        let map_width = (ui.available_width() - heat::AXIS_ROOM.x).clamp(120.0, 480.0);
+        let size = egui::vec2(map_width, map_width * (height / width) as f32)
+            + heat::AXIS_ROOM
+            + egui::vec2(0.0, heat::AXIS_TOP);
+        let (rect, response) = ui.allocate_exact_size(size, egui::Sense::hover());
+        let map_rect = egui::Rect::from_min_max(
+            rect.min + egui::vec2(heat::AXIS_ROOM.x, heat::AXIS_TOP),
+            rect.max - egui::vec2(0.0, heat::AXIS_ROOM.y),
+        );
+        let painter = ui.painter_at(rect);
+        let values: Vec<Option<f64>> = d
+            .values_px
+            .iter()
+            .map(|v| v.is_finite().then_some(*v))
+            .collect();
+        heat::cells(&painter, map_rect, d.grid_width, &values, scale);
+        heat::pixel_axes(&painter, map_rect, [width, height]);
+        if let Some(p) = response.hover_pos().filter(|p| map_rect.contains(*p)) {
+            let u = ((p - map_rect.min) / map_rect.size())
+                .clamp(egui::Vec2::ZERO, egui::Vec2::splat(0.999));
+            let (c, r) = (
+                (u.x * d.grid_width as f32) as usize,
+                (u.y * d.grid_height as f32) as usize,
             );
-            ui.label(
-                RichText::new(format!(
-                    "heat map: dark 0 px to bright {:.3} px (viridis)",
-                    d.worst_px
-                ))
-                .small(),
-            );
+            let v = d.values_px[r * d.grid_width + c];
+            response.on_hover_text_at_pointer(format!(
+                "at ({:.0}, {:.0}) px: {}",
+                f64::from(u.x) * width,
+                f64::from(u.y) * height,
+                if v.is_finite() {
+                    format!("{v:.4} px")
+                } else {
+                    "outside one of the lenses".to_owned()
+                }
+            ));
+        }
+        heat::colour_bar(ui, scale, "px of difference");
+        if d.uncovered > 0 {
+            ui.label(RichText::new("grey: a grid point one of the lenses does not reach").small());
         }
     }
 

@@ -286,3 +286,46 @@ fn an_export_warns_takes_a_focal_length_and_gets_its_own_identifier() {
     h.run_steps(2);
     h.get_by_label_contains("warning: the identifier is the source profile's");
 }
+
+#[test]
+fn the_comparison_map_has_pixel_axes_a_colour_bar_and_reads_under_the_pointer() {
+    let mut h = app(Source::Demo, workbench_settings());
+    h.get_by_label("From the clip at this frame").click();
+    h.run_steps(2);
+    // Two terms leave a difference that varies over the frame.
+    h.state_mut().workbench.auto_terms = false;
+    h.state_mut().workbench.terms = 2;
+    h.run_steps(3);
+    let summary = h
+        .get_by_label_contains("projection difference over the frame")
+        .accesskit_node()
+        .value()
+        .unwrap_or_default();
+    assert!(
+        summary.contains("median") && summary.contains("95th percentile"),
+        "{summary}"
+    );
+    h.get_by_label_contains("px of difference (").scroll_to_me();
+    h.run_steps(3);
+    let bar = h.get_by_label_contains("px of difference (").rect();
+    // The map sits right above its colour bar: hover its middle.
+    let over = eframe::egui::pos2(bar.left() + 150.0, bar.top() - 60.0);
+    h.hover_at(over);
+    // Still past the tooltip delay, which the scroll restarted.
+    h.run_steps(45);
+    let text = h
+        .get_by_label_contains(") px: ")
+        .accesskit_node()
+        .value()
+        .unwrap_or_default();
+    let value: f64 = text
+        .split("px: ")
+        .nth(1)
+        .and_then(|v| v.trim_end_matches(" px").parse().ok())
+        .unwrap_or_else(|| panic!("no value in {text:?}"));
+    let worst = h.state().workbench.fit().unwrap().worst_px;
+    assert!(
+        value > 0.0 && value <= worst * 1.01,
+        "{value} vs worst {worst}"
+    );
+}
