@@ -23,6 +23,10 @@ pub struct LibraryEntry {
     pub size: Option<(u32, u32)>,
     /// The profile's distortion model id.
     pub model_id: String,
+    /// `fps`, if given.
+    pub fps: Option<f64>,
+    /// The calibration's `RMS_error`, px, if given.
+    pub rms_px: Option<f64>,
     /// Lower-case text the search matches: brand, model, lens, setting, file name.
     haystack: String,
 }
@@ -113,6 +117,13 @@ fn entry(path: PathBuf, p: &LensProfile) -> LibraryEntry {
     LibraryEntry {
         size: p.calib_dimension.map(|d| (d.w, d.h)),
         model_id: p.model_id(),
+        fps: p.fps.filter(|f| f.is_finite()),
+        rms_px: p
+            .fisheye_params
+            .as_ref()
+            .or(p.calib_params.as_ref())
+            .and_then(|c| c.rms_error)
+            .filter(|r| r.is_finite()),
         path,
         brand,
         model,
@@ -120,6 +131,62 @@ fn entry(path: PathBuf, p: &LensProfile) -> LibraryEntry {
         setting,
         haystack,
     }
+}
+
+/// A column the library's entries can be ordered by.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Column {
+    /// Camera brand.
+    Brand,
+    /// Camera model.
+    Model,
+    /// Lens model.
+    Lens,
+    /// Calibration size, by pixel count.
+    Resolution,
+    /// Frame rate.
+    Fps,
+    /// The calibration's RMS error.
+    Rms,
+}
+
+impl Column {
+    /// Every column, in the table's order, with its heading.
+    pub const ALL: [(Column, &'static str); 6] = [
+        (Column::Brand, "brand"),
+        (Column::Model, "model"),
+        (Column::Lens, "lens"),
+        (Column::Resolution, "resolution"),
+        (Column::Fps, "fps"),
+        (Column::Rms, "RMS px"),
+    ];
+}
+
+/// Orders `entries` by `column` (ascending, or `descending`); entries without
+/// the value go last either way, and ties keep their order (brand, model, lens).
+pub fn sort_by(entries: &mut [&LibraryEntry], column: Column, descending: bool) {
+    use std::cmp::Ordering;
+    let number = |e: &LibraryEntry| match column {
+        Column::Resolution => e.size.map(|(w, h)| f64::from(w) * f64::from(h)),
+        Column::Fps => e.fps,
+        Column::Rms => e.rms_px,
+        Column::Brand | Column::Model | Column::Lens => Some(0.0),
+    };
+    let text = |e: &LibraryEntry| match column {
+        Column::Brand => e.brand.to_lowercase(),
+        Column::Model => e.model.to_lowercase(),
+        Column::Lens => e.lens.to_lowercase(),
+        _ => String::new(),
+    };
+    entries.sort_by(|a, b| match (number(a), number(b)) {
+        (Some(x), Some(y)) => {
+            let order = x.total_cmp(&y).then_with(|| text(a).cmp(&text(b)));
+            if descending { order.reverse() } else { order }
+        }
+        (Some(_), None) => Ordering::Less,
+        (None, Some(_)) => Ordering::Greater,
+        (None, None) => Ordering::Equal,
+    });
 }
 
 impl Library {
@@ -144,11 +211,56 @@ impl Library {
 mod tests {
     use super::*;
 
+    fn entry_with(
+        brand: &str,
+        size: Option<(u32, u32)>,
+        fps: Option<f64>,
+        rms: Option<f64>,
+    ) -> LibraryEntry {
+        LibraryEntry {
+            path: PathBuf::from(format!("{brand}.json")),
+            brand: brand.into(),
+            model: String::new(),
+            lens: String::new(),
+            setting: String::new(),
+            size,
+            model_id: "opencv_fisheye".into(),
+            fps,
+            rms_px: rms,
+            haystack: String::new(),
+        }
+    }
+
+    #[test]
+    fn entries_sort_by_any_column_with_missing_values_last() {
+        let entries = [
+            entry_with("b", Some((3840, 2160)), Some(30.0), None),
+            entry_with("A", Some((1920, 1080)), None, Some(0.4)),
+            entry_with("c", None, Some(60.0), Some(0.2)),
+        ];
+        let order = |column, descending| {
+            let mut v: Vec<&LibraryEntry> = entries.iter().collect();
+            sort_by(&mut v, column, descending);
+            v.iter()
+                .map(|e| e.brand.as_str())
+                .collect::<Vec<_>>()
+                .join("")
+        };
+        assert_eq!(order(Column::Brand, false), "Abc", "case-insensitive");
+        assert_eq!(order(Column::Brand, true), "cbA");
+        assert_eq!(order(Column::Resolution, false), "Abc");
+        assert_eq!(order(Column::Resolution, true), "bAc", "no size goes last");
+        assert_eq!(order(Column::Fps, false), "bcA");
+        assert_eq!(order(Column::Fps, true), "cbA");
+        assert_eq!(order(Column::Rms, false), "cAb");
+        assert_eq!(order(Column::Rms, true), "Acb");
+    }
+
     fn profile(brand: &str, model: &str, lens: &str) -> String {
         serde_json::json!({
             "camera_brand": brand, "camera_model": model, "lens_model": lens,
-            "calib_dimension": {"w": 1920, "h": 1080},
-            "fisheye_params": {"camera_matrix": [[1000.0, 0.0, 960.0], [0.0, 1000.0, 540.0], [0.0, 0.0, 1.0]],
+            "calib_dimension": {"w": 1920, "h": 1080}, "fps": 29.97,
+            "fisheye_params": {"RMS_error": 0.25, "camera_matrix": [[1000.0, 0.0, 960.0], [0.0, 1000.0, 540.0], [0.0, 0.0, 1.0]],
                                "distortion_coeffs": [0.01, 0.0, 0.0, 0.0]}
         })
         .to_string()
@@ -172,6 +284,8 @@ mod tests {
         assert_eq!(lib.entries[0].brand, "GoPro", "sorted by brand");
         assert_eq!(lib.entries[1].size, Some((1920, 1080)));
         assert_eq!(lib.entries[1].model_id, "opencv_fisheye");
+        assert_eq!(lib.entries[1].fps, Some(29.97));
+        assert_eq!(lib.entries[1].rms_px, Some(0.25));
         assert_eq!(lib.unreadable.len(), 1);
         assert!(lib.unreadable[0].0.ends_with("broken.json"));
         assert_eq!(lib.count("sony 24MM"), 1);
@@ -191,6 +305,9 @@ mod tests {
             );
         }
         let missing = scan(&dir.join("nope"), &mut |_| true);
+        let mut hits = lib.search("", 10);
+        sort_by(&mut hits, Column::Brand, true);
+        assert_eq!(hits[0].brand, "Sony");
         assert!(missing.entries.is_empty() && missing.unreadable.len() == 1);
         std::fs::remove_dir_all(&dir).unwrap();
     }

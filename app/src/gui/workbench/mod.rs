@@ -4,8 +4,9 @@
 //! the result as a Gyroflow lens profile; or make one from a chessboard
 //! (the Calibrate section, [`super::calibrate`]).
 
+mod library;
 mod plots;
-mod source;
+mod typed;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -20,7 +21,8 @@ use gyrolens_core::lens::source::{LoadedLens, lens_from_clip, lens_from_profile}
 use gyrolens_core::lens::{Lens, Model};
 use gyrolens_core::profile::LensProfile;
 
-pub use self::source::{LibraryState, TypedLens};
+pub use self::library::{LibraryState, Pick};
+pub use self::typed::TypedLens;
 use super::calibrate::Calibrator;
 use super::document::Document;
 use crate::gui::heat::{self, Scale};
@@ -329,6 +331,19 @@ impl Workbench {
         self.export_outcome = Some(outcome.unwrap_or_else(|e| format!("not exported: {e}")));
     }
 
+    /// Makes the profile at `path` the comparison's second lens.
+    pub fn compare_with_profile(&mut self, path: &Path) {
+        self.compare_with = CompareWith::Profile;
+        self.compare_entry = path.display().to_string();
+        match read_profile(path) {
+            Ok(l) => {
+                self.compare_lens = Some(l);
+                self.compare_error = None;
+            }
+            Err(e) => self.compare_error = Some(e),
+        }
+    }
+
     /// The lens the comparison sets against the source.
     fn compare_lens(&self) -> Option<Lens> {
         match self.compare_with {
@@ -406,9 +421,7 @@ impl Workbench {
             }
         });
         ui.separator();
-        if let Some(path) = self.library.ui(ui) {
-            self.load_profile(&path);
-        }
+        self.library.controls(ui);
         ui.separator();
         if let Some(lens) = self.typed.ui(ui) {
             self.set_source(lens);
@@ -422,13 +435,46 @@ impl Workbench {
 
     /// The refit, plots, normalization, comparison and export.
     pub fn main_panel(&mut self, ui: &mut egui::Ui) {
-        if self.calibrator.result.is_some() {
+        let (has_library, has_calibration) = (
+            self.library.library.is_some(),
+            self.calibrator.result.is_some(),
+        );
+        if has_library || has_calibration {
             ui.horizontal(|ui| {
-                ui.selectable_value(&mut self.calibrator.showing, false, "Lens");
-                ui.selectable_value(&mut self.calibrator.showing, true, "Calibration");
+                let (library, calibration) = (self.library.showing, self.calibrator.showing);
+                if ui
+                    .selectable_label(!library && !calibration, "Lens")
+                    .clicked()
+                {
+                    (self.library.showing, self.calibrator.showing) = (false, false);
+                }
+                if has_library
+                    && ui
+                        .selectable_label(library && !calibration, "Library")
+                        .clicked()
+                {
+                    (self.library.showing, self.calibrator.showing) = (true, false);
+                }
+                if has_calibration && ui.selectable_label(calibration, "Calibration").clicked() {
+                    (self.library.showing, self.calibrator.showing) = (false, true);
+                }
             });
-            if self.calibrator.showing {
+            if self.calibrator.showing && has_calibration {
                 self.calibrator.main_view(ui);
+                return;
+            }
+            if self.library.showing && has_library {
+                match self.library.table(ui) {
+                    Some(Pick::Load(path)) => {
+                        self.load_profile(&path);
+                        self.library.showing = false;
+                    }
+                    Some(Pick::Compare(path)) => {
+                        self.compare_with_profile(&path);
+                        self.library.showing = false;
+                    }
+                    None => {}
+                }
                 return;
             }
         }
@@ -625,14 +671,7 @@ impl Workbench {
                     }
                 }
                 if let Some(path) = chosen {
-                    self.compare_entry = path.display().to_string();
-                    match read_profile(&path) {
-                        Ok(l) => {
-                            self.compare_lens = Some(l);
-                            self.compare_error = None;
-                        }
-                        Err(e) => self.compare_error = Some(e),
-                    }
+                    self.compare_with_profile(&path);
                 }
             }
         });

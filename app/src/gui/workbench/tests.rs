@@ -125,29 +125,96 @@ fn the_clip_lens_loads_and_auto_terms_meet_the_tolerance() {
     h.get_by_label_contains("projection difference over the frame");
 }
 
-#[test]
-fn a_folder_of_profiles_is_searched_and_a_hit_loads() {
+/// A folder with the demo lens and two edited copies (another brand and
+/// size, a higher RMS; no RMS at all).
+fn library_folder() -> std::path::PathBuf {
     let dir = temp("library");
+    let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    std::fs::copy(
-        workspace_file("assets/demo_lens.json"),
-        dir.join("demo.json"),
-    )
-    .unwrap();
+    let demo = std::fs::read_to_string(workspace_file("assets/demo_lens.json")).unwrap();
+    std::fs::write(dir.join("demo.json"), &demo).unwrap();
+    let mut other: serde_json::Value = serde_json::from_str(&demo).unwrap();
+    other["camera_brand"] = "Acme".into();
+    other["calib_dimension"] = serde_json::json!({"w": 1280, "h": 720});
+    other["fisheye_params"]["RMS_error"] = 0.9.into();
+    std::fs::write(dir.join("acme.json"), other.to_string()).unwrap();
+    other["camera_brand"] = "Zeta".into();
+    other["fisheye_params"]
+        .as_object_mut()
+        .unwrap()
+        .remove("RMS_error");
+    std::fs::write(dir.join("zeta.json"), other.to_string()).unwrap();
+    dir
+}
+
+/// The brands of the library table's rows, top to bottom.
+fn row_brands(h: &egui_kittest::Harness<'static, crate::gui::app::GyrolensApp>) -> Vec<String> {
+    let mut rows: Vec<(f32, String)> = ["Acme", "gyrolens", "Zeta"]
+        .iter()
+        .map(|b| (h.get_by_label(b).rect().top(), (*b).to_owned()))
+        .collect();
+    rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+    rows.into_iter().map(|(_, b)| b).collect()
+}
+
+#[test]
+fn a_folder_of_profiles_is_a_sortable_table_whose_rows_load_or_compare() {
+    let dir = library_folder();
     let mut h = app(Source::Demo, workbench_settings());
     h.state_mut().workbench.library.folder_entry = dir.display().to_string();
     h.get_by_label("Scan").click();
     h.run_steps(1);
     h.state_mut().workbench.library.wait();
-    h.state_mut().workbench.library.search = "synthetic fisheye".into();
     h.run_steps(2);
-    h.get_by_label_contains("1 of 1 profiles match");
-    h.get_by_label_contains("gyrolens Synthetic camera").click();
+    // The scan opens the Library tab, the rows in brand order.
+    assert!(h.state().workbench.library.showing);
+    h.get_by_label_contains("3 of 3 profiles match");
+    assert_eq!(row_brands(&h), ["Acme", "gyrolens", "Zeta"]);
+    // By RMS: the smallest first, the profile without one last either way.
+    h.get_by_label("RMS px").click();
     h.run_steps(2);
-    assert!(h.state().workbench.source.is_some());
-    h.state_mut().workbench.library.search = "no such lens".into();
+    assert_eq!(row_brands(&h), ["gyrolens", "Acme", "Zeta"]);
+    h.get_by_label("RMS px (asc)").click();
     h.run_steps(2);
-    h.get_by_label_contains("0 of 1 profiles match");
+    assert_eq!(row_brands(&h), ["Acme", "gyrolens", "Zeta"]);
+    h.get_by_label("resolution").click();
+    h.run_steps(2);
+    // 640×360 before 1280×720 (ties in brand order).
+    assert_eq!(row_brands(&h), ["gyrolens", "Acme", "Zeta"]);
+    assert_eq!(h.query_all_by_label("1280×720").count(), 2);
+    // A row selected shows its r(θ) and can become the comparison's second lens.
+    h.get_by_label("Acme").click();
+    h.run_steps(2);
+    h.get_by_label_contains(
+        "r(θ): image radius (px) against angle from the axis (°), to the frame's corner",
+    );
+    h.get_by_label("Compare with the lens").click();
+    h.run_steps(2);
+    assert!(!h.state().workbench.library.showing, "back to the lens");
+    let second = h
+        .state()
+        .workbench
+        .compare_lens
+        .as_ref()
+        .map(|l| l.origin.clone());
+    assert_eq!(second.as_deref(), Some("acme.json"));
+    // ...or the lens worked on.
+    h.get_by_label("Library").click();
+    h.run_steps(2);
+    h.state_mut().workbench.library.search = "zeta".into();
+    h.run_steps(2);
+    h.get_by_label_contains("1 of 3 profiles match");
+    h.get_by_label("Zeta").click();
+    h.run_steps(2);
+    h.get_by_label("Work on this lens").click();
+    h.run_steps(2);
+    let origin = h
+        .state()
+        .workbench
+        .source
+        .as_ref()
+        .map(|s| s.origin.clone());
+    assert_eq!(origin.as_deref(), Some("zeta.json"));
 }
 
 #[test]
