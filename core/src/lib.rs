@@ -12,6 +12,7 @@ pub mod calibrate;
 pub mod check;
 pub mod clip;
 pub mod container;
+pub mod derived;
 pub mod dic;
 pub mod export;
 pub mod fit;

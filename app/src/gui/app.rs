@@ -39,6 +39,10 @@ pub enum Command {
     SetTransform(&'static str, Transform),
     /// Set a plot's time offset, ms.
     SetOffset(&'static str, f64),
+    /// Overlay a series (an expression over the timelines' series) on a plot.
+    AddOverlay(&'static str, String),
+    /// Remove a plot's overlaid series, by its place in the plot's list.
+    RemoveOverlay(&'static str, usize),
     /// Export the visible data as CSV (to the typed folder, else one chosen in a dialog).
     ExportCsv,
     /// Export the timelines as PNG (to the typed file, else one chosen in a dialog).
@@ -200,6 +204,19 @@ impl GyrolensApp {
             }
             Command::SetTransform(id, t) => self.settings.plot_mut(id).transform = t,
             Command::SetOffset(id, ms) => self.settings.plot_mut(id).offset_ms = ms,
+            Command::AddOverlay(id, expression) => {
+                let list = self.settings.overlays.entry(id.to_owned()).or_default();
+                if !list.contains(&expression) {
+                    list.push(expression);
+                }
+            }
+            Command::RemoveOverlay(id, i) => {
+                if let Some(list) = self.settings.overlays.get_mut(id)
+                    && i < list.len()
+                {
+                    list.remove(i);
+                }
+            }
             Command::ExportCsv => self.export_csv(),
             Command::ExportPng => match self.typed_export("timelines.png").or_else(|| {
                 rfd::FileDialog::new()

@@ -8,6 +8,7 @@ pub mod frames;
 mod heat;
 pub mod matching;
 pub mod optical;
+mod overlays;
 mod panels;
 pub mod plots;
 mod position;

@@ -40,6 +40,11 @@ impl Series {
         }
     }
 
+    /// A series made by an expression (named by the expression where drawn).
+    pub fn derived(time_us: Vec<f64>, values: Vec<f32>) -> Self {
+        Self::new("derived", &Arc::new(time_us), values)
+    }
+
     /// The (time µs, value) polyline to draw for `[t0, t1]` on `columns` pixel columns.
     pub fn polyline(&self, t0: f64, t1: f64, columns: usize) -> Vec<[f64; 2]> {
         let reduced = self
@@ -533,6 +538,10 @@ fn significant(v: f64) -> String {
 #[derive(Default)]
 pub struct TimelineState {
     transformed: HashMap<(&'static str, Transform), Vec<Series>>,
+    /// Overlaid series by expression, evaluated once per file.
+    derived: HashMap<String, Result<Series, String>>,
+    /// Per plot: the expression being typed in its menu, and why the last was refused.
+    drafts: HashMap<&'static str, (String, Option<String>)>,
     /// Screen rectangle of the timelines, for PNG export.
     pub rect: Option<egui::Rect>,
     /// The visible time window (camera-clock µs), for CSV export.
@@ -611,6 +620,13 @@ pub fn timelines(
                 if options.hidden {
                     continue;
                 }
+                let overlaid = settings.overlays.get(plot.id).cloned().unwrap_or_default();
+                for e in &overlaid {
+                    state
+                        .derived
+                        .entry(e.clone())
+                        .or_insert_with(|| super::overlays::evaluate(doc, e));
+                }
                 let series: &[Series] = if options.transform == Transform::None {
                     &plot.series
                 } else {
@@ -633,6 +649,12 @@ pub fn timelines(
                     ui.colored_label(theme::GAP, note);
                     continue;
                 }
+                for e in &overlaid {
+                    if let Some(Err(why)) = state.derived.get(e) {
+                        ui.colored_label(theme::GAP, format!("{e}: {why}"));
+                    }
+                }
+                let derived = &state.derived;
                 let last = Some(plot.id) == last_shown;
                 let response = Plot::new((plot.id, doc.generation))
                     .height(PLOT_HEIGHT)
@@ -708,6 +730,23 @@ pub fn timelines(
                                 );
                             }
                         }
+                        // Overlaid series, dashed, in the colours after the plot's own.
+                        for (k, e) in overlaid.iter().enumerate() {
+                            let Some(Ok(s)) = derived.get(e) else {
+                                continue;
+                            };
+                            let points: Vec<[f64; 2]> = s
+                                .polyline(t0, t1, columns)
+                                .into_iter()
+                                .map(|[t, v]| [(t - origin) * 1e-6 + offset_s, v])
+                                .collect();
+                            plot_ui.line(
+                                Line::new(e.as_str(), PlotPoints::from(points))
+                                    .color(theme::series_color(series.len() + k))
+                                    .style(egui_plot::LineStyle::dashed_loose())
+                                    .width(1.5),
+                            );
+                        }
                         // Frame boundaries, readout windows and exposure windows when zoomed in.
                         let period = span_us / doc.frame_starts_us.len().max(1) as f64;
                         if (t1 - t0) / period < MAX_MARKED_FRAMES {
@@ -753,7 +792,14 @@ pub fn timelines(
                     && response.response.hovered()
                 {
                     let t = origin + (p.x - offset_s) * 1e6;
-                    let values = values_at(series, t, &unit);
+                    let mut values = values_at(series, t, &unit);
+                    for e in &overlaid {
+                        if let Some(Ok(s)) = derived.get(e)
+                            && let Some((_, v)) = s.nearest(t)
+                        {
+                            values.push_str(&format!("; {e} {}", significant(v)));
+                        }
+                    }
                     response.response.clone().on_hover_text_at_pointer(format!(
                         "{} at {:.4} s (camera {t:.0} µs): {values}",
                         plot.title, p.x
@@ -787,6 +833,9 @@ pub fn timelines(
                         if offset != options.offset_ms {
                             commands.push(Command::SetOffset(id, offset));
                         }
+                        let (draft, error) = state.drafts.entry(id).or_default();
+                        super::overlays::menu(ui, doc, id, &overlaid, draft, error, &mut commands);
+                        ui.separator();
                         if ui.button("Hide this plot").clicked() {
                             commands.push(Command::TogglePlot(id));
                             ui.close();

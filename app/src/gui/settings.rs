@@ -73,6 +73,9 @@ pub struct PlotOptions {
 pub struct Settings {
     /// Options by plot id.
     pub plots: BTreeMap<String, PlotOptions>,
+    /// Series overlaid on a plot, by plot id: expressions over the
+    /// timelines' series ([`gyrolens_core::derived`]).
+    pub overlays: BTreeMap<String, Vec<String>>,
     /// Most recent first.
     pub recent: Vec<PathBuf>,
     /// Left panel tab.
@@ -97,6 +100,7 @@ impl Default for Settings {
     fn default() -> Self {
         Self {
             plots: BTreeMap::new(),
+            overlays: BTreeMap::new(),
             recent: Vec::new(),
             left_tab: LeftTab::default(),
             right_tab: RightTab::default(),

@@ -415,21 +415,27 @@ fn the_plots_menu_stays_open_while_boxes_are_ticked() {
     assert!(h.state().settings.plot("mag").hidden);
 }
 
-#[test]
-fn a_plot_menu_stays_open_while_its_offset_is_typed() {
-    use eframe::egui::{Event, Key, Modifiers, PointerButton};
-    let mut h = app(Source::Demo, Settings::default());
-    let over_gyro = h.get_by_label("Gyroscope").rect().center() + eframe::egui::vec2(200.0, 60.0);
-    h.hover_at(over_gyro);
+/// Opens the context menu of the plot titled `title`.
+fn open_plot_menu(h: &mut Harness<'static, GyrolensApp>, title: &str) {
+    use eframe::egui::{Event, Modifiers, PointerButton};
+    let over = h.get_by_label(title).rect().center() + eframe::egui::vec2(200.0, 60.0);
+    h.hover_at(over);
     for pressed in [true, false] {
         h.event(Event::PointerButton {
-            pos: over_gyro,
+            pos: over,
             button: PointerButton::Secondary,
             pressed,
             modifiers: Modifiers::NONE,
         });
     }
     h.run_steps(3);
+}
+
+#[test]
+fn a_plot_menu_stays_open_while_its_offset_is_typed() {
+    use eframe::egui::{Event, Key, Modifiers};
+    let mut h = app(Source::Demo, Settings::default());
+    open_plot_menu(&mut h, "Gyroscope");
     h.get_by_label("Derivative (per s)").click();
     h.run_steps(3);
     h.get_by_role_and_label(
@@ -567,4 +573,73 @@ fn times_show_since_the_first_frame_and_on_the_camera_clock() {
     // The finding speaks the camera clock; the panel adds the timelines' time.
     h.get_by_label_contains("t=1666667 µs (0.667 s since the first frame)");
     h.get_by_label("camera 1000000 µs");
+}
+
+#[test]
+fn another_plots_series_and_a_typed_expression_are_overlaid_on_a_plot() {
+    use eframe::egui::Key;
+    let mut h = app(Source::Demo, Settings::default());
+    // The integrated gyro over the quaternions, picked from the menus.
+    open_plot_menu(&mut h, "Quaternions");
+    h.get_by_label("Add a series from…").click();
+    h.run_steps(2);
+    h.get_by_role_and_label(eframe::egui::accesskit::Role::Button, "Gyroscope")
+        .click();
+    h.run_steps(2);
+    h.get_by_label("gyro_x, integral").click();
+    h.run_steps(3);
+    assert_eq!(
+        h.state()
+            .settings
+            .overlays
+            .get("quaternions")
+            .map(Vec::as_slice),
+        Some(&["gyro_x_integral".to_owned()][..])
+    );
+    // A typed expression in the gyroscope's menu; a wrong one says why.
+    h.key_press(Key::Escape);
+    h.run_steps(2);
+    open_plot_menu(&mut h, "Gyroscope");
+    let typed = |h: &mut Harness<'static, GyrolensApp>, text: &str| {
+        let entry =
+            h.get_by_role_and_label(eframe::egui::accesskit::Role::TextInput, "Derived series");
+        entry.focus();
+        h.run_steps(1);
+        // What the box holds is replaced.
+        h.key_press_modifiers(eframe::egui::Modifiers::COMMAND, Key::A);
+        h.run_steps(1);
+        h.get_by_role_and_label(eframe::egui::accesskit::Role::TextInput, "Derived series")
+            .type_text(text);
+        h.run_steps(1);
+        h.get_by_label("Add").click();
+        h.run_steps(3);
+    };
+    typed(&mut h, "gyro_q * 2");
+    h.get_by_label_contains("no series is called \"gyro_q\"");
+    typed(&mut h, "norm(gyro)");
+    assert_eq!(
+        h.state().settings.overlays.get("gyro").map(Vec::as_slice),
+        Some(&["norm(gyro)".to_owned()][..])
+    );
+    h.key_press(Key::Escape);
+    h.run_steps(2);
+    // The hover reads the overlay: the norm is at least every component.
+    let text = hover_text(&mut h, "Gyroscope");
+    let value = |name: &str| -> f64 {
+        let after = text
+            .split(name)
+            .nth(1)
+            .unwrap_or_else(|| panic!("{name} not in {text:?}"));
+        after
+            .trim_start()
+            .split([',', ' ', ';'])
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    let norm = value("norm(gyro) ");
+    for axis in ["x ", ", y ", ", z "] {
+        assert!(norm + 1e-3 >= value(axis).abs(), "{text}");
+    }
 }
