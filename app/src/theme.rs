@@ -57,12 +57,13 @@ pub const COVERAGE_FILL: Color32 = Color32::from_rgba_premultiplied(44, 32, 9, 5
 pub const EXPOSURE_BAND: Color32 = Color32::from_rgba_premultiplied(26, 69, 39, 110);
 /// The rows' readout instants in the rolling-shutter view.
 pub const READOUT_LINE: Color32 = Color32::from_rgb(90, 140, 230);
-/// IMU sample ticks.
-pub const IMU_TICK: Color32 = Color32::from_rgb(170, 170, 170);
-/// OIS sample ticks.
-pub const OIS_TICK: Color32 = Color32::from_rgb(78, 121, 167);
-/// IBIS sample ticks.
-pub const IBIS_TICK: Color32 = Color32::from_rgb(89, 161, 79);
+/// IMU samples: ticks in the rolling-shutter view, lines in the preview's
+/// overlay (one palette for both, bright enough to stand out on a picture).
+pub const IMU_TICK: Color32 = Color32::from_rgb(26, 230, 242);
+/// OIS samples, in both views.
+pub const OIS_TICK: Color32 = Color32::from_rgb(255, 140, 26);
+/// IBIS samples, in both views.
+pub const IBIS_TICK: Color32 = Color32::from_rgb(115, 242, 77);
 /// A gap in coverage.
 pub const GAP: Color32 = Color32::from_rgb(230, 80, 70);
 /// The inspector's highlighted field.

@@ -13,6 +13,7 @@ use gyrolens_core::timing::{
 };
 
 use super::document::Document;
+use super::ticks;
 use crate::theme;
 
 /// Draws the view for frame `selected`.
@@ -52,7 +53,7 @@ pub fn rolling_shutter(ui: &mut egui::Ui, doc: &Document, selected: usize) {
     ));
     ui.label(
         egui::RichText::new(
-            "blue: row readout instant · yellow: exposure midpoint · green: exposure window · amber: span OIS/IBIS must cover · tall ticks: guard samples · red: gaps",
+            "blue: row readout instant · yellow: exposure midpoint · green band: exposure window · amber: span OIS/IBIS must cover · lanes: IMU, OIS, IBIS samples in the preview overlay's colours · tall ticks: guard samples · red: gaps",
         )
         .small(),
     );
@@ -74,10 +75,10 @@ pub fn rolling_shutter(ui: &mut egui::Ui, doc: &Document, selected: usize) {
     let pad = 0.05 * (t_max - t_min).max(1.0);
     let (t0, t1) = (t_min - pad, t_max + pad);
 
-    let size = vec2(ui.available_width(), ui.available_height().max(240.0));
+    let size = vec2(ui.available_width(), ui.available_height().max(260.0));
     let (response, painter) = ui.allocate_painter(size, Sense::hover());
     let area = response.rect;
-    let plot = Rect::from_min_max(area.min + vec2(56.0, 8.0), area.max - vec2(8.0, 64.0));
+    let plot = Rect::from_min_max(area.min + vec2(56.0, 8.0), area.max - vec2(8.0, 86.0));
     let x_of = |t: f64| plot.left() + ((t - t0) / (t1 - t0)) as f32 * plot.width();
     // Visual position of readout index r: for BottomToTop/RightToLeft, r = 0 is at the bottom.
     let reversed = matches!(
@@ -146,7 +147,7 @@ pub fn rolling_shutter(ui: &mut egui::Ui, doc: &Document, selected: usize) {
             Align2::LEFT_CENTER,
             *name,
             FontId::proportional(11.0),
-            text,
+            *color,
         );
         for &t in times.iter() {
             let x = x_of(t);
@@ -189,18 +190,28 @@ pub fn rolling_shutter(ui: &mut egui::Ui, doc: &Document, selected: usize) {
             }
         }
     }
-    // Axis labels.
+    // Time axis: nice steps from the frame start, labelled under the lanes.
+    let (marks, step) = time_marks(t0 - start, t1 - start, plot.width());
+    let decimals = (-step.log10().floor()).max(0.0) as usize;
+    let axis_y = plot.bottom() + 56.0;
+    for m in marks {
+        let x = x_of(start + m);
+        painter.line_segment(
+            [pos2(x, plot.bottom()), pos2(x, plot.bottom() + 4.0)],
+            Stroke::new(1.0, ui.visuals().weak_text_color()),
+        );
+        painter.text(
+            pos2(x, axis_y),
+            Align2::CENTER_TOP,
+            format!("{m:+.decimals$}"),
+            FontId::proportional(11.0),
+            text,
+        );
+    }
     painter.text(
-        pos2(plot.left(), plot.bottom() + 58.0),
-        Align2::LEFT_BOTTOM,
-        format!("{:+.0} µs", t0 - start),
-        FontId::proportional(11.0),
-        text,
-    );
-    painter.text(
-        pos2(plot.right(), plot.bottom() + 58.0),
-        Align2::RIGHT_BOTTOM,
-        format!("{:+.0} µs from frame start", t1 - start),
+        pos2(plot.right(), axis_y + 15.0),
+        Align2::RIGHT_TOP,
+        "µs from the frame start",
         FontId::proportional(11.0),
         text,
     );
@@ -237,9 +248,8 @@ pub fn rolling_shutter(ui: &mut egui::Ui, doc: &Document, selected: usize) {
             [Pos2::new(plot.left(), y), Pos2::new(plot.right(), y)],
             Stroke::new(1.0, Color32::WHITE),
         );
-        painter.text(
-            p + vec2(12.0, -12.0),
-            Align2::LEFT_BOTTOM,
+        // Wrapped to the plot and kept inside it, whatever the panel's width.
+        let galley = painter.layout(
             format!(
                 "{line} {r} (readout order): readout {:+.1} µs, exposure [{:+.1}, {:+.1}] µs, midpoint {:+.1} µs",
                 readout - start,
@@ -249,6 +259,61 @@ pub fn rolling_shutter(ui: &mut egui::Ui, doc: &Document, selected: usize) {
             ),
             FontId::proportional(12.0),
             text,
+            (plot.width() - 16.0).max(80.0),
         );
+        let size = galley.size();
+        let at = hover_box(p, size, plot);
+        let back = Rect::from_min_size(at, size).expand(3.0);
+        painter.rect_filled(back, 2.0, ui.visuals().extreme_bg_color.gamma_multiply(0.9));
+        painter.galley(at, galley, text);
+    }
+}
+
+/// Time marks (µs from the frame start) over `[from, to]` for an axis
+/// `width` points wide, one about every 70 points, and their step.
+fn time_marks(from: f64, to: f64, width: f32) -> (Vec<f64>, f64) {
+    let [_, step, _] = ticks::steps(to - from, f64::from((width / 70.0).max(2.0)));
+    let first = (from / step).ceil() as i64;
+    let last = (to / step).floor() as i64;
+    ((first..=last).map(|k| k as f64 * step).collect(), step)
+}
+
+/// Where a hover text of `size` goes for pointer `p`: beside it, but kept
+/// inside `plot` (left of the pointer near the right edge, under it near the top).
+fn hover_box(p: Pos2, size: egui::Vec2, plot: Rect) -> Pos2 {
+    let x = (p.x + 12.0)
+        .min(plot.right() - size.x - 4.0)
+        .max(plot.left() + 4.0);
+    let y = if p.y - 12.0 - size.y > plot.top() {
+        p.y - 12.0 - size.y
+    } else {
+        p.y + 12.0
+    };
+    pos2(x, y)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_time_axis_gets_a_label_every_hundred_points_or_so() {
+        // A 1080-row readout of 16 ms with a 2 ms exposure, on a 320-point panel.
+        let (marks, step) = time_marks(-2500.0, 17_000.0, 320.0);
+        assert!(marks.len() >= 3, "{marks:?}");
+        assert!(marks.contains(&0.0), "the frame start is marked: {marks:?}");
+        assert!(marks.windows(2).all(|w| (w[1] - w[0] - step).abs() < 1e-9));
+        assert!(marks[0] >= -2500.0 && *marks.last().unwrap() <= 17_000.0);
+    }
+
+    #[test]
+    fn the_hover_text_stays_inside_the_plot() {
+        let plot = Rect::from_min_max(pos2(56.0, 8.0), pos2(360.0, 300.0));
+        let size = egui::vec2(250.0, 32.0);
+        for p in [pos2(350.0, 290.0), pos2(60.0, 12.0), pos2(200.0, 150.0)] {
+            let at = hover_box(p, size, plot);
+            let shown = Rect::from_min_size(at, size);
+            assert!(plot.contains_rect(shown), "{p:?}: {shown:?}");
+        }
     }
 }

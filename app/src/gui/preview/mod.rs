@@ -27,6 +27,9 @@ use self::stabilized::{Ready, Stabilized};
 use super::document::Document;
 use crate::theme;
 
+/// How near the divider (points) a drag must start to move it.
+const DIVIDER_GRAB: f32 = 10.0;
+
 /// Which lens the preview undistorts with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LensChoice {
@@ -348,12 +351,7 @@ impl Preview {
         );
         ui.checkbox(&mut self.shutter, "Rolling-shutter overlay");
         if self.shutter {
-            ui.label(
-                egui::RichText::new(
-                    "rows tinted by readout time (blue first, yellow last); lines on the rows whose exposure midpoint is a sample's time: cyan IMU, orange OIS (above), green IBIS (below)",
-                )
-                .small(),
-            );
+            shutter_legend(ui);
         }
         ui.horizontal(|ui| {
             ui.add(
@@ -639,15 +637,26 @@ impl Preview {
             self.center = None;
             return;
         }
-        if response.drag_started()
-            && let Some(p) = response.interact_pointer_pos()
-        {
-            self.dragging_divider = self.split && (p.x - divider_x).abs() < 8.0;
+        // Where the press began decides: by the time egui calls it a drag,
+        // a pointer moving at normal speed is already past the divider.
+        let near_divider = |x: f32| self.split && (x - divider_x).abs() < DIVIDER_GRAB;
+        if response.drag_started() {
+            let origin = ui
+                .input(|i| i.pointer.press_origin())
+                .or_else(|| response.interact_pointer_pos());
+            self.dragging_divider = origin.is_some_and(|p| near_divider(p.x));
+        }
+        if response.hover_pos().is_some_and(|p| near_divider(p.x)) || self.dragging_divider {
+            ui.ctx().set_cursor_icon(egui::CursorIcon::ResizeHorizontal);
         }
         if response.dragged() {
             let d = response.drag_delta();
             if self.dragging_divider {
-                self.split_at = (self.split_at + d.x / scale / width).clamp(0.0, 1.0);
+                // The divider follows the pointer itself, not its steps.
+                if let Some(p) = response.interact_pointer_pos() {
+                    let u = center[0] + (p.x - rect.center().x) / scale;
+                    self.split_at = ((u + 0.5) / width).clamp(0.0, 1.0);
+                }
             } else {
                 self.center = Some([center[0] - d.x / scale, center[1] - d.y / scale]);
             }
@@ -776,6 +785,23 @@ fn vertical_readout(doc: Option<&Document>) -> bool {
     doc.and_then(|d| d.clip.header())
         .and_then(|h| h.clip.as_ref())
         .is_none_or(|m| gyrolens_core::timing::is_vertical_readout(m.frame_readout_direction()))
+}
+
+/// The rolling-shutter overlay's legend, in the overlay's own colours (the
+/// rolling-shutter view's palette).
+fn shutter_legend(ui: &mut egui::Ui) {
+    ui.label("Rows tinted by readout time:");
+    ui.horizontal_wrapped(|ui| {
+        ui.colored_label(Color32::from_rgb(69, 89, 217), "first read,");
+        ui.colored_label(Color32::from_rgb(51, 184, 115), "middle,");
+        ui.colored_label(Color32::from_rgb(252, 217, 51), "last read");
+    });
+    ui.label("Lines where a sample's time is a row's exposure midpoint:");
+    ui.horizontal_wrapped(|ui| {
+        ui.colored_label(theme::IMU_TICK, "IMU");
+        ui.colored_label(theme::OIS_TICK, "OIS (just above)");
+        ui.colored_label(theme::IBIS_TICK, "IBIS (just below)");
+    });
 }
 
 /// The frame's sample marks, scaled from the clip's frame rows (or columns,

@@ -208,6 +208,18 @@ impl LineTable {
     }
 }
 
+/// The preview's shader with the app's sample-mark palette written in.
+fn shader_source() -> String {
+    let vec3 = |c: eframe::egui::Color32| {
+        let [r, g, b, _] = c.to_array().map(|v| f32::from(v) / 255.0);
+        format!("vec3<f32>({r:?}, {g:?}, {b:?})")
+    };
+    include_str!("undistort.wgsl")
+        .replace("IMU_COLOUR", &vec3(crate::theme::IMU_TICK))
+        .replace("OIS_COLOUR", &vec3(crate::theme::OIS_TICK))
+        .replace("IBIS_COLOUR", &vec3(crate::theme::IBIS_TICK))
+}
+
 /// At most [`MAX_MARKS`] marks, evenly thinned.
 fn thin(marks: &[ReadoutMark]) -> Vec<ReadoutMark> {
     if marks.len() <= MAX_MARKS {
@@ -284,7 +296,7 @@ impl UndistortRenderer {
     pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, format: wgpu::TextureFormat) -> Self {
         let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("gyrolens undistort"),
-            source: wgpu::ShaderSource::Wgsl(include_str!("undistort.wgsl").into()),
+            source: wgpu::ShaderSource::Wgsl(shader_source().into()),
         });
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("gyrolens undistort"),
@@ -669,4 +681,21 @@ pub fn headless_render_state() -> Result<egui_wgpu::RenderState, String> {
         )
     })
     .map_err(|_| "no wgpu adapter is available".to_owned())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shader_draws_sample_marks_in_the_rolling_shutter_view_s_palette() {
+        let source = shader_source();
+        assert!(!source.contains("_COLOUR"), "a palette placeholder is left");
+        // theme::OIS_TICK, (255, 140, 26), as the shader reads it.
+        assert!(
+            source.contains("vec3<f32>(1.0, 0.54901963, 0.101960786)"),
+            "{}",
+            &source[source.find("fn mark_colour").unwrap_or(0)..][..200]
+        );
+    }
 }

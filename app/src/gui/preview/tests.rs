@@ -500,4 +500,56 @@ mod view {
         assert!((x - cx).hypot(y - cy) < (u - cx).hypot(v - cy), "{p:?}");
         assert_eq!(h.state().preview.lens_choice, LensChoice::Clip);
     }
+
+    #[test]
+    fn the_divider_follows_a_drag_at_normal_speed() {
+        use eframe::egui::{Event, Modifiers, PointerButton, pos2};
+        let mut h = app(Source::Demo, preview_settings());
+        settle(&mut h);
+        // Left of the divider the cursor reads the recorded picture's pixel:
+        // two readouts there give the picture's scale and place on screen.
+        let y = 300.0;
+        let recorded_u = |h: &mut App, x: f32| {
+            h.hover_at(pos2(x, y));
+            h.run_steps(2);
+            h.state()
+                .preview
+                .readout
+                .and_then(|r| r.distorted)
+                .expect("a readout")[0] as f32
+        };
+        let (u1, u2) = (recorded_u(&mut h, 500.0), recorded_u(&mut h, 520.0));
+        let scale = 20.0 / (u2 - u1);
+        let width = 640.0;
+        let centre_x = 500.0 - (u1 - (width / 2.0 - 0.5)) * scale;
+        let split_u = h.state().preview.split_at * width - 0.5;
+        let divider = centre_x + (split_u - (width / 2.0 - 0.5)) * scale;
+        let before = h.state().preview.split_at;
+        // Pressed on it and moved 60 points in one step, as a quick hand does.
+        let press = |h: &mut App, x: f32, pressed: bool| {
+            h.event(Event::PointerButton {
+                pos: pos2(x, y),
+                button: PointerButton::Primary,
+                pressed,
+                modifiers: Modifiers::NONE,
+            });
+            h.run_steps(1);
+        };
+        press(&mut h, divider, true);
+        h.hover_at(pos2(divider + 60.0, y));
+        h.run_steps(1);
+        h.hover_at(pos2(divider + 61.0, y));
+        h.run_steps(1);
+        press(&mut h, divider + 61.0, false);
+        let preview = &h.state().preview;
+        assert!(preview.center.is_none(), "the picture was panned instead");
+        assert!(
+            preview.split_at > before + 0.02,
+            "{before} → {}",
+            preview.split_at
+        );
+        // The divider is where the drag ended.
+        let moved = (preview.split_at - before) * width * scale;
+        assert!((moved - 61.0).abs() < 1.0, "moved {moved} points of 61");
+    }
 }

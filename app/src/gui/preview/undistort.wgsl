@@ -157,13 +157,15 @@ fn readout_colour(t: f32) -> vec3<f32> {
     return select(mix(green, yellow, t * 2.0 - 1.0), mix(blue, green, t * 2.0), t < 0.5);
 }
 
+// The app's one palette (theme::IMU_TICK, OIS_TICK, IBIS_TICK), written in
+// by the renderer when it loads this shader.
 fn mark_colour(kind: f32) -> vec3<f32> {
     if (kind < 0.5) {
-        return vec3<f32>(0.1, 0.9, 0.95);   // IMU
+        return IMU_COLOUR;
     } else if (kind < 1.5) {
-        return vec3<f32>(1.0, 0.55, 0.1);   // OIS
+        return OIS_COLOUR;
     }
-    return vec3<f32>(0.45, 0.95, 0.3);      // IBIS
+    return IBIS_COLOUR;
 }
 
 @fragment
@@ -212,8 +214,13 @@ fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
     if (spacing > 0.0 && inside(out_px, p.sizes.zw)) {
         let pixel = floor(out_px + 0.5);
         let on = pixel - spacing * floor(pixel / spacing);
+        let beside = on.x == 1.0 || on.x == spacing - 1.0 || on.y == 1.0 || on.y == spacing - 1.0;
         if (on.x == 0.0 || on.y == 0.0) {
             colour = vec4<f32>(1.0, 64.0 / 255.0, 160.0 / 255.0, 1.0);
+        } else if (beside) {
+            // A dark outline on both sides (as core::undistort draws it), so
+            // the line shows over magenta content too.
+            colour = vec4<f32>(colour.rgb * 0.25, 1.0);
         }
     }
     return colour;
