@@ -8,6 +8,7 @@ use eframe::egui;
 use gyrolens_core::export::{CsvStream, write_csv_range};
 
 use super::document::{Document, Loading, Source};
+use super::layout;
 use super::matching::Matching;
 use super::optical::Optical;
 use super::panels::{findings, inspector, json_path, metadata};
@@ -78,6 +79,8 @@ pub struct GyrolensApp {
     /// The optical check view.
     pub optical: Optical,
     timeline: TimelineState,
+    /// Whether a narrow window folded the right panel away.
+    narrowing: layout::Narrowing,
     frame_entry: String,
     /// Why the position box's entry could not be gone to.
     frame_entry_error: Option<String>,
@@ -106,6 +109,7 @@ impl GyrolensApp {
             matching: Matching::default(),
             optical: Optical::default(),
             timeline: TimelineState::default(),
+            narrowing: layout::Narrowing::default(),
             frame_entry: String::new(),
             frame_entry_error: None,
             png_outcome: Default::default(),
@@ -566,11 +570,18 @@ impl GyrolensApp {
             }
             return;
         };
-        if self.settings.show_left {
-            egui::Panel::left("left")
-                .default_size(340.0)
-                .resizable(true)
-                .show(ui, |ui| {
+        let window = ui.max_rect().width();
+        self.narrowing.update(
+            window,
+            &mut self.settings.show_left,
+            &mut self.settings.show_right,
+        );
+        // Two side panels share the window: each may take 27 % of it.
+        {
+            layout::side(egui::Panel::left("left"), window, 0.27, 340.0).show_collapsible(
+                ui,
+                &mut self.settings.show_left,
+                |ui| {
                     ui.horizontal(|ui| {
                         ui.selectable_value(
                             &mut self.settings.left_tab,
@@ -591,13 +602,12 @@ impl GyrolensApp {
                             commands.extend(findings(ui, doc, &mut self.findings_filter))
                         }
                     }
-                });
-        }
-        if self.settings.show_right {
-            egui::Panel::right("right")
-                .default_size(420.0)
-                .resizable(true)
-                .show(ui, |ui| {
+                },
+            );
+            layout::side(egui::Panel::right("right"), window, 0.27, 420.0).show_collapsible(
+                ui,
+                &mut self.settings.show_right,
+                |ui| {
                     ui.horizontal(|ui| {
                         ui.selectable_value(
                             &mut self.settings.right_tab,
@@ -617,7 +627,8 @@ impl GyrolensApp {
                         }
                         RightTab::RollingShutter => rolling_shutter(ui, doc, self.selected),
                     }
-                });
+                },
+            );
         }
         let residual = residual_series(doc, &self.preview.stabilized.residuals());
         egui::CentralPanel::default().show(ui, |ui| {
@@ -646,20 +657,13 @@ impl GyrolensApp {
             .verified()
             .filter(|v| doc.is_some_and(|d| d.source == v.key.source))
             .map(|v| &v.report);
-        egui::Panel::left("preview controls")
-            .default_size(330.0)
-            .resizable(true)
-            .show(ui, |ui| {
-                egui::ScrollArea::vertical().show(ui, |ui| {
-                    self.preview.controls(
-                        ui,
-                        &mut self.settings.decoder,
-                        doc,
-                        self.selected,
-                        report,
-                    );
-                });
+        let window = ui.max_rect().width();
+        layout::side(egui::Panel::left("preview controls"), window, 0.34, 330.0).show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| {
+                self.preview
+                    .controls(ui, &mut self.settings.decoder, doc, self.selected, report);
             });
+        });
         let offer = LensOffer {
             workbench: self.workbench.source.as_ref().map(|s| &s.lens),
             fit: self.workbench.fit().map(|f| &f.lens),
@@ -678,28 +682,24 @@ impl GyrolensApp {
 
     fn draw_workbench(&mut self, ui: &mut egui::Ui) {
         let doc = self.doc.as_ref();
-        egui::Panel::left("workbench source")
-            .default_size(380.0)
-            .resizable(true)
-            .show(ui, |ui| {
-                egui::ScrollArea::vertical().show(ui, |ui| {
-                    self.workbench.source_panel(ui, doc, self.selected);
-                });
+        let window = ui.max_rect().width();
+        layout::side(egui::Panel::left("workbench source"), window, 0.34, 380.0).show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| {
+                self.workbench.source_panel(ui, doc, self.selected);
             });
+        });
         egui::CentralPanel::default().show(ui, |ui| self.workbench.main_panel(ui));
     }
 }
 
 impl GyrolensApp {
     fn draw_matching(&mut self, ui: &mut egui::Ui) {
-        egui::Panel::left("matching controls")
-            .default_size(340.0)
-            .resizable(true)
-            .show(ui, |ui| {
-                egui::ScrollArea::vertical().show(ui, |ui| {
-                    self.matching.controls(ui, self.selected);
-                });
+        let window = ui.max_rect().width();
+        layout::side(egui::Panel::left("matching controls"), window, 0.34, 340.0).show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| {
+                self.matching.controls(ui, self.selected);
             });
+        });
         let doc = self.doc.as_ref();
         egui::CentralPanel::default().show(ui, |ui| {
             self.matching
@@ -710,14 +710,12 @@ impl GyrolensApp {
 
 impl GyrolensApp {
     fn draw_optical(&mut self, ui: &mut egui::Ui) {
-        egui::Panel::left("optical controls")
-            .default_size(420.0)
-            .resizable(true)
-            .show(ui, |ui| {
-                egui::ScrollArea::vertical().show(ui, |ui| {
-                    self.optical.controls(ui, &mut self.selected);
-                });
+        let window = ui.max_rect().width();
+        layout::side(egui::Panel::left("optical controls"), window, 0.34, 420.0).show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| {
+                self.optical.controls(ui, &mut self.selected);
             });
+        });
         let doc = self.doc.as_ref();
         egui::CentralPanel::default().show(ui, |ui| {
             self.optical

@@ -6,6 +6,7 @@ pub mod document;
 mod findings_strip;
 pub mod frames;
 mod heat;
+mod layout;
 pub mod matching;
 pub mod optical;
 mod overlays;

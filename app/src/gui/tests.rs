@@ -643,3 +643,34 @@ fn another_plots_series_and_a_typed_expression_are_overlaid_on_a_plot() {
         assert!(norm + 1e-3 >= value(axis).abs(), "{text}");
     }
 }
+
+/// The app in a window `size` points wide and high, loaded and settled.
+fn app_sized(size: [f32; 2]) -> Harness<'static, GyrolensApp> {
+    let mut h = Harness::builder()
+        .with_size(eframe::egui::Vec2::from(size))
+        .build_eframe(|cc| GyrolensApp::new(&cc.egui_ctx, Settings::default(), Source::Demo));
+    h.state_mut().wait_for_load();
+    h.run_steps(4);
+    h
+}
+
+#[test]
+fn side_panels_give_the_plots_room_in_a_small_window() {
+    // 1100×700: both panels shrink, the plots keep most of the width.
+    let h = app_sized([1100.0, 700.0]);
+    let plots_left = h.get_by_label("Gyroscope").rect().left();
+    let panel_edge = h.get_by_label("Frame inspector").rect().left();
+    assert!(
+        panel_edge - plots_left >= 480.0,
+        "the plots get {} of 1100 points",
+        panel_edge - plots_left
+    );
+    // 800 wide: one side panel, until the window widens again.
+    let mut h = app_sized([800.0, 600.0]);
+    assert!(h.state().settings.show_left && !h.state().settings.show_right);
+    assert_eq!(h.query_all_by_label("Frame inspector").count(), 0);
+    h.set_size(eframe::egui::vec2(1300.0, 800.0));
+    h.run_steps(6);
+    assert!(h.state().settings.show_right);
+    h.get_by_label("Frame inspector");
+}
