@@ -112,7 +112,7 @@ pub fn menu(
     }
     ui.label(
         egui::RichText::new(
-            "names: plot_series (gyro_x, euler_roll, ois_x); _integral, _derivative; norm(gyro); + − * / ^ sqrt abs",
+            "names: plot_series (gyro_x, euler_roll, ois_x); _integral, _derivative; norm(gyro); + - * / ^ sqrt abs",
         )
         .small(),
     );
