@@ -21,7 +21,9 @@ pub fn frame(
     picture: Option<&egui::TextureHandle>,
 ) {
     let [w, h] = report.size.map(|v| v.max(1) as f32);
-    let width = ui.available_width().min(MAX_HEIGHT * w / h).max(100.0);
+    // Room under the frame for the colour bar and its legend.
+    let tallest = (ui.available_height() - 48.0).clamp(120.0, MAX_HEIGHT);
+    let width = ui.available_width().min(tallest * w / h).max(100.0);
     let (rect, _) = ui.allocate_exact_size(Vec2::new(width, width * h / w), egui::Sense::hover());
     let painter = ui.painter_at(rect);
     let scale = rect.width() / w;
