@@ -789,22 +789,19 @@ impl Workbench {
         egui::Grid::new("export fields")
             .num_columns(2)
             .show(ui, |ui| {
-                let label = ui.label("focal length, mm");
-                ui.add(
-                    egui::TextEdit::singleline(&mut self.export_focal_mm)
-                        .hint_text(own_mm)
-                        .desired_width(260.0),
-                )
-                .labelled_by(label.id);
-                ui.end_row();
-                let label = ui.label("identifier");
-                ui.add(
-                    egui::TextEdit::singleline(&mut self.export_identifier)
-                        .hint_text(automatic)
-                        .desired_width(260.0),
-                )
-                .labelled_by(label.id);
-                ui.end_row();
+                for (name, text, hint) in [
+                    ("focal length, mm", &mut self.export_focal_mm, own_mm),
+                    ("identifier", &mut self.export_identifier, automatic),
+                ] {
+                    let label = ui.label(name);
+                    ui.add(
+                        egui::TextEdit::singleline(text)
+                            .hint_text(hint)
+                            .desired_width(260.0),
+                    )
+                    .labelled_by(label.id);
+                    ui.end_row();
+                }
             });
         match &plan {
             Ok((_, warnings)) => {

@@ -24,6 +24,17 @@ fn temp(name: &str) -> std::path::PathBuf {
     dir.join(name)
 }
 
+/// Where the workbench's lens came from.
+fn source_origin(
+    h: &egui_kittest::Harness<'static, crate::gui::app::GyrolensApp>,
+) -> Option<String> {
+    h.state()
+        .workbench
+        .source
+        .as_ref()
+        .map(|s| s.origin.clone())
+}
+
 /// The worst residual the fit label shows, px.
 fn shown_worst(h: &egui_kittest::Harness<'static, crate::gui::app::GyrolensApp>) -> f64 {
     let label = h.get_by_label_contains("GenericPolynomial: worst");
@@ -48,13 +59,7 @@ fn a_profile_is_refit_as_the_terms_change_and_exported() {
         .to_string();
     h.get_by_label("Load profile").click();
     h.run_steps(3);
-    let origin = h
-        .state()
-        .workbench
-        .source
-        .as_ref()
-        .map(|s| s.origin.clone());
-    assert_eq!(origin.as_deref(), Some("demo_lens.json"));
+    assert_eq!(source_origin(&h).as_deref(), Some("demo_lens.json"));
     h.get_by_label_contains("demo_lens.json · OpenCVFisheye");
 
     // Auto first: the fewest terms within 0.05 px; leaving auto keeps that count.
@@ -208,13 +213,7 @@ fn a_folder_of_profiles_is_a_sortable_table_whose_rows_load_or_compare() {
     h.run_steps(2);
     h.get_by_label("Work on this lens").click();
     h.run_steps(2);
-    let origin = h
-        .state()
-        .workbench
-        .source
-        .as_ref()
-        .map(|s| s.origin.clone());
-    assert_eq!(origin.as_deref(), Some("zeta.json"));
+    assert_eq!(source_origin(&h).as_deref(), Some("zeta.json"));
 }
 
 #[test]
