@@ -730,15 +730,16 @@ pub fn timelines(
                                 );
                             }
                         }
-                        // Overlaid series, dashed, in the colours after the plot's own.
+                        // Overlaid series, dashed, in the colours after the plot's own,
+                        // at their recorded times (this plot's offset is its own stream's).
                         for (k, e) in overlaid.iter().enumerate() {
                             let Some(Ok(s)) = derived.get(e) else {
                                 continue;
                             };
                             let points: Vec<[f64; 2]> = s
-                                .polyline(t0, t1, columns)
+                                .polyline(t0 + offset_s * 1e6, t1 + offset_s * 1e6, columns)
                                 .into_iter()
-                                .map(|[t, v]| [(t - origin) * 1e-6 + offset_s, v])
+                                .map(|[t, v]| [(t - origin) * 1e-6, v])
                                 .collect();
                             plot_ui.line(
                                 Line::new(e.as_str(), PlotPoints::from(points))
@@ -793,9 +794,10 @@ pub fn timelines(
                 {
                     let t = origin + (p.x - offset_s) * 1e6;
                     let mut values = values_at(series, t, &unit);
+                    let recorded = origin + p.x * 1e6;
                     for e in &overlaid {
                         if let Some(Ok(s)) = derived.get(e)
-                            && let Some((_, v)) = s.nearest(t)
+                            && let Some((_, v)) = s.nearest(recorded)
                         {
                             values.push_str(&format!("; {e} {}", significant(v)));
                         }

@@ -162,9 +162,15 @@ impl Column {
     ];
 }
 
-/// Orders `entries` by `column` (ascending, or `descending`); entries without
-/// the value go last either way, and ties keep their order (brand, model, lens).
-pub fn sort_by(entries: &mut [&LibraryEntry], column: Column, descending: bool) {
+/// How `a` and `b` order by `column` (ascending, or `descending`): entries
+/// without the value go last either way, and ties keep their order (brand,
+/// model, lens).
+fn compare(
+    a: &LibraryEntry,
+    b: &LibraryEntry,
+    column: Column,
+    descending: bool,
+) -> std::cmp::Ordering {
     use std::cmp::Ordering;
     let number = |e: &LibraryEntry| match column {
         Column::Resolution => e.size.map(|(w, h)| f64::from(w) * f64::from(h)),
@@ -178,7 +184,7 @@ pub fn sort_by(entries: &mut [&LibraryEntry], column: Column, descending: bool) 
         Column::Lens => e.lens.to_lowercase(),
         _ => String::new(),
     };
-    entries.sort_by(|a, b| match (number(a), number(b)) {
+    match (number(a), number(b)) {
         (Some(x), Some(y)) => {
             let order = x.total_cmp(&y).then_with(|| text(a).cmp(&text(b)));
             if descending { order.reverse() } else { order }
@@ -186,7 +192,7 @@ pub fn sort_by(entries: &mut [&LibraryEntry], column: Column, descending: bool) 
         (Some(_), None) => Ordering::Less,
         (None, Some(_)) => Ordering::Greater,
         (None, None) => Ordering::Equal,
-    });
+    }
 }
 
 impl Library {
@@ -199,6 +205,21 @@ impl Library {
             .filter(|e| words.iter().all(|w| e.haystack.contains(w.as_str())))
             .take(limit)
             .collect()
+    }
+
+    /// The indices (into `entries`) of the entries matching `query` (as
+    /// [`Library::search`] matches), ordered by `column`: a table's rows.
+    pub fn rows(&self, query: &str, column: Column, descending: bool) -> Vec<usize> {
+        let words: Vec<String> = query.split_whitespace().map(str::to_lowercase).collect();
+        let mut rows: Vec<usize> = (0..self.entries.len())
+            .filter(|&i| {
+                words
+                    .iter()
+                    .all(|w| self.entries[i].haystack.contains(w.as_str()))
+            })
+            .collect();
+        rows.sort_by(|&a, &b| compare(&self.entries[a], &self.entries[b], column, descending));
+        rows
     }
 
     /// How many entries match `query`.
@@ -233,16 +254,19 @@ mod tests {
 
     #[test]
     fn entries_sort_by_any_column_with_missing_values_last() {
-        let entries = [
-            entry_with("b", Some((3840, 2160)), Some(30.0), None),
-            entry_with("A", Some((1920, 1080)), None, Some(0.4)),
-            entry_with("c", None, Some(60.0), Some(0.2)),
-        ];
+        let library = Library {
+            entries: vec![
+                entry_with("b", Some((3840, 2160)), Some(30.0), None),
+                entry_with("A", Some((1920, 1080)), None, Some(0.4)),
+                entry_with("c", None, Some(60.0), Some(0.2)),
+            ],
+            unreadable: Vec::new(),
+        };
         let order = |column, descending| {
-            let mut v: Vec<&LibraryEntry> = entries.iter().collect();
-            sort_by(&mut v, column, descending);
-            v.iter()
-                .map(|e| e.brand.as_str())
+            library
+                .rows("", column, descending)
+                .iter()
+                .map(|&i| library.entries[i].brand.as_str())
                 .collect::<Vec<_>>()
                 .join("")
         };
@@ -305,9 +329,9 @@ mod tests {
             );
         }
         let missing = scan(&dir.join("nope"), &mut |_| true);
-        let mut hits = lib.search("", 10);
-        sort_by(&mut hits, Column::Brand, true);
-        assert_eq!(hits[0].brand, "Sony");
+        let rows = lib.rows("", Column::Brand, true);
+        assert_eq!(lib.entries[rows[0]].brand, "Sony");
+        assert_eq!(lib.rows("wide", Column::Brand, false).len(), 1);
         assert!(missing.entries.is_empty() && missing.unreadable.len() == 1);
         std::fs::remove_dir_all(&dir).unwrap();
     }

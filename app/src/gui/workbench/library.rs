@@ -10,7 +10,7 @@ use std::sync::mpsc::{Receiver, channel};
 
 use eframe::egui;
 use egui_plot::{Line, Plot, PlotPoints};
-use gyrolens_core::lens::library::{Column, Library, LibraryEntry, scan, sort_by};
+use gyrolens_core::lens::library::{Column, Library, LibraryEntry, scan};
 use gyrolens_core::lens::source::LoadedLens;
 
 use super::read_profile;
@@ -47,6 +47,9 @@ pub struct LibraryState {
     pub order: Option<(Column, bool)>,
     /// The selected profile, read for its preview.
     pub selected: Option<(PathBuf, Result<LoadedLens, String>)>,
+    /// The rows of the last search and order (indices into the entries), so
+    /// that 9,810 profiles are not searched and sorted again every frame.
+    rows: Option<(String, (Column, bool), Vec<usize>)>,
     scanning: Option<(Receiver<Library>, Arc<AtomicUsize>)>,
 }
 
@@ -84,6 +87,7 @@ impl LibraryState {
     fn finished(&mut self, library: Library) {
         self.library = Some(library);
         self.selected = None;
+        self.rows = None;
         self.showing = true;
     }
 
@@ -147,11 +151,22 @@ impl LibraryState {
                 .desired_width(f32::INFINITY),
         )
         .labelled_by(search.id);
-        let mut hits = library.search(&self.search, usize::MAX);
-        let total = hits.len();
         let order = self.order.unwrap_or((Column::Brand, false));
-        sort_by(&mut hits, order.0, order.1);
-        hits.truncate(SHOWN);
+        let stale = self
+            .rows
+            .as_ref()
+            .is_none_or(|(search, o, _)| *search != self.search || *o != order);
+        if stale {
+            let rows = library.rows(&self.search, order.0, order.1);
+            self.rows = Some((self.search.clone(), order, rows));
+        }
+        let rows = self.rows.as_ref().map_or(&[][..], |(_, _, r)| r);
+        let total = rows.len();
+        let hits: Vec<&LibraryEntry> = rows
+            .iter()
+            .take(SHOWN)
+            .map(|&i| &library.entries[i])
+            .collect();
         ui.label(format!(
             "{total} of {} profiles match{}",
             library.entries.len(),
