@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use gyrolens_core::fit::{DEFAULT_TOLERANCE_PX, Target, Terms, refit};
+use gyrolens_core::lens::library::Column;
 use gyrolens_core::profile::LensProfile;
 use gyrolens_tests::bin::workspace_root;
 use serde_json::Value;
@@ -139,11 +140,18 @@ fn the_corpus_is_a_searchable_profile_folder() {
         &library.unreadable[..1]
     );
     // Every hit of a brand search names the brand; words narrow it down.
-    let gopro = library.search("gopro", usize::MAX);
+    let rows = |query: &str| library.rows(query, Column::Rms, false);
+    let gopro = rows("gopro");
     assert!(gopro.len() > 100, "{} GoPro profiles", gopro.len());
-    let hero = library.count("gopro hero 9");
+    let hero = rows("gopro hero 9").len();
     assert!(hero > 0 && hero < gopro.len(), "{hero}");
-    for e in library.search("sony", 50) {
+    // Ordered by RMS: the ones that give it first, in increasing order.
+    let rms: Vec<f64> = gopro
+        .iter()
+        .filter_map(|&i| library.entries[i].rms_px)
+        .collect();
+    assert!(rms.len() > 100 && rms.windows(2).all(|w| w[0] <= w[1]));
+    for e in rows("sony").into_iter().map(|i| &library.entries[i]) {
         let text = format!(
             "{} {} {} {} {}",
             e.brand,

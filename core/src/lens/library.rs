@@ -196,19 +196,9 @@ fn compare(
 }
 
 impl Library {
-    /// The entries matching every word of `query` (case-insensitive, anywhere
-    /// in brand, model, lens, setting, note or file name), at most `limit`.
-    pub fn search(&self, query: &str, limit: usize) -> Vec<&LibraryEntry> {
-        let words: Vec<String> = query.split_whitespace().map(str::to_lowercase).collect();
-        self.entries
-            .iter()
-            .filter(|e| words.iter().all(|w| e.haystack.contains(w.as_str())))
-            .take(limit)
-            .collect()
-    }
-
-    /// The indices (into `entries`) of the entries matching `query` (as
-    /// [`Library::search`] matches), ordered by `column`: a table's rows.
+    /// The indices (into `entries`) of the entries matching every word of
+    /// `query` (case-insensitive, anywhere in brand, model, lens, setting,
+    /// note or file name), ordered by `column`: a table's rows.
     pub fn rows(&self, query: &str, column: Column, descending: bool) -> Vec<usize> {
         let words: Vec<String> = query.split_whitespace().map(str::to_lowercase).collect();
         let mut rows: Vec<usize> = (0..self.entries.len())
@@ -220,11 +210,6 @@ impl Library {
             .collect();
         rows.sort_by(|&a, &b| compare(&self.entries[a], &self.entries[b], column, descending));
         rows
-    }
-
-    /// How many entries match `query`.
-    pub fn count(&self, query: &str) -> usize {
-        self.search(query, usize::MAX).len()
     }
 }
 
@@ -312,11 +297,14 @@ mod tests {
         assert_eq!(lib.entries[1].rms_px, Some(0.25));
         assert_eq!(lib.unreadable.len(), 1);
         assert!(lib.unreadable[0].0.ends_with("broken.json"));
-        assert_eq!(lib.count("sony 24MM"), 1);
-        assert_eq!(lib.count("sony wide"), 0);
-        assert_eq!(lib.count(""), 2);
-        assert_eq!(lib.search("", 1).len(), 1);
-        assert_eq!(lib.count("a7s.json"), 1, "file names are searched");
+        assert_eq!(lib.rows("sony 24MM", Column::Brand, false).len(), 1);
+        assert_eq!(lib.rows("sony wide", Column::Brand, false).len(), 0);
+        assert_eq!(lib.rows("", Column::Brand, false).len(), 2);
+        assert_eq!(
+            lib.rows("a7s.json", Column::Brand, false).len(),
+            1,
+            "file names are searched"
+        );
         let stopped = scan(&dir, &mut |i| i < 1);
         assert_eq!(stopped.entries.len() + stopped.unreadable.len(), 1);
         #[cfg(unix)]
