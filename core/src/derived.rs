@@ -103,21 +103,37 @@ fn expand_norms(
     Ok(out)
 }
 
-/// The value of `s` at `t` µs by linear interpolation (NaN outside it, or
-/// next to a NaN sample).
-fn at(s: &Sampled, t: f64) -> f64 {
-    let n = s.time_us.len().min(s.values.len());
-    let i = s.time_us[..n].partition_point(|x| *x < t);
-    if i < n && s.time_us[i] == t {
-        return f64::from(s.values[i]);
+/// Reads a series at increasing times by linear interpolation, walking
+/// forward (so a whole series is read in one pass, not a search per time).
+struct Reader<'a> {
+    series: &'a Sampled,
+    next: usize,
+}
+
+impl<'a> Reader<'a> {
+    fn new(series: &'a Sampled) -> Self {
+        Self { series, next: 0 }
     }
-    if i == 0 || i >= n {
-        return f64::NAN;
+
+    /// The value at `t` µs, not before the last time asked (NaN outside the
+    /// series, or next to a NaN sample).
+    fn at(&mut self, t: f64) -> f64 {
+        let s = self.series;
+        let n = s.time_us.len().min(s.values.len());
+        while self.next < n && s.time_us[self.next] < t {
+            self.next += 1;
+        }
+        let i = self.next;
+        if i < n && s.time_us[i] == t {
+            return f64::from(s.values[i]);
+        }
+        if i == 0 || i >= n {
+            return f64::NAN;
+        }
+        let (t0, t1) = (s.time_us[i - 1], s.time_us[i]);
+        let (v0, v1) = (f64::from(s.values[i - 1]), f64::from(s.values[i]));
+        v0 + (v1 - v0) * (t - t0) / (t1 - t0)
     }
-    let (t0, t1) = (s.time_us[i - 1], s.time_us[i]);
-    let (v0, v1) = (f64::from(s.values[i - 1]), f64::from(s.values[i]));
-    let u = (t - t0) / (t1 - t0);
-    v0 + (v1 - v0) * u
 }
 
 /// Evaluates `expression` over the series `lookup` names (`known` lists
@@ -160,14 +176,15 @@ pub fn derive(
         return Err(DeriveError::NoOverlap);
     }
     let mut values = vec![0.0; inputs.len()];
+    let mut readers: Vec<Reader> = inputs.iter().map(Reader::new).collect();
     let mut out = Sampled::default();
     for &t in densest
         .time_us
         .iter()
         .filter(|t| (start..=end).contains(*t))
     {
-        for (v, s) in values.iter_mut().zip(&inputs) {
-            *v = at(s, t);
+        for (v, r) in values.iter_mut().zip(&mut readers) {
+            *v = r.at(t);
         }
         let y = parsed.eval(&values).unwrap_or(f64::NAN);
         out.time_us.push(t);
@@ -241,10 +258,13 @@ mod tests {
 
     #[test]
     fn interpolation_is_linear_between_samples() {
-        let s = series(&[0.0, 10.0], &[1.0, 3.0]);
-        assert_eq!(at(&s, 5.0), 2.0);
-        assert_eq!(at(&s, 10.0), 3.0);
-        assert!(at(&s, 11.0).is_nan());
+        let s = series(&[0.0, 10.0, 20.0], &[1.0, 3.0, f32::NAN]);
+        let mut r = Reader::new(&s);
+        assert!(r.at(-1.0).is_nan());
+        assert_eq!(r.at(5.0), 2.0);
+        assert_eq!(r.at(10.0), 3.0);
+        assert!(r.at(15.0).is_nan(), "next to a NaN sample");
+        assert!(r.at(21.0).is_nan());
     }
 
     #[test]
