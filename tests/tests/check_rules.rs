@@ -635,7 +635,7 @@ rule!(
     "EXPOSURE_INCONSISTENT",
     Warning,
     Some(2),
-    Some("frame.shutter_speed"),
+    Some("frame.shutter_speed_denominator"),
     [],
     |m| frame(m, 1).shutter_speed_denominator = Some(120)
 );

@@ -46,12 +46,14 @@ fn nearest(placed: &[(usize, f64)], x: f64, radius: f64) -> Option<usize> {
 }
 
 /// Draws the strip linked to the timelines' `group`, spanning the clip's
-/// `span_us`; a click on a tick pushes [`Command::ShowFinding`].
+/// `span_us`, with the selected frame's cursor at `cursor_s` (s since the
+/// first frame); a click on a tick pushes [`Command::ShowFinding`].
 pub fn findings_strip(
     ui: &mut egui::Ui,
     doc: &Document,
     group: egui::Id,
     span_us: f64,
+    cursor_s: Option<f64>,
     commands: &mut Vec<Command>,
 ) {
     let placed = placed(doc);
@@ -80,6 +82,9 @@ pub fn findings_strip(
                 let colour = theme::severity(doc.report.findings[i].severity);
                 plot_ui.vline(VLine::new("", t).color(colour).width(2.0));
             }
+            if let Some(c) = cursor_s {
+                plot_ui.vline(VLine::new("", c).color(theme::CURSOR).width(1.0));
+            }
             let radius = PICK_RADIUS / plot_ui.transform().dpos_dvalue_x().abs().max(1e-9);
             plot_ui
                 .pointer_coordinate()
@@ -88,8 +93,14 @@ pub fn findings_strip(
     let Some(i) = response.inner else { return };
     let f = &doc.report.findings[i];
     if response.response.hovered() {
+        let since = finding_time_us(doc, f).map_or(String::new(), |t| {
+            format!(
+                " ({:.3} s since the first frame)",
+                (t - doc.origin_us()) * 1e-6
+            )
+        });
         response.response.clone().on_hover_text_at_pointer(format!(
-            "{} {}: {} — {} (click to show)",
+            "{} {}: {}{since} — {} (click to show)",
             f.severity, f.code, f.location, f.message
         ));
     }

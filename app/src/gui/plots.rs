@@ -609,7 +609,7 @@ pub fn timelines(
                     origin,
                 );
             }
-            super::findings_strip::findings_strip(ui, doc, group, span_us, &mut commands);
+            super::findings_strip::findings_strip(ui, doc, group, span_us, cursor_s, &mut commands);
             let last_shown = doc
                 .plots
                 .iter()

@@ -543,6 +543,7 @@ fn the_findings_strip_marks_every_placed_finding_and_a_click_shows_it() {
         }
     }
     let (x, text) = found.expect("a tick answers the pointer");
+    assert!(text.contains(" s since the first frame)"), "{text}");
     h.drag_at(eframe::egui::pos2(x, y));
     h.run_steps(1);
     h.drop_at(eframe::egui::pos2(x, y));
@@ -673,4 +674,29 @@ fn side_panels_give_the_plots_room_in_a_small_window() {
     h.run_steps(6);
     assert!(h.state().settings.show_right);
     h.get_by_label("Frame inspector");
+}
+
+#[test]
+fn an_inconsistent_shutter_speed_points_the_inspector_at_its_field() {
+    let mut h = app(
+        Source::File(workspace_file("assets/broken.mp4")),
+        Settings::default(),
+    );
+    let i = h
+        .state()
+        .doc
+        .as_ref()
+        .unwrap()
+        .report
+        .findings
+        .iter()
+        .position(|f| f.code == "EXPOSURE_INCONSISTENT")
+        .expect("broken.mp4 has one");
+    h.state_mut().apply_command(Command::ShowFinding(i));
+    h.run_steps(3);
+    assert_eq!(
+        h.state().target.as_deref(),
+        Some(&["shutterSpeedDenominator".to_owned()][..])
+    );
+    h.get_by_label("shutterSpeedDenominator: 240");
 }

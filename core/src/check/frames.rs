@@ -93,29 +93,36 @@ pub fn check(ctx: &Context<'_>, sink: &mut Sink<'_>) {
                 ctx.at(f, "frame.shutter_speed_denominator"),
             );
         }
-        // Every exposure field that is present, in precedence order.
-        let mut stated: Vec<(&str, f64)> = Vec::new();
+        // Every exposure field that is present, in precedence order: its
+        // name, the exposure it gives, and the field a finding points at (a
+        // shutter speed at its denominator, as the rules above do).
+        let mut stated: Vec<(&str, f64, &str)> = Vec::new();
         if let Some(t) = m.exposure_time_us {
-            stated.push(("exposure_time_us", t));
+            stated.push(("exposure_time_us", t, "exposure_time_us"));
         }
         if let (Some(n), Some(d)) = (m.shutter_speed_numerator, m.shutter_speed_denominator)
             && d != 0
         {
-            stated.push(("shutter_speed", f64::from(n) / f64::from(d) * 1e6));
+            stated.push((
+                "shutter_speed",
+                f64::from(n) / f64::from(d) * 1e6,
+                "shutter_speed_denominator",
+            ));
         }
         if let (Some(angle), Some(rate)) = (m.shutter_angle_degrees, sensor_rate) {
             stated.push((
                 "shutter_angle_degrees",
                 f64::from(angle) / 360.0 * 1e6 / rate,
+                "shutter_angle_degrees",
             ));
         }
-        if let Some(&(first_name, first)) = stated.first() {
-            for &(name, value) in &stated[1..] {
+        if let Some(&(first_name, first, _)) = stated.first() {
+            for &(name, value, field) in &stated[1..] {
                 if (value - first).abs() > EXPOSURE_TOLERANCE * first.abs().max(1e-9) {
                     sink.emit(
                         "EXPOSURE_INCONSISTENT",
                         format!("{first_name} gives {first:.1} µs but {name} gives {value:.1} µs"),
-                        ctx.at(f, format!("frame.{name}")),
+                        ctx.at(f, format!("frame.{field}")),
                     );
                 }
             }
