@@ -8,7 +8,8 @@ use gyrolens_core::derived::{Sampled, derive};
 
 use super::app::Command;
 use super::document::Document;
-use super::plots::{PlotData, Series};
+use super::plots::{PlotData, Series, transformed_unit};
+use super::settings::Transform;
 
 /// The name a plot's series goes by in expressions: the plot's id, and the
 /// series' name after an underscore when the plot has several
@@ -29,6 +30,28 @@ pub fn variables(doc: &Document) -> Vec<(&'static str, Vec<String>)> {
         .filter(|p| p.note.is_none() && p.series.iter().any(|s| !s.values.is_empty()))
         .map(|p| (p.title, p.series.iter().map(|s| variable(p, s)).collect()))
         .collect()
+}
+
+/// The unit of `expression` when it is one series (as recorded, integrated
+/// or differentiated) or a series' norm; `None` for anything else, whose
+/// unit this cannot know.
+pub fn unit_of(doc: &Document, expression: &str) -> Option<String> {
+    let e = expression.trim();
+    let (name, transform) =
+        if let Some(inner) = e.strip_prefix("norm(").and_then(|r| r.strip_suffix(')')) {
+            (format!("{}_x", inner.trim()), Transform::None)
+        } else if let Some(base) = e.strip_suffix("_integral") {
+            (base.to_owned(), Transform::Integral)
+        } else if let Some(base) = e.strip_suffix("_derivative") {
+            (base.to_owned(), Transform::Derivative)
+        } else {
+            (e.to_owned(), Transform::None)
+        };
+    let plot = doc
+        .plots
+        .iter()
+        .find(|p| p.series.iter().any(|s| variable(p, s) == name))?;
+    Some(transformed_unit(plot.unit, transform))
 }
 
 /// Evaluates `expression` over the document's series, as a series to draw.

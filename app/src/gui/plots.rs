@@ -649,9 +649,22 @@ pub fn timelines(
                     ui.colored_label(theme::GAP, note);
                     continue;
                 }
+                // Each overlay's legend name, with its unit where it is not the axis's.
+                let mut overlay_names = Vec::with_capacity(overlaid.len());
                 for e in &overlaid {
                     if let Some(Err(why)) = state.derived.get(e) {
                         ui.colored_label(theme::GAP, format!("{e}: {why}"));
+                    }
+                    match super::overlays::unit_of(doc, e).filter(|u| *u != unit) {
+                        Some(u) => {
+                            ui.label(
+                                egui::RichText::new(format!("{e} is in {u}, the axis in {unit}"))
+                                    .small()
+                                    .weak(),
+                            );
+                            overlay_names.push(format!("{e} ({u})"));
+                        }
+                        None => overlay_names.push(e.clone()),
                     }
                 }
                 let derived = &state.derived;
@@ -742,7 +755,7 @@ pub fn timelines(
                                 .map(|[t, v]| [(t - origin) * 1e-6, v])
                                 .collect();
                             plot_ui.line(
-                                Line::new(e.as_str(), PlotPoints::from(points))
+                                Line::new(overlay_names[k].as_str(), PlotPoints::from(points))
                                     .color(theme::series_color(series.len() + k))
                                     .style(egui_plot::LineStyle::dashed_loose())
                                     .width(1.5),

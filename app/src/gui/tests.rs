@@ -597,6 +597,8 @@ fn another_plots_series_and_a_typed_expression_are_overlaid_on_a_plot() {
             .map(Vec::as_slice),
         Some(&["gyro_x_integral".to_owned()][..])
     );
+    // An angle over components: the unit is said, and named in the legend.
+    h.get_by_label("gyro_x_integral is in deg, the axis in component");
     // A typed expression in the gyroscope's menu; a wrong one says why.
     h.key_press(Key::Escape);
     h.run_steps(2);
@@ -624,6 +626,8 @@ fn another_plots_series_and_a_typed_expression_are_overlaid_on_a_plot() {
     );
     h.key_press(Key::Escape);
     h.run_steps(2);
+    // The gyro's norm is in the gyro's unit: nothing to say.
+    assert_eq!(h.query_all_by_label_contains("norm(gyro) is in").count(), 0);
     // The hover reads the overlay: the norm is at least every component.
     let text = hover_text(&mut h, "Gyroscope");
     let value = |name: &str| -> f64 {
