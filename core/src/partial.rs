@@ -27,9 +27,36 @@ impl Partial {
     }
 }
 
-/// Writes `bytes` to `target` so that it appears only when complete: a
-/// failure half way leaves whatever was there before.
-pub fn write_complete(target: &Path, bytes: &[u8]) -> std::io::Result<()> {
+/// Whether two paths name the same existing file (by device and inode, so hard
+/// links and different spellings count).
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt as _;
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
+        _ => false,
+    }
+}
+
+/// Refuses to write `target` when it is one of `inputs`, saying which.
+pub fn refuse_input(target: &Path, inputs: &[&Path]) -> std::io::Result<()> {
+    match inputs.iter().find(|i| same_file(target, i)) {
+        Some(i) => Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!(
+                "{} is an input ({}): refusing to overwrite it",
+                target.display(),
+                i.display()
+            ),
+        )),
+        None => Ok(()),
+    }
+}
+
+/// Writes `bytes` to `target` so that it appears only when complete (a
+/// failure half way leaves whatever was there before), never over one of
+/// `inputs`.
+pub fn write_complete(target: &Path, bytes: &[u8], inputs: &[&Path]) -> std::io::Result<()> {
+    refuse_input(target, inputs)?;
     let partial = Partial::beside(target, "part");
     std::fs::write(&partial.0, bytes)?;
     partial.finish(target)
@@ -51,12 +78,18 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let target = dir.join("lens.json");
         std::fs::write(&target, b"old").unwrap();
-        write_complete(&target, b"new").unwrap();
+        write_complete(&target, b"new", &[]).unwrap();
         assert_eq!(std::fs::read(&target).unwrap(), b"new");
         assert!(!beside(&target, "part").exists());
-        // A folder in the way fails the write and keeps the old file whole.
+        // A missing folder fails the write and leaves nothing behind.
         let blocked = dir.join("sub/none/lens.json");
-        assert!(write_complete(&blocked, b"x").is_err());
+        assert!(write_complete(&blocked, b"x", &[]).is_err());
+        assert!(!blocked.exists() && !beside(&blocked, "part").exists());
+        assert_eq!(std::fs::read(&target).unwrap(), b"new");
+        // An input is never written over, however it is spelled.
+        let spelled = dir.join(".").join("lens.json");
+        let refused = write_complete(&target, b"lost", &[&spelled]).unwrap_err();
+        assert!(refused.to_string().contains("is an input"), "{refused}");
         assert_eq!(std::fs::read(&target).unwrap(), b"new");
     }
 

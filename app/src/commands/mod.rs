@@ -92,26 +92,9 @@ impl ClipPictures {
     }
 }
 
-/// Whether two paths name the same existing file (by device and inode, so hard
-/// links and different spellings count).
-pub fn same_file(a: &Path, b: &Path) -> bool {
-    use std::os::unix::fs::MetadataExt as _;
-    match (std::fs::metadata(a), std::fs::metadata(b)) {
-        (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
-        _ => false,
-    }
-}
-
 /// Refuses to write `output` when it is one of `inputs` (usage error).
 pub fn refuse_overwriting(output: &Path, inputs: &[&Path]) -> Result<(), Failure> {
-    match inputs.iter().find(|i| same_file(output, i)) {
-        Some(i) => Err(Failure::Usage(anyhow::anyhow!(
-            "{} is an input ({}): refusing to overwrite it",
-            output.display(),
-            i.display()
-        ))),
-        None => Ok(()),
-    }
+    gyrolens_core::partial::refuse_input(output, inputs).map_err(|e| Failure::Usage(e.into()))
 }
 
 /// Where a command writes: standard output, or a file that appears only when

@@ -285,13 +285,22 @@ impl GyrolensApp {
             ("lens", CsvStream::Lens),
             ("frames", CsvStream::Frames),
         ];
+        let input = self.input_file();
+        let inputs: Vec<&std::path::Path> = input.iter().map(PathBuf::as_path).collect();
         let mut written = Vec::new();
         for (name, stream) in streams {
             let path = dir.join(format!("{name}.csv"));
             let range = self.timeline.visible_us;
-            let result = std::fs::File::create(&path).and_then(|f| {
-                write_csv_range(&doc.clip, stream, range, &mut std::io::BufWriter::new(f))
-            });
+            // Whole or not at all, and never over the file being read.
+            let partial = gyrolens_core::partial::Partial::beside(&path, "part");
+            let result = gyrolens_core::partial::refuse_input(&path, &inputs)
+                .and_then(|()| std::fs::File::create(&partial.0))
+                .and_then(|f| {
+                    let mut out = std::io::BufWriter::new(f);
+                    write_csv_range(&doc.clip, stream, range, &mut out)?;
+                    std::io::Write::flush(&mut out)
+                })
+                .and_then(|()| partial.finish(&path));
             match result {
                 Ok(()) => written.push(name),
                 Err(e) => {
@@ -309,8 +318,17 @@ impl GyrolensApp {
 
     /// Asks for a screenshot and saves the timelines' part of it to `path`;
     /// the outcome shows up as a notice.
+    /// The file the document was read from, which no export may write over.
+    fn input_file(&self) -> Option<PathBuf> {
+        match self.doc.as_ref().map(|d| &d.source) {
+            Some(Source::File(path)) => Some(path.clone()),
+            _ => None,
+        }
+    }
+
     fn request_png(&mut self, ctx: &egui::Context, path: PathBuf) {
         let ppp = ctx.pixels_per_point();
+        let input = self.input_file();
         let rect = self.timeline.rect.unwrap_or(egui::Rect::EVERYTHING);
         let outcome = self.png_outcome.clone();
         let repaint = ctx.clone();
@@ -319,10 +337,12 @@ impl GyrolensApp {
             let mut out =
                 gyrolens_core::image::RgbaImage::new(region.size[0] as u32, region.size[1] as u32);
             out.data = region.as_raw().to_vec();
-            let message = match out.write_png(&path) {
-                Ok(()) => format!("wrote {}", path.display()),
-                Err(e) => e.to_string(),
-            };
+            let inputs: Vec<&std::path::Path> = input.iter().map(PathBuf::as_path).collect();
+            let message =
+                match gyrolens_core::partial::write_complete(&path, &out.encode_png(), &inputs) {
+                    Ok(()) => format!("wrote {}", path.display()),
+                    Err(e) => format!("{}: {e}", path.display()),
+                };
             if let Ok(mut slot) = outcome.lock() {
                 *slot = Some(message);
             }

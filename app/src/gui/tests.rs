@@ -704,3 +704,28 @@ fn an_inconsistent_shutter_speed_points_the_inspector_at_its_field() {
     );
     h.get_by_label("shutterSpeedDenominator: 240");
 }
+
+#[test]
+fn an_export_never_writes_over_the_file_it_was_read_from() {
+    // A clip that happens to be called imu.csv, exported as CSV to its own folder.
+    let dir = std::env::temp_dir().join(format!("gyrolens-own-input-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let clip = dir.join("imu.csv");
+    std::fs::copy(workspace_file("assets/demo.mp4"), &clip).unwrap();
+    let before = std::fs::read(&clip).unwrap();
+    let mut h = app(Source::File(clip.clone()), Settings::default());
+    h.get_by_label("Export").click();
+    h.run_steps(2);
+    h.state_mut().export_entry = dir.display().to_string();
+    h.run_steps(1);
+    h.get_by_label("Data as CSV").click();
+    h.run_steps(3);
+    let notice = h.state().notice.clone().unwrap_or_default();
+    assert!(notice.contains("is an input"), "{notice}");
+    assert_eq!(
+        std::fs::read(&clip).unwrap(),
+        before,
+        "the clip is untouched"
+    );
+}

@@ -216,7 +216,8 @@ impl Calibrator {
                 .profile(&ProfileFacts::default())
                 .ok_or("no lens was fitted")?;
             let text = profile.to_json().map_err(|e| e.to_string())?;
-            gyrolens_core::partial::write_complete(path, (text + "\n").as_bytes())
+            let input = PathBuf::from(self.input_entry.trim());
+            gyrolens_core::partial::write_complete(path, (text + "\n").as_bytes(), &[&input])
                 .map_err(|e| format!("{}: {e}", path.display()))?;
             Ok::<_, String>(format!(
                 "wrote {} ({} views, asymmetrical: {})",

@@ -305,8 +305,17 @@ impl Workbench {
         let outcome = (|| {
             let (profile, warnings) = self.export_plan()?;
             let text = profile.to_json().map_err(|e| e.to_string())?;
-            gyrolens_core::partial::write_complete(path, (text + "\n").as_bytes())
-                .map_err(|e| format!("{}: {e}", path.display()))?;
+            // Never over the profiles it was made from.
+            let (source, second) = (
+                PathBuf::from(self.profile_entry.trim()),
+                PathBuf::from(self.compare_entry.trim()),
+            );
+            gyrolens_core::partial::write_complete(
+                path,
+                (text + "\n").as_bytes(),
+                &[&source, &second],
+            )
+            .map_err(|e| format!("{}: {e}", path.display()))?;
             let written = profile
                 .lens()
                 .map(|l| {

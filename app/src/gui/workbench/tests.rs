@@ -395,3 +395,22 @@ fn the_comparison_map_has_pixel_axes_a_colour_bar_and_reads_under_the_pointer() 
         "{value} vs worst {worst}"
     );
 }
+
+#[test]
+fn a_profile_is_not_exported_over_itself() {
+    let source = temp("own.json");
+    std::fs::copy(workspace_file("assets/demo_lens.json"), &source).unwrap();
+    let before = std::fs::read(&source).unwrap();
+    let mut h = app(Source::Demo, workbench_settings());
+    h.state_mut().workbench.load_profile(&source);
+    h.run_steps(3);
+    h.state_mut().workbench.export(&source);
+    let outcome = h
+        .state()
+        .workbench
+        .export_outcome
+        .clone()
+        .unwrap_or_default();
+    assert!(outcome.contains("is an input"), "{outcome}");
+    assert_eq!(std::fs::read(&source).unwrap(), before);
+}
