@@ -7,7 +7,7 @@
 
 use std::time::Instant;
 
-use gyrolens::gui::preview::renderer::{
+use gyrolens::gui::views::preview::renderer::{
     LineTable, Offscreen, Overlay, UndistortRenderer, Uniforms, headless_render_state,
 };
 use gyrolens_core::lens::{Intrinsics, Lens, Model};

@@ -7,8 +7,8 @@ use std::time::Instant;
 use eframe::egui;
 use egui_kittest::Harness;
 use gyrolens::gui::app::GyrolensApp;
-use gyrolens::gui::document::Source;
 use gyrolens::gui::screenshot::{SIZE, View};
+use gyrolens::gui::state::document::Source;
 use gyrolens_core::container::{SampleTiming, telemetry_only_mp4};
 use gyrolens_core::synth::{SynthConfig, synthesize};
 
@@ -44,7 +44,7 @@ fn main() {
         h.run_steps(5);
         let mut frames: Vec<f64> = (0..100)
             .map(|i| {
-                h.state_mut().selected = i * 360;
+                h.state_mut().selection.frame = i * 360;
                 let t = Instant::now();
                 h.step();
                 t.elapsed().as_secs_f64()

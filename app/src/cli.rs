@@ -637,9 +637,10 @@ pub fn main() -> ExitCode {
             output,
         } => {
             let inputs: Vec<&std::path::Path> = file.iter().map(|p| p.as_path()).collect();
-            let source = file
-                .clone()
-                .map_or(gui::document::Source::Demo, gui::document::Source::File);
+            let source = file.clone().map_or(
+                gui::state::document::Source::Demo,
+                gui::state::document::Source::File,
+            );
             commands::refuse_overwriting(&output, &inputs)
                 .and_then(|()| {
                     gui::screenshot::screenshot(source, view, frame.saturating_sub(1)).map_err(

@@ -5,16 +5,14 @@ use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::Path;
 
-use anyhow::Context as _;
 use gyrolens_core::fit::{DEFAULT_TOLERANCE_PX, FitError, FitResult, Target, Terms, refit};
 use gyrolens_core::lens::check::references_text;
 use gyrolens_core::lens::diff::{grid_for, projection_diff, size_matching};
 use gyrolens_core::lens::gyroflow::{Reading, poly3_radial_limit_fails};
 use gyrolens_core::lens::source::{
-    LensSourceError, LoadedLens, lens_from_clip, lens_from_profile_read,
+    LensSourceError, LoadedLens, ProfileFileError, lens_from_clip, read_profile_file,
 };
 use gyrolens_core::lens::summary::{LensSummary, summarize};
-use gyrolens_core::profile::LensProfile;
 use gyrolens_core::undistort::undistort;
 
 use super::{finish, open_clip, output, written};
@@ -32,18 +30,10 @@ pub fn load_read(path: &Path, frame: usize, reading: Reading) -> Result<LoadedLe
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("json"));
     if is_profile {
-        let bytes =
-            std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-        let text = gyrolens_core::export::utf8_text(&bytes).map_err(|e| {
-            Failure::Unreadable(anyhow::anyhow!(
-                "{}: not a lens profile: {e}",
-                path.display()
-            ))
-        })?;
-        let profile = LensProfile::from_json(text)
-            .map_err(|e| Failure::Unreadable(anyhow::anyhow!("{}: {e}", path.display())))?;
-        lens_from_profile_read(profile, &path.display().to_string(), reading)
-            .map_err(|e| Failure::Unreadable(anyhow::anyhow!("{}: {e}", path.display())))
+        read_profile_file(path, &path.display().to_string(), reading).map_err(|e| match e {
+            ProfileFileError::Io { .. } => Failure::Usage(anyhow::anyhow!("{e}")),
+            ProfileFileError::NotAProfile { .. } => Failure::Unreadable(anyhow::anyhow!("{e}")),
+        })
     } else {
         let clip = open_clip(path)?;
         lens_from_clip(&clip, frame).map_err(|e| {

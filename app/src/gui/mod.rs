@@ -1,32 +1,23 @@
-//! The `gyrolens` desktop app (eframe, egui, egui_plot on wgpu).
+//! The `gyrolens` desktop app (eframe, egui, egui_plot on wgpu). The module
+//! map is in `docs/architecture.md`.
 
+// Layers, each depending only on those below it: the state and the task
+// type at the bottom, the widgets above them, the views above those, and
+// the app shell (and the headless screenshots of it) on top.
 pub mod app;
-pub mod calibrate;
-pub mod document;
-mod findings_strip;
-pub mod frames;
-mod heat;
-mod layout;
-pub mod matching;
-pub mod optical;
-mod overlays;
-mod panels;
-pub mod plots;
-mod position;
-pub mod preview;
 pub mod screenshot;
-pub mod settings;
-mod shutter;
-pub mod ticks;
-pub mod workbench;
+pub mod state;
+pub mod task;
+pub mod views;
+pub mod widgets;
 
 use std::path::PathBuf;
 
 use eframe::egui;
 
 use self::app::GyrolensApp;
-use self::document::Source;
-use self::settings::Settings;
+use self::state::document::Source;
+use self::state::settings::Settings;
 use crate::Failure;
 
 /// Opens the app on `file`, or on the bundled demo clip.

@@ -8,8 +8,9 @@ use egui_kittest::Harness;
 use gyrolens_core::image::RgbaImage;
 
 use super::app::GyrolensApp;
-use super::document::Source;
-use super::settings::{LeftTab, Mode, RightTab, Settings};
+use super::state::command::Command;
+use super::state::document::Source;
+use super::state::settings::{LeftTab, Mode, RightTab, Settings};
 
 /// A main view of the app.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -78,7 +79,7 @@ pub fn harness(source: Source, view: View, frame: usize) -> Harness<'static, Gyr
                 .with_gpu(cc.wgpu_render_state.as_ref())
         });
     harness.state_mut().wait_for_load();
-    harness.state_mut().selected = frame;
+    harness.state_mut().selection.frame = frame;
     if view == View::Findings {
         let first = harness.state().doc.as_ref().and_then(|d| {
             d.report
@@ -87,25 +88,24 @@ pub fn harness(source: Source, view: View, frame: usize) -> Harness<'static, Gyr
                 .position(|f| f.location.frame.is_some())
         });
         if let Some(i) = first {
-            harness
-                .state_mut()
-                .apply_command(super::app::Command::ShowFinding(i));
+            harness.state_mut().apply_command(Command::ShowFinding(i));
         }
     }
     if view == View::Inspector {
         // Open one OIS entry to show the per-sample offsets from the frame start.
-        harness.state_mut().target = Some(vec!["ois".into(), "1".into(), "shiftXNm".into()]);
+        harness.state_mut().selection.target =
+            Some(vec!["ois".into(), "1".into(), "shiftXNm".into()]);
     }
     if view == View::Preview {
         let preview = &mut harness.state_mut().preview;
         preview.grid = true;
         preview.shutter = true;
         preview.split_at = 0.4;
-        settle_preview(&mut harness);
+        settle(&mut harness);
     }
     if view == View::Stabilized {
         harness.state_mut().preview.stabilized.on = true;
-        settle_preview(&mut harness);
+        settle(&mut harness);
         settle_residuals(&mut harness);
     }
     if view == View::Workbench {
@@ -117,7 +117,7 @@ pub fn harness(source: Source, view: View, frame: usize) -> Harness<'static, Gyr
         app.workbench.terms = 4;
     }
     if view == View::Matching {
-        settle_matching(&mut harness);
+        settle(&mut harness);
         // Hover the grid point nearest the picture's centre to show its numbers.
         let app = harness.state();
         let target = app.matching.field().and_then(|field| {
@@ -142,7 +142,7 @@ pub fn harness(source: Source, view: View, frame: usize) -> Harness<'static, Gyr
         }
     }
     if view == View::Optical {
-        settle_optical(&mut harness);
+        settle(&mut harness);
     }
     if view == View::Calibration {
         settle_calibration(&mut harness);
@@ -155,7 +155,7 @@ pub fn harness(source: Source, view: View, frame: usize) -> Harness<'static, Gyr
 /// frames until the first view's picture is drawn.
 pub fn settle_calibration(harness: &mut Harness<'static, GyrolensApp>) {
     let dir = std::env::temp_dir().join(format!("gyrolens-calibration-{}", std::process::id()));
-    if let Err(e) = super::calibrate::demo_stills(&dir) {
+    if let Err(e) = crate::gui::views::workbench::calibrate::demo_stills(&dir) {
         harness.state_mut().workbench.calibrator.error = Some(e);
         return;
     }
@@ -166,26 +166,22 @@ pub fn settle_calibration(harness: &mut Harness<'static, GyrolensApp>) {
     calibrator.generic = true;
     calibrator.start(&ctx);
     calibrator.finish();
-    calibrator.overlay = super::calibrate::Overlay::Uncertainty;
-    for _ in 0..100 {
-        harness.run_steps(2);
-        if harness.state().workbench.calibrator.picture_shown() {
-            break;
-        }
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    harness.run_steps(2);
+    calibrator.overlay = crate::gui::views::workbench::calibrate::Overlay::Uncertainty;
+    settle(harness);
 }
 
-/// Runs frames until the optical check has its report and its picture.
-pub fn settle_optical(harness: &mut Harness<'static, GyrolensApp>) {
-    for _ in 0..200 {
+/// Runs frames until the file is loaded and the view's work is done, and
+/// drawing starts nothing new (each frame may ask for new work: commands
+/// from one frame are applied after it is drawn, so the next asks for their
+/// results); three minutes at most.
+pub fn settle(harness: &mut Harness<'static, GyrolensApp>) {
+    let start = std::time::Instant::now();
+    while start.elapsed() < std::time::Duration::from_secs(180) {
         harness.run_steps(2);
-        if !harness.state().optical.busy() {
+        if !harness.state().busy() {
             break;
         }
-        harness.state_mut().optical.wait_for_report();
-        std::thread::sleep(std::time::Duration::from_millis(20));
+        harness.state_mut().wait_for_work();
     }
     harness.run_steps(2);
 }
@@ -201,40 +197,12 @@ pub fn settle_residuals(harness: &mut Harness<'static, GyrolensApp>) {
             .measure(&ctx, doc, app.settings.decoder);
     }
     let start = std::time::Instant::now();
-    while harness.state().preview.stabilized.measuring()
+    while harness.state_mut().preview.stabilized.measuring()
         && start.elapsed() < std::time::Duration::from_secs(120)
     {
         std::thread::sleep(std::time::Duration::from_millis(50));
     }
     harness.run_steps(3);
-}
-
-/// Runs frames until the matching view has measured the field it wants.
-pub fn settle_matching(harness: &mut Harness<'static, GyrolensApp>) {
-    for _ in 0..20 {
-        harness.run_steps(2);
-        if !harness.state().matching.busy() {
-            break;
-        }
-        let ctx = harness.ctx.clone();
-        harness.state_mut().matching.wait_for_field(&ctx);
-    }
-    harness.run_steps(2);
-}
-
-/// Runs frames until the preview has made the picture it wants (each frame
-/// may ask for a new one, and one is made at a time).
-pub fn settle_preview(harness: &mut Harness<'static, GyrolensApp>) {
-    for _ in 0..20 {
-        // Two frames: commands from the first (a new frame selected) are
-        // applied after it is drawn, so the second asks for their picture.
-        harness.run_steps(2);
-        if !harness.state().preview.busy() {
-            break;
-        }
-        harness.state_mut().preview.wait_for_picture();
-    }
-    harness.run_steps(1);
 }
 
 /// Renders `view` of `source` (for `gyrolens screenshot`, which writes it as a PNG).

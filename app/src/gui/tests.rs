@@ -4,10 +4,11 @@
 use egui_kittest::Harness;
 use egui_kittest::kittest::{NodeT as _, Queryable as _};
 
-use super::app::{Command, GyrolensApp};
-use super::document::Source;
+use super::app::GyrolensApp;
 use super::screenshot::{SIZE, View, harness};
-use super::settings::{LeftTab, Settings};
+use super::state::command::Command;
+use crate::gui::state::document::Source;
+use crate::gui::state::settings::{LeftTab, Settings};
 
 pub(crate) fn workspace_file(path: &str) -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -41,15 +42,15 @@ fn the_frame_selector_moves_the_cursor() {
     let mut h = app(Source::Demo, Settings::default());
     h.get_by_label(">").click();
     h.run_steps(2);
-    assert_eq!(h.state().selected, 1);
+    assert_eq!(h.state().selection.frame, 1);
     h.get_by_label_contains("t = 0.033 s");
     h.get_by_label_contains("Frame 2 of 90");
     h.key_press(eframe::egui::Key::ArrowRight);
     h.run_steps(2);
-    assert_eq!(h.state().selected, 2);
+    assert_eq!(h.state().selection.frame, 2);
     h.get_by_label("<").click();
     h.run_steps(2);
-    assert_eq!(h.state().selected, 1);
+    assert_eq!(h.state().selection.frame, 1);
 }
 
 #[test]
@@ -59,11 +60,11 @@ fn every_arrow_press_moves_one_frame() {
         h.key_press(eframe::egui::Key::ArrowRight);
     }
     h.run_steps(2);
-    assert_eq!(h.state().selected, 3);
+    assert_eq!(h.state().selection.frame, 3);
     h.key_press(eframe::egui::Key::ArrowLeft);
     h.key_press(eframe::egui::Key::ArrowLeft);
     h.run_steps(2);
-    assert_eq!(h.state().selected, 1);
+    assert_eq!(h.state().selection.frame, 1);
 }
 
 #[test]
@@ -82,10 +83,10 @@ fn the_position_box_takes_units_and_says_what_it_cannot_reach() {
         h.run_steps(3);
     };
     go(&mut h, "1500ms");
-    assert_eq!(h.state().selected, 45);
+    assert_eq!(h.state().selection.frame, 45);
     go(&mut h, "999");
     h.get_by_label_contains("frame 999 is past the last frame, 90");
-    assert_eq!(h.state().selected, 45);
+    assert_eq!(h.state().selection.frame, 45);
 }
 
 #[test]
@@ -100,14 +101,15 @@ fn clicking_a_finding_selects_its_frame_and_field() {
     h.get_by_label_contains("frame 21, sample 20, frame.frame_number")
         .click();
     h.run_steps(3);
-    assert_eq!(h.state().selected, 20);
+    assert_eq!(h.state().selection.frame, 20);
     let marked = h
         .state()
+        .selection
         .marked_us
         .expect("the finding's time is marked on the timelines");
     assert!((marked - 1_666_666.67).abs() < 1.0, "{marked}");
     assert_eq!(
-        h.state().target.as_deref(),
+        h.state().selection.target.as_deref(),
         Some(&["frameNumber".to_owned()][..])
     );
     h.get_by_label_contains("Frame 21 of 90");
@@ -118,7 +120,7 @@ fn clicking_a_finding_selects_its_frame_and_field() {
 fn a_frames_samples_show_as_a_table_with_their_offsets() {
     let mut h = app(Source::Demo, Settings::default());
     // A target inside the samples opens their list (as a finding's click does).
-    h.state_mut().target = Some(vec!["imu".into(), "3".into(), "gyroscopeX".into()]);
+    h.state_mut().selection.target = Some(vec!["imu".into(), "3".into(), "gyroscopeX".into()]);
     h.run_steps(3);
     h.get_by_label_contains("imu [");
     h.get_by_label("Δt µs");
@@ -229,7 +231,7 @@ fn another_file_opens_unzoomed_and_unmarked() {
     let full = fresh.state().timeline_window().expect("a visible window");
     let mut h = app(Source::Demo, Settings::default());
     zoom_in(&mut h);
-    h.state_mut().marked_us = Some(1.0e6);
+    h.state_mut().selection.marked_us = Some(1.0e6);
     h.state_mut().apply_command(Command::Open(broken));
     h.state_mut().wait_for_load();
     h.run_steps(3);
@@ -240,7 +242,7 @@ fn another_file_opens_unzoomed_and_unmarked() {
             && window.1 >= full.1 - 0.01 * (full.1 - full.0),
         "{window:?} is not the whole clip {full:?}"
     );
-    assert_eq!(h.state().marked_us, None);
+    assert_eq!(h.state().selection.marked_us, None);
 }
 
 /// Ctrl+scrolls over the gyroscope plot until a handful of frames fill the timelines.
@@ -284,7 +286,7 @@ fn recent_files_remember_what_was_opened() {
 /// A wgpu device when an adapter can be had here; image tests skip without
 /// one, but never on CI, where `.ci/run` installs Mesa's software rasterizer.
 pub(crate) fn render_state() -> Option<eframe::egui_wgpu::RenderState> {
-    match super::preview::renderer::headless_render_state() {
+    match crate::gui::views::preview::renderer::headless_render_state() {
         Ok(state) => Some(state),
         Err(e) => {
             assert!(
@@ -392,7 +394,7 @@ fn an_integrated_gyro_is_titled_and_measured_as_an_angle() {
     let mut h = app(Source::Demo, Settings::default());
     h.state_mut().apply_command(Command::SetTransform(
         "gyro",
-        super::settings::Transform::Integral,
+        crate::gui::state::settings::Transform::Integral,
     ));
     h.run_steps(3);
     let text = hover_text(&mut h, "Gyroscope, integral");
@@ -449,7 +451,10 @@ fn a_plot_menu_stays_open_while_its_offset_is_typed() {
     h.key_press(Key::Enter);
     h.run_steps(3);
     let options = h.state().settings.plot("gyro");
-    assert_eq!(options.transform, super::settings::Transform::Derivative);
+    assert_eq!(
+        options.transform,
+        crate::gui::state::settings::Transform::Derivative
+    );
     assert_eq!(options.offset_ms, 12.5);
 }
 
@@ -517,7 +522,7 @@ fn the_findings_panel_reads_as_the_report_and_filters_by_severity() {
     h.get_by_role_and_label(Role::CheckBox, "7 warnings")
         .click();
     h.run_steps(3);
-    assert!(!h.state().findings_filter.warnings);
+    assert!(!h.state().inspect.findings_filter.warnings);
     assert_eq!(h.query_all_by_label_contains("HEADER_REPEATED").count(), 0);
     h.get_by_label_contains("PIXEL_PITCH_Y_MISSING (1)");
 }
@@ -561,7 +566,7 @@ fn the_findings_strip_marks_every_placed_finding_and_a_click_shows_it() {
         .or_else(|| shown.location.time_us.map(|t| doc.frame_at(t) + 1))
         .unwrap();
     assert!(frame > 1, "{text}");
-    assert_eq!(h.state().selected + 1, frame, "{text}");
+    assert_eq!(h.state().selection.frame + 1, frame, "{text}");
 }
 
 #[test]
@@ -699,7 +704,7 @@ fn an_inconsistent_shutter_speed_points_the_inspector_at_its_field() {
     h.state_mut().apply_command(Command::ShowFinding(i));
     h.run_steps(3);
     assert_eq!(
-        h.state().target.as_deref(),
+        h.state().selection.target.as_deref(),
         Some(&["shutterSpeedDenominator".to_owned()][..])
     );
     h.get_by_label("shutterSpeedDenominator: 240");

@@ -172,6 +172,51 @@ pub fn lens_from_profile_read(
     })
 }
 
+/// Why a profile file gave no lens.
+#[derive(Debug, thiserror::Error)]
+pub enum ProfileFileError {
+    /// The file cannot be read.
+    #[error("cannot read {path}: {error}")]
+    Io {
+        /// The file.
+        path: String,
+        /// Why.
+        error: std::io::Error,
+    },
+    /// The file is no lens profile (not text, not a profile, unusable numbers).
+    #[error("{path}: {why}")]
+    NotAProfile {
+        /// The file.
+        path: String,
+        /// Why.
+        why: String,
+    },
+}
+
+/// The lens of the Gyroflow profile in the file at `path`, in `reading`,
+/// named `name` (its origin in words); what the app and the CLI both read
+/// profiles with.
+pub fn read_profile_file(
+    path: &std::path::Path,
+    name: &str,
+    reading: Reading,
+) -> Result<LoadedLens, ProfileFileError> {
+    let name = name.to_owned();
+    let shown = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|error| ProfileFileError::Io {
+        path: shown.clone(),
+        error,
+    })?;
+    let not_a_profile = |why: String| ProfileFileError::NotAProfile {
+        path: shown.clone(),
+        why,
+    };
+    let text = crate::export::utf8_text(&bytes)
+        .map_err(|e| not_a_profile(format!("not a lens profile: {e}")))?;
+    let profile = LensProfile::from_json(text).map_err(|e| not_a_profile(e.to_string()))?;
+    lens_from_profile_read(profile, &name, reading).map_err(|e| not_a_profile(e.to_string()))
+}
+
 impl LoadedLens {
     /// The Gyroflow profile to write for `lens` (this lens, or a fit of it) with
     /// RMS error `rms_px`: a profile source keeps every other field of its

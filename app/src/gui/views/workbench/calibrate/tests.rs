@@ -1,0 +1,109 @@
+//! The Calibrate section driven through its widgets: a folder of rendered
+//! chessboard stills calibrated, its maps shown, its lens handed to the
+//! workbench and its profile exported and read back; a bad board is named.
+
+use egui_kittest::kittest::Queryable as _;
+use gyrolens_core::profile::LensProfile;
+
+use crate::gui::state::document::Source;
+use crate::gui::state::settings::{Mode, Settings};
+use crate::gui::tests::app;
+
+fn workbench() -> egui_kittest::Harness<'static, crate::gui::app::GyrolensApp> {
+    app(
+        Source::Demo,
+        Settings {
+            mode: Mode::Workbench,
+            ..Settings::default()
+        },
+    )
+}
+
+/// A folder of the demo stills.
+fn stills() -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("gyrolens-gui-calibrate-{}", std::process::id()));
+    super::demo_stills(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn stills_are_calibrated_shown_and_handed_to_the_workbench() {
+    let dir = stills();
+    let mut h = workbench();
+    {
+        let c = &mut h.state_mut().workbench.calibrator;
+        c.input_entry = dir.display().to_string();
+        c.square_entry = "30mm".into();
+    }
+    h.get_by_label("Calibrate").click();
+    h.run_steps(2);
+    h.state_mut().workbench.calibrator.finish();
+    h.run_steps(3);
+    let c = &h.state().workbench.calibrator;
+    assert!(c.error.is_none(), "{:?}", c.error);
+    assert!(c.showing, "the calibration is shown when it is done");
+    h.get_by_label_contains("px over 6 views");
+    h.get_by_label_contains("outliers (> 5σ) listed in the report");
+    h.get_by_label_contains("6 chosen by coverage and tilt");
+    h.get_by_label_contains("cross-validation (3 + 3 views fitted apart)");
+    h.get_by_label_contains("view0.png: 54 corners");
+    h.get_by_label_contains("view 1 of 6: 54 corners");
+    for tab in ["Coverage", "Uncertainty", "Cross-validation"] {
+        h.get_by_label(tab).click();
+        h.run_steps(2);
+    }
+    h.get_by_label_contains("px between the halves");
+    h.get_by_label_contains("view3.png").click();
+    h.run_steps(2);
+    h.get_by_label_contains("view 4 of 6");
+
+    let profile = dir.join("calibrated.json");
+    h.state_mut().workbench.calibrator.export_entry = profile.display().to_string();
+    h.get_by_label("Export profile").click();
+    h.run_steps(2);
+    h.get_by_label_contains("(6 views, asymmetrical: false)");
+    let written = LensProfile::from_json(&std::fs::read_to_string(&profile).unwrap()).unwrap();
+    assert_eq!(written.num_images, Some(6));
+    assert_eq!(
+        written
+            .calibrator_version
+            .as_deref()
+            .map(|v| v.starts_with("gyrolens")),
+        Some(true)
+    );
+
+    h.get_by_label("Work on this lens").click();
+    h.run_steps(3);
+    let wb = &h.state().workbench;
+    let source = wb.source.as_ref().expect("the calibrated lens is loaded");
+    assert_eq!(
+        source.origin,
+        format!(
+            "calibration of {}",
+            dir.file_name().unwrap().to_string_lossy()
+        )
+    );
+    assert!(!wb.calibrator.showing, "the lens is shown");
+    h.get_by_label_contains("Refit");
+}
+
+#[test]
+fn a_board_that_does_not_parse_is_named() {
+    let mut h = workbench();
+    {
+        let c = &mut h.state_mut().workbench.calibrator;
+        c.input_entry = "/".into();
+        c.board_entry = "9".into();
+    }
+    h.get_by_label("Calibrate").click();
+    h.run_steps(2);
+    let error = h
+        .state()
+        .workbench
+        .calibrator
+        .error
+        .clone()
+        .unwrap_or_default();
+    assert!(error.contains('9'), "{error}");
+    assert!(h.state().workbench.calibrator.job.is_none());
+}
