@@ -11,9 +11,9 @@ use gyrolens::gui::views::preview::renderer::{
     LineTable, Offscreen, Overlay, UndistortRenderer, Uniforms, headless_render_state,
 };
 use gyrolens_core::lens::{Intrinsics, Lens, Model};
+use gyrolens_core::render::target::{FlatTarget, synthetic_target};
 use gyrolens_core::stabilize::plan::{StabilizeSettings, Stabilizer};
 use gyrolens_core::synth::{SynthConfig, synthesize_clip};
-use gyrolens_core::undistort::checkerboard;
 
 /// Median of `runs` timings of `f`, seconds.
 fn median(runs: usize, mut f: impl FnMut()) -> f64 {
@@ -51,7 +51,7 @@ fn main() {
         height: h,
         focal_length_mm: None,
     };
-    let picture = checkerboard(w, h, 96);
+    let picture = synthetic_target(&lens, FlatTarget::Checkerboard, 96.0);
     let mut renderer =
         UndistortRenderer::new(device, queue, eframe::wgpu::TextureFormat::Rgba8Unorm);
     let mut generation = 0;
@@ -112,7 +112,22 @@ fn stabilized(device: &eframe::wgpu::Device, queue: &eframe::wgpu::Queue) {
     let clip = synthesize_clip(&config).expect("decodes");
     let stabilizer =
         Stabilizer::new(&clip, (w, h), StabilizeSettings::default()).expect("stabilizes");
-    let pictures = [checkerboard(w, h, 40), checkerboard(w, h, 48)];
+    let flat = |cell| {
+        let lens = Lens {
+            model: Model::from_parts("pinhole", &[]).expect("the pinhole"),
+            k: Intrinsics {
+                fx: f64::from(w),
+                fy: f64::from(w),
+                cx: f64::from(w) / 2.0 - 0.5,
+                cy: f64::from(h) / 2.0 - 0.5,
+            },
+            width: w,
+            height: h,
+            focal_length_mm: None,
+        };
+        synthetic_target(&lens, FlatTarget::Checkerboard, cell)
+    };
+    let pictures = [flat(40.0), flat(48.0)];
     let mut renderer =
         UndistortRenderer::new(device, queue, eframe::wgpu::TextureFormat::Rgba8Unorm);
     let offscreen = Offscreen::new(device, (w, h));

@@ -10,11 +10,11 @@
 //! - chapter 9: the repeatability of 40 measurements of a still, noisy scene.
 
 use gyrolens_core::dic::field::{grid_points, match_field};
-use gyrolens_core::dic::gray::{GrayImage, SummedArea};
 use gyrolens_core::dic::matcher::{Prepared, Settings, SubPixel, match_point};
 use gyrolens_core::dic::peak::Quadratic;
 use gyrolens_core::dic::speckle::{NoiseSource, Speckle};
 use gyrolens_core::dic::surface::{Normalization, correlate};
+use gyrolens_core::images::gray::{GrayImage, SummedArea};
 use gyrolens_core::render::scene::SceneConfig;
 use gyrolens_core::render::{RenderConfig, Renderer};
 use gyrolens_core::synth::SynthConfig;

@@ -6,10 +6,11 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use gyrolens_core::fit::{DEFAULT_TOLERANCE_PX, Target, Terms, refit};
+use gyrolens_core::lens::refit::{DEFAULT_TOLERANCE_PX, Target, Terms, refit};
+use gyrolens_core::lens::undistort::undistort;
 use gyrolens_core::lens::{Fisheye, Intrinsics, Lens, Model};
 use gyrolens_core::profile::LensProfile;
-use gyrolens_core::undistort::{checkerboard, undistort};
+use gyrolens_core::render::target::{FlatTarget, synthetic_target};
 
 // Shared bench helpers; not every bench uses all of them.
 #[allow(dead_code)]
@@ -90,7 +91,7 @@ fn main() {
     );
     // What the workbench does as its terms slider moves: one fixed-term fit per step.
     let mut slider = Vec::new();
-    for n in 1..=gyrolens_core::fit::MAX_TERMS {
+    for n in 1..=gyrolens_core::lens::refit::MAX_TERMS {
         let (t, _) = common::time(21, || {
             refit(&lens, Target::Generic(Terms::Fixed(n)), None).expect("refit")
         });
@@ -100,7 +101,7 @@ fn main() {
         "refit latency as the terms slider moves (terms: ms, median of 21): {}",
         slider.join(", ")
     );
-    let src = checkerboard(3840, 2160, 64);
+    let src = synthetic_target(&lens.scaled_to(3840, 2160), FlatTarget::Checkerboard, 64.0);
     let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
     let (median, min) = common::time(5, || undistort(&src, &lens, 1.0, false, threads));
     println!(

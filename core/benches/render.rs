@@ -4,9 +4,9 @@
 //! (ray table and scene textures), and the whole clip written through each
 //! available encoder. Run with `cargo bench -p gyrolens-core --bench render`.
 
-use gyrolens_core::picture::find_ffmpeg;
-use gyrolens_core::render::clip::{VideoSettings, write_clip};
+use gyrolens_core::media::ffmpeg::find_ffmpeg;
 use gyrolens_core::render::encode::EncoderChoice;
+use gyrolens_core::render::output::{VideoSettings, write_clip};
 use gyrolens_core::render::scene::{SceneConfig, Target};
 use gyrolens_core::render::{RenderConfig, Renderer};
 use gyrolens_core::synth::SynthConfig;

@@ -12,11 +12,11 @@
 
 use gyrolens_core::clip::Clip;
 use gyrolens_core::container::{SampleTiming, telemetry_only_mp4};
-use gyrolens_core::dic::gray::GrayImage;
+use gyrolens_core::images::gray::GrayImage;
 use gyrolens_core::render::{RenderConfig, Renderer};
 use gyrolens_core::synth::faults::{Fault, Faults};
 use gyrolens_core::synth::{SynthConfig, synthesize};
-use gyrolens_core::verify::clip::{VerifyReport, VerifySettings, verify_clip};
+use gyrolens_core::verify::pipeline::{VerifyReport, VerifySettings, verify_clip};
 
 /// Verifies a rendered clip; returns the report and the seconds spent verifying (rendering excluded).
 fn verify_rendered(config: &RenderConfig) -> (VerifyReport, f64) {

@@ -6,9 +6,10 @@
 
 use gyrolens_core::clip::Clip;
 use gyrolens_core::container::{BoxTree, Movie};
-use gyrolens_core::picture::{Decoder, VideoFrames, find_ffmpeg};
+use gyrolens_core::media::ffmpeg::find_ffmpeg;
+use gyrolens_core::media::frames::{DecoderPreference, FrameReader};
+use gyrolens_core::media::h264::{decode_frame, decode_frames};
 use gyrolens_core::source::FileSource;
-use gyrolens_core::video::{decode_frame, decode_frames};
 
 // Shared bench helpers; not every bench uses all of them.
 #[allow(dead_code)]
@@ -47,48 +48,43 @@ fn main() {
     println!("  frame 1 alone, to RGBA: {:.2} ms", rgba * 1e3);
     let clip = Clip::open(&path, &mut |_| {}).expect("demo clip");
     // A jump: a fresh decoder seeks to the frame.
-    let jump = |decoder: &Decoder, frame: usize| {
+    let reader = |preference| FrameReader::open_file(&path, "avc1", preference).expect("a decoder");
+    let jump = |preference: DecoderPreference, frame: usize| {
         common::time(11, || {
-            VideoFrames::new(decoder.clone())
-                .frame(&clip, &source, Some(&path), frame)
+            reader(preference)
+                .clip_frame(&clip, frame)
                 .expect("decodes")
         })
         .0
     };
     // Stepping: frames 31 to 60 one after another through one decoder.
-    let step = |decoder: &Decoder| {
-        let mut frames = VideoFrames::new(decoder.clone());
-        frames
-            .frame(&clip, &source, Some(&path), 30)
-            .expect("decodes");
+    let step = |preference: DecoderPreference| {
+        let mut frames = reader(preference);
+        frames.clip_frame(&clip, 30).expect("decodes");
         let start = std::time::Instant::now();
         for n in 31..=60 {
-            std::hint::black_box(
-                frames
-                    .frame(&clip, &source, Some(&path), n)
-                    .expect("decodes"),
-            );
+            std::hint::black_box(frames.clip_frame(&clip, n).expect("decodes"));
         }
         start.elapsed().as_secs_f64() / 30.0
     };
     println!(
         "  as the preview asks (RGBA): jump to frame 1 {:.1} ms, to frame 60 {:.1} ms; step forward {:.1} ms per frame",
-        jump(&Decoder::BuiltIn, 0) * 1e3,
-        jump(&Decoder::BuiltIn, 59) * 1e3,
-        step(&Decoder::BuiltIn) * 1e3
+        jump(DecoderPreference::BuiltIn, 0) * 1e3,
+        jump(DecoderPreference::BuiltIn, 59) * 1e3,
+        step(DecoderPreference::BuiltIn) * 1e3
     );
     match find_ffmpeg() {
         Some(ffmpeg) => {
-            let ff = Decoder::Ffmpeg(ffmpeg.clone());
+            let ff = DecoderPreference::Ffmpeg;
             println!(
                 "demo.mp4 through {} (PAM over a pipe; a jump starts a new process):",
                 ffmpeg.display()
             );
             println!(
                 "  jump to frame 1 {:.1} ms, to frame 60 {:.1} ms; step forward {:.1} ms per frame",
-                jump(&ff, 0) * 1e3,
-                jump(&ff, 59) * 1e3,
-                step(&ff) * 1e3
+                jump(ff, 0) * 1e3,
+                jump(ff, 59) * 1e3,
+                step(ff) * 1e3
             );
         }
         None => println!("notice: ffmpeg is not on PATH; its decode time is not measured"),

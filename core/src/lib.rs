@@ -7,21 +7,20 @@
 // `!(x > 0.0)` is how this crate says "not positive, or NaN": bad input is normal input.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-pub mod axes;
 pub mod calibrate;
+pub mod camera;
 pub mod check;
 pub mod clip;
 pub mod container;
 pub mod derived;
 pub mod dic;
 pub mod export;
-pub mod fit;
 pub mod hostile;
-pub mod image;
+pub mod images;
 pub mod lens;
+pub mod media;
 pub mod motion;
 pub mod partial;
-pub mod picture;
 pub mod profile;
 pub mod render;
 pub mod schema;
@@ -31,7 +30,4 @@ pub mod streams;
 pub mod summary;
 pub mod synth;
 pub mod timeline;
-pub mod timing;
-pub mod undistort;
 pub mod verify;
-pub mod video;

@@ -6,9 +6,9 @@
 
 use serde::Serialize;
 
+use crate::camera::timing::exposure_us;
 use crate::schema::header::ClipMetadata;
 use crate::schema::{FrameMetadata, eis_data, lens_data};
-use crate::timing::exposure_us;
 
 /// One stream: parallel arrays of time, source frame, and value.
 #[derive(Debug, Clone, Serialize)]

@@ -7,7 +7,7 @@
 use gyrolens_core::calibrate::board::Board;
 use gyrolens_core::calibrate::detect::{BoardView, ViewRejection, ViewSettings, find_board};
 use gyrolens_core::calibrate::fit::{Kind, calibrate};
-use gyrolens_core::dic::gray::GrayImage;
+use gyrolens_core::images::gray::GrayImage;
 use gyrolens_core::lens::Lens;
 use gyrolens_core::render::scene::Target;
 use gyrolens_core::render::still::{TruthPoints, still_view};
@@ -348,8 +348,9 @@ fn scratch(name: &str) -> std::path::PathBuf {
 }
 
 /// A grey level image as an opaque RGBA picture.
-fn rgba(image: &GrayImage) -> gyrolens_core::image::RgbaImage {
-    let mut out = gyrolens_core::image::RgbaImage::new(image.width as u32, image.height as u32);
+fn rgba(image: &GrayImage) -> gyrolens_core::images::rgba::RgbaImage {
+    let mut out =
+        gyrolens_core::images::rgba::RgbaImage::new(image.width as u32, image.height as u32);
     for (px, v) in out.data.chunks_exact_mut(4).zip(&image.data) {
         let v = v.round().clamp(0.0, 255.0) as u8;
         px.copy_from_slice(&[v, v, v, 255]);
@@ -483,9 +484,9 @@ fn distinct_poses_are_chosen_over_repeats_of_one() {
 fn every_model_is_recovered_from_views_through_a_lens_of_its_own_kind() {
     use gyrolens_core::lens::{Intrinsics, Model};
     let fisheye = truth_lens();
-    let generic = gyrolens_core::fit::refit(
+    let generic = gyrolens_core::lens::refit::refit(
         &fisheye,
-        gyrolens_core::fit::Target::Generic(gyrolens_core::fit::Terms::Fixed(5)),
+        gyrolens_core::lens::refit::Target::Generic(gyrolens_core::lens::refit::Terms::Fixed(5)),
         None,
     )
     .expect("a polynomial")

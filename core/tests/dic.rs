@@ -2,10 +2,10 @@
 //! continuous function (`dic::speckle`), so a shifted image is exact, not
 //! interpolated: bias, RMS, and whether the predicted σ is honest.
 
-use gyrolens_core::dic::gray::GrayImage;
 use gyrolens_core::dic::matcher::{Prepared, Settings, SubPixel, match_point};
 use gyrolens_core::dic::peak::Quadratic;
 use gyrolens_core::dic::speckle::{NoiseSource, Speckle};
+use gyrolens_core::images::gray::GrayImage;
 
 struct Stats {
     bias: [f64; 2],

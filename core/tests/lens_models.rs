@@ -4,8 +4,8 @@
 
 use std::f64::consts::PI;
 
-use gyrolens_core::fit::{Target, Terms, refit};
 use gyrolens_core::lens::projection::{Projection, angle_of, ray_at};
+use gyrolens_core::lens::refit::{Target, Terms, refit};
 use gyrolens_core::lens::{
     Fisheye, Generic, Intrinsics, Lens, Model, Pinhole, Poly3, Poly5, PtLens, Standard,
 };

@@ -3,7 +3,7 @@
 //! and what sensor noise does. Expected values are derived by hand from the
 //! lens model, the path and the spec's row timing, not from the renderer.
 
-use gyrolens_core::image::RgbaImage;
+use gyrolens_core::images::rgba::RgbaImage;
 use gyrolens_core::lens::{Lens, Model, Pinhole};
 use gyrolens_core::motion::MotionPreset;
 use gyrolens_core::render::scene::{SceneConfig, Target};

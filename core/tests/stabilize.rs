@@ -3,14 +3,14 @@
 //! (the locked camera, OIS and IBIS taken out); a gyro planted 5 ms late, a
 //! flipped gyro axis or OIS left in moves it by what the truth predicts.
 
-use gyrolens_core::axes::AxisMapping;
+use gyrolens_core::camera::axes::AxisMapping;
+use gyrolens_core::camera::orientation::OrientationSource;
 use gyrolens_core::clip::Clip;
 use gyrolens_core::dic::matcher::Settings;
-use gyrolens_core::image::RgbaImage;
+use gyrolens_core::images::rgba::RgbaImage;
 use gyrolens_core::motion::MotionPreset;
 use gyrolens_core::render::{RenderConfig, Renderer};
 use gyrolens_core::stabilize::frame::stabilize_picture;
-use gyrolens_core::stabilize::orientation::OrientationSource;
 use gyrolens_core::stabilize::plan::{FramePlan, StabilizeSettings, Stabilizer};
 use gyrolens_core::stabilize::residual::{ResidualMotion, residual_motion};
 use gyrolens_core::synth::SynthConfig;
@@ -130,7 +130,7 @@ impl Rendered {
         for k in 0..steps {
             let t = from + (k as f64 + 0.5) * dt;
             let body = self.renderer.truth().gyro_dps(t).map(f64::to_radians);
-            let [x, y, z] = gyrolens_core::axes::camera_from_body(body);
+            let [x, y, z] = gyrolens_core::camera::axes::camera_from_body(body);
             turn *= Rotation3::from_scaled_axis(Vector3::new(-x, y, z) * dt * 1e-6);
         }
         turn

@@ -3,21 +3,22 @@
 //! has no offset, a still camera's offset is not observable, and a wrongly
 //! declared IMU mounting is found among the 48 with a margin.
 
+use gyrolens_core::camera::axes::declared_mapping;
+use gyrolens_core::camera::gyro::GyroPath;
+use gyrolens_core::camera::rows::{FrameTimes, frame_lens};
+use gyrolens_core::camera::stabilizers::Stabilization;
 use gyrolens_core::clip::Clip;
 use gyrolens_core::dic::field::grid_points;
-use gyrolens_core::dic::gray::GrayImage;
 use gyrolens_core::dic::matcher::{Prepared, Settings};
+use gyrolens_core::images::gray::GrayImage;
 use gyrolens_core::motion::MotionPreset;
 use gyrolens_core::render::{RenderConfig, Renderer};
 use gyrolens_core::synth::faults::{Fault, Faults};
 use gyrolens_core::synth::{SynthConfig, synthesize_clip};
-use gyrolens_core::verify::clip::{declared_mapping, raw_gyro};
 use gyrolens_core::verify::fit::{OffsetEstimate, estimate_offset, rank_mappings};
-use gyrolens_core::verify::gyro::GyroPath;
 use gyrolens_core::verify::model::{Context, FrameLenses, Model};
-use gyrolens_core::verify::observe::{
-    FrameTimes, Observation, Stabilization, frame_lens, observe_pair,
-};
+use gyrolens_core::verify::observe::{Observation, observe_pair};
+use gyrolens_core::verify::pipeline::raw_gyro;
 
 const SIZE: (u32, u32) = (320, 240);
 

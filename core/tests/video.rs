@@ -2,8 +2,8 @@
 //! High profile with B-frames), and the colour conversion on known values.
 
 use gyrolens_core::container::{BoxTree, Movie};
+use gyrolens_core::media::h264::{VideoError, YuvFrame, decode_frame, decode_frames};
 use gyrolens_core::source::FileSource;
-use gyrolens_core::video::{VideoError, YuvFrame, decode_frame, decode_frames};
 use sha2::{Digest, Sha256};
 
 fn demo() -> (FileSource, Movie) {

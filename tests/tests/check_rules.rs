@@ -1530,7 +1530,7 @@ fn options_ignore_override_and_cap() {
 
 /// A still camera whose raw IMU axes are mapped by `axes`, declaring `declared`.
 fn still_camera(axes: &str, declared: &str) -> Vec<Main> {
-    use gyrolens_core::axes::AxisMapping;
+    use gyrolens_core::camera::axes::AxisMapping;
     use gyrolens_core::motion::MotionPreset;
     use gyrolens_core::synth::faults::{Fault, Faults};
     let mut faults = vec![Fault::ImuAxes(AxisMapping::parse(axes).unwrap())];

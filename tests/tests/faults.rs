@@ -3,7 +3,7 @@
 //! the same noiseless truth twice, with and without the fault, blanks the named
 //! field in both and requires everything else to be identical.
 
-use gyrolens_core::axes::AxisMapping;
+use gyrolens_core::camera::axes::AxisMapping;
 use gyrolens_core::check::{Options, check_read};
 use gyrolens_core::clip::Clip;
 use gyrolens_core::container::{SampleTiming, telemetry_only_mp4};

@@ -1,10 +1,10 @@
 //! The lens tools end to end: CPU undistortion against OpenCV's own output,
 //! `lens show|fit|export|diff` and `undistort` through the real binary.
 
-use gyrolens_core::image::RgbaImage;
+use gyrolens_core::images::rgba::RgbaImage;
+use gyrolens_core::lens::undistort::undistort;
 use gyrolens_core::lens::{Fisheye, Intrinsics, Lens, Model, Standard};
 use gyrolens_core::profile::LensProfile;
-use gyrolens_core::undistort::undistort;
 use gyrolens_tests::bin::{demo_clip, run, workspace_root};
 
 fn fixture(name: &str) -> RgbaImage {

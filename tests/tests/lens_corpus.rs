@@ -5,8 +5,8 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use gyrolens_core::fit::{DEFAULT_TOLERANCE_PX, Target, Terms, refit};
 use gyrolens_core::lens::library::Column;
+use gyrolens_core::lens::refit::{DEFAULT_TOLERANCE_PX, Target, Terms, refit};
 use gyrolens_core::profile::LensProfile;
 use gyrolens_tests::bin::workspace_root;
 use serde_json::Value;

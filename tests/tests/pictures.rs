@@ -2,11 +2,10 @@
 //! the built-in H.264 decoder must be the same frames, and stills decode.
 
 use gyrolens_core::clip::Clip;
-use gyrolens_core::image::RgbaImage;
-use gyrolens_core::picture::{
-    Decoder, FfmpegFrames, VideoFrames, decode_still, find_ffmpeg, read_still,
-};
-use gyrolens_core::source::FileSource;
+use gyrolens_core::images::rgba::RgbaImage;
+use gyrolens_core::media::ffmpeg::{FfmpegFrames, find_ffmpeg};
+use gyrolens_core::media::frames::{DecoderPreference, FrameReader};
+use gyrolens_core::media::still::{decode_still, read_still};
 use gyrolens_tests::bin::{demo_clip, workspace_root};
 
 /// Mean absolute difference per channel (RGB).
@@ -23,28 +22,26 @@ fn mean_difference(a: &RgbaImage, b: &RgbaImage) -> f64 {
 
 #[test]
 fn ffmpeg_and_the_built_in_decoder_give_the_same_frames() {
-    let Some(ffmpeg) = find_ffmpeg() else {
+    if find_ffmpeg().is_none() {
         eprintln!("ffmpeg is not on PATH: skipping the decoder comparison");
         assert!(std::env::var_os("CI").is_none(), "CI installs ffmpeg");
         return;
-    };
+    }
     let path = demo_clip();
-    let source = FileSource::open(&path).unwrap();
     let clip = Clip::open(&path, &mut |_| {}).unwrap();
-    let mut built_in = VideoFrames::new(Decoder::BuiltIn);
-    let mut ff = VideoFrames::new(Decoder::Ffmpeg(ffmpeg));
+    let reader = |preference| FrameReader::open_file(&path, "avc1", preference).unwrap();
+    let mut built_in = reader(DecoderPreference::BuiltIn);
+    let mut ff = reader(DecoderPreference::Ffmpeg);
     // Frames on both sides of the GOP boundary at 30, and the last one.
     for index in [0, 1, 29, 30, 59, 89] {
-        let ours = built_in.frame(&clip, &source, Some(&path), index).unwrap();
-        let theirs = ff.frame(&clip, &source, Some(&path), index).unwrap();
+        let ours = built_in.clip_frame(&clip, index).unwrap();
+        let theirs = ff.clip_frame(&clip, index).unwrap();
         let same = mean_difference(&ours, &theirs);
         // The decoders agree on YUV; the RGB conversions differ by rounding.
         assert!(same < 1.5, "frame {index}: mean difference {same:.2}");
         for neighbour in [index.wrapping_sub(1), index + 1] {
             if neighbour < 90 {
-                let other = built_in
-                    .frame(&clip, &source, Some(&path), neighbour)
-                    .unwrap();
+                let other = built_in.clip_frame(&clip, neighbour).unwrap();
                 let d = mean_difference(&other, &theirs);
                 assert!(
                     d > same,
@@ -53,29 +50,26 @@ fn ffmpeg_and_the_built_in_decoder_give_the_same_frames() {
             }
         }
     }
-    let e = ff.frame(&clip, &source, Some(&path), 90).unwrap_err();
+    let e = ff.clip_frame(&clip, 90).unwrap_err();
     assert!(e.to_string().contains("has 90 frames"), "{e}");
 }
 
 #[test]
 fn stepping_through_ffmpeg_gives_the_frames_a_fresh_seek_gives() {
-    let Some(ffmpeg) = find_ffmpeg() else {
+    if find_ffmpeg().is_none() {
         eprintln!("ffmpeg is not on PATH: skipping");
         assert!(std::env::var_os("CI").is_none(), "CI installs ffmpeg");
         return;
-    };
+    }
     let path = demo_clip();
-    let source = FileSource::open(&path).unwrap();
     let clip = Clip::open(&path, &mut |_| {}).unwrap();
-    let decoder = Decoder::Ffmpeg(ffmpeg);
-    let mut stepping = VideoFrames::new(decoder.clone());
+    let reader = || FrameReader::open_file(&path, "avc1", DecoderPreference::Ffmpeg).unwrap();
+    let mut stepping = reader();
     // One frame at a time, across the keyframe at 30; a little ahead; back.
     let order: Vec<usize> = (25..=33).chain([36, 44, 88, 89, 3]).collect();
     for index in order {
-        let stepped = stepping.frame(&clip, &source, Some(&path), index).unwrap();
-        let fresh = VideoFrames::new(decoder.clone())
-            .frame(&clip, &source, Some(&path), index)
-            .unwrap();
+        let stepped = stepping.clip_frame(&clip, index).unwrap();
+        let fresh = reader().clip_frame(&clip, index).unwrap();
         assert!(
             stepped == fresh,
             "frame {index} differs between stepping and seeking"

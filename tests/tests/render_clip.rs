@@ -4,13 +4,13 @@
 
 use gyrolens_core::check::{Options, Severity, check_clip};
 use gyrolens_core::clip::Clip;
-use gyrolens_core::image::RgbaImage;
-use gyrolens_core::picture::{Decoder, VideoFrames, find_ffmpeg};
-use gyrolens_core::render::clip::{VideoSettings, write_clip};
+use gyrolens_core::images::rgba::RgbaImage;
+use gyrolens_core::media::ffmpeg::find_ffmpeg;
+use gyrolens_core::media::frames::{DecoderPreference, FrameReader};
 use gyrolens_core::render::encode::EncoderChoice;
+use gyrolens_core::render::output::{VideoSettings, write_clip};
 use gyrolens_core::render::scene::{SceneConfig, Target};
 use gyrolens_core::render::{RenderConfig, Renderer};
-use gyrolens_core::source::FileSource;
 use gyrolens_core::synth::{SynthConfig, synthesize};
 use gyrolens_tests::bin::{demo_clip, run};
 
@@ -84,12 +84,11 @@ fn round_trip(encoder: EncoderChoice) {
     );
     // The video holds the rendered frames, up to compression (libx264 at crf 16:
     // 1.6–2.1 levels; OpenH264's constrained baseline at qp 16: about 3).
-    let source = FileSource::open(&out).unwrap();
-    let mut frames = VideoFrames::new(Decoder::BuiltIn);
+    let mut frames = FrameReader::open_file(&out, "avc1", DecoderPreference::BuiltIn).unwrap();
     let mut renderer = Renderer::new(&config);
     let mut neighbours = Vec::new();
     for i in [0, 5, 11] {
-        let decoded = frames.frame(&clip, &source, Some(&out), i).unwrap();
+        let decoded = frames.clip_frame(&clip, i).unwrap();
         let rendered = renderer.render_frame(i);
         let same = mean_difference(&decoded, &rendered);
         assert!(
@@ -284,7 +283,7 @@ fn render_and_dic_refuse_to_overwrite_their_inputs() {
         "the input is untouched"
     );
     let png = dir.join("a.png");
-    gyrolens_core::image::RgbaImage::new(64, 64)
+    gyrolens_core::images::rgba::RgbaImage::new(64, 64)
         .write_png(&png)
         .unwrap();
     let p = png.to_str().unwrap();

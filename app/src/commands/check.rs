@@ -6,8 +6,8 @@ use std::path::PathBuf;
 
 use gyrolens_core::check::{self, Options, RULES, Severity, batch, rule_for};
 use gyrolens_core::clip::Clip;
-use gyrolens_core::verify::clip::VerifySettings;
 use gyrolens_core::verify::findings;
+use gyrolens_core::verify::pipeline::VerifySettings;
 
 use super::{finish, output, written};
 use crate::progress::Reporter;

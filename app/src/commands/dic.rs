@@ -8,11 +8,11 @@ use anyhow::{Context as _, anyhow};
 use gyrolens_core::clip::Clip;
 use gyrolens_core::dic::draw::field_image;
 use gyrolens_core::dic::field::{FieldPoint, grid_points, match_field};
-use gyrolens_core::dic::gray::GrayImage;
 use gyrolens_core::dic::matcher::{Prepared, Settings, SubPixel};
 use gyrolens_core::dic::peak::Quadratic;
 use gyrolens_core::dic::surface::Normalization;
-use gyrolens_core::picture::read_still;
+use gyrolens_core::images::gray::GrayImage;
+use gyrolens_core::media::still::read_still;
 
 use crate::Failure;
 

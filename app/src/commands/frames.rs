@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::anyhow;
 use gyrolens_core::clip::Clip;
-use gyrolens_core::image::RgbaImage;
+use gyrolens_core::images::rgba::RgbaImage;
 use gyrolens_core::partial::Partial;
 use gyrolens_core::render::encode::{EncoderChoice, VideoWriter};
 
@@ -101,6 +101,6 @@ impl FrameSink {
 pub fn frame_rate(clip: &Clip) -> f64 {
     clip.video
         .as_ref()
-        .and_then(|v| gyrolens_core::timing::median_step(&v.frame_times_us))
+        .and_then(|v| gyrolens_core::camera::timing::median_step(&v.frame_times_us))
         .map_or(30.0, |us| 1e6 / us)
 }

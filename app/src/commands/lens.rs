@@ -5,15 +5,15 @@ use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::Path;
 
-use gyrolens_core::fit::{DEFAULT_TOLERANCE_PX, FitError, FitResult, Target, Terms, refit};
 use gyrolens_core::lens::check::references_text;
 use gyrolens_core::lens::diff::{grid_for, projection_diff, size_matching};
 use gyrolens_core::lens::gyroflow::{Reading, poly3_radial_limit_fails};
+use gyrolens_core::lens::refit::{DEFAULT_TOLERANCE_PX, FitError, FitResult, Target, Terms, refit};
 use gyrolens_core::lens::source::{
     LensSourceError, LoadedLens, ProfileFileError, lens_from_clip, read_profile_file,
 };
 use gyrolens_core::lens::summary::{LensSummary, summarize};
-use gyrolens_core::undistort::undistort;
+use gyrolens_core::lens::undistort::undistort;
 
 use super::{finish, open_clip, output, written};
 use crate::Failure;
@@ -396,7 +396,8 @@ pub fn run_undistort(
             "--fov must be positive, got {fov}"
         )));
     }
-    let src = gyrolens_core::picture::read_still(input).map_err(|e| Failure::Usage(e.into()))?;
+    let src =
+        gyrolens_core::media::still::read_still(input).map_err(|e| Failure::Usage(e.into()))?;
     let scaled = lens.lens.scaled_to(src.width, src.height);
     let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
     let out = undistort(&src, &scaled, fov, grid, threads);
@@ -449,7 +450,7 @@ pub fn run_undistort_clip(
         let src = pictures
             .rgba(&clip, clip.video_frame(n).unwrap_or(n))
             .map_err(failed)?;
-        let lens = gyrolens_core::verify::observe::frame_lens(&clip, n, (src.width, src.height))
+        let lens = gyrolens_core::camera::rows::frame_lens(&clip, n, (src.width, src.height))
             .map_err(|e| failed(e.to_string()))?;
         let out = undistort(&src, &lens, fov, grid, threads);
         if sink.is_none() {

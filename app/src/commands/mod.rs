@@ -36,16 +36,12 @@ pub fn open_clip(path: &Path) -> Result<Clip, Failure> {
 
 /// A clip's video frames decoded one at a time (in colour or grey), through the
 /// decoder chosen automatically (ffmpeg when there is one, else the built-in).
-pub struct ClipPictures {
-    video: gyrolens_core::picture::VideoFrames,
-    source: gyrolens_core::source::FileSource,
-    path: std::path::PathBuf,
-}
+pub struct ClipPictures(gyrolens_core::media::frames::FrameReader);
 
 impl ClipPictures {
     /// The frames of `clip`, read from `path`.
     pub fn open(path: &Path, clip: &Clip) -> Result<Self, Failure> {
-        use gyrolens_core::picture::{DecoderPreference, VideoFrames, choose_decoder, find_ffmpeg};
+        use gyrolens_core::media::frames::{DecoderPreference, FrameReader};
         let codec = clip
             .video
             .as_ref()
@@ -53,20 +49,9 @@ impl ClipPictures {
             .ok_or_else(|| {
                 Failure::Unreadable(anyhow::anyhow!("{} has no video track", path.display()))
             })?;
-        let choice = choose_decoder(
-            DecoderPreference::Auto,
-            &codec,
-            true,
-            find_ffmpeg().as_deref(),
-        )
-        .map_err(|e| Failure::Unreadable(e.into()))?;
-        let source = gyrolens_core::source::FileSource::open(path)
-            .with_context(|| format!("cannot read {}", path.display()))?;
-        Ok(Self {
-            video: VideoFrames::new(choice.decoder),
-            source,
-            path: path.to_path_buf(),
-        })
+        FrameReader::open_file(path, &codec, DecoderPreference::Auto)
+            .map(Self)
+            .map_err(|e| Failure::Unreadable(e.into()))
     }
 
     /// Frame `index` (0-based) of `clip`, in colour.
@@ -74,10 +59,8 @@ impl ClipPictures {
         &mut self,
         clip: &Clip,
         index: usize,
-    ) -> Result<gyrolens_core::image::RgbaImage, String> {
-        self.video
-            .frame(clip, &self.source, Some(&self.path), index)
-            .map_err(|e| e.to_string())
+    ) -> Result<gyrolens_core::images::rgba::RgbaImage, String> {
+        self.0.clip_frame(clip, index).map_err(|e| e.to_string())
     }
 
     /// Frame `index` (0-based) of `clip`, grey.
@@ -85,8 +68,8 @@ impl ClipPictures {
         &mut self,
         clip: &Clip,
         index: usize,
-    ) -> Result<gyrolens_core::dic::gray::GrayImage, String> {
-        Ok(gyrolens_core::dic::gray::GrayImage::from_rgba(
+    ) -> Result<gyrolens_core::images::gray::GrayImage, String> {
+        Ok(gyrolens_core::images::gray::GrayImage::from_rgba(
             &self.rgba(clip, index)?,
         ))
     }

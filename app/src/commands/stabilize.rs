@@ -6,13 +6,13 @@
 use std::path::PathBuf;
 
 use anyhow::anyhow;
-use gyrolens_core::axes::AxisMapping;
-use gyrolens_core::stabilize::clip::{FrameResidual, stabilize_frames};
+use gyrolens_core::camera::axes::AxisMapping;
+use gyrolens_core::camera::orientation::OrientationSource;
 use gyrolens_core::stabilize::estimates::with_estimates;
-use gyrolens_core::stabilize::orientation::OrientationSource;
 use gyrolens_core::stabilize::plan::{Readout, StabilizeSettings, Stabilizer};
+use gyrolens_core::stabilize::run::{FrameResidual, stabilize_frames};
 use gyrolens_core::stabilize::smooth::Smoothing;
-use gyrolens_core::verify::clip::VerifySettings;
+use gyrolens_core::verify::pipeline::VerifySettings;
 
 use super::frames::{FrameSink, frame_rate};
 use super::render::{EncoderArg, direction};

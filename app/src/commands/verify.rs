@@ -5,9 +5,9 @@
 use std::path::PathBuf;
 
 use anyhow::anyhow;
-use gyrolens_core::verify::clip::{VerifyReport, VerifySettings, verify_clip};
 use gyrolens_core::verify::findings::findings;
 use gyrolens_core::verify::fit::{CONFIDENT_MARGIN, OffsetEstimate};
+use gyrolens_core::verify::pipeline::{VerifyReport, VerifySettings, verify_clip};
 
 use crate::Failure;
 use crate::progress::Reporter;

@@ -5,7 +5,7 @@
 use clap::ValueEnum;
 use eframe::egui;
 use egui_kittest::Harness;
-use gyrolens_core::image::RgbaImage;
+use gyrolens_core::images::rgba::RgbaImage;
 
 use super::app::GyrolensApp;
 use super::state::command::Command;

@@ -495,7 +495,7 @@ fn the_timelines_png_goes_to_a_typed_file_with_the_file_name_on_it() {
             break;
         }
     }
-    let png = gyrolens_core::image::RgbaImage::read_png(&path)
+    let png = gyrolens_core::images::rgba::RgbaImage::read_png(&path)
         .unwrap_or_else(|e| panic!("{e}; the app says {:?}", h.state().notice));
     assert!(
         png.width > 600 && png.height > 300,

@@ -16,7 +16,7 @@
 use nalgebra::{SMatrix, SVector};
 use serde::Serialize;
 
-use crate::dic::gray::GrayImage;
+use crate::images::gray::GrayImage;
 
 /// A corner's refined position.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

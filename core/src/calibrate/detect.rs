@@ -12,7 +12,7 @@ use serde::Serialize;
 use super::board::Board;
 use super::corner::{CornerRejection, CornerSettings, RefinedCorner, refine_corner};
 use crate::dic::field::median;
-use crate::dic::gray::GrayImage;
+use crate::images::gray::GrayImage;
 
 /// One inner corner of the board, found and refined.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

@@ -7,9 +7,10 @@ use std::path::{Path, PathBuf};
 use crate::clip::{Clip, VideoInfo};
 use crate::container::Movie;
 use crate::container::tree::BoxTree;
-use crate::dic::gray::GrayImage;
+use crate::images::gray::GrayImage;
 use crate::lens::source::clip_facts;
-use crate::picture::{DecoderPreference, VideoFrames, choose_decoder, find_ffmpeg, read_still};
+use crate::media::frames::{DecoderPreference, FrameReader};
+use crate::media::still::read_still;
 use crate::profile::ProfileFacts;
 use crate::source::FileSource;
 
@@ -50,11 +51,9 @@ pub enum Pictures {
 
 /// A video's frames through one decoder.
 pub struct VideoPictures {
-    path: PathBuf,
-    source: FileSource,
     movie: Movie,
     video: VideoInfo,
-    frames: VideoFrames,
+    frames: FrameReader,
     camera: Option<ProfileFacts>,
 }
 
@@ -93,24 +92,22 @@ impl Pictures {
                 tracks: crate::clip::describe_tracks(&movie.tracks),
             });
         };
-        let choice = choose_decoder(
-            DecoderPreference::Auto,
-            &video.codec,
-            true,
-            find_ffmpeg().as_deref(),
-        )
-        .map_err(|e| InputError::Decoder(e.to_string()))?;
         // A Gyroflow clip's header names the camera and its readout.
         let camera = Clip::read(&path.display().to_string(), &source, &mut |_| {})
             .ok()
             .as_ref()
             .and_then(clip_facts);
+        let frames = FrameReader::new(
+            Box::new(source),
+            Some(path.to_path_buf()),
+            &video.codec,
+            DecoderPreference::Auto,
+        )
+        .map_err(|e| InputError::Decoder(e.to_string()))?;
         Ok(Self::Video(Box::new(VideoPictures {
-            path: path.to_path_buf(),
-            source,
             movie,
             video,
-            frames: VideoFrames::new(choice.decoder),
+            frames,
             camera,
         })))
     }
@@ -172,7 +169,7 @@ impl Pictures {
         let rgba = match self {
             Self::Video(v) => v
                 .frames
-                .movie_frame(&v.movie, &v.video, &v.source, Some(&v.path), index)
+                .frame(&v.movie, &v.video, index)
                 .map_err(|e| format!("{label}: {e}"))?,
             Self::Stills(s) => {
                 let path = s.get(index).ok_or_else(|| format!("no still {index}"))?;

@@ -6,7 +6,7 @@
 
 use super::detect::BoardView;
 use super::maps::FrameGrid;
-use crate::dic::gray::GrayImage;
+use crate::images::gray::GrayImage;
 
 /// A cheap sharpness score: the mean squared difference between
 /// neighbouring 2×2-binned pixels, levels². Motion and focus blur lower it;

@@ -11,7 +11,7 @@ use super::fit::{Calibration, Kind, calibrate};
 use super::input::Pictures;
 use super::maps::{FrameGrid, FrameMap, GRID_COLUMNS};
 use super::sample::{choose_views, runs, sharpness};
-use crate::dic::gray::GrayImage;
+use crate::images::gray::GrayImage;
 use crate::profile::{LensProfile, ProfileFacts, new_profile};
 
 /// What a run is asked.

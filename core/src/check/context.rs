@@ -1,10 +1,10 @@
 //! What every rule needs, computed once: the header parts, the frames with
 //! their file offsets and exposures, and the nominal frame period.
 
+use crate::camera::timing::exposure_us;
 use crate::clip::Clip;
 use crate::schema::FrameMetadata;
 use crate::schema::header::{CameraMetadata, ClipMetadata};
-use crate::timing::exposure_us;
 
 use super::Location;
 

@@ -253,8 +253,8 @@ fn gravity_direction(ctx: &Context<'_>, sink: &mut Sink<'_>) {
     let orientation = ctx
         .camera
         .and_then(|c| c.imu_orientation.as_deref())
-        .and_then(|s| crate::axes::AxisMapping::parse(s).ok())
-        .unwrap_or(crate::axes::AxisMapping::IDENTITY);
+        .and_then(|s| crate::camera::axes::AxisMapping::parse(s).ok())
+        .unwrap_or(crate::camera::axes::AxisMapping::IDENTITY);
     let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
     let mut sum = [0.0; 3];
     let (mut still_us, mut first) = (0.0, None);

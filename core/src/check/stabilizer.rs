@@ -3,7 +3,7 @@
 
 use super::Sink;
 use super::context::{Context, FrameCtx};
-use crate::timing::exposure_midpoint_span_us;
+use crate::camera::timing::exposure_midpoint_span_us;
 
 /// Largest plausible IBIS roll in degrees.
 const MAX_IBIS_ROLL_DEG: f32 = 5.0;

@@ -271,7 +271,7 @@ fn copy_runs(
 /// The telemetry samples' durations from their own timestamps, in µs.
 fn telemetry_timing(source: &dyn ByteSource, scan: &Scan) -> SampleTiming {
     let times = scanned_times_us(source, scan);
-    let period = crate::timing::median_step(&times).unwrap_or(33_333.0);
+    let period = crate::camera::timing::median_step(&times).unwrap_or(33_333.0);
     let durations = (0..times.len())
         .map(|i| {
             let step = times.get(i + 1).map_or(period, |next| next - times[i]);

@@ -332,7 +332,7 @@ pub fn scanned_times_us(source: &dyn ByteSource, scan: &Scan) -> Vec<f64> {
 /// consecutive timestamps of more than 1.5 typical frame periods.
 pub fn missing_frames(times_us: &[f64]) -> Vec<MissingFrames> {
     let steps: Vec<f64> = times_us.windows(2).map(|w| w[1] - w[0]).collect();
-    let Some(period) = crate::timing::median_step(times_us).filter(|p| *p > 0.0) else {
+    let Some(period) = crate::camera::timing::median_step(times_us).filter(|p| *p > 0.0) else {
         return Vec::new();
     };
     steps
@@ -350,7 +350,9 @@ pub fn missing_frames(times_us: &[f64]) -> Vec<MissingFrames> {
 /// found, timed by the messages' own timestamps.
 pub fn recovered_track(samples: &[FoundSample], times_us: &[f64]) -> Track {
     let ticks: Vec<u64> = times_us.iter().map(|t| t.max(0.0).round() as u64).collect();
-    let period = crate::timing::median_step(times_us).unwrap_or(0.0).round() as u32;
+    let period = crate::camera::timing::median_step(times_us)
+        .unwrap_or(0.0)
+        .round() as u32;
     let refs: Vec<SampleRef> = samples
         .iter()
         .enumerate()

@@ -3,8 +3,9 @@
 //! rejected point a small red cross.
 
 use super::field::FieldPoint;
-use super::gray::GrayImage;
-use crate::image::{RgbaImage, colormap};
+use crate::images::colormap::colormap;
+use crate::images::gray::GrayImage;
+use crate::images::rgba::RgbaImage;
 
 /// Draws a line from `a` to `b` in `colour` (DDA, clipped to the image).
 fn line(img: &mut RgbaImage, a: [f64; 2], b: [f64; 2], colour: [u8; 3]) {

@@ -6,7 +6,7 @@
 use rustfft::FftPlanner;
 use rustfft::num_complex::Complex;
 
-use super::gray::GrayImage;
+use crate::images::gray::GrayImage;
 
 /// Operations of the direct sums for a `tw × th` template over ±`radius`.
 pub fn direct_cost(tw: usize, th: usize, radius: usize) -> f64 {

@@ -6,11 +6,11 @@
 
 use std::sync::OnceLock;
 
-use super::gray::{GrayImage, SummedArea};
 use super::peak::{PeakError, Quadratic, surface_peak};
 use super::refine::{RefineError, refine};
 use super::spline::Spline;
 use super::surface::{Normalization, Surface, correlate};
+use crate::images::gray::{GrayImage, SummedArea};
 
 /// An image prepared for matching: its levels, summed-area tables and (made on
 /// first use, once for every match into it) its B-spline.

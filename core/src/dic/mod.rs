@@ -5,7 +5,6 @@
 pub mod draw;
 pub mod fft;
 pub mod field;
-pub mod gray;
 pub mod matcher;
 pub mod peak;
 pub mod refine;

@@ -2,7 +2,7 @@
 //! random places), so an image of it moved by any sub-pixel amount is exact, not
 //! interpolated: the known-shift target for testing and measuring matchers.
 
-use super::gray::GrayImage;
+use crate::images::gray::GrayImage;
 
 /// A deterministic generator (SplitMix64) of uniform and normal numbers.
 #[derive(Debug, Clone)]

@@ -5,7 +5,7 @@
 
 use rayon::prelude::*;
 
-use super::gray::GrayImage;
+use crate::images::gray::GrayImage;
 
 /// The pole of the cubic B-spline's inverse filter, √3 − 2.
 const POLE: f64 = -0.267_949_192_431_122_7;

@@ -3,7 +3,7 @@
 //! (window sums from summed-area tables), as OpenCV's `matchTemplate` does.
 
 use super::fft;
-use super::gray::{GrayImage, SummedArea};
+use crate::images::gray::{GrayImage, SummedArea};
 
 /// How the correlation is normalized.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

@@ -6,7 +6,8 @@
 use serde::Serialize;
 
 use super::Lens;
-use crate::image::{RgbaImage, colormap};
+use crate::images::colormap::colormap;
+use crate::images::rgba::RgbaImage;
 
 /// The projection difference over a grid of A's image.
 #[derive(Debug, Clone, Serialize)]

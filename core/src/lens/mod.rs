@@ -12,10 +12,12 @@ pub mod library;
 pub mod pinhole;
 pub mod projection;
 pub mod radial;
+pub mod refit;
 pub mod series;
 pub mod source;
 pub mod standard;
 pub mod summary;
+pub mod undistort;
 
 pub use fisheye::Fisheye;
 pub use generic::Generic;

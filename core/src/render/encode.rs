@@ -19,8 +19,8 @@ use shiguredo_mp4::mux::{Mp4FileMuxer, Sample};
 use shiguredo_mp4::{TrackKind, Uint};
 
 use crate::container::writer::SampleTiming;
-use crate::image::RgbaImage;
-use crate::picture::ffmpeg::find_ffmpeg;
+use crate::images::rgba::RgbaImage;
+use crate::media::ffmpeg::find_ffmpeg;
 
 /// Which H.264 encoder to use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

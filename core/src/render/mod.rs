@@ -19,16 +19,17 @@
 //! pixels and a fault-free file agree exactly; [`record::TruthRecord`] writes
 //! down every true value and every planted fault.
 
-pub mod clip;
 pub mod encode;
+pub mod output;
 pub mod record;
 pub mod scene;
 pub mod still;
 pub mod suite;
+pub mod target;
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::image::RgbaImage;
+use crate::images::rgba::RgbaImage;
 use crate::lens::Lens;
 use crate::synth::SynthConfig;
 use crate::synth::truth::Truth;

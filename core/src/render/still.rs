@@ -3,7 +3,7 @@
 
 use super::scene::Target;
 use super::{RenderConfig, Renderer};
-use crate::image::RgbaImage;
+use crate::images::rgba::RgbaImage;
 use crate::lens::Lens;
 use crate::motion::MotionPreset;
 use crate::synth::SynthConfig;

@@ -8,8 +8,8 @@ use std::path::Path;
 use serde::Serialize;
 
 use super::RenderConfig;
-use super::clip::{ClipError, VideoSettings, write_clip};
-use crate::axes::AxisMapping;
+use super::output::{ClipError, VideoSettings, write_clip};
+use crate::camera::axes::AxisMapping;
 use crate::motion::MotionPreset;
 use crate::schema::header::clip_metadata::ReadoutDirection;
 use crate::synth::faults::{Fault, Faults};

@@ -3,8 +3,8 @@
 //! confirm, and the stabilizers' fitted gains, each taken only where it is
 //! observable and differs from what the clip declares.
 
-use crate::verify::clip::VerifyReport;
-use crate::verify::model::Gain;
+use crate::camera::stabilizers::Gain;
+use crate::verify::pipeline::VerifyReport;
 
 use super::plan::{Readout, StabilizeSettings};
 

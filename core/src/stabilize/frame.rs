@@ -2,7 +2,7 @@
 //! from the recorded picture where its [`FramePlan`] sends it, bilinear and
 //! multithreaded. The GPU preview does the same math in f32.
 
-use crate::image::RgbaImage;
+use crate::images::rgba::RgbaImage;
 
 use super::plan::{FramePlan, StabilizeError};
 

@@ -6,10 +6,9 @@
 //! gyro, a flipped axis or a wrong readout shows as motion that is left over,
 //! which [`residual`] measures with image matches.
 
-pub mod clip;
 pub mod estimates;
 pub mod frame;
-pub mod orientation;
 pub mod plan;
 pub mod residual;
+pub mod run;
 pub mod smooth;

@@ -8,17 +8,19 @@
 
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
-use crate::axes::AxisMapping;
+use crate::camera::axes::AxisMapping;
+use crate::camera::axes::declared_mapping;
+use crate::camera::error::CameraError;
+use crate::camera::orientation::{CameraTrack, OrientationError, OrientationSource};
+use crate::camera::rows::frame_lens;
+use crate::camera::stabilizers::{Gain, Stabilization};
+use crate::camera::timing::readout_fraction;
+use crate::camera::timing::{exposure_us, is_vertical_readout};
 use crate::clip::Clip;
+use crate::lens::undistort::output_intrinsics;
 use crate::lens::{Intrinsics, Lens};
 use crate::schema::header::clip_metadata::ReadoutDirection;
-use crate::timing::{exposure_us, is_vertical_readout};
-use crate::undistort::output_intrinsics;
-use crate::verify::clip::declared_mapping;
-use crate::verify::model::Gain;
-use crate::verify::observe::{Stabilization, VerifyError, frame_lens, readout_fraction};
 
-use super::orientation::{CameraTrack, OrientationError, OrientationSource};
 use super::smooth::{Smoothing, virtual_path};
 
 /// Rounds of the line lookup (each puts the time at the line found by the last).
@@ -84,7 +86,7 @@ pub enum StabilizeError {
     Orientation(#[from] OrientationError),
     /// The frame's timing or lens is unusable.
     #[error(transparent)]
-    Frame(#[from] VerifyError),
+    Frame(#[from] CameraError),
     /// The frame has no usable timestamps.
     #[error("frame {0}: no usable start/end timestamps")]
     NoTiming(usize),
@@ -212,7 +214,7 @@ impl Stabilizer {
             .virtual_orientation(frame)
             .ok_or(StabilizeError::NoTiming(frame + 1))?;
         let lens = frame_lens(clip, frame, self.size)?;
-        let meta = clip.frame(frame).ok_or(VerifyError::NoFrame(frame + 1))?;
+        let meta = clip.frame(frame).ok_or(CameraError::NoFrame(frame + 1))?;
         let along_rows = is_vertical_readout(self.direction);
         let (w, h) = self.size;
         let count = if along_rows { h } else { w }.max(1);
@@ -354,7 +356,7 @@ mod tests {
         let plan = s.plan(&clip, 2).unwrap();
         let out = output_intrinsics(&plan.lens, 1.0);
         for (u, v) in [(10.0, 20.0), (640.0, 360.0), (1200.0, 700.0)] {
-            let expected = crate::undistort::source_position(&plan.lens, &out, u, v).unwrap();
+            let expected = crate::lens::undistort::source_position(&plan.lens, &out, u, v).unwrap();
             let got = plan.source_position(u, v).unwrap();
             assert!(
                 (got[0] - expected[0]).abs() < 1e-6 && (got[1] - expected[1]).abs() < 1e-6,

@@ -6,9 +6,9 @@
 use nalgebra::{UnitQuaternion, Vector3};
 
 use crate::dic::field::{grid_points, match_field};
-use crate::dic::gray::GrayImage;
 use crate::dic::matcher::{Prepared, Settings};
-use crate::image::RgbaImage;
+use crate::images::gray::GrayImage;
+use crate::images::rgba::RgbaImage;
 use crate::lens::Intrinsics;
 
 /// The grid spacing of the matches, px.

@@ -4,7 +4,7 @@
 
 use std::fmt;
 
-use crate::axes::AxisMapping;
+use crate::camera::axes::AxisMapping;
 use crate::schema::header::clip_metadata::ReadoutDirection;
 
 /// One planted fault.

@@ -1,6 +1,6 @@
 //! Synthetic telemetry from a known truth, for the demo clip, rendered ground-truth
 //! clips, tests and benchmarks: 1 kHz IMU in the body frame Gyroflow reads
-//! (X up, Y left, Z back; see [`crate::axes`]), fused quaternions, OIS and IBIS
+//! (X up, Y left, Z back; see [`crate::camera::axes`]), fused quaternions, OIS and IBIS
 //! with the spec's coverage and guard samples, per-frame lens data,
 //! rolling-shutter frame timestamps and 1 Hz GPS, all computed from one
 //! [`truth::Truth`], with [`faults`] planted on request.

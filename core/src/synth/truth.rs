@@ -6,11 +6,11 @@
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
 use super::SynthConfig;
-use crate::axes;
+use crate::camera::axes;
+use crate::camera::timing::is_vertical_readout;
 use crate::lens::{Fisheye, Lens, Model};
 use crate::motion::CameraPath;
 use crate::schema::header::clip_metadata::ReadoutDirection;
-use crate::timing::is_vertical_readout;
 
 /// Sensor of the synthetic camera: full width, px.
 pub const SENSOR_WIDTH_PX: u32 = 4000;

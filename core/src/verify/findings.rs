@@ -3,8 +3,8 @@
 //! value, its σ and the declared one; what they measure; and what the motion
 //! could not tell.
 
-use super::clip::VerifyReport;
 use super::gains::GainEstimate;
+use super::pipeline::VerifyReport;
 use crate::check::{Finding, Location, Options, Sink};
 
 /// "x ± σ" with `digits` decimals.

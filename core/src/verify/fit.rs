@@ -14,12 +14,12 @@
 //! cost over τ: the margin between the best and the next, in units of s², says
 //! whether the ranking can be trusted.
 
-use super::gyro::GyroPath;
 use super::model::{
     Context, Model, Param, SIGNIFICANCE, Weighted, cost, fit, jackknife_sigma, spread, usable,
 };
 use super::observe::Observation;
-use crate::axes::AxisMapping;
+use crate::camera::axes::AxisMapping;
+use crate::camera::gyro::GyroPath;
 use crate::schema::header::clip_metadata::ReadoutDirection;
 
 /// The most observations a fit uses.

@@ -12,10 +12,11 @@ use serde::Serialize;
 
 use super::fit::{Excitation, MIN_EXCITATION, OBSERVABLE_SIGMA_MS, OffsetEstimate, fit_set};
 use super::model::{
-    Context, Fitted, Gain, Model, Param, SIGNIFICANCE, Weighted, cost, fit, jackknife,
-    jackknife_sigma, spread,
+    Context, Fitted, Model, Param, SIGNIFICANCE, Weighted, cost, fit, jackknife, jackknife_sigma,
+    spread,
 };
 use super::observe::Observation;
+use crate::camera::stabilizers::Gain;
 
 /// A gyro-scale σ above this is not observable.
 pub const OBSERVABLE_SCALE_SIGMA: f64 = 0.02;
@@ -193,8 +194,11 @@ pub fn estimate_stabilizers(
         return StabilizerEstimates::default();
     };
     let sigmas = jackknife_sigmas(&set, ctx, &fitted, &free);
-    let shifts: Vec<Observation> = set.iter().map(|(o, _)| (*o).clone()).collect();
-    let (ois_shift, ibis_shift) = ctx.stabilization.largest_shift(&shifts);
+    let points: Vec<(f64, Option<[f64; 2]>)> = set
+        .iter()
+        .map(|(o, _)| (o.time_a_us, o.px_per_nm[0]))
+        .collect();
+    let (ois_shift, ibis_shift) = ctx.stabilization.largest_shift(&points);
     let estimate = |scale: Param, lag: Param, largest_shift_px: f64| {
         let k = free.iter().position(|p| *p == scale)?;
         let l = free.iter().position(|p| *p == lag)?;

@@ -6,12 +6,11 @@
 //! the readout time and direction, the gyro's scale, the OIS and IBIS records'
 //! sign, scale and lag, and the lens data's lag in frames.
 
-pub mod clip;
 pub mod findings;
 pub mod fit;
 pub mod gains;
-pub mod gyro;
 pub mod lens_lag;
 pub mod model;
 pub mod observe;
+pub mod pipeline;
 pub mod rates;

@@ -14,8 +14,9 @@
 use nalgebra::{DMatrix, DVector, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 
-use super::gyro::GyroPath;
-use super::observe::{Observation, Stabilization};
+use super::observe::Observation;
+use crate::camera::gyro::GyroPath;
+use crate::camera::stabilizers::{Gain, Stabilization};
 use crate::lens::Lens;
 use crate::schema::header::clip_metadata::ReadoutDirection;
 
@@ -27,24 +28,6 @@ pub const SIGNIFICANCE: f64 = 4.0;
 
 /// The Cauchy loss's scale, in σ.
 pub const CAUCHY_SCALE: f64 = 3.0;
-
-/// How a stabilizer's record is read: the shift (and roll) actually applied
-/// at `t` is `scale` × the record at `t + lag_us`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Gain {
-    /// The factor on the recorded values (1: as recorded; −1: sign reversed).
-    pub scale: f64,
-    /// How late the record is, µs (positive: a motion is stamped after it happened).
-    pub lag_us: f64,
-}
-
-impl Gain {
-    /// The record as it stands.
-    pub const RECORDED: Gain = Gain {
-        scale: 1.0,
-        lag_us: 0.0,
-    };
-}
 
 /// One candidate explanation of the telemetry.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -9,7 +9,7 @@ use serde::Serialize;
 
 use super::model::{CAUCHY_SCALE, FrameLenses, information, quadratic};
 use super::observe::Observation;
-use crate::axes::{AxisMapping, body_from_camera};
+use crate::camera::axes::{AxisMapping, body_from_camera};
 
 /// The rate one frame pair measures.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -144,7 +144,7 @@ pub fn gyro_rates(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::axes::camera_from_body;
+    use crate::camera::axes::camera_from_body;
     use crate::lens::fisheye::Fisheye;
     use crate::lens::{Lens, Model};
 

@@ -124,8 +124,10 @@ impl GyrolensApp {
         let repaint = ctx.clone();
         ctx.request_screenshot(move |image| {
             let region = image.region(&rect, Some(ppp));
-            let mut out =
-                gyrolens_core::image::RgbaImage::new(region.size[0] as u32, region.size[1] as u32);
+            let mut out = gyrolens_core::images::rgba::RgbaImage::new(
+                region.size[0] as u32,
+                region.size[1] as u32,
+            );
             out.data = region.as_raw().to_vec();
             let inputs: Vec<&Path> = input.iter().map(PathBuf::as_path).collect();
             let message =

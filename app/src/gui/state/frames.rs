@@ -1,20 +1,19 @@
 //! Video frames of the open document, decoded off the UI thread by the views
-//! that show pictures (the preview, the matching view): the decoder, and
-//! ffmpeg's stream, are kept between frames.
+//! that show pictures (the preview, matching, the optical check): one
+//! [`FrameReader`] kept between frames (its decoder, and ffmpeg's stream),
+//! opened again when the decoder preference changes.
 
 use std::sync::{Arc, Mutex};
 
 use gyrolens_core::clip::Clip;
-use gyrolens_core::image::RgbaImage;
-use gyrolens_core::picture::{
-    DecoderPreference, PictureError, VideoFrames, choose_decoder, find_ffmpeg,
-};
-use gyrolens_core::source::FileSource;
+use gyrolens_core::images::rgba::RgbaImage;
+use gyrolens_core::media::error::PictureError;
+use gyrolens_core::media::frames::{DecoderPreference, FrameReader};
 
-use crate::gui::state::document::{DEMO_CLIP, Source};
+use super::document::{DEMO_CLIP, Source};
 
 /// The video decoder kept between frames.
-pub type SharedFrames = Arc<Mutex<Option<VideoFrames>>>;
+pub type SharedFrames = Arc<Mutex<Option<FrameReader>>>;
 
 /// A decoded frame and the words saying how it was decoded.
 pub struct DecodedFrame {
@@ -36,35 +35,19 @@ pub fn decode_frame(
 ) -> Result<DecodedFrame, PictureError> {
     let video = clip.video.as_ref().ok_or(PictureError::NoVideo)?;
     let frame = clip.video_frame(frame).unwrap_or(frame);
-    let file = match source {
-        Source::File(p) => Some(p.clone()),
-        Source::Demo => None,
-    };
-    let ffmpeg = find_ffmpeg();
-    let choice = choose_decoder(decoder, &video.codec, file.is_some(), ffmpeg.as_deref())?;
-    let mut frames = frames
+    let mut slot = frames
         .lock()
         .map_err(|_| PictureError::NoDecoder("the decoder failed earlier".into()))?;
-    let frames = match &mut *frames {
-        Some(f) if *f.decoder() == choice.decoder => f,
-        slot => slot.insert(VideoFrames::new(choice.decoder.clone())),
+    let reader = match &mut *slot {
+        Some(r) if r.preference() == decoder => r,
+        slot => slot.insert(match source {
+            Source::File(path) => FrameReader::open_file(path, &video.codec, decoder)?,
+            Source::Demo => FrameReader::new(Box::new(DEMO_CLIP), None, &video.codec, decoder)?,
+        }),
     };
-    let image = match &file {
-        Some(path) => {
-            let bytes = FileSource::open(path).map_err(|e| {
-                PictureError::NoDecoder(format!("cannot open {}: {e}", path.display()))
-            })?;
-            frames.frame(clip, &bytes, Some(path), frame)?
-        }
-        None => frames.frame(clip, &DEMO_CLIP, None, frame)?,
-    };
+    let image = reader.clip_frame(clip, frame)?;
     Ok(DecodedFrame {
         image,
-        origin: format!(
-            "frame {} decoded by {} ({})",
-            frame + 1,
-            choice.decoder.describe(),
-            choice.reason
-        ),
+        origin: format!("frame {} decoded by {}", frame + 1, reader.describe()),
     })
 }

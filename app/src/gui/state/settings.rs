@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use gyrolens_core::picture::DecoderPreference;
+use gyrolens_core::media::frames::DecoderPreference;
 use serde::{Deserialize, Serialize};
 
 /// The left panel's tab.

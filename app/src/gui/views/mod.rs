@@ -14,7 +14,7 @@ pub mod workbench;
 
 use eframe::egui;
 use gyrolens_core::lens::Lens;
-use gyrolens_core::verify::clip::VerifyReport;
+use gyrolens_core::verify::pipeline::VerifyReport;
 
 use crate::gui::state::command::Command;
 use crate::gui::state::document::Document;

@@ -3,7 +3,7 @@
 //! the rest), the cells drawn with it, pixel axes, and the colour bar.
 
 use eframe::egui::{self, Color32, Pos2, Rect, Vec2};
-use gyrolens_core::image::colormap;
+use gyrolens_core::images::colormap::colormap;
 
 use super::{colorbar, ticks};
 

@@ -8,7 +8,7 @@
 use std::sync::Arc;
 
 use eframe::egui::{self, Color32, Pos2, Rect, Sense, Vec2, pos2, vec2};
-use gyrolens_core::image::RgbaImage;
+use gyrolens_core::images::rgba::RgbaImage;
 
 /// The most a picture is magnified, screen points per picture pixel over the fit.
 const MAX_ZOOM: f32 = 64.0;

@@ -6,11 +6,11 @@
 use eframe::egui::{
     self, Align2, Color32, FontId, Pos2, Rect, Sense, Stroke, StrokeKind, pos2, vec2,
 };
-use gyrolens_core::schema::header::clip_metadata::ReadoutDirection;
-use gyrolens_core::timing::{
+use gyrolens_core::camera::timing::{
     exposure_midpoint_span_us, exposure_us, is_vertical_readout, readout_row_count,
     row_readout_instant_us,
 };
+use gyrolens_core::schema::header::clip_metadata::ReadoutDirection;
 
 use crate::gui::state::document::Document;
 use crate::gui::widgets::ticks;

@@ -5,10 +5,10 @@ use std::sync::Arc;
 
 use gyrolens_core::clip::Clip;
 use gyrolens_core::dic::field::{FieldPoint, FieldSummary, grid_points, match_field};
-use gyrolens_core::dic::gray::GrayImage;
 use gyrolens_core::dic::matcher::{Prepared, Settings};
-use gyrolens_core::image::RgbaImage;
-use gyrolens_core::picture::DecoderPreference;
+use gyrolens_core::images::gray::GrayImage;
+use gyrolens_core::images::rgba::RgbaImage;
+use gyrolens_core::media::frames::DecoderPreference;
 
 use crate::gui::state::document::Source;
 use crate::gui::state::frames::{SharedFrames, decode_frame};

@@ -14,8 +14,8 @@ use gyrolens_core::dic::field::FieldPoint;
 use gyrolens_core::dic::matcher::{Settings, SubPixel};
 use gyrolens_core::dic::peak::Quadratic;
 use gyrolens_core::dic::surface::Normalization;
-use gyrolens_core::image::colormap;
-use gyrolens_core::picture::DecoderPreference;
+use gyrolens_core::images::colormap::colormap;
+use gyrolens_core::media::frames::DecoderPreference;
 
 use self::job::{FieldKey, Measured, measure};
 use super::{View, ViewContext};

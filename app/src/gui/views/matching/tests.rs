@@ -4,9 +4,9 @@
 
 use egui_kittest::kittest::Queryable as _;
 use gyrolens_core::dic::field::{FieldSummary, grid_points, match_field};
-use gyrolens_core::dic::gray::GrayImage;
 use gyrolens_core::dic::matcher::{Prepared, Settings as MatchSettings};
-use gyrolens_core::picture::DecoderPreference;
+use gyrolens_core::images::gray::GrayImage;
+use gyrolens_core::media::frames::DecoderPreference;
 
 use crate::gui::screenshot::settle;
 use crate::gui::state::document::{DEMO_CLIP, Source};
@@ -30,7 +30,8 @@ fn demo_pair(frame: usize) -> (Prepared, Prepared) {
     let clip = gyrolens_core::clip::Clip::read("demo.mp4", &DEMO_CLIP, &mut |_| {}).unwrap();
     let track = clip.video.as_ref().unwrap().track_index;
     let grey = |n| {
-        let yuv = gyrolens_core::video::decode_frame(&DEMO_CLIP, &clip.movie, track, n).unwrap();
+        let yuv =
+            gyrolens_core::media::h264::decode_frame(&DEMO_CLIP, &clip.movie, track, n).unwrap();
         Prepared::new(GrayImage::from_rgba(&yuv.to_rgba()))
     };
     (grey(frame), grey(frame + 1))

@@ -6,11 +6,11 @@ use std::sync::Arc;
 
 use gyrolens_core::check::Finding;
 use gyrolens_core::clip::Clip;
-use gyrolens_core::dic::gray::GrayImage;
-use gyrolens_core::image::RgbaImage;
-use gyrolens_core::picture::DecoderPreference;
-use gyrolens_core::verify::clip::{VerifyReport, VerifySettings, verify_clip};
+use gyrolens_core::images::gray::GrayImage;
+use gyrolens_core::images::rgba::RgbaImage;
+use gyrolens_core::media::frames::DecoderPreference;
 use gyrolens_core::verify::findings::findings;
+use gyrolens_core::verify::pipeline::{VerifyReport, VerifySettings, verify_clip};
 use gyrolens_core::verify::rates::{PairRate, gyro_rates, pixel_rates};
 
 use crate::gui::state::document::Source;

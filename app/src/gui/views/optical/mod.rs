@@ -14,8 +14,9 @@ use std::sync::Arc;
 
 use eframe::egui::{self, Color32, Rect, Stroke, vec2};
 use egui_plot::{Legend, Line, Plot, PlotPoints, Points, VLine};
-use gyrolens_core::image::{RgbaImage, colormap};
-use gyrolens_core::picture::DecoderPreference;
+use gyrolens_core::images::colormap::colormap;
+use gyrolens_core::images::rgba::RgbaImage;
+use gyrolens_core::media::frames::DecoderPreference;
 
 use self::job::{Verified, VerifyKey, picture, run};
 use super::{View, ViewContext};

@@ -3,7 +3,7 @@
 //! window selects its first frame.
 
 use egui_kittest::kittest::Queryable as _;
-use gyrolens_core::picture::DecoderPreference;
+use gyrolens_core::media::frames::DecoderPreference;
 
 use crate::gui::screenshot::settle;
 use crate::gui::state::document::Source;

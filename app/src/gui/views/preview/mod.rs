@@ -11,15 +11,16 @@ use std::sync::Arc;
 
 use eframe::egui::{self, Color32, Pos2, Rect, Sense, Stroke, pos2, vec2};
 use eframe::egui_wgpu;
-use gyrolens_core::image::RgbaImage;
+use gyrolens_core::camera::timing::readout_marks;
+use gyrolens_core::images::rgba::RgbaImage;
 use gyrolens_core::lens::Lens;
 use gyrolens_core::lens::source::lens_from_clip;
-use gyrolens_core::picture::{DecoderPreference, TargetPattern};
+use gyrolens_core::lens::undistort::{output_intrinsics, source_position, undistort};
+use gyrolens_core::media::frames::DecoderPreference;
+use gyrolens_core::render::target::FlatTarget;
 use gyrolens_core::stabilize::frame::stabilize_picture;
 use gyrolens_core::stabilize::plan::FramePlan;
-use gyrolens_core::timing::readout_marks;
-use gyrolens_core::undistort::{output_intrinsics, source_position, undistort};
-use gyrolens_core::verify::clip::VerifyReport;
+use gyrolens_core::verify::pipeline::VerifyReport;
 
 use self::picture::{Made, PictureChoice, PictureKey, make};
 use self::renderer::{Overlay, PreviewCallback, Uniforms};
@@ -266,8 +267,8 @@ impl Preview {
                 self.choice = PictureChoice::VideoFrame;
             }
             for (pattern, label) in [
-                (TargetPattern::Checkerboard, "Checkerboard target"),
-                (TargetPattern::Grid, "Grid target"),
+                (FlatTarget::Checkerboard, "Checkerboard target"),
+                (FlatTarget::Grid, "Grid target"),
             ] {
                 let on = self.choice == PictureChoice::Target(pattern);
                 if ui.selectable_label(on, label).clicked() {
@@ -409,7 +410,7 @@ impl Preview {
         if !shown || self.pictures.running().is_some() {
             return;
         }
-        let period = gyrolens_core::timing::median_step(&doc.frame_starts_us)
+        let period = gyrolens_core::camera::timing::median_step(&doc.frame_starts_us)
             .map_or(1.0 / 30.0, |us| us * 1e-6);
         let period = std::time::Duration::from_secs_f64(period.min(1.0));
         let now = std::time::Instant::now();
@@ -799,7 +800,9 @@ fn readout(lens: &Lens, fov_scale: f64, [u, v]: [f64; 2], split_u: f64) -> Pixel
 fn vertical_readout(doc: Option<&Document>) -> bool {
     doc.and_then(|d| d.clip.header())
         .and_then(|h| h.clip.as_ref())
-        .is_none_or(|m| gyrolens_core::timing::is_vertical_readout(m.frame_readout_direction()))
+        .is_none_or(|m| {
+            gyrolens_core::camera::timing::is_vertical_readout(m.frame_readout_direction())
+        })
 }
 
 /// The rolling-shutter overlay's legend, in the overlay's own colours (the
@@ -825,7 +828,7 @@ fn marks(
     doc: Option<&Document>,
     frame: usize,
     (width, height): (u32, u32),
-) -> Vec<gyrolens_core::timing::ReadoutMark> {
+) -> Vec<gyrolens_core::camera::timing::ReadoutMark> {
     let Some(doc) = doc else { return Vec::new() };
     let (Some(f), Some(meta)) = (
         doc.clip.frame(frame),
@@ -833,7 +836,7 @@ fn marks(
     ) else {
         return Vec::new();
     };
-    let rows = gyrolens_core::timing::readout_row_count(meta).max(1);
+    let rows = gyrolens_core::camera::timing::readout_row_count(meta).max(1);
     let along = if vertical_readout(Some(doc)) {
         height
     } else {

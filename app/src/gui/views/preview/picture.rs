@@ -5,11 +5,12 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use gyrolens_core::clip::Clip;
-use gyrolens_core::image::RgbaImage;
+use gyrolens_core::images::rgba::RgbaImage;
 use gyrolens_core::lens::Lens;
-use gyrolens_core::picture::{
-    DecoderPreference, PictureError, TargetPattern, read_still, synthetic_target,
-};
+use gyrolens_core::media::error::PictureError;
+use gyrolens_core::media::frames::DecoderPreference;
+use gyrolens_core::media::still::read_still;
+use gyrolens_core::render::target::{FlatTarget, synthetic_target};
 
 use crate::gui::state::document::Source;
 use crate::gui::state::frames::{SharedFrames, decode_frame};
@@ -22,7 +23,7 @@ pub enum PictureChoice {
     /// A PNG or JPEG file.
     Still(PathBuf),
     /// A planar target imaged through the lens.
-    Target(TargetPattern),
+    Target(FlatTarget),
 }
 
 /// Everything a picture depends on: a new key means a new picture.
@@ -40,7 +41,7 @@ pub enum PictureKey {
     /// A still image file.
     Still(PathBuf),
     /// A target through a lens.
-    Target(TargetPattern, Box<Lens>),
+    Target(FlatTarget, Box<Lens>),
 }
 
 /// A finished picture and what made it.

@@ -5,12 +5,12 @@
 use std::sync::Arc;
 
 use eframe::egui_wgpu::{self, wgpu};
-use gyrolens_core::image::RgbaImage;
+use gyrolens_core::camera::timing::{MarkStream, ReadoutMark};
+use gyrolens_core::images::rgba::RgbaImage;
 use gyrolens_core::lens::Lens;
 use gyrolens_core::lens::series::ShaderModel;
+use gyrolens_core::lens::undistort::output_intrinsics;
 use gyrolens_core::stabilize::plan::FramePlan;
-use gyrolens_core::timing::{MarkStream, ReadoutMark};
-use gyrolens_core::undistort::output_intrinsics;
 
 /// Series terms the shader takes.
 pub const MAX_TERMS: usize = 16;

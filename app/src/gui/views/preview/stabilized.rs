@@ -8,13 +8,13 @@ use std::sync::{Arc, Mutex};
 
 use eframe::egui;
 use egui_plot::{Line, Plot, PlotPoints, VLine};
-use gyrolens_core::picture::DecoderPreference;
-use gyrolens_core::stabilize::clip::{FrameResidual, stabilize_frames};
+use gyrolens_core::camera::orientation::OrientationSource;
+use gyrolens_core::media::frames::DecoderPreference;
 use gyrolens_core::stabilize::estimates::with_estimates;
-use gyrolens_core::stabilize::orientation::OrientationSource;
 use gyrolens_core::stabilize::plan::{FramePlan, StabilizeSettings, Stabilizer};
+use gyrolens_core::stabilize::run::{FrameResidual, stabilize_frames};
 use gyrolens_core::stabilize::smooth::Smoothing;
-use gyrolens_core::verify::clip::VerifyReport;
+use gyrolens_core::verify::pipeline::VerifyReport;
 
 use super::renderer::LineTable;
 use crate::gui::state::document::{Document, Source};

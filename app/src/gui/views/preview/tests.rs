@@ -1,10 +1,10 @@
 //! The preview shader against `core`'s CPU undistortion: the same picture and
 //! lens rendered offscreen on the software adapter must match it for every model.
 
-use gyrolens_core::image::RgbaImage;
+use gyrolens_core::images::rgba::RgbaImage;
 use gyrolens_core::lens::projection::angle_of;
+use gyrolens_core::lens::undistort::{output_intrinsics, source_position, undistort};
 use gyrolens_core::lens::{Intrinsics, Lens, Model};
-use gyrolens_core::undistort::{output_intrinsics, source_position, undistort};
 
 use super::renderer::{Overlay, Uniforms, render_offscreen};
 use crate::gui::tests::render_state;
@@ -18,7 +18,7 @@ fn picture() -> RgbaImage {
     )
     .expect("demo clip");
     let video = clip.video.as_ref().expect("video");
-    gyrolens_core::video::decode_frame(
+    gyrolens_core::media::h264::decode_frame(
         &crate::gui::state::document::DEMO_CLIP,
         &clip.movie,
         video.track_index,
@@ -245,8 +245,8 @@ mod view {
     //! The preview driven through the app (without a GPU: the CPU rendering).
 
     use egui_kittest::kittest::Queryable as _;
-    use gyrolens_core::picture::find_ffmpeg;
-    use gyrolens_core::undistort::output_intrinsics;
+    use gyrolens_core::lens::undistort::output_intrinsics;
+    use gyrolens_core::media::ffmpeg::find_ffmpeg;
 
     use crate::gui::state::document::Source;
     use crate::gui::state::settings::{Mode, Settings};
@@ -292,7 +292,7 @@ mod view {
         settle(&mut h);
         h.get_by_label_contains("decoded by ffmpeg (");
         h.get_by_label_contains("ffmpeg is on PATH");
-        h.state_mut().settings.decoder = gyrolens_core::picture::DecoderPreference::BuiltIn;
+        h.state_mut().settings.decoder = gyrolens_core::media::frames::DecoderPreference::BuiltIn;
         settle(&mut h);
         h.get_by_label_contains("built-in H.264 decoder (rust_h264) (chosen in the settings)");
     }

@@ -13,12 +13,14 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use eframe::egui::{self, RichText};
-use gyrolens_core::fit::{DEFAULT_TOLERANCE_PX, FitResult, MAX_TERMS, Target, Terms, refit};
 use gyrolens_core::lens::check::{
     Normalization, SensorGeometry, normalization, normalized, references_text,
 };
 use gyrolens_core::lens::diff::{ProjectionDiff, grid_for, projection_diff};
 use gyrolens_core::lens::gyroflow::Reading;
+use gyrolens_core::lens::refit::{
+    DEFAULT_TOLERANCE_PX, FitResult, MAX_TERMS, Target, Terms, refit,
+};
 use gyrolens_core::lens::source::{LoadedLens, lens_from_clip, read_profile_file};
 use gyrolens_core::lens::{Lens, Model};
 use gyrolens_core::profile::LensProfile;

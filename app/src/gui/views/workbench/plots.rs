@@ -3,9 +3,9 @@
 
 use eframe::egui;
 use egui_plot::{Corner, Legend, Line, Plot, PlotPoints};
-use gyrolens_core::fit::FitResult;
 use gyrolens_core::lens::Lens;
 use gyrolens_core::lens::check::Reference;
+use gyrolens_core::lens::refit::FitResult;
 
 use crate::gui::widgets::ticks;
 use crate::theme;

@@ -7,7 +7,7 @@ use std::sync::Arc;
 use eframe::egui::{self, Color32, Rect, Stroke, Vec2};
 use gyrolens_core::calibrate::maps::FrameMap;
 use gyrolens_core::calibrate::session::SessionReport;
-use gyrolens_core::image::RgbaImage;
+use gyrolens_core::images::rgba::RgbaImage;
 
 use super::Overlay;
 use crate::gui::widgets::heat::{self, Scale};

@@ -6,7 +6,7 @@ use std::sync::{Arc, Mutex};
 
 use gyrolens_core::calibrate::input::Pictures;
 use gyrolens_core::calibrate::session::{SessionReport, SessionSettings, Stage, run_session};
-use gyrolens_core::image::RgbaImage;
+use gyrolens_core::images::rgba::RgbaImage;
 
 use crate::gui::task::Reporter;
 

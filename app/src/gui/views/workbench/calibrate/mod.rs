@@ -82,7 +82,7 @@ pub struct Calibrator {
     /// What the last export did.
     pub export_outcome: Option<String>,
     /// The selected view's picture, by its index among the pictures.
-    pictures: Keyed<usize, Arc<gyrolens_core::image::RgbaImage>>,
+    pictures: Keyed<usize, Arc<gyrolens_core::images::rgba::RgbaImage>>,
     picture: PictureView,
 }
 
@@ -425,7 +425,7 @@ impl Calibrator {
     fn update_picture(
         &mut self,
         ctx: &egui::Context,
-    ) -> Option<Arc<gyrolens_core::image::RgbaImage>> {
+    ) -> Option<Arc<gyrolens_core::images::rgba::RgbaImage>> {
         let done = self.result.as_ref()?;
         let &index = done.report.view_pictures.get(self.selected)?;
         self.pictures.want(&index, || {

@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdout, Command, Stdio};
 use std::sync::{Arc, Mutex};
 
-use super::PictureError;
-use crate::image::RgbaImage;
+use super::error::PictureError;
+use crate::images::rgba::RgbaImage;
 
 /// Frames ahead of a stream's position that are read through rather than
 /// seeking anew (a seek costs a process start and a decode from the keyframe).

@@ -173,9 +173,54 @@ pub fn readout_marks(frame: &FrameMetadata, clip: &ClipMetadata) -> Vec<ReadoutM
         .collect()
 }
 
+/// The fraction of the readout at which the visual point `(x, y)` of a
+/// `width × height` frame is read.
+pub fn readout_fraction(
+    direction: ReadoutDirection,
+    [x, y]: [f64; 2],
+    width: u32,
+    height: u32,
+) -> f64 {
+    let along = |v: f64, n: u32| if n > 1 { v / f64::from(n - 1) } else { 0.0 };
+    match direction {
+        ReadoutDirection::TopToBottom => along(y, height),
+        ReadoutDirection::BottomToTop => 1.0 - along(y, height),
+        ReadoutDirection::LeftToRight => along(x, width),
+        ReadoutDirection::RightToLeft => 1.0 - along(x, width),
+    }
+}
+
+/// When the row holding `point` was exposed: its readout instant
+/// start + f·(end − start), less half the exposure.
+pub fn exposure_time_us(frame: &FrameMetadata, exposure: f64, fraction: f64) -> f64 {
+    frame.start_timestamp_us + fraction * (frame.end_timestamp_us - frame.start_timestamp_us)
+        - exposure / 2.0
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_readout_fraction_follows_the_direction() {
+        use ReadoutDirection as D;
+        let p = [99.0, 30.0];
+        assert_eq!(readout_fraction(D::TopToBottom, p, 100, 61), 0.5);
+        assert_eq!(readout_fraction(D::BottomToTop, p, 100, 61), 0.5);
+        assert_eq!(readout_fraction(D::LeftToRight, p, 100, 61), 1.0);
+        assert_eq!(readout_fraction(D::RightToLeft, p, 100, 61), 0.0);
+        assert_eq!(readout_fraction(D::TopToBottom, [0.0, 0.0], 1, 1), 0.0);
+    }
+
+    #[test]
+    fn a_row_is_exposed_half_an_exposure_before_it_is_read() {
+        let frame = FrameMetadata {
+            start_timestamp_us: 1000.0,
+            end_timestamp_us: 9000.0,
+            ..FrameMetadata::default()
+        };
+        assert_eq!(exposure_time_us(&frame, 2000.0, 0.25), 2000.0);
+    }
     use crate::schema::{ImuData, LensOisData};
 
     #[test]

@@ -7,7 +7,7 @@ use rust_h264::error::DecodeError;
 use rust_h264::nal::{AvccConfig, parse_avcc, parse_avcc_config};
 
 use crate::container::{Movie, Track};
-use crate::image::RgbaImage;
+use crate::images::rgba::RgbaImage;
 use crate::source::ByteSource;
 
 /// Why a frame could not be decoded.

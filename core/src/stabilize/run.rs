@@ -4,7 +4,7 @@
 
 use crate::clip::Clip;
 use crate::dic::matcher::Settings;
-use crate::image::RgbaImage;
+use crate::images::rgba::RgbaImage;
 
 use super::frame::stabilize_picture;
 use super::plan::{StabilizeError, Stabilizer, virtual_turn};

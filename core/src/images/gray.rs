@@ -1,7 +1,7 @@
 //! Grey images for matching, and the summed-area tables that normalize a
 //! correlation in constant time per position.
 
-use crate::image::RgbaImage;
+use crate::images::rgba::RgbaImage;
 
 /// A single-channel image of `f32` levels (0–255), row-major.
 #[derive(Debug, Clone, PartialEq)]

@@ -5,11 +5,11 @@
 
 use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion};
 
-use crate::axes::AxisMapping;
+use crate::camera::axes::AxisMapping;
+use crate::camera::gyro::GyroPath;
 use crate::clip::Clip;
 use crate::schema::Quaternion as ProtoQuaternion;
-use crate::verify::clip::raw_gyro;
-use crate::verify::gyro::GyroPath;
+use crate::verify::pipeline::raw_gyro;
 
 /// Where the camera's orientation comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -44,7 +44,7 @@ pub enum OrientationError {
 }
 
 /// The body frame's axes in camera axes and back (the map is its own inverse;
-/// see [`crate::axes`]).
+/// see [`crate::camera::axes`]).
 fn body_axes() -> Matrix3<f64> {
     Matrix3::new(0.0, -1.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, -1.0)
 }
@@ -184,8 +184,8 @@ impl CameraTrack {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::camera::axes::declared_mapping;
     use crate::synth::{SynthConfig, synthesize_clip};
-    use crate::verify::clip::declared_mapping;
     use nalgebra::Vector3;
 
     fn clip() -> Clip {

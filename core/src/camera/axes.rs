@@ -166,6 +166,15 @@ impl fmt::Display for AxisMapping {
     }
 }
 
+/// The mapping the header declares (`XYZ` when it declares none or one that is no mapping).
+pub fn declared_mapping(clip: &crate::clip::Clip) -> AxisMapping {
+    clip.header()
+        .and_then(|h| h.camera.as_ref())
+        .and_then(|c| c.imu_orientation.as_deref())
+        .and_then(|s| AxisMapping::parse(s).ok())
+        .unwrap_or_else(|| AxisMapping::parse("XYZ").expect("XYZ is a mapping"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -10,7 +10,7 @@
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
-use crate::axes::camera_from_body;
+use crate::camera::axes::camera_from_body;
 
 /// A gyro's integrated orientation path.
 #[derive(Debug, Clone)]

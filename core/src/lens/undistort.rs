@@ -7,7 +7,7 @@
 //! Output pixels whose ray falls outside the source image, or past the model's
 //! radial limit, are transparent.
 
-use crate::image::RgbaImage;
+use crate::images::rgba::RgbaImage;
 use crate::lens::{Intrinsics, Lens};
 
 /// Output focal lengths and principal point for a `width × height` output.
@@ -92,20 +92,6 @@ pub fn undistort(
         }
     });
     out
-}
-
-/// A synthetic target: a checkerboard of `cell` px squares, for previews and tests.
-pub fn checkerboard(width: u32, height: u32, cell: u32) -> RgbaImage {
-    let mut img = RgbaImage::new(width, height);
-    for y in 0..height {
-        for x in 0..width {
-            let on = ((x / cell.max(1)) + (y / cell.max(1))).is_multiple_of(2);
-            let v = if on { 235 } else { 30 };
-            let i = (y as usize * width as usize + x as usize) * 4;
-            img.data[i..i + 4].copy_from_slice(&[v, v, v, 255]);
-        }
-    }
-    img
 }
 
 #[cfg(test)]

@@ -13,20 +13,21 @@ use super::gains::{
     GainEstimate, GyroScaleEstimate, StabilizerEstimates, estimate_gyro_scale,
     estimate_stabilizers, offset_with_corrections,
 };
-use super::gyro::GyroPath;
 use super::lens_lag::{LensLagRanking, rank_lens_lags};
 use super::model::{
-    Context, FrameLenses, Gain, Model, SIGNIFICANCE, cost, information, quadratic, residual,
-    spread, with_stabilizers_read,
+    Context, FrameLenses, Model, SIGNIFICANCE, cost, information, quadratic, residual, spread,
+    with_stabilizers_read,
 };
-use super::observe::{
-    FrameTimes, Observation, Stabilization, VerifyError, frame_lens, observe_pair,
-};
-use crate::axes::AxisMapping;
+use super::observe::{Observation, VerifyError, observe_pair};
+use crate::camera::axes::{AxisMapping, declared_mapping};
+use crate::camera::error::CameraError;
+use crate::camera::gyro::GyroPath;
+use crate::camera::rows::{FrameTimes, frame_lens};
+use crate::camera::stabilizers::{Gain, Stabilization};
 use crate::clip::Clip;
 use crate::dic::field::grid_points;
-use crate::dic::gray::GrayImage;
 use crate::dic::matcher::{Prepared, Settings, SubPixel};
+use crate::images::gray::GrayImage;
 use crate::schema::header::clip_metadata::ReadoutDirection;
 
 /// What a verification uses.
@@ -218,21 +219,12 @@ pub fn raw_gyro(clip: &Clip) -> Vec<(f64, [f64; 3])> {
         .collect()
 }
 
-/// The mapping the header declares (`XYZ` when it declares none or one that is no mapping).
-pub fn declared_mapping(clip: &Clip) -> AxisMapping {
-    clip.header()
-        .and_then(|h| h.camera.as_ref())
-        .and_then(|c| c.imu_orientation.as_deref())
-        .and_then(|s| AxisMapping::parse(s).ok())
-        .unwrap_or_else(|| AxisMapping::parse("XYZ").expect("XYZ is a mapping"))
-}
-
 /// The median difference of consecutive frames' start timestamps over `frames`, µs.
 fn frame_period_us(clip: &Clip, frames: std::ops::Range<usize>) -> Option<f64> {
     let starts: Vec<f64> = frames
         .filter_map(|n| clip.frame(n).map(|f| f.start_timestamp_us))
         .collect();
-    crate::timing::median_step(&starts)
+    crate::camera::timing::median_step(&starts)
 }
 
 /// A weighted straight-line fit of offset against time: the slope and its σ.
@@ -269,12 +261,12 @@ pub fn verify_clip(
     let count = clip.frames.len();
     let (first, end) = (settings.frames.start, settings.frames.end.min(count));
     if first + 1 >= end {
-        return Err(VerifyError::NoFrame(first + 2));
+        return Err(CameraError::NoFrame(first + 2).into());
     }
     let raw = raw_gyro(clip);
     let declared = declared_mapping(clip);
     let path = GyroPath::integrate(raw.iter().map(|&(t, r)| (t, declared.apply(r))))
-        .ok_or(VerifyError::NoGyro)?;
+        .ok_or(CameraError::NoGyro)?;
     let decode = |frame: &mut dyn FnMut(usize) -> Result<GrayImage, String>, n: usize| {
         frame(n).map_err(|message| VerifyError::Decode {
             frame: n + 1,
