@@ -14,3 +14,4 @@ pub mod input;
 pub mod maps;
 pub mod sample;
 pub mod session;
+pub mod words;

@@ -14,3 +14,4 @@ pub mod model;
 pub mod observe;
 pub mod pipeline;
 pub mod rates;
+pub mod words;

@@ -60,7 +60,7 @@ pub fn run(
     Ok(Verified {
         pixel_rates: pixel_rates(&evidence.observations, &evidence.lenses),
         gyro_rates: gyro_rates(&evidence.raw_gyro, report.fitted_mapping, offset_us),
-        lines: crate::commands::verify::describe(&clip.file_name, &report),
+        lines: gyrolens_core::verify::words::describe(&clip.file_name, &report),
         findings: findings(&report),
         report,
         key,

@@ -51,7 +51,7 @@ fn run(
         |n| n.to_string_lossy().into_owned(),
     );
     Ok(Calibrated {
-        lines: crate::commands::calibrate::describe(&name, &report),
+        lines: gyrolens_core::calibrate::words::describe(&name, &report),
         report,
         input,
         pictures: Arc::new(Mutex::new(pictures)),

@@ -1,0 +1,224 @@
+//! A verification in words, a line each: what `gyrolens verify` prints and
+//! the app's optical view shows, written once for both.
+
+use super::fit::{CONFIDENT_MARGIN, OffsetEstimate};
+use super::pipeline::VerifyReport;
+
+/// The offset in words.
+fn offset_words(o: &OffsetEstimate) -> String {
+    if !o.observable {
+        return format!(
+            "not observable (σ {:.2} ms, rate changes {:.1}× the gyro's noise, next best offset {:.1} s² worse: the motion does not fix it)",
+            o.sigma_ms, o.excitation.change, o.ambiguity_margin
+        );
+    }
+    let (sign, word) = if o.offset_ms >= 0.0 {
+        (1.0, "late")
+    } else {
+        (-1.0, "early")
+    };
+    format!(
+        "gyro is {:.3} ± {:.3} ms {word}",
+        sign * o.offset_ms,
+        o.sigma_ms
+    )
+}
+
+/// The report in words, a line each (what `verify` prints and the app shows).
+pub fn describe(name: &str, r: &VerifyReport) -> Vec<String> {
+    let mut out = Vec::new();
+    out.push(format!(
+        "verify {name}: frames {}–{}, {} matches in {} frame pairs",
+        r.frames.0, r.frames.1, r.observations, r.pairs
+    ));
+    out.push(format!("stabilizers: {}", r.stabilizers));
+    if r.fitted_mapping != r.declared || r.corrected_stabilizers {
+        let mut how = Vec::new();
+        if r.fitted_mapping != r.declared {
+            how.push(format!(
+                "IMU axes {} (the ranking's best)",
+                r.fitted_mapping
+            ));
+        }
+        if r.corrected_stabilizers {
+            how.push("the OIS/IBIS records read with their fitted gains".to_owned());
+        }
+        out.push(format!("fits below use: {}", how.join(" and ")));
+    }
+    match &r.offset {
+        Some(o) => out.push(format!(
+            "time offset: {} (declared IMU axes {}; residual variance {:.2}, {} matches used)",
+            offset_words(o),
+            r.declared,
+            o.residual_variance,
+            o.used
+        )),
+        None => out.push(
+            "time offset: nothing to fit (too few matches inside the gyro's span)".to_owned(),
+        ),
+    }
+    match &r.readout {
+        Some(ro) if ro.observable => out.push(format!(
+            "readout time: {:.3} ± {:.3} ms (declared {:.3} ms{}), fitted with the offset ({:+.3} ms)",
+            ro.readout_us * 1e-3,
+            ro.sigma_us * 1e-3,
+            ro.declared_us * 1e-3,
+            if ro.differs() { ": it differs" } else { "" },
+            ro.offset_ms
+        )),
+        Some(ro) => out.push(format!(
+            "readout time: not observable (σ {:.2} ms: the motion does not fix it; declared {:.3} ms)",
+            ro.sigma_us * 1e-3,
+            ro.declared_us * 1e-3
+        )),
+        None => out.push("readout time: nothing to fit".to_owned()),
+    }
+    for (what, value) in r.readouts_too_long() {
+        out.push(format!(
+            "readout time: the {what} {:.3} ms is longer than the frame period ({:.3} ms): impossible",
+            value * 1e-3,
+            r.frame_period_us.unwrap_or(0.0) * 1e-3
+        ));
+    }
+    if let Some(d) = &r.directions
+        && let [best, second, ..] = d.scores.as_slice()
+    {
+        let declared = r.declared_direction;
+        let name = |x: &crate::verify::fit::DirectionScore| x.direction.as_str_name();
+        let verdict = if !d.confident {
+            format!(
+                "not observable: the motion does not tell {} from {} (margin {:.1})",
+                name(best),
+                name(second),
+                d.margin
+            )
+        } else if best.direction == declared {
+            format!(
+                "{} fits best, as declared; margin {:.0}",
+                name(best),
+                d.margin
+            )
+        } else {
+            format!(
+                "looks like {}, not {} as declared: margin {:.0}",
+                name(best),
+                declared.as_str_name(),
+                d.margin
+            )
+        };
+        out.push(format!("readout direction: {verdict}"));
+    }
+    match &r.drift {
+        Some(d) => out.push(format!(
+            "drift: {:+.3} ± {:.3} ms/min over {} windows",
+            d.ms_per_min,
+            d.sigma_ms_per_min,
+            r.windows.iter().filter(|w| w.observable).count()
+        )),
+        None => out.push(
+            "drift: not observable (fewer than two windows with an observable offset)".to_owned(),
+        ),
+    }
+    describe_gains(r, &mut out);
+    let scores = &r.ranking.scores;
+    if let [best, second, ..] = scores.as_slice() {
+        let verdict = if !r.ranking.confident {
+            format!(
+                "not observable: {} and {} fit about as well (margin {:.1}, {} needed)",
+                best.mapping, second.mapping, r.ranking.margin, CONFIDENT_MARGIN
+            )
+        } else if best.mapping == r.declared {
+            format!(
+                "{} fits best, as declared; next {}, margin {:.0}",
+                best.mapping, second.mapping, r.ranking.margin
+            )
+        } else {
+            format!(
+                "look like {}, not {} as declared: margin {:.0} over {}",
+                best.mapping, r.declared, r.ranking.margin, second.mapping
+            )
+        };
+        out.push(format!("IMU axes: {verdict}"));
+    }
+    if !r.windows.is_empty() {
+        out.push("windows:".to_owned());
+        out.push("  frames        middle s   offset ms    σ ms".to_owned());
+        for w in &r.windows {
+            out.push(format!(
+                "  {:>5}–{:<5} {:>9.2} {:>11} {:>7.3}",
+                w.first_frame,
+                w.last_frame,
+                w.middle_s,
+                if w.observable {
+                    format!("{:+.3}", w.offset_ms)
+                } else {
+                    "—".into()
+                },
+                w.sigma_ms
+            ));
+        }
+    }
+    out
+}
+
+/// The gyro scale, the stabilizer records and the lens-data lag in words.
+fn describe_gains(r: &VerifyReport, out: &mut Vec<String>) {
+    match &r.gyro_scale {
+        Some(g) if g.observable => out.push(format!(
+            "gyro scale: the true rotation is {:.4} ± {:.4} × the gyro's{}",
+            g.scale,
+            g.sigma,
+            if g.differs() { ": it differs" } else { "" }
+        )),
+        Some(g) if g.confounded => out.push(
+            "gyro scale: not observable (it trades against the OIS/IBIS gains corrected below)"
+                .to_owned(),
+        ),
+        Some(g) => out.push(format!("gyro scale: not observable (σ {:.3})", g.sigma)),
+        None => out.push("gyro scale: not observable".to_owned()),
+    }
+    for (gain, name) in [
+        (r.stabilizer_gains.ois.as_ref(), "OIS"),
+        (r.stabilizer_gains.ibis.as_ref(), "IBIS"),
+    ] {
+        let Some(g) = gain else { continue };
+        let sign = if g.sign_reversed() {
+            "its sign is reversed"
+        } else if g.sign_known {
+            "its sign is right"
+        } else {
+            "its sign is not observable"
+        };
+        out.push(format!(
+            "{name}: the picture moves {:.3} ± {:.3} × the record ({sign}; shifts up to {:.2} px), lag {}",
+            g.scale,
+            g.scale_sigma,
+            g.largest_shift_px,
+            if g.lag_observable {
+                format!("{:+.2} ± {:.2} ms", g.lag_ms, g.lag_sigma_ms)
+            } else {
+                "not observable".into()
+            }
+        ));
+    }
+    if let Some(lag) = &r.lens_lag {
+        let verdict = match lag.scores.as_slice() {
+            _ if !lag.observable => format!(
+                "not observable (the recorded focal length changes by {:.2} %)",
+                lag.focal_spread * 100.0
+            ),
+            [best, ..] if lag.confident => format!(
+                "{:+} frame(s){}; margin {:.0}",
+                best.frames,
+                if best.frames == 0 {
+                    ", as recorded"
+                } else {
+                    ""
+                },
+                lag.margin
+            ),
+            _ => format!("not observable (margin {:.1})", lag.margin),
+        };
+        out.push(format!("lens-data lag: {verdict}"));
+    }
+}
