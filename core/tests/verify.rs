@@ -15,9 +15,10 @@ use gyrolens_core::motion::MotionPreset;
 use gyrolens_core::render::{RenderConfig, Renderer};
 use gyrolens_core::synth::faults::{Fault, Faults};
 use gyrolens_core::synth::{SynthConfig, synthesize_clip};
-use gyrolens_core::verify::fit::{OffsetEstimate, estimate_offset, rank_mappings};
+use gyrolens_core::verify::mapping::rank_mappings;
 use gyrolens_core::verify::model::{Context, FrameLenses, Model};
 use gyrolens_core::verify::observe::{Observation, observe_pair};
+use gyrolens_core::verify::offset::{OffsetEstimate, estimate_offset};
 use gyrolens_core::verify::pipeline::raw_gyro;
 
 const SIZE: (u32, u32) = (320, 240);
@@ -229,7 +230,7 @@ fn the_stabilizers_are_taken_out_before_the_gyro_is_compared() {
 
 #[test]
 fn a_wrongly_declared_readout_time_is_measured() {
-    use gyrolens_core::verify::fit::estimate_readout;
+    use gyrolens_core::verify::readout::estimate_readout;
     // The sensor reads in 8 ms; the file says 12 ms.
     let m = measure(MotionPreset::Handheld, &["readout_us=12000"]);
     let readout = estimate_readout(&m.observations, &m.ctx(), &m.offset(), 20.0).expect("a fit");
@@ -250,7 +251,7 @@ fn a_wrongly_declared_readout_time_is_measured() {
 #[test]
 fn a_reversed_readout_direction_is_found() {
     use gyrolens_core::schema::header::clip_metadata::ReadoutDirection;
-    use gyrolens_core::verify::fit::rank_directions;
+    use gyrolens_core::verify::readout::rank_directions;
     // Read top to bottom; the file says bottom to top.
     let m = measure(MotionPreset::Handheld, &["readout_direction=BottomToTop"]);
     let ranking = rank_directions(&m.observations, &m.ctx(), &m.offset(), 20.0);

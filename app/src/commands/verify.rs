@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::anyhow;
 use gyrolens_core::verify::findings::findings;
-use gyrolens_core::verify::fit::OffsetEstimate;
+use gyrolens_core::verify::offset::OffsetEstimate;
 use gyrolens_core::verify::pipeline::{VerifyReport, VerifySettings, verify_clip};
 use gyrolens_core::verify::words::describe;
 

@@ -10,12 +10,12 @@
 
 use serde::Serialize;
 
-use super::fit::{Excitation, MIN_EXCITATION, OBSERVABLE_SIGMA_MS, OffsetEstimate, fit_set};
 use super::model::{
     Context, Fitted, Model, Param, SIGNIFICANCE, Weighted, cost, fit, jackknife, jackknife_sigma,
     spread,
 };
 use super::observe::Observation;
+use super::offset::{Excitation, MIN_EXCITATION, OBSERVABLE_SIGMA_MS, OffsetEstimate, fit_set};
 use crate::camera::stabilizers::Gain;
 
 /// A gyro-scale σ above this is not observable.

@@ -5,9 +5,9 @@
 
 use serde::Serialize;
 
-use super::fit::{CONFIDENT_MARGIN, OffsetEstimate, fit_set};
 use super::model::{Context, Model, Param, fit, spread};
 use super::observe::Observation;
+use super::offset::{CONFIDENT_MARGIN, OffsetEstimate, fit_set};
 
 /// The lags tried, ± frames.
 pub const LAGS: i64 = 4;

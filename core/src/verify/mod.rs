@@ -7,11 +7,13 @@
 //! sign, scale and lag, and the lens data's lag in frames.
 
 pub mod findings;
-pub mod fit;
 pub mod gains;
 pub mod lens_lag;
+pub mod mapping;
 pub mod model;
 pub mod observe;
+pub mod offset;
 pub mod pipeline;
 pub mod rates;
+pub mod readout;
 pub mod words;

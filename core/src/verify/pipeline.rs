@@ -4,21 +4,20 @@
 
 use serde::Serialize;
 
-use super::fit::fit_set;
-use super::fit::{
-    DirectionRanking, MappingRanking, OffsetEstimate, ReadoutEstimate, estimate_offset,
-    estimate_readout, rank_directions, rank_mappings,
-};
 use super::gains::{
     GainEstimate, GyroScaleEstimate, StabilizerEstimates, estimate_gyro_scale,
     estimate_stabilizers, offset_with_corrections,
 };
 use super::lens_lag::{LensLagRanking, rank_lens_lags};
+use super::mapping::{MappingRanking, rank_mappings};
 use super::model::{
     Context, FrameLenses, Model, SIGNIFICANCE, cost, information, quadratic, residual, spread,
     with_stabilizers_read,
 };
 use super::observe::{Observation, VerifyError, observe_pair};
+use super::offset::fit_set;
+use super::offset::{OffsetEstimate, estimate_offset};
+use super::readout::{DirectionRanking, ReadoutEstimate, estimate_readout, rank_directions};
 use crate::camera::axes::{AxisMapping, declared_mapping};
 use crate::camera::error::CameraError;
 use crate::camera::gyro::GyroPath;
@@ -66,7 +65,7 @@ impl Default for VerifySettings {
 }
 
 /// About how many templates a clip's matching may take in all: the fits use a
-/// fraction of them (at most [`FIT_OBSERVATIONS`](super::fit::FIT_OBSERVATIONS)),
+/// fraction of them (at most [`FIT_OBSERVATIONS`](super::offset::FIT_OBSERVATIONS)),
 /// and a 1.5 s window at 30 fps still gets 45 × 60 when a long clip is thinned.
 pub const MATCH_BUDGET: usize = 20_000;
 
@@ -259,14 +258,131 @@ pub fn verify_clip(
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<VerifyReport, VerifyError> {
     let count = clip.frames.len();
-    let (first, end) = (settings.frames.start, settings.frames.end.min(count));
-    if first + 1 >= end {
-        return Err(CameraError::NoFrame(first + 2).into());
+    let frames = settings.frames.start..settings.frames.end.min(count);
+    if frames.start + 1 >= frames.end {
+        return Err(CameraError::NoFrame(frames.start + 2).into());
     }
     let raw = raw_gyro(clip);
     let declared = declared_mapping(clip);
     let path = GyroPath::integrate(raw.iter().map(|&(t, r)| (t, declared.apply(r))))
         .ok_or(CameraError::NoGyro)?;
+    let matched = match_frames(clip, frames.clone(), frame, settings, progress)?;
+    let base = Context {
+        path: &path,
+        lenses: &matched.lenses,
+        stabilization: &matched.stabilization,
+        assumed: Model::recorded(0.0),
+    };
+    let observations = &matched.observations;
+    let range = settings.range_ms;
+    let first = first_reading(observations, &base, range);
+    let (ranking, assumed) = rank_readings(observations, &raw, &base, &first, settings);
+    // Then under the mapping the pictures confirm.
+    let fitted_mapping = ranking.contradicts(declared).unwrap_or(declared);
+    let remapped = (fitted_mapping != declared)
+        .then(|| GyroPath::integrate(raw.iter().map(|&(t, r)| (t, fitted_mapping.apply(r)))))
+        .flatten();
+    let recorded = Context {
+        path: remapped.as_ref().unwrap_or(&path),
+        ..base
+    };
+    let reread = remapped.is_some()
+        || assumed.ois != Gain::RECORDED
+        || assumed.ibis != Gain::RECORDED
+        || assumed.gyro_scale != 1.0;
+    // When the mapping or the reading changed, the gains are fitted again
+    // (against the record, the gyro read at its fitted scale) from the better
+    // offset, and the offset from the better reading.
+    let (offset, stabilizer_gains, assumed) = if reread {
+        refit_under(observations, &recorded, assumed, range)
+    } else {
+        (first.offset, first.gains, assumed)
+    };
+    let declared_direction = clip
+        .header()
+        .and_then(|h| h.clip.as_ref())
+        .map_or(ReadoutDirection::TopToBottom, |c| {
+            c.frame_readout_direction()
+        });
+    let timed = fit_timing(
+        observations,
+        &recorded,
+        (offset, stabilizer_gains, assumed),
+        declared_direction,
+        range,
+    );
+    let ctx = Context {
+        assumed: timed.assumed,
+        ..recorded
+    };
+    // Every quantity the reading corrected is fitted again beside the
+    // offset, so that the offset's σ carries their trade-off with it.
+    let offset = timed
+        .offset
+        .map(|o| offset_with_corrections(observations, &ctx, o, range));
+    let gyro_scale = offset
+        .as_ref()
+        .and_then(|o| estimate_gyro_scale(observations, &ctx, o, range));
+    let lens_lag = offset
+        .as_ref()
+        .map(|o| rank_lens_lags(observations, &ctx, o, range));
+    let windows = window_offsets(clip, observations, &ctx, frames.clone(), settings);
+    let Matched {
+        observations,
+        lenses,
+        stabilization,
+    } = matched;
+    Ok(VerifyReport {
+        frames: (frames.start + 1, frames.end),
+        pairs: frames.len() - 1,
+        observations: observations.len(),
+        declared,
+        declared_direction,
+        stabilizers: clip
+            .frame(frames.start)
+            .map_or("no frame metadata", |f| stabilization.describe(f)),
+        offset,
+        readout: timed.readout,
+        frame_period_us: frame_period_us(clip, frames),
+        directions: timed.directions,
+        drift: drift(&windows),
+        windows,
+        ranking,
+        gyro_scale,
+        stabilizer_gains: timed.gains,
+        lens_lag,
+        fitted_mapping,
+        corrected_stabilizers: timed.assumed.ois != Gain::RECORDED
+            || timed.assumed.ibis != Gain::RECORDED,
+        evidence: Evidence {
+            observations,
+            path: remapped.unwrap_or(path),
+            raw_gyro: raw,
+            lenses,
+            stabilization,
+            assumed: timed.assumed,
+        },
+    })
+}
+
+/// The first stage: every frame pair of `frames` matched, each match turned
+/// into an observation (its rows' times, its ray, the stabilizers taken out).
+struct Matched {
+    observations: Vec<Observation>,
+    lenses: FrameLenses,
+    stabilization: Stabilization,
+}
+
+/// Stage 1: decodes the frames one after another (the next prepared while
+/// this pair is matched) and observes each pair.
+fn match_frames(
+    clip: &Clip,
+    frames: std::ops::Range<usize>,
+    frame: &mut dyn FnMut(usize) -> Result<GrayImage, String>,
+    settings: &VerifySettings,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<Matched, VerifyError> {
+    let (first, end) = (frames.start, frames.end);
     let decode = |frame: &mut dyn FnMut(usize) -> Result<GrayImage, String>, n: usize| {
         frame(n).map_err(|message| VerifyError::Decode {
             frame: n + 1,
@@ -328,42 +444,68 @@ pub fn verify_clip(
             previous = std::mem::replace(&mut current, upcoming);
         }
     }
-    let range = settings.range_ms;
-    let base = Context {
-        path: &path,
-        lenses: &lenses,
-        stabilization: &stabilization,
-        assumed: Model::recorded(0.0),
-    };
-    // First under the declared mapping and the stabilizers as recorded: a
-    // stabilizer record that is wrong (a reversed OIS sign makes the picture
-    // move against the gyro) would mislead the mapping ranking, so its
-    // fitted gains are taken before the mappings are ranked.
-    let first_offset = estimate_offset(&observations, &base, range, 0.5);
-    let first_gains = first_offset
+    Ok(Matched {
+        observations,
+        lenses,
+        stabilization,
+    })
+}
+
+/// Stage 2's result: the offset, the stabilizers' gains and the reading of
+/// the records first fitted under the declared mapping.
+struct FirstReading {
+    offset: Option<OffsetEstimate>,
+    gains: StabilizerEstimates,
+    reading: Model,
+}
+
+/// Stage 2: the offset, gains and gyro scale under the declared mapping and
+/// the stabilizers as recorded. A stabilizer record that is wrong (a reversed
+/// OIS sign makes the picture move against the gyro) would mislead the
+/// mapping ranking, so its fitted gains are taken before the mappings are ranked.
+fn first_reading(observations: &[Observation], base: &Context<'_>, range: f64) -> FirstReading {
+    let offset = estimate_offset(observations, base, range, 0.5);
+    let gains = offset
         .as_ref()
-        .map(|o| estimate_stabilizers(&observations, &base, o, range))
+        .map(|o| estimate_stabilizers(observations, base, o, range))
         .unwrap_or_default();
-    let first_scale = first_offset
+    let scale = offset
         .as_ref()
-        .and_then(|o| estimate_gyro_scale(&observations, &base, o, range));
-    let first_reading = best_reading(
-        &observations,
-        &base,
-        first_offset.as_ref(),
-        &first_gains,
-        first_scale.as_ref(),
+        .and_then(|o| estimate_gyro_scale(observations, base, o, range));
+    let reading = best_reading(
+        observations,
+        base,
+        offset.as_ref(),
+        &gains,
+        scale.as_ref(),
         range,
     );
-    let sample = spread(&observations, settings.ranking_observations.max(1));
+    FirstReading {
+        offset,
+        gains,
+        reading,
+    }
+}
+
+/// Stage 3: the 48 mappings ranked under each reading of the records that
+/// could be right, and the ranking (with its reading) whose best mapping fits best.
+fn rank_readings(
+    observations: &[Observation],
+    raw: &[(f64, [f64; 3])],
+    base: &Context<'_>,
+    first: &FirstReading,
+    settings: &VerifySettings,
+) -> (MappingRanking, Model) {
+    let range = settings.range_ms;
+    let sample = spread(observations, settings.ranking_observations.max(1));
     let rank_on = |sample: &[Observation], assumed: Model| {
-        let (read, model) = with_stabilizers_read(sample, &Context { assumed, ..base });
+        let (read, model) = with_stabilizers_read(sample, &Context { assumed, ..*base });
         let ranking = rank_mappings(
             &read,
-            &raw,
+            raw,
             &Context {
                 assumed: model,
-                ..base
+                ..*base
             },
             range.min(20.0),
             2.0,
@@ -375,91 +517,85 @@ pub fn verify_clip(
     // mappings are ranked with the record as it is and as the first fits read
     // it, and the reading whose best mapping fits better is kept.
     let best = |r: &MappingRanking| r.scores.first().map_or(f64::INFINITY, |s| s.offset.cost);
-    let (ranking, assumed) = {
-        let recorded = rank(base.assumed);
-        let chosen = if first_reading == base.assumed {
+    let recorded = rank(base.assumed);
+    let chosen = if first.reading == base.assumed {
+        recorded
+    } else {
+        let alternative = rank(first.reading);
+        if best(&alternative.0) < best(&recorded.0) {
+            alternative
+        } else {
             recorded
-        } else {
-            let alternative = rank(first_reading);
-            if best(&alternative.0) < best(&recorded.0) {
-                alternative
-            } else {
-                recorded
-            }
-        };
-        // Gains fitted under a wrong mapping can be too wrong to read the
-        // records by, and a wrong record can make a wrong mapping look
-        // confident (a reversed OIS under a swapped gyro): the mappings are
-        // ranked once more for each record read with its sign reversed, the
-        // commonest stabilizer fault, and the reading that fits best is kept.
-        let (ois, ibis) = stabilization.recorded();
-        let removable = observations.iter().any(|o| o.px_per_nm[0].is_some());
-        if !removable {
-            chosen
-        } else {
-            let reversed = Gain {
-                scale: -1.0,
-                lag_us: 0.0,
-            };
-            let readings = [(true, false), (false, true), (true, true)]
-                .into_iter()
-                .filter(|&(o, i)| (o <= ois) && (i <= ibis))
-                .map(|(o, i)| Model {
-                    ois: if o { reversed } else { Gain::RECORDED },
-                    ibis: if i { reversed } else { Gain::RECORDED },
-                    ..base.assumed
-                });
-            // A reading that fits a quarter of the sample clearly worse per
-            // match than the chosen one fits all of it is not ranked in full.
-            let screen: Vec<Observation> = sample.iter().step_by(4).cloned().collect();
-            let per_match = |r: &MappingRanking| {
-                r.scores.first().map_or(f64::INFINITY, |s| {
-                    s.offset.cost / s.offset.used.max(1) as f64
-                })
-            };
-            let bar = SCREEN_TOLERANCE * per_match(&chosen.0);
-            readings
-                .filter(|&m| m != chosen.1)
-                .filter(|&m| per_match(&rank_on(&screen, m).0) < bar)
-                .map(rank)
-                .min_by(|a, b| best(&a.0).total_cmp(&best(&b.0)))
-                .filter(|r| best(&r.0) < best(&chosen.0))
-                .unwrap_or(chosen)
         }
     };
-    // Then under the mapping the pictures confirm.
-    let fitted_mapping = ranking.contradicts(declared).unwrap_or(declared);
-    let remapped = (fitted_mapping != declared)
-        .then(|| GyroPath::integrate(raw.iter().map(|&(t, r)| (t, fitted_mapping.apply(r)))))
-        .flatten();
-    let recorded = Context {
-        path: remapped.as_ref().unwrap_or(&path),
-        ..base
+    // Gains fitted under a wrong mapping can be too wrong to read the
+    // records by, and a wrong record can make a wrong mapping look
+    // confident (a reversed OIS under a swapped gyro): the mappings are
+    // ranked once more for each record read with its sign reversed, the
+    // commonest stabilizer fault, and the reading that fits best is kept.
+    let (ois, ibis) = base.stabilization.recorded();
+    let removable = observations.iter().any(|o| o.px_per_nm[0].is_some());
+    if !removable {
+        return chosen;
+    }
+    let reversed = Gain {
+        scale: -1.0,
+        lag_us: 0.0,
     };
-    let gains_read = assumed.ois != Gain::RECORDED || assumed.ibis != Gain::RECORDED;
-    let scaled = assumed.gyro_scale != 1.0;
-    // When the mapping or the reading changed, the gains are fitted again
-    // (against the record, the gyro read at its fitted scale) from the better
-    // offset, and the offset from the better reading.
-    let (offset, stabilizer_gains, assumed) = if remapped.is_some() || gains_read || scaled {
-        refit_under(&observations, &recorded, assumed, range)
-    } else {
-        (first_offset, first_gains, assumed)
+    let readings = [(true, false), (false, true), (true, true)]
+        .into_iter()
+        .filter(|&(o, i)| (o <= ois) && (i <= ibis))
+        .map(|(o, i)| Model {
+            ois: if o { reversed } else { Gain::RECORDED },
+            ibis: if i { reversed } else { Gain::RECORDED },
+            ..base.assumed
+        });
+    // A reading that fits a quarter of the sample clearly worse per
+    // match than the chosen one fits all of it is not ranked in full.
+    let screen: Vec<Observation> = sample.iter().step_by(4).cloned().collect();
+    let per_match = |r: &MappingRanking| {
+        r.scores.first().map_or(f64::INFINITY, |s| {
+            s.offset.cost / s.offset.used.max(1) as f64
+        })
     };
+    let bar = SCREEN_TOLERANCE * per_match(&chosen.0);
+    readings
+        .filter(|&m| m != chosen.1)
+        .filter(|&m| per_match(&rank_on(&screen, m).0) < bar)
+        .map(rank)
+        .min_by(|a, b| best(&a.0).total_cmp(&best(&b.0)))
+        .filter(|r| best(&r.0) < best(&chosen.0))
+        .unwrap_or(chosen)
+}
+
+/// Stage 5's result: the readout direction and time the pictures confirm,
+/// and the offset and gains fitted along them.
+struct Timed {
+    directions: Option<DirectionRanking>,
+    readout: Option<ReadoutEstimate>,
+    offset: Option<OffsetEstimate>,
+    gains: StabilizerEstimates,
+    assumed: Model,
+}
+
+/// Stage 5: the readout direction ranked, the readout time measured along
+/// the direction the pictures confirm; a readout time or direction they
+/// contradict moves every row, so the gains and the offset are fitted again
+/// along the measured timing.
+fn fit_timing(
+    observations: &[Observation],
+    recorded: &Context<'_>,
+    (offset, gains, assumed): (Option<OffsetEstimate>, StabilizerEstimates, Model),
+    declared_direction: ReadoutDirection,
+    range: f64,
+) -> Timed {
     let ctx = Context {
         assumed,
-        ..recorded
+        ..*recorded
     };
     let directions = offset
         .as_ref()
-        .map(|o| rank_directions(&observations, &ctx, o, range));
-    let declared_direction = clip
-        .header()
-        .and_then(|h| h.clip.as_ref())
-        .map_or(ReadoutDirection::TopToBottom, |c| {
-            c.frame_readout_direction()
-        });
-    // The readout time is measured along the direction the pictures confirm.
+        .map(|o| rank_directions(observations, &ctx, o, range));
     let along = Context {
         assumed: Model {
             direction: directions
@@ -471,9 +607,7 @@ pub fn verify_clip(
     };
     let readout = offset
         .as_ref()
-        .and_then(|o| estimate_readout(&observations, &along, o, range));
-    // A readout time or direction the pictures contradict moves every row:
-    // the gains and the offset are fitted again along the measured timing.
+        .and_then(|o| estimate_readout(observations, &along, o, range));
     let timing = Model {
         direction: along.assumed.direction,
         readout_us: readout
@@ -482,41 +616,43 @@ pub fn verify_clip(
             .map(|r| r.readout_us),
         ..assumed
     };
-    let (offset, stabilizer_gains, assumed) = if timing == assumed {
-        (offset, stabilizer_gains, assumed)
+    let (offset, gains, assumed) = if timing == assumed {
+        (offset, gains, assumed)
     } else {
-        let (offset, gains, assumed) = refit_under(&observations, &recorded, timing, range);
-        let measured = stabilizer_gains.ois.is_some() || stabilizer_gains.ibis.is_some();
-        (
-            offset,
-            if measured { gains } else { stabilizer_gains },
-            assumed,
-        )
+        let (offset, refitted, assumed) = refit_under(observations, recorded, timing, range);
+        let measured = gains.ois.is_some() || gains.ibis.is_some();
+        (offset, if measured { refitted } else { gains }, assumed)
     };
-    let ctx = Context {
+    Timed {
+        directions,
+        readout,
+        offset,
+        gains,
         assumed,
-        ..recorded
-    };
-    // Every quantity the reading corrected is fitted again beside the
-    // offset, so that the offset's σ carries their trade-off with it.
-    let offset = offset.map(|o| offset_with_corrections(&observations, &ctx, o, range));
-    let gyro_scale = offset
-        .as_ref()
-        .and_then(|o| estimate_gyro_scale(&observations, &ctx, o, range));
-    let lens_lag = offset
-        .as_ref()
-        .map(|o| rank_lens_lags(&observations, &ctx, o, range));
+    }
+}
+
+/// Stage 7: the offset fitted over each window of `settings.window_frames`
+/// frames, under the final reading.
+fn window_offsets(
+    clip: &Clip,
+    observations: &[Observation],
+    ctx: &Context<'_>,
+    frames: std::ops::Range<usize>,
+    settings: &VerifySettings,
+) -> Vec<WindowOffset> {
     let origin_us = clip.frame(0).map_or(0.0, |f| f.start_timestamp_us);
-    let windows: Vec<WindowOffset> = (first..end - 1)
-        .step_by(settings.window_frames.max(2))
+    let step = settings.window_frames.max(2);
+    (frames.start..frames.end - 1)
+        .step_by(step)
         .filter_map(|start| {
-            let stop = (start + settings.window_frames.max(2)).min(end - 1);
+            let stop = (start + step).min(frames.end - 1);
             let inside: Vec<Observation> = observations
                 .iter()
                 .filter(|o| (start..stop).contains(&o.frame_a))
                 .cloned()
                 .collect();
-            let fit = estimate_offset(&inside, &ctx, range, 1.0)?;
+            let fit = estimate_offset(&inside, ctx, settings.range_ms, 1.0)?;
             let middle_us = inside.iter().map(|o| o.time_a_us).sum::<f64>() / inside.len() as f64;
             Some(WindowOffset {
                 first_frame: start + 1,
@@ -527,37 +663,7 @@ pub fn verify_clip(
                 observable: fit.observable,
             })
         })
-        .collect();
-    Ok(VerifyReport {
-        frames: (first + 1, end),
-        pairs: end - first - 1,
-        observations: observations.len(),
-        declared,
-        declared_direction,
-        stabilizers: clip
-            .frame(first)
-            .map_or("no frame metadata", |f| stabilization.describe(f)),
-        offset,
-        readout,
-        frame_period_us: frame_period_us(clip, first..end),
-        directions,
-        drift: drift(&windows),
-        windows,
-        ranking,
-        gyro_scale,
-        stabilizer_gains,
-        lens_lag,
-        fitted_mapping,
-        corrected_stabilizers: assumed.ois != Gain::RECORDED || assumed.ibis != Gain::RECORDED,
-        evidence: Evidence {
-            observations,
-            path: remapped.unwrap_or(path),
-            raw_gyro: raw,
-            lenses,
-            stabilization,
-            assumed,
-        },
-    })
+        .collect()
 }
 
 /// The offset, the stabilizer gains and the reading they establish, under
@@ -613,7 +719,7 @@ fn refit_under(
 fn best_reading(
     observations: &[Observation],
     base: &Context<'_>,
-    offset: Option<&super::fit::OffsetEstimate>,
+    offset: Option<&super::offset::OffsetEstimate>,
     gains: &StabilizerEstimates,
     scale: Option<&GyroScaleEstimate>,
     range_ms: f64,

@@ -1,7 +1,7 @@
 //! A verification in words, a line each: what `gyrolens verify` prints and
 //! the app's optical view shows, written once for both.
 
-use super::fit::{CONFIDENT_MARGIN, OffsetEstimate};
+use super::offset::{CONFIDENT_MARGIN, OffsetEstimate};
 use super::pipeline::VerifyReport;
 
 /// The offset in words.
@@ -84,7 +84,7 @@ pub fn describe(name: &str, r: &VerifyReport) -> Vec<String> {
         && let [best, second, ..] = d.scores.as_slice()
     {
         let declared = r.declared_direction;
-        let name = |x: &crate::verify::fit::DirectionScore| x.direction.as_str_name();
+        let name = |x: &crate::verify::readout::DirectionScore| x.direction.as_str_name();
         let verdict = if !d.confident {
             format!(
                 "not observable: the motion does not tell {} from {} (margin {:.1})",
