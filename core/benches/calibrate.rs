@@ -10,7 +10,8 @@ use std::time::Instant;
 
 use gyrolens_core::calibrate::board::Board;
 use gyrolens_core::calibrate::detect::{ViewSettings, find_board};
-use gyrolens_core::calibrate::fit::{Kind, calibrate};
+use gyrolens_core::calibrate::fit::calibrate;
+use gyrolens_core::calibrate::kind::Kind;
 use gyrolens_core::images::gray::GrayImage;
 use gyrolens_core::render::scene::Target;
 use gyrolens_core::render::still::still_view;

@@ -6,7 +6,8 @@
 
 use gyrolens_core::calibrate::board::Board;
 use gyrolens_core::calibrate::detect::{BoardView, ViewRejection, ViewSettings, find_board};
-use gyrolens_core::calibrate::fit::{Kind, calibrate};
+use gyrolens_core::calibrate::fit::calibrate;
+use gyrolens_core::calibrate::kind::Kind;
 use gyrolens_core::images::gray::GrayImage;
 use gyrolens_core::lens::Lens;
 use gyrolens_core::render::scene::Target;

@@ -6,8 +6,8 @@ use std::path::PathBuf;
 
 use anyhow::anyhow;
 use gyrolens_core::calibrate::board::Board;
-use gyrolens_core::calibrate::fit::Kind;
 use gyrolens_core::calibrate::input::{InputError, Pictures};
+use gyrolens_core::calibrate::kind::Kind;
 use gyrolens_core::calibrate::session::{SessionSettings, Stage, run_session};
 use gyrolens_core::calibrate::words::describe;
 use gyrolens_core::profile::ProfileFacts;

@@ -11,8 +11,10 @@ use serde::Serialize;
 
 use super::board::Board;
 use super::detect::BoardView;
-use super::fit::{Calibration, CalibrationError, Kind, MIN_VIEWS, calibrate};
+use super::fit::{Calibration, CalibrationError, calibrate};
+use super::kind::Kind;
 use super::maps::{FrameGrid, FrameMap};
+use super::problem::MIN_VIEWS;
 use crate::lens::Lens;
 
 /// Where `b` sees the direction `a` sees at `px`, after turning by `turn`.

@@ -8,10 +8,15 @@
 pub mod board;
 pub mod compare;
 pub mod corner;
+pub mod covariance;
 pub mod detect;
 pub mod fit;
 pub mod input;
+pub mod kind;
 pub mod maps;
+pub mod outliers;
+pub mod problem;
 pub mod sample;
+pub mod seed;
 pub mod session;
 pub mod words;

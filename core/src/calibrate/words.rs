@@ -1,7 +1,7 @@
 //! A calibration in words, a line each: what `gyrolens calibrate` prints and
 //! the app's calibration view shows, written once for both.
 
-use super::fit::Kind;
+use super::kind::Kind;
 use super::session::{FittedModel, ModelFit, Outcome, SessionReport};
 
 /// "a ± b" with b's precision.

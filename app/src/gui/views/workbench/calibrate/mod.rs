@@ -14,7 +14,7 @@ use std::sync::Arc;
 
 use eframe::egui::{self, RichText};
 use gyrolens_core::calibrate::board::Board;
-use gyrolens_core::calibrate::fit::Kind;
+use gyrolens_core::calibrate::kind::Kind;
 use gyrolens_core::calibrate::session::{FittedModel, Outcome, SessionSettings};
 use gyrolens_core::lens::source::{LoadedLens, lens_from_profile};
 use gyrolens_core::profile::ProfileFacts;
