@@ -108,7 +108,7 @@ fn main() {
 /// Each CSV stream written to a sink, as `gyrolens export` writes it (through
 /// a 1 MiB buffer), best and median of 5.
 fn export(clip: &Clip) {
-    use gyrolens_core::export::{CsvStream, write_csv};
+    use gyrolens_core::export::csv::{CsvStream, write_csv};
     for (name, stream, rows) in [
         ("imu", CsvStream::Imu, clip.streams.imu.len()),
         (

@@ -5,7 +5,7 @@
 use gyrolens_core::check::{Options, check_clip};
 use gyrolens_core::clip::Clip;
 use gyrolens_core::container::{SampleTiming, telemetry_only_mp4};
-use gyrolens_core::export::{CsvStream, write_csv};
+use gyrolens_core::export::csv::{CsvStream, write_csv};
 use gyrolens_core::lens::refit::{Target, Terms, refit};
 use gyrolens_core::lens::source::lens_from_clip;
 use gyrolens_core::schema::Main;

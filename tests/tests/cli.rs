@@ -1,6 +1,6 @@
 //! The real `gyrolens` binary on the bundled demo clip and on files built here.
 
-use gyrolens_core::export::read_jsonl;
+use gyrolens_core::export::jsonl::read_jsonl;
 use gyrolens_tests::bin::{demo_clip, run};
 use gyrolens_tests::mp4::{Layout, TrackSpec, movie};
 

@@ -3,9 +3,9 @@
 use std::path::Path;
 
 use gyrolens_core::clip::Clip;
-use gyrolens_core::export::{
-    CsvStream, Selection, selected_messages, write_csv_selected, write_jsonl,
-};
+use gyrolens_core::export::csv::{CsvStream, write_csv_selected};
+use gyrolens_core::export::jsonl::write_jsonl;
+use gyrolens_core::export::selection::{Selection, selected_messages};
 
 use super::{finish, open_clip, output, written};
 use crate::{ExportFormat, Failure, StreamName};

@@ -6,7 +6,9 @@ use std::path::Path;
 
 use anyhow::Context as _;
 use gyrolens_core::container::{InjectOptions, WriteError, inject_with};
-use gyrolens_core::export::{JsonlError, read_jsonl_numbered, utf8_text, validate_for_inject};
+use gyrolens_core::export::jsonl::{
+    JsonlError, read_jsonl_numbered, utf8_text, validate_for_inject,
+};
 use gyrolens_core::source::FileSource;
 
 use crate::Failure;

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use gyrolens_core::export::write_jsonl;
+use gyrolens_core::export::jsonl::write_jsonl;
 use gyrolens_core::synth::{SynthConfig, synthesize};
 
 use super::{finish, output, written};

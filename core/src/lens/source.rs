@@ -211,7 +211,7 @@ pub fn read_profile_file(
         path: shown.clone(),
         why,
     };
-    let text = crate::export::utf8_text(&bytes)
+    let text = crate::export::jsonl::utf8_text(&bytes)
         .map_err(|e| not_a_profile(format!("not a lens profile: {e}")))?;
     let profile = LensProfile::from_json(text).map_err(|e| not_a_profile(e.to_string()))?;
     lens_from_profile_read(profile, &name, reading).map_err(|e| not_a_profile(e.to_string()))

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use eframe::egui;
-use gyrolens_core::export::{CsvStream, write_csv_range};
+use gyrolens_core::export::csv::{CsvStream, write_csv_range};
 
 use super::GyrolensApp;
 use crate::gui::state::document::Source;
