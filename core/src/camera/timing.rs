@@ -59,21 +59,72 @@ pub fn median_step(times: &[f64]) -> Option<f64> {
     steps.get(steps.len() / 2).copied()
 }
 
-/// Whether rows are read along the frame's height (`TopToBottom`, `BottomToTop`).
-pub fn is_vertical_readout(direction: ReadoutDirection) -> bool {
-    matches!(
-        direction,
-        ReadoutDirection::TopToBottom | ReadoutDirection::BottomToTop
-    )
+/// How a readout direction orders a frame's lines: the one place the four
+/// directions are told apart (row timing, the rolling-shutter view, the
+/// renderer and the stabilizer all ask it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ReadoutOrder {
+    /// Lines are rows (read along the height); else columns.
+    pub vertical: bool,
+    /// The last visual line (bottom row, right column) is read first.
+    pub reversed: bool,
+}
+
+impl ReadoutOrder {
+    /// The order `direction` reads lines in.
+    pub fn of(direction: ReadoutDirection) -> Self {
+        use ReadoutDirection::*;
+        Self {
+            vertical: matches!(direction, TopToBottom | BottomToTop),
+            reversed: matches!(direction, BottomToTop | RightToLeft),
+        }
+    }
+
+    /// How many lines a `width × height` frame has in this order.
+    pub fn lines(self, width: u32, height: u32) -> u32 {
+        if self.vertical { height } else { width }
+    }
+
+    /// The readout-order position of the visual point `[x, y]` of a frame
+    /// of `lines` lines: its line counted from the first read, continuous.
+    pub fn position(self, [x, y]: [f64; 2], lines: u32) -> f64 {
+        let visual = if self.vertical { y } else { x };
+        self.flip(visual, lines)
+    }
+
+    /// The visual line (top-down row, left-right column) at readout-order
+    /// position `position` of `lines` lines; the inverse of [`Self::position`].
+    pub fn visual(self, position: f64, lines: u32) -> f64 {
+        self.flip(position, lines)
+    }
+
+    fn flip(self, v: f64, lines: u32) -> f64 {
+        if self.reversed {
+            f64::from(lines.max(1) - 1) - v
+        } else {
+            v
+        }
+    }
+
+    /// The first line read, in words ("top row first").
+    pub fn first_line(self) -> &'static str {
+        match (self.vertical, self.reversed) {
+            (true, false) => "top row first",
+            (true, true) => "bottom row first",
+            (false, false) => "left column first",
+            (false, true) => "right column first",
+        }
+    }
+
+    /// What a line is called: "row" or "column".
+    pub fn line_name(self) -> &'static str {
+        if self.vertical { "row" } else { "column" }
+    }
 }
 
 /// Number of rows N in readout order: frame height for vertical readout, width for horizontal.
 pub fn readout_row_count(clip: &ClipMetadata) -> u32 {
-    if is_vertical_readout(clip.frame_readout_direction()) {
-        clip.frame_height
-    } else {
-        clip.frame_width
-    }
+    ReadoutOrder::of(clip.frame_readout_direction()).lines(clip.frame_width, clip.frame_height)
 }
 
 /// `row_readout_instant(r) = start + r/(N−1)·(end − start)` for a row index in readout order.
@@ -85,16 +136,6 @@ pub fn row_readout_instant_us(frame: &FrameMetadata, row: u32, rows: u32) -> f64
     frame.start_timestamp_us + fraction * (frame.end_timestamp_us - frame.start_timestamp_us)
 }
 
-/// Converts a visual row or column index (top-down, left-right) to readout order.
-pub fn readout_index_of_visual(direction: ReadoutDirection, visual: u32, rows: u32) -> u32 {
-    match direction {
-        ReadoutDirection::TopToBottom | ReadoutDirection::LeftToRight => visual,
-        ReadoutDirection::BottomToTop | ReadoutDirection::RightToLeft => {
-            rows.saturating_sub(1).saturating_sub(visual)
-        }
-    }
-}
-
 /// `[start − exposure/2, end − exposure/2]`: the row-exposure-midpoint span that
 /// OIS and IBIS samples must cover (the proto's SAMPLE-COVERAGE REQUIREMENT).
 pub fn exposure_midpoint_span_us(frame: &FrameMetadata, exposure_us: f64) -> (f64, f64) {
@@ -102,11 +143,6 @@ pub fn exposure_midpoint_span_us(frame: &FrameMetadata, exposure_us: f64) -> (f6
         frame.start_timestamp_us - exposure_us / 2.0,
         frame.end_timestamp_us - exposure_us / 2.0,
     )
-}
-
-/// `frame_center_of_capture = (start + end)/2 − exposure/2`.
-pub fn frame_center_of_capture_us(frame: &FrameMetadata, exposure_us: f64) -> f64 {
-    (frame.start_timestamp_us + frame.end_timestamp_us) / 2.0 - exposure_us / 2.0
 }
 
 /// Which stream a readout mark belongs to.
@@ -142,10 +178,7 @@ pub fn readout_marks(frame: &FrameMetadata, clip: &ClipMetadata) -> Vec<ReadoutM
     }
     let half_exposure = exposure_us(frame, Some(clip)).map_or(0.0, |(e, _)| e / 2.0);
     let last = f64::from(rows - 1);
-    let reversed = matches!(
-        clip.frame_readout_direction(),
-        ReadoutDirection::BottomToTop | ReadoutDirection::RightToLeft
-    );
+    let order = ReadoutOrder::of(clip.frame_readout_direction());
     let times = frame
         .imu
         .iter()
@@ -165,7 +198,7 @@ pub fn readout_marks(frame: &FrameMetadata, clip: &ClipMetadata) -> Vec<ReadoutM
     times
         .filter_map(|(stream, t)| {
             let r = (t? + half_exposure - frame.start_timestamp_us) / span * last;
-            let line = if reversed { last - r } else { r };
+            let line = order.visual(r, rows);
             (0.0..=last)
                 .contains(&line)
                 .then_some(ReadoutMark { stream, line })
@@ -181,12 +214,12 @@ pub fn readout_fraction(
     width: u32,
     height: u32,
 ) -> f64 {
-    let along = |v: f64, n: u32| if n > 1 { v / f64::from(n - 1) } else { 0.0 };
-    match direction {
-        ReadoutDirection::TopToBottom => along(y, height),
-        ReadoutDirection::BottomToTop => 1.0 - along(y, height),
-        ReadoutDirection::LeftToRight => along(x, width),
-        ReadoutDirection::RightToLeft => 1.0 - along(x, width),
+    let order = ReadoutOrder::of(direction);
+    let lines = order.lines(width, height);
+    if lines > 1 {
+        order.position([x, y], lines) / f64::from(lines - 1)
+    } else {
+        0.0
     }
 }
 

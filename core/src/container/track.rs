@@ -106,11 +106,6 @@ impl Track {
         empty_us
     }
 
-    /// Whether the edit list has more than one media segment (only the first is applied).
-    pub fn has_complex_edits(&self) -> bool {
-        self.edits.iter().filter(|e| e.media_time >= 0).count() > 1
-    }
-
     /// Presentation time in microseconds of a sample, with the edit shift applied.
     pub fn presentation_time_us(&self, sample: &SampleRef, movie_timescale: u32) -> f64 {
         let media = sample.decode_time as f64 + sample.composition_offset as f64;

@@ -15,7 +15,7 @@ use crate::camera::orientation::{CameraTrack, OrientationError, OrientationSourc
 use crate::camera::rows::frame_lens;
 use crate::camera::stabilizers::{Gain, Stabilization};
 use crate::camera::timing::readout_fraction;
-use crate::camera::timing::{exposure_us, is_vertical_readout};
+use crate::camera::timing::{ReadoutOrder, exposure_us};
 use crate::clip::Clip;
 use crate::lens::undistort::output_intrinsics;
 use crate::lens::{Intrinsics, Lens};
@@ -215,7 +215,7 @@ impl Stabilizer {
             .ok_or(StabilizeError::NoTiming(frame + 1))?;
         let lens = frame_lens(clip, frame, self.size)?;
         let meta = clip.frame(frame).ok_or(CameraError::NoFrame(frame + 1))?;
-        let along_rows = is_vertical_readout(self.direction);
+        let along_rows = ReadoutOrder::of(self.direction).vertical;
         let (w, h) = self.size;
         let count = if along_rows { h } else { w }.max(1);
         let offset_us = self.settings.offset_ms * 1e3;

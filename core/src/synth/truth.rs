@@ -7,10 +7,9 @@ use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
 use super::SynthConfig;
 use crate::camera::axes;
-use crate::camera::timing::is_vertical_readout;
+use crate::camera::timing::ReadoutOrder;
 use crate::lens::{Fisheye, Lens, Model};
 use crate::motion::CameraPath;
-use crate::schema::header::clip_metadata::ReadoutDirection;
 
 /// Sensor of the synthetic camera: full width, px.
 pub const SENSOR_WIDTH_PX: u32 = 4000;
@@ -144,11 +143,7 @@ impl Truth {
 
     /// The number of lines read in sequence: rows, or columns for horizontal readout.
     pub fn lines(&self) -> u32 {
-        if is_vertical_readout(self.cfg.readout_direction) {
-            self.cfg.height
-        } else {
-            self.cfg.width
-        }
+        ReadoutOrder::of(self.cfg.readout_direction).lines(self.cfg.width, self.cfg.height)
     }
 
     /// The readout-order index of the line holding pixel (x, y).
@@ -159,13 +154,7 @@ impl Truth {
     /// The readout-order position of a point in the image, continuous: a row (or
     /// column) index counted from the first-read line.
     pub fn readout_position(&self, px: [f64; 2]) -> f64 {
-        let (w, h) = (f64::from(self.cfg.width), f64::from(self.cfg.height));
-        match self.cfg.readout_direction {
-            ReadoutDirection::TopToBottom => px[1],
-            ReadoutDirection::BottomToTop => h - 1.0 - px[1],
-            ReadoutDirection::LeftToRight => px[0],
-            ReadoutDirection::RightToLeft => w - 1.0 - px[0],
-        }
+        ReadoutOrder::of(self.cfg.readout_direction).position(px, self.lines())
     }
 
     /// Focal-length scale at `t_us` (1 unless a zoom is configured): a smooth step
@@ -299,6 +288,7 @@ impl Truth {
 mod tests {
     use super::*;
     use crate::motion::MotionPreset;
+    use crate::schema::header::clip_metadata::ReadoutDirection;
 
     #[test]
     fn a_level_still_camera_feels_gravity_on_plus_x_and_has_identity_orientation() {

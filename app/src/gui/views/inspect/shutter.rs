@@ -7,8 +7,7 @@ use eframe::egui::{
     self, Align2, Color32, FontId, Pos2, Rect, Sense, Stroke, StrokeKind, pos2, vec2,
 };
 use gyrolens_core::camera::timing::{
-    exposure_midpoint_span_us, exposure_us, is_vertical_readout, readout_row_count,
-    row_readout_instant_us,
+    ReadoutOrder, exposure_midpoint_span_us, exposure_us, readout_row_count, row_readout_instant_us,
 };
 use gyrolens_core::schema::header::clip_metadata::ReadoutDirection;
 
@@ -33,17 +32,8 @@ pub fn rolling_shutter(ui: &mut egui::Ui, doc: &Document, selected: usize) {
     let (start, end) = (frame.start_timestamp_us, frame.end_timestamp_us);
     let e = exposure.unwrap_or(0.0);
     let (span_a, span_b) = exposure_midpoint_span_us(frame, e);
-    let line = if is_vertical_readout(direction) {
-        "row"
-    } else {
-        "column"
-    };
-    let first_visual = match direction {
-        ReadoutDirection::TopToBottom => "top row first",
-        ReadoutDirection::BottomToTop => "bottom row first",
-        ReadoutDirection::LeftToRight => "left column first",
-        ReadoutDirection::RightToLeft => "right column first",
-    };
+    let order = ReadoutOrder::of(direction);
+    let (line, first_visual) = (order.line_name(), order.first_line());
     ui.heading(format!("Rolling shutter, frame {}", selected + 1));
     ui.label(format!(
         "{} ({first_visual}), {rows} {line}s, readout {:.1} µs, exposure {}",
@@ -81,10 +71,7 @@ pub fn rolling_shutter(ui: &mut egui::Ui, doc: &Document, selected: usize) {
     let plot = Rect::from_min_max(area.min + vec2(56.0, 8.0), area.max - vec2(8.0, 86.0));
     let x_of = |t: f64| plot.left() + ((t - t0) / (t1 - t0)) as f32 * plot.width();
     // Visual position of readout index r: for BottomToTop/RightToLeft, r = 0 is at the bottom.
-    let reversed = matches!(
-        direction,
-        ReadoutDirection::BottomToTop | ReadoutDirection::RightToLeft
-    );
+    let reversed = order.reversed;
     let y_of = |r: f64| {
         let f = (r / f64::from(rows - 1)) as f32;
         if reversed {

@@ -801,7 +801,7 @@ fn vertical_readout(doc: Option<&Document>) -> bool {
     doc.and_then(|d| d.clip.header())
         .and_then(|h| h.clip.as_ref())
         .is_none_or(|m| {
-            gyrolens_core::camera::timing::is_vertical_readout(m.frame_readout_direction())
+            gyrolens_core::camera::timing::ReadoutOrder::of(m.frame_readout_direction()).vertical
         })
 }
 
