@@ -18,6 +18,9 @@
 
 use std::fmt;
 
+/// Standard gravity, m/s²: what a still camera's accelerometer reads.
+pub const GRAVITY_MPS2: f64 = 9.80665;
+
 /// Camera (OpenCV axes) vector of a body-frame vector: (−b_y, −b_x, −b_z).
 pub fn camera_from_body(b: [f64; 3]) -> [f64; 3] {
     [-b[1], -b[0], -b[2]]

@@ -264,7 +264,7 @@ fn gravity_direction(ctx: &Context<'_>, sink: &mut Sink<'_>) {
         let accel = v.accel_mps2.map(f64::from);
         let dt = imu.time_us[i] - imu.time_us[i - 1];
         if gyro < STILL_GYRO_DPS
-            && (norm(accel) - crate::synth::truth::GRAVITY_MPS2).abs() < STILL_ACCEL_SLACK
+            && (norm(accel) - crate::camera::axes::GRAVITY_MPS2).abs() < STILL_ACCEL_SLACK
             && dt > 0.0
             && dt < 100_000.0
         {

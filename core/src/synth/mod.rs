@@ -408,7 +408,7 @@ pub fn synthesize(cfg: &SynthConfig) -> Vec<Main> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use truth::GRAVITY_MPS2;
+    use crate::camera::axes::GRAVITY_MPS2;
 
     #[test]
     fn frames_are_numbered_from_one_and_only_the_first_has_a_header() {

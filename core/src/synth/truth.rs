@@ -7,6 +7,7 @@ use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
 use super::SynthConfig;
 use crate::camera::axes;
+use crate::camera::axes::GRAVITY_MPS2;
 use crate::camera::timing::ReadoutOrder;
 use crate::lens::{Fisheye, Lens, Model};
 use crate::motion::CameraPath;
@@ -21,9 +22,6 @@ pub const PIXEL_PITCH_NM: u32 = 1550;
 pub const DEFAULT_FOCAL_LENGTH_MM: f64 = 2.8;
 /// Coefficients of the default synthetic `OpenCVFisheye` lens.
 pub const DEFAULT_FISHEYE_K: [f32; 4] = [0.048, -0.012, 0.0031, -0.0006];
-/// Standard gravity, m/s².
-pub const GRAVITY_MPS2: f64 = 9.80665;
-
 /// How a stabilizer (OIS or IBIS) moves the image.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
