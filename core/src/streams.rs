@@ -245,19 +245,9 @@ fn opt(v: Option<f32>) -> f32 {
     v.unwrap_or(f32::NAN)
 }
 
-/// The name of a distortion model variant.
+/// The name of a distortion model variant ("none set" without one).
 pub fn model_name(distortion: Option<&lens_data::Distortion>) -> &'static str {
-    use lens_data::Distortion as D;
-    match distortion {
-        None => "none set",
-        Some(D::NoDistortion(_)) => "NoDistortion",
-        Some(D::OpencvFisheye(_)) => "OpenCVFisheye",
-        Some(D::OpencvStandard(_)) => "OpenCVStandard",
-        Some(D::LensfunPoly3(_)) => "LensFunPoly3",
-        Some(D::LensfunPoly5(_)) => "LensFunPoly5",
-        Some(D::LensfunPtlens(_)) => "LensFunPTLens",
-        Some(D::GenericPolynomial(_)) => "GenericPolynomial",
-    }
+    distortion.map_or("none set", crate::lens::model_name)
 }
 
 impl Streams {

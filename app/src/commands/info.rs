@@ -6,7 +6,6 @@ use std::path::Path;
 
 use gyrolens_core::clip::Clip;
 use gyrolens_core::schema::header::clip_metadata::ReadoutDirection;
-use gyrolens_core::schema::lens_data::Distortion;
 use gyrolens_core::streams::model_name;
 use gyrolens_core::summary::ClipSummary;
 
@@ -47,18 +46,6 @@ fn edits_text(edits: &[gyrolens_core::container::Edit]) -> String {
 
 fn opt_rate(rate: Option<f64>) -> String {
     rate.map_or_else(|| "-".to_owned(), |r| format!("{r:.3}"))
-}
-
-fn coefficients(d: &Distortion) -> Vec<f32> {
-    match d {
-        Distortion::NoDistortion(_) => Vec::new(),
-        Distortion::OpencvFisheye(c) => c.coefficients.clone(),
-        Distortion::OpencvStandard(c) => c.coefficients.clone(),
-        Distortion::LensfunPoly3(c) => c.coefficients.clone(),
-        Distortion::LensfunPoly5(c) => c.coefficients.clone(),
-        Distortion::LensfunPtlens(c) => c.coefficients.clone(),
-        Distortion::GenericPolynomial(c) => c.coefficients.clone(),
-    }
 }
 
 /// The text form of the summary.
@@ -140,7 +127,7 @@ fn render(clip: &Clip, s: &ClipSummary) -> String {
         let coeffs = lens
             .distortion
             .as_ref()
-            .map(coefficients)
+            .map(|d| gyrolens_core::lens::coefficients(d).to_vec())
             .unwrap_or_default();
         let k = &lens.camera_intrinsic_matrix;
         let intrinsics = if k.len() == 9 {

@@ -6,7 +6,7 @@ use std::io::Write as _;
 use std::path::Path;
 
 use gyrolens_core::lens::check::references_text;
-use gyrolens_core::lens::diff::{grid_for, projection_diff, size_matching};
+use gyrolens_core::lens::diff::{Frames, grid_for, projection_diff, size_matching};
 use gyrolens_core::lens::gyroflow::{Reading, poly3_radial_limit_fails};
 use gyrolens_core::lens::refit::{DEFAULT_TOLERANCE_PX, FitError, FitResult, Target, Terms, refit};
 use gyrolens_core::lens::source::{
@@ -341,7 +341,8 @@ pub fn diff(
 ) -> Result<(), Failure> {
     let (la, lb) = (load(a, frame)?, load(b, frame)?);
     let (columns, rows) = grid_for(&la.lens, 64);
-    let d = projection_diff(&la.lens, &lb.lens, columns, rows);
+    let d = projection_diff(&la.lens, &lb.lens, columns, rows, Frames::AsFitted);
+    let aligned = projection_diff(&la.lens, &lb.lens, columns, rows, Frames::Aligned);
     let matching = size_matching(&la.lens, &lb.lens);
     if let Some(path) = png {
         super::write_file(path, &d.heat_map(12).encode_png(), &[a, b])?;
@@ -351,10 +352,14 @@ pub fn diff(
             "a": la.origin, "b": lb.origin, "worst_px": d.worst_px, "rms_px": d.rms_px,
             "uncovered": d.uncovered, "grid": [d.grid_width, d.grid_height],
             "size_matching": matching,
+            "aligned": {
+                "worst_px": aligned.worst_px, "rms_px": aligned.rms_px,
+                "rotation_deg": aligned.rotation_deg,
+            },
         }))? + "\n"
     } else {
         format!(
-            "{} vs {}\n{}Projection difference over a {}×{} grid of A's image: worst {:.4} px, RMS {:.4} px{}\n(no rotation between the two is fitted: a rotated camera shows up as a difference){}\n",
+            "{} vs {}\n{}Projection difference over a {}×{} grid of A's image: worst {:.4} px, RMS {:.4} px{}\naligned (B's camera turned {:.4}° onto A's, a rotation any pose absorbs, as mrcal compares): worst {:.4} px, RMS {:.4} px{}\n",
             la.origin,
             lb.origin,
             matching.map(|m| format!("{m}\n")).unwrap_or_default(),
@@ -370,8 +375,11 @@ pub fn diff(
             } else {
                 String::new()
             },
+            aligned.rotation_deg,
+            aligned.worst_px,
+            aligned.rms_px,
             png.map(|p| format!(
-                "\nheat map: {} (colour scale under it: 0 px to the worst, {:.4} px)",
+                "\nheat map (as they stand): {} (colour scale under it: 0 px to the worst, {:.4} px)",
                 p.display(),
                 d.worst_px
             ))

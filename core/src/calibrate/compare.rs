@@ -6,7 +6,7 @@
 //! them as fitted, against what their projection σ allow: a difference much
 //! larger says the model or the corners' σ are wrong.
 
-use nalgebra::{Matrix3, Rotation3, Vector3};
+use nalgebra::Rotation3;
 use serde::Serialize;
 
 use super::board::Board;
@@ -16,66 +16,7 @@ use super::kind::Kind;
 use super::maps::{FrameGrid, FrameMap};
 use super::problem::MIN_VIEWS;
 use crate::lens::Lens;
-
-/// Where `b` sees the direction `a` sees at `px`, after turning by `turn`.
-fn moved(a: &Lens, b: &Lens, turn: &Rotation3<f64>, px: [f64; 2]) -> Option<[f64; 2]> {
-    let ray = Vector3::from(a.unproject_px(px)?);
-    b.project_px((turn * ray).into())
-}
-
-/// The rotation that best maps `a`'s camera frame onto `b`'s over the
-/// pixels `at` (Gauss–Newton on the pixel differences, a few steps).
-fn alignment(a: &Lens, b: &Lens, at: &[[f64; 2]]) -> Rotation3<f64> {
-    let mut turn = Rotation3::identity();
-    for _ in 0..6 {
-        let (mut jtj, mut jtr) = (Matrix3::<f64>::zeros(), Vector3::<f64>::zeros());
-        for &px in at {
-            let Some(q) = moved(a, b, &turn, px) else {
-                continue;
-            };
-            let h = 1e-6;
-            let mut jac = nalgebra::Matrix2x3::<f64>::zeros();
-            let mut usable = true;
-            for k in 0..3 {
-                let mut axis = Vector3::zeros();
-                axis[k] = h;
-                match moved(a, b, &(Rotation3::new(axis) * turn), px) {
-                    Some(p) => {
-                        jac[(0, k)] = (p[0] - q[0]) / h;
-                        jac[(1, k)] = (p[1] - q[1]) / h;
-                    }
-                    None => usable = false,
-                }
-            }
-            if !usable {
-                continue;
-            }
-            let r = nalgebra::Vector2::new(q[0] - px[0], q[1] - px[1]);
-            jtj += jac.transpose() * jac;
-            jtr += jac.transpose() * r;
-        }
-        let Some(step) = jtj.lu().solve(&(-jtr)) else {
-            break;
-        };
-        turn = Rotation3::new(step) * turn;
-        if step.norm() < 1e-12 {
-            break;
-        }
-    }
-    turn
-}
-
-/// Whether two lenses' camera frames are turned onto each other before
-/// their projections are compared.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Frames {
-    /// As fitted: the difference includes what the views' poses could have
-    /// absorbed (as the projection σ does).
-    AsFitted,
-    /// Aligned by the rotation that best maps one onto the other where
-    /// corners were seen: only what no pose absorbs is left (as mrcal shows it).
-    Aligned,
-}
+use crate::lens::diff::{Frames, alignment, difference_at};
 
 /// How far `b`'s projection is from `a`'s at each cell of `grid`, px, with the
 /// frames as `frames` says (aligned over the cells `seen` marks, all cells
@@ -89,9 +30,7 @@ pub fn projection_difference(
 ) -> FrameMap {
     if frames == Frames::AsFitted {
         let none = Rotation3::identity();
-        return FrameMap::at_centres(grid, |px| {
-            moved(a, b, &none, px).map(|q| (q[0] - px[0]).hypot(q[1] - px[1]))
-        });
+        return FrameMap::at_centres(grid, |px| difference_at(a, b, &none, px));
     }
     let mut at: Vec<[f64; 2]> = (0..grid.cells())
         .filter(|&c| seen.values[c].is_some_and(|n| n > 0.0))
@@ -101,9 +40,7 @@ pub fn projection_difference(
         at = (0..grid.cells()).map(|c| grid.centre(c)).collect();
     }
     let turn = alignment(a, b, &at);
-    FrameMap::at_centres(grid, |px| {
-        moved(a, b, &turn, px).map(|q| (q[0] - px[0]).hypot(q[1] - px[1]))
-    })
+    FrameMap::at_centres(grid, |px| difference_at(a, b, &turn, px))
 }
 
 /// Two halves of the views fitted apart and compared.

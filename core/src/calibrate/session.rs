@@ -5,7 +5,7 @@
 use serde::Serialize;
 
 use super::board::Board;
-use super::compare::{CrossValidation, Frames, cross_validate, projection_difference};
+use super::compare::{CrossValidation, cross_validate, projection_difference};
 use super::detect::{BoardView, ViewRejection, ViewSettings, find_board};
 use super::fit::{Calibration, calibrate};
 use super::input::Pictures;
@@ -13,6 +13,7 @@ use super::kind::Kind;
 use super::maps::{FrameGrid, FrameMap, GRID_COLUMNS};
 use super::sample::{choose_views, runs, sharpness};
 use crate::images::gray::GrayImage;
+use crate::lens::diff::Frames;
 use crate::profile::{LensProfile, ProfileFacts, new_profile};
 
 /// What a run is asked.

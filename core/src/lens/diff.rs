@@ -1,17 +1,93 @@
 //! How far two lenses' projections differ over the image: each pixel of A is
 //! unprojected through A and projected through B (B's coordinates scaled to A's
-//! image size), as mrcal's projection diff does — without its fitted rotation
-//! between the two cameras, so a pure rotation shows up as a difference.
+//! image size), either as the two cameras stand or, as mrcal's projection diff
+//! does, after the small rotation between their camera frames is taken out (a
+//! rotation any pose absorbs: two fits of one lens differ by one, two lenses
+//! whose mounts differ by one are the same lens). The one projection
+//! difference of the workbench, `lens diff` and the calibration's
+//! comparisons.
 
+use nalgebra::{Matrix3, Rotation3, Vector3};
 use serde::Serialize;
 
 use super::Lens;
 use crate::images::colormap::colormap;
 use crate::images::rgba::RgbaImage;
 
+/// Whether two lenses' camera frames are turned onto each other before
+/// their projections are compared.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Frames {
+    /// As they stand: the difference includes what a rotation of the camera
+    /// (any view's pose) could absorb.
+    AsFitted,
+    /// Aligned by the rotation that best maps one onto the other: only what
+    /// no pose absorbs is left (as mrcal shows it).
+    Aligned,
+}
+
+/// Where `b` sees the direction `a` sees at `px`, after turning by `turn`.
+fn moved(a: &Lens, b: &Lens, turn: &Rotation3<f64>, px: [f64; 2]) -> Option<[f64; 2]> {
+    let ray = Vector3::from(a.unproject_px(px)?);
+    b.project_px((turn * ray).into())
+}
+
+/// How far (px) `b`, turned by `turn`, projects the direction `a` sees at
+/// `px` from `px`; `None` where either lens sees nothing.
+pub fn difference_at(a: &Lens, b: &Lens, turn: &Rotation3<f64>, px: [f64; 2]) -> Option<f64> {
+    moved(a, b, turn, px).map(|q| (q[0] - px[0]).hypot(q[1] - px[1]))
+}
+
+/// The rotation that best maps `a`'s camera frame onto `b`'s over the
+/// pixels `at` (Gauss–Newton on the pixel differences, a few steps).
+pub fn alignment(a: &Lens, b: &Lens, at: &[[f64; 2]]) -> Rotation3<f64> {
+    let mut turn = Rotation3::identity();
+    for _ in 0..6 {
+        let (mut jtj, mut jtr) = (Matrix3::<f64>::zeros(), Vector3::<f64>::zeros());
+        for &px in at {
+            let Some(q) = moved(a, b, &turn, px) else {
+                continue;
+            };
+            let h = 1e-6;
+            let mut jac = nalgebra::Matrix2x3::<f64>::zeros();
+            let mut usable = true;
+            for k in 0..3 {
+                let mut axis = Vector3::zeros();
+                axis[k] = h;
+                match moved(a, b, &(Rotation3::new(axis) * turn), px) {
+                    Some(p) => {
+                        jac[(0, k)] = (p[0] - q[0]) / h;
+                        jac[(1, k)] = (p[1] - q[1]) / h;
+                    }
+                    None => usable = false,
+                }
+            }
+            if !usable {
+                continue;
+            }
+            let r = nalgebra::Vector2::new(q[0] - px[0], q[1] - px[1]);
+            jtj += jac.transpose() * jac;
+            jtr += jac.transpose() * r;
+        }
+        let Some(step) = jtj.lu().solve(&(-jtr)) else {
+            break;
+        };
+        turn = Rotation3::new(step) * turn;
+        if step.norm() < 1e-12 {
+            break;
+        }
+    }
+    turn
+}
+
 /// The projection difference over a grid of A's image.
 #[derive(Debug, Clone, Serialize)]
 pub struct ProjectionDiff {
+    /// Whether the cameras were aligned first.
+    pub frames: Frames,
+    /// The rotation taken out (0 as fitted), degrees.
+    pub rotation_deg: f64,
     /// Grid columns.
     pub grid_width: usize,
     /// Grid rows.
@@ -60,27 +136,36 @@ pub fn size_matching(a: &Lens, b: &Lens) -> Option<String> {
     })
 }
 
-/// Compares A and B over a `grid_width × grid_height` grid spanning A's image.
+/// Compares A and B over a `grid_width × grid_height` grid spanning A's
+/// image, their camera frames as `frames` says (aligned over the whole grid).
 pub fn projection_diff(
     a: &Lens,
     b: &Lens,
     grid_width: usize,
     grid_height: usize,
+    frames: Frames,
 ) -> ProjectionDiff {
     let b = b.scaled_to(a.width, a.height);
     let (w, h) = (f64::from(a.width), f64::from(a.height));
-    let mut values = Vec::with_capacity(grid_width * grid_height);
+    let points: Vec<[f64; 2]> = (0..grid_height)
+        .flat_map(|j| {
+            (0..grid_width).map(move |i| {
+                [
+                    w * (i as f64 + 0.5) / grid_width as f64,
+                    h * (j as f64 + 0.5) / grid_height as f64,
+                ]
+            })
+        })
+        .collect();
+    let turn = match frames {
+        Frames::AsFitted => Rotation3::identity(),
+        Frames::Aligned => alignment(a, &b, &points),
+    };
+    let mut values = Vec::with_capacity(points.len());
     let (mut worst, mut sum_sq, mut n, mut uncovered) = (0.0f64, 0.0, 0usize, 0);
-    for j in 0..grid_height {
-        for i in 0..grid_width {
-            let px = [
-                w * (i as f64 + 0.5) / grid_width as f64,
-                h * (j as f64 + 0.5) / grid_height as f64,
-            ];
-            let d = a
-                .unproject_px(px)
-                .and_then(|ray| b.project_px(ray))
-                .map(|q| (q[0] - px[0]).hypot(q[1] - px[1]));
+    for &px in &points {
+        {
+            let d = difference_at(a, &b, &turn, px);
             match d {
                 Some(d) => {
                     worst = worst.max(d);
@@ -96,6 +181,8 @@ pub fn projection_diff(
         }
     }
     ProjectionDiff {
+        frames,
+        rotation_deg: turn.angle().to_degrees(),
         grid_width,
         grid_height,
         values_px: values,
@@ -222,5 +309,48 @@ fn draw_text(img: &mut RgbaImage, x: u32, y: u32, text: &str) {
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lens::{Intrinsics, Model};
+
+    fn pinhole(cx: f64) -> Lens {
+        Lens {
+            model: Model::from_parts("pinhole", &[]).expect("the pinhole"),
+            k: Intrinsics {
+                fx: 1000.0,
+                fy: 1000.0,
+                cx,
+                cy: 179.5,
+            },
+            width: 640,
+            height: 360,
+            focal_length_mm: None,
+        }
+    }
+
+    #[test]
+    fn aligning_takes_out_what_a_turn_of_the_camera_explains() {
+        // A principal point 2 px off is, to first order, a turn of 0.11°:
+        // a turn moves a ray at angle θ by f·α·(1 + tan²θ), so what is left
+        // grows with tan²θ (0.1 at this lens's edge: 0.2 px at most).
+        let (a, b) = (pinhole(319.5), pinhole(321.5));
+        let fitted = projection_diff(&a, &b, 32, 18, Frames::AsFitted);
+        let aligned = projection_diff(&a, &b, 32, 18, Frames::Aligned);
+        assert!((fitted.rms_px - 2.0).abs() < 1e-6, "{}", fitted.rms_px);
+        assert!(aligned.worst_px < 0.2, "{}", aligned.worst_px);
+        assert!(aligned.rms_px < 0.1, "{}", aligned.rms_px);
+        let turn = (2.0f64 / 1000.0).atan().to_degrees();
+        assert!(
+            (aligned.rotation_deg / turn - 1.0).abs() < 0.1,
+            "{} vs {turn}",
+            aligned.rotation_deg
+        );
+        // A lens against itself differs by nothing either way.
+        let same = projection_diff(&a, &a, 8, 5, Frames::Aligned);
+        assert!(same.worst_px < 1e-9 && same.rotation_deg < 1e-9);
     }
 }

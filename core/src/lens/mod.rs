@@ -162,6 +162,30 @@ impl Model {
     }
 }
 
+/// The Gyroflow model ids [`Model::from_parts`] takes, every model once.
+pub const MODEL_IDS: [&str; 7] = [
+    "pinhole",
+    "opencv_fisheye",
+    "opencv_standard",
+    "poly3",
+    "poly5",
+    "ptlens",
+    "generic_polynomial",
+];
+
+/// The proto's name of a distortion variant ("OpenCVFisheye").
+pub fn model_name(d: &Distortion) -> &'static str {
+    match d {
+        Distortion::NoDistortion(_) => "NoDistortion",
+        Distortion::OpencvFisheye(_) => "OpenCVFisheye",
+        Distortion::OpencvStandard(_) => "OpenCVStandard",
+        Distortion::LensfunPoly3(_) => "LensFunPoly3",
+        Distortion::LensfunPoly5(_) => "LensFunPoly5",
+        Distortion::LensfunPtlens(_) => "LensFunPTLens",
+        Distortion::GenericPolynomial(_) => "GenericPolynomial",
+    }
+}
+
 /// The Gyroflow model id of a proto variant.
 pub fn model_id(d: &Distortion) -> &'static str {
     match d {

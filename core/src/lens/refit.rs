@@ -49,6 +49,33 @@ pub enum Target {
 }
 
 impl Target {
+    /// Every model a refit can go into, GenericPolynomial with `terms`.
+    pub fn all(terms: Terms) -> [Target; 5] {
+        [
+            Target::Generic(terms),
+            Target::Fisheye,
+            Target::Poly3,
+            Target::Poly5,
+            Target::PtLens,
+        ]
+    }
+
+    /// The model's name in the proto ("GenericPolynomial", "LensFunPoly3").
+    pub fn name(self) -> &'static str {
+        match self {
+            Target::Generic(_) => "GenericPolynomial",
+            Target::Fisheye => "OpenCVFisheye",
+            Target::Poly3 => "LensFunPoly3",
+            Target::Poly5 => "LensFunPoly5",
+            Target::PtLens => "LensFunPTLens",
+        }
+    }
+
+    /// Whether `other` is the same model (GenericPolynomial whatever its terms).
+    pub fn same_model(self, other: Target) -> bool {
+        std::mem::discriminant(&self) == std::mem::discriminant(&other)
+    }
+
     /// Parses a model name (`generic`, `generic_polynomial`, `fisheye`, `opencv_fisheye`,
     /// `poly3`, `poly5`, `ptlens`) with the term setting for generic.
     pub fn parse(name: &str, terms: Terms) -> Option<Self> {
@@ -353,14 +380,9 @@ pub fn refit(source: &Lens, target: Target, max_angle: Option<f64>) -> Result<Fi
     }
     let tan_based = matches!(target, Target::Poly3 | Target::Poly5 | Target::PtLens);
     if tan_based && max >= 89.0f64.to_radians() {
-        let name = match target {
-            Target::Poly3 => "LensFunPoly3",
-            Target::Poly5 => "LensFunPoly5",
-            _ => "LensFunPTLens",
-        };
         return Err(FitError::RangeBeyondTarget {
             range_deg: max.to_degrees(),
-            target: name,
+            target: target.name(),
         });
     }
     let slope = paraxial_slope(sp);

@@ -16,7 +16,7 @@ use eframe::egui::{self, RichText};
 use gyrolens_core::lens::check::{
     Normalization, SensorGeometry, normalization, normalized, references_text,
 };
-use gyrolens_core::lens::diff::{ProjectionDiff, grid_for, projection_diff};
+use gyrolens_core::lens::diff::{Frames, ProjectionDiff, grid_for, projection_diff};
 use gyrolens_core::lens::gyroflow::Reading;
 use gyrolens_core::lens::refit::{
     DEFAULT_TOLERANCE_PX, FitResult, MAX_TERMS, Target, Terms, refit,
@@ -33,38 +33,6 @@ use crate::gui::state::document::Document;
 use crate::gui::widgets::heat::{self, Scale};
 use crate::gui::widgets::layout;
 use crate::theme;
-
-/// The model a refit goes into.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum TargetModel {
-    /// GenericPolynomial.
-    Generic,
-    /// OpenCVFisheye.
-    Fisheye,
-    /// LensFunPoly3.
-    Poly3,
-    /// LensFunPoly5.
-    Poly5,
-    /// LensFunPTLens.
-    PtLens,
-}
-
-impl TargetModel {
-    const ALL: [(TargetModel, &'static str); 5] = [
-        (TargetModel::Generic, "GenericPolynomial"),
-        (TargetModel::Fisheye, "OpenCVFisheye"),
-        (TargetModel::Poly3, "LensFunPoly3"),
-        (TargetModel::Poly5, "LensFunPoly5"),
-        (TargetModel::PtLens, "LensFunPTLens"),
-    ];
-
-    fn name(self) -> &'static str {
-        Self::ALL
-            .iter()
-            .find(|(m, _)| *m == self)
-            .map_or("", |(_, n)| n)
-    }
-}
 
 /// What the refit is asked for: a new request means a new fit.
 #[derive(Debug, Clone, PartialEq)]
@@ -96,7 +64,7 @@ pub struct Workbench {
     /// A lens being typed in.
     pub typed: TypedLens,
     /// The refit's target model.
-    pub target: TargetModel,
+    pub target: Target,
     /// GenericPolynomial terms when not automatic.
     pub terms: usize,
     /// Choose the fewest terms under the tolerance.
@@ -128,7 +96,10 @@ pub struct Workbench {
     /// The Calibrate section: a lens made from a chessboard.
     pub calibrator: Calibrator,
     fit: Option<(FitRequest, Result<FitResult, String>)>,
-    diff: Option<(Lens, Lens, ProjectionDiff)>,
+    /// The comparison as the two cameras stand, and aligned.
+    diff: Option<(Lens, Lens, [ProjectionDiff; 2])>,
+    /// Whether the comparison's map shows the aligned difference.
+    pub compare_aligned: bool,
 }
 
 impl Default for Workbench {
@@ -139,7 +110,7 @@ impl Default for Workbench {
             profile_entry: String::new(),
             library: LibraryState::default(),
             typed: TypedLens::default(),
-            target: TargetModel::Generic,
+            target: Target::Generic(Terms::Fixed(4)),
             terms: 5,
             auto_terms: true,
             tolerance_px: DEFAULT_TOLERANCE_PX,
@@ -157,6 +128,7 @@ impl Default for Workbench {
             calibrator: Calibrator::default(),
             fit: None,
             diff: None,
+            compare_aligned: true,
         }
     }
 }
@@ -188,17 +160,19 @@ impl Workbench {
     /// The refit target of the current settings.
     pub fn target(&self) -> Target {
         match self.target {
-            TargetModel::Generic => Target::Generic(if self.auto_terms {
-                Terms::Auto {
-                    tolerance_px: self.tolerance_px,
-                }
-            } else {
-                Terms::Fixed(self.terms)
-            }),
-            TargetModel::Fisheye => Target::Fisheye,
-            TargetModel::Poly3 => Target::Poly3,
-            TargetModel::Poly5 => Target::Poly5,
-            TargetModel::PtLens => Target::PtLens,
+            Target::Generic(_) => Target::Generic(self.terms_setting()),
+            other => other,
+        }
+    }
+
+    /// The GenericPolynomial terms the controls ask for.
+    fn terms_setting(&self) -> Terms {
+        if self.auto_terms {
+            Terms::Auto {
+                tolerance_px: self.tolerance_px,
+            }
+        } else {
+            Terms::Fixed(self.terms)
         }
     }
 
@@ -356,8 +330,9 @@ impl Workbench {
         }
     }
 
-    /// The projection difference of the source and the comparison lens.
-    pub fn diff(&mut self) -> Option<&ProjectionDiff> {
+    /// The projection difference of the source and the comparison lens, as
+    /// the two cameras stand and aligned (as mrcal compares).
+    pub fn diff(&mut self) -> Option<&[ProjectionDiff; 2]> {
         let a = self.source.as_ref()?.lens.clone();
         let b = self.compare_lens()?;
         if self
@@ -366,7 +341,8 @@ impl Workbench {
             .is_none_or(|(da, db, _)| *da != a || *db != b)
         {
             let (columns, rows) = grid_for(&a, 64);
-            let d = projection_diff(&a, &b, columns, rows);
+            let d = [Frames::AsFitted, Frames::Aligned]
+                .map(|frames| projection_diff(&a, &b, columns, rows, frames));
             self.diff = Some((a, b, d));
         }
         self.diff.as_ref().map(|(_, _, d)| d)
@@ -513,11 +489,16 @@ impl Workbench {
             egui::ComboBox::new("target model", "target model")
                 .selected_text(self.target.name())
                 .show_ui(ui, |ui| {
-                    for (m, name) in TargetModel::ALL {
-                        ui.selectable_value(&mut self.target, m, name);
+                    for m in Target::all(self.terms_setting()) {
+                        if ui
+                            .selectable_label(self.target.same_model(m), m.name())
+                            .clicked()
+                        {
+                            self.target = m;
+                        }
                     }
                 });
-            if self.target == TargetModel::Generic {
+            if matches!(self.target, Target::Generic(_)) {
                 let toggled = ui.checkbox(&mut self.auto_terms, "auto terms").changed();
                 // Leaving auto starts the slider at the count auto chose.
                 if toggled
@@ -693,9 +674,22 @@ impl Workbench {
             Some(s) => (f64::from(s.lens.width), f64::from(s.lens.height)),
             None => return,
         };
-        let Some(d) = self.diff().cloned() else {
+        let Some([fitted, aligned]) = self.diff().cloned() else {
             ui.label("Nothing to compare with yet.");
             return;
+        };
+        ui.label(format!(
+            "as the cameras stand: worst {:.4} px, RMS {:.4} px; aligned (the second turned {:.4}° onto the first, a rotation any pose absorbs): worst {:.4} px, RMS {:.4} px",
+            fitted.worst_px, fitted.rms_px, aligned.rotation_deg, aligned.worst_px, aligned.rms_px
+        ));
+        ui.checkbox(
+            &mut self.compare_aligned,
+            "map the aligned difference (as mrcal compares)",
+        );
+        let d = if self.compare_aligned {
+            aligned
+        } else {
+            fitted
         };
         let finite: Vec<f64> = d
             .values_px

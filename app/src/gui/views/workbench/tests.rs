@@ -4,7 +4,7 @@
 use eframe::egui::accesskit::Role;
 use egui_kittest::kittest::{NodeT as _, Queryable as _};
 use gyrolens_core::lens::Model;
-use gyrolens_core::lens::diff::projection_diff;
+use gyrolens_core::lens::diff::{Frames, projection_diff};
 use gyrolens_core::profile::LensProfile;
 
 use crate::gui::state::document::Source;
@@ -103,7 +103,7 @@ fn a_profile_is_refit_as_the_terms_change_and_exported() {
     );
     // The exported lens projects as the source does, to within the fit's residual.
     let source = &h.state().workbench.source.as_ref().unwrap().lens;
-    let d = projection_diff(source, &lens, 32, 18);
+    let d = projection_diff(source, &lens, 32, 18, Frames::AsFitted);
     assert!(
         d.worst_px <= fit.worst_px + 1e-6,
         "{} vs {}",

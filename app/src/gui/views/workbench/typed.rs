@@ -79,15 +79,7 @@ impl TypedLens {
         egui::ComboBox::new("typed model", "model")
             .selected_text(self.model.clone())
             .show_ui(ui, |ui| {
-                for id in [
-                    "pinhole",
-                    "opencv_fisheye",
-                    "opencv_standard",
-                    "poly3",
-                    "poly5",
-                    "ptlens",
-                    "generic_polynomial",
-                ] {
+                for id in gyrolens_core::lens::MODEL_IDS {
                     ui.selectable_value(&mut self.model, id.to_owned(), id);
                 }
             });
