@@ -24,6 +24,7 @@ pub mod partial;
 pub mod profile;
 pub mod render;
 pub mod schema;
+pub mod solve;
 pub mod source;
 pub mod stabilize;
 pub mod streams;

@@ -7,7 +7,8 @@
 //! difference of the workbench, `lens diff` and the calibration's
 //! comparisons.
 
-use nalgebra::{Matrix3, Rotation3, Vector3};
+use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
+use nalgebra::{DVector, Dyn, OMatrix, Owned, Rotation3, U3, Vector3};
 use serde::Serialize;
 
 use super::Lens;
@@ -40,45 +41,87 @@ pub fn difference_at(a: &Lens, b: &Lens, turn: &Rotation3<f64>, px: [f64; 2]) ->
 }
 
 /// The rotation that best maps `a`'s camera frame onto `b`'s over the
-/// pixels `at` (Gauss–Newton on the pixel differences, a few steps).
+/// pixels `at`: a least-squares fit of its rotation vector to the pixel
+/// differences, by the `levenberg-marquardt` crate.
 pub fn alignment(a: &Lens, b: &Lens, at: &[[f64; 2]]) -> Rotation3<f64> {
-    let mut turn = Rotation3::identity();
-    for _ in 0..6 {
-        let (mut jtj, mut jtr) = (Matrix3::<f64>::zeros(), Vector3::<f64>::zeros());
-        for &px in at {
-            let Some(q) = moved(a, b, &turn, px) else {
-                continue;
-            };
-            let h = 1e-6;
-            let mut jac = nalgebra::Matrix2x3::<f64>::zeros();
-            let mut usable = true;
-            for k in 0..3 {
-                let mut axis = Vector3::zeros();
-                axis[k] = h;
-                match moved(a, b, &(Rotation3::new(axis) * turn), px) {
-                    Some(p) => {
-                        jac[(0, k)] = (p[0] - q[0]) / h;
-                        jac[(1, k)] = (p[1] - q[1]) / h;
-                    }
-                    None => usable = false,
-                }
-            }
-            if !usable {
-                continue;
-            }
-            let r = nalgebra::Vector2::new(q[0] - px[0], q[1] - px[1]);
-            jtj += jac.transpose() * jac;
-            jtr += jac.transpose() * r;
-        }
-        let Some(step) = jtj.lu().solve(&(-jtr)) else {
-            break;
-        };
-        turn = Rotation3::new(step) * turn;
-        if step.norm() < 1e-12 {
-            break;
-        }
+    // The pixels both lenses see, the rays `a` sees there.
+    let rays: Vec<([f64; 2], Vector3<f64>)> = at
+        .iter()
+        .filter_map(|&px| {
+            let ray = Vector3::from(a.unproject_px(px)?);
+            b.project_px(ray.into())?;
+            Some((px, ray))
+        })
+        .collect();
+    if rays.is_empty() {
+        return Rotation3::identity();
     }
-    turn
+    let problem = Alignment {
+        b,
+        rays: &rays,
+        x: Vector3::zeros(),
+    };
+    let (solved, report) = LevenbergMarquardt::new().minimize(problem);
+    if report.termination.was_successful() && solved.x.iter().all(|v| v.is_finite()) {
+        Rotation3::new(solved.x)
+    } else {
+        Rotation3::identity()
+    }
+}
+
+/// The alignment's least-squares problem: x the rotation vector, two
+/// residuals (px) a ray; a ray that leaves `b`'s view keeps a large, finite residual.
+struct Alignment<'a> {
+    b: &'a Lens,
+    rays: &'a [([f64; 2], Vector3<f64>)],
+    x: Vector3<f64>,
+}
+
+impl Alignment<'_> {
+    fn residuals_at(&self, x: &Vector3<f64>) -> DVector<f64> {
+        let turn = Rotation3::new(*x);
+        let mut r = DVector::zeros(2 * self.rays.len());
+        for (k, (px, ray)) in self.rays.iter().enumerate() {
+            let (dx, dy) = match self.b.project_px((turn * ray).into()) {
+                Some(q) => (q[0] - px[0], q[1] - px[1]),
+                None => (1e4, 1e4),
+            };
+            r[2 * k] = dx;
+            r[2 * k + 1] = dy;
+        }
+        r
+    }
+}
+
+impl LeastSquaresProblem<f64, Dyn, U3> for Alignment<'_> {
+    type ResidualStorage = Owned<f64, Dyn>;
+    type JacobianStorage = Owned<f64, Dyn, U3>;
+    type ParameterStorage = Owned<f64, U3>;
+
+    fn set_params(&mut self, x: &Vector3<f64>) {
+        self.x = *x;
+    }
+
+    fn params(&self) -> Vector3<f64> {
+        self.x
+    }
+
+    fn residuals(&self) -> Option<DVector<f64>> {
+        Some(self.residuals_at(&self.x))
+    }
+
+    fn jacobian(&self) -> Option<OMatrix<f64, Dyn, U3>> {
+        let h = 1e-7;
+        let mut j = OMatrix::<f64, Dyn, U3>::zeros(2 * self.rays.len());
+        for k in 0..3 {
+            let mut step = Vector3::zeros();
+            step[k] = h;
+            let d = (self.residuals_at(&(self.x + step)) - self.residuals_at(&(self.x - step)))
+                / (2.0 * h);
+            j.set_column(k, &d);
+        }
+        Some(j)
+    }
 }
 
 /// The projection difference over a grid of A's image.

@@ -11,7 +11,7 @@
 //! s² the weighted residual variance: a covariance that is too small, or a
 //! model that does not fit, widens it instead of hiding.
 
-use nalgebra::{DMatrix, DVector, UnitQuaternion, Vector3};
+use nalgebra::{DMatrix, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 
 use super::observe::Observation;
@@ -19,6 +19,7 @@ use crate::camera::gyro::GyroPath;
 use crate::camera::stabilizers::{Gain, Stabilization};
 use crate::lens::Lens;
 use crate::schema::header::clip_metadata::ReadoutDirection;
+use crate::solve::{Axis, Robust, quadratic};
 
 /// How many σ a difference from the declared value takes to be a finding:
 /// the jackknife's σ from ten blocks is itself uncertain by about a quarter,
@@ -214,11 +215,6 @@ pub fn information(c: &[[f64; 2]; 2]) -> Option<[[f64; 2]; 2]> {
     })
 }
 
-/// aᵀ W b.
-pub fn quadratic(w: &[[f64; 2]; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
-    a[0] * (w[0][0] * b[0] + w[0][1] * b[1]) + a[1] * (w[1][0] * b[0] + w[1][1] * b[1])
-}
-
 /// The observations usable at every offset within ±`range_us`, with their information matrices.
 pub fn usable<'a>(
     observations: &'a [Observation],
@@ -367,8 +363,8 @@ impl Fitted {
 }
 
 /// Gauss–Newton with Cauchy weights w = 1 / (1 + d²/c²) on the `free`
-/// parameters of `start`, at most `iterations` steps. `None` when fewer than
-/// three observations can be placed.
+/// parameters of `start`, at most `iterations` steps ([`crate::solve`]).
+/// `None` when fewer than three observations can be placed.
 pub fn fit(
     set: &[Weighted<'_>],
     ctx: &Context<'_>,
@@ -376,76 +372,32 @@ pub fn fit(
     free: &[Param],
     iterations: usize,
 ) -> Option<Fitted> {
-    let c2 = CAUCHY_SCALE * CAUCHY_SCALE;
-    let p = free.len();
-    let mut model = start;
-    let mut last = None;
-    for _ in 0..iterations.max(1) {
-        let at = |k: usize, dv: f64| {
-            let mut m = model;
-            free[k].set(&mut m, free[k].value(&model) + dv);
-            m
-        };
-        let shifted: Vec<(Model, Model, f64)> = (0..p)
-            .map(|k| {
-                let h = free[k].steps().0;
-                (at(k, h), at(k, -h), h)
-            })
-            .collect();
-        // JᵀWJ (p × p, row-major), JᵀWe, Σ w·d², n.
-        let zero = || (vec![0.0; p * p], vec![0.0; p], 0.0, 0.0);
-        let (h, g, wd2, n) = set
-            .par_iter()
-            .filter_map(|(o, w)| {
-                let e = residual(o, ctx, &model)?;
-                let mut j = Vec::with_capacity(p);
-                for (plus, minus, h) in &shifted {
-                    let (a, b) = (residual(o, ctx, plus)?, residual(o, ctx, minus)?);
-                    j.push([(a[0] - b[0]) / (2.0 * h), (a[1] - b[1]) / (2.0 * h)]);
-                }
-                let d2 = quadratic(w, e, e);
-                let weight = 1.0 / (1.0 + d2 / c2);
-                let mut h = vec![0.0; p * p];
-                let mut g = vec![0.0; p];
-                for r in 0..p {
-                    g[r] = weight * quadratic(w, j[r], e);
-                    for c in 0..p {
-                        h[r * p + c] = weight * quadratic(w, j[r], j[c]);
-                    }
-                }
-                Some((h, g, weight * d2, 1.0))
-            })
-            .reduce(zero, |mut a, b| {
-                a.0.iter_mut().zip(&b.0).for_each(|(x, y)| *x += y);
-                a.1.iter_mut().zip(&b.1).for_each(|(x, y)| *x += y);
-                (a.0, a.1, a.2 + b.2, a.3 + b.3)
-            });
-        if n < 3.0 {
-            return None;
-        }
-        let hessian = DMatrix::from_row_slice(p, p, &h);
-        let inverse = hessian.clone().try_inverse()?;
-        let step = -(&inverse * DVector::from_vec(g));
-        let s2 = wd2 / (n - p as f64).max(1.0);
-        last = Some((inverse * s2, s2, n as usize));
-        let mut converged = true;
-        for (k, param) in free.iter().enumerate() {
-            let limit = param.steps().1;
-            let v = param.value(&model) + step[k].clamp(-limit, limit);
-            param.set(&mut model, v);
-            converged &= step[k].abs() < param.tolerance();
-        }
-        if converged {
-            break;
-        }
-    }
-    let (covariance, residual_variance, used) = last?;
+    let axes: Vec<Axis> = free
+        .iter()
+        .map(|p| {
+            let (step, limit) = p.steps();
+            Axis {
+                step,
+                limit,
+                tolerance: p.tolerance(),
+            }
+        })
+        .collect();
+    let problem = Robust {
+        observations: set,
+        axes: &axes,
+        cauchy_scale: CAUCHY_SCALE,
+        get: &|m: &Model, k| free[k].value(m),
+        set: &|m: &mut Model, k, v| free[k].set(m, v),
+        residual: &|(o, w): &Weighted<'_>, m: &Model| residual(o, ctx, m).map(|e| (e, *w)),
+    };
+    let solution = problem.solve(start, iterations, 3)?;
     Some(Fitted {
-        model,
-        covariance,
-        residual_variance,
-        cost: cost(set, ctx, &model),
-        used,
+        model: solution.state,
+        covariance: solution.covariance,
+        residual_variance: solution.residual_variance,
+        cost: cost(set, ctx, &solution.state),
+        used: solution.used,
     })
 }
 

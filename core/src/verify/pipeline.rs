@@ -11,7 +11,7 @@ use super::gains::{
 use super::lens_lag::{LensLagRanking, rank_lens_lags};
 use super::mapping::{MappingRanking, rank_mappings};
 use super::model::{
-    Context, FrameLenses, Model, SIGNIFICANCE, cost, information, quadratic, residual, spread,
+    Context, FrameLenses, Model, SIGNIFICANCE, cost, information, residual, spread,
     with_stabilizers_read,
 };
 use super::observe::{Observation, VerifyError, observe_pair};
@@ -28,6 +28,7 @@ use crate::dic::field::grid_points;
 use crate::dic::matcher::{Prepared, Settings, SubPixel};
 use crate::images::gray::GrayImage;
 use crate::schema::header::clip_metadata::ReadoutDirection;
+use crate::solve::quadratic;
 
 /// What a verification uses.
 #[derive(Debug, Clone, PartialEq)]

@@ -4,12 +4,13 @@
 //! rolling shutter is respected) carries the first ray to the matched point,
 //! fitted by Gauss–Newton with Cauchy weights, with its covariance s²·H⁻¹.
 
-use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+use nalgebra::{UnitQuaternion, Vector3};
 use serde::Serialize;
 
-use super::model::{CAUCHY_SCALE, FrameLenses, information, quadratic};
+use super::model::{CAUCHY_SCALE, FrameLenses, information};
 use super::observe::Observation;
 use crate::camera::axes::{AxisMapping, body_from_camera};
+use crate::solve::{Axis, Robust};
 
 /// The rate one frame pair measures.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -44,55 +45,23 @@ fn fit_pair(pair: &[&Observation], lenses: &FrameLenses) -> Option<PairRate> {
     if weighted.len() < 6 {
         return None;
     }
-    let c2 = CAUCHY_SCALE * CAUCHY_SCALE;
-    let h = 1e-3;
-    let mut omega = Vector3::zeros();
-    let mut covariance = Matrix3::zeros();
-    for _ in 0..12 {
-        let mut hessian = Matrix3::zeros();
-        let mut gradient = Vector3::zeros();
-        let (mut wd2, mut n) = (0.0, 0.0);
-        for (o, w) in &weighted {
-            let Some(e) = predicted(o, lenses, &omega) else {
-                continue;
-            };
-            let mut j = [[0.0; 2]; 3];
-            let mut usable = true;
-            for (k, column) in j.iter_mut().enumerate() {
-                let mut step = Vector3::zeros();
-                step[k] = h;
-                match (
-                    predicted(o, lenses, &(omega + step)),
-                    predicted(o, lenses, &(omega - step)),
-                ) {
-                    (Some(a), Some(b)) => {
-                        *column = [(a[0] - b[0]) / (2.0 * h), (a[1] - b[1]) / (2.0 * h)]
-                    }
-                    _ => usable = false,
-                }
-            }
-            if !usable {
-                continue;
-            }
-            let d2 = quadratic(w, e, e);
-            let weight = 1.0 / (1.0 + d2 / c2);
-            for r in 0..3 {
-                gradient[r] += weight * quadratic(w, j[r], e);
-                for c in 0..3 {
-                    hessian[(r, c)] += weight * quadratic(w, j[r], j[c]);
-                }
-            }
-            wd2 += weight * d2;
-            n += 1.0;
-        }
-        let inverse = hessian.try_inverse()?;
-        let step = -(inverse * gradient);
-        omega += step;
-        covariance = inverse * (wd2 / (n - 3.0f64).max(1.0));
-        if step.norm() < 1e-7 {
-            break;
-        }
-    }
+    let axes = [Axis {
+        step: 1e-3,
+        limit: f64::INFINITY,
+        tolerance: 1e-7,
+    }; 3];
+    let problem = Robust {
+        observations: &weighted,
+        axes: &axes,
+        cauchy_scale: CAUCHY_SCALE,
+        get: &|omega: &Vector3<f64>, k| omega[k],
+        set: &|omega: &mut Vector3<f64>, k, v| omega[k] = v,
+        residual: &|(o, w): &(&Observation, [[f64; 2]; 2]), omega: &Vector3<f64>| {
+            predicted(o, lenses, omega).map(|e| (e, *w))
+        },
+    };
+    let solution = problem.solve(Vector3::zeros(), 12, 4)?;
+    let (omega, covariance) = (solution.state, solution.covariance);
     let mean_time = weighted
         .iter()
         .map(|(o, _)| 0.5 * (o.time_a_us + o.time_b_us))
