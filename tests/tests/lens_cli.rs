@@ -481,14 +481,14 @@ fn export_refuses_a_poor_refit_unless_forced_and_says_what_gyroflow_would_do() {
     ]);
     assert_eq!(poor.code, Some(1), "{}", poor.stderr);
     assert!(
-        poor.stderr.contains("the refit into GenericPolynomial is not good enough to export: its worst residual is 17.953 px, over the 0.05 px tolerance"),
+        poor.stderr.contains("not good enough to export: the refit into GenericPolynomial has its worst residual at 17.953 px, over the 0.05 px tolerance"),
         "{}",
         poor.stderr
     );
     assert!(!out.exists(), "a refused export writes nothing");
     let folded = run(&["lens", "export", demo, "--to", "poly3", "-o", o]);
     assert!(
-        folded.stderr.contains("r(θ) is not monotonic"),
+        folded.stderr.contains("is not monotonic over the fit range"),
         "{}",
         folded.stderr
     );

@@ -7,6 +7,7 @@ use std::path::Path;
 
 use gyrolens_core::lens::check::references_text;
 use gyrolens_core::lens::diff::{Frames, grid_for, projection_diff, size_matching};
+use gyrolens_core::lens::export::{ExportPlan, ExportRequest, ExportWarning};
 use gyrolens_core::lens::gyroflow::{Reading, poly3_radial_limit_fails};
 use gyrolens_core::lens::refit::{DEFAULT_TOLERANCE_PX, FitError, FitResult, Target, Terms, refit};
 use gyrolens_core::lens::source::{
@@ -281,41 +282,31 @@ pub fn export(
     out_path: &Path,
 ) -> Result<(), Failure> {
     let loaded = load(file, frame)?;
-    let (mut lens, rms) = match args {
-        Some(a) => {
-            let f = run_fit(&loaded, a)?;
-            let mut problems = Vec::new();
-            let tolerance = a.tolerance.unwrap_or(DEFAULT_TOLERANCE_PX);
-            if !(f.worst_px <= tolerance) {
-                problems.push(format!(
-                    "its worst residual is {:.3} px, over the {tolerance} px tolerance (RMS {:.3} px)",
-                    f.worst_px, f.rms_px
-                ));
-            }
-            if !f.monotonic {
-                problems.push("r(θ) is not monotonic over the fit range".to_owned());
-            }
-            if !problems.is_empty() && !options.force {
-                return Err(Failure::Unreadable(anyhow::anyhow!(
-                    "the refit into {} is not good enough to export: {} (--force writes it anyway)",
-                    f.model,
-                    problems.join("; ")
-                )));
-            }
-            (f.lens.clone(), f.rms_px)
-        }
+    let fitted = args
+        .map(|a| run_fit(&loaded, a).map(|f| (f, a.tolerance.unwrap_or(DEFAULT_TOLERANCE_PX))))
+        .transpose()?;
+    let (lens, rms) = match &fitted {
+        Some((f, _)) => (f.lens.clone(), f.rms_px),
         None => (loaded.lens.clone(), loaded.facts.rms_error),
     };
-    if let Some(mm) = options.focal_length_mm {
-        if !(mm.is_finite() && mm > 0.0) {
-            return Err(Failure::Usage(anyhow::anyhow!(
-                "--focal-length takes a length in mm above 0, got {mm}"
-            )));
-        }
-        lens.focal_length_mm = Some(mm);
+    let plan = ExportPlan::new(ExportRequest {
+        source: &loaded,
+        lens: lens.clone(),
+        rms_px: rms,
+        fit: fitted.as_ref().map(|(f, t)| (f, *t)),
+        focal_length_mm: options.focal_length_mm,
+        identifier: None,
+    })
+    .map_err(|e| Failure::Usage(anyhow::anyhow!("--focal-length: {e}")))?;
+    if let Some(why) = plan.refusal()
+        && !options.force
+    {
+        return Err(Failure::Unreadable(anyhow::anyhow!(
+            "not good enough to export: {why} (--force writes it anyway)"
+        )));
     }
-    let profile = loaded.export_profile(&lens, rms);
-    let text = profile
+    let text = plan
+        .profile
         .to_json()
         .map_err(|e| Failure::Unreadable(e.into()))?;
     super::write_file(out_path, (text + "\n").as_bytes(), &[file])?;
@@ -325,10 +316,22 @@ pub fn export(
         lens.model.projection().name(),
         lens.model.projection().coefficients()
     );
-    for warning in gyrolens_core::lens::gyroflow::export_warnings(&profile) {
-        eprintln!("warning: {warning}");
+    for warning in plan.warnings.iter().filter(|w| !w.blocks()) {
+        eprintln!("warning: {}", cli_words(warning));
     }
     Ok(())
+}
+
+/// A warning with the CLI's advice: the flag that mends it.
+fn cli_words(warning: &ExportWarning) -> String {
+    match warning {
+        ExportWarning::NoFocalLength => format!(
+            "{}: give it with --focal-length MM (Gyroflow shows it and uses it to match profiles)",
+            warning.message()
+        ),
+        ExportWarning::Poly3RadialLimit => format!("{} (--to generic)", warning.message()),
+        _ => warning.message(),
+    }
 }
 
 /// `lens diff`.

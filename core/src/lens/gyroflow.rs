@@ -66,24 +66,6 @@ pub fn poly3_radial_limit_fails(profile: &LensProfile) -> bool {
             .is_some_and(|&k1| k1 < 0.0)
 }
 
-/// What Gyroflow would do wrong, or lack, with a profile about to be written.
-pub fn export_warnings(profile: &LensProfile) -> Vec<String> {
-    let mut warnings = Vec::new();
-    if poly3_radial_limit_fails(profile) {
-        warnings.push(
-            "this poly3 profile has k1 < 0: Gyroflow 1.6 computes its radial limit wrongly and renders the whole frame as background; export GenericPolynomial instead (--to generic)"
-                .to_owned(),
-        );
-    }
-    if profile.focal_length.flatten().is_none() {
-        warnings.push(
-            "the profile has no focal length: give it with --focal-length MM (Gyroflow shows it and uses it to match profiles)"
-                .to_owned(),
-        );
-    }
-    warnings
-}
-
 /// Marks a profile whose principal point is off centre as `asymmetrical`, so
 /// Gyroflow keeps it where it is, and drops a `crop` already applied to fx, fy.
 pub fn prepare_for_export(profile: &mut LensProfile, lens: &Lens) {

@@ -4,6 +4,7 @@
 
 pub mod check;
 pub mod diff;
+pub mod export;
 pub mod fisheye;
 pub mod generic;
 pub mod gyroflow;

@@ -17,13 +17,13 @@ use gyrolens_core::lens::check::{
     Normalization, SensorGeometry, normalization, normalized, references_text,
 };
 use gyrolens_core::lens::diff::{Frames, ProjectionDiff, grid_for, projection_diff};
+use gyrolens_core::lens::export::{ExportPlan, ExportRequest, ExportWarning};
 use gyrolens_core::lens::gyroflow::Reading;
 use gyrolens_core::lens::refit::{
     DEFAULT_TOLERANCE_PX, FitResult, MAX_TERMS, Target, Terms, refit,
 };
 use gyrolens_core::lens::source::{LoadedLens, lens_from_clip, read_profile_file};
 use gyrolens_core::lens::{Lens, Model};
-use gyrolens_core::profile::LensProfile;
 
 use self::calibrate::Calibrator;
 pub use self::library::{LibraryState, Pick};
@@ -91,6 +91,8 @@ pub struct Workbench {
     pub export_identifier: String,
     /// What the last export did.
     pub export_outcome: Option<String>,
+    /// Write an export the plan refuses (a refit over its tolerance or folding over).
+    pub export_anyway: bool,
     /// How long the last refit took, ms.
     pub refit_ms: Option<f64>,
     /// The Calibrate section: a lens made from a chessboard.
@@ -124,6 +126,7 @@ impl Default for Workbench {
             export_focal_mm: String::new(),
             export_identifier: String::new(),
             export_outcome: None,
+            export_anyway: false,
             refit_ms: None,
             calibrator: Calibrator::default(),
             fit: None,
@@ -209,70 +212,45 @@ impl Workbench {
             .map(|s| (s.lens.clone(), s.facts.rms_error))
     }
 
-    /// The profile an export writes, with what `lens show` and Gyroflow
-    /// would hold against it: the fit's shortcomings, a missing focal length,
-    /// an identifier the source already uses.
-    pub fn export_plan(&self) -> Result<(LensProfile, Vec<String>), String> {
+    /// The profile the export would write and what is wrong with it, as
+    /// `gyrolens lens export` plans it (core's one rule), or why there is none.
+    pub fn export_plan(&self) -> Result<ExportPlan, String> {
         let source = self.source.as_ref().ok_or("load a lens first")?;
-        let (mut lens, rms) = self.result_lens().ok_or("nothing to export")?;
+        let (lens, rms) = self.result_lens().ok_or("nothing to export")?;
         let typed_mm = self.export_focal_mm.trim();
-        if !typed_mm.is_empty() {
+        let focal_length_mm = if typed_mm.is_empty() {
+            None
+        } else {
             match typed_mm.trim_end_matches("mm").trim().parse::<f64>() {
-                Ok(mm) if mm.is_finite() && mm > 0.0 => lens.focal_length_mm = Some(mm),
-                _ => {
+                Ok(mm) => Some(mm),
+                Err(_) => {
                     return Err(format!(
                         "focal length: {typed_mm:?} is not a length in mm above 0"
                     ));
                 }
             }
-        }
-        let mut profile = source.export_profile(&lens, rms);
-        let identifier = self.export_identifier.trim();
-        if !identifier.is_empty() {
-            profile.identifier = Some(identifier.to_owned());
-        }
-        let mut warnings = Vec::new();
-        if let Some(f) = self.fit() {
-            if !f.monotonic {
-                warnings.push(
-                    "the fit's r(θ) is not monotonic over its range: it folds over".to_owned(),
-                );
-            }
-            if !f.met_tolerance {
-                warnings.push(format!(
-                    "the fit's worst residual, {:.3} px, is over the tolerance",
-                    f.worst_px
-                ));
-            }
-        }
-        let source_id = source
-            .profile
-            .as_ref()
-            .and_then(|p| p.identifier.as_deref());
-        if source_id.is_some() && source_id == profile.identifier.as_deref() {
-            warnings.push(
-                "the identifier is the source profile's: Gyroflow would take the two for one profile"
-                    .to_owned(),
-            );
-        }
-        // The CLI's advice names its flag; here the field is beside it.
-        warnings.extend(
-            gyrolens_core::lens::gyroflow::export_warnings(&profile)
-                .into_iter()
-                .map(|w| {
-                    w.replace(
-                        "give it with --focal-length MM",
-                        "type it in the focal length field",
-                    )
-                }),
-        );
-        Ok((profile, warnings))
+        };
+        ExportPlan::new(ExportRequest {
+            source,
+            lens,
+            rms_px: rms,
+            fit: self.fit().map(|f| (f, self.tolerance_px)),
+            focal_length_mm,
+            identifier: Some(self.export_identifier.clone()),
+        })
+        .map_err(|e| e.to_string())
     }
 
     /// Writes the result as a Gyroflow lens profile to `path` (as `gyrolens lens export` does).
     pub fn export(&mut self, path: &Path) {
         let outcome = (|| {
-            let (profile, warnings) = self.export_plan()?;
+            let plan = self.export_plan()?;
+            if let Some(why) = plan.refusal()
+                && !self.export_anyway
+            {
+                return Err(format!("{why} (tick \"write it anyway\" to export it)"));
+            }
+            let (profile, warnings) = (&plan.profile, &plan.warnings);
             let text = profile.to_json().map_err(|e| e.to_string())?;
             // Never over the profiles it was made from.
             let (source, second) = (
@@ -802,12 +780,17 @@ impl Workbench {
                 }
             });
         match &plan {
-            Ok((_, warnings)) => {
-                for w in warnings {
-                    ui.colored_label(
-                        theme::severity(gyrolens_core::check::Severity::Warning),
-                        format!("warning: {w}"),
-                    );
+            Ok(plan) => {
+                for w in &plan.warnings {
+                    let severity = if w.blocks() {
+                        gyrolens_core::check::Severity::Error
+                    } else {
+                        gyrolens_core::check::Severity::Warning
+                    };
+                    ui.colored_label(theme::severity(severity), app_words(w));
+                }
+                if plan.refusal().is_some() {
+                    ui.checkbox(&mut self.export_anyway, "write it anyway");
                 }
             }
             Err(e) => {
@@ -847,6 +830,24 @@ impl Workbench {
         if let Some(o) = &self.export_outcome {
             ui.label(o);
         }
+    }
+}
+
+/// A warning with the workbench's advice: the field that mends it.
+fn app_words(warning: &ExportWarning) -> String {
+    let word = if warning.blocks() {
+        "refused"
+    } else {
+        "warning"
+    };
+    match warning {
+        ExportWarning::NoFocalLength => {
+            format!(
+                "{word}: {}: type it in the focal length field",
+                warning.message()
+            )
+        }
+        _ => format!("{word}: {}", warning.message()),
     }
 }
 

@@ -346,7 +346,7 @@ fn an_export_warns_takes_a_focal_length_and_gets_its_own_identifier() {
         .identifier
         .clone()
         .unwrap();
-    let (planned, _) = h.state().workbench.export_plan().unwrap();
+    let planned = h.state().workbench.export_plan().unwrap().profile;
     assert_ne!(planned.identifier.as_deref(), Some(source_id.as_str()));
     h.state_mut().workbench.export_identifier = source_id;
     h.run_steps(2);
@@ -413,4 +413,36 @@ fn a_profile_is_not_exported_over_itself() {
         .unwrap_or_default();
     assert!(outcome.contains("is an input"), "{outcome}");
     assert_eq!(std::fs::read(&source).unwrap(), before);
+}
+
+#[test]
+fn a_refit_over_its_tolerance_is_refused_as_the_cli_refuses_it_unless_forced() {
+    let mut h = app(Source::Demo, workbench_settings());
+    h.get_by_label("From the clip at this frame").click();
+    h.run_steps(2);
+    // One term misses the 0.05 px tolerance by far (about 18 px on the demo).
+    h.state_mut().workbench.auto_terms = false;
+    h.state_mut().workbench.terms = 1;
+    h.run_steps(3);
+    let worst = h.state().workbench.fit().unwrap().worst_px;
+    assert!(worst > 1.0, "{worst}");
+    h.get_by_label_contains("refused: the refit into GenericPolynomial has its worst residual");
+    let out = temp("one-term.json");
+    let _ = std::fs::remove_file(&out);
+    h.state_mut().workbench.export_entry = out.display().to_string();
+    h.get_by_label("Export profile").click_accesskit();
+    h.run_steps(2);
+    let outcome = h
+        .state()
+        .workbench
+        .export_outcome
+        .clone()
+        .unwrap_or_default();
+    assert!(outcome.starts_with("not exported:"), "{outcome}");
+    assert!(!out.exists(), "a refused refit was written");
+    h.get_by_label("write it anyway").click_accesskit();
+    h.run_steps(1);
+    h.get_by_label("Export profile").click_accesskit();
+    h.run_steps(2);
+    assert!(out.exists(), "{:?}", h.state().workbench.export_outcome);
 }
