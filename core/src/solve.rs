@@ -41,6 +41,10 @@ pub fn quadratic(w: &[[f64; 2]; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     a[0] * (w[0][0] * b[0] + w[0][1] * b[1]) + a[1] * (w[1][0] * b[0] + w[1][1] * b[1])
 }
 
+/// An observation's residual under a state and its information matrix;
+/// `None` when the state cannot place it.
+pub type ResidualFn<'a, O, S> = dyn Fn(&O, &S) -> Option<([f64; 2], [[f64; 2]; 2])> + Sync + 'a;
+
 /// The problem a robust fit solves: the observations, how the parameters of
 /// a state `S` are read and written, and each observation's residual.
 pub struct Robust<'a, O, S> {
@@ -56,7 +60,7 @@ pub struct Robust<'a, O, S> {
     pub set: &'a (dyn Fn(&mut S, usize, f64) + Sync),
     /// An observation's residual under a state, and its information matrix;
     /// `None` when the state cannot place it.
-    pub residual: &'a (dyn Fn(&O, &S) -> Option<([f64; 2], [[f64; 2]; 2])> + Sync),
+    pub residual: &'a ResidualFn<'a, O, S>,
 }
 
 impl<O: Sync, S: Copy + Send + Sync> Robust<'_, O, S> {
