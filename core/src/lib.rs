@@ -19,7 +19,6 @@ pub mod hostile;
 pub mod images;
 pub mod lens;
 pub mod media;
-pub mod motion;
 pub mod partial;
 pub mod profile;
 pub mod render;

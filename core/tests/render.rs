@@ -5,7 +5,7 @@
 
 use gyrolens_core::images::rgba::RgbaImage;
 use gyrolens_core::lens::{Lens, Model, Pinhole};
-use gyrolens_core::motion::MotionPreset;
+use gyrolens_core::synth::motion::MotionPreset;
 use gyrolens_core::render::scene::{SceneConfig, Target};
 use gyrolens_core::render::{RenderConfig, Renderer};
 use gyrolens_core::schema::header::clip_metadata::ReadoutDirection;

@@ -8,7 +8,7 @@ use gyrolens_core::camera::orientation::OrientationSource;
 use gyrolens_core::clip::Clip;
 use gyrolens_core::dic::matcher::Settings;
 use gyrolens_core::images::rgba::RgbaImage;
-use gyrolens_core::motion::MotionPreset;
+use gyrolens_core::synth::motion::MotionPreset;
 use gyrolens_core::render::{RenderConfig, Renderer};
 use gyrolens_core::stabilize::frame::stabilize_picture;
 use gyrolens_core::stabilize::plan::{FramePlan, StabilizeSettings, Stabilizer};

@@ -11,7 +11,7 @@ use gyrolens_core::clip::Clip;
 use gyrolens_core::dic::field::grid_points;
 use gyrolens_core::dic::matcher::{Prepared, Settings};
 use gyrolens_core::images::gray::GrayImage;
-use gyrolens_core::motion::MotionPreset;
+use gyrolens_core::synth::motion::MotionPreset;
 use gyrolens_core::render::{RenderConfig, Renderer};
 use gyrolens_core::synth::faults::{Fault, Faults};
 use gyrolens_core::synth::{SynthConfig, synthesize_clip};

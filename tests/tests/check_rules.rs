@@ -1531,7 +1531,7 @@ fn options_ignore_override_and_cap() {
 /// A still camera whose raw IMU axes are mapped by `axes`, declaring `declared`.
 fn still_camera(axes: &str, declared: &str) -> Vec<Main> {
     use gyrolens_core::camera::axes::AxisMapping;
-    use gyrolens_core::motion::MotionPreset;
+    use gyrolens_core::synth::motion::MotionPreset;
     use gyrolens_core::synth::faults::{Fault, Faults};
     let mut faults = vec![Fault::ImuAxes(AxisMapping::parse(axes).unwrap())];
     if declared != "XYZ" {

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::anyhow;
 use gyrolens_core::lens::{Lens, Model};
-use gyrolens_core::motion::MotionPreset;
+use gyrolens_core::synth::motion::MotionPreset;
 use gyrolens_core::render::RenderConfig;
 use gyrolens_core::render::encode::EncoderChoice;
 use gyrolens_core::render::output::{VideoSettings, write_clip};

@@ -5,7 +5,7 @@ use serde::Serialize;
 
 use super::Renderer;
 use super::scene::SceneConfig;
-use crate::motion::MotionPreset;
+use crate::synth::motion::MotionPreset;
 use crate::synth::truth::Stabilizer;
 
 /// The conventions the values below are stated in.

@@ -3,7 +3,7 @@
 //! gradient noise, straight edges along great circles, small dark marks at known
 //! directions), and planar targets at known poses (a chessboard, a dot grid).
 //!
-//! Directions and positions are in the world of [`crate::motion`] (camera-style
+//! Directions and positions are in the world of [`crate::synth::motion`] (camera-style
 //! axes: x right, y down, z forward at the start). The cube map is stored at three
 //! levels of detail, each band-limited to its own texel size (octaves finer than
 //! three texels are left out, marks widened), so sampling at a pixel's footprint

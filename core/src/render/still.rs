@@ -5,7 +5,7 @@ use super::scene::Target;
 use super::{RenderConfig, Renderer};
 use crate::images::rgba::RgbaImage;
 use crate::lens::Lens;
-use crate::motion::MotionPreset;
+use crate::synth::motion::MotionPreset;
 use crate::synth::SynthConfig;
 use crate::synth::truth::Stabilizer;
 

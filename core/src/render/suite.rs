@@ -10,7 +10,7 @@ use serde::Serialize;
 use super::RenderConfig;
 use super::output::{ClipError, VideoSettings, write_clip};
 use crate::camera::axes::AxisMapping;
-use crate::motion::MotionPreset;
+use crate::synth::motion::MotionPreset;
 use crate::schema::header::clip_metadata::ReadoutDirection;
 use crate::synth::faults::{Fault, Faults};
 

@@ -344,7 +344,7 @@ mod tests {
     fn a_still_camera_without_stabilizers_is_plain_undistortion() {
         let config = SynthConfig {
             frames: 4,
-            motion: crate::motion::MotionPreset::Still,
+            motion: crate::synth::motion::MotionPreset::Still,
             ois_per_frame: 0,
             ibis_per_frame: 0,
             imu_noise: false,

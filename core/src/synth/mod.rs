@@ -6,10 +6,11 @@
 //! [`truth::Truth`], with [`faults`] planted on request.
 
 pub mod faults;
+pub mod motion;
 pub mod truth;
 
 use crate::lens::Lens;
-use crate::motion::MotionPreset;
+use crate::synth::motion::MotionPreset;
 use crate::schema::header::clip_metadata::ReadoutDirection;
 use crate::schema::header::{CameraMetadata, ClipMetadata};
 use crate::schema::{

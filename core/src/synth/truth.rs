@@ -10,7 +10,7 @@ use crate::camera::axes;
 use crate::camera::axes::GRAVITY_MPS2;
 use crate::camera::timing::ReadoutOrder;
 use crate::lens::{Fisheye, Lens, Model};
-use crate::motion::CameraPath;
+use crate::synth::motion::CameraPath;
 
 /// Sensor of the synthetic camera: full width, px.
 pub const SENSOR_WIDTH_PX: u32 = 4000;
@@ -285,7 +285,7 @@ impl Truth {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::motion::MotionPreset;
+    use crate::synth::motion::MotionPreset;
     use crate::schema::header::clip_metadata::ReadoutDirection;
 
     #[test]

@@ -152,7 +152,7 @@ fn the_shader_matches_the_cpu_undistortion_for_every_model() {
 
 #[test]
 fn the_shader_stabilizes_as_the_cpu_does() {
-    use gyrolens_core::motion::MotionPreset;
+    use gyrolens_core::synth::motion::MotionPreset;
     use gyrolens_core::render::{RenderConfig, Renderer};
     use gyrolens_core::stabilize::frame::stabilize_picture;
     use gyrolens_core::stabilize::plan::{StabilizeSettings, Stabilizer};
