@@ -23,17 +23,6 @@ mod tests {
     use super::*;
 
     #[test]
-    fn edits_count_insertions_deletions_substitutions_and_swaps() {
-        assert_eq!(edits("info", "info"), 0);
-        assert_eq!(edits("inof", "info"), 1);
-        assert_eq!(edits("chekc", "check"), 1);
-        assert_eq!(edits("chck", "check"), 1);
-        assert_eq!(edits("xcheck", "check"), 1);
-        assert_eq!(edits("boxes", "lens"), 4);
-        assert_eq!(edits("", "dic"), 3);
-    }
-
-    #[test]
     fn a_mistyped_command_is_named_and_a_file_or_a_command_is_not() {
         let args = |a: &[&str]| a.iter().map(std::ffi::OsString::from).collect::<Vec<_>>();
         let m = mistyped_command(&args(&["gyrolens", "inof"])).unwrap();
@@ -479,31 +468,6 @@ fn run_lens(command: LensCommand) -> Result<(), Failure> {
     }
 }
 
-/// The number of single-letter edits (insertions, deletions, substitutions,
-/// swaps of neighbours) between `a` and `b`.
-fn edits(a: &str, b: &str) -> usize {
-    let (a, b): (Vec<char>, Vec<char>) = (a.chars().collect(), b.chars().collect());
-    let mut d = vec![vec![0usize; b.len() + 1]; a.len() + 1];
-    for (i, row) in d.iter_mut().enumerate() {
-        row[0] = i;
-    }
-    for (j, cell) in d[0].iter_mut().enumerate() {
-        *cell = j;
-    }
-    for i in 1..=a.len() {
-        for j in 1..=b.len() {
-            let cost = usize::from(a[i - 1] != b[j - 1]);
-            d[i][j] = (d[i - 1][j] + 1)
-                .min(d[i][j - 1] + 1)
-                .min(d[i - 1][j - 1] + cost);
-            if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
-                d[i][j] = d[i][j].min(d[i - 2][j - 2] + 1);
-            }
-        }
-    }
-    d[a.len()][b.len()]
-}
-
 /// When the first argument is no file and looks like a mistyped command
 /// (`gyrolens inof`), what to say instead of opening the app on it.
 fn mistyped_command(args: &[std::ffi::OsString]) -> Option<String> {
@@ -524,7 +488,7 @@ fn mistyped_command(args: &[std::ffi::OsString]) -> Option<String> {
     }
     let best = names
         .iter()
-        .map(|n| (edits(word, n), *n))
+        .map(|n| (strsim::osa_distance(word, n), *n))
         .min()
         .filter(|(d, n)| *d <= 2.max(n.len() / 3));
     Some(match best {

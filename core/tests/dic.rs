@@ -93,10 +93,10 @@ fn the_thesis_five_term_fit_locks_to_whole_pixels_more_than_the_refinement() {
 #[test]
 fn refined_matches_of_a_rendered_scene_are_unbiased() {
     use gyrolens_core::lens::{Lens, Model, Pinhole};
-    use gyrolens_core::synth::motion::MotionPreset;
     use gyrolens_core::render::scene::SceneConfig;
     use gyrolens_core::render::{RenderConfig, Renderer};
     use gyrolens_core::synth::SynthConfig;
+    use gyrolens_core::synth::motion::MotionPreset;
     use nalgebra::Vector3;
     let size = 192;
     let lens = Lens::centred(Model::Pinhole(Pinhole), 300.0, size, size, None);

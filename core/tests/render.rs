@@ -5,11 +5,11 @@
 
 use gyrolens_core::images::rgba::RgbaImage;
 use gyrolens_core::lens::{Lens, Model, Pinhole};
-use gyrolens_core::synth::motion::MotionPreset;
 use gyrolens_core::render::scene::{SceneConfig, Target};
 use gyrolens_core::render::{RenderConfig, Renderer};
 use gyrolens_core::schema::header::clip_metadata::ReadoutDirection;
 use gyrolens_core::synth::SynthConfig;
+use gyrolens_core::synth::motion::MotionPreset;
 use gyrolens_core::synth::truth::{Stabilizer, Truth};
 use nalgebra::{SMatrix, SVector, Vector3};
 

@@ -8,13 +8,13 @@ use gyrolens_core::camera::orientation::OrientationSource;
 use gyrolens_core::clip::Clip;
 use gyrolens_core::dic::matcher::Settings;
 use gyrolens_core::images::rgba::RgbaImage;
-use gyrolens_core::synth::motion::MotionPreset;
 use gyrolens_core::render::{RenderConfig, Renderer};
 use gyrolens_core::stabilize::frame::stabilize_picture;
 use gyrolens_core::stabilize::plan::{FramePlan, StabilizeSettings, Stabilizer};
 use gyrolens_core::stabilize::residual::{ResidualMotion, residual_motion};
 use gyrolens_core::synth::SynthConfig;
 use gyrolens_core::synth::faults::{Fault, Faults};
+use gyrolens_core::synth::motion::MotionPreset;
 use gyrolens_core::synth::synthesize_clip;
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 

@@ -5,7 +5,6 @@ use std::path::{Path, PathBuf};
 
 use anyhow::anyhow;
 use gyrolens_core::lens::{Lens, Model};
-use gyrolens_core::synth::motion::MotionPreset;
 use gyrolens_core::render::RenderConfig;
 use gyrolens_core::render::encode::EncoderChoice;
 use gyrolens_core::render::output::{VideoSettings, write_clip};
@@ -14,6 +13,7 @@ use gyrolens_core::render::suite::write_suite;
 use gyrolens_core::schema::header::clip_metadata::ReadoutDirection;
 use gyrolens_core::synth::SynthConfig;
 use gyrolens_core::synth::faults::{Fault, Faults};
+use gyrolens_core::synth::motion::MotionPreset;
 
 use crate::Failure;
 use crate::progress::Reporter;

@@ -5,8 +5,8 @@ use super::scene::Target;
 use super::{RenderConfig, Renderer};
 use crate::images::rgba::RgbaImage;
 use crate::lens::Lens;
-use crate::synth::motion::MotionPreset;
 use crate::synth::SynthConfig;
+use crate::synth::motion::MotionPreset;
 use crate::synth::truth::Stabilizer;
 
 /// A target's point (column, row) and where the truth projects it, px.

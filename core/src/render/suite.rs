@@ -10,9 +10,9 @@ use serde::Serialize;
 use super::RenderConfig;
 use super::output::{ClipError, VideoSettings, write_clip};
 use crate::camera::axes::AxisMapping;
-use crate::synth::motion::MotionPreset;
 use crate::schema::header::clip_metadata::ReadoutDirection;
 use crate::synth::faults::{Fault, Faults};
+use crate::synth::motion::MotionPreset;
 
 /// One clip of the suite.
 #[derive(Debug, Clone)]

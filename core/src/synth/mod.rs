@@ -10,7 +10,6 @@ pub mod motion;
 pub mod truth;
 
 use crate::lens::Lens;
-use crate::synth::motion::MotionPreset;
 use crate::schema::header::clip_metadata::ReadoutDirection;
 use crate::schema::header::{CameraMetadata, ClipMetadata};
 use crate::schema::{
@@ -18,6 +17,7 @@ use crate::schema::{
     QuaternionData, gps_data,
 };
 use crate::schema::{MAGIC_STRING, PROTOCOL_VERSION};
+use crate::synth::motion::MotionPreset;
 use faults::Faults;
 use truth::{PIXEL_PITCH_NM, SENSOR_HEIGHT_PX, SENSOR_WIDTH_PX, Stabilizer, Truth};
 

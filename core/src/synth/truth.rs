@@ -285,8 +285,8 @@ impl Truth {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::synth::motion::MotionPreset;
     use crate::schema::header::clip_metadata::ReadoutDirection;
+    use crate::synth::motion::MotionPreset;
 
     #[test]
     fn a_level_still_camera_feels_gravity_on_plus_x_and_has_identity_orientation() {

@@ -1,4 +1,4 @@
-//! The model every fit of [`super::fit`] and [`super::gains`] shares: where the
+//! The model every fit of [`super::offset`], [`super::readout`], [`super::mapping`] and [`super::gains`] shares: where the
 //! second frame should show a matched point, given a time offset, a readout
 //! time and direction, a gyro scale, OIS and IBIS gains and lags, and a
 //! lens-data lag; its robust cost; and one Gauss–Newton fitter over any

@@ -12,8 +12,8 @@ use gyrolens_core::media::frames::{DecoderPreference, FrameReader};
 
 use super::document::{DEMO_CLIP, Source};
 
-/// The video decoder kept between frames.
-pub type SharedFrames = Arc<Mutex<Option<FrameReader>>>;
+/// The video decoder kept between frames, and the file it reads.
+pub type SharedFrames = Arc<Mutex<Option<(Source, FrameReader)>>>;
 
 /// A decoded frame and the words saying how it was decoded.
 pub struct DecodedFrame {
@@ -38,12 +38,17 @@ pub fn decode_frame(
     let mut slot = frames
         .lock()
         .map_err(|_| PictureError::NoDecoder("the decoder failed earlier".into()))?;
-    let reader = match &mut *slot {
-        Some(r) if r.preference() == decoder => r,
-        slot => slot.insert(match source {
+    // Opened again for another file, or another decoder.
+    let kept = matches!(&*slot, Some((s, r)) if s == source && r.preference() == decoder);
+    if !kept {
+        let reader = match source {
             Source::File(path) => FrameReader::open_file(path, &video.codec, decoder)?,
             Source::Demo => FrameReader::new(Box::new(DEMO_CLIP), None, &video.codec, decoder)?,
-        }),
+        };
+        *slot = Some((source.clone(), reader));
+    }
+    let Some((_, reader)) = slot.as_mut() else {
+        return Err(PictureError::NoDecoder("no decoder".into()));
     };
     let image = reader.clip_frame(clip, frame)?;
     Ok(DecodedFrame {

@@ -152,11 +152,11 @@ fn the_shader_matches_the_cpu_undistortion_for_every_model() {
 
 #[test]
 fn the_shader_stabilizes_as_the_cpu_does() {
-    use gyrolens_core::synth::motion::MotionPreset;
     use gyrolens_core::render::{RenderConfig, Renderer};
     use gyrolens_core::stabilize::frame::stabilize_picture;
     use gyrolens_core::stabilize::plan::{StabilizeSettings, Stabilizer};
     use gyrolens_core::stabilize::smooth::Smoothing;
+    use gyrolens_core::synth::motion::MotionPreset;
     use gyrolens_core::synth::{SynthConfig, synthesize_clip};
 
     use super::renderer::LineTable;
@@ -310,7 +310,7 @@ mod view {
         h.get_by_label_contains("No picture: ");
         h.get_by_label_contains("gyrolens-no-such-still.png");
         h.state_mut().preview.choice =
-            PictureChoice::Still(workspace_file("tests/fixtures/still/frame1.jpg"));
+            PictureChoice::Still(workspace_file("testkit/fixtures/still/frame1.jpg"));
         settle(&mut h);
         h.get_by_label_contains("still image");
         h.get_by_label("Current fit").click();
