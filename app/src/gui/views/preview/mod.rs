@@ -3,30 +3,27 @@
 //! current fit), with a before/after divider, grid and rolling-shutter
 //! overlays, pan and zoom, and the pixel under the cursor in both coordinates.
 
+mod controls;
+mod navigate;
 pub mod picture;
 pub mod renderer;
 pub mod stabilized;
 
 use std::sync::Arc;
 
-use eframe::egui::{self, Color32, Pos2, Rect, Sense, Stroke, pos2, vec2};
+use eframe::egui::{self, Color32, Pos2, Sense, Stroke, pos2};
 use eframe::egui_wgpu;
 use gyrolens_core::camera::timing::readout_marks;
 use gyrolens_core::images::rgba::RgbaImage;
 use gyrolens_core::lens::Lens;
 use gyrolens_core::lens::source::lens_from_clip;
-use gyrolens_core::lens::undistort::{output_intrinsics, source_position, undistort};
+use gyrolens_core::lens::undistort::{output_intrinsics, source_position};
 use gyrolens_core::media::frames::DecoderPreference;
-use gyrolens_core::render::target::FlatTarget;
-use gyrolens_core::stabilize::frame::stabilize_picture;
-use gyrolens_core::stabilize::plan::FramePlan;
-use gyrolens_core::verify::pipeline::VerifyReport;
 
 use self::picture::{Made, PictureChoice, PictureKey, make};
 use self::renderer::{Overlay, PreviewCallback, Uniforms};
 use self::stabilized::{Ready, Stabilized};
 use super::{View, ViewContext};
-use crate::gui::state::command::Command;
 use crate::gui::state::document::Document;
 use crate::gui::task::{Keyed, Task};
 use crate::gui::widgets::layout;
@@ -240,196 +237,6 @@ impl Preview {
         }
     }
 
-    /// The controls, in a side panel; `report` is the optical check's, for
-    /// stabilizing with the measured telemetry.
-    pub fn controls(
-        &mut self,
-        ui: &mut egui::Ui,
-        decoder: &mut DecoderPreference,
-        doc: Option<&Document>,
-        frame: usize,
-        report: Option<&VerifyReport>,
-    ) {
-        let have_clip = doc.is_some();
-        ui.heading("Preview");
-        ui.label("Picture");
-        ui.horizontal_wrapped(|ui| {
-            if ui
-                .add_enabled(
-                    have_clip,
-                    egui::Button::selectable(
-                        self.choice == PictureChoice::VideoFrame,
-                        "Video frame",
-                    ),
-                )
-                .clicked()
-            {
-                self.choice = PictureChoice::VideoFrame;
-            }
-            for (pattern, label) in [
-                (FlatTarget::Checkerboard, "Checkerboard target"),
-                (FlatTarget::Grid, "Grid target"),
-            ] {
-                let on = self.choice == PictureChoice::Target(pattern);
-                if ui.selectable_label(on, label).clicked() {
-                    self.choice = PictureChoice::Target(pattern);
-                }
-            }
-        });
-        ui.horizontal(|ui| {
-            ui.add(
-                egui::TextEdit::singleline(&mut self.still_entry)
-                    .hint_text("still image (PNG, JPEG)")
-                    .desired_width(170.0),
-            );
-            if ui.button("Show").clicked() && !self.still_entry.trim().is_empty() {
-                self.choice = PictureChoice::Still(self.still_entry.trim().into());
-            }
-            if ui.button("Browse…").clicked()
-                && let Some(path) = rfd::FileDialog::new()
-                    .add_filter("image", &["png", "jpg", "jpeg", "PNG", "JPG", "JPEG"])
-                    .pick_file()
-            {
-                self.still_entry = path.display().to_string();
-                self.choice = PictureChoice::Still(path);
-            }
-        });
-        ui.horizontal(|ui| {
-            egui::ComboBox::new("decoder", "decoder")
-                .selected_text(match decoder {
-                    DecoderPreference::Auto => "Auto",
-                    DecoderPreference::Ffmpeg => "ffmpeg",
-                    DecoderPreference::BuiltIn => "Built-in H.264",
-                })
-                .show_ui(ui, |ui| {
-                    ui.selectable_value(decoder, DecoderPreference::Auto, "Auto");
-                    ui.selectable_value(decoder, DecoderPreference::Ffmpeg, "ffmpeg");
-                    ui.selectable_value(decoder, DecoderPreference::BuiltIn, "Built-in H.264");
-                });
-        });
-        ui.separator();
-        ui.label("Lens");
-        ui.horizontal_wrapped(|ui| {
-            ui.selectable_value(
-                &mut self.lens_choice,
-                LensChoice::Clip,
-                "Clip at this frame",
-            );
-            ui.selectable_value(
-                &mut self.lens_choice,
-                LensChoice::Workbench,
-                "Workbench lens",
-            );
-            ui.selectable_value(&mut self.lens_choice, LensChoice::Fit, "Current fit");
-        });
-        ui.add(egui::Slider::new(&mut self.fov_scale, 0.5..=3.0).text("FOV scale"));
-        ui.separator();
-        if self.choice == PictureChoice::VideoFrame && self.lens_choice == LensChoice::Clip {
-            self.stabilized.controls(ui, doc, frame, *decoder, report);
-        } else {
-            ui.add_enabled(false, egui::Checkbox::new(&mut false, "Stabilized"))
-                .on_disabled_hover_text("stabilizing takes a video frame and the clip's lens");
-        }
-        ui.separator();
-        ui.checkbox(&mut self.split, "Before/after divider");
-        if self.split {
-            ui.add(egui::Slider::new(&mut self.split_at, 0.0..=1.0).text("Divider"));
-        }
-        ui.checkbox(
-            &mut self.grid,
-            "Grid (straight where undistortion is right)",
-        );
-        ui.checkbox(&mut self.shutter, "Rolling-shutter overlay");
-        if self.shutter {
-            shutter_legend(ui);
-        }
-        ui.horizontal(|ui| {
-            ui.add(
-                egui::Slider::new(&mut self.zoom, 0.25..=32.0)
-                    .logarithmic(true)
-                    .text("Zoom"),
-            );
-            if ui.button("Fit").clicked() {
-                self.zoom = 1.0;
-                self.center = None;
-            }
-        });
-        ui.label(egui::RichText::new("drag to pan, scroll to zoom, double-click to fit").small());
-    }
-
-    /// The play controls (the toolbar steps frames): first frame, play/pause.
-    fn transport(
-        &mut self,
-        ui: &mut egui::Ui,
-        doc: Option<&Document>,
-        selected: usize,
-        commands: &mut Vec<Command>,
-    ) {
-        let Some(doc) = doc.filter(|_| self.choice == PictureChoice::VideoFrame) else {
-            self.playing = false;
-            return;
-        };
-        let last = doc.clip.frames.len().saturating_sub(1);
-        ui.horizontal(|ui| {
-            if ui.button("|<").on_hover_text("first frame").clicked() {
-                commands.push(Command::SelectFrame(0));
-            }
-            let label = if self.playing { "Pause" } else { "Play" };
-            if ui
-                .button(label)
-                .on_hover_text(
-                    "a frame on as soon as this one is shown, at most at the clip's rate",
-                )
-                .clicked()
-            {
-                self.playing = !self.playing;
-                if self.playing && selected >= last {
-                    commands.push(Command::SelectFrame(0));
-                }
-                self.last_step = None;
-            }
-            ui.label(format!("frame {} of {}", selected + 1, last + 1));
-        });
-    }
-
-    /// While playing: the next frame once this one is shown and its time is up.
-    fn advance(
-        &mut self,
-        ctx: &egui::Context,
-        doc: Option<&Document>,
-        selected: usize,
-        commands: &mut Vec<Command>,
-    ) {
-        let Some(doc) = doc.filter(|_| self.playing) else {
-            return;
-        };
-        let shown = matches!(
-            self.picture(),
-            Some((PictureKey::Video { frame, .. }, _)) if *frame == selected
-        );
-        if !shown || self.pictures.running().is_some() {
-            return;
-        }
-        let period = gyrolens_core::camera::timing::median_step(&doc.frame_starts_us)
-            .map_or(1.0 / 30.0, |us| us * 1e-6);
-        let period = std::time::Duration::from_secs_f64(period.min(1.0));
-        let now = std::time::Instant::now();
-        match self.last_step {
-            Some(t) if now.duration_since(t) < period => {
-                ctx.request_repaint_after(period - now.duration_since(t));
-            }
-            _ => {
-                if selected + 1 >= doc.clip.frames.len() {
-                    self.playing = false;
-                    return;
-                }
-                commands.push(Command::SelectFrame(selected + 1));
-                self.last_step = Some(now);
-                ctx.request_repaint();
-            }
-        }
-    }
-
     /// Whether the view stabilizes now.
     fn stabilizing(&self) -> bool {
         self.stabilized.on
@@ -619,133 +426,6 @@ impl Preview {
         });
         self.advance(ui.ctx(), doc, frame, cx.commands);
     }
-
-    /// Pan, zoom and divider dragging.
-    #[allow(clippy::too_many_arguments)]
-    fn navigate(
-        &mut self,
-        ui: &egui::Ui,
-        response: &egui::Response,
-        rect: Rect,
-        scale: f32,
-        center: [f32; 2],
-        divider_x: f32,
-        width: f32,
-    ) {
-        if response.double_clicked() {
-            self.zoom = 1.0;
-            self.center = None;
-            return;
-        }
-        // Where the press began decides: by the time egui calls it a drag,
-        // a pointer moving at normal speed is already past the divider.
-        let near_divider = |x: f32| self.split && (x - divider_x).abs() < DIVIDER_GRAB;
-        if response.drag_started() {
-            let origin = ui
-                .input(|i| i.pointer.press_origin())
-                .or_else(|| response.interact_pointer_pos());
-            self.dragging_divider = origin.is_some_and(|p| near_divider(p.x));
-        }
-        if response.hover_pos().is_some_and(|p| near_divider(p.x)) || self.dragging_divider {
-            ui.ctx().set_cursor_icon(egui::CursorIcon::ResizeHorizontal);
-        }
-        if response.dragged() {
-            let d = response.drag_delta();
-            if self.dragging_divider {
-                // The divider follows the pointer itself, not its steps.
-                if let Some(p) = response.interact_pointer_pos() {
-                    let u = center[0] + (p.x - rect.center().x) / scale;
-                    self.split_at = ((u + 0.5) / width).clamp(0.0, 1.0);
-                }
-            } else {
-                self.center = Some([center[0] - d.x / scale, center[1] - d.y / scale]);
-            }
-        }
-        if response.drag_stopped() {
-            self.dragging_divider = false;
-        }
-        if let Some(p) = response.hover_pos() {
-            let scroll = ui.input(|i| i.smooth_scroll_delta.y);
-            if scroll != 0.0 {
-                let zoom = (self.zoom * (scroll * 0.002).exp()).clamp(0.25, 32.0);
-                let before = [
-                    center[0] + (p.x - rect.center().x) / scale,
-                    center[1] + (p.y - rect.center().y) / scale,
-                ];
-                let new_scale = scale / self.zoom * zoom;
-                self.zoom = zoom;
-                self.center = Some([
-                    before[0] - (p.x - rect.center().x) / new_scale,
-                    before[1] - (p.y - rect.center().y) / new_scale,
-                ]);
-            }
-        }
-    }
-
-    /// Without the GPU pipeline: core's CPU undistortion (or stabilization,
-    /// through `plan` and its generation) as a texture (no overlays).
-    #[allow(clippy::too_many_arguments)]
-    fn cpu_view(
-        &mut self,
-        ui: &egui::Ui,
-        painter: &egui::Painter,
-        image: &Arc<RgbaImage>,
-        lens: &Lens,
-        plan: Option<(Arc<FramePlan>, u64)>,
-        rect: Rect,
-        origin: [f32; 2],
-        span: [f32; 2],
-        generation: u64,
-    ) {
-        let key = format!(
-            "{generation}|{lens:?}|{}|{}|{:?}",
-            self.fov_scale,
-            self.grid,
-            plan.as_ref().map(|p| p.1)
-        )
-        .into_bytes();
-        // The CPU undistortion runs off the UI thread, one at a time; the last
-        // rendering stays on screen meanwhile.
-        self.cpu_renderings.poll();
-        if let Some((done, out)) = self.cpu_renderings.take() {
-            let color = egui::ColorImage::from_rgba_unmultiplied(
-                [out.width as usize, out.height as usize],
-                &out.data,
-            );
-            let texture = ui
-                .ctx()
-                .load_texture("cpu preview", color, egui::TextureOptions::LINEAR);
-            self.cpu = Some((done, texture));
-        }
-        if self.cpu.as_ref().is_none_or(|(k, _)| *k != key) {
-            self.cpu_renderings.want(&key, || {
-                let (image, lens, fov, grid) =
-                    (Arc::clone(image), lens.clone(), self.fov_scale, self.grid);
-                let ctx = ui.ctx().clone();
-                Task::spawn(
-                    "the CPU rendering",
-                    move || ctx.request_repaint(),
-                    move |_| {
-                        let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
-                        match plan {
-                            Some((plan, _)) => {
-                                stabilize_picture(&image, &plan, threads).map_err(|e| e.to_string())
-                            }
-                            None => Ok(undistort(&image, &lens, fov, grid, threads)),
-                        }
-                    },
-                )
-            });
-        }
-        if let Some((_, texture)) = &self.cpu {
-            let (w, h) = (image.width as f32, image.height as f32);
-            let uv = Rect::from_min_size(
-                pos2((origin[0] + 0.5) / w, (origin[1] + 0.5) / h),
-                vec2(span[0] / w, span[1] / h),
-            );
-            painter.image(texture.id(), rect, uv, Color32::WHITE);
-        }
-    }
 }
 
 impl View for Preview {
@@ -803,23 +483,6 @@ fn vertical_readout(doc: Option<&Document>) -> bool {
         .is_none_or(|m| {
             gyrolens_core::camera::timing::ReadoutOrder::of(m.frame_readout_direction()).vertical
         })
-}
-
-/// The rolling-shutter overlay's legend, in the overlay's own colours (the
-/// rolling-shutter view's palette).
-fn shutter_legend(ui: &mut egui::Ui) {
-    ui.label("Rows tinted by readout time:");
-    ui.horizontal_wrapped(|ui| {
-        ui.colored_label(Color32::from_rgb(69, 89, 217), "first read,");
-        ui.colored_label(Color32::from_rgb(51, 184, 115), "middle,");
-        ui.colored_label(Color32::from_rgb(252, 217, 51), "last read");
-    });
-    ui.label("Lines where a sample's time is a row's exposure midpoint:");
-    ui.horizontal_wrapped(|ui| {
-        ui.colored_label(theme::IMU_TICK, "IMU");
-        ui.colored_label(theme::OIS_TICK, "OIS (just above)");
-        ui.colored_label(theme::IBIS_TICK, "IBIS (just below)");
-    });
 }
 
 /// The frame's sample marks, scaled from the clip's frame rows (or columns,
