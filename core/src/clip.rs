@@ -46,6 +46,14 @@ pub enum ClipError {
         /// The same problems, located.
         located: Vec<ContainerProblem>,
     },
+    /// The file holds a camera's own telemetry that could not be read.
+    #[error("{name}: {error}")]
+    Import {
+        /// The file.
+        name: String,
+        /// Why.
+        error: crate::imported::read::ImportError,
+    },
     /// A telemetry track exists but not one of its samples could be decoded.
     #[error(
         "telemetry track {track_id} has {sample_count} samples and none could be decoded{problems}"
@@ -218,6 +226,22 @@ pub struct Clip {
     pub streams: Streams,
     /// How the telemetry was recovered when the index could not be used.
     pub recovery: Option<Recovery>,
+    /// Where the telemetry came from when the file has none in the Gyroflow
+    /// format: the camera's own, imported.
+    pub imported: Option<ImportedFrom>,
+}
+
+/// The camera's own telemetry a clip's messages were made from.
+#[derive(Debug, Clone, Serialize)]
+pub struct ImportedFrom {
+    /// The format ("GoPro").
+    pub format: String,
+    /// The camera model, when the file names it.
+    pub model: Option<String>,
+    /// The camera's settings as the format names them.
+    pub settings: Vec<(String, String)>,
+    /// Where each value came from, in words.
+    pub provenance: Vec<String>,
 }
 
 /// Largest run of adjacent samples read from the file in one go.
@@ -256,13 +280,19 @@ impl Clip {
         };
         match indexed {
             Ok(clip) => Ok(clip),
-            // A sound index without telemetry is a video without telemetry:
-            // scanning all its bytes would find nothing, slowly.
+            // A sound index without Gyroflow telemetry: the camera's own, if
+            // it wrote any (scanning all its bytes for messages would find
+            // nothing, slowly).
             Err(failed)
                 if matches!(failed.0, ClipError::NoTelemetryTrack { .. })
                     && failed.2.problems.is_empty() =>
             {
-                Err(failed.0)
+                let (error, tree, movie) = *failed;
+                match Self::imported(file_name, source, tree, movie) {
+                    Ok(Some(clip)) => Ok(clip),
+                    Ok(None) => Err(error),
+                    Err(e) => Err(e),
+                }
             }
             Err(failed) => match recovered(source, &failed.2) {
                 Some((track, recovery)) => {
@@ -297,9 +327,82 @@ impl Clip {
                     });
                     Ok(clip)
                 }
+                // No messages in the data either: a log the camera wrote in its own format?
+                None if matches!(failed.0, ClipError::NotAMovie(_)) => {
+                    let (error, tree, movie) = *failed;
+                    match Self::imported(file_name, source, tree, movie) {
+                        Ok(Some(clip)) => Ok(clip),
+                        Ok(None) | Err(_) => Err(error),
+                    }
+                }
                 None => Err(failed.0),
             },
         }
+    }
+
+    /// The clip from the camera's own telemetry, laid out as Gyroflow
+    /// messages on the video's frames; `None` when the file holds none
+    /// telemetry-parser knows.
+    fn imported(
+        file_name: &str,
+        source: &dyn ByteSource,
+        tree: BoxTree,
+        mut movie: Movie,
+    ) -> Result<Option<Self>, ClipError> {
+        use crate::imported::messages::{Frames, messages};
+        let telemetry = crate::imported::read::read_camera(file_name, source).map_err(|error| {
+            ClipError::Import {
+                name: file_name.to_owned(),
+                error,
+            }
+        })?;
+        let Some(telemetry) = telemetry else {
+            return Ok(None);
+        };
+        let video = VideoInfo::of_movie(&movie);
+        let frames = match &video {
+            Some(v) => Frames {
+                starts_us: v.frame_times_us.clone(),
+                size: (v.width, v.height),
+            },
+            None => Frames::for_log(&telemetry),
+        };
+        let messages = messages(&telemetry, &frames, None);
+        let mut track = imported_track(&messages, &frames.starts_us);
+        track.track_id = movie.tracks.iter().map(|t| t.track_id).max().unwrap_or(0) + 1;
+        movie.tracks.push(track);
+        let candidate = TelemetryCandidate {
+            track_index: movie.tracks.len() - 1,
+            rule: DiscoveryRule::Imported,
+        };
+        let samples: Vec<DecodedSample> = messages
+            .into_iter()
+            .enumerate()
+            .map(|(index, message)| DecodedSample {
+                index,
+                offset: 0,
+                size: message.encoded_len() as u32,
+                container_time_us: frames.starts_us.get(index).copied().unwrap_or(0.0),
+                message,
+            })
+            .collect();
+        let mut clip = Self::assemble(
+            file_name,
+            source,
+            tree,
+            movie,
+            vec![candidate],
+            video,
+            samples,
+            Vec::new(),
+        );
+        clip.imported = Some(ImportedFrom {
+            format: telemetry.format,
+            model: telemetry.model,
+            settings: telemetry.settings,
+            provenance: telemetry.provenance,
+        });
+        Ok(Some(clip))
     }
 
     /// Decodes a clip through its index; on failure, gives back the tree and
@@ -382,17 +485,7 @@ impl Clip {
                 video_time_us: frame_times.and_then(|t| t.get(s.index).copied()),
             })
             .collect();
-        let clip_meta = header_sample
-            .and_then(|i| samples[i].message.header.as_ref())
-            .and_then(|h| h.clip.as_ref());
-        let frame_metadata: Vec<&FrameMetadata> = frames
-            .iter()
-            .filter_map(|f| samples[f.sample].message.frame.as_ref())
-            .collect();
-        let mut streams = Streams::with_capacity_for(&frame_metadata);
-        for (n, frame) in frame_metadata.iter().enumerate() {
-            streams.push_frame(n as u32, frame, clip_meta);
-        }
+        let streams = streams_of(&samples, header_sample, &frames);
         Clip {
             file_name: file_name.to_owned(),
             file_size: source.len(),
@@ -407,7 +500,14 @@ impl Clip {
             frames,
             streams,
             recovery: None,
+            imported: None,
         }
+    }
+
+    /// Lays the streams out again from the messages (after they were changed,
+    /// e.g. a lens profile put on every frame).
+    pub fn refresh_streams(&mut self) {
+        self.streams = streams_of(&self.samples, self.header_sample, &self.frames);
     }
 
     /// The header of the first sample that has one.
@@ -459,6 +559,74 @@ fn recovered(source: &dyn ByteSource, movie: &Movie) -> Option<(Track, Recovery)
             missing,
         },
     ))
+}
+
+/// The streams of the frames' messages.
+fn streams_of(
+    samples: &[DecodedSample],
+    header_sample: Option<usize>,
+    frames: &[FrameRef],
+) -> Streams {
+    let clip_meta = header_sample
+        .and_then(|i| samples[i].message.header.as_ref())
+        .and_then(|h| h.clip.as_ref());
+    let frame_metadata: Vec<&FrameMetadata> = frames
+        .iter()
+        .filter_map(|f| samples[f.sample].message.frame.as_ref())
+        .collect();
+    let mut streams = Streams::with_capacity_for(&frame_metadata);
+    for (n, frame) in frame_metadata.iter().enumerate() {
+        streams.push_frame(n as u32, frame, clip_meta);
+    }
+    streams
+}
+
+/// The track the imported messages would have as a Gyroflow track: one
+/// sample per frame at the frame's time (µs), no bytes in the file.
+fn imported_track(messages: &[Main], times_us: &[f64]) -> Track {
+    let ticks: Vec<u64> = times_us.iter().map(|t| t.max(0.0).round() as u64).collect();
+    let period = crate::camera::timing::median_step(times_us)
+        .unwrap_or(0.0)
+        .round() as u32;
+    let samples = messages
+        .iter()
+        .enumerate()
+        .map(|(i, m)| {
+            let decode_time = ticks.get(i).copied().unwrap_or(0);
+            SampleRef {
+                offset: 0,
+                size: m.encoded_len() as u32,
+                decode_time,
+                duration: ticks.get(i + 1).map_or(period, |n| {
+                    u32::try_from(n.saturating_sub(decode_time)).unwrap_or(u32::MAX)
+                }),
+                composition_offset: 0,
+                entry_index: 0,
+                fragment: None,
+                sync: true,
+            }
+        })
+        .collect::<Vec<_>>();
+    let media_duration = samples
+        .last()
+        .map_or(0, |s: &SampleRef| s.decode_time + u64::from(s.duration));
+    Track {
+        track_id: 0,
+        box_path: "(imported from the camera's own telemetry)".into(),
+        offset: 0,
+        handler_type: crate::container::FourCc(*b"meta"),
+        handler_name: String::new(),
+        timescale: 1_000_000,
+        media_duration,
+        display_size: (0, 0),
+        sample_entries: Vec::new(),
+        edits: Vec::new(),
+        samples,
+        chunk_count: 0,
+        uses_co64: false,
+        avc_config: None,
+        avc_entry: None,
+    }
 }
 
 /// `text` with its first letter in lower case, to continue a sentence.

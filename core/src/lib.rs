@@ -17,6 +17,7 @@ pub mod dic;
 pub mod export;
 pub mod hostile;
 pub mod images;
+pub mod imported;
 pub mod lens;
 pub mod media;
 pub mod partial;

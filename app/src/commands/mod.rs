@@ -34,6 +34,13 @@ pub fn open_clip(path: &Path) -> Result<Clip, Failure> {
     })
 }
 
+/// Puts the lens profile at `profile` on every frame of `clip` (`--lens`);
+/// what changed, in words.
+pub fn with_lens(clip: &mut Clip, profile: &Path) -> Result<Vec<String>, Failure> {
+    let lens = lens::load(profile, 1)?;
+    Ok(gyrolens_core::lens::apply::apply_profile(clip, &lens))
+}
+
 /// A clip's video frames decoded one at a time (in colour or grey), through the
 /// decoder chosen automatically (ffmpeg when there is one, else the built-in).
 pub struct ClipPictures(gyrolens_core::media::frames::FrameReader);

@@ -39,6 +39,10 @@ pub struct VerifyArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = VerifyFormat::Text)]
     pub format: VerifyFormat,
+    /// A Gyroflow lens profile to read the clip through instead of its own
+    /// lens data (cameras that record none need one).
+    #[arg(long, value_name = "PROFILE.json")]
+    pub lens: Option<PathBuf>,
 }
 
 /// The frame range of `[from, to]` s since the first frame.
@@ -151,7 +155,12 @@ pub fn measure(
 
 /// Runs `gyrolens verify`.
 pub fn run(args: &VerifyArgs) -> Result<(), Failure> {
-    let clip = super::open_clip(&args.clip)?;
+    let mut clip = super::open_clip(&args.clip)?;
+    if let Some(profile) = &args.lens {
+        for change in super::with_lens(&mut clip, profile)? {
+            eprintln!("{change}");
+        }
+    }
     let frames = frame_range(&clip, args.from, args.to)?;
     let settings = VerifySettings {
         frames,

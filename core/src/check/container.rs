@@ -54,7 +54,20 @@ pub fn check(ctx: &Context<'_>, sink: &mut Sink<'_>) {
         offset: Some(track.offset),
         ..Location::default()
     };
-    if let Some(recovery) = &clip.recovery {
+    if let Some(imported) = &clip.imported {
+        sink.emit(
+            "TELEMETRY_IMPORTED",
+            format!(
+                "no Gyroflow telemetry track: the camera's own telemetry ({}{}) was read by telemetry-parser and is checked as Gyroflow messages on the video's frames",
+                imported.format,
+                imported
+                    .model
+                    .as_deref()
+                    .map_or(String::new(), |m| format!(", {m}"))
+            ),
+            Location::default(),
+        );
+    } else if let Some(recovery) = &clip.recovery {
         sink.emit(
             "RECOVERED_WITHOUT_INDEX",
             recovery.describe(),
@@ -85,7 +98,7 @@ pub fn check(ctx: &Context<'_>, sink: &mut Sink<'_>) {
             track_loc(),
         );
     }
-    if &track.handler_type.0 != b"meta" && clip.recovery.is_none() {
+    if &track.handler_type.0 != b"meta" && clip.recovery.is_none() && clip.imported.is_none() {
         sink.emit(
             "TELEMETRY_HANDLER_NOT_META",
             format!(

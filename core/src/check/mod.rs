@@ -319,6 +319,11 @@ pub fn check_read(
                         Location::default(),
                     );
                 }
+                ClipError::Import { .. } => sink.emit(
+                    "CAMERA_TELEMETRY_UNREADABLE",
+                    error.to_string(),
+                    Location::default(),
+                ),
                 ClipError::NoReadableSample {
                     located,
                     sample_errors,

@@ -67,6 +67,20 @@ pub const RULES: &[Rule] = &[
         "Add a 'meta' track whose sample entry is 'gyrf' and whose samples are encoded Main messages.",
     ),
     rule(
+        "TELEMETRY_IMPORTED",
+        Warning,
+        "The telemetry is the Gyroflow protobuf, in a track of its own.",
+        "Integration guide §1 Track Setup: a dedicated track with hdlr 'meta' and stsd 'gyrf'",
+        "The camera wrote its own format: `gyrolens convert` writes the same messages as a Gyroflow track beside the video.",
+    ),
+    rule(
+        "CAMERA_TELEMETRY_UNREADABLE",
+        Error,
+        "A camera's own telemetry, when the file has no Gyroflow track, can be read.",
+        "Integration guide §1 Track Setup",
+        "The camera's format was recognised but could not be read: see the message for where.",
+    ),
+    rule(
         "TELEMETRY_SAMPLE_ENTRY_NOT_GYRF",
         Warning,
         "The telemetry track's sample entry is 'gyrf'.",

@@ -19,6 +19,9 @@ pub enum DiscoveryRule {
     MagicString,
     /// No usable index: the messages were found by scanning the data.
     ScannedData,
+    /// No Gyroflow telemetry: the camera's own (GoPro GPMF, Sony, …) was read
+    /// by telemetry-parser and laid out as Gyroflow messages, one per video frame.
+    Imported,
 }
 
 impl DiscoveryRule {
@@ -36,6 +39,9 @@ impl DiscoveryRule {
             }
             DiscoveryRule::ScannedData => {
                 "scanning the data for messages starting with the magic string (the index was unusable)"
+            }
+            DiscoveryRule::Imported => {
+                "the camera's own telemetry, read by telemetry-parser and laid out as Gyroflow messages (gyrolens convert writes them as a track)"
             }
         }
     }

@@ -2,6 +2,7 @@
 //! one trait ([`Projection`]), the intrinsics that map normalized image points
 //! to pixels, and the helpers the checker shares.
 
+pub mod apply;
 pub mod check;
 pub mod diff;
 pub mod export;
