@@ -43,6 +43,20 @@ pub struct VerifyArgs {
     /// lens data (cameras that record none need one).
     #[arg(long, value_name = "PROFILE.json")]
     pub lens: Option<PathBuf>,
+    /// The time offsets searched, ± ms (a camera whose clocks are not synced
+    /// by design may be off by more than the default).
+    #[arg(long, value_name = "MS", default_value_t = 50.0, value_parser = range_ms)]
+    pub range: f64,
+}
+
+/// A search range: 1 to 2,000 ms.
+fn range_ms(text: &str) -> Result<f64, String> {
+    let v: f64 = text.parse().map_err(|e| format!("{e}"))?;
+    if (1.0..=2000.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err("the range must be 1 to 2000 ms".into())
+    }
 }
 
 /// The frame range of `[from, to]` s since the first frame.
@@ -91,6 +105,7 @@ fn json(r: &VerifyReport) -> serde_json::Value {
             "ambiguity_margin": o.ambiguity_margin,
             "residual_variance": o.residual_variance,
             "used": o.used,
+            "curve_ms_cost": o.curve,
         })
     };
     serde_json::json!({
@@ -119,6 +134,9 @@ fn json(r: &VerifyReport) -> serde_json::Value {
         "drift": r.drift,
         "windows": r.windows,
         "gyro_scale": r.gyro_scale,
+        "picture_follows_gyro": r.picture_follows_gyro,
+        "sensor_bias": r.sensor_bias,
+        "gyro_bias": r.gyro_bias,
         "ois": r.stabilizer_gains.ois,
         "ibis": r.stabilizer_gains.ibis,
         "lens_lag": r.lens_lag,
@@ -165,6 +183,7 @@ pub fn run(args: &VerifyArgs) -> Result<(), Failure> {
     let settings = VerifySettings {
         frames,
         grid: args.grid.map(|g| g as usize),
+        range_ms: args.range,
         ..VerifySettings::default()
     };
     let report = measure(&args.clip, &clip, settings)?;

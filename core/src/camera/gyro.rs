@@ -20,6 +20,8 @@ pub struct GyroPath {
     mean_step_us: f64,
     rates: Vec<Vector3<f64>>,
     orientations: Vec<UnitQuaternion<f64>>,
+    /// The white noise per sample, rad/s (see [`GyroPath::noise_rad_s`]).
+    noise_rad_s: f64,
 }
 
 impl GyroPath {
@@ -49,11 +51,13 @@ impl GyroPath {
         }
         let mean_step_us =
             (times_us[times_us.len() - 1] - times_us[0]) / (times_us.len() - 1) as f64;
+        let noise_rad_s = white_noise_rad_s(&rates);
         Some(Self {
             times_us,
             mean_step_us,
             rates,
             orientations,
+            noise_rad_s,
         })
     }
 
@@ -94,25 +98,11 @@ impl GyroPath {
         self.rates[i - 1] + (self.rates[i] - self.rates[i - 1]) * f
     }
 
-    /// The gyro's white noise, rad/s per sample: from the second differences
-    /// dᵢ = ωᵢ − (ωᵢ₋₁ + ωᵢ₊₁)/2, whose variance is 1.5σ² for white noise and
-    /// nearly nothing for a hand's motion at the IMU's rate; robust (the
-    /// median absolute value), the median over the three axes.
+    /// The gyro's own white noise, rad/s per sample: the median over the
+    /// three axes of each one's spectral floor ([`crate::camera::noise`]), so
+    /// that motion and vibration, which the pictures see, are not counted.
     pub fn noise_rad_s(&self) -> f64 {
-        let mut per_axis: Vec<f64> = (0..3)
-            .map(|k| {
-                let mut d: Vec<f64> = self
-                    .rates
-                    .windows(3)
-                    .map(|w| (w[1][k] - 0.5 * (w[0][k] + w[2][k])).abs())
-                    .collect();
-                d.sort_by(f64::total_cmp);
-                d.get(d.len() / 2)
-                    .map_or(0.0, |m| m * 1.4826 / 1.5f64.sqrt())
-            })
-            .collect();
-        per_axis.sort_by(f64::total_cmp);
-        per_axis[1]
+        self.noise_rad_s
     }
 
     /// The time span covered, µs.
@@ -134,6 +124,26 @@ impl GyroPath {
         let mean = self.rates[i] + (self.rates[i + 1] - self.rates[i]) * (into / (2.0 * dt));
         Some(self.orientations[i] * rotation(mean * into))
     }
+}
+
+/// The median over the axes of the white noise of `rates`; on fewer samples
+/// than a spectrum takes, the second differences' (dᵢ = ωᵢ − (ωᵢ₋₁ + ωᵢ₊₁)/2,
+/// of variance 1.5σ² for white noise; robust, by the median absolute value).
+fn white_noise_rad_s(rates: &[Vector3<f64>]) -> f64 {
+    let values: Vec<[f64; 3]> = rates.iter().map(|r| [r.x, r.y, r.z]).collect();
+    let mut per_axis = crate::camera::noise::white_noise(&values).unwrap_or_else(|| {
+        std::array::from_fn(|k| {
+            let mut d: Vec<f64> = values
+                .windows(3)
+                .map(|w| (w[1][k] - 0.5 * (w[0][k] + w[2][k])).abs())
+                .collect();
+            d.sort_by(f64::total_cmp);
+            d.get(d.len() / 2)
+                .map_or(0.0, |m| m * 1.4826 / 1.5f64.sqrt())
+        })
+    });
+    per_axis.sort_by(f64::total_cmp);
+    per_axis[1]
 }
 
 /// The rotation by the vector `v` (axis × angle, rad). A gyro turns the camera

@@ -834,6 +834,20 @@ pub const RULES: &[Rule] = &[
         "Write the suggested imu_orientation string into the header.",
     ),
     rule(
+        "OPTICAL_PICTURE_NOT_FOLLOWING_GYRO",
+        Warning,
+        "The picture turns with the gyro: the fitted scale of its motion against the gyro's is not confidently below 0.5.",
+        "Main.frames: the pictures the gyro describes",
+        "Turn in-camera stabilization off (or record its correction), or check that the gyro belongs to this camera; no offset, axes or readout can be measured from such footage.",
+    ),
+    rule(
+        "OPTICAL_GYRO_BIAS",
+        Info,
+        "The gyro's constant bias the pictures show is below 0.05 °/s (and 4σ) on every axis.",
+        "IMUData.gyroscope_*: angular rate in degrees per second",
+        "Calibrate the gyro's zero-rate offset in the factory or at start-up; gyrolens takes it off before every other fit.",
+    ),
+    rule(
         "OPTICAL_GYRO_SCALE",
         Error,
         "The gyro's rates match the pictures' rotation within 2 % (and 4σ).",

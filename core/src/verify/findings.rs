@@ -54,6 +54,20 @@ pub fn emit(outcome: Result<&VerifyReport, &str>, sink: &mut Sink<'_>) {
         return;
     }
     summary(report, sink);
+    if let Some(g) = report
+        .gyro_scale
+        .as_ref()
+        .filter(|_| !report.picture_follows_gyro)
+    {
+        sink.emit(
+            "OPTICAL_PICTURE_NOT_FOLLOWING_GYRO",
+            format!(
+                "the picture moves {:.2e} ± {:.1e}× what the gyro predicts: in-camera stabilization, a gimbal-held view, or a gyro that is not this camera's? No offset, axes or readout is measured",
+                g.scale, g.sigma
+            ),
+            at(report, "frame"),
+        );
+    }
     contradictions(report, sink);
     stabilizers(report, sink);
     not_observable(report, sink);
@@ -109,6 +123,19 @@ fn contradictions(r: &VerifyReport, sink: &mut Sink<'_>) {
                 if o.offset_ms > 0.0 { "late" } else { "early" }
             ),
             at(r, "frame.imu[].sample_timestamp_us"),
+        );
+    }
+    if let Some(b) = r.gyro_bias.as_ref().filter(|b| b.significant()) {
+        sink.emit(
+            "OPTICAL_GYRO_BIAS",
+            format!(
+                "the gyro reads a constant bias of {} °/s (x, y, z as recorded), taken off before the other fits",
+                (0..3)
+                    .map(|k| pm(b.raw_dps[k], b.sigma_dps[k], 3))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+            at(r, "frame.imu[].gyroscope_x"),
         );
     }
     if let Some(d) = r.drift.filter(|d| d.significant()) {

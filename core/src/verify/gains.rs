@@ -48,12 +48,23 @@ pub struct GyroScaleEstimate {
 }
 
 impl GyroScaleEstimate {
+    /// Whether the picture confidently moves less than half what the gyro
+    /// predicts (scale + 4σ < 0.5): in-camera stabilization, a view held by a
+    /// gimbal, or a gyro that is not this camera's. Then nothing timed
+    /// against the gyro can be measured from the pictures.
+    pub fn picture_not_following(&self) -> bool {
+        self.scale.abs() + SIGNIFICANCE * self.sigma < NOT_FOLLOWING_SCALE
+    }
+
     /// Whether the rates are off by more than 2 % and 4σ.
     pub fn differs(&self) -> bool {
         let gap = (self.scale - 1.0).abs();
         self.observable && gap > SIGNIFICANCE * self.sigma && gap > 0.02
     }
 }
+
+/// Below this fitted scale (and 4σ) the picture does not follow the gyro.
+pub const NOT_FOLLOWING_SCALE: f64 = 0.5;
 
 /// Fits the gyro scale with the offset: a coarse search over scales (rad/s
 /// and deg/s confusions included) and offsets within ±`range_ms`, then

@@ -6,6 +6,7 @@
 //! the readout time and direction, the gyro's scale, the OIS and IBIS records'
 //! sign, scale and lag, and the lens data's lag in frames.
 
+pub mod bias;
 pub mod findings;
 pub mod gains;
 pub mod lens_lag;

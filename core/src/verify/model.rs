@@ -47,6 +47,12 @@ pub struct Model {
     pub ibis: Gain,
     /// Frame n's true lens is the one recorded for frame n + `lens_lag`.
     pub lens_lag: i64,
+    /// A constant bias on the gyro's rates, camera axes, rad/s, taken off them
+    /// (only the bias fit varies it: the path it finds is integrated again
+    /// without the bias, and every later fit reads that path as it is).
+    pub bias_rad_s: [f64; 3],
+    /// The footage's focal length over the lens's (1: as the lens data says).
+    pub focal_scale: f64,
 }
 
 impl Model {
@@ -60,6 +66,8 @@ impl Model {
             ois: Gain::RECORDED,
             ibis: Gain::RECORDED,
             lens_lag: 0,
+            bias_rad_s: [0.0; 3],
+            focal_scale: 1.0,
         }
     }
 
@@ -72,6 +80,7 @@ impl Model {
         self.ois == Gain::RECORDED
             && self.ibis == Gain::RECORDED
             && self.lens_lag == 0
+            && self.focal_scale == 1.0
             && (!stabilized || (self.direction.is_none() && self.readout_us.is_none()))
     }
 }
@@ -93,6 +102,10 @@ pub enum Param {
     IbisScale,
     /// The IBIS gain's lag.
     IbisLag,
+    /// One axis (0 x, 1 y, 2 z, camera axes) of [`Model::bias_rad_s`].
+    Bias(usize),
+    /// [`Model::focal_scale`].
+    FocalScale,
 }
 
 impl Param {
@@ -106,6 +119,8 @@ impl Param {
             Param::OisLag => m.ois.lag_us,
             Param::IbisScale => m.ibis.scale,
             Param::IbisLag => m.ibis.lag_us,
+            Param::Bias(k) => m.bias_rad_s[k.min(2)],
+            Param::FocalScale => m.focal_scale,
         }
     }
 
@@ -118,6 +133,8 @@ impl Param {
             Param::OisLag => m.ois.lag_us = v,
             Param::IbisScale => m.ibis.scale = v,
             Param::IbisLag => m.ibis.lag_us = v,
+            Param::Bias(k) => m.bias_rad_s[k.min(2)] = v,
+            Param::FocalScale => m.focal_scale = v.max(0.05),
         }
     }
 
@@ -126,7 +143,11 @@ impl Param {
         match self {
             Param::Offset | Param::OisLag | Param::IbisLag => (20.0, 2e3),
             Param::Readout => (50.0, 5e3),
-            Param::GyroScale | Param::OisScale | Param::IbisScale => (1e-3, 0.5),
+            Param::GyroScale | Param::OisScale | Param::IbisScale | Param::FocalScale => {
+                (1e-3, 0.5)
+            }
+            // 0.01 °/s and 2 °/s.
+            Param::Bias(_) => (1.7e-4, 0.035),
         }
     }
 
@@ -135,7 +156,8 @@ impl Param {
         match self {
             Param::Offset | Param::OisLag | Param::IbisLag => 0.01,
             Param::Readout => 0.05,
-            Param::GyroScale | Param::OisScale | Param::IbisScale => 1e-6,
+            Param::GyroScale | Param::OisScale | Param::IbisScale | Param::FocalScale => 1e-6,
+            Param::Bias(_) => 1e-7,
         }
     }
 }
@@ -250,6 +272,12 @@ pub fn residual(o: &Observation, ctx: &Context<'_>, m: &Model) -> Option<[f64; 2
     if m.gyro_scale != 1.0 {
         turn = turn.powf(m.gyro_scale);
     }
+    if m.bias_rad_s != [0.0; 3] {
+        // The rates less the bias: to first order, the turn over the pair
+        // less the bias's turn over the same time.
+        let dt = (time_b - time_a) * 1e-6;
+        turn = UnitQuaternion::from_scaled_axis(Vector3::from(m.bias_rad_s) * dt) * turn;
+    }
     let lens_b = ctx.lenses.at(o.frame_b, m.lens_lag);
     let (ray_a, point_b) = if m.stored_points_hold(o) {
         (Vector3::from(o.ray_a), o.point_b)
@@ -258,8 +286,32 @@ pub fn residual(o: &Observation, ctx: &Context<'_>, m: &Model) -> Option<[f64; 2
         (Vector3::from(ray_a), point_b)
     };
     let ray = turn * ray_a;
-    let q = lens_b.project_px([ray.x, ray.y, ray.z])?;
+    let q = project_scaled(lens_b, [ray.x, ray.y, ray.z], m.focal_scale)?;
     Some([q[0] - point_b[0], q[1] - point_b[1]])
+}
+
+/// `lens.project_px` with the focal length `scale` times the lens's.
+fn project_scaled(lens: &Lens, ray: [f64; 3], scale: f64) -> Option<[f64; 2]> {
+    if scale == 1.0 {
+        return lens.project_px(ray);
+    }
+    let [x, y] = lens.model.projection().project(ray)?;
+    Some([
+        scale * lens.k.fx * x + lens.k.cx,
+        scale * lens.k.fy * y + lens.k.cy,
+    ])
+}
+
+/// `lens.unproject_px` with the focal length `scale` times the lens's.
+fn unproject_scaled(lens: &Lens, px: [f64; 2], scale: f64) -> Option<[f64; 3]> {
+    if scale == 1.0 {
+        return lens.unproject_px(px);
+    }
+    let p = [
+        (px[0] - lens.k.cx) / (scale * lens.k.fx),
+        (px[1] - lens.k.cy) / (scale * lens.k.fy),
+    ];
+    lens.model.projection().unproject(p).map(|(ray, _)| ray)
 }
 
 /// The points of `o` with the stabilizers' shifts taken out as `m` reads them,
@@ -284,7 +336,7 @@ fn unstabilized(
     };
     let lens_a = ctx.lenses.at(o.frame_a, m.lens_lag);
     let point_a = remove(0, lens_a, time_a);
-    let ray_a = lens_a.unproject_px(point_a)?;
+    let ray_a = unproject_scaled(lens_a, point_a, m.focal_scale)?;
     let point_b = remove(1, ctx.lenses.at(o.frame_b, m.lens_lag), time_b);
     Some((point_a, ray_a, point_b))
 }

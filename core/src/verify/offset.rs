@@ -53,10 +53,10 @@ pub struct OffsetEstimate {
     pub observable: bool,
     /// How far the motion stands above the gyro's noise.
     pub excitation: Excitation,
-    /// How much worse the best offset away from the estimate (beyond 2 ms + 3σ)
-    /// fits, in units of the residual variance: a still camera or a constant
-    /// pan leaves the cost flat but for the gyro's noise, whose local minima
-    /// a curvature-based σ would take for knowledge.
+    /// How much worse the best other valley of the cost curve (beyond 2 ms +
+    /// 3σ from the estimate) fits, in units of the residual variance: a still
+    /// camera or a constant pan leaves the cost flat but for the gyro's noise,
+    /// whose local minima a curvature-based σ would take for knowledge.
     pub ambiguity_margin: f64,
     /// The robust cost at the estimate.
     pub cost: f64,
@@ -116,11 +116,7 @@ pub(super) fn fit_offset(
     };
     let sigma_ms = sigma_us * 1e-3;
     let exclusion_ms = 2.0 + 3.0 * sigma_ms;
-    let elsewhere = curve
-        .iter()
-        .filter(|(ms, _)| (ms - tau_us * 1e-3).abs() > exclusion_ms)
-        .map(|p| p.1)
-        .fold(f64::INFINITY, f64::min);
+    let elsewhere = next_valley(&curve, tau_us * 1e-3, exclusion_ms);
     let ambiguity_margin = (elsewhere - best.1) / fitted.residual_variance.max(1e-12);
     let excitation = Excitation::of(&set, ctx.path);
     Some(OffsetEstimate {
@@ -128,7 +124,7 @@ pub(super) fn fit_offset(
         sigma_ms,
         observable: sigma_ms <= OBSERVABLE_SIGMA_MS
             && ambiguity_margin >= CONFIDENT_MARGIN
-            && excitation.change >= MIN_EXCITATION,
+            && excitation.change >= MIN_CHANGE,
         excitation,
         ambiguity_margin,
         cost: fitted.cost,
@@ -136,6 +132,31 @@ pub(super) fn fit_offset(
         used: set.len(),
         curve,
     })
+}
+
+/// The lowest cost of `curve` in another valley than the one at `best_ms`:
+/// its local minima (and ends lower than their neighbour) farther than
+/// `exclusion_ms` from it. A curve that only rises away from the best has
+/// no other valley: then its lower end stands for one (the flank of the
+/// best's valley says how sharp it is, which its σ already tells).
+fn next_valley(curve: &[(f64, f64)], best_ms: f64, exclusion_ms: f64) -> f64 {
+    let far = |ms: f64| (ms - best_ms).abs() > exclusion_ms;
+    let n = curve.len();
+    let valleys = (0..n)
+        .filter(|&i| far(curve[i].0))
+        .filter(|&i| {
+            let c = curve[i].1;
+            (i == 0 || curve[i - 1].1 >= c) && (i + 1 == n || curve[i + 1].1 >= c)
+        })
+        .map(|i| curve[i].1)
+        .fold(f64::INFINITY, f64::min);
+    if valleys.is_finite() {
+        return valleys;
+    }
+    match (curve.first(), curve.last()) {
+        (Some(a), Some(b)) => a.1.min(b.1),
+        _ => f64::INFINITY,
+    }
 }
 
 impl OffsetEstimate {
@@ -150,6 +171,12 @@ impl OffsetEstimate {
 /// How far above its noise the gyro's signal must stand for a fit to be
 /// observable (see [`Excitation`]).
 pub const MIN_EXCITATION: f64 = 10.0;
+
+/// How far above its noise the change of the gyro's rate between a match's
+/// two rows must stand for the time offset to be observable: the gyro's
+/// noise alone gives 1 (a still camera, a constant pan), and the offset's
+/// σ and its ambiguity margin guard the rest.
+pub const MIN_CHANGE: f64 = 4.0;
 
 /// How much the motion stands above the gyro's noise over a set of matches:
 /// a still camera's or a constant pan's gyro shows little but its noise,

@@ -4,6 +4,7 @@
 
 use serde::Serialize;
 
+use super::bias::{BiasEstimate, bias_known, estimate_bias};
 use super::gains::{
     GainEstimate, GyroScaleEstimate, StabilizerEstimates, estimate_gyro_scale,
     estimate_stabilizers, offset_with_corrections,
@@ -19,6 +20,7 @@ use super::offset::fit_set;
 use super::offset::{OffsetEstimate, estimate_offset};
 use super::readout::{DirectionRanking, ReadoutEstimate, estimate_readout, rank_directions};
 use crate::camera::axes::{AxisMapping, declared_mapping};
+use crate::camera::bias::{self as camera_bias, RawSample, SensorBias};
 use crate::camera::error::CameraError;
 use crate::camera::gyro::GyroPath;
 use crate::camera::rows::{FrameTimes, frame_lens};
@@ -108,7 +110,7 @@ pub struct Evidence {
     pub observations: Vec<Observation>,
     /// The gyro integrated under [`VerifyReport::fitted_mapping`].
     pub path: GyroPath,
-    /// The raw gyro samples (time µs, deg/s).
+    /// The raw gyro samples (time µs, deg/s), the bias the IMU and the pictures show taken off.
     pub raw_gyro: Vec<(f64, [f64; 3])>,
     /// The frames' lenses.
     pub lenses: FrameLenses,
@@ -170,6 +172,17 @@ pub struct VerifyReport {
     pub ranking: MappingRanking,
     /// The factor the gyro's rates need (`None` without an offset fit).
     pub gyro_scale: Option<GyroScaleEstimate>,
+    /// The gyro's bias from the IMU alone (still stretches, gravity) over the
+    /// whole record; the axes it knows are taken off first.
+    pub sensor_bias: Option<SensorBias>,
+    /// Whether the picture follows the gyro (see
+    /// [`GyroScaleEstimate::picture_not_following`]); when it does not,
+    /// nothing timed against the gyro is observable.
+    pub picture_follows_gyro: bool,
+    /// The gyro's constant bias as the pictures show it (`None`: too few
+    /// matches); when significant it is taken off the raw gyro before every
+    /// other fit.
+    pub gyro_bias: Option<BiasEstimate>,
     /// The OIS and IBIS records' gains.
     pub stabilizer_gains: StabilizerEstimates,
     /// The lens data's lag ranked (`None` without an offset fit).
@@ -219,6 +232,33 @@ pub fn raw_gyro(clip: &Clip) -> Vec<(f64, [f64; 3])> {
         .collect()
 }
 
+/// `raw` with `bias_dps` taken off every sample.
+fn without_bias(raw: &[(f64, [f64; 3])], bias_dps: [f64; 3]) -> Vec<(f64, [f64; 3])> {
+    raw.iter()
+        .map(|&(t, r)| (t, std::array::from_fn(|k| r[k] - bias_dps[k])))
+        .collect()
+}
+
+/// The IMU's own estimate of the gyro's bias over the whole record (see
+/// [`crate::camera::bias`]), its noise taken from `path`.
+fn sensor_bias(clip: &Clip, path: &GyroPath) -> Option<SensorBias> {
+    let imu = &clip.streams.imu;
+    let samples: Vec<RawSample> = imu
+        .time_us
+        .iter()
+        .zip(&imu.values)
+        .map(|(&t, v)| {
+            let accel = v.accel_mps2.map(f64::from);
+            (
+                t,
+                v.gyro_dps.map(f64::from),
+                accel.iter().all(|a| a.is_finite()).then_some(accel),
+            )
+        })
+        .collect();
+    camera_bias::from_imu(&samples, path.noise_rad_s().to_degrees())
+}
+
 /// The median difference of consecutive frames' start timestamps over `frames`, µs.
 fn frame_period_us(clip: &Clip, frames: std::ops::Range<usize>) -> Option<f64> {
     let starts: Vec<f64> = frames
@@ -263,21 +303,69 @@ pub fn verify_clip(
     if frames.start + 1 >= frames.end {
         return Err(CameraError::NoFrame(frames.start + 2).into());
     }
-    let raw = raw_gyro(clip);
+    let recorded_raw = raw_gyro(clip);
     let declared = declared_mapping(clip);
-    let path = GyroPath::integrate(raw.iter().map(|&(t, r)| (t, declared.apply(r))))
-        .ok_or(CameraError::NoGyro)?;
+    let integrate = |raw: &[(f64, [f64; 3])], mapping: AxisMapping| {
+        GyroPath::integrate(raw.iter().map(|&(t, r)| (t, mapping.apply(r))))
+    };
+    let as_recorded = integrate(&recorded_raw, declared).ok_or(CameraError::NoGyro)?;
     let matched = match_frames(clip, frames.clone(), frame, settings, progress)?;
+    let observations = &matched.observations;
+    let range = settings.range_ms;
+    // Stage 1b: the gyro's bias, taken off the raw samples when the pictures
+    // show one, before anything else is fitted.
+    // The IMU's own measure of the bias (still stretches, gravity) over the
+    // whole record comes first: it does not trade against the offset as the
+    // pictures' does on a steadily accelerating pan.
+    let sensor_bias = sensor_bias(clip, &as_recorded);
+    let sensor_known = sensor_bias.as_ref().map_or([false; 3], |b| {
+        std::array::from_fn(|k| bias_known(b.dps[k], b.sigma_dps[k]))
+    });
+    let after_sensor = match sensor_bias.filter(|_| sensor_known.contains(&true)) {
+        Some(b) => {
+            let raw = without_bias(
+                &recorded_raw,
+                std::array::from_fn(|k| if sensor_known[k] { b.dps[k] } else { 0.0 }),
+            );
+            let path = integrate(&raw, declared).ok_or(CameraError::NoGyro)?;
+            (raw, path)
+        }
+        None => (recorded_raw, as_recorded),
+    };
+    let mut gyro_bias = estimate_bias(
+        observations,
+        &Context {
+            path: &after_sensor.1,
+            lenses: &matched.lenses,
+            stabilization: &matched.stabilization,
+            assumed: Model::recorded(0.0),
+        },
+        declared,
+        range,
+    );
+    // The pictures' bias is taken off the axes the IMU could not measure.
+    let removed = gyro_bias
+        .as_ref()
+        .filter(|b| b.significant())
+        .map(BiasEstimate::removable_dps)
+        .map(|b| std::array::from_fn(|k| if sensor_known[k] { 0.0 } else { b[k] }))
+        .filter(|b: &[f64; 3]| b.iter().any(|&v| v != 0.0));
+    let (raw, path) = match removed {
+        Some(bias) => {
+            let raw = without_bias(&after_sensor.0, bias);
+            let path = integrate(&raw, declared).ok_or(CameraError::NoGyro)?;
+            (raw, path)
+        }
+        None => after_sensor,
+    };
     let base = Context {
         path: &path,
         lenses: &matched.lenses,
         stabilization: &matched.stabilization,
         assumed: Model::recorded(0.0),
     };
-    let observations = &matched.observations;
-    let range = settings.range_ms;
     let first = first_reading(observations, &base, range);
-    let (ranking, assumed) = rank_readings(observations, &raw, &base, &first, settings);
+    let (mut ranking, assumed) = rank_readings(observations, &raw, &base, &first, settings);
     // Then under the mapping the pictures confirm.
     let fitted_mapping = ranking.contradicts(declared).unwrap_or(declared);
     let remapped = (fitted_mapping != declared)
@@ -305,7 +393,7 @@ pub fn verify_clip(
         .map_or(ReadoutDirection::TopToBottom, |c| {
             c.frame_readout_direction()
         });
-    let timed = fit_timing(
+    let mut timed = fit_timing(
         observations,
         &recorded,
         (offset, stabilizer_gains, assumed),
@@ -318,16 +406,42 @@ pub fn verify_clip(
     };
     // Every quantity the reading corrected is fitted again beside the
     // offset, so that the offset's σ carries their trade-off with it.
-    let offset = timed
+    let mut offset = timed
         .offset
         .map(|o| offset_with_corrections(observations, &ctx, o, range));
     let gyro_scale = offset
         .as_ref()
         .and_then(|o| estimate_gyro_scale(observations, &ctx, o, range));
-    let lens_lag = offset
+    let mut lens_lag = offset
         .as_ref()
         .map(|o| rank_lens_lags(observations, &ctx, o, range));
-    let windows = window_offsets(clip, observations, &ctx, frames.clone(), settings);
+    let mut windows = window_offsets(clip, observations, &ctx, frames.clone(), settings);
+    let picture_follows_gyro = !gyro_scale
+        .as_ref()
+        .is_some_and(GyroScaleEstimate::picture_not_following);
+    if !picture_follows_gyro {
+        // Whatever fits best against a gyro the picture does not follow
+        // is noise: nothing timed against it is claimed.
+        if let Some(o) = offset.as_mut() {
+            o.observable = false;
+        }
+        if let Some(ro) = timed.readout.as_mut() {
+            ro.observable = false;
+        }
+        if let Some(d) = timed.directions.as_mut() {
+            d.confident = false;
+        }
+        ranking.confident = false;
+        if let Some(l) = lens_lag.as_mut() {
+            l.confident = false;
+        }
+        if let Some(b) = gyro_bias.as_mut() {
+            b.observable = [false; 3];
+        }
+        for w in &mut windows {
+            w.observable = false;
+        }
+    }
     let Matched {
         observations,
         lenses,
@@ -350,6 +464,9 @@ pub fn verify_clip(
         windows,
         ranking,
         gyro_scale,
+        picture_follows_gyro,
+        sensor_bias,
+        gyro_bias,
         stabilizer_gains: timed.gains,
         lens_lag,
         fitted_mapping,

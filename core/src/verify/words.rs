@@ -4,11 +4,26 @@
 use super::offset::{CONFIDENT_MARGIN, OffsetEstimate};
 use super::pipeline::VerifyReport;
 
+/// Why nothing timed against the gyro is measured when the picture does not follow it.
+const NOT_FOLLOWING: &str = "not observable: the picture does not follow the gyro";
+
+/// `x` to three significant digits, in scientific notation when small.
+fn significant(x: f64) -> String {
+    if x != 0.0 && x.abs() < 0.01 {
+        format!("{x:.2e}")
+    } else {
+        format!("{x:.3}")
+    }
+}
+
 /// The offset in words.
-fn offset_words(o: &OffsetEstimate) -> String {
+fn offset_words(o: &OffsetEstimate, follows: bool) -> String {
+    if !follows {
+        return NOT_FOLLOWING.to_owned();
+    }
     if !o.observable {
         return format!(
-            "not observable (σ {:.2} ms, rate changes {:.1}× the gyro's noise, next best offset {:.1} s² worse: the motion does not fix it)",
+            "not observable (σ {:.2} ms, rate changes {:.1}× the gyro's noise, the next valley {:.1}× the residual variance worse: the motion does not fix it)",
             o.sigma_ms, o.excitation.change, o.ambiguity_margin
         );
     }
@@ -24,6 +39,38 @@ fn offset_words(o: &OffsetEstimate) -> String {
     )
 }
 
+/// The gyro's bias in words: the IMU's and the pictures'.
+fn bias_words(r: &VerifyReport) -> String {
+    let axes = |v: [f64; 3], sigma: [f64; 3]| {
+        (0..3)
+            .map(|k| {
+                if sigma[k].is_finite() {
+                    format!("{:+.3} ± {:.3}", v[k], sigma[k])
+                } else {
+                    "unseen".to_owned()
+                }
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let imu = r.sensor_bias.as_ref().map_or_else(
+        || "the IMU shows none (no still stretch, no usable gravity)".to_owned(),
+        |b| {
+            format!(
+                "IMU {} °/s ({:?}, {:.1} s)",
+                axes(b.dps, b.sigma_dps),
+                b.source,
+                b.seconds
+            )
+        },
+    );
+    let pixels = r.gyro_bias.as_ref().map_or_else(
+        || "the pictures: too few matches".to_owned(),
+        |b| format!("the pictures {} °/s after it", axes(b.raw_dps, b.sigma_dps)),
+    );
+    format!("gyro bias (x, y, z as recorded): {imu}; {pixels}")
+}
+
 /// The report in words, a line each (what `verify` prints and the app shows).
 pub fn describe(name: &str, r: &VerifyReport) -> Vec<String> {
     let mut out = Vec::new();
@@ -32,6 +79,14 @@ pub fn describe(name: &str, r: &VerifyReport) -> Vec<String> {
         r.frames.0, r.frames.1, r.observations, r.pairs
     ));
     out.push(format!("stabilizers: {}", r.stabilizers));
+    if let Some(g) = r.gyro_scale.as_ref().filter(|_| !r.picture_follows_gyro) {
+        out.push(format!(
+            "picture: moves {} ± {}× what the gyro predicts: in-camera stabilization, a gimbal-held view, or not this camera's gyro? Nothing timed against the gyro is measured",
+            significant(g.scale),
+            significant(g.sigma)
+        ));
+    }
+    out.push(bias_words(r));
     if r.fitted_mapping != r.declared || r.corrected_stabilizers {
         let mut how = Vec::new();
         if r.fitted_mapping != r.declared {
@@ -48,7 +103,7 @@ pub fn describe(name: &str, r: &VerifyReport) -> Vec<String> {
     match &r.offset {
         Some(o) => out.push(format!(
             "time offset: {} (declared IMU axes {}; residual variance {:.2}, {} matches used)",
-            offset_words(o),
+            offset_words(o, r.picture_follows_gyro),
             r.declared,
             o.residual_variance,
             o.used
@@ -122,7 +177,9 @@ pub fn describe(name: &str, r: &VerifyReport) -> Vec<String> {
     describe_gains(r, &mut out);
     let scores = &r.ranking.scores;
     if let [best, second, ..] = scores.as_slice() {
-        let verdict = if !r.ranking.confident {
+        let verdict = if !r.picture_follows_gyro {
+            NOT_FOLLOWING.to_owned()
+        } else if !r.ranking.confident {
             format!(
                 "not observable: {} and {} fit about as well (margin {:.1}, {} needed)",
                 best.mapping, second.mapping, r.ranking.margin, CONFIDENT_MARGIN
