@@ -5,11 +5,16 @@
 
 use std::path::{Path, PathBuf};
 
+use gyrolens_core::camera::orientation::OrientationSource;
 use gyrolens_core::clip::Clip;
+use gyrolens_core::images::gray::GrayImage;
 use gyrolens_core::lens::apply::apply_profile;
 use gyrolens_core::lens::gyroflow::Reading;
 use gyrolens_core::lens::source::read_profile_file;
 use gyrolens_core::media::frames::{DecoderPreference, FrameReader};
+use gyrolens_core::stabilize::frame::stabilize_picture;
+use gyrolens_core::stabilize::plan::{StabilizeSettings, Stabilizer};
+use gyrolens_core::stabilize::smooth::Smoothing;
 use gyrolens_core::verify::findings::findings;
 use gyrolens_core::verify::pipeline::{VerifyReport, VerifySettings, verify_clip};
 use gyrolens_testkit::run::{real_clip, workspace_root};
@@ -147,4 +152,152 @@ fn the_karma_pan_fixes_the_offset_and_a_planted_shift_is_measured() {
         (change - 20.0).abs() <= 3.0 * sigma,
         "moved by {change:.3} ms, σ {sigma:.3}"
     );
+}
+
+/// The sea's horizon in a karma picture: the angle (degrees, clockwise on
+/// screen positive) and height (px, at x = 150) of the line fitted robustly
+/// to the strongest bright-above-dark edge of each column of the picture's
+/// left third (the sea) between rows 180 and 300. Measured this way outside
+/// gyrolens (numpy) the recorded frame 1 reads 2.55° and frame 271 −1.15°:
+/// the camera rolls a little while it "barely turns".
+fn horizon(picture: &gyrolens_core::images::rgba::RgbaImage) -> (f64, f64) {
+    let gray = GrayImage::from_rgba(picture);
+    let level = |x: usize, y: usize| -> f64 {
+        // A little smoothing: ±4 px along the row, 1-2-1 down the column.
+        let row = |y: usize| {
+            (x - 4..=x + 4)
+                .map(|x| f64::from(gray.at(x, y)))
+                .sum::<f64>()
+                / 9.0
+        };
+        0.25 * row(y - 1) + 0.5 * row(y) + 0.25 * row(y + 1)
+    };
+    let edge = |x: usize, y: usize| level(x, y - 2) - level(x, y + 2);
+    let mut points: Vec<(f64, f64)> = Vec::new();
+    for x in (8..300).step_by(4) {
+        let strengths: Vec<f64> = (180..300).map(|y| edge(x, y)).collect();
+        let Some((j, _)) = strengths
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+        else {
+            continue;
+        };
+        let sub = if j > 0 && j + 1 < strengths.len() {
+            let (l, c, r) = (strengths[j - 1], strengths[j], strengths[j + 1]);
+            let d = l - 2.0 * c + r;
+            if d < 0.0 { 0.5 * (l - r) / d } else { 0.0 }
+        } else {
+            0.0
+        };
+        points.push((x as f64, 180.0 + j as f64 + sub));
+    }
+    let mut keep = vec![true; points.len()];
+    let mut line = (0.0, 0.0);
+    for _ in 0..6 {
+        let used: Vec<&(f64, f64)> = points
+            .iter()
+            .zip(&keep)
+            .filter(|p| *p.1)
+            .map(|p| p.0)
+            .collect();
+        let n = used.len() as f64;
+        let (mx, my) = (
+            used.iter().map(|p| p.0).sum::<f64>() / n,
+            used.iter().map(|p| p.1).sum::<f64>() / n,
+        );
+        let sxy: f64 = used.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+        let sxx: f64 = used.iter().map(|p| (p.0 - mx).powi(2)).sum();
+        let slope = sxy / sxx;
+        line = (slope, my + slope * (150.0 - mx));
+        let residual = |p: &(f64, f64)| (p.1 - line.1 - slope * (p.0 - 150.0)).abs();
+        let mut r: Vec<f64> = used.iter().map(|p| residual(p)).collect();
+        r.sort_by(f64::total_cmp);
+        let bound = 3.0 * (1.48 * r[r.len() / 2] + 0.2);
+        keep = points.iter().map(|p| residual(p) < bound).collect();
+    }
+    (line.0.atan().to_degrees(), line.1)
+}
+
+/// Frames `a` and `b` of `clip` (read from `path`) stabilized locked to `a`
+/// from the gyro, `bias_dps` taken off (the horizon held level when
+/// `horizon`): the horizon in each.
+fn locked_horizons(
+    path: &Path,
+    clip: &Clip,
+    (a, b): (usize, usize),
+    (offset_ms, bias_dps): (f64, [f64; 3]),
+    horizon_lock: bool,
+) -> [(f64, f64); 2] {
+    let codec = clip.video.as_ref().expect("a video track").codec.clone();
+    let mut video =
+        FrameReader::open_file(path, &codec, DecoderPreference::Auto).expect("the video opens");
+    let first = video.clip_frame(clip, a).expect("frame a decodes");
+    let settings = StabilizeSettings {
+        source: OrientationSource::Gyro,
+        smoothing: Smoothing::Locked,
+        reference_frame: a,
+        offset_ms,
+        gyro_bias_dps: bias_dps,
+        horizon: horizon_lock,
+        ..StabilizeSettings::default()
+    };
+    let stabilizer =
+        Stabilizer::new(clip, (first.width, first.height), settings).expect("a stabilizer");
+    let stabilized = |n: usize, picture| {
+        let plan = stabilizer.plan(clip, n).expect("a plan");
+        horizon(&stabilize_picture(&picture, &plan, 2).expect("stabilized"))
+    };
+    let later = video.clip_frame(clip, b).expect("frame b decodes");
+    [stabilized(a, first), stabilized(b, later)]
+}
+
+#[test]
+fn karma_locked_keeps_its_horizon_once_the_bias_is_taken_off() {
+    let Some((path, lens)) = recording(
+        "gopro_karma.mp4",
+        "GoPro_HERO5 Black__Medium_2.7k_16by9_2704x1520-23.98fps.json",
+    ) else {
+        return;
+    };
+    let clip = open(&path, &lens);
+    // The bias as `stabilize --verified` takes it: the IMU's, and what the
+    // pan's pictures still show.
+    let report = verify(&path, &clip, from_second(&clip, 11.0), 100.0);
+    let offset_ms = report.offset.as_ref().expect("an offset").offset_ms;
+    let bias = report.bias_removed_dps;
+    let nine_s = from_second(&clip, 9.0).start;
+    let frames = (0, nine_s);
+    let tilt = |h: [(f64, f64); 2]| (h[1].0 - h[0].0, h[1].1 - h[0].1);
+    let left_in = tilt(locked_horizons(
+        &path,
+        &clip,
+        frames,
+        (offset_ms, [0.0; 3]),
+        false,
+    ));
+    let taken_off = tilt(locked_horizons(
+        &path,
+        &clip,
+        frames,
+        (offset_ms, bias),
+        false,
+    ));
+    let held = locked_horizons(&path, &clip, frames, (offset_ms, bias), true);
+    println!(
+        "karma locked, bias {bias:.3?} °/s: frame {} against frame 1, bias left in: tilt {:+.2}°, height {:+.1} px; taken off: tilt {:+.2}°, height {:+.1} px; the horizon held: {:+.2}° and {:+.2}°",
+        nine_s + 1,
+        left_in.0,
+        left_in.1,
+        taken_off.0,
+        taken_off.1,
+        held[0].0,
+        held[1].0
+    );
+    assert!(left_in.0.abs() > 3.0, "{left_in:?}");
+    assert!(taken_off.0.abs() < 1.0, "{taken_off:?}");
+    // Held by gravity, the horizon stays within a degree of level (the
+    // accelerometer sees the drone's own accelerations too) and of itself.
+    assert!((held[1].0 - held[0].0).abs() < 1.0, "{held:?}");
+    assert!(held[1].0.abs() < 2.0, "{held:?}");
 }

@@ -5,6 +5,7 @@
 
 use gyrolens_core::camera::axes::declared_mapping;
 use gyrolens_core::camera::gyro::GyroPath;
+use gyrolens_core::camera::gyro::raw_gyro;
 use gyrolens_core::camera::rows::{FrameTimes, frame_lens};
 use gyrolens_core::camera::stabilizers::Stabilization;
 use gyrolens_core::clip::Clip;
@@ -19,7 +20,6 @@ use gyrolens_core::verify::mapping::rank_mappings;
 use gyrolens_core::verify::model::{Context, FrameLenses, Model};
 use gyrolens_core::verify::observe::{Observation, observe_pair};
 use gyrolens_core::verify::offset::{OffsetEstimate, estimate_offset};
-use gyrolens_core::verify::pipeline::raw_gyro;
 
 const SIZE: (u32, u32) = (320, 240);
 

@@ -72,6 +72,17 @@ pub struct StabilizeArgs {
     /// Readout direction instead of the declared one.
     #[arg(long)]
     pub readout_direction: Option<String>,
+    /// The gyro's constant bias to take off: auto (what the IMU shows where
+    /// the camera is still and from gravity), off, or X,Y,Z in °/s (raw axes).
+    #[arg(long, default_value = "auto", value_name = "auto|off|X,Y,Z", value_parser = bias_arg)]
+    pub bias: BiasArg,
+    /// Hold the horizon level with the accelerometer's gravity.
+    #[arg(long)]
+    pub horizon: bool,
+    /// A Gyroflow lens profile to read the clip through instead of its own
+    /// lens data (cameras that record none need one).
+    #[arg(long, value_name = "PROFILE.json")]
+    pub lens: Option<PathBuf>,
     /// Leave the OIS and IBIS shifts in.
     #[arg(long)]
     pub no_stabilizers: bool,
@@ -96,6 +107,36 @@ pub struct StabilizeArgs {
     pub output: PathBuf,
 }
 
+/// Which gyro bias to take off.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum BiasArg {
+    /// The IMU's own estimate.
+    Auto,
+    /// None.
+    Off,
+    /// This one, °/s per raw axis.
+    Given([f64; 3]),
+}
+
+/// `auto`, `off` or three finite numbers separated by commas.
+fn bias_arg(text: &str) -> Result<BiasArg, String> {
+    match text {
+        "auto" => return Ok(BiasArg::Auto),
+        "off" => return Ok(BiasArg::Off),
+        _ => {}
+    }
+    let values: Vec<f64> = text
+        .split(',')
+        .map(|v| v.trim().parse::<f64>().map_err(|e| format!("{v:?}: {e}")))
+        .collect::<Result<_, _>>()?;
+    match values.as_slice() {
+        &[x, y, z] if values.iter().all(|v| v.is_finite() && v.abs() < 100.0) => {
+            Ok(BiasArg::Given([x, y, z]))
+        }
+        _ => Err("the bias is auto, off, or X,Y,Z in °/s (each under 100)".into()),
+    }
+}
+
 fn usage(message: String) -> Failure {
     Failure::Usage(anyhow!(message))
 }
@@ -103,6 +144,7 @@ fn usage(message: String) -> Failure {
 /// The stabilization settings the arguments ask for (before `--verified`).
 fn settings(
     args: &StabilizeArgs,
+    clip: &gyrolens_core::clip::Clip,
     range: &std::ops::Range<usize>,
 ) -> Result<StabilizeSettings, Failure> {
     if !(args.fov.is_finite() && args.fov > 0.05 && args.fov <= 20.0) {
@@ -159,6 +201,14 @@ fn settings(
         offset_ms: args.offset_ms,
         mapping,
         gyro_scale: args.gyro_scale,
+        gyro_bias_dps: match args.bias {
+            BiasArg::Auto => {
+                gyrolens_core::camera::bias::of_clip(clip).map_or([0.0; 3], |b| b.removable_dps())
+            }
+            BiasArg::Off => [0.0; 3],
+            BiasArg::Given(b) => b,
+        },
+        horizon: args.horizon,
         readout,
         stabilizers: if args.no_stabilizers {
             None
@@ -180,10 +230,16 @@ fn describe(settings: &StabilizeSettings) -> String {
     } else {
         "OIS/IBIS left in"
     };
+    let [x, y, z] = settings.gyro_bias_dps;
     format!(
-        "{mode}, orientation from the {}, gyro {:+.3} ms late, {stabilizers}",
+        "{mode}, orientation from the {}, gyro {:+.3} ms late, bias {x:+.3}, {y:+.3}, {z:+.3} °/s taken off, {}{stabilizers}",
         settings.source.name(),
-        settings.offset_ms
+        settings.offset_ms,
+        if settings.horizon {
+            "horizon held level, "
+        } else {
+            ""
+        }
     )
 }
 
@@ -238,7 +294,12 @@ fn summary(residuals: &[FrameResidual], per_frame: bool) -> Vec<String> {
 pub fn run(args: &StabilizeArgs) -> Result<(), Failure> {
     super::refuse_overwriting(&args.output, &[&args.clip])?;
     FrameSink::is_folder(&args.output)?;
-    let clip = super::open_clip(&args.clip)?;
+    let mut clip = super::open_clip(&args.clip)?;
+    if let Some(profile) = &args.lens {
+        for change in super::with_lens(&mut clip, profile)? {
+            eprintln!("{change}");
+        }
+    }
     let range = match args.frames.as_deref() {
         Some(text) => super::frame_range(text, clip.frames.len())?,
         None => 0..clip.frames.len(),
@@ -246,7 +307,7 @@ pub fn run(args: &StabilizeArgs) -> Result<(), Failure> {
     if range.is_empty() {
         return Err(usage(format!("{} has no frames", args.clip.display())));
     }
-    let mut settings = settings(args, &range)?;
+    let mut settings = settings(args, &clip, &range)?;
     if args.verified {
         let verify = VerifySettings {
             frames: range.clone(),

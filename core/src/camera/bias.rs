@@ -17,6 +17,8 @@ use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use serde::Serialize;
 
 use crate::camera::axes::GRAVITY_MPS2;
+use crate::camera::noise::white_noise;
+use crate::clip::Clip;
 
 /// How a bias was measured.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -272,6 +274,57 @@ pub fn from_imu(samples: &[RawSample], noise_dps: f64) -> Option<SensorBias> {
         }
         (a, b) => a.or(b),
     }
+}
+
+/// A bias below this is no finding and is not taken off, °/s (a good MEMS
+/// gyro's turn-on bias is of this order).
+pub const BIAS_TOLERANCE_DPS: f64 = 0.05;
+/// A bias σ above this leaves the axis unknown, °/s.
+pub const OBSERVABLE_BIAS_SIGMA_DPS: f64 = 0.1;
+
+/// Whether a bias of `dps` ± `sigma_dps` is known to exceed
+/// [`BIAS_TOLERANCE_DPS`] (by 4σ, with σ at most [`OBSERVABLE_BIAS_SIGMA_DPS`]).
+pub fn bias_known(dps: f64, sigma_dps: f64) -> bool {
+    sigma_dps <= OBSERVABLE_BIAS_SIGMA_DPS
+        && dps.abs() > 4.0 * sigma_dps
+        && dps.abs() > BIAS_TOLERANCE_DPS
+}
+
+impl SensorBias {
+    /// The bias to take off each raw axis: the known axes' values, 0 elsewhere.
+    pub fn removable_dps(&self) -> [f64; 3] {
+        std::array::from_fn(|k| {
+            if bias_known(self.dps[k], self.sigma_dps[k]) {
+                self.dps[k]
+            } else {
+                0.0
+            }
+        })
+    }
+}
+
+/// The bias `clip`'s IMU shows over its whole record ([`from_imu`]), the
+/// gyro's noise measured from its spectrum.
+pub fn of_clip(clip: &Clip) -> Option<SensorBias> {
+    let imu = &clip.streams.imu;
+    let samples: Vec<RawSample> = imu
+        .time_us
+        .iter()
+        .zip(&imu.values)
+        .map(|(&t, v)| {
+            let accel = v.accel_mps2.map(f64::from);
+            (
+                t,
+                v.gyro_dps.map(f64::from),
+                accel.iter().all(|a| a.is_finite()).then_some(accel),
+            )
+        })
+        .collect();
+    let rates: Vec<[f64; 3]> = samples.iter().map(|s| s.1).collect();
+    // The median axis's, as the fits take it (see `GyroPath::noise_rad_s`).
+    let mut noise_dps = white_noise(&rates)?;
+    noise_dps.sort_by(f64::total_cmp);
+    from_imu(&samples, noise_dps[1].max(1e-6))
 }
 
 /// 1/σ², 0 for an infinite σ.

@@ -11,6 +11,7 @@
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 use crate::camera::axes::camera_from_body;
+use crate::clip::Clip;
 
 /// A gyro's integrated orientation path.
 #[derive(Debug, Clone)]
@@ -160,6 +161,16 @@ fn rotation(v: Vector3<f64>) -> UnitQuaternion<f64> {
     let cos = 1.0 - h2 / 2.0 * (1.0 - h2 / 12.0 * (1.0 - h2 / 30.0));
     let sinc = 1.0 - h2 / 6.0 * (1.0 - h2 / 20.0 * (1.0 - h2 / 42.0));
     UnitQuaternion::new_unchecked(Quaternion::from_parts(cos, half * sinc))
+}
+
+/// The clip's gyro samples (time µs, raw deg/s), in time order as stored.
+pub fn raw_gyro(clip: &Clip) -> Vec<(f64, [f64; 3])> {
+    let imu = &clip.streams.imu;
+    imu.time_us
+        .iter()
+        .zip(&imu.values)
+        .map(|(&t, v)| (t, v.gyro_dps.map(f64::from)))
+        .collect()
 }
 
 #[cfg(test)]

@@ -3,13 +3,12 @@
 //! conjugation), or from the raw gyro integrated under an IMU mapping (the
 //! spec's `imu_rotation` applied after it).
 
-use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion};
+use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
 
-use crate::camera::axes::AxisMapping;
-use crate::camera::gyro::GyroPath;
+use crate::camera::axes::{AxisMapping, GRAVITY_MPS2, camera_from_body};
+use crate::camera::gyro::{GyroPath, raw_gyro};
 use crate::clip::Clip;
 use crate::schema::Quaternion as ProtoQuaternion;
-use crate::verify::pipeline::raw_gyro;
 
 /// Where the camera's orientation comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -87,12 +86,13 @@ pub enum CameraTrack {
 
 impl CameraTrack {
     /// The track of `clip` from `source`; the gyro is read under `mapping`,
-    /// its rates multiplied by `gyro_scale` (1: as recorded).
+    /// `bias_dps` (raw axes) taken off its samples and its rates multiplied by
+    /// `gyro_scale` (1: as recorded).
     pub fn from_clip(
         clip: &Clip,
         source: OrientationSource,
         mapping: AxisMapping,
-        gyro_scale: f64,
+        (gyro_scale, bias_dps): (f64, [f64; 3]),
     ) -> Result<Self, OrientationError> {
         let camera = clip.header().and_then(|h| h.camera.as_ref());
         match source {
@@ -129,11 +129,10 @@ impl CameraTrack {
                 Ok(CameraTrack::Quaternions(samples))
             }
             OrientationSource::Gyro => {
-                let path = GyroPath::integrate(
-                    raw_gyro(clip)
-                        .into_iter()
-                        .map(|(t, r)| (t, mapping.apply(r).map(|v| v * gyro_scale))),
-                )
+                let path = GyroPath::integrate(raw_gyro(clip).into_iter().map(|(t, r)| {
+                    let r = std::array::from_fn(|k| r[k] - bias_dps[k]);
+                    (t, mapping.apply(r).map(|v| v * gyro_scale))
+                }))
                 .ok_or(OrientationError::NoGyro)?;
                 let rotation = camera
                     .and_then(|c| c.imu_rotation.as_ref())
@@ -142,6 +141,36 @@ impl CameraTrack {
                 Ok(CameraTrack::Gyro { path, rotation })
             }
         }
+    }
+
+    /// The world's up direction (in the track's world axes): the
+    /// accelerometer's reading (its specific force points up, away from
+    /// gravity) turned into the world by the track at each sample and averaged,
+    /// so that thrust and hand motion average out. `None` without an
+    /// accelerometer reading gravity's size within a fifth on average.
+    pub fn world_up(&self, clip: &Clip, mapping: AxisMapping) -> Option<Vector3<f64>> {
+        let mounting = clip
+            .header()
+            .and_then(|h| h.camera.as_ref())
+            .and_then(|c| c.imu_rotation.as_ref())
+            .and_then(unit)
+            .map_or_else(UnitQuaternion::identity, |r| camera_rotation(&r));
+        let imu = &clip.streams.imu;
+        let (mut sum, mut size, mut n) = (Vector3::zeros(), 0.0, 0usize);
+        for (&t, v) in imu.time_us.iter().zip(&imu.values) {
+            let a = v.accel_mps2.map(f64::from);
+            if !(t.is_finite() && a.iter().all(|x| x.is_finite())) {
+                continue;
+            }
+            let camera = mounting * Vector3::from(camera_from_body(mapping.apply(a)));
+            sum += self.at(t) * camera;
+            size += camera.norm();
+            n += 1;
+        }
+        let mean_size = size / n.max(1) as f64;
+        let up = sum / n.max(1) as f64;
+        (n > 0 && (mean_size / GRAVITY_MPS2 - 1.0).abs() < 0.2 && up.norm() > 0.5 * GRAVITY_MPS2)
+            .then(|| up.normalize())
     }
 
     /// The first and last time covered, µs.
@@ -201,9 +230,15 @@ mod tests {
     fn the_quaternions_and_the_integrated_gyro_turn_alike() {
         let clip = clip();
         let mapping = declared_mapping(&clip);
-        let q =
-            CameraTrack::from_clip(&clip, OrientationSource::Quaternions, mapping, 1.0).unwrap();
-        let g = CameraTrack::from_clip(&clip, OrientationSource::Gyro, mapping, 1.0).unwrap();
+        let q = CameraTrack::from_clip(
+            &clip,
+            OrientationSource::Quaternions,
+            mapping,
+            (1.0, [0.0; 3]),
+        )
+        .unwrap();
+        let g = CameraTrack::from_clip(&clip, OrientationSource::Gyro, mapping, (1.0, [0.0; 3]))
+            .unwrap();
         let (first, last) = g.span_us();
         let t0 = first + 10_000.0;
         let mut turned = 0.0f64;
@@ -239,7 +274,8 @@ mod tests {
         clip.streams.quaternions = Default::default();
         let m = declared_mapping(&clip);
         assert_eq!(
-            CameraTrack::from_clip(&clip, OrientationSource::Quaternions, m, 1.0).unwrap_err(),
+            CameraTrack::from_clip(&clip, OrientationSource::Quaternions, m, (1.0, [0.0; 3]))
+                .unwrap_err(),
             OrientationError::NoQuaternions
         );
     }

@@ -1,5 +1,5 @@
 //! The telemetry as `verify` measured it, for stabilizing with: the offset it
-//! found, the mapping the pictures chose, the gyro's scale, the readout direction and time they
+//! found, the gyro's bias it took off, the mapping the pictures chose, the gyro's scale, the readout direction and time they
 //! confirm, and the stabilizers' fitted gains, each taken only where it is
 //! observable and differs from what the clip declares.
 
@@ -22,6 +22,11 @@ pub fn with_estimates(
             "offset {:+.3} ± {:.3} ms",
             offset.offset_ms, offset.sigma_ms
         ));
+    }
+    if report.bias_removed_dps.iter().any(|&b| b != 0.0) {
+        out.gyro_bias_dps = report.bias_removed_dps;
+        let [x, y, z] = report.bias_removed_dps;
+        changed.push(format!("gyro bias {x:+.3}, {y:+.3}, {z:+.3} °/s taken off"));
     }
     if report.fitted_mapping != report.declared {
         out.mapping = Some(report.fitted_mapping);

@@ -54,6 +54,12 @@ pub struct StabilizeSettings {
     /// The factor on the gyro's rates (1: as recorded; 57.3 for a gyro
     /// written in rad/s); the quaternions are taken as they are.
     pub gyro_scale: f64,
+    /// The gyro's constant bias taken off its samples, °/s per raw axis
+    /// (integrated, an uncorrected 1 °/s turns a locked view 9° in 9 s).
+    pub gyro_bias_dps: [f64; 3],
+    /// Whether the virtual camera's roll is held level with the world's up
+    /// as the accelerometer's gravity shows it (a horizon lock).
+    pub horizon: bool,
     /// The readout (`None`: as each frame declares).
     pub readout: Option<Readout>,
     /// OIS and IBIS compensation and how their records are read (`None`: off).
@@ -71,11 +77,30 @@ impl Default for StabilizeSettings {
             offset_ms: 0.0,
             mapping: None,
             gyro_scale: 1.0,
+            gyro_bias_dps: [0.0; 3],
+            horizon: false,
             readout: None,
             stabilizers: Some((Gain::RECORDED, Gain::RECORDED)),
             fov_scale: 1.0,
         }
     }
+}
+
+/// `q` (camera-to-world, OpenCV camera axes: y down) turned about its own
+/// optical axis so that the picture's up lies in the plane of the optical
+/// axis and the world's `up`; looking straight up or down, as it is.
+pub fn level(q: &UnitQuaternion<f64>, up: &Vector3<f64>) -> UnitQuaternion<f64> {
+    let forward = q * Vector3::z();
+    let wanted = up - forward * up.dot(&forward);
+    if wanted.norm() < 1e-3 {
+        return *q;
+    }
+    let current = q * -Vector3::y();
+    let angle = current
+        .cross(&wanted)
+        .dot(&forward)
+        .atan2(current.dot(&wanted));
+    UnitQuaternion::from_scaled_axis(forward * angle) * q
 }
 
 /// Why a clip, or one of its frames, cannot be stabilized.
@@ -87,6 +112,11 @@ pub enum StabilizeError {
     /// The frame's timing or lens is unusable.
     #[error(transparent)]
     Frame(#[from] CameraError),
+    /// A horizon lock was asked of a clip whose accelerometer shows no gravity.
+    #[error(
+        "the horizon cannot be held: the accelerometer does not read gravity (none recorded, or it reads no steady 9.8 m/s²)"
+    )]
+    NoGravity,
     /// The frame has no usable timestamps.
     #[error("frame {0}: no usable start/end timestamps")]
     NoTiming(usize),
@@ -136,7 +166,12 @@ impl Stabilizer {
         settings: StabilizeSettings,
     ) -> Result<Self, StabilizeError> {
         let mapping = settings.mapping.unwrap_or_else(|| declared_mapping(clip));
-        let track = CameraTrack::from_clip(clip, settings.source, mapping, settings.gyro_scale)?;
+        let track = CameraTrack::from_clip(
+            clip,
+            settings.source,
+            mapping,
+            (settings.gyro_scale, settings.gyro_bias_dps),
+        )?;
         let meta = clip.header().and_then(|h| h.clip.as_ref());
         let declared = meta.map_or(ReadoutDirection::TopToBottom, |m| {
             m.frame_readout_direction()
@@ -174,12 +209,24 @@ impl Stabilizer {
             .iter()
             .position(|c| c.0 >= settings.reference_frame)
             .unwrap_or(0);
+        let up = if settings.horizon {
+            Some(
+                track
+                    .world_up(clip, mapping)
+                    .ok_or(StabilizeError::NoGravity)?,
+            )
+        } else {
+            None
+        };
         let mut path = vec![None; timing.len()];
         for ((n, _), q) in centres
             .iter()
             .zip(virtual_path(&samples, settings.smoothing, reference))
         {
-            path[*n] = Some(q);
+            path[*n] = Some(match up {
+                Some(up) => level(&q, &up),
+                None => q,
+            });
         }
         Ok(Self {
             track,
@@ -335,6 +382,25 @@ pub fn virtual_turn(stabilizer: &Stabilizer, a: usize, b: usize) -> Option<UnitQ
 mod tests {
     use super::*;
     use crate::synth::{SynthConfig, synthesize_clip};
+
+    #[test]
+    fn levelling_takes_the_roll_off_and_keeps_the_view_direction() {
+        // The world's up is the camera's −y at rest (OpenCV axes, y down).
+        let up = -Vector3::y();
+        let pan = UnitQuaternion::from_scaled_axis(Vector3::y() * 0.4);
+        let tilt = UnitQuaternion::from_scaled_axis(Vector3::x() * -0.2);
+        let level_view = pan * tilt;
+        for roll_deg in [-25.0f64, -3.0, 0.0, 7.0, 40.0] {
+            let rolled =
+                level_view * UnitQuaternion::from_scaled_axis(Vector3::z() * roll_deg.to_radians());
+            let got = level(&rolled, &up);
+            assert!(got.angle_to(&level_view) < 1e-9, "roll {roll_deg}");
+            assert!(((got * Vector3::z()) - (rolled * Vector3::z())).norm() < 1e-12);
+        }
+        let straight_down =
+            UnitQuaternion::from_scaled_axis(Vector3::x() * -std::f64::consts::FRAC_PI_2);
+        assert_eq!(level(&straight_down, &up), straight_down);
+    }
 
     fn clip(config: &SynthConfig) -> Clip {
         synthesize_clip(config).unwrap()

@@ -24,6 +24,10 @@ pub struct ResidualMotion {
     /// The mean residual displacement vector, px (a shift or a lag shows here;
     /// a roll averages out of it, not out of `mean_px`).
     pub mean_vector_px: [f64; 2],
+    /// The residual's turn about the picture's centre, degrees (clockwise on
+    /// screen positive): the least-squares rotation of the matched points
+    /// about the centre, after the mean shift. A horizon that tilts shows here.
+    pub roll_deg: f64,
     /// The largest residual, px.
     pub largest_px: f64,
     /// Matches used.
@@ -97,14 +101,16 @@ pub fn residual_motion(
         |p| predicted(p).map_or([0, 0], |d| d.map(|v| v.round() as i64)),
         settings,
     );
-    let residuals: Vec<[f64; 2]> = field
+    let matched: Vec<([f64; 2], [f64; 2])> = field
         .iter()
         .filter_map(|f| {
             let m = f.result.as_ref().ok()?;
             let e = predicted(f.point)?;
-            Some([m.displacement[0] - e[0], m.displacement[1] - e[1]])
+            let p = [f.point[0] as f64, f.point[1] as f64];
+            Some((p, [m.displacement[0] - e[0], m.displacement[1] - e[1]]))
         })
         .collect();
+    let residuals: Vec<[f64; 2]> = matched.iter().map(|m| m.1).collect();
     let n = residuals.len();
     if n == 0 {
         return None;
@@ -113,10 +119,23 @@ pub fn residual_motion(
     let mean = lengths.iter().sum::<f64>() / n as f64;
     let variance = lengths.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / (n.max(2) - 1) as f64;
     let mean_vector = [0, 1].map(|k| residuals.iter().map(|r| r[k]).sum::<f64>() / n as f64);
+    let centre = [0.5 * (w as f64 - 1.0), 0.5 * (h as f64 - 1.0)];
+    let (mut turn, mut spread) = (0.0, 0.0);
+    for (p, r) in &matched {
+        let d = [p[0] - centre[0], p[1] - centre[1]];
+        let e = [r[0] - mean_vector[0], r[1] - mean_vector[1]];
+        turn += d[0] * e[1] - d[1] * e[0];
+        spread += d[0] * d[0] + d[1] * d[1];
+    }
     Some(ResidualMotion {
         mean_px: mean,
         sigma_px: (variance / n as f64).sqrt(),
         mean_vector_px: mean_vector,
+        roll_deg: if spread > 0.0 {
+            (turn / spread).atan().to_degrees()
+        } else {
+            0.0
+        },
         largest_px: lengths.iter().copied().fold(0.0, f64::max),
         matched: n,
         points: points.len(),
@@ -130,6 +149,16 @@ mod tests {
     /// A smooth random pattern (forty plane waves of random frequency,
     /// direction and phase) shifted right by `dx`.
     fn speckle(width: u32, height: u32, dx: f64) -> RgbaImage {
+        speckle_turned(width, height, dx, 0.0)
+    }
+
+    /// [`speckle`] turned clockwise on screen by `turn_deg` about the centre.
+    fn speckle_turned(width: u32, height: u32, dx: f64, turn_deg: f64) -> RgbaImage {
+        let (sin, cos) = turn_deg.to_radians().sin_cos();
+        let centre = (
+            0.5 * (f64::from(width) - 1.0),
+            0.5 * (f64::from(height) - 1.0),
+        );
         let mut seed = 0x2545_f491_u64;
         let mut next = || {
             seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
@@ -149,7 +178,12 @@ mod tests {
         let mut img = RgbaImage::new(width, height);
         for y in 0..height {
             for x in 0..width {
-                let (u, v) = (f64::from(x) - dx, f64::from(y));
+                // The content at (x, y) came from the point turned back by the angle.
+                let (px, py) = (f64::from(x) - centre.0, f64::from(y) - centre.1);
+                let (u, v) = (
+                    cos * px + sin * py + centre.0 - dx,
+                    -sin * px + cos * py + centre.1,
+                );
                 let sum: f64 = waves
                     .iter()
                     .map(|w| (w[0] * u + w[1] * v + w[2]).sin())
@@ -186,6 +220,21 @@ mod tests {
         let r = residual_motion(&a, &b, &output(), &turn, &settings).unwrap();
         assert!(r.mean_px < 0.1, "{r:?}");
         assert!(r.matched > 20 && r.matched <= r.points);
+    }
+
+    #[test]
+    fn a_turn_about_the_centre_is_measured_as_roll() {
+        let settings = Settings::default();
+        let still = UnitQuaternion::identity();
+        let a = speckle(320, 240, 0.0);
+        for turn in [-1.0, 0.6] {
+            let b = speckle_turned(320, 240, 0.0, turn);
+            let r = residual_motion(&a, &b, &output(), &still, &settings).unwrap();
+            assert!((r.roll_deg - turn).abs() < 0.03, "{turn}: {r:?}");
+            assert!(r.mean_vector_px[0].abs() < 0.05 && r.mean_vector_px[1].abs() < 0.05);
+        }
+        let shifted = residual_motion(&a, &speckle(320, 240, 1.5), &output(), &still, &settings);
+        assert!(shifted.unwrap().roll_deg.abs() < 0.01);
     }
 
     #[test]

@@ -11,18 +11,14 @@
 
 use serde::Serialize;
 
-use super::model::{Context, Param, SIGNIFICANCE, cost, fit, jackknife, spread};
+use super::model::{Context, Param, cost, fit, jackknife, spread};
 use super::observe::Observation;
 use super::offset::fit_set;
 use crate::camera::axes::{AxisMapping, body_from_camera};
+use crate::camera::bias::{OBSERVABLE_BIAS_SIGMA_DPS, bias_known};
 
 /// The most observations the bias fit uses (four parameters at once).
 const BIAS_OBSERVATIONS: usize = 3000;
-/// A bias under this is no finding however well it is known, °/s (a good
-/// MEMS gyro's turn-on bias is of this order).
-pub const BIAS_TOLERANCE_DPS: f64 = 0.05;
-/// A bias σ above this leaves the axis not observable, °/s.
-pub const OBSERVABLE_BIAS_SIGMA_DPS: f64 = 0.1;
 
 /// The gyro's bias as the pictures see it.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -37,16 +33,8 @@ pub struct BiasEstimate {
     pub observable: [bool; 3],
 }
 
-/// Whether a bias of `dps` ± `sigma_dps` is known to exceed
-/// [`BIAS_TOLERANCE_DPS`] (by 4σ, σ at most [`OBSERVABLE_BIAS_SIGMA_DPS`]).
-pub fn bias_known(dps: f64, sigma_dps: f64) -> bool {
-    sigma_dps <= OBSERVABLE_BIAS_SIGMA_DPS
-        && dps.abs() > SIGNIFICANCE * sigma_dps
-        && dps.abs() > BIAS_TOLERANCE_DPS
-}
-
 impl BiasEstimate {
-    /// Whether raw axis `k`'s bias is known to exceed [`BIAS_TOLERANCE_DPS`] (by 4σ).
+    /// Whether raw axis `k`'s bias is known to exceed [`crate::camera::bias::BIAS_TOLERANCE_DPS`] (by 4σ).
     fn known(&self, k: usize) -> bool {
         self.observable[k] && bias_known(self.raw_dps[k], self.sigma_dps[k])
     }

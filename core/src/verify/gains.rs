@@ -41,6 +41,9 @@ pub struct GyroScaleEstimate {
     /// Whether the motion fixes it (σ ≤ [`OBSERVABLE_SCALE_SIGMA`] × scale)
     /// and nothing confounds it.
     pub observable: bool,
+    /// Whether the gyro's rate stands [`MIN_EXCITATION`] × above its noise
+    /// (a still camera's gyro shows only noise, which no picture follows).
+    pub excited: bool,
     /// Whether the stabilizer records had to be corrected first: a gain
     /// fitted to them trades against the gyro's scale (a shift of the picture
     /// looks like a small turn), so the scale is then not observable.
@@ -53,7 +56,7 @@ impl GyroScaleEstimate {
     /// gimbal, or a gyro that is not this camera's. Then nothing timed
     /// against the gyro can be measured from the pictures.
     pub fn picture_not_following(&self) -> bool {
-        self.scale.abs() + SIGNIFICANCE * self.sigma < NOT_FOLLOWING_SCALE
+        self.excited && self.scale.abs() + SIGNIFICANCE * self.sigma < NOT_FOLLOWING_SCALE
     }
 
     /// Whether the rates are off by more than 2 % and 4σ.
@@ -107,6 +110,7 @@ pub fn estimate_gyro_scale(
         observable: sigma <= OBSERVABLE_SCALE_SIGMA * scale.abs().max(1e-9)
             && !confounded
             && excited,
+        excited,
         confounded,
     })
 }

@@ -4,7 +4,7 @@
 
 use serde::Serialize;
 
-use super::bias::{BiasEstimate, bias_known, estimate_bias};
+use super::bias::{BiasEstimate, estimate_bias};
 use super::gains::{
     GainEstimate, GyroScaleEstimate, StabilizerEstimates, estimate_gyro_scale,
     estimate_stabilizers, offset_with_corrections,
@@ -20,9 +20,9 @@ use super::offset::fit_set;
 use super::offset::{OffsetEstimate, estimate_offset};
 use super::readout::{DirectionRanking, ReadoutEstimate, estimate_readout, rank_directions};
 use crate::camera::axes::{AxisMapping, declared_mapping};
-use crate::camera::bias::{self as camera_bias, RawSample, SensorBias};
+use crate::camera::bias::{self as camera_bias, SensorBias};
 use crate::camera::error::CameraError;
-use crate::camera::gyro::GyroPath;
+use crate::camera::gyro::{GyroPath, raw_gyro};
 use crate::camera::rows::{FrameTimes, frame_lens};
 use crate::camera::stabilizers::{Gain, Stabilization};
 use crate::clip::Clip;
@@ -175,6 +175,9 @@ pub struct VerifyReport {
     /// The gyro's bias from the IMU alone (still stretches, gravity) over the
     /// whole record; the axes it knows are taken off first.
     pub sensor_bias: Option<SensorBias>,
+    /// The bias taken off the raw gyro before the fits, °/s per raw axis:
+    /// the IMU's on the axes it knows, the pictures' on the others.
+    pub bias_removed_dps: [f64; 3],
     /// Whether the picture follows the gyro (see
     /// [`GyroScaleEstimate::picture_not_following`]); when it does not,
     /// nothing timed against the gyro is observable.
@@ -222,41 +225,11 @@ impl VerifyReport {
     }
 }
 
-/// The clip's gyro samples (time µs, raw deg/s), in time order as stored.
-pub fn raw_gyro(clip: &Clip) -> Vec<(f64, [f64; 3])> {
-    let imu = &clip.streams.imu;
-    imu.time_us
-        .iter()
-        .zip(&imu.values)
-        .map(|(&t, v)| (t, v.gyro_dps.map(f64::from)))
-        .collect()
-}
-
 /// `raw` with `bias_dps` taken off every sample.
 fn without_bias(raw: &[(f64, [f64; 3])], bias_dps: [f64; 3]) -> Vec<(f64, [f64; 3])> {
     raw.iter()
         .map(|&(t, r)| (t, std::array::from_fn(|k| r[k] - bias_dps[k])))
         .collect()
-}
-
-/// The IMU's own estimate of the gyro's bias over the whole record (see
-/// [`crate::camera::bias`]), its noise taken from `path`.
-fn sensor_bias(clip: &Clip, path: &GyroPath) -> Option<SensorBias> {
-    let imu = &clip.streams.imu;
-    let samples: Vec<RawSample> = imu
-        .time_us
-        .iter()
-        .zip(&imu.values)
-        .map(|(&t, v)| {
-            let accel = v.accel_mps2.map(f64::from);
-            (
-                t,
-                v.gyro_dps.map(f64::from),
-                accel.iter().all(|a| a.is_finite()).then_some(accel),
-            )
-        })
-        .collect();
-    camera_bias::from_imu(&samples, path.noise_rad_s().to_degrees())
 }
 
 /// The median difference of consecutive frames' start timestamps over `frames`, µs.
@@ -317,16 +290,11 @@ pub fn verify_clip(
     // The IMU's own measure of the bias (still stretches, gravity) over the
     // whole record comes first: it does not trade against the offset as the
     // pictures' does on a steadily accelerating pan.
-    let sensor_bias = sensor_bias(clip, &as_recorded);
-    let sensor_known = sensor_bias.as_ref().map_or([false; 3], |b| {
-        std::array::from_fn(|k| bias_known(b.dps[k], b.sigma_dps[k]))
-    });
-    let after_sensor = match sensor_bias.filter(|_| sensor_known.contains(&true)) {
+    let sensor_bias = camera_bias::of_clip(clip);
+    let sensor_removed = sensor_bias.as_ref().map(SensorBias::removable_dps);
+    let after_sensor = match sensor_removed.filter(|b| b.iter().any(|&v| v != 0.0)) {
         Some(b) => {
-            let raw = without_bias(
-                &recorded_raw,
-                std::array::from_fn(|k| if sensor_known[k] { b.dps[k] } else { 0.0 }),
-            );
+            let raw = without_bias(&recorded_raw, b);
             let path = integrate(&raw, declared).ok_or(CameraError::NoGyro)?;
             (raw, path)
         }
@@ -343,13 +311,15 @@ pub fn verify_clip(
         declared,
         range,
     );
-    // The pictures' bias is taken off the axes the IMU could not measure.
+    // What the pictures still show is taken off too: on the axes the IMU
+    // could not measure, and where a slow steady turn passed for stillness.
     let removed = gyro_bias
         .as_ref()
         .filter(|b| b.significant())
-        .map(BiasEstimate::removable_dps)
-        .map(|b| std::array::from_fn(|k| if sensor_known[k] { 0.0 } else { b[k] }))
-        .filter(|b: &[f64; 3]| b.iter().any(|&v| v != 0.0));
+        .map(BiasEstimate::removable_dps);
+    let bias_removed_dps: [f64; 3] = std::array::from_fn(|k| {
+        sensor_removed.map_or(0.0, |b| b[k]) + removed.map_or(0.0, |b| b[k])
+    });
     let (raw, path) = match removed {
         Some(bias) => {
             let raw = without_bias(&after_sensor.0, bias);
@@ -466,6 +436,7 @@ pub fn verify_clip(
         gyro_scale,
         picture_follows_gyro,
         sensor_bias,
+        bias_removed_dps,
         gyro_bias,
         stabilizer_gains: timed.gains,
         lens_lag,
