@@ -375,6 +375,21 @@ enum LensCommand {
         #[arg(short, long)]
         output: PathBuf,
     },
+    /// Rank a library's lens profiles for a clip: by brand, model, size and
+    /// aspect, frame rate and lens mode, each with its reasons.
+    Match {
+        /// The clip.
+        clip: PathBuf,
+        /// The folder of Gyroflow lens profiles (searched with its subfolders).
+        #[arg(long, value_name = "DIR")]
+        library: PathBuf,
+        /// How many to print.
+        #[arg(long, default_value_t = 10)]
+        top: usize,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// How far two lenses' projections differ over the image.
     Diff {
         /// Lens A: a clip or a profile.
@@ -421,7 +436,7 @@ impl<E: Into<anyhow::Error>> From<E> for Failure {
 }
 
 fn run_lens(command: LensCommand) -> Result<(), Failure> {
-    use commands::lens::{diff, export, fit, show};
+    use commands::lens::{diff, export, fit, matches, show};
     match command {
         LensCommand::Show {
             file,
@@ -458,6 +473,12 @@ fn run_lens(command: LensCommand) -> Result<(), Failure> {
             },
             &output,
         ),
+        LensCommand::Match {
+            clip,
+            library,
+            top,
+            json,
+        } => matches(&clip, &library, top, json),
         LensCommand::Diff {
             a,
             b,

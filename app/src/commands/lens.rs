@@ -482,3 +482,116 @@ pub fn run_undistort_clip(
     eprintln!("{}", sink.finish(out_path, range.len())?);
     Ok(())
 }
+
+/// The profiles of `library` ranked for the clip at `clip`.
+fn ranked(
+    clip: &gyrolens_core::clip::Clip,
+    library: &Path,
+) -> Result<
+    (
+        gyrolens_core::lens::library::Library,
+        Vec<gyrolens_core::lens::matching::LensMatch>,
+    ),
+    Failure,
+> {
+    use gyrolens_core::lens::{library, matching};
+    if !library.is_dir() {
+        return Err(Failure::Usage(anyhow::anyhow!(
+            "{} is not a folder of lens profiles",
+            library.display()
+        )));
+    }
+    let scanned = library::scan(library, &mut |_| true);
+    let ranking = matching::rank(&scanned, &matching::clip_facts(clip));
+    Ok((scanned, ranking))
+}
+
+/// The best-ranked profile of `library` for `clip`, with a line saying why.
+pub fn best_match(
+    clip: &gyrolens_core::clip::Clip,
+    library: &Path,
+) -> Result<(std::path::PathBuf, String), Failure> {
+    let (scanned, ranking) = ranked(clip, library)?;
+    let best = ranking.first().ok_or_else(|| {
+        Failure::Usage(anyhow::anyhow!(
+            "{} holds no readable lens profile",
+            library.display()
+        ))
+    })?;
+    let path = scanned.entries[best.entry].path.clone();
+    let why = format!(
+        "lens: the best match of {} profiles in {}: {} (score {:.0}: {})",
+        scanned.entries.len(),
+        library.display(),
+        path.display(),
+        best.score,
+        best.reasons.join(", ")
+    );
+    Ok((path, why))
+}
+
+/// Runs `gyrolens lens match`.
+pub fn matches(clip_path: &Path, library: &Path, top: usize, json: bool) -> Result<(), Failure> {
+    let clip = super::open_clip(clip_path)?;
+    let facts = gyrolens_core::lens::matching::clip_facts(&clip);
+    let (scanned, ranking) = ranked(&clip, library)?;
+    let shown = ranking.iter().take(top.max(1));
+    if json {
+        let rows: Vec<serde_json::Value> = shown
+            .map(|m| {
+                serde_json::json!({
+                    "path": scanned.entries[m.entry].path,
+                    "score": m.score,
+                    "reasons": m.reasons,
+                })
+            })
+            .collect();
+        println!(
+            "{:#}",
+            serde_json::json!({
+                "clip": {
+                    "brand": facts.brand,
+                    "model": facts.model,
+                    "size": facts.size,
+                    "fps": facts.fps,
+                    "mode": facts.mode,
+                },
+                "profiles": scanned.entries.len(),
+                "matches": rows,
+            })
+        );
+        return Ok(());
+    }
+    println!(
+        "clip: {} {}, {}, {}, lens mode {}",
+        facts.brand,
+        facts.model,
+        facts
+            .size
+            .map_or_else(|| "size unknown".to_owned(), |(w, h)| format!("{w}×{h}")),
+        facts.fps.map_or_else(
+            || "frame rate unknown".to_owned(),
+            |f| format!("{f:.2} fps")
+        ),
+        if facts.mode.is_empty() {
+            "not recorded".to_owned()
+        } else {
+            facts.mode.join(" ")
+        }
+    );
+    println!(
+        "{} profiles in {} ({} unreadable), best first:",
+        scanned.entries.len(),
+        library.display(),
+        scanned.unreadable.len()
+    );
+    for m in shown {
+        let e = &scanned.entries[m.entry];
+        println!("  {:>5.0}  {}", m.score, e.path.display());
+        println!("         {}", m.reasons.join(", "));
+    }
+    println!(
+        "metadata says which profiles could fit; `gyrolens verify --lens PROFILE` measures from the pixels whether one does (its focal-length scale)"
+    );
+    Ok(())
+}

@@ -35,10 +35,20 @@ pub fn open_clip(path: &Path) -> Result<Clip, Failure> {
 }
 
 /// Puts the lens profile at `profile` on every frame of `clip` (`--lens`);
-/// what changed, in words.
+/// what changed, in words. A folder for `profile` is a library: its best
+/// match for the clip is taken.
 pub fn with_lens(clip: &mut Clip, profile: &Path) -> Result<Vec<String>, Failure> {
-    let lens = lens::load(profile, 1)?;
-    Ok(gyrolens_core::lens::apply::apply_profile(clip, &lens))
+    let mut said = Vec::new();
+    let chosen = if profile.is_dir() {
+        let (best, why) = lens::best_match(clip, profile)?;
+        said.push(why);
+        best
+    } else {
+        profile.to_path_buf()
+    };
+    let lens = lens::load(&chosen, 1)?;
+    said.extend(gyrolens_core::lens::apply::apply_profile(clip, &lens));
+    Ok(said)
 }
 
 /// A clip's video frames decoded one at a time (in colour or grey), through the

@@ -80,7 +80,8 @@ pub struct StabilizeArgs {
     #[arg(long)]
     pub horizon: bool,
     /// A Gyroflow lens profile to read the clip through instead of its own
-    /// lens data (cameras that record none need one).
+    /// lens data (cameras that record none need one), or a folder of
+    /// profiles whose best match for the clip is taken (`gyrolens lens match`).
     #[arg(long, value_name = "PROFILE.json")]
     pub lens: Option<PathBuf>,
     /// Leave the OIS and IBIS shifts in.

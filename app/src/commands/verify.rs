@@ -40,7 +40,8 @@ pub struct VerifyArgs {
     #[arg(long, value_enum, default_value_t = VerifyFormat::Text)]
     pub format: VerifyFormat,
     /// A Gyroflow lens profile to read the clip through instead of its own
-    /// lens data (cameras that record none need one).
+    /// lens data (cameras that record none need one), or a folder of
+    /// profiles whose best match for the clip is taken (`gyrolens lens match`).
     #[arg(long, value_name = "PROFILE.json")]
     pub lens: Option<PathBuf>,
     /// The time offsets searched, ± ms (a camera whose clocks are not synced
@@ -135,6 +136,8 @@ fn json(r: &VerifyReport) -> serde_json::Value {
         "windows": r.windows,
         "gyro_scale": r.gyro_scale,
         "picture_follows_gyro": r.picture_follows_gyro,
+        "focal_scale": r.focal_scale,
+        "bias_removed_dps": r.bias_removed_dps,
         "sensor_bias": r.sensor_bias,
         "gyro_bias": r.gyro_bias,
         "ois": r.stabilizer_gains.ois,

@@ -848,6 +848,13 @@ pub const RULES: &[Rule] = &[
         "Calibrate the gyro's zero-rate offset in the factory or at start-up; gyrolens takes it off before every other fit.",
     ),
     rule(
+        "OPTICAL_LENS_FOCAL_SCALE",
+        Warning,
+        "The lens's focal length matches the footage within 3 % (and 4σ): the pictures turn as far as the lens and the gyro predict.",
+        "LensData / the lens profile: focal length and distortion of the mode recorded",
+        "Use the profile of the field of view and lens mode the clip was shot in (`gyrolens lens match` ranks a library's profiles for a clip).",
+    ),
+    rule(
         "OPTICAL_GYRO_SCALE",
         Error,
         "The gyro's rates match the pictures' rotation within 2 % (and 4σ).",

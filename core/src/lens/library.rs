@@ -99,6 +99,28 @@ fn collect(
     }
 }
 
+#[cfg(test)]
+impl LibraryEntry {
+    /// An entry of a profile that says only this (for tests of what reads entries).
+    pub(crate) fn for_tests(
+        path: PathBuf,
+        brand: &str,
+        model: &str,
+        size: Option<(u32, u32)>,
+        fps: Option<f64>,
+    ) -> Self {
+        let profile = LensProfile {
+            camera_brand: Some(brand.to_owned()),
+            camera_model: Some(model.to_owned()),
+            fps,
+            ..LensProfile::default()
+        };
+        let mut e = entry(path, &profile);
+        e.size = size;
+        e
+    }
+}
+
 fn entry(path: PathBuf, p: &LensProfile) -> LibraryEntry {
     let text = |v: &Option<String>| v.clone().unwrap_or_default();
     let setting = [text(&p.camera_setting), text(&p.note)].join(" ");

@@ -11,6 +11,7 @@ pub mod generic;
 pub mod gyroflow;
 pub mod lensfun;
 pub mod library;
+pub mod matching;
 pub mod pinhole;
 pub mod projection;
 pub mod radial;

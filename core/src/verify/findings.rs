@@ -174,6 +174,16 @@ fn contradictions(r: &VerifyReport, sink: &mut Sink<'_>) {
             at(r, "frame.imu[].gyroscope_x"),
         );
     }
+    if let Some(f) = r.focal_scale.as_ref().filter(|f| f.differs()) {
+        sink.emit(
+            "OPTICAL_LENS_FOCAL_SCALE",
+            format!(
+                "the picture moves {} × what the lens predicts (the gyro at its recorded scale): the lens profile does not fit the footage (another field of view or lens mode?)",
+                pm(f.scale, f.sigma, 3)
+            ),
+            at(r, "frame.lens"),
+        );
+    }
     if let Some(ro) = r.readout.as_ref().filter(|ro| ro.differs()) {
         sink.emit(
             "OPTICAL_READOUT_TIME",

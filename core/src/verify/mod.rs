@@ -8,6 +8,7 @@
 
 pub mod bias;
 pub mod findings;
+pub mod focal;
 pub mod gains;
 pub mod lens_lag;
 pub mod mapping;

@@ -5,6 +5,7 @@
 use serde::Serialize;
 
 use super::bias::{BiasEstimate, estimate_bias};
+use super::focal::{FocalScaleEstimate, estimate_focal_scale};
 use super::gains::{
     GainEstimate, GyroScaleEstimate, StabilizerEstimates, estimate_gyro_scale,
     estimate_stabilizers, offset_with_corrections,
@@ -175,6 +176,8 @@ pub struct VerifyReport {
     /// The gyro's bias from the IMU alone (still stretches, gravity) over the
     /// whole record; the axes it knows are taken off first.
     pub sensor_bias: Option<SensorBias>,
+    /// The footage's focal length over the lens's (`None` without an offset fit).
+    pub focal_scale: Option<FocalScaleEstimate>,
     /// The bias taken off the raw gyro before the fits, °/s per raw axis:
     /// the IMU's on the axes it knows, the pictures' on the others.
     pub bias_removed_dps: [f64; 3],
@@ -382,6 +385,9 @@ pub fn verify_clip(
     let gyro_scale = offset
         .as_ref()
         .and_then(|o| estimate_gyro_scale(observations, &ctx, o, range));
+    let focal_scale = offset
+        .as_ref()
+        .and_then(|o| estimate_focal_scale(observations, &ctx, o, range));
     let mut lens_lag = offset
         .as_ref()
         .map(|o| rank_lens_lags(observations, &ctx, o, range));
@@ -435,6 +441,7 @@ pub fn verify_clip(
         ranking,
         gyro_scale,
         picture_follows_gyro,
+        focal_scale: focal_scale.filter(|_| picture_follows_gyro),
         sensor_bias,
         bias_removed_dps,
         gyro_bias,

@@ -71,6 +71,32 @@ fn bias_words(r: &VerifyReport) -> String {
     format!("gyro bias (x, y, z as recorded): {imu}; {pixels}")
 }
 
+/// Whether the lens fits, in words.
+fn focal_words(r: &VerifyReport) -> Option<String> {
+    let f = r.focal_scale.as_ref()?;
+    let joint = format!(
+        "with the gyro's scale free too: {:.3} ± {:.3} (gyro ×{:.3} ± {:.3})",
+        f.joint_scale, f.joint_sigma, f.joint_gyro_scale.0, f.joint_gyro_scale.1
+    );
+    Some(if !f.observable {
+        format!(
+            "lens focal length: not observable (σ {:.3}: the motion does not fix it); {joint}",
+            f.sigma
+        )
+    } else {
+        format!(
+            "lens focal length: the picture moves {:.3} ± {:.3}× what the lens predicts{}; {joint}",
+            f.scale,
+            f.sigma,
+            if f.differs() {
+                ": the profile does not fit the footage"
+            } else {
+                ", as it should"
+            }
+        )
+    })
+}
+
 /// The report in words, a line each (what `verify` prints and the app shows).
 pub fn describe(name: &str, r: &VerifyReport) -> Vec<String> {
     let mut out = Vec::new();
@@ -175,6 +201,7 @@ pub fn describe(name: &str, r: &VerifyReport) -> Vec<String> {
         ),
     }
     describe_gains(r, &mut out);
+    out.extend(focal_words(r));
     let scores = &r.ranking.scores;
     if let [best, second, ..] = scores.as_slice() {
         let verdict = if !r.picture_follows_gyro {
