@@ -195,6 +195,15 @@ enum Command {
         #[arg(long)]
         replace: bool,
     },
+    /// Write a camera's own telemetry (GoPro GPMF, Sony, Insta360, DJI, …)
+    /// into the same file as a Gyroflow-protobuf track, the video untouched.
+    Convert {
+        /// The camera's file.
+        input: PathBuf,
+        /// The output file.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
     /// Rebuild a readable movie from a recording cut short (no or a cut moov):
     /// the telemetry always, the video when a good recording gives its setup.
     Recover {
@@ -575,6 +584,7 @@ pub fn main() -> ExitCode {
             to,
             out_path: output.as_deref(),
         }),
+        Command::Convert { input, output } => commands::convert::run(&input, &output),
         Command::Inject {
             video,
             telemetry,

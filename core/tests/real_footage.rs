@@ -6,12 +6,17 @@
 use std::path::{Path, PathBuf};
 
 use gyrolens_core::camera::orientation::OrientationSource;
+use gyrolens_core::check::{Options, Severity, check_clip};
 use gyrolens_core::clip::Clip;
 use gyrolens_core::images::gray::GrayImage;
+use gyrolens_core::imported::convert::convert;
 use gyrolens_core::lens::apply::apply_profile;
 use gyrolens_core::lens::gyroflow::Reading;
+use gyrolens_core::lens::library::scan;
+use gyrolens_core::lens::matching::{clip_facts, rank};
 use gyrolens_core::lens::source::read_profile_file;
 use gyrolens_core::media::frames::{DecoderPreference, FrameReader};
+use gyrolens_core::source::FileSource;
 use gyrolens_core::stabilize::frame::stabilize_picture;
 use gyrolens_core::stabilize::plan::{StabilizeSettings, Stabilizer};
 use gyrolens_core::stabilize::smooth::Smoothing;
@@ -112,6 +117,40 @@ fn the_max_in_camera_stabilized_picture_claims_no_offset() {
 }
 
 #[test]
+fn the_wide_profile_does_not_fit_the_karma_footage_and_the_library_names_the_max_lens() {
+    let Some((path, wide)) = recording(
+        "gopro_karma.mp4",
+        "GoPro_HERO5 Black___2.7k_16by9_2704x1520-59.94fps.json",
+    ) else {
+        return;
+    };
+    let clip = open(&path, &wide);
+    let report = verify(&path, &clip, from_second(&clip, 11.0), 100.0);
+    let focal = report.focal_scale.clone().expect("a focal-scale fit");
+    // The README: the picture moves about 1.44× what a HERO5 Wide profile
+    // predicts (a Medium field of view fits).
+    assert!(focal.differs() && focal.scale > 1.25, "{focal:?}");
+    let codes: Vec<&str> = findings(&report).iter().map(|f| f.code).collect();
+    assert!(codes.contains(&"OPTICAL_LENS_FOCAL_SCALE"), "{codes:?}");
+
+    let library_dir = workspace_root().join("../shared/corpus/lens_profiles");
+    let Some(max) = real_clip("gopro_max-heromode.mp4").filter(|_| library_dir.is_dir()) else {
+        println!("notice: the MAX recording or the profile corpus is absent; skipped");
+        return;
+    };
+    let clip = Clip::open(&max, &mut |_| ()).expect("the recording opens");
+    let library = scan(&library_dir, &mut |_| true);
+    let ranked = rank(&library, &clip_facts(&clip));
+    let best = &library.entries[ranked[0].entry];
+    assert!(
+        best.path
+            .ends_with("GoPro/GoPro_Max_Wide_HS EIS_1080p_16by9_1920x1080-50.00fps.json"),
+        "{best:?}: {:?}",
+        ranked[0].reasons
+    );
+}
+
+#[test]
 fn the_karma_pan_fixes_the_offset_and_a_planted_shift_is_measured() {
     let Some((path, lens)) = recording(
         "gopro_karma.mp4",
@@ -130,6 +169,11 @@ fn the_karma_pan_fixes_the_offset_and_a_planted_shift_is_measured() {
     let bias = report.sensor_bias.expect("the IMU's bias");
     assert!((bias.dps[1] - 0.8).abs() < 0.15, "{bias:?}");
     assert!((bias.dps[2] + 0.87).abs() < 0.15, "{bias:?}");
+    // The Medium profile fits the footage: the picture turns as far as it
+    // and the gyro predict.
+    let focal = report.focal_scale.clone().expect("a focal-scale fit");
+    assert!(focal.observable && !focal.differs(), "{focal:?}");
+    assert!((focal.scale - 1.0).abs() < 0.03, "{focal:?}");
     // An independent phase correlation of the frames against the gyro, the
     // still part's bias removed, puts the minimum near −32 ms.
     assert!((offset.offset_ms + 32.0).abs() < 3.0, "{offset:?}");
@@ -300,4 +344,61 @@ fn karma_locked_keeps_its_horizon_once_the_bias_is_taken_off() {
     // accelerometer sees the drone's own accelerations too) and of itself.
     assert!((held[1].0 - held[0].0).abs() < 1.0, "{held:?}");
     assert!(held[1].0.abs() < 2.0, "{held:?}");
+}
+
+#[test]
+fn a_converted_recording_keeps_its_video_and_its_telemetry_message_for_message() {
+    for name in ["gopro_karma.mp4", "gopro_max-heromode.mp4"] {
+        let Some(path) = real_clip(name) else {
+            println!("notice: {name} is absent from ../shared/corpus/real; skipped");
+            continue;
+        };
+        let original = Clip::open(&path, &mut |_| ()).expect("the recording opens");
+        let source = FileSource::open(&path).expect("the file reads");
+        let mut bytes = Vec::new();
+        let (report, format) = convert(&source, &original, &mut bytes).expect("it converts");
+        assert_eq!(format, "GoPro");
+        assert_eq!(report.samples, original.frames.len());
+        let out = std::env::temp_dir().join(format!("gyrolens-converted-{name}"));
+        std::fs::write(&out, &bytes).unwrap();
+        let converted = Clip::open(&out, &mut |_| ()).expect("the conversion opens");
+        std::fs::remove_file(&out).ok();
+        // Read from its own Gyroflow track now, not imported again.
+        assert!(converted.imported.is_none(), "{name}");
+        assert!(
+            converted.messages().eq(original.messages()),
+            "{name}: the messages differ"
+        );
+        // The video's samples, byte for byte.
+        let samples = |clip: &Clip, file: &[u8]| -> Vec<Vec<u8>> {
+            let video = clip.video.as_ref().expect("a video track");
+            clip.movie.tracks[video.track_index]
+                .samples
+                .iter()
+                .map(|s| file[s.offset as usize..s.offset as usize + s.size as usize].to_vec())
+                .collect()
+        };
+        let input = std::fs::read(&path).unwrap();
+        assert_eq!(
+            samples(&original, &input),
+            samples(&converted, &bytes),
+            "{name}"
+        );
+        // Nothing `check` says of the converted file comes from the conversion:
+        // every finding above info is one the original raised too.
+        let options = Options::default();
+        let before: std::collections::BTreeSet<&str> = check_clip(&original, &options)
+            .findings
+            .iter()
+            .map(|f| f.code)
+            .collect();
+        for f in check_clip(&converted, &options).findings {
+            assert!(
+                f.severity == Severity::Info || before.contains(f.code),
+                "{name}: {} {}",
+                f.code,
+                f.message
+            );
+        }
+    }
 }

@@ -147,6 +147,15 @@ fn render(clip: &Clip, s: &ClipSummary) -> String {
         t.track_id, t.handler, t.sample_entry, t.handler_name, t.samples, t.bytes, t.timescale
     );
     let _ = writeln!(o, "            found by {}", t.found_by);
+    if let Some(imported) = &clip.imported {
+        let _ = writeln!(
+            o,
+            "Source      {} telemetry ({} camera settings named); {}",
+            imported.format,
+            imported.settings.len(),
+            imported.provenance.join("; ")
+        );
+    }
     if let Some(recovery) = &s.recovery {
         let _ = writeln!(o, "Recovered   {}", recovery.describe());
     }

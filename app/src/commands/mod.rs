@@ -3,6 +3,7 @@
 pub mod boxes;
 pub mod calibrate;
 pub mod check;
+pub mod convert;
 pub mod dic;
 pub mod export;
 pub mod frames;

@@ -6,5 +6,6 @@
 //! Gyroflow track.
 
 pub mod contain;
+pub mod convert;
 pub mod messages;
 pub mod read;
