@@ -39,12 +39,16 @@ fn offset_words(o: &OffsetEstimate, follows: bool) -> String {
     )
 }
 
+/// A bias σ beyond this, °/s, is printed as "unseen" (gravity sees nothing
+/// along itself, a still test nothing without a still stretch).
+const UNSEEN_DPS: f64 = 5.0;
+
 /// The gyro's bias in words: the IMU's and the pictures'.
 fn bias_words(r: &VerifyReport) -> String {
     let axes = |v: [f64; 3], sigma: [f64; 3]| {
         (0..3)
             .map(|k| {
-                if sigma[k].is_finite() {
+                if sigma[k] < UNSEEN_DPS {
                     format!("{:+.3} ± {:.3}", v[k], sigma[k])
                 } else {
                     "unseen".to_owned()
