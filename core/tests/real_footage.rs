@@ -402,3 +402,58 @@ fn a_converted_recording_keeps_its_video_and_its_telemetry_message_for_message()
         }
     }
 }
+
+#[test]
+fn a_damaged_camera_file_never_panics_the_import() {
+    let Some(path) = real_clip("gopro_karma.mp4") else {
+        println!("notice: gopro_karma.mp4 is absent from ../shared/corpus/real; skipped");
+        return;
+    };
+    let original = std::fs::read(&path).unwrap();
+    let clip = Clip::read("gopro_karma.mp4", &original, &mut |_| ()).expect("it opens");
+    // The camera's own telemetry track: its samples are where GPMF lies.
+    let gpmf: Vec<(u64, u32)> = clip
+        .movie
+        .tracks
+        .iter()
+        .filter(|t| t.samples.iter().all(|s| s.size < 64 << 10) && !t.samples.is_empty())
+        .flat_map(|t| t.samples.iter().map(|s| (s.offset, s.size)))
+        .collect();
+    assert!(!gpmf.is_empty());
+    let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+    let mut next = |n: u64| {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        seed % n.max(1)
+    };
+    let (mut opened, mut refused) = (0, 0);
+    for round in 0..120 {
+        let mut bytes = original.clone();
+        if round < 100 {
+            // Bytes of the telemetry overwritten: a run of random values, or
+            // a length field made huge.
+            let (offset, size) = gpmf[next(gpmf.len() as u64) as usize];
+            let at = (offset + next(u64::from(size))) as usize;
+            let run = 1 + next(16) as usize;
+            for b in bytes.iter_mut().skip(at).take(run) {
+                *b = if round % 3 == 0 {
+                    0xff
+                } else {
+                    next(256) as u8
+                };
+            }
+        } else {
+            // Cut short anywhere.
+            bytes.truncate(next(original.len() as u64) as usize);
+        }
+        match Clip::read("gopro_karma.mp4", &bytes, &mut |_| ()) {
+            Ok(_) => opened += 1,
+            Err(e) => {
+                assert!(!e.to_string().is_empty());
+                refused += 1;
+            }
+        }
+    }
+    println!("120 damaged copies: {opened} opened, {refused} refused, none panicked");
+}

@@ -595,3 +595,44 @@ pub fn matches(clip_path: &Path, library: &Path, top: usize, json: bool) -> Resu
     );
     Ok(())
 }
+
+/// When the pictures measured the footage's focal length at `wanted` × the
+/// profile `library`'s best match gives, the profile of the library's
+/// close matches (brand and model alike) whose focal length comes nearest,
+/// in words; `None` when none comes nearer than the one taken.
+pub fn nearer_focal(
+    clip: &gyrolens_core::clip::Clip,
+    library: &Path,
+    wanted: f64,
+) -> Result<Option<String>, Failure> {
+    use gyrolens_core::lens::matching::{focal_at_width, nearest_focal};
+    let (scanned, ranking) = ranked(clip, library)?;
+    let Some(best) = ranking.first() else {
+        return Ok(None);
+    };
+    let width = gyrolens_core::lens::matching::clip_facts(clip)
+        .size
+        .map_or(0, |s| s.0);
+    let chosen = std::fs::read_to_string(&scanned.entries[best.entry].path)
+        .ok()
+        .and_then(|t| gyrolens_core::profile::LensProfile::from_json(&t).ok());
+    let Some(current) = chosen.and_then(|p| focal_at_width(&p, width)) else {
+        return Ok(None);
+    };
+    // The profiles that match as well as the one taken but for the lens mode.
+    let close: Vec<usize> = ranking
+        .iter()
+        .take_while(|m| m.score >= best.score - 25.0)
+        .map(|m| m.entry)
+        .collect();
+    Ok(
+        nearest_focal(&scanned, &close, (current, wanted), width).and_then(|(i, ratio)| {
+            ((ratio / wanted).ln().abs() < wanted.ln().abs()).then(|| {
+                format!(
+                    "lens: the library's profile that fits better: {} (its focal length is {ratio:.3}× the one taken; the pictures measured {wanted:.3}×)",
+                    scanned.entries[i].path.display()
+                )
+            })
+        }),
+    )
+}

@@ -194,9 +194,18 @@ pub fn run(args: &VerifyArgs) -> Result<(), Failure> {
         || args.clip.display().to_string(),
         |n| n.to_string_lossy().into_owned(),
     );
+    let better = match (&args.lens, &report.focal_scale) {
+        (Some(dir), Some(f)) if dir.is_dir() && f.differs() => {
+            super::lens::nearer_focal(&clip, dir, f.scale)?
+        }
+        _ => None,
+    };
     match args.format {
         VerifyFormat::Text => {
             for line in describe(&name, &report) {
+                println!("{line}");
+            }
+            if let Some(line) = &better {
                 println!("{line}");
             }
         }

@@ -8,6 +8,7 @@
 //! says from the pixels whether the one taken does.
 
 use crate::clip::Clip;
+use crate::profile::LensProfile;
 
 use super::library::{Library, LibraryEntry};
 
@@ -242,6 +243,47 @@ pub fn rank(library: &Library, facts: &ClipFacts) -> Vec<LensMatch> {
     out
 }
 
+/// The focal length `profile` gives a picture `width` px wide, px: its
+/// `fx` divided by its `crop` (as Gyroflow applies it) and scaled from its
+/// calibration width. `None` without a camera matrix or a calibration size.
+pub fn focal_at_width(profile: &LensProfile, width: u32) -> Option<f64> {
+    let fx = *profile.params()?.camera_matrix.as_ref()?.first()?.first()?;
+    let calibrated = profile.calib_dimension?.w;
+    let crop = profile
+        .crop
+        .flatten()
+        .filter(|c| c.is_finite() && *c > 0.0)
+        .unwrap_or(1.0);
+    (fx.is_finite() && fx > 0.0 && calibrated > 0)
+        .then(|| fx / crop * f64::from(width) / f64::from(calibrated))
+}
+
+/// Of `candidates` (indices into `library.entries`), the profile whose focal
+/// length at `width` over `current_px` is nearest `wanted` (the focal-length
+/// scale the pictures measured), with that ratio; `None` when no candidate
+/// reads.
+pub fn nearest_focal(
+    library: &Library,
+    candidates: &[usize],
+    (current_px, wanted): (f64, f64),
+    width: u32,
+) -> Option<(usize, f64)> {
+    candidates
+        .iter()
+        .filter_map(|&i| {
+            let text = std::fs::read_to_string(&library.entries.get(i)?.path).ok()?;
+            let profile = LensProfile::from_json(&text).ok()?;
+            let ratio = focal_at_width(&profile, width)? / current_px;
+            Some((i, ratio))
+        })
+        .min_by(|a, b| {
+            (a.1 / wanted)
+                .ln()
+                .abs()
+                .total_cmp(&(b.1 / wanted).ln().abs())
+        })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -307,6 +349,18 @@ mod tests {
                 .any(|r| r == "aspect 4:3 differs from the clip's 16:9")
         );
         assert_eq!(ranked[2].entry, 2, "another model is last: {ranked:?}");
+    }
+
+    #[test]
+    fn a_profile_focal_length_is_scaled_to_the_picture_and_divided_by_its_crop() {
+        let profile = LensProfile::from_json(
+            r#"{"calib_dimension": {"w": 2704, "h": 1520}, "crop": 1.25,
+                "fisheye_params": {"camera_matrix": [[1352.0, 0, 1352], [0, 1352.0, 760], [0, 0, 1]],
+                "distortion_coeffs": [0, 0, 0, 0]}}"#,
+        )
+        .unwrap();
+        let f = focal_at_width(&profile, 854).unwrap();
+        assert!((f - 1352.0 / 1.25 * 854.0 / 2704.0).abs() < 1e-9, "{f}");
     }
 
     #[test]
