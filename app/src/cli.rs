@@ -73,6 +73,11 @@ fn quiet_runtime_dir() {
 struct Cli {
     /// A clip to open in the app (default: the bundled demo clip).
     file: Option<PathBuf>,
+    /// A Gyroflow lens profile to read the clip through instead of its own
+    /// lens data (cameras that record none need one), or a folder of
+    /// profiles whose best match for the clip is taken.
+    #[arg(long, value_name = "PROFILE.json|DIR")]
+    lens: Option<PathBuf>,
     #[command(subcommand)]
     command: Option<Command>,
 }
@@ -542,7 +547,7 @@ pub fn main() -> ExitCode {
     }
     let cli = Cli::parse_from(args);
     let Some(command) = cli.command else {
-        return finish(gui::run(cli.file));
+        return finish(gui::run(cli.file, cli.lens));
     };
     let result = match command {
         Command::Check {

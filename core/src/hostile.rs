@@ -40,6 +40,32 @@ pub fn sample(bytes: &[u8]) {
     }
 }
 
+/// A camera's own telemetry (GoPro GPMF, gcsv, flight-controller and phone
+/// logs, …): read through the contained telemetry-parser under the names its
+/// readers recognise, laid out as Gyroflow messages, and checked as a clip.
+pub fn camera(bytes: &[u8]) {
+    use crate::imported::messages::{Frames, messages};
+    use crate::imported::read::read_camera;
+    for name in ["fuzz.mp4", "fuzz.gcsv", "fuzz.csv", "fuzz.bbl"] {
+        let Ok(Some(telemetry)) = read_camera(name, &bytes) else {
+            continue;
+        };
+        let frames = Frames::for_log(&telemetry);
+        // A log may span days; a fuzz input is checked over its first minutes.
+        if frames.starts_us.len() > 20_000 {
+            continue;
+        }
+        let laid_out = messages(&telemetry, &frames, None);
+        if let Ok(file) = telemetry_only_mp4(
+            &laid_out,
+            &SampleTiming::constant_rate(30.0, laid_out.len()),
+        ) && let Ok(clip) = Clip::read("fuzz.mp4", &&file[..], &mut |_| {})
+        {
+            whole_clip(&clip);
+        }
+    }
+}
+
 /// A lens profile: parsed, read as written and as Gyroflow applies it, summarized, written.
 pub fn profile(bytes: &[u8]) {
     let Ok(text) = std::str::from_utf8(bytes) else {

@@ -28,8 +28,9 @@ fn files(dir: &Path) -> Vec<std::path::PathBuf> {
 #[test]
 fn the_corpus_and_every_crash_file_replay_without_a_panic() {
     let fuzz = workspace_root().join("fuzz");
-    let targets: [(&str, Target); 4] = [
+    let targets: [(&str, Target); 5] = [
         ("container", hostile::container),
+        ("camera", hostile::camera),
         ("sample", hostile::sample),
         ("profile", hostile::profile),
         ("jsonl", hostile::jsonl),

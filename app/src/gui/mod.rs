@@ -20,8 +20,9 @@ use self::state::document::Source;
 use self::state::settings::Settings;
 use crate::Failure;
 
-/// Opens the app on `file`, or on the bundled demo clip.
-pub fn run(file: Option<PathBuf>) -> Result<(), Failure> {
+/// Opens the app on `file`, or on the bundled demo clip, read through the
+/// lens profile `lens` (a folder: its best match) when one is given.
+pub fn run(file: Option<PathBuf>, lens: Option<PathBuf>) -> Result<(), Failure> {
     let source = file.map_or(Source::Demo, Source::File);
     let options = eframe::NativeOptions {
         renderer: eframe::Renderer::Wgpu,
@@ -40,7 +41,7 @@ pub fn run(file: Option<PathBuf>) -> Result<(), Failure> {
                 .and_then(|s| eframe::get_value(s, eframe::APP_KEY))
                 .unwrap_or_default();
             Ok(Box::new(
-                GyrolensApp::new(&cc.egui_ctx, settings, source)
+                GyrolensApp::with_lens(&cc.egui_ctx, settings, source, lens.clone())
                     .with_gpu(cc.wgpu_render_state.as_ref()),
             ))
         }),

@@ -243,6 +243,21 @@ pub fn rank(library: &Library, facts: &ClipFacts) -> Vec<LensMatch> {
     out
 }
 
+/// The best-ranked readable profile of the folder `library` for `clip`: the
+/// profile, its path and the match (its score and reasons); `None` when the
+/// folder holds no readable profile.
+pub fn best_profile(
+    clip: &Clip,
+    library: &std::path::Path,
+) -> Option<(LensProfile, std::path::PathBuf, LensMatch)> {
+    let scanned = super::library::scan(library, &mut |_| true);
+    rank(&scanned, &clip_facts(clip)).into_iter().find_map(|m| {
+        let path = scanned.entries[m.entry].path.clone();
+        let text = std::fs::read_to_string(&path).ok()?;
+        Some((LensProfile::from_json(&text).ok()?, path, m))
+    })
+}
+
 /// The focal length `profile` gives a picture `width` px wide, px: its
 /// `fx` divided by its `crop` (as Gyroflow applies it) and scaled from its
 /// calibration width. `None` without a camera matrix or a calibration size.

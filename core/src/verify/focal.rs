@@ -14,6 +14,7 @@ use serde::Serialize;
 use super::model::{Context, Model, Param, SIGNIFICANCE, cost, fit, jackknife, spread};
 use super::observe::Observation;
 use super::offset::{Excitation, MIN_EXCITATION, OffsetEstimate, fit_set};
+use crate::camera::stabilizers::Gain;
 
 /// A focal-scale σ above this, relative, is not observable.
 pub const OBSERVABLE_FOCAL_SIGMA: f64 = 0.03;
@@ -31,7 +32,8 @@ pub struct FocalScaleEstimate {
     /// Its 1σ.
     pub sigma: f64,
     /// Whether the motion fixes it (σ ≤ [`OBSERVABLE_FOCAL_SIGMA`] × scale,
-    /// the gyro's rate well above its noise).
+    /// the gyro's rate well above its noise) and no corrected stabilizer
+    /// record confounds it.
     pub observable: bool,
     /// The factor with the gyro's scale free too, and its σ.
     pub joint_scale: f64,
@@ -94,10 +96,14 @@ pub fn estimate_focal_scale(
     });
     let jj = joint_jack.unwrap_or_else(|| vec![0.0, 0.0]);
     let excited = Excitation::of(&set, ctx.path).rate >= MIN_EXCITATION;
+    // A stabilizer record whose gain had to be fitted trades against the
+    // focal length (a shift of the picture looks like a turn seen through
+    // another lens), as it does against the gyro's scale.
+    let confounded = ctx.assumed.ois != Gain::RECORDED || ctx.assumed.ibis != Gain::RECORDED;
     Some(FocalScaleEstimate {
         scale,
         sigma,
-        observable: excited && sigma <= OBSERVABLE_FOCAL_SIGMA * scale.abs(),
+        observable: excited && !confounded && sigma <= OBSERVABLE_FOCAL_SIGMA * scale.abs(),
         joint_scale: joint.model.focal_scale,
         joint_sigma: joint.sigma(1).max(jj[0]),
         joint_gyro_scale: (joint.model.gyro_scale, joint.sigma(2).max(jj[1])),

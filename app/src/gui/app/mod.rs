@@ -57,11 +57,24 @@ pub struct GyrolensApp {
     png_outcome: Arc<Mutex<Option<String>>>,
     /// A timelines PNG asked for, to be taken of the next frame.
     pending_png: Option<PathBuf>,
+    /// The lens profile (or a folder of them) every file is read through, if any.
+    lens: Option<PathBuf>,
 }
 
 impl GyrolensApp {
     /// A new app with `settings`, loading `source`.
     pub fn new(ctx: &egui::Context, settings: Settings, source: Source) -> Self {
+        Self::with_lens(ctx, settings, source, None)
+    }
+
+    /// [`GyrolensApp::new`], every file read through the lens profile `lens`
+    /// (a folder: its best match for the file) instead of its own lens data.
+    pub fn with_lens(
+        ctx: &egui::Context,
+        settings: Settings,
+        source: Source,
+        lens: Option<PathBuf>,
+    ) -> Self {
         let mut app = Self {
             settings,
             doc: None,
@@ -79,6 +92,7 @@ impl GyrolensApp {
             frame_entry_error: None,
             png_outcome: Default::default(),
             pending_png: None,
+            lens,
         };
         app.load(ctx, source);
         app
@@ -98,10 +112,11 @@ impl GyrolensApp {
     pub fn load(&mut self, ctx: &egui::Context, source: Source) {
         let ctx = ctx.clone();
         let job = source.clone();
+        let lens = self.lens.clone();
         let task = Task::spawn(
             "loading",
             move || ctx.request_repaint(),
-            move |progress| document::load(job, progress),
+            move |progress| document::load(job, lens.as_deref(), progress),
         );
         self.loading = Some((source, task));
     }
@@ -125,6 +140,9 @@ impl GyrolensApp {
             Ok(doc) => {
                 if let Some(Source::File(path)) = &source {
                     self.settings.remember(path.clone());
+                }
+                if doc.lens_note.is_some() {
+                    self.notice = doc.lens_note.clone();
                 }
                 self.doc = Some(doc);
                 self.error = None;

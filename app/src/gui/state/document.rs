@@ -1,6 +1,6 @@
 //! A loaded file (clip, checker report, plot data) and how it is loaded.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use gyrolens_core::check::{Options, Report, check_clip};
@@ -60,6 +60,9 @@ pub struct Document {
     pub frame_ends_us: Vec<f64>,
     /// The clip's summary (streams, rates, tracks), computed once.
     pub summary: ClipSummary,
+    /// Which lens profile the clip is read through instead of its own lens
+    /// data (`gyrolens --lens`), in words.
+    pub lens_note: Option<String>,
     /// Which load this is (each document its own): the views key their
     /// remembered zoom and pan by it, so another file opens unzoomed.
     pub generation: u64,
@@ -86,6 +89,7 @@ impl Document {
             frame_starts_us,
             frame_ends_us,
             summary,
+            lens_note: None,
             generation: LOADS.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
         }
     }
@@ -122,8 +126,9 @@ impl Document {
 }
 
 /// Reads `source` into a document, reporting samples decoded as progress
-/// (run as a [`Task`](crate::gui::task::Task), so the UI never blocks on a large file).
-pub fn load(source: Source, progress: &Reporter) -> Result<Document, String> {
+/// (run as a [`Task`](crate::gui::task::Task), so the UI never blocks on a
+/// large file), through the lens profile `lens` (a folder: its best match) if given.
+pub fn load(source: Source, lens: Option<&Path>, progress: &Reporter) -> Result<Document, String> {
     let mut report = |p: gyrolens_core::clip::Progress| progress.set(p.done, p.total);
     let name = source.name();
     let clip = match &source {
@@ -133,6 +138,35 @@ pub fn load(source: Source, progress: &Reporter) -> Result<Document, String> {
             Clip::read(&name, &file, &mut report)
         }
     };
-    clip.map(|c| Document::new(source, c))
-        .map_err(|e| e.to_string())
+    let mut clip = clip.map_err(|e| e.to_string())?;
+    let lens_note = match lens {
+        Some(lens) => Some(with_profile(&mut clip, lens)?),
+        None => None,
+    };
+    let mut doc = Document::new(source, clip);
+    doc.lens_note = lens_note;
+    Ok(doc)
+}
+
+/// Puts the profile at `lens` (a folder: its best match for `clip`) on every
+/// frame of `clip`; which one, in words.
+fn with_profile(clip: &mut Clip, lens: &Path) -> Result<String, String> {
+    use gyrolens_core::lens::gyroflow::Reading;
+    use gyrolens_core::lens::source::read_profile_file;
+    let (path, why) = if lens.is_dir() {
+        let (_, path, m) = gyrolens_core::lens::matching::best_profile(clip, lens)
+            .ok_or_else(|| format!("{} holds no readable lens profile", lens.display()))?;
+        let why = format!(
+            " (the best match of {}: {})",
+            lens.display(),
+            m.reasons.join(", ")
+        );
+        (path, why)
+    } else {
+        (lens.to_path_buf(), String::new())
+    };
+    let loaded = read_profile_file(&path, &path.display().to_string(), Reading::Gyroflow)
+        .map_err(|e| e.to_string())?;
+    gyrolens_core::lens::apply::apply_profile(clip, &loaded);
+    Ok(format!("lens: {}{why}", path.display()))
 }
