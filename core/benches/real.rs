@@ -8,6 +8,10 @@
 use std::path::Path;
 use std::time::Instant;
 
+// Shared bench helpers; not every bench uses all of them.
+#[allow(dead_code)]
+mod common;
+
 use gyrolens_core::clip::Clip;
 use gyrolens_core::images::gray::GrayImage;
 use gyrolens_core::imported::convert::convert;
@@ -18,19 +22,6 @@ use gyrolens_core::media::frames::{DecoderPreference, FrameReader};
 use gyrolens_core::source::FileSource;
 use gyrolens_core::verify::pipeline::{VerifySettings, verify_clip};
 use gyrolens_testkit::run::{real_clip, workspace_root};
-
-/// The median of `runs` timings of `f`, s.
-fn median_s(runs: usize, mut f: impl FnMut()) -> f64 {
-    let mut times: Vec<f64> = (0..runs)
-        .map(|_| {
-            let start = Instant::now();
-            f();
-            start.elapsed().as_secs_f64()
-        })
-        .collect();
-    times.sort_by(f64::total_cmp);
-    times[times.len() / 2]
-}
 
 fn verify_seconds(path: &Path, profile: &str, from_frame: usize) -> (f64, usize) {
     let mut clip = Clip::open(path, &mut |_| ()).expect("the recording opens");
@@ -80,14 +71,13 @@ fn main() {
             println!("notice: {name} is absent from ../shared/corpus/real; skipped");
             continue;
         };
-        let read = median_s(5, || {
-            Clip::open(&path, &mut |_| ()).expect("the recording opens");
-        });
+        let (read, _) = common::time(5, || Clip::open(&path, &mut |_| ()).expect("it opens"));
         let clip = Clip::open(&path, &mut |_| ()).expect("the recording opens");
         let source = FileSource::open(&path).expect("the file reads");
-        let converted = median_s(5, || {
+        let (converted, _) = common::time(5, || {
             let mut out = Vec::new();
             convert(&source, &clip, &mut out).expect("it converts");
+            out
         });
         let (verify, pairs) = verify_seconds(&path, profile, from_frame);
         println!(
