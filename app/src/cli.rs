@@ -280,6 +280,9 @@ enum Command {
     Dic(Box<commands::dic::DicArgs>),
     /// The telemetry against the pixels: the gyro's time offset with its σ, and the IMU axes among all 48.
     Verify(Box<commands::verify::VerifyArgs>),
+    /// A corrected copy of a clip: the video's bytes as they were, the
+    /// telemetry restamped, set and scaled as flags or a verify report say.
+    Fix(Box<commands::fix::FixArgs>),
     /// Calibrate a lens from a chessboard in a video or a folder of stills: the
     /// views chosen, the lens fitted with its uncertainty and cross-validated,
     /// a Gyroflow lens profile written.
@@ -652,6 +655,7 @@ pub fn main() -> ExitCode {
         Command::Render(args) => commands::render::run(&args),
         Command::Dic(args) => commands::dic::run(&args),
         Command::Verify(args) => commands::verify::run(&args),
+        Command::Fix(args) => commands::fix::run(&args),
         Command::Calibrate(args) => commands::calibrate::run(&args),
         Command::Stabilize(args) => commands::stabilize::run(&args),
         Command::Synth {

@@ -348,7 +348,7 @@ fn inspect(names: &[String]) {
                 w.first_frame, w.last_frame, w.offset_ms, w.sigma_ms
             );
         }
-        println!("  drift {:?}", r.drift);
+        println!("  clock {:?}", r.clock);
     }
 }
 

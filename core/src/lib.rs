@@ -15,6 +15,7 @@ pub mod container;
 pub mod derived;
 pub mod dic;
 pub mod export;
+pub mod fix;
 pub mod hostile;
 pub mod images;
 pub mod imported;

@@ -6,6 +6,7 @@ pub mod check;
 pub mod convert;
 pub mod dic;
 pub mod export;
+pub mod fix;
 pub mod frames;
 pub mod info;
 pub mod inject;

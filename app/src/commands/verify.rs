@@ -4,10 +4,12 @@
 
 use std::path::PathBuf;
 
-use anyhow::anyhow;
+use anyhow::{Context as _, anyhow};
+use gyrolens_core::fix::corrections::Corrections;
 use gyrolens_core::verify::findings::findings;
 use gyrolens_core::verify::offset::OffsetEstimate;
 use gyrolens_core::verify::pipeline::{VerifyReport, VerifySettings, verify_clip};
+use gyrolens_core::verify::sync_points::{sync_points_csv, sync_points_json};
 use gyrolens_core::verify::words::describe;
 
 use crate::Failure;
@@ -48,6 +50,11 @@ pub struct VerifyArgs {
     /// by design may be off by more than the default).
     #[arg(long, value_name = "MS", default_value_t = 50.0, value_parser = range_ms)]
     pub range: f64,
+    /// Write the per-window offsets with their σ and the clock model (CSV
+    /// when the name ends in .csv, else JSON): sync points for Gyroflow or
+    /// a pipeline of one's own.
+    #[arg(long, value_name = "OUT.json|csv")]
+    pub sync_points: Option<PathBuf>,
 }
 
 /// A search range: 1 to 2,000 ms.
@@ -132,7 +139,8 @@ fn json(r: &VerifyReport) -> serde_json::Value {
             "confident": d.confident,
         })),
         "frame_period_us": r.frame_period_us,
-        "drift": r.drift,
+        "clock": r.clock,
+        "corrections": Corrections::from_report(r),
         "windows": r.windows,
         "gyro_scale": r.gyro_scale,
         "picture_follows_gyro": r.picture_follows_gyro,
@@ -190,6 +198,25 @@ pub fn run(args: &VerifyArgs) -> Result<(), Failure> {
         ..VerifySettings::default()
     };
     let report = measure(&args.clip, &clip, settings)?;
+    if let Some(path) = &args.sync_points {
+        let csv = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
+        let text = if csv {
+            sync_points_csv(&report)
+        } else {
+            format!("{:#}\n", sync_points_json(&report))
+        };
+        let mut out = super::output(Some(path), &[args.clip.as_path()])?;
+        std::io::Write::write_all(&mut out, text.as_bytes())
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        super::finish(out)?;
+        eprintln!(
+            "wrote {}: {} sync points",
+            path.display(),
+            report.windows.len()
+        );
+    }
     let name = args.clip.file_name().map_or_else(
         || args.clip.display().to_string(),
         |n| n.to_string_lossy().into_owned(),

@@ -37,7 +37,7 @@ pub struct Stabilization {
 }
 
 /// Linear interpolation of time-ordered samples at `t`, held at the ends.
-fn interpolate<const N: usize>(samples: &[(f64, [f64; N])], t: f64) -> [f64; N] {
+pub(crate) fn interpolate<const N: usize>(samples: &[(f64, [f64; N])], t: f64) -> [f64; N] {
     let Some(first) = samples.first() else {
         return [0.0; N];
     };

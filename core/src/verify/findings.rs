@@ -4,6 +4,8 @@
 //! could not tell.
 
 use super::gains::GainEstimate;
+use super::model::SIGNIFICANCE;
+use super::offset::OFFSET_TOLERANCE_MS;
 use super::pipeline::VerifyReport;
 use crate::check::{Finding, Location, Options, Sink};
 
@@ -114,7 +116,23 @@ fn summary(r: &VerifyReport, sink: &mut Sink<'_>) {
 
 /// What the pixels contradict in the header, the timestamps and the gyro.
 fn contradictions(r: &VerifyReport, sink: &mut Sink<'_>) {
-    if let Some(o) = r.offset.as_ref().filter(|o| o.significant()) {
+    let drifting = r.clock.as_ref().filter(|c| c.drifts());
+    if let Some(c) = drifting {
+        let p = c.first();
+        if p.offset_ms.abs() > SIGNIFICANCE * p.sigma_offset_ms
+            && p.offset_ms.abs() > OFFSET_TOLERANCE_MS
+        {
+            sink.emit(
+                "OPTICAL_TIME_OFFSET",
+                format!(
+                    "the gyro is {} ms {} against the frames at the first frame (and drifts)",
+                    pm(p.offset_ms.abs(), p.sigma_offset_ms, 3),
+                    if p.offset_ms > 0.0 { "late" } else { "early" }
+                ),
+                at(r, "frame.imu[].sample_timestamp_us"),
+            );
+        }
+    } else if let Some(o) = r.offset.as_ref().filter(|o| o.significant()) {
         sink.emit(
             "OPTICAL_TIME_OFFSET",
             format!(
@@ -138,13 +156,33 @@ fn contradictions(r: &VerifyReport, sink: &mut Sink<'_>) {
             at(r, "frame.imu[].gyroscope_x"),
         );
     }
-    if let Some(d) = r.drift.filter(|d| d.significant()) {
+    if let Some(c) = drifting {
+        let p = c.first();
+        let text = if c.pieces.len() == 1 {
+            format!(
+                "the time offset drifts by {} ms/min along the clip ({:+.0} ppm)",
+                pm(p.ms_per_min, p.sigma_ms_per_min, 3),
+                c.drift_ppm()
+            )
+        } else {
+            format!(
+                "the time offset changes along the clip in {} pieces (breakpoints at {} s): {}",
+                c.pieces.len(),
+                c.pieces[1..]
+                    .iter()
+                    .map(|p| format!("{:.1}", p.from_s))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                c.pieces
+                    .iter()
+                    .map(|p| format!("{} ms/min", pm(p.ms_per_min, p.sigma_ms_per_min, 2)))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        };
         sink.emit(
             "OPTICAL_CLOCK_DRIFT",
-            format!(
-                "the time offset drifts by {} ms/min along the clip",
-                pm(d.ms_per_min, d.sigma_ms_per_min, 3)
-            ),
+            text,
             at(r, "frame.imu[].sample_timestamp_us"),
         );
     }
@@ -326,7 +364,7 @@ fn not_observable(r: &VerifyReport, sink: &mut Sink<'_>) {
     if r.gyro_scale.as_ref().is_none_or(|g| !g.observable) {
         unknown.push("gyro scale".into());
     }
-    if r.drift.is_none() {
+    if r.clock.is_none() {
         unknown.push("clock drift (fewer than two observable windows)".into());
     }
     if let Some(lag) = r.lens_lag.as_ref().filter(|l| !l.observable) {

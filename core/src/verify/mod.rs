@@ -7,6 +7,7 @@
 //! sign, scale and lag, and the lens data's lag in frames.
 
 pub mod bias;
+pub mod clock;
 pub mod findings;
 pub mod focal;
 pub mod gains;
@@ -18,4 +19,5 @@ pub mod offset;
 pub mod pipeline;
 pub mod rates;
 pub mod readout;
+pub mod sync_points;
 pub mod words;

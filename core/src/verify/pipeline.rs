@@ -5,6 +5,7 @@
 use serde::Serialize;
 
 use super::bias::{BiasEstimate, estimate_bias};
+use super::clock::{ClockModel, ClockSample, fit_clock};
 use super::focal::{FocalScaleEstimate, estimate_focal_scale};
 use super::gains::{
     GainEstimate, GyroScaleEstimate, StabilizerEstimates, estimate_gyro_scale,
@@ -95,15 +96,6 @@ pub struct WindowOffset {
     pub observable: bool,
 }
 
-/// A linear drift of the offset along the clip.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Drift {
-    /// ms of offset gained per minute.
-    pub ms_per_min: f64,
-    /// Its σ.
-    pub sigma_ms_per_min: f64,
-}
-
 /// What a verification's fits were made from, for views that draw them.
 #[derive(Debug, Clone)]
 pub struct Evidence {
@@ -167,8 +159,9 @@ pub struct VerifyReport {
     pub directions: Option<DirectionRanking>,
     /// Per-window offsets.
     pub windows: Vec<WindowOffset>,
-    /// The drift, from two or more observable windows.
-    pub drift: Option<Drift>,
+    /// The offset as a function of time (constant, drifting, or in pieces),
+    /// from two or more observable windows.
+    pub clock: Option<ClockModel>,
     /// The 48 mappings ranked.
     pub ranking: MappingRanking,
     /// The factor the gyro's rates need (`None` without an offset fit).
@@ -201,13 +194,6 @@ pub struct VerifyReport {
     pub corrected_stabilizers: bool,
     /// What the fits were made from.
     pub evidence: Evidence,
-}
-
-impl Drift {
-    /// Whether the offset drifts by more than 0.5 ms/min and 4σ.
-    pub fn significant(&self) -> bool {
-        self.ms_per_min.abs() > SIGNIFICANCE * self.sigma_ms_per_min && self.ms_per_min.abs() > 0.5
-    }
 }
 
 impl VerifyReport {
@@ -243,27 +229,18 @@ fn frame_period_us(clip: &Clip, frames: std::ops::Range<usize>) -> Option<f64> {
     crate::camera::timing::median_step(&starts)
 }
 
-/// A weighted straight-line fit of offset against time: the slope and its σ.
-fn drift(windows: &[WindowOffset]) -> Option<Drift> {
-    let usable: Vec<&WindowOffset> = windows.iter().filter(|w| w.observable).collect();
-    if usable.len() < 2 {
-        return None;
-    }
-    let (mut sw, mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0);
-    for w in &usable {
-        let weight = 1.0 / (w.sigma_ms * w.sigma_ms).max(1e-12);
-        let x = w.middle_s / 60.0;
-        sw += weight;
-        sx += weight * x;
-        sy += weight * w.offset_ms;
-        sxx += weight * x * x;
-        sxy += weight * x * w.offset_ms;
-    }
-    let det = sw * sxx - sx * sx;
-    (det > 0.0).then(|| Drift {
-        ms_per_min: (sw * sxy - sx * sy) / det,
-        sigma_ms_per_min: (sw / det).sqrt(),
-    })
+/// The clock model of the observable windows.
+fn clock(windows: &[WindowOffset]) -> Option<ClockModel> {
+    let samples: Vec<ClockSample> = windows
+        .iter()
+        .filter(|w| w.observable)
+        .map(|w| ClockSample {
+            time_s: w.middle_s,
+            offset_ms: w.offset_ms,
+            sigma_ms: w.sigma_ms,
+        })
+        .collect();
+    fit_clock(&samples)
 }
 
 /// Verifies `clip`, whose frames `frame(n)` (0-based) supplies, calling
@@ -391,7 +368,15 @@ pub fn verify_clip(
     let mut lens_lag = offset
         .as_ref()
         .map(|o| rank_lens_lags(observations, &ctx, o, range));
-    let mut windows = window_offsets(clip, observations, &ctx, frames.clone(), settings);
+    let (mut windows, clock_model) = clocked_windows(
+        clip,
+        observations,
+        &ctx,
+        &raw,
+        |raw: &[(f64, [f64; 3])]| integrate(raw, fitted_mapping),
+        frames.clone(),
+        settings,
+    );
     let picture_follows_gyro = !gyro_scale
         .as_ref()
         .is_some_and(GyroScaleEstimate::picture_not_following);
@@ -436,7 +421,7 @@ pub fn verify_clip(
         readout: timed.readout,
         frame_period_us: frame_period_us(clip, frames),
         directions: timed.directions,
-        drift: drift(&windows),
+        clock: clock_model,
         windows,
         ranking,
         gyro_scale,
@@ -728,6 +713,55 @@ fn fit_timing(
     }
 }
 
+/// Stage 7 with the clock: the window offsets and the clock model through
+/// them. When the clock drifts, a window's own offset changes across it and
+/// its σ grows with that change: the gyro is restamped by the model, the
+/// windows fitted again (what is left is small and sharp) and the model
+/// refitted to the model's offsets plus what is left, twice.
+fn clocked_windows(
+    clip: &Clip,
+    observations: &[Observation],
+    ctx: &Context<'_>,
+    raw: &[(f64, [f64; 3])],
+    integrate: impl Fn(&[(f64, [f64; 3])]) -> Option<GyroPath>,
+    frames: std::ops::Range<usize>,
+    settings: &VerifySettings,
+) -> (Vec<WindowOffset>, Option<ClockModel>) {
+    let mut windows = window_offsets(clip, observations, ctx, frames.clone(), settings);
+    let mut model = clock(&windows);
+    let origin_us = clip.frame(0).map_or(0.0, |f| f.start_timestamp_us);
+    for _ in 0..2 {
+        let Some(m) = model.as_ref().filter(|m| m.drifts()) else {
+            break;
+        };
+        let restamped: Vec<(f64, [f64; 3])> = raw
+            .iter()
+            .map(|&(t, r)| (m.frame_time_us(t, origin_us), r))
+            .collect();
+        let Some(path) = integrate(&restamped) else {
+            break;
+        };
+        let along = Context {
+            path: &path,
+            ..*ctx
+        };
+        let refined: Vec<WindowOffset> =
+            window_offsets(clip, observations, &along, frames.clone(), settings)
+                .into_iter()
+                .map(|w| WindowOffset {
+                    offset_ms: w.offset_ms + m.offset_ms_at(w.middle_s),
+                    ..w
+                })
+                .collect();
+        let Some(next) = clock(&refined) else {
+            break;
+        };
+        windows = refined;
+        model = Some(next);
+    }
+    (windows, model)
+}
+
 /// Stage 7: the offset fitted over each window of `settings.window_frames`
 /// frames, under the final reading.
 fn window_offsets(
@@ -871,6 +905,7 @@ fn corrected(gains: &StabilizerEstimates) -> Model {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::verify::clock::ClockKind;
 
     fn window(middle_s: f64, offset_ms: f64) -> WindowOffset {
         WindowOffset {
@@ -884,15 +919,20 @@ mod tests {
     }
 
     #[test]
-    fn the_drift_is_the_slope_of_the_window_offsets() {
-        let windows = [window(0.0, 1.0), window(30.0, 1.5), window(60.0, 2.0)];
-        let d = drift(&windows).unwrap();
-        assert!((d.ms_per_min - 1.0).abs() < 1e-9, "{d:?}");
+    fn the_clock_is_fitted_to_the_observable_windows_only() {
+        let mut windows = vec![window(0.0, 1.0), window(30.0, 1.5), window(60.0, 2.0)];
+        let mut stray = window(45.0, 40.0);
+        stray.observable = false;
+        windows.push(stray);
+        let c = clock(&windows).unwrap();
+        let p = c.first();
+        assert_eq!((c.kind, c.windows), (ClockKind::Linear, 3), "{c:?}");
+        assert!((p.ms_per_min - 1.0).abs() < 1e-9, "{c:?}");
         // σ of a slope through three points 0.5 min apart, each ±0.1 ms.
         assert!(
-            (d.sigma_ms_per_min - 0.1 / 0.5f64.sqrt()).abs() < 1e-9,
-            "{d:?}"
+            (p.sigma_ms_per_min - 0.1 / 0.5f64.sqrt()).abs() < 1e-9,
+            "{c:?}"
         );
-        assert!(drift(&windows[..1]).is_none());
+        assert!(clock(&windows[..1]).is_none());
     }
 }

@@ -1,6 +1,7 @@
 //! A verification in words, a line each: what `gyrolens verify` prints and
 //! the app's optical view shows, written once for both.
 
+use super::clock::{ClockKind, ClockModel};
 use super::offset::{CONFIDENT_MARGIN, OffsetEstimate};
 use super::pipeline::VerifyReport;
 
@@ -36,6 +37,77 @@ fn offset_words(o: &OffsetEstimate, follows: bool) -> String {
         "gyro is {:.3} ± {:.3} ms {word}",
         sign * o.offset_ms,
         o.sigma_ms
+    )
+}
+
+/// "gyro 0.19 ± 0.05 ms late at the first frame, drifting +18.0 ± 0.04 ms/min".
+fn drifting_words(c: &ClockModel) -> String {
+    let p = c.first();
+    let word = if p.offset_ms >= 0.0 { "late" } else { "early" };
+    format!(
+        "gyro {:.3} ± {:.3} ms {word} at the first frame, drifting {:+.3} ± {:.3} ms/min ({:+.0} ppm){}",
+        p.offset_ms.abs(),
+        p.sigma_offset_ms,
+        p.ms_per_min,
+        p.sigma_ms_per_min,
+        c.drift_ppm(),
+        if c.pieces.len() > 1 {
+            format!(" until {:.1} s", p.to_s)
+        } else {
+            String::new()
+        }
+    )
+}
+
+/// The clock model in words: its shape, each piece, and what it was chosen over.
+fn clock_words(r: &VerifyReport) -> String {
+    let Some(c) = r.clock.as_ref().filter(|_| r.picture_follows_gyro) else {
+        return "clock: not observable (fewer than two windows with an observable offset)"
+            .to_owned();
+    };
+    let shape = match c.kind {
+        ClockKind::Constant => {
+            let p = c.first();
+            format!(
+                "constant, {:+.3} ± {:.3} ms",
+                p.offset_ms, p.sigma_offset_ms
+            )
+        }
+        ClockKind::Linear => {
+            let p = c.first();
+            format!(
+                "{:+.3} ± {:.3} ms at the first frame, drifting {:+.3} ± {:.3} ms/min ({:+.0} ppm)",
+                p.offset_ms,
+                p.sigma_offset_ms,
+                p.ms_per_min,
+                p.sigma_ms_per_min,
+                c.drift_ppm()
+            )
+        }
+        ClockKind::Piecewise => {
+            let pieces: Vec<String> = c
+                .pieces
+                .iter()
+                .map(|p| {
+                    format!(
+                        "from {:.1} s {:+.3} ± {:.3} ms, {:+.3} ± {:.3} ms/min",
+                        p.from_s, p.offset_ms, p.sigma_offset_ms, p.ms_per_min, p.sigma_ms_per_min
+                    )
+                })
+                .collect();
+            format!("{} pieces: {}", c.pieces.len(), pieces.join("; "))
+        }
+    };
+    let others: Vec<String> = c
+        .criteria
+        .iter()
+        .map(|(name, v)| format!("{name} {v:.1}"))
+        .collect();
+    format!(
+        "clock: {shape} over {} windows (scatter {:.2}× their σ²; information criterion {})",
+        c.windows,
+        c.scatter,
+        others.join(", ")
     )
 }
 
@@ -131,6 +203,12 @@ pub fn describe(name: &str, r: &VerifyReport) -> Vec<String> {
         out.push(format!("fits below use: {}", how.join(" and ")));
     }
     match &r.offset {
+        Some(_) if r.clock.as_ref().is_some_and(ClockModel::drifts) && r.picture_follows_gyro => {
+            out.push(format!(
+                "time offset: {} (from the clock model below; one offset for the whole clip does not fit a drifting clock)",
+                drifting_words(r.clock.as_ref().expect("a drifting clock"))
+            ))
+        }
         Some(o) => out.push(format!(
             "time offset: {} (declared IMU axes {}; residual variance {:.2}, {} matches used)",
             offset_words(o, r.picture_follows_gyro),
@@ -193,17 +271,7 @@ pub fn describe(name: &str, r: &VerifyReport) -> Vec<String> {
         };
         out.push(format!("readout direction: {verdict}"));
     }
-    match &r.drift {
-        Some(d) => out.push(format!(
-            "drift: {:+.3} ± {:.3} ms/min over {} windows",
-            d.ms_per_min,
-            d.sigma_ms_per_min,
-            r.windows.iter().filter(|w| w.observable).count()
-        )),
-        None => out.push(
-            "drift: not observable (fewer than two windows with an observable offset)".to_owned(),
-        ),
-    }
+    out.push(clock_words(r));
     describe_gains(r, &mut out);
     out.extend(focal_words(r));
     let scores = &r.ranking.scores;
