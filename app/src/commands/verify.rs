@@ -8,7 +8,9 @@ use anyhow::{Context as _, anyhow};
 use gyrolens_core::fix::corrections::Corrections;
 use gyrolens_core::verify::findings::findings;
 use gyrolens_core::verify::offset::OffsetEstimate;
-use gyrolens_core::verify::pipeline::{VerifyReport, VerifySettings, verify_clip};
+use gyrolens_core::verify::pipeline::{
+    VerifyReport, VerifySettings, default_sampled_windows, verify_clip,
+};
 use gyrolens_core::verify::sync_points::{sync_points_csv, sync_points_json};
 use gyrolens_core::verify::words::describe;
 
@@ -55,6 +57,11 @@ pub struct VerifyArgs {
     /// a pipeline of one's own.
     #[arg(long, value_name = "OUT.json|csv")]
     pub sync_points: Option<PathBuf>,
+    /// Match only N windows of 45 frames spread over the range, each where
+    /// the gyro's rate changes most, and decode nothing else (0: every
+    /// frame; default: every frame up to 3,600 pairs, 32 windows beyond).
+    #[arg(long, value_name = "N")]
+    pub windows: Option<usize>,
 }
 
 /// A search range: 1 to 2,000 ms.
@@ -140,6 +147,7 @@ fn json(r: &VerifyReport) -> serde_json::Value {
         })),
         "frame_period_us": r.frame_period_us,
         "clock": r.clock,
+        "restamped_by": r.restamped_by,
         "corrections": Corrections::from_report(r),
         "windows": r.windows,
         "gyro_scale": r.gyro_scale,
@@ -191,8 +199,20 @@ pub fn run(args: &VerifyArgs) -> Result<(), Failure> {
         }
     }
     let frames = frame_range(&clip, args.from, args.to)?;
+    let sampled_windows = match args.windows {
+        Some(0) => None,
+        Some(n) => Some(n),
+        None => default_sampled_windows(frames.len() - 1),
+    };
+    if let (None, Some(n)) = (args.windows, sampled_windows) {
+        eprintln!(
+            "a long range ({} frames): {n} windows sampled where the motion fixes the offset (--windows N to choose, --windows 0 for every frame)",
+            frames.len()
+        );
+    }
     let settings = VerifySettings {
         frames,
+        sampled_windows,
         grid: args.grid.map(|g| g as usize),
         range_ms: args.range,
         ..VerifySettings::default()

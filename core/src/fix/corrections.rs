@@ -136,7 +136,7 @@ impl Corrections {
         if !report.picture_follows_gyro {
             return Self::default();
         }
-        let clock = match report.clock.as_ref().filter(|c| c.drifts()) {
+        let clock = match report.drifting_clock() {
             Some(model) => Some(ClockFix::of_model(model)),
             None => report
                 .offset

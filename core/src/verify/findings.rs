@@ -116,7 +116,7 @@ fn summary(r: &VerifyReport, sink: &mut Sink<'_>) {
 
 /// What the pixels contradict in the header, the timestamps and the gyro.
 fn contradictions(r: &VerifyReport, sink: &mut Sink<'_>) {
-    let drifting = r.clock.as_ref().filter(|c| c.drifts());
+    let drifting = r.drifting_clock();
     if let Some(c) = drifting {
         let p = c.first();
         if p.offset_ms.abs() > SIGNIFICANCE * p.sigma_offset_ms

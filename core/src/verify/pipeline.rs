@@ -51,6 +51,11 @@ pub struct VerifySettings {
     pub window_frames: usize,
     /// At most this many observations for the mapping ranking (spread evenly).
     pub ranking_observations: usize,
+    /// Match only this many windows of `window_frames` frames, one in each
+    /// equal stretch of the range where the gyro's rate changes most (the
+    /// motion that fixes the offset), and decode nothing else (`None`: every
+    /// frame, in windows one after another).
+    pub sampled_windows: Option<usize>,
 }
 
 impl Default for VerifySettings {
@@ -65,6 +70,7 @@ impl Default for VerifySettings {
             range_ms: 50.0,
             window_frames: 45,
             ranking_observations: 1500,
+            sampled_windows: None,
         }
     }
 }
@@ -73,6 +79,20 @@ impl Default for VerifySettings {
 /// fraction of them (at most [`FIT_OBSERVATIONS`](super::offset::FIT_OBSERVATIONS)),
 /// and a 1.5 s window at 30 fps still gets 45 × 60 when a long clip is thinned.
 pub const MATCH_BUDGET: usize = 20_000;
+
+/// A range of more frame pairs than this is sampled in windows by default
+/// (two minutes at 30 fps).
+pub const LONG_CLIP_PAIRS: usize = 3600;
+/// How many windows a long clip is sampled in by default: enough for a
+/// clock model of several pieces, few enough to verify ten minutes of 4K in
+/// about a minute.
+pub const LONG_CLIP_WINDOWS: usize = 32;
+
+/// The windows a range of `pairs` frame pairs is sampled in by default
+/// (`None`: every frame is matched).
+pub fn default_sampled_windows(pairs: usize) -> Option<usize> {
+    (pairs > LONG_CLIP_PAIRS).then_some(LONG_CLIP_WINDOWS)
+}
 
 /// How much worse per match than the chosen reading a sign-reversed stabilizer
 /// reading may fit a quarter of the ranking sample and still be ranked on all
@@ -162,6 +182,11 @@ pub struct VerifyReport {
     /// The offset as a function of time (constant, drifting, or in pieces),
     /// from two or more observable windows.
     pub clock: Option<ClockModel>,
+    /// The clock model the gyro was restamped by before every fit, when the
+    /// clock drifts: the offset, readout, axes and gains are then fitted
+    /// against the restamped gyro, and [`VerifyReport::offset`] is what is
+    /// left after the model (the windows and `clock` are the whole offset).
+    pub restamped_by: Option<ClockModel>,
     /// The 48 mappings ranked.
     pub ranking: MappingRanking,
     /// The factor the gyro's rates need (`None` without an offset fit).
@@ -197,6 +222,14 @@ pub struct VerifyReport {
 }
 
 impl VerifyReport {
+    /// The clock model when it, not one offset, describes the clip: it
+    /// drifts, or the gyro was restamped by it (and the picture follows the gyro).
+    pub fn drifting_clock(&self) -> Option<&ClockModel> {
+        self.clock
+            .as_ref()
+            .filter(|c| self.picture_follows_gyro && (c.drifts() || self.restamped_by.is_some()))
+    }
+
     /// The readout times longer than the frame period: ("measured" or
     /// "declared", µs). The measured one counts when it exceeds by 4σ.
     pub fn readouts_too_long(&self) -> Vec<(&'static str, f64)> {
@@ -257,12 +290,60 @@ pub fn verify_clip(
         return Err(CameraError::NoFrame(frames.start + 2).into());
     }
     let recorded_raw = raw_gyro(clip);
+    let windows = windows_of(clip, &recorded_raw, frames.clone(), settings);
+    let matched = match_frames(clip, frames.clone(), &windows, frame, settings, progress)?;
+    let first = fit_matched(
+        clip,
+        matched,
+        recorded_raw.clone(),
+        frames.clone(),
+        &windows,
+        settings,
+    )?;
+    // A drifting clock: one offset cannot fit the whole clip, so every fit
+    // is made again against the gyro restamped by the clock model.
+    let Some(model) = first
+        .clock
+        .clone()
+        .filter(|c| c.drifts() && first.picture_follows_gyro)
+    else {
+        return Ok(first);
+    };
+    let origin_us = clip.frame(0).map_or(0.0, |f| f.start_timestamp_us);
+    let restamped: Vec<(f64, [f64; 3])> = recorded_raw
+        .iter()
+        .map(|&(t, r)| (model.frame_time_us(t, origin_us), r))
+        .collect();
+    let matched = Matched {
+        observations: first.evidence.observations,
+        lenses: first.evidence.lenses,
+        stabilization: first.evidence.stabilization,
+        pairs: first.pairs,
+    };
+    let mut second = fit_matched(clip, matched, restamped, frames, &windows, settings)?;
+    for w in &mut second.windows {
+        w.offset_ms += model.offset_ms_at(w.middle_s);
+    }
+    second.clock = clock(&second.windows).or_else(|| Some(model.clone()));
+    second.restamped_by = Some(model);
+    Ok(second)
+}
+
+/// Stages 1b to 8 on the matches of stage 1, against the gyro's samples
+/// `recorded_raw` (time µs, °/s per raw axis).
+fn fit_matched(
+    clip: &Clip,
+    matched: Matched,
+    recorded_raw: Vec<(f64, [f64; 3])>,
+    frames: std::ops::Range<usize>,
+    windows: &[std::ops::Range<usize>],
+    settings: &VerifySettings,
+) -> Result<VerifyReport, VerifyError> {
     let declared = declared_mapping(clip);
     let integrate = |raw: &[(f64, [f64; 3])], mapping: AxisMapping| {
         GyroPath::integrate(raw.iter().map(|&(t, r)| (t, mapping.apply(r))))
     };
     let as_recorded = integrate(&recorded_raw, declared).ok_or(CameraError::NoGyro)?;
-    let matched = match_frames(clip, frames.clone(), frame, settings, progress)?;
     let observations = &matched.observations;
     let range = settings.range_ms;
     // Stage 1b: the gyro's bias, taken off the raw samples when the pictures
@@ -374,7 +455,7 @@ pub fn verify_clip(
         &ctx,
         &raw,
         |raw: &[(f64, [f64; 3])]| integrate(raw, fitted_mapping),
-        frames.clone(),
+        windows,
         settings,
     );
     let picture_follows_gyro = !gyro_scale
@@ -407,10 +488,11 @@ pub fn verify_clip(
         observations,
         lenses,
         stabilization,
+        pairs,
     } = matched;
     Ok(VerifyReport {
         frames: (frames.start + 1, frames.end),
-        pairs: frames.len() - 1,
+        pairs,
         observations: observations.len(),
         declared,
         declared_direction,
@@ -422,6 +504,7 @@ pub fn verify_clip(
         frame_period_us: frame_period_us(clip, frames),
         directions: timed.directions,
         clock: clock_model,
+        restamped_by: None,
         windows,
         ranking,
         gyro_scale,
@@ -452,13 +535,73 @@ struct Matched {
     observations: Vec<Observation>,
     lenses: FrameLenses,
     stabilization: Stabilization,
+    /// Frame pairs matched.
+    pairs: usize,
 }
 
-/// Stage 1: decodes the frames one after another (the next prepared while
-/// this pair is matched) and observes each pair.
+/// The windows of `frames` the offset is fitted over, each as the range of
+/// its pairs' first frames (0-based): one after another over every frame, or
+/// [`VerifySettings::sampled_windows`] of them spread over the range, each
+/// placed in its stretch where the gyro's rate changes most.
+fn windows_of(
+    clip: &Clip,
+    raw: &[(f64, [f64; 3])],
+    frames: std::ops::Range<usize>,
+    settings: &VerifySettings,
+) -> Vec<std::ops::Range<usize>> {
+    let step = settings.window_frames.max(2);
+    let pairs = frames.start..frames.end - 1;
+    let consecutive = || {
+        pairs
+            .clone()
+            .step_by(step)
+            .map(|s| s..(s + step).min(pairs.end))
+            .collect()
+    };
+    let Some(count) = settings.sampled_windows.filter(|&c| c > 0) else {
+        return consecutive();
+    };
+    if count * step >= pairs.len() {
+        return consecutive();
+    }
+    // Σ|Δω|² over the gyro's samples, as a prefix sum by sample.
+    let mut change = vec![0.0];
+    for w in raw.windows(2) {
+        let d: f64 = (0..3).map(|k| (w[1].1[k] - w[0].1[k]).powi(2)).sum();
+        let last = *change.last().expect("starts with zero");
+        change.push(last + if d.is_finite() { d } else { 0.0 });
+    }
+    let start_us = |n: usize| clip.frame(n).map_or(f64::NAN, |f| f.start_timestamp_us);
+    let index_at = |t: f64| raw.partition_point(|s| s.0 < t);
+    let excitation = |a: usize, b: usize| {
+        let (i, j) = (index_at(start_us(a)), index_at(start_us(b)));
+        if j > i + 1 {
+            change[j - 1] - change[i]
+        } else {
+            0.0
+        }
+    };
+    let stretch = pairs.len() as f64 / count as f64;
+    (0..count)
+        .map(|k| {
+            let from = pairs.start + (k as f64 * stretch) as usize;
+            let to = (pairs.start + ((k + 1) as f64 * stretch) as usize).min(pairs.end);
+            let last_start = to.saturating_sub(step).max(from);
+            let best = (from..=last_start)
+                .step_by((step / 3).max(1))
+                .max_by(|&a, &b| excitation(a, a + step).total_cmp(&excitation(b, b + step)))
+                .unwrap_or(from);
+            best..(best + step).min(pairs.end)
+        })
+        .collect()
+}
+
+/// Stage 1: decodes the frames of each window one after another (the next
+/// prepared while this pair is matched) and observes each pair.
 fn match_frames(
     clip: &Clip,
     frames: std::ops::Range<usize>,
+    windows: &[std::ops::Range<usize>],
     frame: &mut dyn FnMut(usize) -> Result<GrayImage, String>,
     settings: &VerifySettings,
     progress: &mut dyn FnMut(usize, usize),
@@ -478,7 +621,11 @@ fn match_frames(
         }
         prepared
     };
-    let mut previous = prepare(decode(frame, first)?);
+    let total: usize = windows.iter().map(|w| w.len()).sum();
+    let Some(opening) = windows.first().map(|w| w.start) else {
+        return Err(CameraError::NoFrame(first + 2).into());
+    };
+    let mut previous = prepare(decode(frame, opening)?);
     let size = (previous.image.width as u32, previous.image.height as u32);
     let times = FrameTimes::new(clip, size)?;
     let lenses = FrameLenses::new(
@@ -488,47 +635,56 @@ fn match_frames(
             .collect::<Result<_, _>>()?,
     );
     let grid = settings.grid.unwrap_or_else(|| {
-        let templates = (MATCH_BUDGET / (end - first - 1)).clamp(60, 300) as f64;
+        let templates = (MATCH_BUDGET / total.max(1)).clamp(60, 300) as f64;
         ((f64::from(size.0) * f64::from(size.1) / templates).sqrt() as usize).max(16)
     });
     let stabilization = Stabilization::from_clip(clip, size);
     let points = grid_points(size.0 as usize, size.1 as usize, grid, &settings.matcher);
     let mut observations: Vec<Observation> = Vec::new();
-    let mut hint = None;
-    let mut current = Prepared::new(decode(frame, first + 1)?);
-    for n in first + 1..end {
-        // The next picture is prepared while this pair is matched.
-        let upcoming = if n + 1 < end {
-            Some(decode(frame, n + 1)?)
-        } else {
-            None
-        };
-        let (upcoming, found) = rayon::join(
-            || upcoming.map(prepare),
-            || {
-                observe_pair(
-                    &times,
-                    &stabilization,
-                    (n - 1, &previous, lenses.at(n - 1, 0)),
-                    (n, &current, lenses.at(n, 0)),
-                    &points,
-                    hint.as_ref(),
-                    &settings.matcher,
-                )
-            },
-        );
-        let (found, next_hint) = found?;
-        observations.extend(found);
-        hint = next_hint;
-        progress(n - first, end - first - 1);
-        if let Some(upcoming) = upcoming {
-            previous = std::mem::replace(&mut current, upcoming);
+    let mut done = 0;
+    for (k, window) in windows.iter().enumerate() {
+        if k > 0 {
+            previous = prepare(decode(frame, window.start)?);
+        }
+        let mut hint = None;
+        let last = window.end; // the last frame of the window's last pair
+        let mut current = Prepared::new(decode(frame, window.start + 1)?);
+        for n in window.start + 1..=last {
+            // The next picture is prepared while this pair is matched.
+            let upcoming = if n < last {
+                Some(decode(frame, n + 1)?)
+            } else {
+                None
+            };
+            let (upcoming, found) = rayon::join(
+                || upcoming.map(prepare),
+                || {
+                    observe_pair(
+                        &times,
+                        &stabilization,
+                        (n - 1, &previous, lenses.at(n - 1, 0)),
+                        (n, &current, lenses.at(n, 0)),
+                        &points,
+                        hint.as_ref(),
+                        &settings.matcher,
+                    )
+                },
+            );
+            let (found, next_hint) = found?;
+            observations.extend(found);
+            hint = next_hint;
+            done += 1;
+            progress(done, total);
+            if let Some(upcoming) = upcoming {
+                previous = std::mem::replace(&mut current, upcoming);
+            }
         }
     }
     Ok(Matched {
         observations,
         lenses,
         stabilization,
+        pairs: total,
     })
 }
 
@@ -724,10 +880,10 @@ fn clocked_windows(
     ctx: &Context<'_>,
     raw: &[(f64, [f64; 3])],
     integrate: impl Fn(&[(f64, [f64; 3])]) -> Option<GyroPath>,
-    frames: std::ops::Range<usize>,
+    spans: &[std::ops::Range<usize>],
     settings: &VerifySettings,
 ) -> (Vec<WindowOffset>, Option<ClockModel>) {
-    let mut windows = window_offsets(clip, observations, ctx, frames.clone(), settings);
+    let mut windows = window_offsets(clip, observations, ctx, spans, settings);
     let mut model = clock(&windows);
     let origin_us = clip.frame(0).map_or(0.0, |f| f.start_timestamp_us);
     for _ in 0..2 {
@@ -746,7 +902,7 @@ fn clocked_windows(
             ..*ctx
         };
         let refined: Vec<WindowOffset> =
-            window_offsets(clip, observations, &along, frames.clone(), settings)
+            window_offsets(clip, observations, &along, spans, settings)
                 .into_iter()
                 .map(|w| WindowOffset {
                     offset_ms: w.offset_ms + m.offset_ms_at(w.middle_s),
@@ -762,31 +918,29 @@ fn clocked_windows(
     (windows, model)
 }
 
-/// Stage 7: the offset fitted over each window of `settings.window_frames`
-/// frames, under the final reading.
+/// Stage 7: the offset fitted over each window (the range of its pairs'
+/// first frames), under the final reading.
 fn window_offsets(
     clip: &Clip,
     observations: &[Observation],
     ctx: &Context<'_>,
-    frames: std::ops::Range<usize>,
+    spans: &[std::ops::Range<usize>],
     settings: &VerifySettings,
 ) -> Vec<WindowOffset> {
     let origin_us = clip.frame(0).map_or(0.0, |f| f.start_timestamp_us);
-    let step = settings.window_frames.max(2);
-    (frames.start..frames.end - 1)
-        .step_by(step)
-        .filter_map(|start| {
-            let stop = (start + step).min(frames.end - 1);
+    spans
+        .iter()
+        .filter_map(|span| {
             let inside: Vec<Observation> = observations
                 .iter()
-                .filter(|o| (start..stop).contains(&o.frame_a))
+                .filter(|o| span.contains(&o.frame_a))
                 .cloned()
                 .collect();
             let fit = estimate_offset(&inside, ctx, settings.range_ms, 1.0)?;
             let middle_us = inside.iter().map(|o| o.time_a_us).sum::<f64>() / inside.len() as f64;
             Some(WindowOffset {
-                first_frame: start + 1,
-                last_frame: stop + 1,
+                first_frame: span.start + 1,
+                last_frame: span.end + 1,
                 middle_s: (middle_us - origin_us) * 1e-6,
                 offset_ms: fit.offset_ms,
                 sigma_ms: fit.sigma_ms,

@@ -203,12 +203,10 @@ pub fn describe(name: &str, r: &VerifyReport) -> Vec<String> {
         out.push(format!("fits below use: {}", how.join(" and ")));
     }
     match &r.offset {
-        Some(_) if r.clock.as_ref().is_some_and(ClockModel::drifts) && r.picture_follows_gyro => {
-            out.push(format!(
-                "time offset: {} (from the clock model below; one offset for the whole clip does not fit a drifting clock)",
-                drifting_words(r.clock.as_ref().expect("a drifting clock"))
-            ))
-        }
+        Some(_) if r.drifting_clock().is_some() => out.push(format!(
+            "time offset: {} (from the clock model below; one offset for the whole clip does not fit a drifting clock, and every fit below is made against the gyro restamped by it)",
+            drifting_words(r.drifting_clock().expect("a drifting clock"))
+        )),
         Some(o) => out.push(format!(
             "time offset: {} (declared IMU axes {}; residual variance {:.2}, {} matches used)",
             offset_words(o, r.picture_follows_gyro),

@@ -1,0 +1,101 @@
+//! The gyro's clock on long rendered clips: windows sampled where the motion
+//! fixes the offset (only their frames decoded), the drift measured with an
+//! honest σ, a steady clock left a constant.
+
+use std::cell::Cell;
+
+use gyrolens_core::clip::Clip;
+use gyrolens_core::container::{SampleTiming, telemetry_only_mp4};
+use gyrolens_core::images::gray::GrayImage;
+use gyrolens_core::render::{RenderConfig, Renderer};
+use gyrolens_core::synth::faults::{Fault, Faults};
+use gyrolens_core::synth::{SynthConfig, synthesize};
+use gyrolens_core::verify::clock::ClockKind;
+use gyrolens_core::verify::findings::findings;
+use gyrolens_core::verify::pipeline::{VerifyReport, VerifySettings, verify_clip};
+
+/// A `seconds` long 320×180 clip with `faults`, verified over `windows`
+/// sampled windows; the report and how many frames were decoded.
+fn sampled(faults: &[&str], seconds: usize, windows: usize, seed: u64) -> (VerifyReport, usize) {
+    let config = RenderConfig {
+        synth: SynthConfig {
+            frames: seconds * 30,
+            width: 320,
+            height: 180,
+            seed,
+            faults: Faults::new(faults.iter().map(|f| Fault::parse(f).unwrap()).collect()).unwrap(),
+            ..SynthConfig::default()
+        },
+        noise_sigma: 1.0,
+        ..RenderConfig::default()
+    };
+    let messages = synthesize(&config.synth);
+    let bytes = telemetry_only_mp4(
+        &messages,
+        &SampleTiming::constant_rate(config.synth.fps, messages.len()),
+    )
+    .unwrap();
+    let clip = Clip::read("long.mp4", &bytes, &mut |_| {}).unwrap();
+    let mut renderer = Renderer::new(&config);
+    let decoded = Cell::new(0);
+    let report = verify_clip(
+        &clip,
+        &mut |n| {
+            decoded.set(decoded.get() + 1);
+            Ok(GrayImage::from_rgba(&renderer.render_frame(n)))
+        },
+        &VerifySettings {
+            window_frames: 30,
+            sampled_windows: Some(windows),
+            ..VerifySettings::default()
+        },
+        &mut |_, _| {},
+    )
+    .unwrap();
+    (report, decoded.get())
+}
+
+#[test]
+fn a_long_drifting_clip_is_measured_from_sampled_windows_alone() {
+    // 300 ppm (18 ms/min) over 40 s, 1 ms late at the first frame: 1,200
+    // frames, of which 10 windows of 31 are decoded.
+    let (r, decoded) = sampled(&["clock_drift_ppm=300", "gyro_offset_ms=1"], 40, 10, 31);
+    assert!(decoded <= 10 * 31, "{decoded} frames decoded");
+    assert_eq!(r.windows.len(), 10);
+    let c = r.clock.as_ref().expect("a clock model");
+    assert_eq!(c.kind, ClockKind::Linear, "{c:?}");
+    let p = c.first();
+    assert!(
+        (p.ms_per_min - 18.0).abs() < 4.0 * p.sigma_ms_per_min,
+        "{c:?}"
+    );
+    assert!((p.offset_ms - 1.0).abs() < 4.0 * p.sigma_offset_ms, "{c:?}");
+    assert!(p.sigma_ms_per_min < 0.2, "{c:?}");
+    // Spread over the clip: a window in each fifth of it.
+    for k in 0..5 {
+        let (a, b) = (k as f64 * 8.0, (k + 1) as f64 * 8.0);
+        assert!(
+            r.windows.iter().any(|w| (a..b).contains(&w.middle_s)),
+            "no window in {a}–{b} s: {:?}",
+            r.windows
+        );
+    }
+    let codes: Vec<_> = findings(&r).iter().map(|f| f.code).collect();
+    assert!(codes.contains(&"OPTICAL_CLOCK_DRIFT"), "{codes:?}");
+    assert!(r.restamped_by.is_some());
+}
+
+#[test]
+fn a_steady_clock_on_a_long_clip_is_a_constant() {
+    let (r, _) = sampled(&["gyro_offset_ms=3"], 30, 8, 32);
+    let c = r.clock.as_ref().expect("a clock model");
+    assert_eq!(c.kind, ClockKind::Constant, "{c:?}");
+    assert!(
+        (c.first().offset_ms - 3.0).abs() < 4.0 * c.first().sigma_offset_ms,
+        "{c:?}"
+    );
+    assert!(r.restamped_by.is_none());
+    let codes: Vec<_> = findings(&r).iter().map(|f| f.code).collect();
+    assert!(!codes.contains(&"OPTICAL_CLOCK_DRIFT"), "{codes:?}");
+    assert!(codes.contains(&"OPTICAL_TIME_OFFSET"), "{codes:?}");
+}
