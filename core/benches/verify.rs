@@ -1,5 +1,5 @@
 //! The optical verification's speed and accuracy on rendered clips.
-//! Run with `cargo bench -p gyrolens-core --bench verify [-- speed|accuracy|suite|inspect NAME…]`.
+//! Run with `cargo bench -p gyrolens-core --bench verify [-- speed|accuracy|suite|long|inspect NAME…]`.
 //!
 //! - speed: a 10 s 1280×720 30 fps clip verified (its frames rendered first,
 //!   and the rendering left out of the time);
@@ -8,10 +8,15 @@
 //! - suite: every scenario of `gyrolens render --suite` (2 s 640×360 clips),
 //!   the findings above info against the planted fault, the offsets' and
 //!   readouts' errors against their σ, the mappings found;
+//!   and each faulted clip fixed from its report and verified again;
+//! - long: a 10-minute 1920×1080 60 fps drifting clip verified over sampled
+//!   windows (only their frames rendered, the rendering left out);
 //! - inspect: every estimate of the named suite scenarios.
 
 use gyrolens_core::clip::Clip;
 use gyrolens_core::container::{SampleTiming, telemetry_only_mp4};
+use gyrolens_core::fix::apply::apply;
+use gyrolens_core::fix::corrections::Corrections;
 use gyrolens_core::images::gray::GrayImage;
 use gyrolens_core::render::{RenderConfig, Renderer};
 use gyrolens_core::synth::faults::{Fault, Faults};
@@ -25,6 +30,13 @@ fn verify_rendered(config: &RenderConfig) -> (VerifyReport, f64) {
 
 /// [`verify_rendered`] with `settings`.
 fn verify_rendered_with(config: &RenderConfig, settings: &VerifySettings) -> (VerifyReport, f64) {
+    let (clip, frames) = rendered(config);
+    verify_frames(&clip, &frames, settings)
+}
+
+/// A rendered clip's telemetry and every frame, rendered first so that the
+/// renderer's threads do not compete with the verification's for the two cores.
+fn rendered(config: &RenderConfig) -> (Clip, Vec<GrayImage>) {
     let messages = synthesize(&config.synth);
     let bytes = telemetry_only_mp4(
         &messages,
@@ -32,15 +44,22 @@ fn verify_rendered_with(config: &RenderConfig, settings: &VerifySettings) -> (Ve
     )
     .expect("telemetry");
     let clip = Clip::read("bench.mp4", &bytes, &mut |_| {}).expect("clip");
-    // Every frame rendered first, so that the renderer's threads do not
-    // compete with the verification's for the two cores.
     let mut renderer = Renderer::new(config);
     let frames: Vec<GrayImage> = (0..clip.frames.len())
         .map(|n| GrayImage::from_rgba(&renderer.render_frame(n)))
         .collect();
+    (clip, frames)
+}
+
+/// Verifies `clip` against `frames`; the report and the seconds it took.
+fn verify_frames(
+    clip: &Clip,
+    frames: &[GrayImage],
+    settings: &VerifySettings,
+) -> (VerifyReport, f64) {
     let start = std::time::Instant::now();
     let report = verify_clip(
-        &clip,
+        clip,
         &mut |n| {
             frames
                 .get(n)
@@ -155,7 +174,11 @@ fn expected_codes(name: &str) -> Vec<&'static str> {
         };
     }
     let code = match name {
-        "remapped-ois-reversed" => return vec!["OPTICAL_IMU_ORIENTATION", "OPTICAL_OIS_SIGN"],
+        "remapped-ois-reversed" | "remapped-ZXY-ois-reversed" => {
+            return vec!["OPTICAL_IMU_ORIENTATION", "OPTICAL_OIS_SIGN"];
+        }
+        "offset-readout" => return vec!["OPTICAL_TIME_OFFSET", "OPTICAL_READOUT_TIME"],
+        "drift-offset" => return vec!["OPTICAL_CLOCK_DRIFT", "OPTICAL_TIME_OFFSET"],
         "offset-4ms" => "OPTICAL_TIME_OFFSET",
         "drift-500ppm" => "OPTICAL_CLOCK_DRIFT",
         "gyro-scale" | "gyro-rad-s" => "OPTICAL_GYRO_SCALE",
@@ -211,15 +234,40 @@ fn suite() {
     let (mut right, mut total, mut readout_within) = (0, 0, (0, 0));
     // Mappings: (confidently right, confidently wrong, not confident).
     let mut mappings = (0, 0, 0);
-    for scenario in scenarios(&base) {
-        let (report, _) = verify_rendered_with(&scenario.config, &settings);
-        let mut raised: Vec<&str> = findings(&report)
+    let above_info = |report: &VerifyReport| {
+        let mut raised: Vec<&str> = findings(report)
             .iter()
             .filter(|f| f.severity > Severity::Info)
             .map(|f| f.code)
             .collect();
         raised.sort_unstable();
         raised.dedup();
+        raised
+    };
+    // Faulted clips: (undone by `fix --from-verify`, tried).
+    let mut fixed = (0, 0);
+    let mut fix_failures = Vec::new();
+    for scenario in scenarios(&base) {
+        let (mut clip, frames) = rendered(&scenario.config);
+        let (report, _) = verify_frames(&clip, &frames, &settings);
+        let raised = above_info(&report);
+        if !expected_codes(&scenario.name).is_empty() {
+            // The fix written back: what the report found, put on the
+            // telemetry, and the clip verified again against the same pictures.
+            let corrections = Corrections::from_report(&report);
+            fixed.1 += 1;
+            match apply(&mut clip, &corrections) {
+                Ok(_) => {
+                    let left = above_info(&verify_frames(&clip, &frames, &settings).0);
+                    if left.is_empty() {
+                        fixed.0 += 1;
+                    } else {
+                        fix_failures.push(format!("{}: {left:?} left", scenario.name));
+                    }
+                }
+                Err(e) => fix_failures.push(format!("{}: {e}", scenario.name)),
+            }
+        }
         let mut expected = expected_codes(&scenario.name);
         expected.sort_unstable();
         let ok = raised == expected;
@@ -228,6 +276,7 @@ fn suite() {
         let true_mapping = match scenario.name.strip_prefix("axes-") {
             Some(m) => m,
             None if scenario.name == "remapped-ois-reversed" => "yXZ",
+            None if scenario.name == "remapped-ZXY-ois-reversed" => "ZXY",
             None => "XYZ",
         };
         if let Some(best) = report.ranking.scores.first() {
@@ -239,13 +288,16 @@ fn suite() {
                 mappings.2 += 1;
             }
         }
-        let truth_offset = if scenario.name == "offset-4ms" {
+        let truth_offset = if matches!(scenario.name.as_str(), "offset-4ms" | "offset-readout") {
             4.0
         } else {
             0.0
         };
         let offset = report.offset.as_ref().filter(|o| o.observable);
-        let timed = !matches!(scenario.name.as_str(), "drift-500ppm" | "gyro-rad-s");
+        let timed = !matches!(
+            scenario.name.as_str(),
+            "drift-500ppm" | "drift-offset" | "gyro-rad-s"
+        );
         if let (Some(o), true) = (offset, timed) {
             offset_errors.push((o.offset_ms - truth_offset).abs());
             offset_z.push((o.offset_ms - truth_offset) / o.sigma_ms);
@@ -287,6 +339,16 @@ fn suite() {
     }
     let (median, p95) = median_p95(&mut offset_errors);
     println!("  findings right on {right} of {total} scenarios");
+    println!(
+        "  fix --from-verify: every planted fault undone on {} of {} faulted clips{}",
+        fixed.0,
+        fixed.1,
+        if fix_failures.is_empty() {
+            String::new()
+        } else {
+            format!(" (not: {})", fix_failures.join("; "))
+        }
+    );
     println!(
         "  IMU mapping: confidently right on {}, confidently wrong on {}, not confident on {}",
         mappings.0, mappings.1, mappings.2
@@ -352,6 +414,66 @@ fn inspect(names: &[String]) {
     }
 }
 
+/// A 10-minute 60 fps 1920×1080 clip whose IMU clock runs 300 ppm fast and
+/// 2 ms late, verified over the default sampled windows: the frames of the
+/// windows rendered on demand and their rendering left out of the time.
+fn long() {
+    use gyrolens_core::verify::pipeline::default_sampled_windows;
+    let (width, height, fps, seconds) = (1920, 1080, 60.0, 600.0);
+    let frames = (fps * seconds) as usize;
+    let mut cfg = config(
+        frames,
+        (width, height),
+        5,
+        &["clock_drift_ppm=300".into(), "gyro_offset_ms=2".into()],
+    );
+    cfg.synth.fps = fps;
+    println!(
+        "long: a 10-minute {width}×{height} {fps} fps clip, IMU clock 300 ppm fast (18 ms/min), 2 ms late (rendering excluded):"
+    );
+    let messages = synthesize(&cfg.synth);
+    let bytes = telemetry_only_mp4(&messages, &SampleTiming::constant_rate(fps, messages.len()))
+        .expect("telemetry");
+    let clip = Clip::read("long.mp4", &bytes, &mut |_| {}).expect("clip");
+    let mut renderer = Renderer::new(&cfg);
+    let settings = VerifySettings {
+        sampled_windows: default_sampled_windows(frames - 1),
+        ..VerifySettings::default()
+    };
+    let (mut rendering, mut decoded) = (0.0, 0);
+    let start = std::time::Instant::now();
+    let report = verify_clip(
+        &clip,
+        &mut |n| {
+            let t = std::time::Instant::now();
+            let frame = GrayImage::from_rgba(&renderer.render_frame(n));
+            rendering += t.elapsed().as_secs_f64();
+            decoded += 1;
+            Ok(frame)
+        },
+        &settings,
+        &mut |_, _| {},
+    )
+    .expect("verified");
+    let total = start.elapsed().as_secs_f64();
+    println!(
+        "  {} windows, {decoded} of {frames} frames rendered ({rendering:.1} s, left out), {} matches; verified in {:.1} s",
+        report.windows.len(),
+        report.observations,
+        total - rendering
+    );
+    match &report.clock {
+        Some(c) => {
+            let p = c.first();
+            println!(
+                "  clock: {:?}, {:+.3} ± {:.3} ms at the first frame (truth +2), {:+.3} ± {:.3} ms/min (truth +18.000), scatter {:.2}",
+                c.kind, p.offset_ms, p.sigma_offset_ms, p.ms_per_min, p.sigma_ms_per_min, c.scatter
+            );
+        }
+        None => println!("  clock: none"),
+    }
+}
+
 /// Runs the parts named on the command line (`speed`, `accuracy`, `suite`), or all;
 /// `inspect NAME…` prints every estimate of the named suite scenarios.
 fn main() {
@@ -363,7 +485,12 @@ fn main() {
         inspect(&wanted[1..]);
         return;
     }
-    let parts: [(&str, fn()); 3] = [("accuracy", accuracy), ("speed", speed), ("suite", suite)];
+    let parts: [(&str, fn()); 4] = [
+        ("accuracy", accuracy),
+        ("speed", speed),
+        ("suite", suite),
+        ("long", long),
+    ];
     for (name, run) in parts {
         if wanted.is_empty() || wanted.iter().any(|w| w == name) {
             run();

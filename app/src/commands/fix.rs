@@ -110,7 +110,7 @@ fn from_flags(args: &FixArgs) -> Result<Corrections, Failure> {
 
 /// The corrections a verify report's JSON carries.
 fn from_report(path: &std::path::Path) -> Result<Corrections, Failure> {
-    let text = std::fs::read_to_string(path)
+    let bytes = std::fs::read(path)
         .with_context(|| format!("cannot read {}", path.display()))
         .map_err(Failure::Usage)?;
     let not_a_report = |why: String| {
@@ -120,7 +120,7 @@ fn from_report(path: &std::path::Path) -> Result<Corrections, Failure> {
         ))
     };
     let value: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| not_a_report(e.to_string()))?;
+        serde_json::from_slice(&bytes).map_err(|e| not_a_report(e.to_string()))?;
     let corrections = value
         .get("corrections")
         .ok_or_else(|| not_a_report("it has no \"corrections\"".into()))?;

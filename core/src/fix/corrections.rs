@@ -187,6 +187,87 @@ impl Corrections {
         }
     }
 
+    /// Each correction set, as (field name, what it does in words), in the
+    /// order they are applied.
+    pub fn items(&self) -> Vec<(&'static str, String)> {
+        let mut out = Vec::new();
+        if let Some(m) = &self.imu_orientation {
+            out.push(("imu_orientation", format!("IMU axes {m}")));
+        }
+        if let Some(d) = &self.readout_direction {
+            out.push(("readout_direction", format!("readout direction {d}")));
+        }
+        if let Some(r) = self.readout_us {
+            out.push(("readout_us", format!("readout time {:.3} ms", r * 1e-3)));
+        }
+        if let Some(b) = self.gyro_bias_dps {
+            out.push((
+                "gyro_bias_dps",
+                format!("gyro bias {:+.3}, {:+.3}, {:+.3} °/s off", b[0], b[1], b[2]),
+            ));
+        }
+        if let Some(s) = self.gyro_scale {
+            out.push(("gyro_scale", format!("gyro rates × {s:.4}")));
+        }
+        if let Some(c) = &self.clock {
+            let p = c.pieces.first().copied().unwrap_or(ClockStep {
+                from_s: 0.0,
+                offset_ms: 0.0,
+                ms_per_min: 0.0,
+            });
+            out.push((
+                "clock",
+                format!(
+                    "gyro restamped: {:+.3} ms at the first frame, {:+.3} ms/min{}",
+                    -p.offset_ms,
+                    -p.ms_per_min,
+                    if c.pieces.len() > 1 {
+                        format!(", {} pieces", c.pieces.len())
+                    } else {
+                        String::new()
+                    }
+                ),
+            ));
+        }
+        for (name, gain) in [("ois", self.ois), ("ibis", self.ibis)] {
+            if let Some(g) = gain {
+                out.push((
+                    name,
+                    format!(
+                        "{} record × {:.3}, {:+.2} ms later",
+                        name.to_uppercase(),
+                        g.scale,
+                        g.lag_ms
+                    ),
+                ));
+            }
+        }
+        if let Some(k) = self.lens_lag_frames {
+            out.push(("lens_lag_frames", format!("lens data moved {k:+} frames")));
+        }
+        out
+    }
+
+    /// `self` without the corrections named (field names of [`Corrections::items`]).
+    pub fn without(&self, names: &[&str]) -> Self {
+        let mut c = self.clone();
+        for name in names {
+            match *name {
+                "clock" => c.clock = None,
+                "imu_orientation" => c.imu_orientation = None,
+                "readout_us" => c.readout_us = None,
+                "readout_direction" => c.readout_direction = None,
+                "gyro_scale" => c.gyro_scale = None,
+                "gyro_bias_dps" => c.gyro_bias_dps = None,
+                "ois" => c.ois = None,
+                "ibis" => c.ibis = None,
+                "lens_lag_frames" => c.lens_lag_frames = None,
+                _ => {}
+            }
+        }
+        c
+    }
+
     /// `self` with every field `over` sets taken from it.
     pub fn overridden_by(self, over: Corrections) -> Self {
         Self {
@@ -259,6 +340,34 @@ mod tests {
         assert_eq!(both.readout_us, Some(9000.0));
         assert!(!both.is_empty());
         assert!(Corrections::default().is_empty());
+    }
+
+    #[test]
+    fn every_item_can_be_left_out_by_its_name() {
+        let all = Corrections {
+            clock: Some(ClockFix::linear(1.0, 10.0)),
+            imu_orientation: Some("yXZ".into()),
+            readout_us: Some(9000.0),
+            readout_direction: Some("TopToBottom".into()),
+            gyro_scale: Some(0.95),
+            gyro_bias_dps: Some([0.1, 0.0, 0.0]),
+            ois: Some(GainFix {
+                scale: -1.0,
+                lag_ms: 0.0,
+            }),
+            ibis: Some(GainFix {
+                scale: 1.0,
+                lag_ms: 2.0,
+            }),
+            lens_lag_frames: Some(2),
+        };
+        let items = all.items();
+        assert_eq!(items.len(), 9);
+        let names: Vec<&str> = items.iter().map(|i| i.0).collect();
+        assert!(all.without(&names).is_empty());
+        let kept = all.without(&names[1..]);
+        assert_eq!(kept.items().len(), 1);
+        assert_eq!(kept.items()[0].0, names[0]);
     }
 
     #[test]

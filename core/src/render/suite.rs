@@ -104,7 +104,7 @@ pub fn scenarios(base: &RenderConfig) -> Vec<Scenario> {
     }
     // (name, what it tests, faults, zoom)
     type FaultScenario = (&'static str, &'static str, Vec<Fault>, Option<(f64, f64)>);
-    let faults: [FaultScenario; 12] = [
+    let faults: [FaultScenario; 15] = [
         (
             "offset-4ms",
             "gyro 4 ms late",
@@ -167,6 +167,30 @@ pub fn scenarios(base: &RenderConfig) -> Vec<Scenario> {
                 Fault::ImuAxes(AxisMapping::parse("yXZ").expect("yXZ is a mapping")),
                 Fault::OisSign,
             ],
+            None,
+        ),
+        (
+            "remapped-ZXY-ois-reversed",
+            "raw IMU axes mapped by ZXY and OIS shifts with the wrong sign: another pair that misleads",
+            vec![
+                Fault::ImuAxes(AxisMapping::parse("ZXY").expect("ZXY is a mapping")),
+                Fault::OisSign,
+            ],
+            None,
+        ),
+        (
+            "offset-readout",
+            "gyro 4 ms late and the readout declared 1.5× the true one: both move the rows' times",
+            vec![
+                Fault::GyroOffsetMs(4.0),
+                Fault::ReadoutUs(base.synth.readout_us * 1.5),
+            ],
+            None,
+        ),
+        (
+            "drift-offset",
+            "IMU clock 500 ppm fast and 4 ms late at the first frame",
+            vec![Fault::ClockDriftPpm(500.0), Fault::GyroOffsetMs(4.0)],
             None,
         ),
         (

@@ -217,8 +217,10 @@ struct Candidate {
 /// `None` with fewer than two.
 ///
 /// The candidates are the constant, the line and the best split into 2 to
-/// [`MAX_PIECES`] straight pieces (dynamic programming over χ²), each needing
-/// at least one degree of freedom left. The windows' σ are scaled by the
+/// [`MAX_PIECES`] straight pieces (dynamic programming over χ²), a split
+/// needing at least one degree of freedom left (a line through two windows
+/// is a candidate: whether its drift counts is [`ClockModel::drifts`]'s
+/// 4σ, with the windows' own σ). The windows' σ are scaled by the
 /// chosen model's reduced χ² (never below 1) and the choice made again until
 /// it settles: σ that are all optimistic by a common factor then buy no
 /// breakpoints.
@@ -253,7 +255,7 @@ pub fn fit_clock(samples: &[ClockSample]) -> Option<ClockModel> {
         chi2: all.constant_chi2(),
         params: 1,
     }];
-    if let Some(l) = all.line(0.0).filter(|_| n > 2) {
+    if let Some(l) = all.line(0.0) {
         candidates.push(Candidate {
             name: "linear".into(),
             kind: ClockKind::Linear,

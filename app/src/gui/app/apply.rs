@@ -70,6 +70,7 @@ impl GyrolensApp {
             }
             Command::ExportCsv => self.export_csv(),
             Command::ExportPng => self.export_png(ctx),
+            Command::WriteCorrected(path, corrections) => self.write_corrected(&path, &corrections),
         }
     }
 }

@@ -7,7 +7,12 @@ use eframe::egui;
 use gyrolens_core::export::csv::{CsvStream, write_csv_range};
 
 use super::GyrolensApp;
-use crate::gui::state::document::Source;
+use gyrolens_core::fix::apply::apply;
+use gyrolens_core::fix::corrections::Corrections;
+use gyrolens_core::fix::write_fixed;
+use gyrolens_core::source::FileSource;
+
+use crate::gui::state::document::{DEMO_CLIP, Source};
 
 impl GyrolensApp {
     /// The typed export path, if any: as typed for a PNG (`default_name` in
@@ -92,6 +97,43 @@ impl GyrolensApp {
             written.len(),
             dir.display()
         ));
+    }
+
+    /// A copy of the open clip with `corrections` written to `path`: the
+    /// video's bytes as they were, never over the file being read, whole or
+    /// not at all; what changed said in the status line.
+    pub(super) fn write_corrected(&mut self, path: &Path, corrections: &Corrections) {
+        let Some(doc) = &self.doc else { return };
+        let mut clip = (*doc.clip).clone();
+        let input = self.input_file();
+        let inputs: Vec<&Path> = input.iter().map(PathBuf::as_path).collect();
+        let result = (|| -> Result<(Vec<String>, u64), String> {
+            let said = apply(&mut clip, corrections).map_err(|e| e.to_string())?;
+            gyrolens_core::partial::refuse_input(path, &inputs).map_err(|e| e.to_string())?;
+            let partial = gyrolens_core::partial::Partial::beside(path, "part");
+            let file = std::fs::File::create(&partial.0).map_err(|e| e.to_string())?;
+            let mut out = std::io::BufWriter::new(file);
+            let report = match &doc.source {
+                Source::Demo => write_fixed(&&DEMO_CLIP[..], &clip, &mut out),
+                Source::File(p) => {
+                    let source = FileSource::open(p).map_err(|e| e.to_string())?;
+                    write_fixed(&source, &clip, &mut out)
+                }
+            }
+            .map_err(|e| e.to_string())?;
+            std::io::Write::flush(&mut out).map_err(|e| e.to_string())?;
+            drop(out);
+            partial.finish(path).map_err(|e| e.to_string())?;
+            Ok((said, report.output_bytes))
+        })();
+        self.notice = Some(match result {
+            Ok((said, bytes)) => format!(
+                "wrote {} ({bytes} bytes, the video as it was): {}",
+                path.display(),
+                said.join("; ")
+            ),
+            Err(e) => format!("cannot write {}: {e}", path.display()),
+        });
     }
 
     /// Asks where the timelines PNG goes; it is taken of the next frame.

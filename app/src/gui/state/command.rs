@@ -4,6 +4,8 @@
 
 use std::path::PathBuf;
 
+use gyrolens_core::fix::corrections::Corrections;
+
 use crate::gui::state::settings::Transform;
 
 /// Something the user asked for, applied after drawing.
@@ -33,4 +35,6 @@ pub enum Command {
     ExportCsv,
     /// Export the timelines as PNG (to the typed file, else one chosen in a dialog).
     ExportPng,
+    /// Write a copy of the clip with these corrections to this file.
+    WriteCorrected(PathBuf, Box<Corrections>),
 }

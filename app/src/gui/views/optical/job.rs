@@ -1,4 +1,5 @@
-//! The optical check's work, run off the UI thread: every frame decoded,
+//! The optical check's work, run off the UI thread: every frame (on a long
+//! clip, the sampled windows' frames) decoded,
 //! turned grey and matched with the next (`core::verify`), with its progress;
 //! and the one picture the view draws the matches on.
 
@@ -10,7 +11,9 @@ use gyrolens_core::images::gray::GrayImage;
 use gyrolens_core::images::rgba::RgbaImage;
 use gyrolens_core::media::frames::DecoderPreference;
 use gyrolens_core::verify::findings::findings;
-use gyrolens_core::verify::pipeline::{VerifyReport, VerifySettings, verify_clip};
+use gyrolens_core::verify::pipeline::{
+    VerifyReport, VerifySettings, default_sampled_windows, verify_clip,
+};
 use gyrolens_core::verify::rates::{PairRate, gyro_rates, pixel_rates};
 
 use crate::gui::state::document::Source;
@@ -53,8 +56,12 @@ pub fn run(
             .map(|f| GrayImage::from_rgba(&f.image))
             .map_err(|e| e.to_string())
     };
-    let report = verify_clip(clip, &mut frame, &VerifySettings::default(), progress)
-        .map_err(|e| e.to_string())?;
+    // A long clip is checked over sampled windows, as `gyrolens verify` does.
+    let settings = VerifySettings {
+        sampled_windows: default_sampled_windows(clip.frames.len().saturating_sub(1)),
+        ..VerifySettings::default()
+    };
+    let report = verify_clip(clip, &mut frame, &settings, progress).map_err(|e| e.to_string())?;
     let offset_us = report.offset.as_ref().map_or(0.0, |o| o.offset_ms * 1e3);
     let evidence = &report.evidence;
     Ok(Verified {

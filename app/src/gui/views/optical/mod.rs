@@ -4,7 +4,8 @@
 //! frame); the cost against the time offset; the ranked IMU mappings; the
 //! per-window offsets (a click selects the window's first frame); the
 //! report's words and findings; and the matches of the selected frame and the
-//! next drawn on the next, coloured by how far the fitted model misses them.
+//! next drawn on the next, coloured by how far the fitted model misses them;
+//! and what the report found different, to tick and write into a corrected clip.
 
 mod job;
 #[cfg(test)]
@@ -14,6 +15,7 @@ use std::sync::Arc;
 
 use eframe::egui::{self, Color32, Rect, Stroke, vec2};
 use egui_plot::{Legend, Line, Plot, PlotPoints, Points, VLine};
+use gyrolens_core::fix::corrections::Corrections;
 use gyrolens_core::images::colormap::colormap;
 use gyrolens_core::images::rgba::RgbaImage;
 use gyrolens_core::media::frames::DecoderPreference;
@@ -21,7 +23,7 @@ use gyrolens_core::media::frames::DecoderPreference;
 use self::job::{Verified, VerifyKey, picture, run};
 use super::{View, ViewContext};
 use crate::gui::state::command::Command;
-use crate::gui::state::document::Document;
+use crate::gui::state::document::{Document, Source};
 use crate::gui::state::frames::SharedFrames;
 use crate::gui::task::{Keyed, Task};
 use crate::gui::widgets::colorbar;
@@ -47,6 +49,10 @@ pub struct Optical {
     /// The picture drawn on: the clip and decoder, and the frame.
     pictures: Keyed<(VerifyKey, usize), Arc<RgbaImage>>,
     picture: PictureView,
+    /// The corrected clip's file, as typed.
+    fix_output: String,
+    /// The corrections left out (their field names), for the clip they were chosen on.
+    fix_left_out: (Option<VerifyKey>, Vec<&'static str>),
 }
 
 impl Optical {
@@ -109,14 +115,20 @@ impl Optical {
                 self.runs.retry();
             }
         }
-        let Some(v) = self.verified() else { return };
-        ui.separator();
-        for f in &v.findings {
-            ui.horizontal_wrapped(|ui| {
-                ui.colored_label(theme::severity(f.severity), f.code);
-                ui.label(&f.message);
-            });
+        if self.verified().is_none() {
+            return;
         }
+        ui.separator();
+        if let Some(v) = self.verified() {
+            for f in &v.findings {
+                ui.horizontal_wrapped(|ui| {
+                    ui.colored_label(theme::severity(f.severity), f.code);
+                    ui.label(&f.message);
+                });
+            }
+        }
+        self.corrections(ui, commands);
+        let Some(v) = self.verified() else { return };
         ui.separator();
         ui.label("Per window (click to select its first frame)");
         egui::Grid::new("optical windows")
@@ -165,6 +177,58 @@ impl Optical {
         ui.separator();
         for line in &v.lines {
             ui.label(egui::RichText::new(line).monospace().small());
+        }
+    }
+
+    /// "Write a corrected clip": what the report found different, each to
+    /// tick, the file to write and the button.
+    fn corrections(&mut self, ui: &mut egui::Ui, commands: &mut Vec<Command>) {
+        let Some(v) = self.runs.latest().map(|(_, v)| v) else {
+            return;
+        };
+        let found = Corrections::from_report(&v.report);
+        if found.is_empty() {
+            return;
+        }
+        if self.fix_left_out.0.as_ref() != Some(&v.key) {
+            self.fix_left_out = (Some(v.key.clone()), Vec::new());
+            self.fix_output = match &v.key.source {
+                Source::File(p) => p.with_extension("fixed.mp4").display().to_string(),
+                Source::Demo => String::new(),
+            };
+        }
+        ui.separator();
+        ui.strong("Write a corrected clip");
+        ui.label(
+            "The video's bytes as they are, the telemetry corrected by what the pictures found:",
+        );
+        let left_out = &mut self.fix_left_out.1;
+        for (name, words) in found.items() {
+            let mut on = !left_out.contains(&name);
+            if ui.checkbox(&mut on, words).changed() {
+                if on {
+                    left_out.retain(|n| *n != name);
+                } else {
+                    left_out.push(name);
+                }
+            }
+        }
+        let chosen = found.without(left_out);
+        ui.horizontal(|ui| {
+            ui.label("to");
+            ui.add(
+                egui::TextEdit::singleline(&mut self.fix_output)
+                    .hint_text("corrected.mp4")
+                    .desired_width(220.0),
+            );
+        });
+        let typed = self.fix_output.trim();
+        let ready = !typed.is_empty() && !chosen.is_empty();
+        if ui
+            .add_enabled(ready, egui::Button::new("Write corrected clip"))
+            .clicked()
+        {
+            commands.push(Command::WriteCorrected(typed.into(), Box::new(chosen)));
         }
     }
 

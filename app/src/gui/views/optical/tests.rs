@@ -65,3 +65,81 @@ fn the_view_shows_the_demo_verified_and_a_window_selects_its_frame() {
         .expect("the second clip verified");
     assert_eq!(v.key.source, second);
 }
+
+#[test]
+fn the_corrections_found_are_ticked_and_written_into_a_corrected_clip() {
+    use gyrolens_core::clip::Clip;
+    use gyrolens_core::render::RenderConfig;
+    use gyrolens_core::render::output::{VideoSettings, write_clip};
+    use gyrolens_core::synth::SynthConfig;
+    use gyrolens_core::synth::faults::{Fault, Faults};
+
+    let dir = std::env::temp_dir().join(format!("gyrolens-fix-view-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let input = dir.join("late.mp4");
+    let config = RenderConfig {
+        synth: SynthConfig {
+            frames: 45,
+            width: 320,
+            height: 240,
+            faults: Faults::new(vec![Fault::GyroOffsetMs(4.0), Fault::OisSign]).unwrap(),
+            ..SynthConfig::default()
+        },
+        ..RenderConfig::default()
+    };
+    let video = VideoSettings {
+        crf: 1,
+        ..VideoSettings::default()
+    };
+    write_clip(&config, &input, None, video, &mut |_, _| {}).unwrap();
+    let settings = Settings {
+        mode: Mode::Optical,
+        ..Settings::default()
+    };
+    let mut h = app(Source::File(input.clone()), settings);
+    settle(&mut h);
+    assert!(h.state().optical.verified().is_some(), "verified");
+    // Both faults offered; the OIS's left out.
+    let items = gyrolens_core::fix::corrections::Corrections::from_report(
+        &h.state().optical.verified().unwrap().report,
+    )
+    .items();
+    let label = |name: &str| {
+        items
+            .iter()
+            .find(|i| i.0 == name)
+            .map(|i| i.1.clone())
+            .unwrap_or_else(|| panic!("no {name} correction in {items:?}"))
+    };
+    h.get_by_label(&label("clock"));
+    let offset = h
+        .state()
+        .optical
+        .verified()
+        .and_then(|v| v.report.offset.clone())
+        .unwrap();
+    assert!(
+        (offset.offset_ms - 4.0).abs() < 4.0 * offset.sigma_ms,
+        "{offset:?}"
+    );
+    h.get_by_label(&label("ois")).click();
+    h.run_steps(2);
+    let output = dir.join("late.fixed.mp4");
+    assert_eq!(h.state().optical.fix_output, output.display().to_string());
+    h.get_by_label("Write corrected clip").click();
+    h.run_steps(2);
+    let notice = h.state().notice.clone().unwrap_or_default();
+    assert!(notice.starts_with("wrote "), "{notice}");
+    let read = |p: &std::path::Path| Clip::open(p, &mut |_| {}).unwrap();
+    let (before, after) = (read(&input), read(&output));
+    let shift = before.streams.imu.time_us[10] - after.streams.imu.time_us[10];
+    assert!(
+        (shift - offset.offset_ms * 1e3).abs() < 0.01,
+        "restamped by {shift} µs, measured {offset:?}"
+    );
+    assert_eq!(
+        before.streams.ois.values, after.streams.ois.values,
+        "the OIS was left out"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
