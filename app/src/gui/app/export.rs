@@ -114,7 +114,7 @@ impl GyrolensApp {
             let file = std::fs::File::create(&partial.0).map_err(|e| e.to_string())?;
             let mut out = std::io::BufWriter::new(file);
             let report = match &doc.source {
-                Source::Demo => write_fixed(&&DEMO_CLIP[..], &clip, &mut out),
+                Source::Demo => write_fixed(&DEMO_CLIP, &clip, &mut out),
                 Source::File(p) => {
                     let source = FileSource::open(p).map_err(|e| e.to_string())?;
                     write_fixed(&source, &clip, &mut out)
