@@ -642,11 +642,19 @@ fn match_frames(
     let points = grid_points(size.0 as usize, size.1 as usize, grid, &settings.matcher);
     let mut observations: Vec<Observation> = Vec::new();
     let mut done = 0;
+    let mut hint = None;
+    // The last frame matched, when the next window goes on from it.
+    let mut carried: Option<(usize, Prepared)> = None;
     for (k, window) in windows.iter().enumerate() {
         if k > 0 {
-            previous = prepare(decode(frame, window.start)?);
+            previous = match carried.take() {
+                Some((n, picture)) if n == window.start => picture,
+                _ => {
+                    hint = None;
+                    prepare(decode(frame, window.start)?)
+                }
+            };
         }
-        let mut hint = None;
         let last = window.end; // the last frame of the window's last pair
         let mut current = Prepared::new(decode(frame, window.start + 1)?);
         for n in window.start + 1..=last {
@@ -679,6 +687,7 @@ fn match_frames(
                 previous = std::mem::replace(&mut current, upcoming);
             }
         }
+        carried = Some((last, current));
     }
     Ok(Matched {
         observations,
