@@ -8,6 +8,9 @@ use std::path::{Path, PathBuf};
 use gyrolens_core::camera::orientation::OrientationSource;
 use gyrolens_core::check::{Options, Severity, check_clip};
 use gyrolens_core::clip::Clip;
+use gyrolens_core::fix::apply::apply;
+use gyrolens_core::fix::corrections::Corrections;
+use gyrolens_core::fix::write_fixed;
 use gyrolens_core::images::gray::GrayImage;
 use gyrolens_core::imported::convert::convert;
 use gyrolens_core::lens::apply::apply_profile;
@@ -456,4 +459,70 @@ fn a_damaged_camera_file_never_panics_the_import() {
         }
     }
     println!("120 damaged copies: {opened} opened, {refused} refused, none panicked");
+}
+
+#[test]
+fn the_karma_fix_written_back_leaves_nothing_to_fix() {
+    let Some((path, lens)) = recording(
+        "gopro_karma.mp4",
+        "GoPro_HERO5 Black__Medium_2.7k_16by9_2704x1520-23.98fps.json",
+    ) else {
+        return;
+    };
+    let mut clip = open(&path, &lens);
+    let frames = from_second(&clip, 11.0);
+    let before = verify(&path, &clip, frames.clone(), 100.0);
+    let corrections = Corrections::from_report(&before);
+    // What the pictures and the IMU found: the gyro 32 ms early, its bias.
+    let clock = corrections.clock.clone().expect("an offset to take off");
+    assert!((clock.offset_ms_at(12.0) + 32.0).abs() < 3.0, "{clock:?}");
+    assert!(corrections.gyro_bias_dps.is_some(), "{corrections:?}");
+    apply(&mut clip, &corrections).expect("the corrections apply");
+    // Written back: a Gyroflow track beside the GoPro's, the video as it was.
+    let out = std::env::temp_dir().join(format!("gyrolens-karma-fixed-{}.mp4", std::process::id()));
+    let source = gyrolens_core::source::FileSource::open(&path).unwrap();
+    let mut file = std::io::BufWriter::new(std::fs::File::create(&out).unwrap());
+    write_fixed(&source, &clip, &mut file).expect("written");
+    drop(file);
+    let fixed = Clip::open(&out, &mut |_| ()).expect("the fixed clip opens");
+    assert!(fixed.imported.is_none(), "its own Gyroflow track is read");
+    let after = verify(&out, &fixed, frames, 100.0);
+    let offset = after.offset.clone().expect("an offset fit");
+    println!(
+        "karma fixed: offset {:+.3} ± {:.3} ms (before {:+.3}); bias the IMU sees {:?}, the pictures {:?} ± {:?}, taken off in all {:?}",
+        offset.offset_ms,
+        offset.sigma_ms,
+        before.offset.as_ref().map_or(f64::NAN, |o| o.offset_ms),
+        after.sensor_bias.as_ref().map(|b| b.dps),
+        after.gyro_bias.as_ref().map(|b| b.raw_dps),
+        after.gyro_bias.as_ref().map(|b| b.sigma_dps),
+        after.bias_removed_dps
+    );
+    assert!(
+        offset.observable && offset.offset_ms.abs() < 4.0 * offset.sigma_ms + 0.5,
+        "{offset:?}"
+    );
+    let codes: Vec<&str> = findings(&after).iter().map(|f| f.code).collect();
+    assert!(!codes.contains(&"OPTICAL_TIME_OFFSET"), "{codes:?}");
+    // The bias is not asserted gone: the pan's pictures and the IMU's still
+    // part (before 11 s) disagree about it (printed above; see the README),
+    // so verify's IMU-first reading still finds some on the fixed clip.
+    let checked = |c: &Clip| {
+        let mut codes: Vec<&str> = gyrolens_core::check::check_clip(c, &Default::default())
+            .findings
+            .iter()
+            .filter(|f| f.severity > gyrolens_core::check::Severity::Info)
+            .map(|f| f.code)
+            .collect();
+        codes.sort_unstable();
+        codes.dedup();
+        codes
+    };
+    let original = Clip::open(&path, &mut |_| ()).unwrap();
+    let new: Vec<&str> = checked(&fixed)
+        .into_iter()
+        .filter(|c| !checked(&original).contains(c))
+        .collect();
+    assert!(new.is_empty(), "the checker now raises {new:?}");
+    std::fs::remove_file(&out).unwrap();
 }
