@@ -213,3 +213,44 @@ fn check_optical_reports_planted_faults_as_findings() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn frames_decoded_at_half_width_verify_as_the_full_ones() {
+    let dir = std::env::temp_dir().join(format!("gyrolens-verify-half-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let clip = dir.join("late.mp4");
+    let rendered = run(&[
+        "render",
+        "--size",
+        "640x360",
+        "--seconds",
+        "1",
+        "--crf",
+        "1",
+        "--fault",
+        "gyro_offset_ms=3",
+        "-o",
+        clip.to_str().unwrap(),
+    ]);
+    assert_eq!(rendered.code, Some(0), "{}", rendered.stderr);
+    let offset = |args: &[&str]| {
+        let r = run(&[
+            &["verify", clip.to_str().unwrap(), "--format", "json"][..],
+            args,
+        ]
+        .concat());
+        assert_eq!(r.code, Some(0), "{}", r.stderr);
+        let v: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+        (
+            v["offset"]["offset_ms"].as_f64().unwrap(),
+            v["offset"]["sigma_ms"].as_f64().unwrap(),
+        )
+    };
+    let (full, half) = (offset(&[]), offset(&["--decode-width", "320"]));
+    for (ms, sigma) in [full, half] {
+        assert!((ms - 3.0).abs() < 4.0 * sigma + 0.3, "{ms} ± {sigma}");
+    }
+    // Half the pixels, about twice the σ.
+    assert!(half.1 > full.1, "{full:?} {half:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

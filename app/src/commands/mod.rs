@@ -73,6 +73,11 @@ impl ClipPictures {
             .map_err(|e| Failure::Unreadable(e.into()))
     }
 
+    /// Has ffmpeg scale frames wider than `max_width` down to it.
+    pub fn limit_width(&mut self, max_width: Option<u32>) {
+        self.0.limit_width(max_width);
+    }
+
     /// Frame `index` (0-based) of `clip`, in colour.
     pub fn rgba(
         &mut self,

@@ -62,7 +62,16 @@ pub struct VerifyArgs {
     /// frame; default: every frame up to 3,600 pairs, 32 windows beyond).
     #[arg(long, value_name = "N")]
     pub windows: Option<usize>,
+    /// Decode frames wider than this at this width (through ffmpeg; 0: as
+    /// coded; default: 1920 when the range is sampled in windows, else as coded).
+    #[arg(long, value_name = "PX")]
+    pub decode_width: Option<u32>,
 }
+
+/// The width a sampled (long) range's frames are decoded at, at most: a 4K
+/// frame crosses ffmpeg's pipe at a quarter of its size, and each pixel
+/// still subtends 1/1920 of the field of view.
+const SAMPLED_DECODE_WIDTH: u32 = 1920;
 
 /// A search range: 1 to 2,000 ms.
 fn range_ms(text: &str) -> Result<f64, String> {
@@ -179,7 +188,18 @@ pub fn measure(
     clip: &gyrolens_core::clip::Clip,
     settings: VerifySettings,
 ) -> Result<VerifyReport, Failure> {
+    measure_at(path, clip, settings, None)
+}
+
+/// [`measure`] with frames wider than `max_width` decoded at that width.
+pub fn measure_at(
+    path: &std::path::Path,
+    clip: &gyrolens_core::clip::Clip,
+    settings: VerifySettings,
+    max_width: Option<u32>,
+) -> Result<VerifyReport, Failure> {
     let mut video = super::ClipPictures::open(path, clip)?;
+    video.limit_width(max_width);
     let mut reporter = Reporter::with_unit("matching", "frame pairs");
     verify_clip(
         clip,
@@ -217,7 +237,12 @@ pub fn run(args: &VerifyArgs) -> Result<(), Failure> {
         range_ms: args.range,
         ..VerifySettings::default()
     };
-    let report = measure(&args.clip, &clip, settings)?;
+    let max_width = match args.decode_width {
+        Some(0) => None,
+        Some(w) => Some(w.max(64)),
+        None => settings.sampled_windows.map(|_| SAMPLED_DECODE_WIDTH),
+    };
+    let report = measure_at(&args.clip, &clip, settings, max_width)?;
     if let Some(path) = &args.sync_points {
         let csv = path
             .extension()

@@ -56,12 +56,14 @@ pub struct FfmpegStream {
 
 impl FfmpegStream {
     /// Starts `ffmpeg` on `file` at frame `index` (display order; `times_us`
-    /// are the video's presentation times), without rotation or scaling.
+    /// are the video's presentation times), without rotation, and scaled
+    /// down (by area) to at most `max_width` px wide when that is given.
     pub fn start(
         ffmpeg: &Path,
         file: &Path,
         times_us: &[f64],
         index: usize,
+        max_width: Option<u32>,
     ) -> Result<Self, PictureError> {
         let mut command = Command::new(ffmpeg);
         command.args([
@@ -77,7 +79,11 @@ impl FfmpegStream {
         command
             .arg("-i")
             .arg(file)
-            .args(["-map", "0:v:0", "-an", "-sn", "-dn"])
+            .args(["-map", "0:v:0", "-an", "-sn", "-dn"]);
+        if let Some(w) = max_width {
+            command.args(["-vf", &format!("scale='min(iw,{w})':-2:flags=area")]);
+        }
+        command
             // One picture per coded frame: never duplicated or dropped to a rate.
             .args(["-vsync", "passthrough"])
             .args(["-f", "image2pipe", "-c:v", "pam", "-pix_fmt", "rgba", "-"])
@@ -162,6 +168,8 @@ impl Drop for FfmpegStream {
 #[derive(Default)]
 pub struct FfmpegFrames {
     stream: Option<FfmpegStream>,
+    /// Frames wider than this are scaled down to it (`None`: as coded).
+    pub max_width: Option<u32>,
 }
 
 impl FfmpegFrames {
@@ -176,7 +184,7 @@ impl FfmpegFrames {
     ) -> Result<RgbaImage, PictureError> {
         let mut stream = match self.stream.take() {
             Some(s) if s.reaches(file, index) => s,
-            _ => FfmpegStream::start(ffmpeg, file, times_us, index)?,
+            _ => FfmpegStream::start(ffmpeg, file, times_us, index, self.max_width)?,
         };
         let frame = stream.read_to(index)?;
         self.stream = Some(stream);

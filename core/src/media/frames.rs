@@ -195,6 +195,14 @@ impl FrameReader {
         )
     }
 
+    /// Has ffmpeg scale frames wider than `max_width` down to it (by area),
+    /// so that a 4K clip's frames cross the pipe at a quarter of the size;
+    /// the built-in decoder gives frames as coded. Every tool that reads a
+    /// clip's geometry from the picture's size (verify) follows.
+    pub fn limit_width(&mut self, max_width: Option<u32>) {
+        self.frames.ffmpeg.max_width = max_width;
+    }
+
     /// The decoder in use.
     pub fn decoder(&self) -> &Decoder {
         self.frames.decoder()
