@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use gyrolens_core::check::{self, Options, RULES, Severity, batch, rule_for};
 use gyrolens_core::clip::Clip;
 use gyrolens_core::verify::findings;
-use gyrolens_core::verify::pipeline::VerifySettings;
+use gyrolens_core::verify::pipeline::{VerifySettings, default_sampled_windows};
 
 use super::{finish, output, written};
 use crate::progress::Reporter;
@@ -128,7 +128,12 @@ pub fn run(args: &CheckArgs<'_>) -> Result<(), Failure> {
     drop(reporter);
     let report = match &read {
         Ok(clip) if args.optical => {
-            let verified = super::verify::measure(file, clip, VerifySettings::default());
+            // A long clip is checked over sampled windows, as `verify` does.
+            let settings = VerifySettings {
+                sampled_windows: default_sampled_windows(clip.frames.len().saturating_sub(1)),
+                ..VerifySettings::default()
+            };
+            let verified = super::verify::measure(file, clip, settings);
             let outcome = verified.as_ref().map_err(Failure::message);
             check::check_clip_and(clip, &options, |sink| {
                 findings::emit(outcome.as_ref().copied().map_err(String::as_str), sink)
