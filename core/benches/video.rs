@@ -1,7 +1,8 @@
 //! Frame decode time for the demo clip through each decoder: the built-in
 //! H.264 decoder (all 90 frames, and one frame by seeking from its sync
 //! sample) and the system ffmpeg (one frame through a pipe, as the preview
-//! asks for it), when ffmpeg is on PATH.
+//! asks for it), when ffmpeg is on PATH; and what verify decodes of a long
+//! 4K clip (32 windows of 46 frames, each by a seek, scaled to 1920 wide).
 //! Run with `cargo bench -p gyrolens-core --bench video`.
 
 use gyrolens_core::clip::Clip;
@@ -89,4 +90,64 @@ fn main() {
         }
         None => println!("notice: ffmpeg is not on PATH; its decode time is not measured"),
     }
+    if let Some(ffmpeg) = find_ffmpeg() {
+        four_k_windows(&ffmpeg);
+    }
+}
+
+/// What `verify` decodes of a long 4K clip: 32 windows of 46 frames spread
+/// over a 60 s 3840×2160 60 fps H.264 file (a keyframe each second, as
+/// cameras write), each reached by seeking, scaled to 1920 px wide by ffmpeg
+/// and turned grey. The file is made once into `target/` by ffmpeg's own
+/// test source. A 10-minute clip costs the same per window: the seek lands on
+/// the keyframe before it, wherever that is.
+fn four_k_windows(ffmpeg: &std::path::Path) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/bench-4k60.mp4");
+    if !path.is_file() {
+        let made = std::process::Command::new(ffmpeg)
+            .args(["-v", "error", "-y", "-f", "lavfi", "-i"])
+            .arg("testsrc2=size=3840x2160:rate=60")
+            .args([
+                "-t",
+                "60",
+                "-c:v",
+                "libx264",
+                "-preset",
+                "ultrafast",
+                "-g",
+                "60",
+            ])
+            .args(["-pix_fmt", "yuv420p"])
+            .arg(&path)
+            .status();
+        if !made.is_ok_and(|s| s.success()) {
+            println!("notice: ffmpeg could not make the 4K test file; not measured");
+            return;
+        }
+    }
+    let source = FileSource::open(&path).expect("the 4K file");
+    let movie = Movie::read(&source, &BoxTree::read(&source));
+    let video = gyrolens_core::clip::VideoInfo::of_movie(&movie).expect("a video track");
+    let mut reader =
+        FrameReader::open_file(&path, &video.codec, DecoderPreference::Ffmpeg).expect("ffmpeg");
+    reader.limit_width(Some(1920));
+    let (windows, length) = (32, 46);
+    let frames = video.frame_times_us.len();
+    let start = std::time::Instant::now();
+    let mut size = (0, 0);
+    for k in 0..windows {
+        let first = k * (frames - length) / (windows - 1);
+        for n in first..first + length {
+            let picture = reader.frame(&movie, &video, n).expect("decodes");
+            size = (picture.width, picture.height);
+            std::hint::black_box(gyrolens_core::images::gray::GrayImage::from_rgba(&picture));
+        }
+    }
+    let seconds = start.elapsed().as_secs_f64();
+    println!(
+        "60 s 3840×2160 60 fps H.264 (keyframe each second) through ffmpeg, scaled to {}×{}: {windows} windows of {length} frames, each by a seek: {seconds:.1} s ({:.1} ms per frame)",
+        size.0,
+        size.1,
+        seconds * 1e3 / (windows * length) as f64
+    );
 }
