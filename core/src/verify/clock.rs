@@ -327,8 +327,72 @@ pub fn fit_clock(samples: &[ClockSample]) -> Option<ClockModel> {
         }
         chosen = again;
     }
-    let inflate = reduced(chosen).max(1.0);
-    let pieces = match chosen.kind {
+    let build = |chosen: &Candidate| {
+        let inflate = reduced(chosen).max(1.0);
+        pieces_of(chosen, &s, &run, all, inflate)
+    };
+    let mut pieces = build(chosen);
+    // Pieces that change nothing a user could act on (no step over
+    // STEP_TOLERANCE_MS and 4σ, no change of drift over
+    // DRIFT_CHANGE_TOLERANCE and 4σ at any breakpoint) are structure at the
+    // level of microseconds: the better of the constant and the line is kept.
+    if chosen.kind == ClockKind::Piecewise && !breakpoints_matter(&pieces) {
+        chosen = candidates
+            .iter()
+            .filter(|c| c.kind != ClockKind::Piecewise)
+            .min_by(|a, b| {
+                criterion(a.chi2, n, a.params, scale)
+                    .total_cmp(&criterion(b.chi2, n, b.params, scale))
+            })
+            .expect("the constant is a candidate");
+        pieces = build(chosen);
+    }
+    Some(ClockModel {
+        kind: chosen.kind,
+        pieces,
+        windows: n,
+        scatter: reduced(chosen),
+        criteria: candidates
+            .iter()
+            .map(|c| (c.name.clone(), criterion(c.chi2, n, c.params, scale)))
+            .collect(),
+    })
+}
+
+/// The smallest clock step a breakpoint must make to count, ms.
+pub const STEP_TOLERANCE_MS: f64 = 0.2;
+/// The smallest change of drift a breakpoint must make to count, ms/min.
+pub const DRIFT_CHANGE_TOLERANCE: f64 = 0.5;
+
+/// Whether some breakpoint between `pieces` steps the offset or changes the
+/// drift by more than its tolerance and 4σ.
+fn breakpoints_matter(pieces: &[ClockPiece]) -> bool {
+    pieces.windows(2).any(|w| {
+        let (a, b) = (&w[0], &w[1]);
+        let span_min = (b.from_s - a.from_s) / 60.0;
+        let step = b.offset_ms - (a.offset_ms + a.ms_per_min * span_min);
+        let step_sigma = (b.sigma_offset_ms.powi(2)
+            + a.sigma_offset_ms.powi(2)
+            + (span_min * a.sigma_ms_per_min).powi(2))
+        .sqrt();
+        let change = b.ms_per_min - a.ms_per_min;
+        let change_sigma = b.sigma_ms_per_min.hypot(a.sigma_ms_per_min);
+        (step.abs() > STEP_TOLERANCE_MS && step.abs() > SIGNIFICANCE * step_sigma)
+            || (change.abs() > DRIFT_CHANGE_TOLERANCE && change.abs() > SIGNIFICANCE * change_sigma)
+    })
+}
+
+/// The pieces of `chosen` fitted to the samples `s` (`run(i, j)`: the sums
+/// of samples i..j; `all`: of every sample), σ scaled by `inflate`.
+fn pieces_of(
+    chosen: &Candidate,
+    s: &[ClockSample],
+    run: &dyn Fn(usize, usize) -> Sums,
+    all: Sums,
+    inflate: f64,
+) -> Vec<ClockPiece> {
+    let n = s.len();
+    match chosen.kind {
         ClockKind::Constant => vec![ClockPiece {
             from_s: 0.0,
             to_s: s[n - 1].time_s,
@@ -368,17 +432,7 @@ pub fn fit_clock(samples: &[ClockSample]) -> Option<ClockModel> {
                 })
             })
             .collect(),
-    };
-    Some(ClockModel {
-        kind: chosen.kind,
-        pieces,
-        windows: n,
-        scatter: reduced(chosen),
-        criteria: candidates
-            .iter()
-            .map(|c| (c.name.clone(), criterion(c.chi2, n, c.params, scale)))
-            .collect(),
-    })
+    }
 }
 
 #[cfg(test)]
@@ -472,6 +526,16 @@ mod tests {
         assert_eq!(m.kind, ClockKind::Linear, "{m:?}");
         assert!(m.scatter > 4.0, "{m:?}");
         assert!((m.first().ms_per_min - 18.0).abs() < 4.0 * m.first().sigma_ms_per_min);
+    }
+
+    #[test]
+    fn a_step_of_microseconds_buys_no_breakpoint() {
+        // 18 ms/min with a 20 µs step at 30 s, windows ±2 µs: the step is
+        // real to the windows but nothing a user could act on.
+        let truth = |t: f64| 2.0 + 0.3 * t + if t > 30.0 { 0.02 } else { 0.0 };
+        let m = fit_clock(&samples(truth, 32, 60.0, 0.002)).unwrap();
+        assert_eq!(m.kind, ClockKind::Linear, "{m:?}");
+        assert!((m.first().ms_per_min - 18.0).abs() < 0.1, "{m:?}");
     }
 
     #[test]
