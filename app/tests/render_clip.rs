@@ -208,8 +208,8 @@ fn the_suite_holds_every_scenario_with_its_truth() {
     let manifest: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
     let entries = manifest.as_array().unwrap();
-    // clean, still, pan, 48 mappings, 5 ratios × OIS on/off, 12 faults.
-    assert_eq!(entries.len(), 3 + 48 + 10 + 12);
+    // clean, still, pan, 48 mappings, 5 ratios × OIS on/off, 15 faults and pairs.
+    assert_eq!(entries.len(), 3 + 48 + 10 + 15);
     for e in entries {
         let clip = dir.join(e["clip"].as_str().unwrap());
         let truth: serde_json::Value = serde_json::from_str(

@@ -347,6 +347,9 @@ pub fn fit_clock(samples: &[ClockSample]) -> Option<ClockModel> {
             .expect("the constant is a candidate");
         pieces = build(chosen);
     }
+    if pieces.is_empty() {
+        return None;
+    }
     Some(ClockModel {
         kind: chosen.kind,
         pieces,
