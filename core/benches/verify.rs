@@ -469,6 +469,30 @@ fn long() {
                 "  clock: {:?}, {:+.3} ± {:.3} ms at the first frame (truth +2), {:+.3} ± {:.3} ms/min (truth +18.000), scatter {:.2}",
                 c.kind, p.offset_ms, p.sigma_offset_ms, p.ms_per_min, p.sigma_ms_per_min, c.scatter
             );
+            for q in &c.pieces[1..] {
+                println!(
+                    "    from {:.1} s: {:+.3} ± {:.3} ms, {:+.3} ± {:.3} ms/min over {} windows (the line there: {:+.3} ms)",
+                    q.from_s,
+                    q.offset_ms,
+                    q.sigma_offset_ms,
+                    q.ms_per_min,
+                    q.sigma_ms_per_min,
+                    q.windows,
+                    2.0 + 0.3 * q.from_s
+                );
+            }
+            for w in &report.windows {
+                println!(
+                    "    window {}–{} at {:.1} s: {:+.3} ± {:.3} ms (the line {:+.3}){}",
+                    w.first_frame,
+                    w.last_frame,
+                    w.middle_s,
+                    w.offset_ms,
+                    w.sigma_ms,
+                    2.0 + 0.3 * w.middle_s,
+                    if w.observable { "" } else { ", not observable" }
+                );
+            }
         }
         None => println!("  clock: none"),
     }
