@@ -73,9 +73,9 @@ fn verify(clip: &Clip, pictures: &[GrayImage]) -> VerifyReport {
     .unwrap()
 }
 
-/// The findings above info, by code.
-fn raised(report: &VerifyReport) -> Vec<&'static str> {
-    let mut codes: Vec<_> = findings(report)
+/// The codes of `findings` above info, each once.
+fn above_info(findings: &[gyrolens_core::check::Finding]) -> Vec<&'static str> {
+    let mut codes: Vec<_> = findings
         .iter()
         .filter(|f| f.severity > Severity::Info)
         .map(|f| f.code)
@@ -85,17 +85,14 @@ fn raised(report: &VerifyReport) -> Vec<&'static str> {
     codes
 }
 
+/// The findings above info, by code.
+fn raised(report: &VerifyReport) -> Vec<&'static str> {
+    above_info(&findings(report))
+}
+
 /// The checker's codes on `clip`.
 fn checked(clip: &Clip) -> Vec<&'static str> {
-    let mut codes: Vec<_> = check_clip(clip, &Options::default())
-        .findings
-        .iter()
-        .filter(|f| f.severity > Severity::Info)
-        .map(|f| f.code)
-        .collect();
-    codes.sort_unstable();
-    codes.dedup();
-    codes
+    above_info(&check_clip(clip, &Options::default()).findings)
 }
 
 /// Plants `faults`, verifies, fixes from the report, verifies again.
