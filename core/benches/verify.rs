@@ -414,12 +414,14 @@ fn inspect(names: &[String]) {
     }
 }
 
-/// A 10-minute 60 fps 1920×1080 clip whose IMU clock runs 300 ppm fast and
-/// 2 ms late, verified over the default sampled windows: the frames of the
-/// windows rendered on demand and their rendering left out of the time.
+/// A 10-minute 60 fps clip whose IMU clock runs 300 ppm fast and 2 ms late,
+/// verified over the default sampled windows at 1280×720, the size `verify`
+/// decodes a long 4K clip's frames at by default: the frames of the windows
+/// rendered on demand and their rendering left out of the time (the
+/// decoding of a 4K clip's windows is `video`'s `four_k_windows`).
 fn long() {
     use gyrolens_core::verify::pipeline::default_sampled_windows;
-    let (width, height, fps, seconds) = (1920, 1080, 60.0, 600.0);
+    let (width, height, fps, seconds) = (1280, 720, 60.0, 600.0);
     let frames = (fps * seconds) as usize;
     let mut cfg = config(
         frames,
@@ -440,27 +442,37 @@ fn long() {
         sampled_windows: default_sampled_windows(frames - 1),
         ..VerifySettings::default()
     };
-    let (mut rendering, mut decoded) = (0.0, 0);
+    let rendering = std::cell::Cell::new(0.0);
+    let mut decoded = 0;
+    // When the last pair was matched, and the rendering up to then.
+    let mut matched_at = (0.0, 0.0);
     let start = std::time::Instant::now();
     let report = verify_clip(
         &clip,
         &mut |n| {
             let t = std::time::Instant::now();
             let frame = GrayImage::from_rgba(&renderer.render_frame(n));
-            rendering += t.elapsed().as_secs_f64();
+            rendering.set(rendering.get() + t.elapsed().as_secs_f64());
             decoded += 1;
             Ok(frame)
         },
         &settings,
-        &mut |_, _| {},
+        &mut |done, total| {
+            if done == total {
+                matched_at = (start.elapsed().as_secs_f64(), rendering.get());
+            }
+        },
     )
     .expect("verified");
     let total = start.elapsed().as_secs_f64();
+    let rendering = rendering.get();
     println!(
-        "  {} windows, {decoded} of {frames} frames rendered ({rendering:.1} s, left out), {} matches; verified in {:.1} s",
+        "  {} windows, {decoded} of {frames} frames rendered ({rendering:.1} s, left out), {} matches; verified in {:.1} s: matching {:.1} s, fits {:.1} s",
         report.windows.len(),
         report.observations,
-        total - rendering
+        total - rendering,
+        matched_at.0 - matched_at.1,
+        total - matched_at.0
     );
     match &report.clock {
         Some(c) => {

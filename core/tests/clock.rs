@@ -17,6 +17,23 @@ use gyrolens_core::verify::pipeline::{VerifyReport, VerifySettings, verify_clip}
 /// A `seconds` long 320×180 clip with `faults`, verified over `windows`
 /// sampled windows; the report and how many frames were decoded.
 fn sampled(faults: &[&str], seconds: usize, windows: usize, seed: u64) -> (VerifyReport, usize) {
+    sampled_within(
+        faults,
+        seconds,
+        windows,
+        seed,
+        VerifySettings::default().range_ms,
+    )
+}
+
+/// [`sampled`], the offset searched within ±`range_ms`.
+fn sampled_within(
+    faults: &[&str],
+    seconds: usize,
+    windows: usize,
+    seed: u64,
+    range_ms: f64,
+) -> (VerifyReport, usize) {
     let config = RenderConfig {
         synth: SynthConfig {
             frames: seconds * 30,
@@ -47,6 +64,7 @@ fn sampled(faults: &[&str], seconds: usize, windows: usize, seed: u64) -> (Verif
         &VerifySettings {
             window_frames: 30,
             sampled_windows: Some(windows),
+            range_ms,
             ..VerifySettings::default()
         },
         &mut |_, _| {},
@@ -83,6 +101,40 @@ fn a_long_drifting_clip_is_measured_from_sampled_windows_alone() {
     let codes: Vec<_> = findings(&r).iter().map(|f| f.code).collect();
     assert!(codes.contains(&"OPTICAL_CLOCK_DRIFT"), "{codes:?}");
     assert!(r.restamped_by.is_some());
+}
+
+#[test]
+fn a_drift_past_the_search_range_is_followed_window_by_window() {
+    // 600 ppm (36 ms/min) over 40 s from 1 ms late, searched within ±3 ms:
+    // only the first window lies within the range, and the offset reaches
+    // 25 ms, eight times the range, by the last.
+    let (r, _) = sampled_within(
+        &["clock_drift_ppm=600", "gyro_offset_ms=1"],
+        40,
+        20,
+        33,
+        3.0,
+    );
+    let c = r.clock.as_ref().expect("a clock model");
+    assert_eq!(c.kind, ClockKind::Linear, "{c:?}");
+    let p = c.first();
+    assert!(
+        (p.ms_per_min - 36.0).abs() < 4.0 * p.sigma_ms_per_min,
+        "{c:?}"
+    );
+    assert!((p.offset_ms - 1.0).abs() < 4.0 * p.sigma_offset_ms, "{c:?}");
+    let observable: Vec<_> = r.windows.iter().filter(|w| w.observable).collect();
+    assert!(observable.len() >= 16, "{:?}", r.windows);
+    for w in observable {
+        let truth = 1.0 + 0.6 * w.middle_s;
+        assert!(
+            (w.offset_ms - truth).abs() < 4.0 * w.sigma_ms.max(0.01),
+            "window at {:.1} s: {:.3} ± {:.3} ms, truth {truth:.3}",
+            w.middle_s,
+            w.offset_ms,
+            w.sigma_ms
+        );
+    }
 }
 
 #[test]

@@ -101,6 +101,15 @@ impl ClockModel {
         frame_time_us(|s| self.offset_ms_at(s), stamp_us, origin_us)
     }
 
+    /// `samples` (stamp µs, value) restamped onto the frames' clock, times
+    /// since `origin_us` the clock's zero.
+    pub fn restamp<T: Copy>(&self, samples: &[(f64, T)], origin_us: f64) -> Vec<(f64, T)> {
+        samples
+            .iter()
+            .map(|&(t, v)| (self.frame_time_us(t, origin_us), v))
+            .collect()
+    }
+
     /// The first piece: the offset at the first frame and the drift from there.
     pub fn first(&self) -> &ClockPiece {
         &self.pieces[0]

@@ -53,7 +53,7 @@ pub fn rank_mappings(
                 path: &path,
                 ..*ctx
             };
-            let offset = fit_offset(observations, &ctx, (range_ms, step_ms), false)?;
+            let offset = fit_offset(observations, &ctx, (0.0, range_ms, step_ms), false)?;
             Some(MappingScore { mapping, offset })
         })
         .collect();

@@ -20,4 +20,5 @@ pub mod pipeline;
 pub mod rates;
 pub mod readout;
 pub mod sync_points;
+pub mod windows;
 pub mod words;

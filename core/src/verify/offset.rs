@@ -75,20 +75,38 @@ pub fn estimate_offset(
     range_ms: f64,
     step_ms: f64,
 ) -> Option<OffsetEstimate> {
-    fit_offset(observations, ctx, (range_ms, step_ms), true)
+    fit_offset(observations, ctx, (0.0, range_ms, step_ms), true)
 }
 
-/// [`estimate_offset`], with the jackknife σ (`jackknife`) or the formal one
-/// alone (enough to rank mappings, and a tenth of the work).
+/// [`estimate_offset`] within ±`range_ms` of `center_ms` (a window of a
+/// drifting clip searched around what the windows before it say).
+pub fn estimate_offset_around(
+    observations: &[Observation],
+    ctx: &Context<'_>,
+    center_ms: f64,
+    range_ms: f64,
+    step_ms: f64,
+) -> Option<OffsetEstimate> {
+    fit_offset(observations, ctx, (center_ms, range_ms, step_ms), true)
+}
+
+/// [`estimate_offset`] within ±`range_ms` of `center_ms`, on a `step_ms`
+/// grid, with the jackknife σ (`jackknife`) or the formal one alone (enough
+/// to rank mappings, and a tenth of the work).
 pub(super) fn fit_offset(
     observations: &[Observation],
     ctx: &Context<'_>,
-    (range_ms, step_ms): (f64, f64),
+    (center_ms, range_ms, step_ms): (f64, f64, f64),
     jackknife: bool,
 ) -> Option<OffsetEstimate> {
     let range_us = range_ms * 1e3;
-    let set = fit_set(observations, ctx.path, range_us + 1e3);
-    if set.len() < 3 || !(step_ms > 0.0) {
+    let (lo_ms, hi_ms) = (center_ms - range_ms, center_ms + range_ms);
+    let set = fit_set(
+        observations,
+        ctx.path,
+        range_us + center_ms.abs() * 1e3 + 1e3,
+    );
+    if set.len() < 3 || !(step_ms > 0.0) || !center_ms.is_finite() {
         return None;
     }
     // The grid search on at most a few thousand observations spread evenly;
@@ -98,14 +116,14 @@ pub(super) fn fit_offset(
     let steps = (range_ms / step_ms).ceil() as i64;
     let curve: Vec<(f64, f64)> = (-steps..=steps)
         .map(|k| {
-            let ms = (k as f64 * step_ms).clamp(-range_ms, range_ms);
+            let ms = (center_ms + k as f64 * step_ms).clamp(lo_ms, hi_ms);
             let m = ctx.start(ms * 1e3);
             (ms, cost(&coarse, ctx, &m) * scale)
         })
         .collect();
     let best = curve.iter().copied().min_by(|a, b| a.1.total_cmp(&b.1))?;
     let fitted = fit(&set, ctx, ctx.start(best.0 * 1e3), &[Param::Offset], 8)?;
-    let tau_us = fitted.model.offset_us.clamp(-range_us, range_us);
+    let tau_us = fitted.model.offset_us.clamp(lo_ms * 1e3, hi_ms * 1e3);
     let formal_us = fitted.sigma(0);
     let sigma_us = if jackknife {
         formal_us.max(jackknife_sigma(&set, |rest| {

@@ -2,10 +2,8 @@
 //! fitted under the declared IMU mapping over the whole span and per window
 //! (with the drift between windows), and the 48 mappings ranked.
 
-use serde::Serialize;
-
 use super::bias::{BiasEstimate, estimate_bias};
-use super::clock::{ClockModel, ClockSample, fit_clock};
+use super::clock::ClockModel;
 use super::focal::{FocalScaleEstimate, estimate_focal_scale};
 use super::gains::{
     GainEstimate, GyroScaleEstimate, StabilizerEstimates, estimate_gyro_scale,
@@ -21,6 +19,9 @@ use super::observe::{Observation, VerifyError, observe_pair};
 use super::offset::fit_set;
 use super::offset::{OffsetEstimate, estimate_offset};
 use super::readout::{DirectionRanking, ReadoutEstimate, estimate_readout, rank_directions};
+use super::windows::{
+    WindowOffset, WindowPlan, clocked_windows, window_clock, window_offsets, windows_of,
+};
 use crate::camera::axes::{AxisMapping, declared_mapping};
 use crate::camera::bias::{self as camera_bias, SensorBias};
 use crate::camera::error::CameraError;
@@ -56,6 +57,16 @@ pub struct VerifySettings {
     /// motion that fixes the offset), and decode nothing else (`None`: every
     /// frame, in windows one after another).
     pub sampled_windows: Option<usize>,
+}
+
+impl VerifySettings {
+    /// How the clip is cut into windows.
+    pub fn plan(&self) -> WindowPlan {
+        WindowPlan {
+            window_frames: self.window_frames,
+            sampled: self.sampled_windows,
+        }
+    }
 }
 
 impl Default for VerifySettings {
@@ -98,23 +109,6 @@ pub fn default_sampled_windows(pairs: usize) -> Option<usize> {
 /// reading may fit a quarter of the ranking sample and still be ranked on all
 /// of it (a reading that is right fits about as well per match on any part).
 const SCREEN_TOLERANCE: f64 = 1.5;
-
-/// The offset fitted over one stretch of the clip.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct WindowOffset {
-    /// First frame, 1-based.
-    pub first_frame: usize,
-    /// Last frame, 1-based.
-    pub last_frame: usize,
-    /// The window's middle, s since the first frame.
-    pub middle_s: f64,
-    /// The fit (its curve left out).
-    pub offset_ms: f64,
-    /// Its σ, ms.
-    pub sigma_ms: f64,
-    /// Whether the window's motion fixes it.
-    pub observable: bool,
-}
 
 /// What a verification's fits were made from, for views that draw them.
 #[derive(Debug, Clone)]
@@ -222,6 +216,16 @@ pub struct VerifyReport {
 }
 
 impl VerifyReport {
+    /// The matches the report was fitted from, to fit them again.
+    fn into_matched(self) -> Matched {
+        Matched {
+            observations: self.evidence.observations,
+            lenses: self.evidence.lenses,
+            stabilization: self.evidence.stabilization,
+            pairs: self.pairs,
+        }
+    }
+
     /// The clock model when it, not one offset, describes the clip: it
     /// drifts, or the gyro was restamped by it (and the picture follows the gyro).
     pub fn drifting_clock(&self) -> Option<&ClockModel> {
@@ -262,20 +266,6 @@ fn frame_period_us(clip: &Clip, frames: std::ops::Range<usize>) -> Option<f64> {
     crate::camera::timing::median_step(&starts)
 }
 
-/// The clock model of the observable windows.
-fn clock(windows: &[WindowOffset]) -> Option<ClockModel> {
-    let samples: Vec<ClockSample> = windows
-        .iter()
-        .filter(|w| w.observable)
-        .map(|w| ClockSample {
-            time_s: w.middle_s,
-            offset_ms: w.offset_ms,
-            sigma_ms: w.sigma_ms,
-        })
-        .collect();
-    fit_clock(&samples)
-}
-
 /// Verifies `clip`, whose frames `frame(n)` (0-based) supplies, calling
 /// `progress(done, total)` after each frame pair.
 pub fn verify_clip(
@@ -290,43 +280,74 @@ pub fn verify_clip(
         return Err(CameraError::NoFrame(frames.start + 2).into());
     }
     let recorded_raw = raw_gyro(clip);
-    let windows = windows_of(clip, &recorded_raw, frames.clone(), settings);
-    let matched = match_frames(clip, frames.clone(), &windows, frame, settings, progress)?;
-    let first = fit_matched(
-        clip,
-        matched,
-        recorded_raw.clone(),
-        frames.clone(),
-        &windows,
-        settings,
-    )?;
-    // A drifting clock: one offset cannot fit the whole clip, so every fit
-    // is made again against the gyro restamped by the clock model.
-    let Some(model) = first
-        .clock
-        .clone()
-        .filter(|c| c.drifts() && first.picture_follows_gyro)
-    else {
-        return Ok(first);
-    };
+    let windows = windows_of(clip, &recorded_raw, frames.clone(), settings.plan());
+    let mut matched = match_frames(clip, frames.clone(), &windows, frame, settings, progress)?;
     let origin_us = clip.frame(0).map_or(0.0, |f| f.start_timestamp_us);
-    let restamped: Vec<(f64, [f64; 3])> = recorded_raw
-        .iter()
-        .map(|&(t, r)| (model.frame_time_us(t, origin_us), r))
-        .collect();
-    let matched = Matched {
-        observations: first.evidence.observations,
-        lenses: first.evidence.lenses,
-        stabilization: first.evidence.stabilization,
-        pairs: first.pairs,
-    };
-    let mut second = fit_matched(clip, matched, restamped, frames, &windows, settings)?;
-    for w in &mut second.windows {
-        w.offset_ms += model.offset_ms_at(w.middle_s);
+    // A drifting clock: one offset cannot fit the whole clip, so every fit is
+    // made against the gyro restamped by the clock model. The model comes
+    // first from the windows alone under the declared reading (cheap), so that
+    // the fits run once; they run again only when what is left after it still
+    // drifts, or when it drifts no more at all.
+    let mut model = quick_clock(clip, &matched, &recorded_raw, &windows, settings);
+    let mut pass = 0;
+    loop {
+        let last = pass == 2;
+        pass += 1;
+        let raw: Vec<(f64, [f64; 3])> = match &model {
+            Some(m) => m.restamp(&recorded_raw, origin_us),
+            None => recorded_raw.clone(),
+        };
+        let mut report = fit_matched(clip, matched, raw, frames.clone(), &windows, settings)?;
+        let Some(m) = model.take() else {
+            match report
+                .clock
+                .clone()
+                .filter(|c| c.drifts() && report.picture_follows_gyro && !last)
+            {
+                Some(c) => {
+                    model = Some(c);
+                    matched = report.into_matched();
+                    continue;
+                }
+                None => return Ok(report),
+            }
+        };
+        let left_drifts = report.clock.as_ref().is_some_and(ClockModel::drifts);
+        for w in &mut report.windows {
+            w.offset_ms += m.offset_ms_at(w.middle_s);
+        }
+        let whole = window_clock(&report.windows).unwrap_or_else(|| m.clone());
+        if !last && report.picture_follows_gyro && (left_drifts || !whole.drifts()) {
+            // Restamped by a model the fits do not confirm: again, by theirs.
+            model = whole.drifts().then_some(whole);
+            matched = report.into_matched();
+            continue;
+        }
+        report.clock = Some(whole);
+        report.restamped_by = Some(m);
+        return Ok(report);
     }
-    second.clock = clock(&second.windows).or_else(|| Some(model.clone()));
-    second.restamped_by = Some(model);
-    Ok(second)
+}
+
+/// The clock model of the windows under the declared reading, the gyro as
+/// recorded, when it drifts: what the full fits are made against first.
+fn quick_clock(
+    clip: &Clip,
+    matched: &Matched,
+    raw: &[(f64, [f64; 3])],
+    spans: &[std::ops::Range<usize>],
+    settings: &VerifySettings,
+) -> Option<ClockModel> {
+    let declared = declared_mapping(clip);
+    let path = GyroPath::integrate(raw.iter().map(|&(t, r)| (t, declared.apply(r))))?;
+    let ctx = Context {
+        path: &path,
+        lenses: &matched.lenses,
+        stabilization: &matched.stabilization,
+        assumed: Model::recorded(0.0),
+    };
+    let windows = window_offsets(clip, &matched.observations, &ctx, spans, settings.range_ms);
+    window_clock(&windows).filter(ClockModel::drifts)
 }
 
 /// Stages 1b to 8 on the matches of stage 1, against the gyro's samples
@@ -456,7 +477,7 @@ fn fit_matched(
         &raw,
         |raw: &[(f64, [f64; 3])]| integrate(raw, fitted_mapping),
         windows,
-        settings,
+        settings.range_ms,
     );
     let picture_follows_gyro = !gyro_scale
         .as_ref()
@@ -537,63 +558,6 @@ struct Matched {
     stabilization: Stabilization,
     /// Frame pairs matched.
     pairs: usize,
-}
-
-/// The windows of `frames` the offset is fitted over, each as the range of
-/// its pairs' first frames (0-based): one after another over every frame, or
-/// [`VerifySettings::sampled_windows`] of them spread over the range, each
-/// placed in its stretch where the gyro's rate changes most.
-fn windows_of(
-    clip: &Clip,
-    raw: &[(f64, [f64; 3])],
-    frames: std::ops::Range<usize>,
-    settings: &VerifySettings,
-) -> Vec<std::ops::Range<usize>> {
-    let step = settings.window_frames.max(2);
-    let pairs = frames.start..frames.end - 1;
-    let consecutive = || {
-        pairs
-            .clone()
-            .step_by(step)
-            .map(|s| s..(s + step).min(pairs.end))
-            .collect()
-    };
-    let Some(count) = settings.sampled_windows.filter(|&c| c > 0) else {
-        return consecutive();
-    };
-    if count * step >= pairs.len() {
-        return consecutive();
-    }
-    // Σ|Δω|² over the gyro's samples, as a prefix sum by sample.
-    let mut change = vec![0.0];
-    for w in raw.windows(2) {
-        let d: f64 = (0..3).map(|k| (w[1].1[k] - w[0].1[k]).powi(2)).sum();
-        let last = *change.last().expect("starts with zero");
-        change.push(last + if d.is_finite() { d } else { 0.0 });
-    }
-    let start_us = |n: usize| clip.frame(n).map_or(f64::NAN, |f| f.start_timestamp_us);
-    let index_at = |t: f64| raw.partition_point(|s| s.0 < t);
-    let excitation = |a: usize, b: usize| {
-        let (i, j) = (index_at(start_us(a)), index_at(start_us(b)));
-        if j > i + 1 {
-            change[j - 1] - change[i]
-        } else {
-            0.0
-        }
-    };
-    let stretch = pairs.len() as f64 / count as f64;
-    (0..count)
-        .map(|k| {
-            let from = pairs.start + (k as f64 * stretch) as usize;
-            let to = (pairs.start + ((k + 1) as f64 * stretch) as usize).min(pairs.end);
-            let last_start = to.saturating_sub(step).max(from);
-            let best = (from..=last_start)
-                .step_by((step / 3).max(1))
-                .max_by(|&a, &b| excitation(a, a + step).total_cmp(&excitation(b, b + step)))
-                .unwrap_or(from);
-            best..(best + step).min(pairs.end)
-        })
-        .collect()
 }
 
 /// Stage 1: decodes the frames of each window one after another (the next
@@ -878,87 +842,6 @@ fn fit_timing(
     }
 }
 
-/// Stage 7 with the clock: the window offsets and the clock model through
-/// them. When the clock drifts, a window's own offset changes across it and
-/// its σ grows with that change: the gyro is restamped by the model, the
-/// windows fitted again (what is left is small and sharp) and the model
-/// refitted to the model's offsets plus what is left, twice.
-fn clocked_windows(
-    clip: &Clip,
-    observations: &[Observation],
-    ctx: &Context<'_>,
-    raw: &[(f64, [f64; 3])],
-    integrate: impl Fn(&[(f64, [f64; 3])]) -> Option<GyroPath>,
-    spans: &[std::ops::Range<usize>],
-    settings: &VerifySettings,
-) -> (Vec<WindowOffset>, Option<ClockModel>) {
-    let mut windows = window_offsets(clip, observations, ctx, spans, settings);
-    let mut model = clock(&windows);
-    let origin_us = clip.frame(0).map_or(0.0, |f| f.start_timestamp_us);
-    for _ in 0..2 {
-        let Some(m) = model.as_ref().filter(|m| m.drifts()) else {
-            break;
-        };
-        let restamped: Vec<(f64, [f64; 3])> = raw
-            .iter()
-            .map(|&(t, r)| (m.frame_time_us(t, origin_us), r))
-            .collect();
-        let Some(path) = integrate(&restamped) else {
-            break;
-        };
-        let along = Context {
-            path: &path,
-            ..*ctx
-        };
-        let refined: Vec<WindowOffset> =
-            window_offsets(clip, observations, &along, spans, settings)
-                .into_iter()
-                .map(|w| WindowOffset {
-                    offset_ms: w.offset_ms + m.offset_ms_at(w.middle_s),
-                    ..w
-                })
-                .collect();
-        let Some(next) = clock(&refined) else {
-            break;
-        };
-        windows = refined;
-        model = Some(next);
-    }
-    (windows, model)
-}
-
-/// Stage 7: the offset fitted over each window (the range of its pairs'
-/// first frames), under the final reading.
-fn window_offsets(
-    clip: &Clip,
-    observations: &[Observation],
-    ctx: &Context<'_>,
-    spans: &[std::ops::Range<usize>],
-    settings: &VerifySettings,
-) -> Vec<WindowOffset> {
-    let origin_us = clip.frame(0).map_or(0.0, |f| f.start_timestamp_us);
-    spans
-        .iter()
-        .filter_map(|span| {
-            let inside: Vec<Observation> = observations
-                .iter()
-                .filter(|o| span.contains(&o.frame_a))
-                .cloned()
-                .collect();
-            let fit = estimate_offset(&inside, ctx, settings.range_ms, 1.0)?;
-            let middle_us = inside.iter().map(|o| o.time_a_us).sum::<f64>() / inside.len() as f64;
-            Some(WindowOffset {
-                first_frame: span.start + 1,
-                last_frame: span.end + 1,
-                middle_s: (middle_us - origin_us) * 1e-6,
-                offset_ms: fit.offset_ms,
-                sigma_ms: fit.sigma_ms,
-                observable: fit.observable,
-            })
-        })
-        .collect()
-}
-
 /// The offset, the stabilizer gains and the reading they establish, under
 /// `reading` (a gyro scale, a readout time or direction the pictures
 /// confirmed, stabilizer gains): the offset first, then the gains against the
@@ -1062,40 +945,5 @@ fn corrected(gains: &StabilizerEstimates) -> Model {
         ois: gain(&gains.ois),
         ibis: gain(&gains.ibis),
         ..Model::recorded(0.0)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::verify::clock::ClockKind;
-
-    fn window(middle_s: f64, offset_ms: f64) -> WindowOffset {
-        WindowOffset {
-            first_frame: 1,
-            last_frame: 2,
-            middle_s,
-            offset_ms,
-            sigma_ms: 0.1,
-            observable: true,
-        }
-    }
-
-    #[test]
-    fn the_clock_is_fitted_to_the_observable_windows_only() {
-        let mut windows = vec![window(0.0, 1.0), window(30.0, 1.5), window(60.0, 2.0)];
-        let mut stray = window(45.0, 40.0);
-        stray.observable = false;
-        windows.push(stray);
-        let c = clock(&windows).unwrap();
-        let p = c.first();
-        assert_eq!((c.kind, c.windows), (ClockKind::Linear, 3), "{c:?}");
-        assert!((p.ms_per_min - 1.0).abs() < 1e-9, "{c:?}");
-        // σ of a slope through three points 0.5 min apart, each ±0.1 ms.
-        assert!(
-            (p.sigma_ms_per_min - 0.1 / 0.5f64.sqrt()).abs() < 1e-9,
-            "{c:?}"
-        );
-        assert!(clock(&windows[..1]).is_none());
     }
 }
