@@ -97,7 +97,7 @@ fn main() {
 
 /// What `verify` decodes of a long 4K clip: 32 windows of 46 frames spread
 /// over a 60 s 3840×2160 60 fps H.264 file (a keyframe each second, as
-/// cameras write), each reached by seeking, scaled to 1920 px wide by ffmpeg
+/// cameras write), each reached by seeking, scaled to 1280 px wide by ffmpeg (verify's default)
 /// and turned grey. The file is made once into `target/` by ffmpeg's own
 /// test source. A 10-minute clip costs the same per window: the seek lands on
 /// the keyframe before it, wherever that is.
@@ -130,7 +130,7 @@ fn four_k_windows(ffmpeg: &std::path::Path) {
     let video = gyrolens_core::clip::VideoInfo::of_movie(&movie).expect("a video track");
     let mut reader =
         FrameReader::open_file(&path, &video.codec, DecoderPreference::Ffmpeg).expect("ffmpeg");
-    reader.limit_width(Some(1920));
+    reader.limit_width(Some(1280));
     let (windows, length) = (32, 46);
     let frames = video.frame_times_us.len();
     let start = std::time::Instant::now();

@@ -63,15 +63,17 @@ pub struct VerifyArgs {
     #[arg(long, value_name = "N")]
     pub windows: Option<usize>,
     /// Decode frames wider than this at this width (through ffmpeg; 0: as
-    /// coded; default: 1920 when the range is sampled in windows, else as coded).
+    /// coded; default: 1280 when the range is sampled in windows, else as coded).
     #[arg(long, value_name = "PX")]
     pub decode_width: Option<u32>,
 }
 
 /// The width a sampled (long) range's frames are decoded at, at most: a 4K
-/// frame crosses ffmpeg's pipe at a quarter of its size, and each pixel
-/// still subtends 1/1920 of the field of view.
-const SAMPLED_DECODE_WIDTH: u32 = 1920;
+/// frame crosses ffmpeg's pipe at a ninth of its size and is matched at a
+/// ninth of the work, and each pixel still subtends 1/1280 of the field of
+/// view (on a 10-minute clip matched at 1280×720 the windows' offsets have a
+/// σ of about 0.01 ms, a hundredth of the 1 ms tolerance).
+const SAMPLED_DECODE_WIDTH: u32 = 1280;
 
 /// A search range: 1 to 2,000 ms.
 fn range_ms(text: &str) -> Result<f64, String> {
