@@ -86,4 +86,42 @@ fn dic_usage_errors_say_what_is_missing() {
     ]);
     assert_eq!(r.code, Some(2));
     assert!(r.stderr.contains("odd"), "{}", r.stderr);
+    // Sizes whose arithmetic overflows, and a grid of no spacing.
+    for (flag, value, said) in [
+        ("--template", "18446744073709551615", "from 5 to 1001"),
+        ("--template", "1003", "from 5 to 1001"),
+        ("--grid", "0", "--grid must be at least 1"),
+    ] {
+        let r = run(&[
+            "dic",
+            clip.to_str().unwrap(),
+            "--frames",
+            "1,2",
+            flag,
+            value,
+        ]);
+        assert_eq!(r.code, Some(2), "{flag} {value}: {}", r.stderr);
+        assert!(r.stderr.contains(said), "{flag} {value}: {}", r.stderr);
+    }
+}
+
+#[test]
+fn points_past_the_picture_are_turned_down_one_by_one() {
+    let clip = demo_clip();
+    let dir = std::env::temp_dir().join(format!("gyrolens-dic-far-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let points = dir.join("points.txt");
+    std::fs::write(&points, "1e20 1e20\n100 100\n18446744073709551615 5\n").unwrap();
+    let r = run(&[
+        "dic",
+        clip.to_str().unwrap(),
+        "--frames",
+        "1,2",
+        "--points",
+        points.to_str().unwrap(),
+    ]);
+    std::fs::remove_dir_all(&dir).ok();
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    assert!(!r.stderr.contains("panicked"), "{}", r.stderr);
+    assert!(r.stdout.contains("of 3 points matched"), "{}", r.stdout);
 }

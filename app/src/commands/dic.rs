@@ -128,13 +128,19 @@ fn read_points(path: &Path) -> Result<Vec<[usize; 2]>, Failure> {
         .collect()
 }
 
+/// The largest template side, px (a template is matched inside one picture).
+const MAX_TEMPLATE: usize = 1001;
+
 /// Runs the command.
 pub fn run(args: &DicArgs) -> Result<(), Failure> {
-    if args.template < 5 || args.template.is_multiple_of(2) {
+    if args.template < 5 || args.template > MAX_TEMPLATE || args.template.is_multiple_of(2) {
         return Err(usage(format!(
-            "--template must be odd and at least 5, got {}",
+            "--template must be odd, from 5 to {MAX_TEMPLATE} px, got {}",
             args.template
         )));
+    }
+    if args.grid == 0 {
+        return Err(usage("--grid must be at least 1 px".into()));
     }
     if let Some(png) = &args.png {
         let inputs: Vec<&Path> = [

@@ -89,10 +89,12 @@ pub fn grid_points(
     spacing: usize,
     settings: &Settings,
 ) -> Vec<[usize; 2]> {
-    let reach = settings.template / 2 + settings.search + 1;
+    let reach = (settings.template / 2)
+        .saturating_add(settings.search)
+        .saturating_add(1);
     let spacing = spacing.max(1);
     let along = |n: usize| -> Vec<usize> {
-        if n <= 2 * reach {
+        if n <= reach.saturating_mul(2) {
             return Vec::new();
         }
         let span = n - 1 - 2 * reach;

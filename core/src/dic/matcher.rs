@@ -257,9 +257,20 @@ pub fn match_point(
             limit: settings.min_texture,
         });
     }
-    let (bx, by) = (x0 as i64 + predicted[0], y0 as i64 + predicted[1]);
-    let r = settings.search as i64;
-    if bx - r < 0 || by - r < 0 {
+    let (Ok(ax), Ok(ay)) = (i64::try_from(x0), i64::try_from(y0)) else {
+        return Err(Rejection::OffImage);
+    };
+    let (Some(bx), Some(by)) = (ax.checked_add(predicted[0]), ay.checked_add(predicted[1])) else {
+        return Err(Rejection::OffImage);
+    };
+    // A search wider than the picture leaves it whatever the point.
+    let Ok(r) = i64::try_from(settings.search) else {
+        return Err(Rejection::OffImage);
+    };
+    if settings.search > b.image.width.max(b.image.height) {
+        return Err(Rejection::OffImage);
+    }
+    if bx.checked_sub(r).is_none_or(|v| v < 0) || by.checked_sub(r).is_none_or(|v| v < 0) {
         return Err(Rejection::OffImage);
     }
     let surface = correlate(

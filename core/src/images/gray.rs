@@ -47,7 +47,9 @@ impl GrayImage {
 
     /// The `w × h` patch whose top-left pixel is (x, y), or `None` when it leaves the image.
     pub fn patch(&self, x: usize, y: usize, w: usize, h: usize) -> Option<GrayImage> {
-        (x + w <= self.width && y + h <= self.height)
+        let fits =
+            |at: usize, side: usize, limit: usize| at.checked_add(side).is_some_and(|e| e <= limit);
+        (fits(x, w, self.width) && fits(y, h, self.height))
             .then(|| Self::from_fn(w, h, |i, j| self.at(x + i, y + j)))
     }
 }
