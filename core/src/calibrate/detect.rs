@@ -6,6 +6,10 @@
 use calib_targets_chessboard::{
     ChessboardDetector, ChessboardParams, GrayImageView, default_chess_config, detect_corners,
 };
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::Duration;
+
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -13,6 +17,10 @@ use super::board::Board;
 use super::corner::{CornerRejection, CornerSettings, RefinedCorner, refine_corner};
 use crate::dic::field::median;
 use crate::images::gray::GrayImage;
+use crate::imported::contain::{ContainError, contained};
+
+/// The longest the chessboard detector may take on one view.
+const DETECTOR_BUDGET: Duration = Duration::from_secs(120);
 
 /// One inner corner of the board, found and refined.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -74,6 +82,10 @@ pub enum ViewRejection {
         /// The least a view needs.
         needed: usize,
     },
+    /// The chessboard detector (a dependency) failed inside or ran past its
+    /// budget: the view is skipped, the failure named.
+    #[error("the chessboard detector {0}")]
+    DetectorFailed(String),
     /// The view is too blurred (motion or focus).
     #[error("blurred: edges spread over {blur_px:.2} px (limit {limit_px:.2})")]
     Blurred {
@@ -93,6 +105,7 @@ impl ViewRejection {
             ViewRejection::LargerThanBoard { .. } => "a grid larger than the board",
             ViewRejection::TooFewCorners { .. } => "too few corners",
             ViewRejection::Blurred { .. } => "blurred",
+            ViewRejection::DetectorFailed(_) => "the detector failed",
         }
     }
 }
@@ -134,15 +147,35 @@ pub fn find_board(
     settings: &ViewSettings,
 ) -> Result<BoardView, ViewRejection> {
     let data = bytes(image);
-    let view = GrayImageView {
-        width: image.width,
-        height: image.height,
-        data: &data,
-    };
-    let cloud = detect_corners(&view, &default_chess_config());
-    let detector =
-        ChessboardDetector::new(ChessboardParams::default()).map_err(|_| ViewRejection::NoBoard)?;
-    let detection = detector.detect(&cloud).ok_or(ViewRejection::NoBoard)?;
+    let (width, height) = (image.width, image.height);
+    // The detector is a dependency: its panic or hang must not end the
+    // calibration, only skip this view.
+    let found = contained(
+        "chessboard detection",
+        DETECTOR_BUDGET,
+        Arc::new(AtomicBool::new(false)),
+        move || {
+            let view = GrayImageView {
+                width,
+                height,
+                data: &data,
+            };
+            let cloud = detect_corners(&view, &default_chess_config());
+            let detection = ChessboardDetector::new(ChessboardParams::default())
+                .ok()
+                .and_then(|d| d.detect(&cloud));
+            (cloud, detection)
+        },
+    );
+    let (cloud, detection) = found.map_err(|e| match e {
+        ContainError::Panicked { message, .. } => {
+            ViewRejection::DetectorFailed(format!("failed inside (a panic: {message})"))
+        }
+        ContainError::TimedOut { seconds, .. } => {
+            ViewRejection::DetectorFailed(format!("took longer than {seconds:.0} s"))
+        }
+    })?;
+    let detection = detection.ok_or(ViewRejection::NoBoard)?;
     let labelled: Vec<([i64; 2], [f64; 2], [f64; 2])> = detection
         .corners
         .iter()

@@ -6,8 +6,10 @@
 //! ([`super::outliers`]); the covariance of the intrinsics gives the
 //! projection's uncertainty anywhere in the frame ([`super::covariance`]).
 
-use levenberg_marquardt::LevenbergMarquardt;
-use nalgebra::{DMatrix, DVector, Vector3};
+use std::time::{Duration, Instant};
+
+use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
+use nalgebra::{DMatrix, DVector, Dyn, Owned, Vector3};
 use serde::Serialize;
 
 use super::board::Board;
@@ -93,6 +95,59 @@ pub enum CalibrationError {
     /// The fit ended with a lens that cannot project the corners.
     #[error("the fit did not converge to a lens that projects the corners")]
     Diverged,
+    /// The fit ran past its wall-clock budget.
+    #[error(
+        "the fit of {views} views took longer than {seconds:.0} s and was stopped (fewer views, or views that see the board better, fit faster)"
+    )]
+    OverBudget {
+        /// The budget, s.
+        seconds: f64,
+        /// Views fitted.
+        views: usize,
+    },
+}
+
+/// About the most evaluations of the residuals one fit may make: each step
+/// solves the whole problem (a fit that converges takes tens of steps).
+const MAX_EVALUATIONS: usize = 1000;
+
+/// The longest one calibration's fits may take together.
+pub const FIT_BUDGET: Duration = Duration::from_secs(60);
+
+/// The problem under a deadline: past it, or at parameters that are not
+/// finite, it has no residuals, which ends the minimiser.
+struct Budgeted<'a> {
+    problem: Problem<'a>,
+    deadline: Instant,
+}
+
+impl Budgeted<'_> {
+    /// Whether the minimiser may go on at the current parameters.
+    fn going(&self) -> bool {
+        Instant::now() <= self.deadline && self.problem.x.iter().all(|v| v.is_finite())
+    }
+}
+
+impl LeastSquaresProblem<f64, Dyn, Dyn> for Budgeted<'_> {
+    type ResidualStorage = Owned<f64, Dyn>;
+    type JacobianStorage = Owned<f64, Dyn, Dyn>;
+    type ParameterStorage = Owned<f64, Dyn>;
+
+    fn set_params(&mut self, x: &DVector<f64>) {
+        self.problem.set_params(x);
+    }
+
+    fn params(&self) -> DVector<f64> {
+        self.problem.params()
+    }
+
+    fn residuals(&self) -> Option<DVector<f64>> {
+        self.going().then(|| self.problem.residuals()).flatten()
+    }
+
+    fn jacobian(&self) -> Option<DMatrix<f64>> {
+        self.going().then(|| self.problem.jacobian()).flatten()
+    }
 }
 
 /// Fits `kind` to the corners of `views` (each a [`BoardView`] of `board`)
@@ -123,19 +178,34 @@ pub fn calibrate(
         })
         .collect();
     let x = start(kind, size, &all, views.len()).ok_or(CalibrationError::NoStart)?;
+    let deadline = Instant::now() + FIT_BUDGET;
     let solve = |seen: &[Seen], x: DVector<f64>| {
-        let problem = Problem {
-            kind,
-            size,
-            seen,
-            x,
+        let problem = Budgeted {
+            problem: Problem {
+                kind,
+                size,
+                seen,
+                x,
+            },
+            deadline,
         };
+        // The minimiser's evaluations are bounded: patience × (parameters + 1).
+        let patience = (MAX_EVALUATIONS / (problem.problem.x.len() + 1)).clamp(1, 200);
         let (solved, _) = LevenbergMarquardt::new()
-            .with_patience(200)
+            .with_patience(patience)
             .minimize(problem);
-        solved.x
+        if Instant::now() > deadline {
+            return Err(CalibrationError::OverBudget {
+                seconds: FIT_BUDGET.as_secs_f64(),
+                views: views.len(),
+            });
+        }
+        if solved.problem.x.iter().any(|v| !v.is_finite()) {
+            return Err(CalibrationError::Diverged);
+        }
+        Ok(solved.problem.x)
     };
-    let mut x = solve(&all, x);
+    let mut x = solve(&all, x)?;
     // Rejected by the rule of [`super::outliers`], refitted until the rejections settle.
     let mut keep = vec![true; all.len()];
     for _ in 0..REJECTION_ROUNDS {
@@ -152,7 +222,7 @@ pub fn calibrate(
         }
         keep = next;
         let kept: Vec<Seen> = kept_corners(&all, &keep);
-        x = solve(&kept, x);
+        x = solve(&kept, x)?;
     }
     let kept = kept_corners(&all, &keep);
     summarize(kind, size, views.len(), &all, &kept, &keep, x)
