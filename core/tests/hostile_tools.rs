@@ -59,3 +59,60 @@ fn templates_and_points_past_any_image_are_off_the_image() {
     assert_eq!(field.len(), far.len());
     assert!(field.iter().all(|p| p.result.is_err()), "{field:?}");
 }
+
+/// `verify` on a synthesized clip whose messages `poke` spoiled: the error.
+fn verify_spoiled(poke: impl Fn(&mut [gyrolens_core::schema::Main])) -> String {
+    use gyrolens_core::clip::Clip;
+    use gyrolens_core::container::{SampleTiming, telemetry_only_mp4};
+    use gyrolens_core::synth::{SynthConfig, synthesize};
+    use gyrolens_core::verify::pipeline::{VerifySettings, verify_clip};
+    let mut messages = synthesize(&SynthConfig {
+        frames: 20,
+        ..SynthConfig::default()
+    });
+    poke(&mut messages);
+    let bytes = telemetry_only_mp4(
+        &messages,
+        &SampleTiming::constant_rate(30.0, messages.len()),
+    )
+    .unwrap();
+    let clip = Clip::read("spoiled.mp4", &bytes, &mut |_| {}).unwrap();
+    let result = verify_clip(
+        &clip,
+        &mut |n| Err(format!("frame {n} is not decoded in this test")),
+        &VerifySettings::default(),
+        &mut |_, _| {},
+    );
+    match result {
+        Ok(_) => panic!("verified"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn telemetry_no_camera_could_record_is_refused_with_its_place() {
+    let said = verify_spoiled(|m| {
+        let f = m[5].frame.as_mut().unwrap();
+        f.imu[0].gyroscope_y = 1e30;
+    });
+    assert!(said.contains("(frame 6, imu[0]), gyroscope_y"), "{said}");
+    assert!(said.contains("past any gyro's range"), "{said}");
+    let said = verify_spoiled(|m| {
+        let before = m[6].frame.as_ref().unwrap().start_timestamp_us;
+        m[7].frame.as_mut().unwrap().start_timestamp_us = before - 1000.0;
+    });
+    assert!(said.starts_with("frame 8, start_timestamp_us"), "{said}");
+    assert!(said.contains("must run forward"), "{said}");
+    let said = verify_spoiled(|m| {
+        let f = m[3].frame.as_mut().unwrap();
+        assert!(!f.lens.is_empty(), "the synthesized clip has lens data");
+        f.lens[0].camera_intrinsic_matrix[0] = 1e30;
+    });
+    assert!(
+        said.starts_with("frame 4, lens[0].camera_intrinsic_matrix[0]"),
+        "{said}"
+    );
+    // Untouched, the clip gets as far as decoding its first frame.
+    let said = verify_spoiled(|_| {});
+    assert!(said.contains("is not decoded in this test"), "{said}");
+}

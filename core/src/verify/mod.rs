@@ -11,6 +11,7 @@ pub mod clock;
 pub mod findings;
 pub mod focal;
 pub mod gains;
+pub mod inputs;
 pub mod lens_lag;
 pub mod mapping;
 pub mod model;

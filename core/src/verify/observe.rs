@@ -70,6 +70,14 @@ pub enum VerifyError {
     /// The clip lacks what the camera's model needs (header, frames, gyro, lens).
     #[error(transparent)]
     Camera(#[from] CameraError),
+    /// The telemetry holds a value no camera could have recorded.
+    #[error("{place}: {message}")]
+    Unusable {
+        /// Where (frame, field, sample).
+        place: String,
+        /// What is wrong with it.
+        message: String,
+    },
     /// A frame could not be decoded.
     #[error("frame {frame}: {message}")]
     Decode {

@@ -9,6 +9,7 @@ use super::gains::{
     GainEstimate, GyroScaleEstimate, StabilizerEstimates, estimate_gyro_scale,
     estimate_stabilizers, offset_with_corrections,
 };
+use super::inputs::screen;
 use super::lens_lag::{LensLagRanking, rank_lens_lags};
 use super::mapping::{MappingRanking, rank_mappings};
 use super::model::{
@@ -279,6 +280,7 @@ pub fn verify_clip(
     if frames.start + 1 >= frames.end {
         return Err(CameraError::NoFrame(frames.start + 2).into());
     }
+    screen(clip, frames.clone())?;
     let recorded_raw = raw_gyro(clip);
     let windows = windows_of(clip, &recorded_raw, frames.clone(), settings.plan());
     let mut matched = match_frames(clip, frames.clone(), &windows, frame, settings, progress)?;
