@@ -21,6 +21,52 @@ pub struct ClockStep {
     pub ms_per_min: f64,
 }
 
+impl clock::OffsetPiece for ClockStep {
+    fn line(&self) -> (f64, f64, f64) {
+        (self.from_s, self.offset_ms, self.ms_per_min)
+    }
+}
+
+/// One kind of correction of [`Corrections`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Correction {
+    /// The gyro restamped by a clock model.
+    Clock,
+    /// The IMU axes.
+    ImuOrientation,
+    /// The readout time.
+    ReadoutUs,
+    /// The readout direction.
+    ReadoutDirection,
+    /// The gyro's scale.
+    GyroScale,
+    /// The gyro's bias.
+    GyroBiasDps,
+    /// The OIS record's gain and lag.
+    Ois,
+    /// The IBIS record's gain and lag.
+    Ibis,
+    /// The lens data's lag.
+    LensLagFrames,
+}
+
+impl Correction {
+    /// Its field's name in [`Corrections`] (and in a report's JSON).
+    pub fn name(self) -> &'static str {
+        match self {
+            Correction::Clock => "clock",
+            Correction::ImuOrientation => "imu_orientation",
+            Correction::ReadoutUs => "readout_us",
+            Correction::ReadoutDirection => "readout_direction",
+            Correction::GyroScale => "gyro_scale",
+            Correction::GyroBiasDps => "gyro_bias_dps",
+            Correction::Ois => "ois",
+            Correction::Ibis => "ibis",
+            Correction::LensLagFrames => "lens_lag_frames",
+        }
+    }
+}
+
 /// The gyro's offset as a function of time, to take off its timestamps.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ClockFix {
@@ -64,16 +110,7 @@ impl ClockFix {
 
     /// How late the gyro is at `time_s` since the first frame, ms.
     pub fn offset_ms_at(&self, time_s: f64) -> f64 {
-        let Some(p) = self
-            .pieces
-            .iter()
-            .rev()
-            .find(|p| time_s >= p.from_s)
-            .or(self.pieces.first())
-        else {
-            return 0.0;
-        };
-        p.offset_ms + p.ms_per_min * (time_s - p.from_s) / 60.0
+        clock::offset_on_pieces(&self.pieces, time_s)
     }
 }
 
@@ -189,25 +226,31 @@ impl Corrections {
 
     /// Each correction set, as (field name, what it does in words), in the
     /// order they are applied.
-    pub fn items(&self) -> Vec<(&'static str, String)> {
+    pub fn items(&self) -> Vec<(Correction, String)> {
         let mut out = Vec::new();
         if let Some(m) = &self.imu_orientation {
-            out.push(("imu_orientation", format!("IMU axes {m}")));
+            out.push((Correction::ImuOrientation, format!("IMU axes {m}")));
         }
         if let Some(d) = &self.readout_direction {
-            out.push(("readout_direction", format!("readout direction {d}")));
+            out.push((
+                Correction::ReadoutDirection,
+                format!("readout direction {d}"),
+            ));
         }
         if let Some(r) = self.readout_us {
-            out.push(("readout_us", format!("readout time {:.3} ms", r * 1e-3)));
+            out.push((
+                Correction::ReadoutUs,
+                format!("readout time {:.3} ms", r * 1e-3),
+            ));
         }
         if let Some(b) = self.gyro_bias_dps {
             out.push((
-                "gyro_bias_dps",
+                Correction::GyroBiasDps,
                 format!("gyro bias {:+.3}, {:+.3}, {:+.3} °/s off", b[0], b[1], b[2]),
             ));
         }
         if let Some(s) = self.gyro_scale {
-            out.push(("gyro_scale", format!("gyro rates × {s:.4}")));
+            out.push((Correction::GyroScale, format!("gyro rates × {s:.4}")));
         }
         if let Some(c) = &self.clock {
             let p = c.pieces.first().copied().unwrap_or(ClockStep {
@@ -216,7 +259,7 @@ impl Corrections {
                 ms_per_min: 0.0,
             });
             out.push((
-                "clock",
+                Correction::Clock,
                 format!(
                     "gyro restamped: {:+.3} ms at the first frame, {:+.3} ms/min{}",
                     -p.offset_ms,
@@ -229,13 +272,13 @@ impl Corrections {
                 ),
             ));
         }
-        for (name, gain) in [("ois", self.ois), ("ibis", self.ibis)] {
+        for (which, gain) in [(Correction::Ois, self.ois), (Correction::Ibis, self.ibis)] {
             if let Some(g) = gain {
                 out.push((
-                    name,
+                    which,
                     format!(
                         "{} record × {:.3}, {:+.2} ms later",
-                        name.to_uppercase(),
+                        which.name().to_uppercase(),
                         g.scale,
                         g.lag_ms
                     ),
@@ -243,26 +286,28 @@ impl Corrections {
             }
         }
         if let Some(k) = self.lens_lag_frames {
-            out.push(("lens_lag_frames", format!("lens data moved {k:+} frames")));
+            out.push((
+                Correction::LensLagFrames,
+                format!("lens data moved {k:+} frames"),
+            ));
         }
         out
     }
 
-    /// `self` without the corrections named (field names of [`Corrections::items`]).
-    pub fn without(&self, names: &[&str]) -> Self {
+    /// `self` without the corrections `left_out`.
+    pub fn without(&self, left_out: &[Correction]) -> Self {
         let mut c = self.clone();
-        for name in names {
-            match *name {
-                "clock" => c.clock = None,
-                "imu_orientation" => c.imu_orientation = None,
-                "readout_us" => c.readout_us = None,
-                "readout_direction" => c.readout_direction = None,
-                "gyro_scale" => c.gyro_scale = None,
-                "gyro_bias_dps" => c.gyro_bias_dps = None,
-                "ois" => c.ois = None,
-                "ibis" => c.ibis = None,
-                "lens_lag_frames" => c.lens_lag_frames = None,
-                _ => {}
+        for which in left_out {
+            match which {
+                Correction::Clock => c.clock = None,
+                Correction::ImuOrientation => c.imu_orientation = None,
+                Correction::ReadoutUs => c.readout_us = None,
+                Correction::ReadoutDirection => c.readout_direction = None,
+                Correction::GyroScale => c.gyro_scale = None,
+                Correction::GyroBiasDps => c.gyro_bias_dps = None,
+                Correction::Ois => c.ois = None,
+                Correction::Ibis => c.ibis = None,
+                Correction::LensLagFrames => c.lens_lag_frames = None,
             }
         }
         c
@@ -363,7 +408,7 @@ mod tests {
         };
         let items = all.items();
         assert_eq!(items.len(), 9);
-        let names: Vec<&str> = items.iter().map(|i| i.0).collect();
+        let names: Vec<Correction> = items.iter().map(|i| i.0).collect();
         assert!(all.without(&names).is_empty());
         let kept = all.without(&names[1..]);
         assert_eq!(kept.items().len(), 1);

@@ -72,24 +72,41 @@ pub struct ClockModel {
 /// The most pieces a model may have (Gyroflow users need 7–10 sync points on
 /// a drifting flight controller; more pieces than that are noise).
 pub const MAX_PIECES: usize = 10;
+/// A straight piece of an offset that changes with time.
+pub trait OffsetPiece {
+    /// Where it starts (s since the clip's first frame), the offset there
+    /// (ms) and its drift (ms per minute).
+    fn line(&self) -> (f64, f64, f64);
+}
+
+impl OffsetPiece for ClockPiece {
+    fn line(&self) -> (f64, f64, f64) {
+        (self.from_s, self.offset_ms, self.ms_per_min)
+    }
+}
+
+/// The offset at `time_s` of `pieces` (in time order; the first holds what
+/// is before it, the last what is after), ms; 0 without pieces.
+pub fn offset_on_pieces<P: OffsetPiece>(pieces: &[P], time_s: f64) -> f64 {
+    let Some((from_s, offset_ms, ms_per_min)) = pieces
+        .iter()
+        .rev()
+        .find(|p| time_s >= p.line().0)
+        .or(pieces.first())
+        .map(OffsetPiece::line)
+    else {
+        return 0.0;
+    };
+    offset_ms + ms_per_min * (time_s - from_s) / 60.0
+}
+
 /// The fewest windows a piece of a piecewise model is fitted to.
 const MIN_PIECE_WINDOWS: usize = 3;
 
 impl ClockModel {
-    /// The piece that holds `time_s` (the first before it, the last after).
-    pub fn piece_at(&self, time_s: f64) -> &ClockPiece {
-        self.pieces
-            .iter()
-            .rev()
-            .find(|p| time_s >= p.from_s)
-            .or(self.pieces.first())
-            .expect("a clock model has a piece")
-    }
-
     /// The offset at `time_s` s since the clip's first frame, ms.
     pub fn offset_ms_at(&self, time_s: f64) -> f64 {
-        let p = self.piece_at(time_s);
-        p.offset_ms + p.ms_per_min * (time_s - p.from_s) / 60.0
+        offset_on_pieces(&self.pieces, time_s)
     }
 
     /// The frames' time of a gyro stamp `stamp_us` (`origin_us`: the first

@@ -15,7 +15,7 @@ use std::sync::Arc;
 
 use eframe::egui::{self, Color32, Rect, Stroke, vec2};
 use egui_plot::{Legend, Line, Plot, PlotPoints, Points, VLine};
-use gyrolens_core::fix::corrections::Corrections;
+use gyrolens_core::fix::corrections::{Correction, Corrections};
 use gyrolens_core::images::colormap::colormap;
 use gyrolens_core::images::rgba::RgbaImage;
 use gyrolens_core::media::frames::DecoderPreference;
@@ -52,7 +52,7 @@ pub struct Optical {
     /// The corrected clip's file, as typed.
     fix_output: String,
     /// The corrections left out (their field names), for the clip they were chosen on.
-    fix_left_out: (Option<VerifyKey>, Vec<&'static str>),
+    fix_left_out: (Option<VerifyKey>, Vec<Correction>),
 }
 
 impl Optical {
@@ -203,13 +203,13 @@ impl Optical {
             "The video's bytes as they are, the telemetry corrected by what the pictures found:",
         );
         let left_out = &mut self.fix_left_out.1;
-        for (name, words) in found.items() {
-            let mut on = !left_out.contains(&name);
+        for (which, words) in found.items() {
+            let mut on = !left_out.contains(&which);
             if ui.checkbox(&mut on, words).changed() {
                 if on {
-                    left_out.retain(|n| *n != name);
+                    left_out.retain(|n| *n != which);
                 } else {
-                    left_out.push(name);
+                    left_out.push(which);
                 }
             }
         }
