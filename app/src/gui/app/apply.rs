@@ -70,7 +70,9 @@ impl GyrolensApp {
             }
             Command::ExportCsv => self.export_csv(),
             Command::ExportPng => self.export_png(ctx),
-            Command::WriteCorrected(path, corrections) => self.write_corrected(&path, &corrections),
+            Command::WriteCorrected(path, corrections) => {
+                self.write_corrected(ctx, &path, &corrections)
+            }
         }
     }
 }

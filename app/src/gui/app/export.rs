@@ -7,6 +7,7 @@ use eframe::egui;
 use gyrolens_core::export::csv::{CsvStream, write_csv_range};
 
 use super::GyrolensApp;
+use crate::gui::task::Task;
 use gyrolens_core::fix::apply::apply;
 use gyrolens_core::fix::corrections::Corrections;
 use gyrolens_core::fix::write_fixed;
@@ -99,41 +100,52 @@ impl GyrolensApp {
         ));
     }
 
-    /// A copy of the open clip with `corrections` written to `path`: the
-    /// video's bytes as they were, never over the file being read, whole or
-    /// not at all; what changed said in the status line.
-    pub(super) fn write_corrected(&mut self, path: &Path, corrections: &Corrections) {
+    /// A copy of the open clip with `corrections` written to `path`, off the
+    /// UI thread (a long clip's copy takes a while): the video's bytes as
+    /// they were, never over the file being read, whole or not at all; what
+    /// changed said in the status line when it is done.
+    pub(super) fn write_corrected(
+        &mut self,
+        ctx: &egui::Context,
+        path: &Path,
+        corrections: &Corrections,
+    ) {
         let Some(doc) = &self.doc else { return };
-        let mut clip = (*doc.clip).clone();
+        if self.writing.is_some() {
+            self.notice = Some("a corrected clip is being written already".into());
+            return;
+        }
+        let clip = std::sync::Arc::clone(&doc.clip);
+        let source = doc.source.clone();
         let input = self.input_file();
-        let inputs: Vec<&Path> = input.iter().map(PathBuf::as_path).collect();
-        let result = (|| -> Result<(Vec<String>, u64), String> {
-            let said = apply(&mut clip, corrections).map_err(|e| e.to_string())?;
-            gyrolens_core::partial::refuse_input(path, &inputs).map_err(|e| e.to_string())?;
-            let partial = gyrolens_core::partial::Partial::beside(path, "part");
-            let file = std::fs::File::create(&partial.0).map_err(|e| e.to_string())?;
-            let mut out = std::io::BufWriter::new(file);
-            let report = match &doc.source {
-                Source::Demo => write_fixed(&DEMO_CLIP, &clip, &mut out),
-                Source::File(p) => {
-                    let source = FileSource::open(p).map_err(|e| e.to_string())?;
-                    write_fixed(&source, &clip, &mut out)
-                }
-            }
-            .map_err(|e| e.to_string())?;
-            std::io::Write::flush(&mut out).map_err(|e| e.to_string())?;
-            drop(out);
-            partial.finish(path).map_err(|e| e.to_string())?;
-            Ok((said, report.output_bytes))
-        })();
-        self.notice = Some(match result {
-            Ok((said, bytes)) => format!(
-                "wrote {} ({bytes} bytes, the video as it was): {}",
-                path.display(),
-                said.join("; ")
-            ),
-            Err(e) => format!("cannot write {}: {e}", path.display()),
-        });
+        let (path, corrections) = (path.to_path_buf(), corrections.clone());
+        let ctx = ctx.clone();
+        let target = path.clone();
+        let task = Task::spawn(
+            "writing the corrected clip",
+            move || ctx.request_repaint(),
+            move |_| {
+                let inputs: Vec<&Path> = input.iter().map(PathBuf::as_path).collect();
+                write_corrected_clip(&clip, &source, &inputs, &path, &corrections)
+                    .map_err(|e| format!("cannot write {}: {e}", path.display()))
+            },
+        );
+        self.writing = Some((target, task));
+    }
+
+    /// The corrected clip's outcome, once written: into the status line.
+    pub(super) fn take_written(&mut self) {
+        if let Some(result) = self.writing.as_ref().and_then(|(_, t)| t.poll()) {
+            self.writing = None;
+            self.notice = Some(result.unwrap_or_else(|e| e));
+        }
+    }
+
+    /// Waits for a corrected clip being written (tests and headless rendering).
+    pub fn wait_for_writing(&mut self) {
+        if let Some((_, task)) = self.writing.take() {
+            self.notice = Some(task.wait().unwrap_or_else(|e| e));
+        }
     }
 
     /// Asks where the timelines PNG goes; it is taken of the next frame.
@@ -190,4 +202,38 @@ impl GyrolensApp {
             self.notice = Some(message);
         }
     }
+}
+
+/// `clip` with `corrections` put on it, written to `path` from the bytes of
+/// `source` (none of `inputs` written over): what changed, in words.
+fn write_corrected_clip(
+    clip: &gyrolens_core::clip::Clip,
+    source: &Source,
+    inputs: &[&Path],
+    path: &Path,
+    corrections: &Corrections,
+) -> Result<String, String> {
+    let mut clip = clip.clone();
+    let said = apply(&mut clip, corrections).map_err(|e| e.to_string())?;
+    gyrolens_core::partial::refuse_input(path, inputs).map_err(|e| e.to_string())?;
+    let partial = gyrolens_core::partial::Partial::beside(path, "part");
+    let file = std::fs::File::create(&partial.0).map_err(|e| e.to_string())?;
+    let mut out = std::io::BufWriter::new(file);
+    let report = match source {
+        Source::Demo => write_fixed(&DEMO_CLIP, &clip, &mut out),
+        Source::File(p) => {
+            let bytes = FileSource::open(p).map_err(|e| e.to_string())?;
+            write_fixed(&bytes, &clip, &mut out)
+        }
+    }
+    .map_err(|e| e.to_string())?;
+    std::io::Write::flush(&mut out).map_err(|e| e.to_string())?;
+    drop(out);
+    partial.finish(path).map_err(|e| e.to_string())?;
+    Ok(format!(
+        "wrote {} ({} bytes, the video as it was): {}",
+        path.display(),
+        report.output_bytes,
+        said.join("; ")
+    ))
 }

@@ -57,6 +57,8 @@ pub struct GyrolensApp {
     png_outcome: Arc<Mutex<Option<String>>>,
     /// A timelines PNG asked for, to be taken of the next frame.
     pending_png: Option<PathBuf>,
+    /// A corrected clip being written, and where.
+    writing: Option<(PathBuf, Task<String>)>,
     /// The lens profile (or a folder of them) every file is read through, if any.
     lens: Option<PathBuf>,
 }
@@ -92,6 +94,7 @@ impl GyrolensApp {
             frame_entry_error: None,
             png_outcome: Default::default(),
             pending_png: None,
+            writing: None,
             lens,
         };
         app.load(ctx, source);
@@ -162,6 +165,7 @@ impl GyrolensApp {
     /// Whether any view's background work is under way (headless rendering waits for it).
     pub fn busy(&self) -> bool {
         self.loading.is_some()
+            || self.writing.is_some()
             || self.preview.busy()
             || self.workbench.busy()
             || self.matching.busy()
@@ -172,6 +176,7 @@ impl GyrolensApp {
     /// headless rendering; a view may start more work when next drawn).
     pub fn wait_for_work(&mut self) {
         self.wait_for_load();
+        self.wait_for_writing();
         let view: &mut dyn View = match self.settings.mode {
             Mode::Inspect => &mut self.inspect,
             Mode::Preview => &mut self.preview,
@@ -184,7 +189,11 @@ impl GyrolensApp {
 
     /// The status line: a load's progress, a load's error, a notice.
     fn status(&mut self, ui: &mut egui::Ui) {
-        if self.loading.is_none() && self.error.is_none() && self.notice.is_none() {
+        if self.loading.is_none()
+            && self.writing.is_none()
+            && self.error.is_none()
+            && self.notice.is_none()
+        {
             return;
         }
         egui::Panel::bottom("status").show(ui, |ui| {
@@ -198,6 +207,14 @@ impl GyrolensApp {
                 });
                 ui.ctx()
                     .request_repaint_after(std::time::Duration::from_millis(50));
+            }
+            if let Some((path, _)) = &self.writing {
+                ui.horizontal(|ui| {
+                    ui.spinner();
+                    ui.label(format!("writing {}…", path.display()));
+                });
+                ui.ctx()
+                    .request_repaint_after(std::time::Duration::from_millis(100));
             }
             if let Some(e) = &self.error {
                 ui.colored_label(theme::GAP, format!("Could not open the file: {e}"));
@@ -220,6 +237,7 @@ impl GyrolensApp {
             self.finish_load(result);
         }
         self.take_png_outcome();
+        self.take_written();
         // Asked for last frame, taken of this one: the menu it was asked from has closed.
         if let Some(path) = self.pending_png.take() {
             self.request_png(&ctx, path);

@@ -107,7 +107,7 @@ fn the_corrections_found_are_ticked_and_written_into_a_corrected_clip() {
     let label = |name: &str| {
         items
             .iter()
-            .find(|i| i.0 == name)
+            .find(|i| i.0.name() == name)
             .map(|i| i.1.clone())
             .unwrap_or_else(|| panic!("no {name} correction in {items:?}"))
     };
@@ -127,7 +127,8 @@ fn the_corrections_found_are_ticked_and_written_into_a_corrected_clip() {
     let output = dir.join("late.fixed.mp4");
     assert_eq!(h.state().optical.fix_output, output.display().to_string());
     h.get_by_label("Write corrected clip").click();
-    h.run_steps(2);
+    // Written off the UI thread; the notice comes when it is done.
+    settle(&mut h);
     let notice = h.state().notice.clone().unwrap_or_default();
     assert!(notice.starts_with("wrote "), "{notice}");
     let read = |p: &std::path::Path| Clip::open(p, &mut |_| {}).unwrap();
