@@ -4,15 +4,12 @@
 
 use std::cell::Cell;
 
-use gyrolens_core::clip::Clip;
-use gyrolens_core::container::{SampleTiming, telemetry_only_mp4};
 use gyrolens_core::images::gray::GrayImage;
-use gyrolens_core::render::{RenderConfig, Renderer};
-use gyrolens_core::synth::faults::{Fault, Faults};
-use gyrolens_core::synth::{SynthConfig, synthesize};
+use gyrolens_core::render::Renderer;
 use gyrolens_core::verify::clock::ClockKind;
 use gyrolens_core::verify::findings::findings;
 use gyrolens_core::verify::pipeline::{VerifyReport, VerifySettings, verify_clip};
+use gyrolens_testkit::rendered as render_kit;
 
 /// A `seconds` long 320×180 clip with `faults`, verified over `windows`
 /// sampled windows; the report and how many frames were decoded.
@@ -34,25 +31,8 @@ fn sampled_within(
     seed: u64,
     range_ms: f64,
 ) -> (VerifyReport, usize) {
-    let config = RenderConfig {
-        synth: SynthConfig {
-            frames: seconds * 30,
-            width: 320,
-            height: 180,
-            seed,
-            faults: Faults::new(faults.iter().map(|f| Fault::parse(f).unwrap()).collect()).unwrap(),
-            ..SynthConfig::default()
-        },
-        noise_sigma: 1.0,
-        ..RenderConfig::default()
-    };
-    let messages = synthesize(&config.synth);
-    let bytes = telemetry_only_mp4(
-        &messages,
-        &SampleTiming::constant_rate(config.synth.fps, messages.len()),
-    )
-    .unwrap();
-    let clip = Clip::read("long.mp4", &bytes, &mut |_| {}).unwrap();
+    let config = render_kit::config(faults, (320, 180), seconds * 30, seed);
+    let clip = render_kit::telemetry_clip(&config, "long.mp4");
     let mut renderer = Renderer::new(&config);
     let decoded = Cell::new(0);
     let report = verify_clip(

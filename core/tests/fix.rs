@@ -5,15 +5,13 @@
 
 use gyrolens_core::check::{Options, Severity, check_clip};
 use gyrolens_core::clip::Clip;
-use gyrolens_core::container::{SampleTiming, telemetry_only_mp4};
 use gyrolens_core::fix::apply::apply;
 use gyrolens_core::fix::corrections::{ClockFix, Corrections};
 use gyrolens_core::images::gray::GrayImage;
-use gyrolens_core::render::{RenderConfig, Renderer};
-use gyrolens_core::synth::faults::{Fault, Faults};
-use gyrolens_core::synth::{SynthConfig, synthesize};
+use gyrolens_core::render::Renderer;
 use gyrolens_core::verify::findings::findings;
 use gyrolens_core::verify::pipeline::{VerifyReport, VerifySettings, verify_clip};
+use gyrolens_testkit::rendered as render_kit;
 
 /// A rendered 2 s 640×360 clip with `faults` planted: its telemetry and its frames.
 fn rendered(faults: &[&str], seed: u64, frames: usize) -> (Clip, Vec<GrayImage>) {
@@ -27,26 +25,9 @@ fn rendered_zooming(
     frames: usize,
     zoom: Option<(f64, f64)>,
 ) -> (Clip, Vec<GrayImage>) {
-    let config = RenderConfig {
-        synth: SynthConfig {
-            frames,
-            zoom,
-            width: 640,
-            height: 360,
-            seed,
-            faults: Faults::new(faults.iter().map(|f| Fault::parse(f).unwrap()).collect()).unwrap(),
-            ..SynthConfig::default()
-        },
-        noise_sigma: 1.0,
-        ..RenderConfig::default()
-    };
-    let messages = synthesize(&config.synth);
-    let bytes = telemetry_only_mp4(
-        &messages,
-        &SampleTiming::constant_rate(config.synth.fps, messages.len()),
-    )
-    .unwrap();
-    let clip = Clip::read("fix.mp4", &bytes, &mut |_| {}).unwrap();
+    let mut config = render_kit::config(faults, (640, 360), frames, seed);
+    config.synth.zoom = zoom;
+    let clip = render_kit::telemetry_clip(&config, "fix.mp4");
     let mut renderer = Renderer::new(&config);
     let pictures = (0..frames)
         .map(|n| GrayImage::from_rgba(&renderer.render_frame(n)))
