@@ -7,6 +7,9 @@ mod generated {
     include!(concat!(env!("OUT_DIR"), "/gyroflow.serde.rs"));
 }
 
+pub mod json_enum;
+pub mod json_float;
+
 pub use generated::*;
 
 /// The value of `Main.magic_string` in every conforming sample.

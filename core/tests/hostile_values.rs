@@ -170,3 +170,34 @@ fn every_model_refuses_more_coefficients_than_it_takes() {
         .unwrap_err();
     assert!(error.to_string().contains("got 300000"), "{error}");
 }
+
+#[test]
+fn hostile_values_survive_export_and_read_back_exactly() {
+    use gyrolens_core::export::jsonl::{read_jsonl, write_jsonl};
+    use prost::Message as _;
+    let base = synthesize(&SynthConfig {
+        frames: 12,
+        ..SynthConfig::default()
+    });
+    for seed in 1..=30u64 {
+        let mut messages = base.clone();
+        poke(&mut messages, seed * 7919);
+        let mut text = Vec::new();
+        write_jsonl(&messages, &mut text).unwrap();
+        let text = String::from_utf8(text).unwrap();
+        assert!(
+            !text.contains("null"),
+            "seed {seed}: a value written as null"
+        );
+        let read = read_jsonl(&text).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        assert_eq!(read.len(), messages.len());
+        for (k, (a, b)) in messages.iter().zip(&read).enumerate() {
+            // Bit for bit, NaN included (its bits are the one NaN both write).
+            assert_eq!(
+                a.encode_to_vec(),
+                b.encode_to_vec(),
+                "seed {seed}, message {k}"
+            );
+        }
+    }
+}
