@@ -7,15 +7,26 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 
-/// Lets a closed pipe end the program as it ends other command-line tools
-/// (`gyrolens dic … | head`): Rust ignores SIGPIPE, which turns every later
-/// `println!` into a panic.
-fn restore_sigpipe() {
-    #[cfg(unix)]
-    // SAFETY: called first in main, before any thread exists; SIG_DFL is a valid action.
-    unsafe {
-        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
-    }
+/// Lets a closed pipe on standard output end the program quietly, as it ends
+/// other command-line tools (`gyrolens dic … | head`), with the shell's code
+/// for it (141). SIGPIPE itself stays ignored (Rust's default), so that a
+/// child that dies under a pipe (ffmpeg, on a folder it cannot write) is an
+/// error that names what it said, not a silent end of gyrolens; only
+/// `println!`'s panic on a closed standard output is turned into the exit.
+fn quiet_on_closed_stdout() {
+    let previous = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let payload = info.payload();
+        let message = payload
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| payload.downcast_ref::<&str>().copied())
+            .unwrap_or_default();
+        if message.starts_with("failed printing to stdout") && message.contains("Broken pipe") {
+            std::process::exit(141);
+        }
+        previous(info);
+    }));
 }
 
 #[cfg(test)]
@@ -541,7 +552,7 @@ fn mistyped_command(args: &[std::ffi::OsString]) -> Option<String> {
 
 /// Parses the command line and runs it.
 pub fn main() -> ExitCode {
-    restore_sigpipe();
+    quiet_on_closed_stdout();
     quiet_runtime_dir();
     let args: Vec<std::ffi::OsString> = std::env::args_os().collect();
     if let Some(message) = mistyped_command(&args) {

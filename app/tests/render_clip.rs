@@ -348,3 +348,55 @@ fn the_assets_recipe_remakes_the_demo_clip() {
         |p: &std::path::Path| run(&["export", p.to_str().unwrap(), "--format", "jsonl"]).stdout;
     assert_eq!(jsonl(&out), jsonl(&demo));
 }
+
+#[test]
+fn ffmpeg_dying_under_the_pipe_is_an_error_that_names_it() {
+    if find_ffmpeg().is_none() {
+        println!("notice: no ffmpeg here; the pipe to it is not tried");
+        return;
+    }
+    // A frame rate ffmpeg refuses: it exits before reading a frame.
+    let dir = scratch("dying");
+    let out = dir.join("out.mp4");
+    let r = run(&[
+        "render",
+        "--encoder",
+        "ffmpeg",
+        "--size",
+        "64x36",
+        "--fps",
+        "1e-9",
+        "--seconds",
+        "0.1",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_ne!(r.code, Some(141), "killed by SIGPIPE: {}", r.stderr);
+    assert_ne!(r.code, None, "killed by a signal: {}", r.stderr);
+    assert_eq!(r.code, Some(1), "{}", r.stderr);
+    assert!(r.stderr.contains("ffmpeg"), "{}", r.stderr);
+}
+
+#[test]
+fn a_closed_standard_output_ends_the_program_quietly() {
+    use std::process::{Command, Stdio};
+    let mut child = Command::new(common::gyrolens())
+        .args([
+            "dic",
+            demo_clip().to_str().unwrap(),
+            "--frames",
+            "1,2",
+            "--grid",
+            "8",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The reader goes away at once, as `| head -0` does.
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(out.status.code(), Some(141), "{stderr}");
+}
