@@ -19,8 +19,7 @@ use gyrolens_core::fix::apply::apply;
 use gyrolens_core::fix::corrections::Corrections;
 use gyrolens_core::images::gray::GrayImage;
 use gyrolens_core::render::{RenderConfig, Renderer};
-use gyrolens_core::synth::faults::{Fault, Faults};
-use gyrolens_core::synth::{SynthConfig, synthesize};
+use gyrolens_core::synth::synthesize;
 use gyrolens_core::verify::pipeline::{VerifyReport, VerifySettings, verify_clip};
 
 /// Verifies a rendered clip; returns the report and the seconds spent verifying (rendering excluded).
@@ -74,24 +73,8 @@ fn verify_frames(
 }
 
 fn config(frames: usize, size: (u32, u32), seed: u64, faults: &[String]) -> RenderConfig {
-    RenderConfig {
-        synth: SynthConfig {
-            frames,
-            width: size.0,
-            height: size.1,
-            seed,
-            faults: Faults::new(
-                faults
-                    .iter()
-                    .map(|f| Fault::parse(f).expect("fault"))
-                    .collect(),
-            )
-            .expect("faults"),
-            ..SynthConfig::default()
-        },
-        noise_sigma: 1.0,
-        ..RenderConfig::default()
-    }
+    let faults: Vec<&str> = faults.iter().map(String::as_str).collect();
+    gyrolens_testkit::rendered::config(&faults, size, frames, seed)
 }
 
 fn speed() {
@@ -433,10 +416,7 @@ fn long() {
     println!(
         "long: a 10-minute {width}×{height} {fps} fps clip, IMU clock 300 ppm fast (18 ms/min), 2 ms late (rendering excluded):"
     );
-    let messages = synthesize(&cfg.synth);
-    let bytes = telemetry_only_mp4(&messages, &SampleTiming::constant_rate(fps, messages.len()))
-        .expect("telemetry");
-    let clip = Clip::read("long.mp4", &bytes, &mut |_| {}).expect("clip");
+    let clip = gyrolens_testkit::rendered::telemetry_clip(&cfg, "long.mp4");
     let mut renderer = Renderer::new(&cfg);
     let settings = VerifySettings {
         sampled_windows: default_sampled_windows(frames - 1),
