@@ -86,6 +86,17 @@ pub fn check(ctx: &Context<'_>, sink: &mut Sink<'_>) {
                 },
             );
         }
+        let unlisted = recovery.scan.damaged_count - recovery.scan.damaged.len();
+        if unlisted > 0 {
+            sink.emit(
+                "SAMPLE_DECODE_FAILED",
+                format!(
+                    "{unlisted} more messages do not survive whole (only the first {} are listed)",
+                    recovery.scan.damaged.len()
+                ),
+                Location::default(),
+            );
+        }
     } else if clip.telemetry.sample_entry != "gyrf" {
         sink.emit(
             "TELEMETRY_SAMPLE_ENTRY_NOT_GYRF",

@@ -17,6 +17,8 @@ const MAGIC_PREFIX: &[u8; 18] = b"\x0a\x10GyroflowProtobuf";
 const SCAN_BLOCK: usize = 8 << 20;
 /// Largest message the scan accepts (as for samples read through an index).
 const MAX_MESSAGE_BYTES: u64 = 256 << 20;
+/// Damaged messages whose place and reason a scan keeps (the rest are counted).
+pub const DAMAGED_DETAILS: usize = 64;
 /// Bytes first read for one message; grown as its fields need.
 const FIRST_WINDOW: u64 = 64 << 10;
 /// The media timescale of a recovered track: microseconds, as the messages' timestamps.
@@ -54,8 +56,10 @@ pub struct MissingFrames {
 pub struct Scan {
     /// Every intact message, in file order.
     pub samples: Vec<FoundSample>,
-    /// Messages that start but are cut or undecodable.
+    /// The first [`DAMAGED_DETAILS`] messages that start but are cut or undecodable.
     pub damaged: Vec<DamagedSample>,
+    /// How many messages start but are cut or undecodable, in all.
+    pub damaged_count: usize,
     /// Bytes scanned.
     pub scanned_bytes: u64,
 }
@@ -93,9 +97,7 @@ impl Recovery {
         if let Some(first) = self.scan.damaged.first() {
             text += &format!(
                 "; {} damaged (the first at byte {}: {})",
-                self.scan.damaged.len(),
-                first.offset,
-                first.reason
+                self.scan.damaged_count, first.offset, first.reason
             );
         }
         if !self.missing.is_empty() {
@@ -123,40 +125,66 @@ impl Recovery {
 }
 
 /// Scans all of `source` for telemetry messages.
+///
+/// Linear in the file's length on any data: the places where a message may
+/// start (its magic string) are found first, and each message is read only up
+/// to the next such place, so a field claiming more bytes than lie before the
+/// next message cannot make the scan read the rest of the file again for
+/// every start. A message whose fields run into the next one's magic string is
+/// damaged (an intact message never holds the 18-byte magic inside it).
 pub fn scan_telemetry(source: &dyn ByteSource) -> Scan {
     let len = source.len();
     let mut scan = Scan {
         scanned_bytes: len,
         ..Scan::default()
     };
+    let starts = magic_offsets(source, &mut scan);
+    for (k, &offset) in starts.iter().enumerate() {
+        let limit = starts.get(k + 1).copied().unwrap_or(len);
+        match message_at(source, offset, limit) {
+            Ok(size) => scan.samples.push(FoundSample { offset, size }),
+            Err(reason) => scan.note_damaged(offset, reason),
+        }
+    }
+    scan
+}
+
+impl Scan {
+    /// Records a damaged message, keeping the details of the first
+    /// [`DAMAGED_DETAILS`] and counting the rest.
+    fn note_damaged(&mut self, offset: u64, reason: String) {
+        self.damaged_count += 1;
+        if self.damaged.len() < DAMAGED_DETAILS {
+            self.damaged.push(DamagedSample { offset, reason });
+        }
+    }
+}
+
+/// The offsets of every magic string's field in `source`, in order; blocks
+/// that cannot be read are noted as damaged.
+fn magic_offsets(source: &dyn ByteSource, scan: &mut Scan) -> Vec<u64> {
+    let len = source.len();
     let finder = memchr::memmem::Finder::new(MAGIC_PREFIX);
     let overlap = MAGIC_PREFIX.len() as u64 - 1;
+    let mut offsets = Vec::new();
     let mut block_start = 0u64;
-    // Hits before this offset lie inside a message already taken.
-    let mut taken_until = 0u64;
     let mut block = Vec::new();
     while block_start < len {
         let block_len = (len - block_start).min(SCAN_BLOCK as u64);
         block.resize(block_len as usize, 0);
         if source.read_exact_at(block_start, &mut block).is_err() {
-            scan.damaged.push(DamagedSample {
-                offset: block_start,
-                reason: format!("cannot read {block_len} bytes at offset {block_start}"),
-            });
+            scan.note_damaged(
+                block_start,
+                format!("cannot read {block_len} bytes at offset {block_start}"),
+            );
             block_start += block_len;
             continue;
         }
         for hit in finder.find_iter(&block) {
             let offset = block_start + hit as u64;
-            if offset < taken_until {
-                continue;
-            }
-            match message_at(source, offset) {
-                Ok(size) => {
-                    scan.samples.push(FoundSample { offset, size });
-                    taken_until = offset + u64::from(size);
-                }
-                Err(reason) => scan.damaged.push(DamagedSample { offset, reason }),
+            // The overlap between blocks may find a hit twice.
+            if offsets.last().is_none_or(|last| *last < offset) {
+                offsets.push(offset);
             }
         }
         if block_start + block_len >= len {
@@ -164,12 +192,14 @@ pub fn scan_telemetry(source: &dyn ByteSource) -> Scan {
         }
         block_start += block_len - overlap.min(block_len - 1);
     }
-    scan
+    offsets
 }
 
-/// The length of the message starting at `offset`, or why it is not whole.
-fn message_at(source: &dyn ByteSource, offset: u64) -> Result<u32, String> {
-    let available = (source.len() - offset).min(MAX_MESSAGE_BYTES);
+/// The length of the message starting at `offset`, or why it is not whole;
+/// nothing at or after `limit` (the next message's start, or the file's end)
+/// belongs to it.
+fn message_at(source: &dyn ByteSource, offset: u64, limit: u64) -> Result<u32, String> {
+    let available = limit.saturating_sub(offset).min(MAX_MESSAGE_BYTES);
     let mut window = FIRST_WINDOW.min(available);
     loop {
         let bytes = source
@@ -185,6 +215,10 @@ fn message_at(source: &dyn ByteSource, offset: u64) -> Result<u32, String> {
                     format!(
                         "a field claims {needed} bytes, more than the {MAX_MESSAGE_BYTES}-byte limit"
                     )
+                } else if limit < source.len() {
+                    format!(
+                        "cut short: its fields need {needed} bytes but the next message starts {available} bytes after it"
+                    )
                 } else {
                     format!(
                         "cut short: its fields need {needed} bytes but only {available} remain in the file"
@@ -198,8 +232,8 @@ fn message_at(source: &dyn ByteSource, offset: u64) -> Result<u32, String> {
 
 /// Where the walk of a message's top-level fields got to.
 enum Walk {
-    /// The byte offset after each field, in order.
-    Ends(Vec<usize>),
+    /// Each field's number and the byte offset after it, in order.
+    Ends(Vec<(u64, usize)>),
     /// The fields go on past the bytes read: this many bytes are needed.
     NeedMore(u64),
 }
@@ -247,7 +281,7 @@ fn field_ends(bytes: &[u8], at_end: bool) -> Walk {
         } else {
             after_value
         };
-        ends.push(end);
+        ends.push((field, end));
         pos = end;
         last_field = field;
     }
@@ -256,23 +290,30 @@ fn field_ends(bytes: &[u8], at_end: bool) -> Walk {
 
 /// The longest run of whole fields that decodes as `Main`: all of them, or
 /// all but the last when the last one was foreign bytes that only looked
-/// like a field.
-fn decoded_length(bytes: &[u8], ends: &[usize]) -> Result<u32, String> {
-    let Some(&last) = ends.last() else {
+/// like a field. A run without a header or a frame (only the magic string
+/// and the version) is no sample: it carries nothing to read.
+fn decoded_length(bytes: &[u8], ends: &[(u64, usize)]) -> Result<u32, String> {
+    if ends.is_empty() {
         return Err("the magic string's field is cut short".into());
-    };
+    }
     let mut error = String::new();
-    for &end in [Some(last), ends.len().checked_sub(2).map(|i| ends[i])]
-        .iter()
-        .flatten()
-    {
+    for fields in [ends.len(), ends.len() - 1] {
+        let Some(&(_, end)) = fields.checked_sub(1).and_then(|i| ends.get(i)) else {
+            continue;
+        };
+        if !ends[..fields].iter().any(|(field, _)| *field >= 3) {
+            if error.is_empty() {
+                error = "it holds no header and no frame, only the magic string and version".into();
+            }
+            continue;
+        }
         match Main::decode(&bytes[..end]) {
             Ok(_) => return u32::try_from(end).map_err(|_| "message too large".to_owned()),
-            Err(e) if error.is_empty() => error = e.to_string(),
+            Err(e) if error.is_empty() => error = format!("it does not decode: {e}"),
             Err(_) => {}
         }
     }
-    Err(format!("the message does not decode: {error}"))
+    Err(format!("the message is not a sample: {error}"))
 }
 
 /// A protobuf varint at `pos`: its value and the offset after it.
@@ -290,15 +331,43 @@ fn varint(bytes: &[u8], pos: usize) -> Option<(u64, usize)> {
 /// Each sample's time in µs since the first frame, from the messages' own
 /// `start_timestamp_us` (a sample without a frame takes the next one's time).
 pub fn sample_times_us(messages: &[Option<Main>]) -> Vec<f64> {
-    let stamps: Vec<Option<f64>> = messages
+    times_from_stamps(
+        messages
+            .iter()
+            .map(|m| m.as_ref().and_then(frame_stamp))
+            .collect(),
+    )
+}
+
+/// [`sample_times_us`] of the messages a scan found, read from `source` one
+/// at a time (only their timestamps are kept).
+pub fn scanned_times_us(source: &dyn ByteSource, scan: &Scan) -> Vec<f64> {
+    let stamps = scan
+        .samples
         .iter()
-        .map(|m| {
-            m.as_ref()
-                .and_then(|m| m.frame.as_ref())
-                .map(|f| f.start_timestamp_us)
-                .filter(|t| t.is_finite())
+        .map(|s| {
+            source
+                .read_range(s.offset, u64::from(s.size))
+                .ok()
+                .and_then(|b| Main::decode(&b[..]).ok())
+                .as_ref()
+                .and_then(frame_stamp)
         })
         .collect();
+    times_from_stamps(stamps)
+}
+
+/// A message's frame start time, when it has a finite one.
+fn frame_stamp(message: &Main) -> Option<f64> {
+    message
+        .frame
+        .as_ref()
+        .map(|f| f.start_timestamp_us)
+        .filter(|t| t.is_finite())
+}
+
+/// Times since the first stamp, each missing one taking the next one's time.
+fn times_from_stamps(stamps: Vec<Option<f64>>) -> Vec<f64> {
     let first = stamps.iter().flatten().copied().next().unwrap_or(0.0);
     let mut next = None;
     let mut times: Vec<f64> = stamps
@@ -311,21 +380,6 @@ pub fn sample_times_us(messages: &[Option<Main>]) -> Vec<f64> {
         .collect();
     times.reverse();
     times
-}
-
-/// [`sample_times_us`] of the messages a scan found, read from `source`.
-pub fn scanned_times_us(source: &dyn ByteSource, scan: &Scan) -> Vec<f64> {
-    let messages: Vec<Option<Main>> = scan
-        .samples
-        .iter()
-        .map(|s| {
-            source
-                .read_range(s.offset, u64::from(s.size))
-                .ok()
-                .and_then(|b| Main::decode(&b[..]).ok())
-        })
-        .collect();
-    sample_times_us(&messages)
 }
 
 /// Runs of frames missing between recovered samples: a gap between two
@@ -451,6 +505,89 @@ mod tests {
         assert_eq!(scan.damaged[0].offset, cut_at);
         assert!(
             scan.damaged[0].reason.starts_with("cut short"),
+            "{}",
+            scan.damaged[0].reason
+        );
+    }
+
+    /// Bytes in memory that count what is read from them.
+    struct Counted {
+        bytes: Vec<u8>,
+        read: std::cell::Cell<u64>,
+    }
+
+    impl ByteSource for Counted {
+        fn len(&self) -> u64 {
+            self.bytes.len() as u64
+        }
+
+        fn read_exact_at(&self, offset: u64, buf: &mut [u8]) -> std::io::Result<()> {
+            self.read.set(self.read.get() + buf.len() as u64);
+            self.bytes.read_exact_at(offset, buf)
+        }
+    }
+
+    #[test]
+    fn starts_whose_fields_claim_the_rest_of_the_file_are_read_once() {
+        // 4,096 magic strings 64 bytes apart, each with a header field that
+        // claims all but the last few bytes of the file after it: reading every
+        // claim through would read the file's rest again for each start.
+        const UNIT: usize = 64;
+        const UNITS: usize = 4096;
+        let len = UNIT * UNITS;
+        let mut bytes = Vec::with_capacity(len);
+        for k in 0..UNITS {
+            let start = k * UNIT;
+            let mut unit = MAGIC_PREFIX.to_vec();
+            unit.extend_from_slice(b"\x10\x01\x1a");
+            // The claim as a three-byte varint (a longer form than needed is
+            // still a varint), so every unit has the same layout.
+            let claim = (len - (start + unit.len() + 3) - 8) as u64;
+            unit.extend_from_slice(&[
+                (claim & 0x7f) as u8 | 0x80,
+                ((claim >> 7) & 0x7f) as u8 | 0x80,
+                (claim >> 14) as u8,
+            ]);
+            unit.resize(UNIT, 0);
+            bytes.extend_from_slice(&unit);
+        }
+        let source = Counted {
+            bytes,
+            read: std::cell::Cell::new(0),
+        };
+        let scan = scan_telemetry(&source);
+        assert!(scan.samples.is_empty());
+        assert_eq!(scan.damaged_count, UNITS);
+        assert_eq!(scan.damaged.len(), DAMAGED_DETAILS);
+        assert!(
+            scan.damaged[0]
+                .reason
+                .contains("the next message starts 64 bytes after it"),
+            "{}",
+            scan.damaged[0].reason
+        );
+        assert!(
+            source.read.get() <= 3 * len as u64,
+            "read {} bytes of a {len}-byte file",
+            source.read.get()
+        );
+    }
+
+    #[test]
+    fn a_stub_of_magic_and_version_is_no_sample() {
+        let mut file = Vec::new();
+        for _ in 0..3 {
+            file.extend_from_slice(MAGIC_PREFIX);
+            file.extend_from_slice(b"\x10\x02");
+        }
+        let message = encoded(1).remove(0);
+        file.extend_from_slice(&message);
+        let scan = scan_telemetry(&&file[..]);
+        assert_eq!(scan.samples.len(), 1, "{:?}", scan.damaged);
+        assert_eq!(scan.samples[0].size as usize, message.len());
+        assert_eq!(scan.damaged_count, 3);
+        assert!(
+            scan.damaged[0].reason.contains("no header and no frame"),
             "{}",
             scan.damaged[0].reason
         );
