@@ -30,6 +30,26 @@ fn moov_offset(file: &[u8]) -> usize {
     BoxTree::read(&file).top(b"moov").expect("a moov").offset as usize
 }
 
+/// Each video frame's bytes and presentation time (µs), in decode order.
+fn timed_frames(bytes: &[u8]) -> Vec<(Vec<u8>, i64)> {
+    let movie = Movie::read(&bytes, &BoxTree::read(&bytes));
+    let track = movie
+        .tracks
+        .iter()
+        .find(|t| &t.handler_type.0 == b"vide")
+        .unwrap()
+        .clone();
+    track
+        .samples
+        .iter()
+        .map(|s| {
+            let data = bytes_of(bytes, (s.offset, s.size)).to_vec();
+            let t = track.presentation_time_us(s, movie.movie_timescale).round() as i64;
+            (data, t)
+        })
+        .collect()
+}
+
 #[test]
 fn every_intact_sample_of_a_cut_recording_is_recovered_identical() {
     let file = demo();
@@ -162,21 +182,9 @@ fn the_rebuilt_video_plays_in_the_original_order() {
     };
     let mut out = Vec::new();
     rebuild(&&file[..moov_offset(&file)], Some(&reference), &mut out).unwrap();
-    let times = |bytes: &[u8]| {
-        let movie = Movie::read(&bytes, &BoxTree::read(&bytes));
-        let track = movie
-            .tracks
-            .iter()
-            .find(|t| &t.handler_type.0 == b"vide")
-            .unwrap()
-            .clone();
-        // Each sample's presentation time, in decode order (the B-frames' reordering).
-        track
-            .samples
-            .iter()
-            .map(|s| track.presentation_time_us(s, movie.movie_timescale).round() as i64)
-            .collect::<Vec<i64>>()
-    };
+    // Each sample's presentation time, in decode order (the B-frames' reordering).
+    let times =
+        |bytes: &[u8]| -> Vec<i64> { timed_frames(bytes).into_iter().map(|f| f.1).collect() };
     assert_eq!(times(&out), times(&file));
 }
 
@@ -213,4 +221,87 @@ fn interleaved_video_and_telemetry_without_an_index_are_told_apart() {
         .map(|&p| bytes_of(&file, p).to_vec())
         .collect();
     assert_eq!(rebuilt, original);
+}
+
+#[test]
+fn a_placeholder_mdat_size_does_not_hide_the_video() {
+    let file = demo();
+    let reference = {
+        let movie = Movie::read(&&file[..], &BoxTree::read(&&file[..]));
+        ReferenceVideo::from_movie(&movie).unwrap()
+    };
+    let frames = indexed_samples(&file, b"vide").len();
+    let mut damaged = file[..moov_offset(&file)].to_vec();
+    let tree = BoxTree::read(&&damaged[..]);
+    let mdat = tree
+        .boxes
+        .iter()
+        .find(|b| &b.fourcc.0 == b"mdat")
+        .expect("an mdat")
+        .clone();
+    // The size a camera writes before any data: the header alone.
+    let at = mdat.offset as usize;
+    if mdat.large_size {
+        damaged[at + 8..at + 16].copy_from_slice(&16u64.to_be_bytes());
+    } else {
+        damaged[at..at + 4].copy_from_slice(&8u32.to_be_bytes());
+    }
+    let mut out = Vec::new();
+    let report = rebuild(&&damaged[..], Some(&reference), &mut out).expect("rebuilt");
+    assert_eq!(report.video_frames, Some(frames));
+    assert_eq!(
+        report.telemetry_samples,
+        indexed_samples(&file, b"meta").len()
+    );
+}
+
+#[test]
+fn a_reference_from_another_setup_is_refused_not_trusted() {
+    let file = demo();
+    let other = std::fs::read(
+        gyrolens_testkit::run::workspace_root().join("assets/examples/firmware-bug.mp4"),
+    )
+    .unwrap();
+    let reference = {
+        let movie = Movie::read(&&other[..], &BoxTree::read(&&other[..]));
+        ReferenceVideo::from_movie(&movie).unwrap()
+    };
+    let error = rebuild(
+        &&file[..moov_offset(&file)],
+        Some(&reference),
+        &mut Vec::new(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(error.contains("does not fit this recording"), "{error}");
+}
+
+#[test]
+fn a_lost_video_frame_leaves_its_place_so_later_frames_keep_their_time() {
+    let file = demo();
+    let reference = {
+        let movie = Movie::read(&&file[..], &BoxTree::read(&&file[..]));
+        ReferenceVideo::from_movie(&movie).unwrap()
+    };
+    let original = timed_frames(&file);
+    // Frame 70 in decode order is lost: its bytes are gone from the data.
+    let (lost_offset, lost_size) = indexed_samples(&file, b"vide")[70];
+    let mut damaged = file[..moov_offset(&file)].to_vec();
+    damaged.drain(lost_offset as usize..(lost_offset + u64::from(lost_size)) as usize);
+    let mut out = Vec::new();
+    let report = rebuild(&&damaged[..], Some(&reference), &mut out).expect("rebuilt");
+    assert_eq!(report.video_frames, Some(original.len() - 1));
+    assert_eq!(report.missing_video_frames, 1);
+    let rebuilt = timed_frames(&out);
+    // Shift both to the first frame shown, then every surviving frame is
+    // shown when it was.
+    let first = |v: &[(Vec<u8>, i64)]| v.iter().map(|f| f.1).min().unwrap();
+    let (a, b) = (first(&original), first(&rebuilt));
+    for (data, t) in &rebuilt {
+        let (_, was) = original
+            .iter()
+            .find(|(d, _)| d == data)
+            .expect("a frame of the original");
+        assert_eq!(t - b, was - a, "a frame moved in time");
+    }
 }

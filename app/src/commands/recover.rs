@@ -36,8 +36,14 @@ pub fn run(input: &Path, reference: Option<&Path>, out_path: &Path) -> Result<()
     super::finish(out)?;
     let video = match report.video_frames {
         Some(frames) => format!(
-            "{frames} video frames ({} keyframes) with the reference's H.264 setup",
-            report.keyframes
+            "{frames} video frames ({} keyframes) with the reference's H.264 setup{}",
+            report.keyframes,
+            match report.missing_video_frames {
+                0 => String::new(),
+                n => format!(
+                    " ({n} lost from the data: their places are left empty, so the frames after them keep their times)"
+                ),
+            }
         ),
         None => "no video (give --reference GOOD.mp4, a complete recording from the same camera and mode, to rebuild it)".into(),
     };

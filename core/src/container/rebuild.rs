@@ -95,6 +95,8 @@ pub struct RebuildReport {
     pub video_frames: Option<usize>,
     /// Of those, the ones holding an IDR picture.
     pub keyframes: usize,
+    /// Video frames lost from the data (places left empty in time).
+    pub missing_video_frames: usize,
     /// Bytes of the output.
     pub output_bytes: u64,
 }
@@ -121,6 +123,9 @@ pub fn rebuild(
         return Err(WriteError::UnsuitableVideo(
             "no H.264 sample with the reference's length prefixes was found in the data".into(),
         ));
+    }
+    if let Some(r) = reference {
+        reference_decodes(source, &video, r).map_err(WriteError::UnsuitableVideo)?;
     }
     let ftyp = FtypBox {
         major_brand: Brand::ISOM,
@@ -151,10 +156,11 @@ pub fn rebuild(
     }
     let movie_timescale = 1000;
     let mut traks = Vec::new();
+    let mut missing_video_frames = 0;
     if let Some(r) = reference {
         let sizes: Vec<u32> = video.iter().map(|v| v.size).collect();
         let display =
-            display_order(source, &video, r).unwrap_or_else(|| (0..video.len()).collect());
+            display_slots(source, &video, r).unwrap_or_else(|| (0..video.len()).collect());
         // Frames shown before they are decoded shift the presentation by this many frames.
         let delay = display
             .iter()
@@ -167,6 +173,8 @@ pub fn rebuild(
             .enumerate()
             .map(|(i, &d)| ((d + delay - i) as u32).saturating_mul(r.frame_duration))
             .collect();
+        let places = display.iter().max().map_or(0, |m| m + 1);
+        missing_video_frames = places.saturating_sub(video.len());
         let timing = SampleTiming {
             timescale: r.timescale,
             start: -((delay as i64) * i64::from(r.frame_duration)),
@@ -193,7 +201,7 @@ pub fn rebuild(
         let mut trak = track_box(&spec, &timing, &sizes, &video_offsets, movie_timescale);
         // The composition offsets push the last frame `delay` frames past the
         // media's end: the edit shows all of it, from the first frame shown.
-        let shown = (video.len() as u64 * u64::from(r.frame_duration) * u64::from(movie_timescale))
+        let shown = (places as u64 * u64::from(r.frame_duration) * u64::from(movie_timescale))
             / u64::from(r.timescale.max(1));
         if let Some(edit) = trak
             .edts_box
@@ -240,9 +248,10 @@ pub fn rebuild(
     out.write_all(&moov)?;
     Ok(RebuildReport {
         telemetry_samples: scan.samples.len(),
-        damaged_samples: scan.damaged.len(),
+        damaged_samples: scan.damaged_count,
         video_frames: reference.map(|_| video.len()),
         keyframes: video.iter().filter(|v| v.keyframe).count(),
+        missing_video_frames,
         output_bytes: at + moov.len() as u64,
     })
 }
@@ -285,11 +294,71 @@ fn telemetry_timing(source: &dyn ByteSource, scan: &Scan) -> SampleTiming {
     }
 }
 
-/// Each recovered access unit's position in display order, from its first
-/// slice's picture order count (`pic_order_cnt_type` 0, the one B-frames use;
-/// types 1 and 2 are taken as shown in decode order). `None` when the
-/// reference's parameter sets cannot be read.
-fn display_order(
+/// Access units decoded to prove that the reference's setup fits the data.
+const PROVING_FRAMES: usize = 48;
+
+/// Whether the reference's parameter sets decode the recovered video: of the
+/// first [`PROVING_FRAMES`] access units from the first keyframe, nine in
+/// ten must decode and give a picture (a frame lost from the data may spoil
+/// the few that refer to it). A reference from another mode of the camera
+/// (another size, profile or parameter-set id) parses a few slices and then
+/// fails or gives nothing, and a movie rebuilt with it would not play.
+fn reference_decodes(
+    source: &dyn ByteSource,
+    video: &[VideoSample],
+    reference: &ReferenceVideo,
+) -> Result<(), String> {
+    use rust_h264::decoder::OrderedDecoder;
+    use rust_h264::nal::{parse_avcc, parse_avcc_config};
+    let unfit =
+        |why: String| format!("the reference's H.264 setup does not fit this recording: {why}");
+    let config = parse_avcc_config(&reference.config).map_err(|e| unfit(e.to_string()))?;
+    let mut decoder = OrderedDecoder::new();
+    for nal in config.sps_nals.iter().chain(&config.pps_nals) {
+        decoder
+            .decode_nal(nal)
+            .map_err(|e| unfit(format!("its parameter sets: {e:?}")))?;
+    }
+    let first = video.iter().position(|v| v.keyframe).unwrap_or(0);
+    let proving = &video[first..video.len().min(first + PROVING_FRAMES)];
+    let (mut pictures, mut failures) = (0usize, Vec::new());
+    for (k, sample) in proving.iter().enumerate() {
+        let bytes = source
+            .read_range(sample.offset, u64::from(sample.size))
+            .map_err(|e| unfit(e.to_string()))?;
+        for nal in parse_avcc(&bytes, config.length_size) {
+            match decoder.decode_nal(&nal) {
+                Ok(out) => pictures += out.len(),
+                Err(e) => failures.push(format!(
+                    "video frame {} (at byte {}): {e:?}",
+                    first + k + 1,
+                    sample.offset
+                )),
+            }
+        }
+    }
+    pictures += decoder.flush().len();
+    if pictures * 10 < proving.len() * 9 {
+        return Err(unfit(format!(
+            "{} access units decoded to {pictures} pictures{}",
+            proving.len(),
+            failures.first().map_or(String::new(), |f| format!(
+                " ({} failed; the first, {f})",
+                failures.len()
+            ))
+        )));
+    }
+    Ok(())
+}
+
+/// Each recovered access unit's place in display order, counted in frame
+/// periods from the first frame shown, from its first slice's picture order
+/// count (`pic_order_cnt_type` 0, the one B-frames use; types 1 and 2 are
+/// taken as shown in decode order). A frame lost from the data leaves its
+/// place empty (a picture order count skipped inside a run between
+/// keyframes), so every later frame keeps its time against the telemetry.
+/// `None` when the reference's parameter sets cannot be read.
+fn display_slots(
     source: &dyn ByteSource,
     video: &[VideoSample],
     reference: &ReferenceVideo,
@@ -339,11 +408,30 @@ fn display_order(
         keys.push((gop, msb + lsb, i));
     }
     keys.sort_unstable();
-    let mut display = vec![0; video.len()];
-    for (position, &(_, _, decode)) in keys.iter().enumerate() {
-        display[decode] = position;
+    // The picture order count's step between frames shown one after another:
+    // the smallest seen, when every step is a whole number of it.
+    let steps: Vec<i64> = keys
+        .windows(2)
+        .filter(|w| w[0].0 == w[1].0)
+        .map(|w| w[1].1 - w[0].1)
+        .collect();
+    let step = steps.iter().copied().filter(|d| *d > 0).min().unwrap_or(1);
+    let regular = steps.iter().all(|d| *d > 0 && d % step == 0);
+    let mut slots = vec![0; video.len()];
+    let mut slot = 0usize;
+    for (k, &(gop, poc, decode)) in keys.iter().enumerate() {
+        if k > 0 {
+            let (before_gop, before_poc, _) = keys[k - 1];
+            let gap = if regular && before_gop == gop {
+                ((poc - before_poc) / step).max(1) as usize
+            } else {
+                1
+            };
+            slot += gap;
+        }
+        slots[decode] = slot;
     }
-    Some(display)
+    Some(slots)
 }
 
 /// The H.264 access units in the `mdat` payloads (or the whole file when
@@ -355,11 +443,26 @@ pub fn scan_video(
     length_size: usize,
 ) -> Vec<VideoSample> {
     let len = source.len();
+    // A camera that lost power leaves the `mdat` size it wrote first (a
+    // placeholder: 8, or a size that ends before its data does), so a
+    // payload runs on to the next sound top-level box, or the file's end.
     let mut regions: Vec<(u64, u64)> = tree
         .boxes
         .iter()
-        .filter(|b| &b.fourcc.0 == b"mdat")
-        .map(|b| (b.payload_offset(), b.offset.saturating_add(b.size).min(len)))
+        .enumerate()
+        .filter(|(_, b)| &b.fourcc.0 == b"mdat")
+        .map(|(k, b)| {
+            let declared = b.offset.saturating_add(b.size).min(len);
+            let next_sound = tree.boxes[k + 1..]
+                .iter()
+                .find(|n| {
+                    n.error.is_none()
+                        && n.offset >= declared
+                        && [b"moov", b"moof", b"mdat", b"free", b"skip"].contains(&&n.fourcc.0)
+                })
+                .map_or(len, |n| n.offset);
+            (b.payload_offset(), declared.max(next_sound).min(len))
+        })
         .collect();
     if regions.is_empty() {
         regions.push((0, len));
