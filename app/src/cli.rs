@@ -272,6 +272,10 @@ enum Command {
         /// Draw a straight grid over the output.
         #[arg(long)]
         grid: bool,
+        /// The largest picture decoded, in megapixels (a picture whose header
+        /// claims more is refused before it is decoded).
+        #[arg(long, value_name = "MEGAPIXELS", default_value = "100", value_parser = commands::parse_pixel_limit)]
+        max_pixels: gyrolens_core::images::limits::PixelLimit,
     },
     /// Render a view of the app headlessly to a PNG.
     Screenshot {
@@ -550,9 +554,25 @@ fn mistyped_command(args: &[std::ffi::OsString]) -> Option<String> {
     })
 }
 
+/// Ctrl-C, SIGTERM and SIGHUP end gyrolens with exit 130 after removing the
+/// half-written files of its outputs (destructors do not run on a signal).
+fn clean_up_on_signals() {
+    let installed = ctrlc::set_handler(|| {
+        gyrolens_core::partial::remove_unfinished();
+        eprintln!("gyrolens: interrupted; the unfinished outputs were removed");
+        std::process::exit(130);
+    });
+    if let Err(e) = installed {
+        eprintln!(
+            "gyrolens: cannot watch for Ctrl-C ({e}): an interrupted write may leave a hidden partial file"
+        );
+    }
+}
+
 /// Parses the command line and runs it.
 pub fn main() -> ExitCode {
     quiet_on_closed_stdout();
+    clean_up_on_signals();
     quiet_runtime_dir();
     let args: Vec<std::ffi::OsString> = std::env::args_os().collect();
     if let Some(message) = mistyped_command(&args) {
@@ -632,6 +652,7 @@ pub fn main() -> ExitCode {
             output,
             fov,
             grid,
+            max_pixels,
         } => match (input, clip.as_ref().filter(|_| lens.is_none())) {
             (None, Some(clip)) => {
                 commands::lens::run_undistort_clip(clip, frames.as_deref(), &output, fov, grid)
@@ -640,7 +661,9 @@ pub fn main() -> ExitCode {
                 let source = lens.or(clip).unwrap_or_default();
                 let input = input.unwrap_or_default();
                 commands::lens::load(&source, frame).and_then(|l| {
-                    commands::lens::run_undistort(&l, &input, &output, fov, grid, &source)
+                    commands::lens::run_undistort(
+                        &l, &input, &output, fov, grid, &source, max_pixels,
+                    )
                 })
             }
         },

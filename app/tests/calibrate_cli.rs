@@ -256,3 +256,43 @@ fn usage_errors_say_what_is_wrong() {
         assert!(r.stderr.contains(says), "{args:?}: {}", r.stderr);
     }
 }
+
+#[test]
+fn no_output_replaces_a_still_or_the_other_output() {
+    let dir = scratch("outputs");
+    let stills = dir.join("stills");
+    std::fs::create_dir_all(&stills).unwrap();
+    let picture = gyrolens_core::images::rgba::RgbaImage::new(64, 48).encode_png();
+    for name in ["f001.png", "f004.png"] {
+        std::fs::write(stills.join(name), &picture).unwrap();
+    }
+    let s = |p: &Path| p.to_str().unwrap().to_owned();
+    let (f001, f004) = (s(&stills.join("f001.png")), s(&stills.join("f004.png")));
+    let (profile, report) = (s(&dir.join("lens.json")), s(&dir.join("report.json")));
+    let folder = s(&stills);
+    let common = [
+        "calibrate",
+        folder.as_str(),
+        "--board",
+        "9x6",
+        "--square",
+        "25mm",
+    ];
+    let cases: [(&[&str], &str); 3] = [
+        (&["-o", &f001, "--report", &report], "is an input"),
+        (&["-o", &profile, "--report", &f004], "is an input"),
+        (&["-o", &profile, "--report", &profile], "both name"),
+    ];
+    for (args, says) in cases {
+        let r = run(&[&common[..], args].concat());
+        assert_eq!(r.code, Some(2), "{args:?}: {}", r.stderr);
+        assert!(r.stderr.contains(says), "{args:?}: {}", r.stderr);
+    }
+    let r = run(&["calibrate", &folder, "--board", "9x6", "--square", "30"]);
+    assert_eq!(r.code, Some(2), "{}", r.stderr);
+    assert!(r.stderr.contains("with its unit"), "{}", r.stderr);
+    for name in ["f001.png", "f004.png"] {
+        assert_eq!(std::fs::read(stills.join(name)).unwrap(), picture, "{name}");
+    }
+    assert!(!dir.join("lens.json").exists());
+}

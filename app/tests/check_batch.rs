@@ -91,3 +91,50 @@ fn junit_and_json_carry_every_file() {
     ]);
     assert_eq!(none.code, Some(2), "{}", none.stderr);
 }
+
+#[test]
+fn a_walk_takes_regular_files_only_and_follows_no_link() {
+    use std::os::unix::fs::symlink;
+    let dir = folder("special");
+    let outside = folder("outside");
+    // A loop back into the tree, a link out of it, a link to a clip inside,
+    // a hidden work-in-progress file and a FIFO named like a clip.
+    symlink(".", dir.join("loop")).unwrap();
+    symlink(&outside, dir.join("out")).unwrap();
+    symlink(dir.join("a-demo.mp4"), dir.join("again.mp4")).unwrap();
+    std::fs::copy(demo_clip(), dir.join(".a-demo.mp4.x7Qz.part")).unwrap();
+    let fifo = dir.join("pipe.mp4");
+    let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+    let has_fifo = made.is_ok_and(|s| s.success());
+    let r = common::run_with_limit(
+        &["check", dir.to_str().unwrap()],
+        std::time::Duration::from_secs(60),
+    );
+    assert_ne!(r.code, None, "the walk hung: {}", r.stderr);
+    let last = r.stdout.lines().last().unwrap_or_default();
+    assert_eq!(last, "3 files: 2 failed, 1 passed", "{}", r.stdout);
+    assert!(
+        !r.stdout.contains("loop") && !r.stdout.contains("again"),
+        "{}",
+        r.stdout
+    );
+    if !has_fifo {
+        eprintln!("no mkfifo here: the FIFO case is not tried");
+        return;
+    }
+    // Named on its own, a FIFO is refused at once, not waited on.
+    for command in ["check", "info"] {
+        let r = common::run_with_limit(
+            &[command, fifo.to_str().unwrap()],
+            std::time::Duration::from_secs(20),
+        );
+        assert_ne!(r.code, None, "{command} blocked on a FIFO");
+        assert_ne!(r.code, Some(0), "{command}: {}", r.stdout);
+        assert!(
+            format!("{}{}", r.stdout, r.stderr).contains("FIFO"),
+            "{command}: {}{}",
+            r.stdout,
+            r.stderr
+        );
+    }
+}

@@ -125,3 +125,56 @@ fn points_past_the_picture_are_turned_down_one_by_one() {
     assert!(!r.stderr.contains("panicked"), "{}", r.stderr);
     assert!(r.stdout.contains("of 3 points matched"), "{}", r.stdout);
 }
+
+#[test]
+fn a_picture_claiming_400_megapixels_is_refused_before_it_is_decoded() {
+    let dir = std::env::temp_dir().join(format!("gyrolens-huge-{}", std::process::id()));
+    let stills = dir.join("stills");
+    std::fs::create_dir_all(&stills).unwrap();
+    let huge = stills.join("huge.png");
+    std::fs::write(
+        &huge,
+        gyrolens_testkit::pictures::huge_png_header(20_000, 20_000),
+    )
+    .unwrap();
+    let path = huge.to_str().unwrap();
+    let lens = gyrolens_testkit::run::workspace_root().join("assets/demo_lens.json");
+    let out = dir.join("out.png");
+    for args in [
+        vec!["dic", path, path],
+        vec![
+            "undistort",
+            "--lens",
+            lens.to_str().unwrap(),
+            path,
+            "-o",
+            out.to_str().unwrap(),
+        ],
+        vec![
+            "calibrate",
+            stills.to_str().unwrap(),
+            "--board",
+            "9x6",
+            "--square",
+            "30mm",
+        ],
+    ] {
+        let r = run(&args);
+        assert_ne!(r.code, Some(0), "{args:?}");
+        assert!(
+            r.stderr.contains("20000×20000 px (400.0 megapixels)")
+                || r.stdout.contains("20000×20000 px (400.0 megapixels)"),
+            "{args:?}: {}{}",
+            r.stdout,
+            r.stderr
+        );
+    }
+    let r = run(&["dic", path, path, "--max-pixels", "0"]);
+    assert_eq!(r.code, Some(2));
+    assert!(
+        r.stderr.contains("positive number of megapixels"),
+        "{}",
+        r.stderr
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -400,3 +400,54 @@ fn a_closed_standard_output_ends_the_program_quietly() {
     assert!(!stderr.contains("panicked"), "{stderr}");
     assert_eq!(out.status.code(), Some(141), "{stderr}");
 }
+
+#[test]
+fn an_interrupted_render_leaves_no_half_written_file() {
+    use std::process::{Command, Stdio};
+    let dir = scratch("interrupted");
+    let out = dir.join("long.mp4");
+    for signal in ["INT", "TERM"] {
+        let child = Command::new(common::gyrolens())
+            .args([
+                "render",
+                "--size",
+                "320x192",
+                "--seconds",
+                "120",
+                "--encoder",
+            ])
+            .arg("openh264")
+            .arg("-o")
+            .arg(&out)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Wait until the render has begun writing its hidden partial file.
+        let started = std::time::Instant::now();
+        let hidden = || {
+            std::fs::read_dir(&dir)
+                .unwrap()
+                .filter_map(|e| e.ok())
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.starts_with('.'))
+                .collect::<Vec<_>>()
+        };
+        while hidden().is_empty() && started.elapsed().as_secs() < 60 {
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
+        assert!(!hidden().is_empty(), "the render never started writing");
+        let sent = Command::new("kill")
+            .arg(format!("-{signal}"))
+            .arg(child.id().to_string())
+            .status()
+            .unwrap();
+        assert!(sent.success());
+        let ended = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&ended.stderr);
+        assert_eq!(ended.status.code(), Some(130), "SIG{signal}: {stderr}");
+        assert!(stderr.contains("interrupted"), "{stderr}");
+        assert!(hidden().is_empty(), "SIG{signal} left {:?}", hidden());
+        assert!(!out.exists());
+    }
+}

@@ -83,9 +83,35 @@ pub struct FileSource {
     len: u64,
 }
 
+/// Refuses a path that is not a regular file (following links) before it
+/// is opened: opening a FIFO blocks until something writes to it, and a
+/// device or a socket has no length to read.
+pub fn require_regular_file(path: &Path) -> io::Result<()> {
+    use std::os::unix::fs::FileTypeExt as _;
+    let kind = std::fs::metadata(path)?.file_type();
+    let what = if kind.is_file() {
+        return Ok(());
+    } else if kind.is_dir() {
+        "a folder"
+    } else if kind.is_fifo() {
+        "a FIFO (named pipe)"
+    } else if kind.is_char_device() || kind.is_block_device() {
+        "a device"
+    } else if kind.is_socket() {
+        "a socket"
+    } else {
+        "not a file"
+    };
+    Err(io::Error::new(
+        io::ErrorKind::InvalidInput,
+        format!("{what}, not a regular file: not read"),
+    ))
+}
+
 impl FileSource {
-    /// Opens `path` for reading.
+    /// Opens `path` for reading (a regular file only: see [`require_regular_file`]).
     pub fn open(path: &Path) -> io::Result<Self> {
+        require_regular_file(path)?;
         let file = File::open(path)?;
         let len = file.metadata()?.len();
         Ok(Self { file, len })

@@ -6,7 +6,7 @@
 
 use gyrolens_core::calibrate::board::Board;
 use gyrolens_core::calibrate::detect::{BoardView, ViewRejection, ViewSettings, find_board};
-use gyrolens_core::calibrate::fit::calibrate;
+use gyrolens_core::calibrate::fit::{CalibrationError, calibrate, calibrate_within};
 use gyrolens_core::calibrate::kind::Kind;
 use gyrolens_core::images::gray::GrayImage;
 use gyrolens_core::lens::Lens;
@@ -14,6 +14,7 @@ use gyrolens_core::render::scene::Target;
 use gyrolens_core::render::still::{TruthPoints, still_view};
 use gyrolens_core::synth::SynthConfig;
 use gyrolens_core::synth::truth::Truth;
+use std::time::Duration;
 
 /// Each inner corner's (column, row) and where the truth projects it, px.
 type TruthCorners = TruthPoints;
@@ -209,6 +210,13 @@ fn a_fisheye_lens_is_recovered_where_the_corners_were_seen() {
         views.push(find_board(&image, &board(), &ViewSettings::default()).expect("a board"));
         seen.extend(truth.iter().map(|t| t.1));
     }
+    // A fit out of time stops and says so (the budget that keeps a hopeless
+    // fit from spinning for minutes).
+    let stopped = calibrate_within(&views, &board(), [640, 360], Kind::Fisheye, Duration::ZERO);
+    assert!(
+        matches!(stopped, Err(CalibrationError::OverBudget { views: 8, .. })),
+        "{stopped:?}"
+    );
     let fitted = calibrate(&views, &board(), [640, 360], Kind::Fisheye).expect("a lens");
     let truth = truth_lens();
     assert!(fitted.rms_px < 0.02, "rms {}", fitted.rms_px);
@@ -376,13 +384,20 @@ fn a_folder_of_stills_is_calibrated_judged_and_exported() {
     rgba(&empty)
         .write_png(&dir.join("wall.png"))
         .expect("written");
+    // The first view again, as a copy and as a board that did not move
+    // (other noise): each is a repeat, left out.
+    std::fs::copy(dir.join("view0.png"), dir.join("view0r.png")).expect("copied");
+    let (still, _) = view(&calibration_target(0), 2.0, 999);
+    rgba(&still)
+        .write_png(&dir.join("view0s.png"))
+        .expect("written");
     let mut pictures = Pictures::open(&dir).expect("the stills");
     assert!(!pictures.is_video());
-    assert_eq!(pictures.len(), 9);
+    assert_eq!(pictures.len(), 11);
     let settings = SessionSettings::new(board(), vec![Kind::Fisheye, Kind::Generic { terms: 5 }]);
     let mut steps = 0;
     let report = run_session(&mut pictures, &settings, &mut |_, _, _| steps += 1).expect("a run");
-    assert!(steps >= 9);
+    assert!(steps >= 11);
     assert_eq!(report.size, [640, 360]);
     assert_eq!(report.views.len(), 8);
     let wall = report
@@ -391,6 +406,20 @@ fn a_folder_of_stills_is_calibrated_judged_and_exported() {
         .find(|s| s.label == "wall.png")
         .expect("listed");
     assert_eq!(wall.outcome, Outcome::Rejected(ViewRejection::NoBoard));
+    for name in ["view0r.png", "view0s.png"] {
+        let repeat = report
+            .searched
+            .iter()
+            .find(|s| s.label == name)
+            .expect("listed");
+        match &repeat.outcome {
+            Outcome::Rejected(ViewRejection::Repeated { of, rms_px }) => {
+                assert_eq!(of, "view0.png", "{name}");
+                assert!(*rms_px < 0.1, "{name}: {rms_px}");
+            }
+            other => panic!("{name}: {other:?}"),
+        }
+    }
     let fisheye = report.exported().expect("a fisheye");
     let truth = truth_lens();
     for cell in 0..report.coverage.grid.cells() {

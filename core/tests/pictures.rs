@@ -2,10 +2,12 @@
 //! the built-in H.264 decoder must be the same frames, and stills decode.
 
 use gyrolens_core::clip::Clip;
+use gyrolens_core::images::limits::PixelLimit;
 use gyrolens_core::images::rgba::RgbaImage;
 use gyrolens_core::media::ffmpeg::{FfmpegFrames, find_ffmpeg};
 use gyrolens_core::media::frames::{DecoderPreference, FrameReader};
 use gyrolens_core::media::still::{decode_still, read_still};
+use gyrolens_testkit::pictures::huge_png_header;
 use gyrolens_testkit::run::{demo_clip, workspace_root};
 
 /// Mean absolute difference per channel (RGB).
@@ -93,13 +95,38 @@ fn ffmpeg_errors_name_the_file() {
 #[test]
 fn a_jpeg_still_decodes_as_ffmpeg_decodes_it() {
     let dir = workspace_root().join("testkit/fixtures/still");
-    let jpeg = read_still(&dir.join("frame1.jpg")).unwrap();
-    let png = read_still(&dir.join("frame1_ffmpeg.png")).unwrap();
+    let limit = PixelLimit::default();
+    let jpeg = read_still(&dir.join("frame1.jpg"), limit).unwrap();
+    let png = read_still(&dir.join("frame1_ffmpeg.png"), limit).unwrap();
     assert_eq!((jpeg.width, jpeg.height), (320, 180));
     let d = mean_difference(&jpeg, &png);
     // Decoders may differ in IDCT and chroma upsampling, by about a level.
     assert!(d < 1.0, "our JPEG decode vs FFmpeg's: {d:.2}");
     let bytes = std::fs::read(dir.join("frame1.jpg")).unwrap();
-    let e = decode_still(&bytes[..40], "cut.jpg").unwrap_err();
+    let e = decode_still(&bytes[..40], "cut.jpg", limit).unwrap_err();
     assert!(e.to_string().contains("cut.jpg"), "{e}");
+}
+
+#[test]
+fn a_truncated_jpeg_is_an_error_not_a_grey_lower_half() {
+    let dir = workspace_root().join("testkit/fixtures/still");
+    let bytes = std::fs::read(dir.join("frame1.jpg")).unwrap();
+    let cut = &bytes[..bytes.len() * 6 / 10];
+    let e = decode_still(cut, "cut.jpg", PixelLimit::default()).unwrap_err();
+    assert!(e.to_string().contains("truncated"), "{e}");
+    assert!(e.to_string().contains("cut.jpg"), "{e}");
+}
+
+#[test]
+fn a_picture_over_the_pixel_limit_is_refused_from_its_header() {
+    let png = huge_png_header(20_000, 20_000);
+    let e = decode_still(&png, "huge.png", PixelLimit::default()).unwrap_err();
+    let text = e.to_string();
+    assert!(text.contains("huge.png"), "{text}");
+    assert!(text.contains("20000×20000 px (400.0 megapixels)"), "{text}");
+    // The limit is what refuses: a lower one refuses a small picture too.
+    let small = RgbaImage::new(30, 20).encode_png();
+    assert!(decode_still(&small, "s.png", PixelLimit::default()).is_ok());
+    let e = decode_still(&small, "s.png", PixelLimit::megapixels(0.0005)).unwrap_err();
+    assert!(e.to_string().contains("30×20 px"), "{e}");
 }

@@ -2,7 +2,7 @@
 //! video or a folder of stills — the views chosen, each model fitted with its
 //! uncertainty, the fit cross-validated, the profile written.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::anyhow;
 use gyrolens_core::calibrate::board::Board;
@@ -52,6 +52,10 @@ pub struct CalibrateArgs {
     /// Where to write the whole report as JSON (views, corners, residuals, maps).
     #[arg(long)]
     pub report: Option<PathBuf>,
+    /// The largest picture decoded, in megapixels (a picture whose header
+    /// claims more is refused before it is decoded).
+    #[arg(long, value_name = "MEGAPIXELS", default_value = "100", value_parser = super::parse_pixel_limit)]
+    pub max_pixels: gyrolens_core::images::limits::PixelLimit,
 }
 
 /// Runs `gyrolens calibrate`.
@@ -63,17 +67,30 @@ pub fn run(args: &CalibrateArgs) -> Result<(), Failure> {
         .map(|m| Kind::parse(m))
         .collect::<Result<Vec<_>, _>>()
         .map_err(|e| Failure::Usage(e.into()))?;
-    let inputs = [args.input.as_path()];
-    for out in [&args.output, &args.report].into_iter().flatten() {
-        super::refuse_overwriting(out, &inputs)?;
-    }
     let mut pictures = Pictures::open(&args.input).map_err(|e| match e {
         InputError::Io { .. } | InputError::NoStills(_) => Failure::Usage(e.into()),
         other => Failure::Unreadable(other.into()),
     })?;
+    // Every still is an input, not only the folder that holds them.
+    let files = pictures.files();
+    let inputs: Vec<&Path> = std::iter::once(args.input.as_path())
+        .chain(files.iter().map(PathBuf::as_path))
+        .collect();
+    for out in [&args.output, &args.report].into_iter().flatten() {
+        super::refuse_overwriting(out, &inputs)?;
+    }
+    if let (Some(profile), Some(report)) = (&args.output, &args.report)
+        && super::same_target(profile, report)
+    {
+        return Err(Failure::Usage(anyhow!(
+            "-o and --report both name {}: give them different files",
+            profile.display()
+        )));
+    }
     let mut settings = SessionSettings::new(board, kinds);
     settings.max_views = args.max_views as usize;
     settings.max_searched = args.searched as usize;
+    settings.pixel_limit = args.max_pixels;
     let mut reading = Reporter::with_unit("reading", "pictures");
     let mut fitting = Reporter::with_unit("fitting", "steps");
     let report = run_session(

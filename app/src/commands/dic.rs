@@ -12,6 +12,7 @@ use gyrolens_core::dic::matcher::{Prepared, Settings, SubPixel};
 use gyrolens_core::dic::peak::Quadratic;
 use gyrolens_core::dic::surface::Normalization;
 use gyrolens_core::images::gray::GrayImage;
+use gyrolens_core::images::limits::PixelLimit;
 use gyrolens_core::media::still::read_still;
 
 use crate::Failure;
@@ -61,14 +62,18 @@ pub struct DicArgs {
     /// Draw the field on image B into this PNG.
     #[arg(long)]
     pub png: Option<std::path::PathBuf>,
+    /// The largest picture decoded, in megapixels (a picture whose header
+    /// claims more is refused before it is decoded).
+    #[arg(long, value_name = "MEGAPIXELS", default_value = "100", value_parser = super::parse_pixel_limit)]
+    pub max_pixels: gyrolens_core::images::limits::PixelLimit,
 }
 
 fn usage(message: String) -> Failure {
     Failure::Usage(anyhow!(message))
 }
 
-fn still(path: &Path) -> Result<GrayImage, Failure> {
-    let img = read_still(path).map_err(|e| usage(format!("{}: {e}", path.display())))?;
+fn still(path: &Path, limit: PixelLimit) -> Result<GrayImage, Failure> {
+    let img = read_still(path, limit).map_err(|e| usage(format!("{}: {e}", path.display())))?;
     Ok(GrayImage::from_rgba(&img))
 }
 
@@ -154,7 +159,7 @@ pub fn run(args: &DicArgs) -> Result<(), Failure> {
         super::refuse_overwriting(png, &inputs)?;
     }
     let (a, b) = match (&args.b, args.frames.is_empty()) {
-        (Some(b), true) => (still(&args.a)?, still(b)?),
+        (Some(b), true) => (still(&args.a, args.max_pixels)?, still(b, args.max_pixels)?),
         (None, false) => frames(&args.a, &args.frames)?,
         (Some(_), false) => return Err(usage("give image B or --frames, not both".into())),
         (None, true) => {

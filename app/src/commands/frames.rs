@@ -54,8 +54,9 @@ impl FrameSink {
                 .map_err(|e| usage(format!("cannot create {}: {e}", out.display())))?;
             return Ok(FrameSink::Pictures(out.to_path_buf()));
         }
-        let partial = Partial::beside(out, "part.mp4");
-        let writer = VideoWriter::create(&partial.0, size.0, size.1, fps, crf, encoder)
+        let partial = Partial::reserve(out, "part.mp4")
+            .map_err(|e| usage(format!("cannot write beside {}: {e}", out.display())))?;
+        let writer = VideoWriter::create(partial.path(), size.0, size.1, fps, crf, encoder)
             .map_err(|e| usage(e.to_string()))?;
         Ok(FrameSink::Video(Box::new(writer), partial))
     }
@@ -66,10 +67,7 @@ impl FrameSink {
             FrameSink::Video(writer, _) => writer.write(picture).map_err(|e| e.to_string()),
             FrameSink::Pictures(dir) => {
                 let path = dir.join(format!("frame_{:05}.png", frame + 1));
-                let partial = Partial::beside(&path, "part");
-                picture.write_png(&partial.0).map_err(|e| e.to_string())?;
-                partial
-                    .finish(&path)
+                gyrolens_core::partial::write_complete(&path, &picture.encode_png(), &[])
                     .map_err(|e| format!("{}: {e}", path.display()))
             }
         }

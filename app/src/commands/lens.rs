@@ -400,6 +400,7 @@ pub fn run_undistort(
     fov: f64,
     grid: bool,
     lens_file: &Path,
+    limit: gyrolens_core::images::limits::PixelLimit,
 ) -> Result<(), Failure> {
     let inputs: &[&Path] = &[input, lens_file];
     if !(fov > 0.0 && fov.is_finite()) {
@@ -407,8 +408,8 @@ pub fn run_undistort(
             "--fov must be positive, got {fov}"
         )));
     }
-    let src =
-        gyrolens_core::media::still::read_still(input).map_err(|e| Failure::Usage(e.into()))?;
+    let src = gyrolens_core::media::still::read_still(input, limit)
+        .map_err(|e| Failure::Usage(e.into()))?;
     let scaled = lens.lens.scaled_to(src.width, src.height);
     let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
     let out = undistort(&src, &scaled, fov, grid, threads);

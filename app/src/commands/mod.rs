@@ -17,6 +17,7 @@ pub mod stabilize;
 pub mod synth;
 pub mod verify;
 
+use gyrolens_core::images::limits::PixelLimit;
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::Path;
@@ -104,6 +105,13 @@ pub fn refuse_overwriting(output: &Path, inputs: &[&Path]) -> Result<(), Failure
     gyrolens_core::partial::refuse_input(output, inputs).map_err(|e| Failure::Usage(e.into()))
 }
 
+/// Whether two output paths name one file: the same existing file, or the
+/// same absolute path.
+pub fn same_target(a: &Path, b: &Path) -> bool {
+    gyrolens_core::partial::same_file(a, b)
+        || matches!((std::path::absolute(a), std::path::absolute(b)), (Ok(x), Ok(y)) if x == y)
+}
+
 /// Where a command writes: standard output, or a file that appears only when
 /// complete (written beside it under a hidden name, flushed, synced and
 /// renamed, so a failure half way leaves whatever was there before).
@@ -128,8 +136,7 @@ pub fn output(path: Option<&Path>, inputs: &[&Path]) -> Result<Output, Failure> 
     Ok(match path {
         Some(p) => {
             refuse_overwriting(p, inputs)?;
-            let partial = gyrolens_core::partial::Partial::beside(p, "part");
-            let file = File::create(&partial.0)
+            let (partial, file) = gyrolens_core::partial::Partial::create(p, "part")
                 .with_context(|| format!("cannot create {}", p.display()))?;
             Output {
                 writer: Box::new(BufWriter::with_capacity(1 << 20, file)),
@@ -152,7 +159,7 @@ pub fn finish(mut out: Output) -> Result<(), Failure> {
     }
     drop(out.writer);
     if let Some((partial, target)) = out.file {
-        File::open(&partial.0)
+        File::open(partial.path())
             .and_then(|f| f.sync_all())
             .and_then(|()| partial.finish(&target))
             .with_context(|| format!("cannot write {}", target.display()))?;
@@ -174,6 +181,16 @@ pub fn written(result: io::Result<()>) -> Result<(), Failure> {
     match result {
         Err(e) if e.kind() == io::ErrorKind::BrokenPipe => Ok(()),
         other => Ok(other?),
+    }
+}
+
+/// Parses `--max-pixels`: the largest picture decoded, in megapixels.
+pub fn parse_pixel_limit(text: &str) -> Result<PixelLimit, String> {
+    match text.trim().parse::<f64>() {
+        Ok(mp) if mp.is_finite() && mp > 0.0 => Ok(PixelLimit::megapixels(mp)),
+        _ => Err(format!(
+            "expected a positive number of megapixels, got '{text}'"
+        )),
     }
 }
 

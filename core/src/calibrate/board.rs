@@ -45,10 +45,12 @@ impl Board {
             count(rows).ok_or_else(bad_corners)?,
         ];
         let text = square.trim();
+        // A unit is always asked for: a bare 30 could be millimetres or
+        // centimetres, and a wrong guess scales every pose.
         let (number, metres_per_unit) = [("mm", 1e-3), ("cm", 1e-2), ("m", 1.0)]
             .into_iter()
             .find_map(|(unit, scale)| text.strip_suffix(unit).map(|n| (n, scale)))
-            .unwrap_or((text, 1e-3));
+            .ok_or_else(|| BadBoard::Square(square.to_string()))?;
         let square_m = number
             .trim()
             .parse::<f64>()
@@ -98,7 +100,7 @@ mod tests {
         assert!((b.square_m - 0.025).abs() < 1e-15);
         assert!((Board::parse("9X6", "2.5cm").unwrap().square_m - 0.025).abs() < 1e-15);
         assert!((Board::parse(" 9 x 6 ", "0.025m").unwrap().square_m - 0.025).abs() < 1e-15);
-        assert!((Board::parse("9×6", "30").unwrap().square_m - 0.03).abs() < 1e-15);
+        assert!((Board::parse("9×6", "30mm").unwrap().square_m - 0.03).abs() < 1e-15);
         assert_eq!(b.corners(), 54);
         assert_eq!(b.point(2, 1), [0.05, 0.025, 0.0]);
         assert_eq!(b.to_string(), "9x6 inner corners, 25 mm squares");
@@ -112,7 +114,7 @@ mod tests {
                 "{corners}"
             );
         }
-        for square in ["", "mm", "-3mm", "0", "NaNmm", "inf", "3 furlongs"] {
+        for square in ["", "mm", "-3mm", "0", "30", "NaNmm", "inf", "3 furlongs"] {
             assert!(
                 matches!(Board::parse("9x6", square), Err(BadBoard::Square(_))),
                 "{square}"

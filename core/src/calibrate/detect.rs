@@ -56,6 +56,36 @@ pub struct BoardView {
     pub square_px: f64,
 }
 
+/// Two views closer than this (rms over their corners) show one board pose.
+pub const REPEATED_VIEW_PX: f64 = 0.1;
+
+impl BoardView {
+    /// The rms distance, px, between this view's corners and `other`'s
+    /// when both saw nearly the same corners (nine in ten of each view's
+    /// labels shared); `None` when they saw different parts of the board.
+    pub fn rms_distance_to(&self, other: &BoardView) -> Option<f64> {
+        let theirs: std::collections::HashMap<[u32; 2], [f64; 2]> = other
+            .corners
+            .iter()
+            .map(|c| (c.grid, c.corner.position))
+            .collect();
+        let shared: Vec<f64> = self
+            .corners
+            .iter()
+            .filter_map(|c| {
+                let p = theirs.get(&c.grid)?;
+                let (dx, dy) = (c.corner.position[0] - p[0], c.corner.position[1] - p[1]);
+                Some(dx * dx + dy * dy)
+            })
+            .collect();
+        let most = self.corners.len().max(other.corners.len());
+        if shared.is_empty() || shared.len() * 10 < most * 9 {
+            return None;
+        }
+        Some((shared.iter().sum::<f64>() / shared.len() as f64).sqrt())
+    }
+}
+
 /// Why a view gives no usable board.
 #[derive(Debug, Clone, PartialEq, Serialize, thiserror::Error)]
 pub enum ViewRejection {
@@ -86,6 +116,18 @@ pub enum ViewRejection {
     /// budget: the view is skipped, the failure named.
     #[error("the chessboard detector {0}")]
     DetectorFailed(String),
+    /// The board is where an earlier view saw it: the same picture again, or
+    /// a board that did not move. A repeat adds no information on the lens
+    /// and would make the cross-validation's halves agree by construction.
+    #[error(
+        "the same board pose as {of} (corners {rms_px:.3} px apart): a repeated view adds nothing"
+    )]
+    Repeated {
+        /// The earlier view.
+        of: String,
+        /// The rms distance between their corners, px.
+        rms_px: f64,
+    },
     /// The view is too blurred (motion or focus).
     #[error("blurred: edges spread over {blur_px:.2} px (limit {limit_px:.2})")]
     Blurred {
@@ -106,6 +148,7 @@ impl ViewRejection {
             ViewRejection::TooFewCorners { .. } => "too few corners",
             ViewRejection::Blurred { .. } => "blurred",
             ViewRejection::DetectorFailed(_) => "the detector failed",
+            ViewRejection::Repeated { .. } => "a repeated view",
         }
     }
 }

@@ -151,12 +151,24 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Budgeted<'_> {
 }
 
 /// Fits `kind` to the corners of `views` (each a [`BoardView`] of `board`)
-/// in frames of `size` (width, height).
+/// in frames of `size` (width, height), within [`FIT_BUDGET`].
 pub fn calibrate(
     views: &[BoardView],
     board: &Board,
     size: [u32; 2],
     kind: Kind,
+) -> Result<Calibration, CalibrationError> {
+    calibrate_within(views, board, size, kind, FIT_BUDGET)
+}
+
+/// [`calibrate`] stopped with [`CalibrationError::OverBudget`] once its fits
+/// have taken `budget`.
+pub fn calibrate_within(
+    views: &[BoardView],
+    board: &Board,
+    size: [u32; 2],
+    kind: Kind,
+    budget: Duration,
 ) -> Result<Calibration, CalibrationError> {
     if views.len() < MIN_VIEWS {
         return Err(CalibrationError::TooFewViews {
@@ -178,7 +190,7 @@ pub fn calibrate(
         })
         .collect();
     let x = start(kind, size, &all, views.len()).ok_or(CalibrationError::NoStart)?;
-    let deadline = Instant::now() + FIT_BUDGET;
+    let deadline = Instant::now() + budget;
     let solve = |seen: &[Seen], x: DVector<f64>| {
         let problem = Budgeted {
             problem: Problem {
@@ -196,7 +208,7 @@ pub fn calibrate(
             .minimize(problem);
         if Instant::now() > deadline {
             return Err(CalibrationError::OverBudget {
-                seconds: FIT_BUDGET.as_secs_f64(),
+                seconds: budget.as_secs_f64(),
                 views: views.len(),
             });
         }

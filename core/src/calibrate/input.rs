@@ -8,6 +8,7 @@ use crate::clip::{Clip, VideoInfo};
 use crate::container::Movie;
 use crate::container::tree::BoxTree;
 use crate::images::gray::GrayImage;
+use crate::images::limits::PixelLimit;
 use crate::lens::source::clip_facts;
 use crate::media::frames::{DecoderPreference, FrameReader};
 use crate::media::still::read_still;
@@ -51,6 +52,7 @@ pub enum Pictures {
 
 /// A video's frames through one decoder.
 pub struct VideoPictures {
+    path: PathBuf,
     movie: Movie,
     video: VideoInfo,
     frames: FrameReader,
@@ -105,11 +107,20 @@ impl Pictures {
         )
         .map_err(|e| InputError::Decoder(e.to_string()))?;
         Ok(Self::Video(Box::new(VideoPictures {
+            path: path.to_path_buf(),
             movie,
             video,
             frames,
             camera,
         })))
+    }
+
+    /// The files read: every still, or the video.
+    pub fn files(&self) -> Vec<PathBuf> {
+        match self {
+            Self::Video(v) => vec![v.path.clone()],
+            Self::Stills(s) => s.clone(),
+        }
     }
 
     /// How many pictures there are.
@@ -163,8 +174,8 @@ impl Pictures {
         }
     }
 
-    /// Picture `index` in grey.
-    pub fn gray(&mut self, index: usize) -> Result<GrayImage, String> {
+    /// Picture `index` in grey (a still over `limit` is refused).
+    pub fn gray(&mut self, index: usize, limit: PixelLimit) -> Result<GrayImage, String> {
         let label = self.label(index);
         let rgba = match self {
             Self::Video(v) => v
@@ -173,7 +184,7 @@ impl Pictures {
                 .map_err(|e| format!("{label}: {e}"))?,
             Self::Stills(s) => {
                 let path = s.get(index).ok_or_else(|| format!("no still {index}"))?;
-                read_still(path).map_err(|e| e.to_string())?
+                read_still(path, limit).map_err(|e| e.to_string())?
             }
         };
         Ok(GrayImage::from_rgba(&rgba))

@@ -6,13 +6,14 @@ use serde::Serialize;
 
 use super::board::Board;
 use super::compare::{CrossValidation, cross_validate, projection_difference};
-use super::detect::{BoardView, ViewRejection, ViewSettings, find_board};
+use super::detect::{BoardView, REPEATED_VIEW_PX, ViewRejection, ViewSettings, find_board};
 use super::fit::{Calibration, calibrate};
 use super::input::Pictures;
 use super::kind::Kind;
 use super::maps::{FrameGrid, FrameMap, GRID_COLUMNS};
 use super::sample::{choose_views, runs, sharpness};
 use crate::images::gray::GrayImage;
+use crate::images::limits::PixelLimit;
 use crate::lens::diff::Frames;
 use crate::profile::{LensProfile, ProfileFacts, new_profile};
 
@@ -29,6 +30,8 @@ pub struct SessionSettings {
     pub max_searched: usize,
     /// What makes a view usable.
     pub view: ViewSettings,
+    /// The largest still decoded.
+    pub pixel_limit: PixelLimit,
 }
 
 impl SessionSettings {
@@ -41,6 +44,7 @@ impl SessionSettings {
             max_views: 40,
             max_searched: 120,
             view: ViewSettings::default(),
+            pixel_limit: PixelLimit::default(),
         }
     }
 }
@@ -181,7 +185,7 @@ fn searched_pictures(
     if !pictures.is_video() {
         for index in 0..total {
             progress(Stage::Reading, index, total);
-            found(index, pictures.gray(index))?;
+            found(index, pictures.gray(index, settings.pixel_limit))?;
         }
         return Ok(());
     }
@@ -190,7 +194,7 @@ fn searched_pictures(
         let mut failure = None;
         for index in run.clone() {
             progress(Stage::Reading, index, total);
-            match pictures.gray(index) {
+            match pictures.gray(index, settings.pixel_limit) {
                 Ok(image) => {
                     let score = sharpness(&image);
                     if best.as_ref().is_none_or(|b| score > b.1) {
@@ -234,7 +238,18 @@ pub fn run_session(
                         first,
                     });
                 }
-                match find_board(&image, &settings.board, &settings.view) {
+                let repeat = |view: &BoardView| {
+                    found_views.iter().find_map(|(earlier, seen)| {
+                        let rms_px = view.rms_distance_to(seen)?;
+                        (rms_px < REPEATED_VIEW_PX).then(|| ViewRejection::Repeated {
+                            of: labels[*earlier].clone(),
+                            rms_px,
+                        })
+                    })
+                };
+                match find_board(&image, &settings.board, &settings.view)
+                    .and_then(|view| repeat(&view).map_or(Ok(view), Err))
+                {
                     Ok(view) => {
                         let outcome = Outcome::Found {
                             corners: view.corners.len(),
@@ -293,8 +308,13 @@ pub fn run_session(
         fits.push(ModelFit { kind, result });
     }
     progress(Stage::Fitting, steps - 1, steps);
-    let cross_validation = cross_validate(&views, &settings.board, first_kind, grid, &coverage)
-        .map_err(|e| format!("not done: {e}"));
+    // Halves are fitted only when the whole set fits: a fit that failed
+    // (or ran out of time) would fail again, twice.
+    let cross_validation = match fits.first().map(|f| &f.result) {
+        Some(Err(e)) => Err(format!("not done: the fit of all the views failed ({e})")),
+        _ => cross_validate(&views, &settings.board, first_kind, grid, &coverage)
+            .map_err(|e| format!("not done: {e}")),
+    };
     progress(Stage::Fitting, steps, steps);
     Ok(SessionReport {
         board: settings.board,

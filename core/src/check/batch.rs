@@ -17,7 +17,10 @@ const CLIP_EXTENSIONS: [&str; 4] = ["mp4", "mov", "m4v", "insv"];
 
 /// The files named: each file as it is, each folder's clips (by extension),
 /// recursively, in name order. A path that does not exist is kept, so its
-/// check reports it.
+/// check reports it. A walk takes regular files only (no FIFO, device or
+/// socket), never follows a symbolic link (so a link cannot lead it out of
+/// the tree or round a loop back into it), and skips hidden names (`.x`:
+/// where gyrolens and other tools keep their work in progress).
 pub fn collect_files(paths: &[PathBuf]) -> Vec<PathBuf> {
     let mut out = Vec::new();
     for path in paths {
@@ -35,14 +38,19 @@ fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
         out.push(dir.to_path_buf());
         return;
     };
-    let mut paths: Vec<PathBuf> = entries.flatten().map(|e| e.path()).collect();
-    paths.sort();
-    for path in paths {
-        if path.is_dir() {
+    let mut entries: Vec<(PathBuf, std::fs::FileType)> = entries
+        .flatten()
+        .filter(|e| !e.file_name().to_string_lossy().starts_with('.'))
+        .filter_map(|e| Some((e.path(), e.file_type().ok()?)))
+        .collect();
+    entries.sort_by(|a, b| a.0.cmp(&b.0));
+    for (path, kind) in entries {
+        if kind.is_dir() {
             walk(&path, out);
-        } else if path
-            .extension()
-            .is_some_and(|e| CLIP_EXTENSIONS.iter().any(|c| e.eq_ignore_ascii_case(c)))
+        } else if kind.is_file()
+            && path
+                .extension()
+                .is_some_and(|e| CLIP_EXTENSIONS.iter().any(|c| e.eq_ignore_ascii_case(c)))
         {
             out.push(path);
         }

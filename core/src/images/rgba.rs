@@ -4,6 +4,8 @@
 use std::io::{BufReader, BufWriter, Cursor};
 use std::path::Path;
 
+use super::limits::PixelLimit;
+
 /// An 8-bit RGBA image, rows top to bottom.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct RgbaImage {
@@ -26,6 +28,14 @@ pub enum ImageError {
         /// The error.
         error: std::io::Error,
     },
+    /// The picture's header claims more pixels than the limit allows.
+    #[error("{path}: {message}")]
+    TooLarge {
+        /// The file.
+        path: String,
+        /// The size and the limit, in words.
+        message: String,
+    },
     /// Not a PNG, or a PNG this reader does not handle.
     #[error("{path}: not a readable PNG: {message}")]
     Png {
@@ -46,8 +56,9 @@ impl RgbaImage {
         }
     }
 
-    /// Decodes PNG bytes of any colour type and depth into RGBA8.
-    pub fn decode_png(bytes: &[u8], name: &str) -> Result<Self, ImageError> {
+    /// Decodes PNG bytes of any colour type and depth into RGBA8, refusing a
+    /// picture over `limit` from its header.
+    pub fn decode_png(bytes: &[u8], name: &str, limit: PixelLimit) -> Result<Self, ImageError> {
         let err = |e: png::DecodingError| ImageError::Png {
             path: name.to_owned(),
             message: e.to_string(),
@@ -55,6 +66,13 @@ impl RgbaImage {
         let mut decoder = png::Decoder::new(BufReader::new(Cursor::new(bytes)));
         decoder.set_transformations(png::Transformations::normalize_to_color8());
         let mut reader = decoder.read_info().map_err(err)?;
+        let (width, height) = reader.info().size();
+        limit
+            .check(u64::from(width), u64::from(height))
+            .map_err(|message| ImageError::TooLarge {
+                path: name.to_owned(),
+                message,
+            })?;
         let size = reader.output_buffer_size().ok_or_else(|| ImageError::Png {
             path: name.to_owned(),
             message: "image too large".into(),
@@ -93,13 +111,13 @@ impl RgbaImage {
         })
     }
 
-    /// Reads a PNG file.
+    /// Reads a PNG file (within the default pixel limit).
     pub fn read_png(path: &Path) -> Result<Self, ImageError> {
         let bytes = std::fs::read(path).map_err(|error| ImageError::Io {
             path: path.display().to_string(),
             error,
         })?;
-        Self::decode_png(&bytes, &path.display().to_string())
+        Self::decode_png(&bytes, &path.display().to_string(), PixelLimit::default())
     }
 
     /// Encodes as an RGBA8 PNG.

@@ -8,6 +8,7 @@ use std::process::{Child, ChildStdout, Command, Stdio};
 use std::sync::{Arc, Mutex};
 
 use super::error::PictureError;
+use crate::images::limits::PixelLimit;
 use crate::images::rgba::RgbaImage;
 
 /// Frames ahead of a stream's position that are read through rather than
@@ -244,6 +245,9 @@ pub fn read_pam(reader: &mut impl BufRead) -> Result<Option<RgbaImage>, PictureE
             "DEPTH {depth:?}, MAXVAL {maxval:?}; expected 4 and 255"
         )));
     }
+    PixelLimit::default()
+        .check(u64::from(width), u64::from(height))
+        .map_err(|e| bad(&e))?;
     let expected = width as u64 * height as u64 * 4;
     let mut data = Vec::new();
     reader
@@ -292,6 +296,9 @@ mod tests {
         assert!(read_pam(&mut std::io::Cursor::new(b"P6\n".to_vec())).is_err());
         let e = read_pam(&mut std::io::Cursor::new(b"P7\nWIDTH 2\n".to_vec())).unwrap_err();
         assert!(e.to_string().contains("no ENDHDR"), "{e}");
+        let huge = b"P7\nWIDTH 40000\nHEIGHT 40000\nDEPTH 4\nMAXVAL 255\nENDHDR\n";
+        let e = read_pam(&mut std::io::Cursor::new(huge.to_vec())).unwrap_err();
+        assert!(e.to_string().contains("megapixels"), "{e}");
     }
 
     #[test]

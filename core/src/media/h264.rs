@@ -4,9 +4,10 @@
 
 use rust_h264::decoder::{Decoder, Frame, OrderedDecoder};
 use rust_h264::error::DecodeError;
-use rust_h264::nal::{AvccConfig, parse_avcc, parse_avcc_config};
+use rust_h264::nal::{AvccConfig, parse_avcc, parse_avcc_config, parse_sps_info};
 
 use crate::container::{Movie, Track};
+use crate::images::limits::PixelLimit;
 use crate::images::rgba::RgbaImage;
 use crate::source::ByteSource;
 
@@ -30,7 +31,10 @@ pub enum VideoError {
         message: String,
     },
     /// The frame is not in the stream.
-    #[error("frame {wanted} was asked for but the stream has {decoded} frames")]
+    #[error(
+        "frame {} (counting from 1) was asked for but the stream has {decoded} frames",
+        wanted + 1
+    )]
     NoFrame {
         /// Requested (0-based, display order).
         wanted: usize,
@@ -102,7 +106,16 @@ fn h264_config(t: &Track) -> Result<AvccConfig<'_>, VideoError> {
         .avc_config
         .as_deref()
         .ok_or_else(|| VideoError::Config("missing".into()))?;
-    parse_avcc_config(bytes).map_err(|e| VideoError::Config(e.to_string()))
+    let config = parse_avcc_config(bytes).map_err(|e| VideoError::Config(e.to_string()))?;
+    // The sequence parameter sets size every picture the decoder allocates.
+    for nal in &config.sps_nals {
+        if let Ok(sps) = parse_sps_info(nal) {
+            PixelLimit::default()
+                .check(u64::from(sps.coded_width), u64::from(sps.coded_height))
+                .map_err(|e| VideoError::Config(format!("its sequence parameter set: {e}")))?;
+        }
+    }
+    Ok(config)
 }
 
 /// A decoder error at a sample.

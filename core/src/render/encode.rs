@@ -90,6 +90,16 @@ struct FfmpegWriter {
     stdin: Option<ChildStdin>,
 }
 
+/// An unfinished ffmpeg is stopped and waited for, so it cannot write its
+/// output after the caller has removed it.
+impl Drop for FfmpegWriter {
+    fn drop(&mut self) {
+        drop(self.stdin.take());
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
 struct OpenH264Writer {
     encoder: Encoder,
     file: BufWriter<File>,

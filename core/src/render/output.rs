@@ -3,7 +3,6 @@
 //! the truth JSON beside it. The output appears only when complete (it is
 //! written to a temporary file beside it and renamed).
 
-use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::Path;
 
@@ -81,9 +80,9 @@ pub fn write_clip(
 ) -> Result<ClipReport, ClipError> {
     let synth = &config.synth;
     let mut renderer = Renderer::new(config);
-    let video_path = Partial::beside(out, "video.mp4");
+    let video_path = Partial::reserve(out, "video.mp4").map_err(io_err(out))?;
     let mut writer = VideoWriter::create(
-        &video_path.0,
+        video_path.path(),
         synth.width,
         synth.height,
         synth.fps,
@@ -98,21 +97,19 @@ pub fn write_clip(
     }
     writer.finish()?;
     let messages = synthesize(synth);
-    let source = FileSource::open(&video_path.0).map_err(io_err(&video_path.0))?;
-    let partial = Partial::beside(out, "part");
-    let file = File::create(&partial.0).map_err(io_err(&partial.0))?;
+    let source = FileSource::open(video_path.path()).map_err(io_err(video_path.path()))?;
+    let (partial, file) = Partial::create(out, "part").map_err(io_err(out))?;
     let mut writer = BufWriter::new(file);
     inject(&source, &messages, false, &mut writer)?;
     let file = writer
         .into_inner()
-        .map_err(|e| io_err(&partial.0)(e.into_error()))?;
-    file.sync_all().map_err(io_err(&partial.0))?;
+        .map_err(|e| io_err(partial.path())(e.into_error()))?;
+    file.sync_all().map_err(io_err(partial.path()))?;
     partial.finish(out).map_err(io_err(out))?;
     if let Some(path) = truth_json {
-        let partial = Partial::beside(path, "part");
-        let mut f = File::create(&partial.0).map_err(io_err(&partial.0))?;
+        let (partial, mut f) = Partial::create(path, "part").map_err(io_err(path))?;
         f.write_all(TruthRecord::of(&renderer).to_json().as_bytes())
-            .map_err(io_err(&partial.0))?;
+            .map_err(io_err(partial.path()))?;
         partial.finish(path).map_err(io_err(path))?;
     }
     let bytes = std::fs::metadata(out).map_err(io_err(out))?.len();

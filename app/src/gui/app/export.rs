@@ -76,15 +76,14 @@ impl GyrolensApp {
             let path = dir.join(format!("{name}.csv"));
             let range = self.inspect.timeline.visible_us;
             // Whole or not at all, and never over the file being read.
-            let partial = gyrolens_core::partial::Partial::beside(&path, "part");
             let result = gyrolens_core::partial::refuse_input(&path, &inputs)
-                .and_then(|()| std::fs::File::create(&partial.0))
-                .and_then(|f| {
+                .and_then(|()| gyrolens_core::partial::Partial::create(&path, "part"))
+                .and_then(|(partial, f)| {
                     let mut out = std::io::BufWriter::new(f);
                     write_csv_range(&doc.clip, stream, range, &mut out)?;
-                    std::io::Write::flush(&mut out)
-                })
-                .and_then(|()| partial.finish(&path));
+                    std::io::Write::flush(&mut out)?;
+                    partial.finish(&path)
+                });
             match result {
                 Ok(()) => written.push(name),
                 Err(e) => {
@@ -216,8 +215,8 @@ fn write_corrected_clip(
     let mut clip = clip.clone();
     let said = apply(&mut clip, corrections).map_err(|e| e.to_string())?;
     gyrolens_core::partial::refuse_input(path, inputs).map_err(|e| e.to_string())?;
-    let partial = gyrolens_core::partial::Partial::beside(path, "part");
-    let file = std::fs::File::create(&partial.0).map_err(|e| e.to_string())?;
+    let (partial, file) =
+        gyrolens_core::partial::Partial::create(path, "part").map_err(|e| e.to_string())?;
     let mut out = std::io::BufWriter::new(file);
     let report = match source {
         Source::Demo => write_fixed(&DEMO_CLIP, &clip, &mut out),

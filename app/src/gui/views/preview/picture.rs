@@ -5,7 +5,8 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use gyrolens_core::clip::Clip;
-use gyrolens_core::images::rgba::RgbaImage;
+use gyrolens_core::images::limits::PixelLimit;
+use gyrolens_core::images::rgba::{ImageError, RgbaImage};
 use gyrolens_core::lens::Lens;
 use gyrolens_core::media::error::PictureError;
 use gyrolens_core::media::frames::DecoderPreference;
@@ -77,11 +78,20 @@ fn made(
             })
         }
         PictureKey::Still(path) => Ok(Made {
-            image: Arc::new(read_still(path)?),
+            image: Arc::new(read_still(path, PixelLimit::default())?),
             origin: format!("still image {}", path.display()),
         }),
         PictureKey::Target(pattern, lens) => Ok(Made {
-            image: Arc::new(synthetic_target(lens, *pattern, 48.0)),
+            image: {
+                // The size comes from a profile or a clip's header: any number.
+                PixelLimit::default()
+                    .check(u64::from(lens.width), u64::from(lens.height))
+                    .map_err(|message| ImageError::TooLarge {
+                        path: "the lens's calibration size".into(),
+                        message,
+                    })?;
+                Arc::new(synthetic_target(lens, *pattern, 48.0))
+            },
             origin: format!(
                 "synthetic {pattern:?} target imaged through the lens ({}×{})",
                 lens.width, lens.height

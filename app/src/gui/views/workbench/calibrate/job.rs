@@ -6,6 +6,7 @@ use std::sync::{Arc, Mutex};
 
 use gyrolens_core::calibrate::input::Pictures;
 use gyrolens_core::calibrate::session::{SessionReport, SessionSettings, Stage, run_session};
+use gyrolens_core::images::limits::PixelLimit;
 use gyrolens_core::images::rgba::RgbaImage;
 
 use crate::gui::task::Reporter;
@@ -62,7 +63,7 @@ fn run(
 /// (run as a task).
 pub fn read_picture(pictures: &Mutex<Pictures>, index: usize) -> Result<Arc<RgbaImage>, String> {
     let gray = match pictures.lock() {
-        Ok(mut p) => p.gray(index)?,
+        Ok(mut p) => p.gray(index, PixelLimit::default())?,
         Err(_) => return Err("the pictures are unreadable after a failed read".into()),
     };
     let mut image = RgbaImage::new(gray.width as u32, gray.height as u32);
