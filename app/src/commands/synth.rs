@@ -3,9 +3,9 @@
 use std::path::Path;
 
 use gyrolens_core::export::jsonl::write_jsonl;
-use gyrolens_core::synth::{SynthConfig, synthesize};
+use gyrolens_core::synth::{SynthConfig, synthesized};
 
-use super::{finish, output, written};
+use super::{finish, output};
 use crate::Failure;
 
 /// Writes `frames` synthetic messages.
@@ -21,14 +21,22 @@ pub fn run(
             "--fps must be a positive number, got {fps}"
         )));
     }
-    let messages = synthesize(&SynthConfig {
+    let config = SynthConfig {
         frames,
         fps,
         width,
         height,
         ..SynthConfig::default()
-    });
+    };
     let mut out = output(out_path, &[])?;
-    written(write_jsonl(&messages, &mut out))?;
+    // Each message is written as it is made: memory stays flat however
+    // many frames are asked for.
+    for message in synthesized(&config) {
+        match write_jsonl([&message], &mut out) {
+            // The reader went away (`| head`): nothing more is wanted.
+            Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => return Ok(()),
+            other => other?,
+        }
+    }
     finish(out)
 }

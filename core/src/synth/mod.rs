@@ -99,10 +99,13 @@ impl Default for SynthConfig {
 /// A small deterministic noise source (SplitMix64).
 pub(crate) struct Noise(pub(crate) u64);
 
+/// How far [`Noise`]'s counter moves per draw.
+const NOISE_STEP: u64 = 0x9E37_79B9_7F4A_7C15;
+
 impl Noise {
     /// Uniform in [−1, 1).
     pub(crate) fn next_unit(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        self.0 = self.0.wrapping_add(NOISE_STEP);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
         z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
@@ -123,39 +126,60 @@ struct ImuTick {
     quat: [f64; 4],
 }
 
-/// IMU ticks at the IMU's rate on its own clock from `from_us` to `to_us` (stamps),
-/// each holding the truth at the true time its stamp stands for.
-fn imu_ticks(truth: &Truth, from_us: f64, to_us: f64, noise: &mut Noise) -> Vec<ImuTick> {
-    let cfg = truth.config();
-    let step_us = 1e6 / cfg.imu_rate_hz;
-    let count = ((to_us - from_us) / step_us).ceil().max(0.0) as usize;
-    let (offset, drift) = (cfg.faults.imu_offset_us(), cfg.faults.imu_drift());
-    let axes = cfg.faults.imu_axes().inverse();
-    let gyro_factor = cfg.faults.gyro_factor();
-    let (gn, an, mn) = if cfg.imu_noise {
-        (0.05, 0.04, 0.3)
-    } else {
-        (0.0, 0.0, 0.0)
-    };
-    (0..count)
-        .map(|k| {
-            let stamp_us = from_us + k as f64 * step_us;
-            // stamp = t + offset + drift·(t − t₀)  ⇒  t = (stamp − offset + drift·t₀) / (1 + drift)
-            let t = (stamp_us - offset + drift * cfg.start_us) / (1.0 + drift);
-            let gyro = truth.gyro_dps(t).map(|g| g + gn * noise.next_unit());
-            let accel = truth.accel_mps2(t).map(|a| a + an * noise.next_unit());
-            let mag = truth
-                .world_in_body(t, WORLD_FIELD_UT)
-                .map(|m| m + mn * noise.next_unit());
-            ImuTick {
-                stamp_us,
-                gyro_dps: axes.apply(gyro).map(|g| g * gyro_factor),
-                accel: axes.apply(accel),
-                mag: axes.apply(mag),
-                quat: truth.body_quaternion(t),
-            }
-        })
-        .collect()
+/// IMU ticks at the IMU's rate on its own clock from `from_us` to `to_us`
+/// (stamps), made one at a time in stamp order, each holding the truth at
+/// the true time its stamp stands for.
+struct Ticks {
+    from_us: f64,
+    step_us: f64,
+    count: usize,
+}
+
+/// Noise draws per tick (gyro, accelerometer and magnetometer, three axes each).
+const DRAWS_PER_TICK: u64 = 9;
+
+impl Ticks {
+    fn new(truth: &Truth, from_us: f64, to_us: f64) -> Self {
+        let step_us = 1e6 / truth.config().imu_rate_hz;
+        Self {
+            from_us,
+            step_us,
+            count: ((to_us - from_us) / step_us).ceil().max(0.0) as usize,
+        }
+    }
+
+    /// Tick `k`'s stamp (no noise drawn).
+    fn stamp(&self, k: usize) -> f64 {
+        self.from_us + k as f64 * self.step_us
+    }
+
+    /// Tick `k`, drawing its [`DRAWS_PER_TICK`] noise values.
+    fn tick(&self, truth: &Truth, k: usize, noise: &mut Noise) -> ImuTick {
+        let cfg = truth.config();
+        let (offset, drift) = (cfg.faults.imu_offset_us(), cfg.faults.imu_drift());
+        let axes = cfg.faults.imu_axes().inverse();
+        let gyro_factor = cfg.faults.gyro_factor();
+        let (gn, an, mn) = if cfg.imu_noise {
+            (0.05, 0.04, 0.3)
+        } else {
+            (0.0, 0.0, 0.0)
+        };
+        let stamp_us = self.stamp(k);
+        // stamp = t + offset + drift·(t − t₀)  ⇒  t = (stamp − offset + drift·t₀) / (1 + drift)
+        let t = (stamp_us - offset + drift * cfg.start_us) / (1.0 + drift);
+        let gyro = truth.gyro_dps(t).map(|g| g + gn * noise.next_unit());
+        let accel = truth.accel_mps2(t).map(|a| a + an * noise.next_unit());
+        let mag = truth
+            .world_in_body(t, WORLD_FIELD_UT)
+            .map(|m| m + mn * noise.next_unit());
+        ImuTick {
+            stamp_us,
+            gyro_dps: axes.apply(gyro).map(|g| g * gyro_factor),
+            accel: axes.apply(accel),
+            mag: axes.apply(mag),
+            quat: truth.body_quaternion(t),
+        }
+    }
 }
 
 fn quaternion(q: [f64; 4]) -> Quaternion {
@@ -285,31 +309,74 @@ pub fn synthesize_clip(cfg: &SynthConfig) -> Result<crate::clip::Clip, String> {
 
 /// One `Main` message per frame; the first carries the header.
 pub fn synthesize(cfg: &SynthConfig) -> Vec<Main> {
+    synthesized(cfg).collect()
+}
+
+/// The messages of [`synthesize`] made one at a time, in constant memory
+/// whatever the clip's length (for writing long clips as they are made).
+pub fn synthesized(cfg: &SynthConfig) -> Messages {
     let truth = Truth::new(cfg);
-    let mut noise = Noise(cfg.seed);
-    let faults = &cfg.faults;
-    let frame_start = |i: usize| truth.frame_start_us(i);
+    let noise = Noise(cfg.seed);
     // IMU from a little before the first exposure to the end of the last frame.
     let imu_from = cfg.start_us - cfg.exposure_us - 20_000.0;
-    let ticks = imu_ticks(&truth, imu_from, frame_start(cfg.frames), &mut noise);
+    let ticks = Ticks::new(&truth, imu_from, truth.frame_start_us(cfg.frames));
+    // The drops are drawn from the noise as it stands after every tick's
+    // draws (the generator is a counter), so the ticks can be made later.
+    let mut after_ticks = Noise(
+        cfg.seed.wrapping_add(
+            (ticks.count as u64)
+                .wrapping_mul(DRAWS_PER_TICK)
+                .wrapping_mul(NOISE_STEP),
+        ),
+    );
     // Dropped IMU samples leave the fused quaternions alone.
-    let dropped = dropped_ticks(faults.dropped_imu(), ticks.len(), &mut noise);
-    let crop = truth.crop().map(|v| v as f32);
-    let nm_per_px = truth.px_per_nm().map(|p| 1.0 / p);
-    let declared_readout = faults.readout_us().unwrap_or(cfg.readout_us);
-    let (ois_factor, ois_lag) = (faults.ois_factor(), faults.ois_lag_us());
-    let ibis_factor = faults.ibis_factor();
-    let mut next_tick = 0;
-    let mut next_gps_s = 0.0;
-    let mut messages = Vec::with_capacity(cfg.frames);
-    for i in 0..cfg.frames {
-        let start = frame_start(i);
-        let until = frame_start(i + 1);
+    let dropped = dropped_ticks(cfg.faults.dropped_imu(), ticks.count, &mut after_ticks);
+    Messages {
+        truth,
+        noise,
+        ticks,
+        dropped,
+        next_tick: 0,
+        next_frame: 0,
+        next_gps_s: 0.0,
+    }
+}
+
+/// The synthetic clip's messages, made as they are taken ([`synthesized`]).
+pub struct Messages {
+    truth: Truth,
+    noise: Noise,
+    ticks: Ticks,
+    dropped: Vec<usize>,
+    next_tick: usize,
+    next_frame: usize,
+    next_gps_s: f64,
+}
+
+impl Iterator for Messages {
+    type Item = Main;
+
+    fn next(&mut self) -> Option<Main> {
+        let truth = &self.truth;
+        let cfg = truth.config();
+        let i = self.next_frame;
+        if i >= cfg.frames {
+            return None;
+        }
+        self.next_frame += 1;
+        let faults = &cfg.faults;
+        let crop = truth.crop().map(|v| v as f32);
+        let nm_per_px = truth.px_per_nm().map(|p| 1.0 / p);
+        let declared_readout = faults.readout_us().unwrap_or(cfg.readout_us);
+        let (ois_factor, ois_lag) = (faults.ois_factor(), faults.ois_lag_us());
+        let ibis_factor = faults.ibis_factor();
+        let start = truth.frame_start_us(i);
+        let until = truth.frame_start_us(i + 1);
         let mut imu = Vec::new();
         let mut quaternions = Vec::new();
-        while next_tick < ticks.len() && ticks[next_tick].stamp_us < until {
-            let t = &ticks[next_tick];
-            if dropped.binary_search(&next_tick).is_err() {
+        while self.next_tick < self.ticks.count && self.ticks.stamp(self.next_tick) < until {
+            let t = self.ticks.tick(truth, self.next_tick, &mut self.noise);
+            if self.dropped.binary_search(&self.next_tick).is_err() {
                 imu.push(ImuData {
                     sample_timestamp_us: Some(t.stamp_us),
                     gyroscope_x: t.gyro_dps[0] as f32,
@@ -327,7 +394,7 @@ pub fn synthesize(cfg: &SynthConfig) -> Vec<Main> {
                 sample_timestamp_us: Some(t.stamp_us),
                 quat: Some(quaternion(t.quat)),
             });
-            next_tick += 1;
+            self.next_tick += 1;
         }
         // OIS and IBIS cover the true [start − e/2, end − e/2] plus a guard sample each side.
         let (a, b) = (
@@ -359,10 +426,10 @@ pub fn synthesize(cfg: &SynthConfig) -> Vec<Main> {
             .collect();
         let mut gps = Vec::new();
         let since_start_s = (until - cfg.start_us) * 1e-6;
-        if cfg.gps && since_start_s > next_gps_s {
-            let t_us = cfg.start_us + next_gps_s * 1e6;
-            gps.push(gps_fix(t_us, next_gps_s));
-            next_gps_s += 1.0;
+        if cfg.gps && since_start_s > self.next_gps_s {
+            let t_us = cfg.start_us + self.next_gps_s * 1e6;
+            gps.push(gps_fix(t_us, self.next_gps_s));
+            self.next_gps_s += 1.0;
         }
         let lens = truth
             .lens_at(i.saturating_sub(faults.lens_lag_frames()))
@@ -396,20 +463,41 @@ pub fn synthesize(cfg: &SynthConfig) -> Vec<Main> {
             eis: Vec::new(),
             gps,
         };
-        messages.push(Main {
+        Some(Main {
             magic_string: MAGIC_STRING.into(),
             protocol_version: PROTOCOL_VERSION,
-            header: (i == 0).then(|| header(&truth)),
+            header: (i == 0).then(|| header(truth)),
             frame: Some(frame),
-        });
+        })
     }
-    messages
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::camera::axes::GRAVITY_MPS2;
+
+    #[test]
+    fn a_billion_frames_are_made_as_they_are_taken() {
+        // Made all at once, the ticks alone would take terabytes.
+        let cfg = SynthConfig {
+            frames: 1_000_000_000,
+            ..SynthConfig::default()
+        };
+        let first: Vec<Main> = synthesized(&cfg).take(3).collect();
+        let short = synthesize(&SynthConfig {
+            frames: 3,
+            ..SynthConfig::default()
+        });
+        assert_eq!(first.len(), 3);
+        // The same first frames as a short clip's (the motion does not
+        // depend on the length; the IMU ticks are the same).
+        for (a, b) in first.iter().zip(&short) {
+            let (fa, fb) = (a.frame.as_ref().unwrap(), b.frame.as_ref().unwrap());
+            assert_eq!(fa.imu, fb.imu);
+            assert_eq!(fa.start_timestamp_us, fb.start_timestamp_us);
+        }
+    }
 
     #[test]
     fn frames_are_numbered_from_one_and_only_the_first_has_a_header() {
