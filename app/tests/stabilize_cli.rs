@@ -124,6 +124,10 @@ fn frames_go_to_a_folder_of_pngs_and_the_arguments_are_checked() {
     for (args, says) in [
         (vec!["--frames", "5-2"], "use A-B"),
         (vec!["--frames", "1-999"], "the clip has 90 frames"),
+        (
+            vec!["--lock-frame", "1000"],
+            "--lock-frame 1000: the clip has 90 frames",
+        ),
         (vec!["--imu-orientation", "XXZ"], "not an IMU orientation"),
         (vec!["--readout-direction", "Up"], "TopToBottom"),
         (vec!["--fov", "0"], "--fov"),

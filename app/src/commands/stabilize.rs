@@ -184,6 +184,13 @@ fn settings(
     };
     let reference = match args.lock_frame {
         Some(0) => return Err(usage("--lock-frame is 1-based".into())),
+        Some(n) if n > clip.frames.len() => {
+            return Err(usage(format!(
+                "--lock-frame {n}: the clip has {} frames (1 to {})",
+                clip.frames.len(),
+                clip.frames.len()
+            )));
+        }
         Some(n) => n - 1,
         None => range.start,
     };

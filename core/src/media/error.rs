@@ -14,7 +14,10 @@ pub enum PictureError {
     #[error("the clip has no video track")]
     NoVideo,
     /// The frame index is past the video's end.
-    #[error("frame {wanted} was asked for but the video has {count} frames")]
+    #[error(
+        "frame {} (counting from 1) was asked for but the video has {count} frames",
+        wanted + 1
+    )]
     NoFrame {
         /// Requested, 0-based.
         wanted: usize,

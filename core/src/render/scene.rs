@@ -125,15 +125,15 @@ impl Target {
             },
             _ => return Err(err()),
         };
-        let distance_m = num(3, 0.0)?;
+        // By default the board fills about half a 90° view; a distance given
+        // must put it in front of the camera.
+        let distance_m = match parts.get(3) {
+            Some(_) => Some(num(3, 0.0)?).filter(|d| *d > 0.0).ok_or_else(err)?,
+            None => pattern.width_m().max(pattern.height_m()) * 1.2,
+        };
         let target = Target {
             pattern,
-            distance_m: if distance_m > 0.0 {
-                distance_m
-            } else {
-                // By default the board fills about half a 90° view.
-                pattern.width_m().max(pattern.height_m()) * 1.2
-            },
+            distance_m,
             yaw_deg: num(4, 0.0)?,
             pitch_deg: num(5, 0.0)?,
         };
@@ -785,6 +785,8 @@ mod tests {
             "disc:3x3:10",
             "dots:1x5:10",
             "chessboard:9x6:-1",
+            "chessboard:9x6:25mm:0",
+            "chessboard:9x6:25mm:-1m",
         ] {
             assert!(Target::parse(bad).is_err(), "{bad}");
         }
