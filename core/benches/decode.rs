@@ -103,6 +103,61 @@ fn main() {
         peak as f64 / telemetry_bytes as f64
     );
     export(&clip);
+    drop(clip);
+    streamed(&path, median);
+}
+
+/// The IMU CSV and the JSONL written by streaming from the file (what
+/// `gyrolens export` does with a sound index): wall time and peak heap, and
+/// the time of the whole-clip way (decode, then write) to set it against.
+fn streamed(path: &std::path::Path, decode_median: f64) {
+    use gyrolens_core::export::csv::CsvStream;
+    use gyrolens_core::export::streamed::{StreamedClip, StreamedFormat, StreamedSelection};
+    use gyrolens_core::source::FileSource;
+    let source = FileSource::open(path).expect("bench file");
+    for (name, format) in [
+        ("IMU CSV", StreamedFormat::Csv(CsvStream::Imu)),
+        ("JSONL", StreamedFormat::Jsonl),
+    ] {
+        let write = || {
+            let clip = StreamedClip::open(&source).expect("streamable");
+            let mut out = std::io::BufWriter::with_capacity(1 << 20, std::io::sink());
+            clip.export(format, &StreamedSelection::default(), &mut out)
+                .expect("a sink takes everything")
+        };
+        let (median, min) = common::time(5, write);
+        LIVE.store(0, Ordering::Relaxed);
+        PEAK.store(0, Ordering::Relaxed);
+        COUNTING.store(true, Ordering::Relaxed);
+        write();
+        COUNTING.store(false, Ordering::Relaxed);
+        let peak = PEAK.load(Ordering::Relaxed).max(0) as f64;
+        // The whole-clip way: a full decode, then the formatting.
+        let whole = {
+            let clip = Clip::open(path, &mut |_| {}).expect("bench clip decodes");
+            let (format_median, _) = common::time(3, || {
+                let mut out = std::io::BufWriter::with_capacity(1 << 20, std::io::sink());
+                match format {
+                    StreamedFormat::Csv(stream) => {
+                        gyrolens_core::export::csv::write_csv(&clip, stream, &mut out)
+                            .expect("a sink takes everything")
+                    }
+                    StreamedFormat::Jsonl => {
+                        gyrolens_core::export::jsonl::write_jsonl(clip.messages(), &mut out)
+                            .expect("a sink takes everything")
+                    }
+                }
+            });
+            decode_median + format_median
+        };
+        println!(
+            "  streamed {name} from the file: min {:.0} ms, median {:.0} ms, peak heap {:.1} MB (whole clip: decode + write {:.0} ms)",
+            min * 1e3,
+            median * 1e3,
+            peak / 1e6,
+            whole * 1e3
+        );
+    }
 }
 
 /// Each CSV stream written to a sink, as `gyrolens export` writes it (through

@@ -694,13 +694,30 @@ fn decode_samples(
     movie_timescale: u32,
     progress: &mut dyn FnMut(Progress),
 ) -> (Vec<DecodedSample>, Vec<SampleError>) {
-    let total = track.samples.len();
-    let mut decoded = Vec::with_capacity(total);
+    decode_sample_range(
+        source,
+        track,
+        0..track.samples.len(),
+        movie_timescale,
+        progress,
+    )
+}
+
+/// [`decode_samples`] of the samples of `range` only (indices stay the track's).
+pub(crate) fn decode_sample_range(
+    source: &dyn ByteSource,
+    track: &Track,
+    range: std::ops::Range<usize>,
+    movie_timescale: u32,
+    progress: &mut dyn FnMut(Progress),
+) -> (Vec<DecodedSample>, Vec<SampleError>) {
+    let total = range.end.min(track.samples.len());
+    let mut decoded = Vec::with_capacity(total.saturating_sub(range.start));
     let mut errors = Vec::new();
     let mut buffer = Vec::new();
-    let mut i = 0;
+    let mut i = range.start;
     while i < total {
-        let run = adjacent_run(&track.samples[i..], source.len());
+        let run = adjacent_run(&track.samples[i..total], source.len());
         if run == 0 {
             let s = &track.samples[i];
             errors.push(unreadable(i, s, source.len()));

@@ -6,6 +6,8 @@ use std::io::{self, Write};
 use super::floats::push_display;
 use super::selection::Selection;
 use crate::clip::Clip;
+use crate::schema::FrameMetadata;
+use crate::streams::Streams;
 
 /// Which stream a CSV export holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -142,10 +144,88 @@ pub fn write_csv_selected(
     selection: &Selection,
     out: &mut dyn Write,
 ) -> io::Result<()> {
-    let s = &clip.streams;
-    // The video frame a sample belongs to (0-based), not its place among the
-    // frames that decoded.
-    let video_frame = |n: usize| clip.video_frame(n).unwrap_or(n);
+    write_csv_header(stream, out)?;
+    write_csv_rows(&CsvFrames::of_clip(clip), stream, selection, out)
+}
+
+/// The frames rows are made from: their streams, and for each frame (by its
+/// index in the streams) its video frame, metadata and video time. A whole
+/// clip is one; an export that streams makes one per run of samples.
+pub struct CsvFrames<'a> {
+    /// The frames' streams.
+    pub streams: &'a Streams,
+    /// Each frame, in the streams' order.
+    pub frames: Vec<CsvFrame<'a>>,
+}
+
+/// One frame of [`CsvFrames`].
+pub struct CsvFrame<'a> {
+    /// The video frame it belongs to (0-based): its sample's place in the track.
+    pub video_frame: usize,
+    /// Its metadata.
+    pub metadata: &'a FrameMetadata,
+    /// The presentation time of the video frame of its index, µs.
+    pub video_time_us: Option<f64>,
+}
+
+impl<'a> CsvFrames<'a> {
+    /// The frames of a whole clip.
+    pub fn of_clip(clip: &'a Clip) -> Self {
+        let frames = clip
+            .frames
+            .iter()
+            .enumerate()
+            .filter_map(|(n, f)| {
+                Some(CsvFrame {
+                    // The video frame a sample belongs to (0-based), not its
+                    // place among the frames that decoded.
+                    video_frame: clip.video_frame(n).unwrap_or(n),
+                    metadata: clip.frame(n)?,
+                    video_time_us: f.video_time_us,
+                })
+            })
+            .collect();
+        Self {
+            streams: &clip.streams,
+            frames,
+        }
+    }
+}
+
+/// The header row of `stream`, with units.
+pub fn write_csv_header(stream: CsvStream, out: &mut dyn Write) -> io::Result<()> {
+    let header = match stream {
+        CsvStream::Imu => {
+            "frame,time_us,timestamp_given,gyro_x_dps,gyro_y_dps,gyro_z_dps,accel_x_mps2,accel_y_mps2,accel_z_mps2,mag_x_ut,mag_y_ut,mag_z_ut"
+        }
+        CsvStream::Quaternions => "frame,time_us,timestamp_given,w,x,y,z",
+        CsvStream::Ois => "frame,time_us,timestamp_given,shift_x_nm,shift_y_nm",
+        CsvStream::Ibis => "frame,time_us,timestamp_given,shift_x_nm,shift_y_nm,roll_deg",
+        CsvStream::Gps => {
+            "frame,time_us,timestamp_given,latitude_deg,longitude_deg,altitude_m,speed_mps,track_deg,is_acquired,unix_time_s,fix_type,horizontal_accuracy_m,vertical_accuracy_m,speed_accuracy_mps,velocity_east_mps,velocity_north_mps,velocity_up_mps"
+        }
+        CsvStream::Eis => {
+            "frame,time_us,timestamp_given,kind,w,x,y,z,mesh_mean_shift_x_px,mesh_mean_shift_y_px"
+        }
+        CsvStream::Lens => {
+            "frame,time_us,timestamp_given,focal_length_mm,f_number,focus_distance_mm,fx_px,fy_px,model"
+        }
+        CsvStream::Frames => {
+            "frame,frame_number,start_timestamp_us,end_timestamp_us,video_time_us,iso,exposure_us,shutter_speed_s,shutter_angle_deg,white_balance_k,white_balance_tint,digital_zoom,crop_x_px,crop_y_px,crop_width_px,crop_height_px,focal_length_mm,focus_distance_mm,imu_samples,ois_samples,ibis_samples"
+        }
+    };
+    writeln!(out, "{header}")
+}
+
+/// The rows of `stream` for `frames` that `selection` keeps (no header).
+pub fn write_csv_rows(
+    frames: &CsvFrames<'_>,
+    stream: CsvStream,
+    selection: &Selection,
+    out: &mut dyn Write,
+) -> io::Result<()> {
+    let s = frames.streams;
+    let video_frame = |n: usize| frames.frames.get(n).map_or(n, |f| f.video_frame);
     let inside = |n: u32, t: f64| {
         selection.time_us.is_none_or(|(a, b)| t >= a && t <= b)
             && selection
@@ -156,10 +236,6 @@ pub fn write_csv_selected(
     let mut buf = Vec::with_capacity(256);
     match stream {
         CsvStream::Imu => {
-            writeln!(
-                out,
-                "frame,time_us,timestamp_given,gyro_x_dps,gyro_y_dps,gyro_z_dps,accel_x_mps2,accel_y_mps2,accel_z_mps2,mag_x_ut,mag_y_ut,mag_z_ut"
-            )?;
             let imu = &s.imu;
             for i in (0..imu.len()).filter(|&i| inside(imu.frame[i], imu.time_us[i])) {
                 let v = &imu.values[i];
@@ -176,7 +252,6 @@ pub fn write_csv_selected(
             }
         }
         CsvStream::Quaternions => {
-            writeln!(out, "frame,time_us,timestamp_given,w,x,y,z")?;
             let q = &s.quaternions;
             for i in (0..q.len()).filter(|&i| inside(q.frame[i], q.time_us[i])) {
                 lead(
@@ -190,7 +265,6 @@ pub fn write_csv_selected(
             }
         }
         CsvStream::Ois => {
-            writeln!(out, "frame,time_us,timestamp_given,shift_x_nm,shift_y_nm")?;
             let o = &s.ois;
             for i in (0..o.len()).filter(|&i| inside(o.frame[i], o.time_us[i])) {
                 lead(
@@ -204,10 +278,6 @@ pub fn write_csv_selected(
             }
         }
         CsvStream::Ibis => {
-            writeln!(
-                out,
-                "frame,time_us,timestamp_given,shift_x_nm,shift_y_nm,roll_deg"
-            )?;
             let b = &s.ibis;
             for i in (0..b.len()).filter(|&i| inside(b.frame[i], b.time_us[i])) {
                 let v = &b.values[i];
@@ -223,10 +293,6 @@ pub fn write_csv_selected(
             }
         }
         CsvStream::Gps => {
-            writeln!(
-                out,
-                "frame,time_us,timestamp_given,latitude_deg,longitude_deg,altitude_m,speed_mps,track_deg,is_acquired,unix_time_s,fix_type,horizontal_accuracy_m,vertical_accuracy_m,speed_accuracy_mps,velocity_east_mps,velocity_north_mps,velocity_up_mps"
-            )?;
             let g = &s.gps;
             for i in (0..g.len()).filter(|&i| inside(g.frame[i], g.time_us[i])) {
                 let v = &g.values[i];
@@ -244,17 +310,15 @@ pub fn write_csv_selected(
                 .int(u8::from(v.is_acquired))
                 .f64(v.unix_time_s)
                 .gps_detail(
-                    clip.frame(g.frame[i] as usize)
-                        .and_then(|m| m.gps.get(g.entry[i] as usize)),
+                    frames
+                        .frames
+                        .get(g.frame[i] as usize)
+                        .and_then(|f| f.metadata.gps.get(g.entry[i] as usize)),
                 )
                 .write(out)?;
             }
         }
         CsvStream::Eis => {
-            writeln!(
-                out,
-                "frame,time_us,timestamp_given,kind,w,x,y,z,mesh_mean_shift_x_px,mesh_mean_shift_y_px"
-            )?;
             let e = &s.eis;
             for i in (0..e.len()).filter(|&i| inside(e.frame[i], e.time_us[i])) {
                 let v = &e.values[i];
@@ -271,10 +335,6 @@ pub fn write_csv_selected(
             }
         }
         CsvStream::Lens => {
-            writeln!(
-                out,
-                "frame,time_us,timestamp_given,focal_length_mm,f_number,focus_distance_mm,fx_px,fy_px,model"
-            )?;
             let l = &s.lens;
             for i in (0..l.len()).filter(|&i| inside(l.frame[i], l.time_us[i])) {
                 let v = &l.values[i];
@@ -293,17 +353,11 @@ pub fn write_csv_selected(
             }
         }
         CsvStream::Frames => {
-            writeln!(
-                out,
-                "frame,frame_number,start_timestamp_us,end_timestamp_us,video_time_us,iso,exposure_us,shutter_speed_s,shutter_angle_deg,white_balance_k,white_balance_tint,digital_zoom,crop_x_px,crop_y_px,crop_width_px,crop_height_px,focal_length_mm,focus_distance_mm,imu_samples,ois_samples,ibis_samples"
-            )?;
-            for (n, f) in clip.frames.iter().enumerate() {
-                let Some(m) = clip
-                    .frame(n)
-                    .filter(|m| inside(n as u32, m.start_timestamp_us))
-                else {
+            for (n, f) in frames.frames.iter().enumerate() {
+                let m = f.metadata;
+                if !inside(n as u32, m.start_timestamp_us) {
                     continue;
-                };
+                }
                 let v = &s.settings.values[n];
                 Row::new(&mut buf)
                     .int(video_frame(n) + 1)
