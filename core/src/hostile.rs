@@ -81,6 +81,31 @@ pub fn profile(bytes: &[u8]) {
     let _ = profile.to_json();
 }
 
+/// A still (PNG or JPEG): decoded within a small pixel limit (a fuzz input
+/// claiming a huge picture is refused, as every reader refuses it), and
+/// turned to grey as the matcher and the calibration take it.
+pub fn picture(bytes: &[u8]) {
+    let limit = crate::images::limits::PixelLimit::megapixels(4.0);
+    if let Ok(image) = crate::media::still::decode_still(bytes, "fuzz", limit) {
+        let _ = crate::images::gray::GrayImage::from_rgba(&image);
+    }
+}
+
+/// A calibration view: a still decoded as [`picture`] does and searched for
+/// a 9×6 chessboard, as `calibrate` searches every picture it is given.
+pub fn calibration_view(bytes: &[u8]) {
+    use crate::calibrate::board::Board;
+    use crate::calibrate::detect::{ViewSettings, find_board};
+    let limit = crate::images::limits::PixelLimit::megapixels(1.0);
+    let Ok(image) = crate::media::still::decode_still(bytes, "fuzz", limit) else {
+        return;
+    };
+    let gray = crate::images::gray::GrayImage::from_rgba(&image);
+    if let Ok(board) = Board::parse("9x6", "25mm") {
+        let _ = find_board(&gray, &board, &ViewSettings::default());
+    }
+}
+
 /// JSONL telemetry: read as `inject` reads it and validated.
 pub fn jsonl(bytes: &[u8]) {
     if let Ok(numbered) = utf8_text(bytes).and_then(read_jsonl_numbered) {

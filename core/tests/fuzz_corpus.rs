@@ -28,12 +28,14 @@ fn files(dir: &Path) -> Vec<std::path::PathBuf> {
 #[test]
 fn the_corpus_and_every_crash_file_replay_without_a_panic() {
     let fuzz = workspace_root().join("fuzz");
-    let targets: [(&str, Target); 5] = [
+    let targets: [(&str, Target); 7] = [
         ("container", hostile::container),
         ("camera", hostile::camera),
         ("sample", hostile::sample),
         ("profile", hostile::profile),
         ("jsonl", hostile::jsonl),
+        ("picture", hostile::picture),
+        ("calibration_view", hostile::calibration_view),
     ];
     let mut replayed = 0;
     for (name, target) in targets {
