@@ -454,6 +454,14 @@ fn a_folder_of_stills_is_calibrated_judged_and_exported() {
         (0.2..4.0).contains(&ratio),
         "halves differ {ratio}× their σ"
     );
+    // Aligned, the rotation between the halves' frames is taken out: never
+    // more apart than as fitted.
+    let aligned = cv.ratio_seen_aligned.expect("an aligned ratio");
+    assert!(
+        aligned <= ratio * 1.01,
+        "aligned {aligned}× against {ratio}×"
+    );
+    assert!(cv.median_seen_aligned_px.unwrap() <= cv.median_seen_px.unwrap() * 1.01);
     let profile = report
         .profile(&gyrolens_core::profile::ProfileFacts::default())
         .expect("a profile");
@@ -614,4 +622,79 @@ fn a_mislabelled_view_is_left_out_whole_and_the_lens_still_found() {
             "the fit misses the truth by {miss} px at {px:?}"
         );
     }
+}
+
+#[test]
+fn a_board_showing_more_corners_than_named_is_used_not_refused() {
+    // A board whose squares run past the corners named (as the outer squares
+    // of a board printed to its edge meet what lies beyond): a 10×7 grid seen,
+    // a 9×6 board named. Every view is used, with the board's 54 corners.
+    let mut views = Vec::new();
+    for k in 0..CALIBRATION_POSES.len() {
+        let (yaw, pitch) = CALIBRATION_POSES[k];
+        let distance = [0.35, 0.5, 0.45][k % 3];
+        let target = format!("chessboard:10x7:30mm:{distance}:{yaw}:{pitch}");
+        let (image, _) = view(&target, 2.0, 300 + k as u64);
+        let found = find_board(&image, &board(), &ViewSettings::default())
+            .unwrap_or_else(|e| panic!("view {k}: {e}"));
+        assert_eq!(found.corners.len(), 54, "view {k}");
+        views.push(found);
+    }
+    let fitted = calibrate(&views, &board(), [640, 360], Kind::Fisheye).expect("a lens");
+    let truth = truth_lens();
+    assert!(fitted.rms_px < 0.05, "rms {}", fitted.rms_px);
+    assert!(
+        (fitted.lens.k.fx - truth.k.fx).abs() < 0.5,
+        "fx {} against {}",
+        fitted.lens.k.fx,
+        truth.k.fx
+    );
+}
+
+/// A public calibration set of real photographs, named by
+/// `GYROLENS_CALIBRATION_STILLS=DIR:COLSxROWS:SQUARE` (OpenCV's `left*.jpg`:
+/// `DIR:9x6:25mm`), fetched by the developer; skipped with a notice without.
+#[test]
+fn real_photographs_are_all_used_and_their_halves_compared_aligned() {
+    use gyrolens_core::calibrate::input::Pictures;
+    use gyrolens_core::calibrate::session::{Outcome, SessionSettings, run_session};
+    let Some(spec) = std::env::var_os("GYROLENS_CALIBRATION_STILLS") else {
+        println!(
+            "notice: GYROLENS_CALIBRATION_STILLS is not set (DIR:9x6:25mm of real stills); skipped"
+        );
+        return;
+    };
+    let spec = spec.to_string_lossy().into_owned();
+    let mut parts = spec.rsplitn(3, ':');
+    let (square, corners, dir) = (
+        parts.next().expect("SQUARE"),
+        parts.next().expect("COLSxROWS"),
+        parts.next().expect("DIR"),
+    );
+    let board = Board::parse(corners, square).expect("a board");
+    let mut pictures = Pictures::open(std::path::Path::new(dir)).expect("the stills");
+    let settings = SessionSettings::new(board, vec![Kind::Standard]);
+    let report = run_session(&mut pictures, &settings, &mut |_, _, _| {}).expect("a run");
+    for s in &report.searched {
+        assert!(
+            matches!(s.outcome, Outcome::Found { .. }),
+            "{}: {:?}",
+            s.label,
+            s.outcome
+        );
+    }
+    let cv = report.cross_validation.as_ref().expect("cross-validated");
+    let aligned = cv.ratio_seen_aligned.expect("a ratio");
+    println!(
+        "{dir}: {} views; halves apart {:.3} px aligned ({aligned:.2}×), {:.3} px as fitted ({:.2}×)",
+        report.views.len(),
+        cv.median_seen_aligned_px.unwrap_or(f64::NAN),
+        cv.median_seen_px.unwrap_or(f64::NAN),
+        cv.ratio_seen.unwrap_or(f64::NAN)
+    );
+    // How far apart the halves are depends on the set (OpenCV's 12 views:
+    // 0.09 px, 0.8×; a 16-view stereo set whose halves OpenCV also fits
+    // 55 px apart in fx: 1.9 px, 4.9×); aligned they are never further
+    // apart than as fitted.
+    assert!(aligned <= cv.ratio_seen.expect("a ratio") * 1.01);
 }

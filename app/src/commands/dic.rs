@@ -73,7 +73,7 @@ fn usage(message: String) -> Failure {
 }
 
 fn still(path: &Path, limit: PixelLimit) -> Result<GrayImage, Failure> {
-    let img = read_still(path, limit).map_err(|e| usage(format!("{}: {e}", path.display())))?;
+    let img = read_still(path, limit).map_err(|e| usage(e.to_string()))?;
     Ok(GrayImage::from_rgba(&img))
 }
 

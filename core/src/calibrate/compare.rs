@@ -3,8 +3,11 @@
 //! as mrcal compares models, after the small rotation between their camera
 //! frames (which the views' poses absorb, so no corner can fix it) is taken
 //! out. The cross-validation fits two halves of the views apart and compares
-//! them as fitted, against what their projection σ allow: a difference much
-//! larger says the model or the corners' σ are wrong.
+//! them both ways, against what their projection σ allow: a difference much
+//! larger says the model or the corners' σ are wrong. The halves' camera
+//! frames differ by a rotation no pose can fix (their principal points trade
+//! against the boards' tilts), so the aligned difference is the one that
+//! judges the lens; the difference as fitted is shown beside it.
 
 use nalgebra::Rotation3;
 use serde::Serialize;
@@ -50,17 +53,26 @@ pub struct CrossValidation {
     pub halves: [Vec<usize>; 2],
     /// Each half's reprojection rms, px.
     pub rms_px: [f64; 2],
-    /// The halves' projection difference at each cell, px.
+    /// The halves' projection difference at each cell as fitted, px.
     pub difference: FrameMap,
+    /// The same with the halves' camera frames aligned, px.
+    pub aligned: FrameMap,
     /// What the halves' uncertainties allow at each cell: √(σ₁² + σ₂²), px.
     pub expected: FrameMap,
     /// The median difference over the cells where corners were seen, px.
     pub median_seen_px: Option<f64>,
     /// The largest difference there, px.
     pub max_seen_px: Option<f64>,
-    /// The median of difference / expected there: about 1 when the model
-    /// fits and the corners' σ are honest; well above when they are not.
+    /// The median of difference / expected there.
     pub ratio_seen: Option<f64>,
+    /// The median aligned difference where corners were seen, px.
+    pub median_seen_aligned_px: Option<f64>,
+    /// The largest aligned difference there, px.
+    pub max_seen_aligned_px: Option<f64>,
+    /// The median of the aligned difference / expected there: about 1 or less
+    /// when the model fits and the corners' σ are honest; well above when
+    /// they are not.
+    pub ratio_seen_aligned: Option<f64>,
 }
 
 /// Fits `kind` to two halves of `views` (alternate views, so that each half
@@ -86,14 +98,17 @@ pub fn cross_validate(
     };
     let (a, b) = rayon::join(|| fit(&halves[0]), || fit(&halves[1]));
     let (a, b) = (a?, b?);
-    // As fitted, as the σ that says what the halves may differ by.
+    // As fitted, as the σ that says what the halves may differ by (the σ
+    // are as fitted too, so they also hold the rotation's share: the aligned
+    // ratio is the gentler of the two).
     let difference = projection_difference(&a.lens, &b.lens, grid, seen, Frames::AsFitted);
+    let aligned = projection_difference(&a.lens, &b.lens, grid, seen, Frames::Aligned);
     let expected = FrameMap::at_centres(grid, |px| {
         Some(a.projection_sigma_px(px)?.hypot(b.projection_sigma_px(px)?))
     });
-    let ratio = FrameMap {
+    let ratio = |d: &FrameMap| FrameMap {
         grid,
-        values: difference
+        values: d
             .values
             .iter()
             .zip(&expected.values)
@@ -104,9 +119,13 @@ pub fn cross_validate(
         rms_px: [a.rms_px, b.rms_px],
         median_seen_px: difference.median_where(seen),
         max_seen_px: difference.max_where(seen),
-        ratio_seen: ratio.median_where(seen),
+        ratio_seen: ratio(&difference).median_where(seen),
+        median_seen_aligned_px: aligned.median_where(seen),
+        max_seen_aligned_px: aligned.max_where(seen),
+        ratio_seen_aligned: ratio(&aligned).median_where(seen),
         halves,
         difference,
+        aligned,
         expected,
     })
 }

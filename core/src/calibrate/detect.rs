@@ -183,6 +183,86 @@ fn bytes(image: &GrayImage) -> Vec<u8> {
         .collect()
 }
 
+/// A labelled corner: its place in the detector's grid (from the grid's
+/// first column and row), where the detector put it, and its refinement.
+type LabelledCorner = ([u32; 2], [f64; 2], Result<RefinedCorner, CornerRejection>);
+
+/// Where the board's own corners lie in the grid the detector labelled: an
+/// offset and whether the detector's first axis runs along the board's rows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct BoardWindow {
+    offset: [u32; 2],
+    size: [u32; 2],
+    transposed: bool,
+}
+
+impl BoardWindow {
+    /// A labelled corner's (column, row) on the board, or `None` outside it.
+    fn grid_of(&self, g: [u32; 2]) -> Option<[u32; 2]> {
+        let (u, v) = (
+            g[0].checked_sub(self.offset[0])?,
+            g[1].checked_sub(self.offset[1])?,
+        );
+        if u >= self.size[0] || v >= self.size[1] {
+            return None;
+        }
+        Some(if self.transposed { [v, u] } else { [u, v] })
+    }
+}
+
+/// The board's corners in a labelled grid of `found` columns × rows: the
+/// whole grid when it fits the board either way round (a partly seen board),
+/// else the window of the board's size whose corners are the board's own.
+/// A board whose outer squares run to its edge shows the detector more
+/// corners than it has (where those squares meet what lies beyond): of
+/// every placement the window that holds the most refined corners wins, and
+/// of those the one of the strongest contrast, since a junction with the
+/// background is never as bright against dark as the board's own squares.
+/// `None` when no window of the board's size fits the grid.
+fn board_window(
+    found: [u32; 2],
+    inner: [u32; 2],
+    refined: &[LabelledCorner],
+) -> Option<BoardWindow> {
+    let [columns, rows] = found;
+    let [cols, rws] = inner;
+    for (size, transposed) in [([cols, rws], false), ([rws, cols], true)] {
+        if columns <= size[0] && rows <= size[1] {
+            return Some(BoardWindow {
+                offset: [0, 0],
+                size,
+                transposed,
+            });
+        }
+    }
+    let mut best: Option<((usize, f64), BoardWindow)> = None;
+    for (size, transposed) in [([cols, rws], false), ([rws, cols], true)] {
+        for du in 0..=columns.saturating_sub(size[0]) {
+            for dv in 0..=rows.saturating_sub(size[1]) {
+                let window = BoardWindow {
+                    offset: [du, dv],
+                    size,
+                    transposed,
+                };
+                let inside = refined
+                    .iter()
+                    .filter(|(g, _, _)| window.grid_of(*g).is_some())
+                    .filter_map(|(_, _, r)| r.as_ref().ok());
+                let score = inside.fold((0usize, 0.0f64), |(n, c), corner| {
+                    (n + 1, c + corner.contrast)
+                });
+                if best
+                    .as_ref()
+                    .is_none_or(|(b, _)| score.0 > b.0 || (score.0 == b.0 && score.1 > b.1))
+                {
+                    best = Some((score, window));
+                }
+            }
+        }
+    }
+    best.filter(|(score, _)| score.0 > 0).map(|(_, w)| w)
+}
+
 /// Finds `board` in `image` and refines its corners.
 pub fn find_board(
     image: &GrayImage,
@@ -238,22 +318,6 @@ pub fn find_board(
         (lo, (hi - lo + 1).max(0) as u32)
     };
     let ((u0, columns), (v0, rows)) = (span(0), span(1));
-    let [cols, rws] = board.inner;
-    // The detector's first axis may run along the board's rows or its columns.
-    let transposed = if columns <= cols && rows <= rws {
-        false
-    } else if columns <= rws && rows <= cols {
-        true
-    } else {
-        return Err(ViewRejection::LargerThanBoard {
-            found: [columns, rows],
-            board: board.inner,
-        });
-    };
-    let grid_of = |g: [i64; 2]| {
-        let (u, v) = ((g[0] - u0) as u32, (g[1] - v0) as u32);
-        if transposed { [v, u] } else { [u, v] }
-    };
     // Each corner's window stays inside its squares: under 0.4 of the
     // distance to its nearest labelled neighbour.
     let nearest = |i: usize| {
@@ -275,22 +339,28 @@ pub fn find_board(
                 ..settings.corner
             };
             (
-                g,
+                [(g[0] - u0) as u32, (g[1] - v0) as u32],
                 detected,
                 refine_corner(image, detected, angles, &corner_settings),
             )
         })
         .collect();
+    let window = board_window([columns, rows], board.inner, &refined).ok_or(
+        ViewRejection::LargerThanBoard {
+            found: [columns, rows],
+            board: board.inner,
+        },
+    )?;
     let mut corners = Vec::new();
     let mut turned_down = Vec::new();
     for (g, detected, result) in refined {
+        let Some(grid) = window.grid_of(g) else {
+            continue;
+        };
         match result {
-            Ok(corner) => corners.push(BoardCorner {
-                grid: grid_of(g),
-                corner,
-            }),
+            Ok(corner) => corners.push(BoardCorner { grid, corner }),
             Err(why) => turned_down.push(TurnedDown {
-                grid: grid_of(g),
+                grid,
                 detected,
                 why,
             }),

@@ -66,6 +66,37 @@ fn is_still(path: &Path) -> bool {
         .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "png" | "jpg" | "jpeg"))
 }
 
+/// File names in the order people number them: runs of digits compared as
+/// numbers (`left2` before `left10`), the rest as text.
+fn natural_order(a: &Path, b: &Path) -> std::cmp::Ordering {
+    fn runs(path: &Path) -> Vec<(bool, String)> {
+        let name = path.to_string_lossy();
+        let mut out: Vec<(bool, String)> = Vec::new();
+        for c in name.chars() {
+            let digit = c.is_ascii_digit();
+            match out.last_mut() {
+                Some((d, run)) if *d == digit => run.push(c),
+                _ => out.push((digit, c.to_string())),
+            }
+        }
+        out
+    }
+    let key = |(digit, run): &(bool, String)| {
+        let trimmed = run.trim_start_matches('0');
+        // Numbers by length then digits (any size), text as it is.
+        if *digit {
+            (0, trimmed.len(), trimmed.to_owned())
+        } else {
+            (1, 0, run.clone())
+        }
+    };
+    let (ra, rb) = (runs(a), runs(b));
+    ra.iter()
+        .map(key)
+        .cmp(rb.iter().map(key))
+        .then_with(|| a.cmp(b))
+}
+
 impl Pictures {
     /// A folder's stills, or a video file's frames.
     pub fn open(path: &Path) -> Result<Self, InputError> {
@@ -79,7 +110,7 @@ impl Pictures {
                 .filter_map(|e| e.ok().map(|e| e.path()))
                 .filter(|p| p.is_file() && is_still(p))
                 .collect();
-            stills.sort();
+            stills.sort_by(|a, b| natural_order(a, b));
             if stills.is_empty() {
                 return Err(InputError::NoStills(path.display().to_string()));
             }
@@ -188,5 +219,38 @@ impl Pictures {
             }
         };
         Ok(GrayImage::from_rgba(&rgba))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stills_sort_as_people_number_them() {
+        let mut names: Vec<PathBuf> = [
+            "left10.jpg",
+            "left2.jpg",
+            "left1.jpg",
+            "Left3.jpg",
+            "left02b.jpg",
+            "a/left9.png",
+        ]
+        .iter()
+        .map(PathBuf::from)
+        .collect();
+        names.sort_by(|a, b| natural_order(a, b));
+        let sorted: Vec<&str> = names.iter().map(|p| p.to_str().unwrap()).collect();
+        assert_eq!(
+            sorted,
+            [
+                "Left3.jpg",
+                "a/left9.png",
+                "left1.jpg",
+                "left2.jpg",
+                "left02b.jpg",
+                "left10.jpg"
+            ]
+        );
     }
 }

@@ -60,17 +60,20 @@ pub fn describe(name: &str, report: &SessionReport) -> Vec<String> {
     }
     lines.push(match &report.cross_validation {
         Ok(cv) => format!(
-            "cross-validation ({} + {} views fitted apart): the halves differ by a median {:.3} px, at most {:.3} px where corners were seen; {:.2}× what their σ allow{}",
+            "cross-validation ({} + {} views fitted apart): with their camera frames aligned (as mrcal compares models) the halves differ by a median {:.3} px, at most {:.3} px where corners were seen, {:.2}× what their σ allow{}; as fitted by a median {:.3} px, at most {:.3} px, {:.2}×",
             cv.halves[0].len(),
             cv.halves[1].len(),
-            cv.median_seen_px.unwrap_or(f64::NAN),
-            cv.max_seen_px.unwrap_or(f64::NAN),
-            cv.ratio_seen.unwrap_or(f64::NAN),
-            if cv.ratio_seen.is_some_and(|r| r > 3.0) {
+            cv.median_seen_aligned_px.unwrap_or(f64::NAN),
+            cv.max_seen_aligned_px.unwrap_or(f64::NAN),
+            cv.ratio_seen_aligned.unwrap_or(f64::NAN),
+            if cv.ratio_seen_aligned.is_some_and(|r| r > 3.0) {
                 " — more than chance: the model or the corners are off"
             } else {
                 ""
-            }
+            },
+            cv.median_seen_px.unwrap_or(f64::NAN),
+            cv.max_seen_px.unwrap_or(f64::NAN),
+            cv.ratio_seen.unwrap_or(f64::NAN),
         ),
         Err(why) => format!("cross-validation: {why}"),
     });
