@@ -74,13 +74,19 @@ pub fn contained<T: Send + 'static>(
                     .unwrap_or_else(|| "no message".into())
             }));
         });
-    if spawned.is_err() {
+    let Ok(handle) = spawned else {
         return Err(ContainError::Panicked {
             what: what.to_owned(),
             message: "no thread could be started".into(),
         });
+    };
+    let received = receiver.recv_timeout(budget);
+    if received.is_ok() {
+        // The work is over and the thread about to end: wait for it, so that
+        // no thread outlives the call but one that ran out of time.
+        let _ = handle.join();
     }
-    match receiver.recv_timeout(budget) {
+    match received {
         Ok(Ok(value)) => Ok(value),
         Ok(Err(message)) => Err(ContainError::Panicked {
             what: what.to_owned(),
