@@ -5,8 +5,9 @@
 //! open (what an interrupted process calls before it exits).
 //!
 //! A target that is not a regular file (a FIFO, `/dev/null`, a terminal,
-//! or a link to one) is written in place when complete, never renamed over:
-//! its partial file lies in the temporary folder.
+//! or a link to one) is written directly, as it is made, and never renamed
+//! over: there is nothing to rename, and a reader of a FIFO wants the bytes
+//! as they come.
 
 use std::fs::File;
 use std::path::{Path, PathBuf};
@@ -44,27 +45,33 @@ fn resolved(target: &Path) -> PathBuf {
 }
 
 /// A file being written: removed when dropped unless [`Partial::finish`]
-/// put it in place.
+/// put it in place (a special file, written directly, is left as it is).
 #[derive(Debug)]
 pub struct Partial {
     path: Option<tempfile::TempPath>,
+    direct: Option<PathBuf>,
 }
 
 impl Partial {
     /// Creates a new hidden file for `target`'s contents
-    /// (`.NAME.RANDOM.SUFFIX` beside it, created exclusively), open for writing.
+    /// (`.NAME.RANDOM.SUFFIX` beside it, created exclusively), open for
+    /// writing; for a special `target`, `target` itself, open for writing.
     pub fn create(target: &Path, suffix: &str) -> std::io::Result<(Self, File)> {
         let target = resolved(target);
+        if is_special(&target) {
+            let file = std::fs::OpenOptions::new().write(true).open(&target)?;
+            let partial = Self {
+                path: None,
+                direct: Some(target),
+            };
+            return Ok((partial, file));
+        }
         let name = target
             .file_name()
             .map_or_else(|| "file".into(), |n| n.to_string_lossy().into_owned());
-        let folder = if is_special(&target) {
-            std::env::temp_dir()
-        } else {
-            match target.parent() {
-                Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-                _ => PathBuf::from("."),
-            }
+        let folder = match target.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
         };
         let file = tempfile::Builder::new()
             .prefix(&format!(".{name}."))
@@ -75,35 +82,46 @@ impl Partial {
         if let Ok(mut open) = UNFINISHED.lock() {
             open.push(path.to_path_buf());
         }
-        Ok((Self { path: Some(path) }, file))
+        let partial = Self {
+            path: Some(path),
+            direct: None,
+        };
+        Ok((partial, file))
     }
 
-    /// [`Partial::create`], the file closed (for a program that writes it
-    /// by its path).
+    /// Where a program that writes by path (ffmpeg) should write `target`:
+    /// a reserved hidden file beside it ([`Partial::create`], closed), or a
+    /// special `target` itself.
     pub fn reserve(target: &Path, suffix: &str) -> std::io::Result<Self> {
+        let real = resolved(target);
+        if is_special(&real) {
+            return Ok(Self {
+                path: None,
+                direct: Some(real),
+            });
+        }
         Self::create(target, suffix).map(|(partial, _)| partial)
     }
 
-    /// Where the partial file is.
+    /// Where the bytes are being written.
     pub fn path(&self) -> &Path {
-        self.path.as_deref().unwrap_or(Path::new(""))
+        match (&self.path, &self.direct) {
+            (Some(path), _) => path,
+            (None, Some(direct)) => direct,
+            (None, None) => Path::new(""),
+        }
     }
 
-    /// Puts the finished file in place as `target`: renamed over a regular
-    /// file (a link's destination for a link), copied into a special file.
+    /// Puts the finished file in place as `target`: synced, then renamed
+    /// over a regular file (a link's destination for a link); a special file
+    /// was written directly and is left as it is.
     pub fn finish(mut self, target: &Path) -> std::io::Result<()> {
         let Some(path) = self.path.take() else {
             return Ok(());
         };
         forget(&path);
-        let real = resolved(target);
-        if is_special(&real) {
-            let mut from = File::open(&path)?;
-            let mut into = std::fs::OpenOptions::new().write(true).open(&real)?;
-            std::io::copy(&mut from, &mut into)?;
-            return Ok(());
-        }
-        path.persist(&real).map_err(|e| e.error)
+        File::open(&path)?.sync_all()?;
+        path.persist(resolved(target)).map_err(|e| e.error)
     }
 }
 

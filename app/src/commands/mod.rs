@@ -18,7 +18,6 @@ pub mod synth;
 pub mod verify;
 
 use gyrolens_core::images::limits::PixelLimit;
-use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::Path;
 
@@ -159,9 +158,8 @@ pub fn finish(mut out: Output) -> Result<(), Failure> {
     }
     drop(out.writer);
     if let Some((partial, target)) = out.file {
-        File::open(partial.path())
-            .and_then(|f| f.sync_all())
-            .and_then(|()| partial.finish(&target))
+        partial
+            .finish(&target)
             .with_context(|| format!("cannot write {}", target.display()))?;
     }
     Ok(())
