@@ -53,6 +53,20 @@ fn main() {
     let remap = median(7, || {
         stabilize_picture(&a, &pa, threads).expect("remaps");
     });
+    // Every pixel's position worked out exactly (what the remap did before
+    // the mesh), for the comparison.
+    let exact = median(3, || {
+        let mut out = gyrolens_core::images::rgba::RgbaImage::new(w, h);
+        out.fill_rows(threads, |y, row| {
+            for x in 0..w {
+                let color = pa
+                    .source_position(f64::from(x), f64::from(y))
+                    .and_then(|p| a.sample_bilinear(p[0], p[1]))
+                    .unwrap_or([0, 0, 0, 0]);
+                row[x as usize * 4..x as usize * 4 + 4].copy_from_slice(&color);
+            }
+        });
+    });
     let (sa, sb) = (
         stabilize_picture(&a, &pa, threads).unwrap(),
         stabilize_picture(&b, &pb, threads).unwrap(),
@@ -69,9 +83,11 @@ fn main() {
     );
     println!("  plan of a frame ({h} rows): {:.2} ms", plan * 1e3);
     println!(
-        "  CPU remap of a frame: {:.1} ms ({:.1} fps)",
+        "  CPU remap of a frame: {:.1} ms ({:.1} fps); every pixel exact: {:.1} ms ({:.1} fps)",
         remap * 1e3,
-        1.0 / remap
+        1.0 / remap,
+        exact * 1e3,
+        1.0 / exact
     );
     println!(
         "  residual motion of a frame pair: {:.1} ms",

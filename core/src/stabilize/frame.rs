@@ -1,10 +1,22 @@
 //! The CPU reference of the stabilized preview: every output pixel sampled
 //! from the recorded picture where its [`FramePlan`] sends it, bilinear and
 //! multithreaded. The GPU preview does the same math in f32.
+//!
+//! Where a pixel samples is a smooth function of the pixel (a lens, a
+//! rotation per line), so it is worked out exactly on a mesh every
+//! [`MESH_STEP`] pixels and interpolated between (as a remap table is), and
+//! exactly at every pixel of a cell whose corners do not all see the lens.
+
+use rayon::prelude::*;
 
 use crate::images::rgba::RgbaImage;
 
 use super::plan::{FramePlan, StabilizeError};
+
+/// Output pixels between the mesh's exact positions (the interpolation is
+/// within 0.01 px of the exact position on the demo's fisheye lens with a
+/// rolling shutter: `stabilize::frame::tests`).
+pub const MESH_STEP: u32 = 4;
 
 /// `picture` stabilized through `plan`; output pixels whose ray misses the
 /// lens or the picture are transparent.
@@ -20,15 +32,118 @@ pub fn stabilize_picture(
             planned: plan.size,
         });
     }
+    let mesh = SourceMesh::new(plan, MESH_STEP);
     let mut out = RgbaImage::new(got.0, got.1);
     out.fill_rows(threads, |y, row| {
         for x in 0..got.0 {
-            let color = plan
-                .source_position(f64::from(x), f64::from(y))
+            let color = mesh
+                .position(plan, x, y)
                 .and_then(|p| picture.sample_bilinear(p[0], p[1]))
                 .unwrap_or([0, 0, 0, 0]);
             row[x as usize * 4..x as usize * 4 + 4].copy_from_slice(&color);
         }
     });
     Ok(out)
+}
+
+/// Where output pixels sample, exact at the mesh's nodes.
+struct SourceMesh {
+    /// The nodes' columns and rows, px (the last at the picture's edge).
+    xs: Vec<u32>,
+    ys: Vec<u32>,
+    /// Each node's source position, row by row.
+    nodes: Vec<Option<[f64; 2]>>,
+}
+
+impl SourceMesh {
+    fn new(plan: &FramePlan, step: u32) -> Self {
+        let axis = |n: u32| -> Vec<u32> {
+            let last = n.saturating_sub(1);
+            let mut v: Vec<u32> = (0..last).step_by(step.max(1) as usize).collect();
+            v.push(last);
+            v
+        };
+        let (xs, ys) = (axis(plan.size.0), axis(plan.size.1));
+        let nodes = ys
+            .par_iter()
+            .flat_map_iter(|&y| {
+                xs.iter()
+                    .map(move |&x| plan.source_position(f64::from(x), f64::from(y)))
+            })
+            .collect();
+        Self { xs, ys, nodes }
+    }
+
+    /// Where output pixel (x, y) samples: interpolated between its cell's
+    /// corners, or exact when a corner misses the lens.
+    fn position(&self, plan: &FramePlan, x: u32, y: u32) -> Option<[f64; 2]> {
+        let cell = |nodes: &[u32], p: u32| {
+            nodes
+                .partition_point(|&n| n <= p)
+                .clamp(1, nodes.len().max(2) - 1)
+                - 1
+        };
+        let (i, j) = (cell(&self.xs, x), cell(&self.ys, y));
+        let (Some(&x1), Some(&y1)) = (self.xs.get(i + 1), self.ys.get(j + 1)) else {
+            return plan.source_position(f64::from(x), f64::from(y));
+        };
+        let (x0, y0) = (self.xs[i], self.ys[j]);
+        let w = self.xs.len();
+        let corners = [
+            self.nodes[j * w + i],
+            self.nodes[j * w + i + 1],
+            self.nodes[(j + 1) * w + i],
+            self.nodes[(j + 1) * w + i + 1],
+        ];
+        let [Some(a), Some(b), Some(c), Some(d)] = corners else {
+            return plan.source_position(f64::from(x), f64::from(y));
+        };
+        let tx = f64::from(x - x0) / f64::from((x1 - x0).max(1));
+        let ty = f64::from(y - y0) / f64::from((y1 - y0).max(1));
+        let mix = |k: usize| {
+            let top = a[k] + (b[k] - a[k]) * tx;
+            let bottom = c[k] + (d[k] - c[k]) * tx;
+            top + (bottom - top) * ty
+        };
+        Some([mix(0), mix(1)])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::stabilize::plan::{StabilizeSettings, Stabilizer};
+    use crate::synth::{SynthConfig, synthesize_clip};
+
+    #[test]
+    fn the_mesh_samples_within_a_hundredth_of_a_pixel_of_the_exact_position() {
+        // A turning camera, the demo's fisheye lens and a rolling shutter.
+        let config = SynthConfig {
+            frames: 6,
+            ..SynthConfig::default()
+        };
+        assert!(config.readout_us > 0.0);
+        let clip = synthesize_clip(&config).unwrap();
+        let size = (config.width, config.height);
+        let s = Stabilizer::new(&clip, size, StabilizeSettings::default()).unwrap();
+        let plan = s.plan(&clip, 3).unwrap();
+        let mesh = SourceMesh::new(&plan, MESH_STEP);
+        let mut worst = 0.0f64;
+        for y in (0..size.1).step_by(3) {
+            for x in (0..size.0).step_by(3) {
+                match (
+                    mesh.position(&plan, x, y),
+                    plan.source_position(f64::from(x), f64::from(y)),
+                ) {
+                    (Some(a), Some(b)) => worst = worst.max((a[0] - b[0]).hypot(a[1] - b[1])),
+                    (None, None) => {}
+                    other => panic!("({x}, {y}): {other:?}"),
+                }
+            }
+        }
+        assert!(
+            worst < 0.01,
+            "the mesh is {worst} px from the exact position"
+        );
+    }
 }
