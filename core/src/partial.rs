@@ -60,11 +60,7 @@ impl Partial {
         let target = resolved(target);
         if is_special(&target) {
             let file = std::fs::OpenOptions::new().write(true).open(&target)?;
-            let partial = Self {
-                path: None,
-                direct: Some(target),
-            };
-            return Ok((partial, file));
+            return Ok((Self::direct(target), file));
         }
         let name = target
             .file_name()
@@ -95,12 +91,17 @@ impl Partial {
     pub fn reserve(target: &Path, suffix: &str) -> std::io::Result<Self> {
         let real = resolved(target);
         if is_special(&real) {
-            return Ok(Self {
-                path: None,
-                direct: Some(real),
-            });
+            return Ok(Self::direct(real));
         }
         Self::create(target, suffix).map(|(partial, _)| partial)
+    }
+
+    /// A special file written directly: nothing to put in place.
+    fn direct(target: PathBuf) -> Self {
+        Self {
+            path: None,
+            direct: Some(target),
+        }
     }
 
     /// Where the bytes are being written.

@@ -53,13 +53,16 @@ struct SourceMesh {
     ys: Vec<u32>,
     /// Each node's source position, row by row.
     nodes: Vec<Option<[f64; 2]>>,
+    /// Pixels between nodes.
+    step: u32,
 }
 
 impl SourceMesh {
     fn new(plan: &FramePlan, step: u32) -> Self {
+        let step = step.max(1);
         let axis = |n: u32| -> Vec<u32> {
             let last = n.saturating_sub(1);
-            let mut v: Vec<u32> = (0..last).step_by(step.max(1) as usize).collect();
+            let mut v: Vec<u32> = (0..last).step_by(step as usize).collect();
             v.push(last);
             v
         };
@@ -71,18 +74,21 @@ impl SourceMesh {
                     .map(move |&x| plan.source_position(f64::from(x), f64::from(y)))
             })
             .collect();
-        Self { xs, ys, nodes }
+        Self {
+            xs,
+            ys,
+            nodes,
+            step,
+        }
     }
 
     /// Where output pixel (x, y) samples: interpolated between its cell's
     /// corners, or exact when a corner misses the lens.
     fn position(&self, plan: &FramePlan, x: u32, y: u32) -> Option<[f64; 2]> {
-        let cell = |nodes: &[u32], p: u32| {
-            nodes
-                .partition_point(|&n| n <= p)
-                .clamp(1, nodes.len().max(2) - 1)
-                - 1
-        };
+        // Nodes lie every `step` px but the last (at the edge): a division
+        // finds the cell, the last cell taking the remainder.
+        let cell =
+            |nodes: &[u32], p: u32| ((p / self.step) as usize).min(nodes.len().saturating_sub(2));
         let (i, j) = (cell(&self.xs, x), cell(&self.ys, y));
         let (Some(&x1), Some(&y1)) = (self.xs.get(i + 1), self.ys.get(j + 1)) else {
             return plan.source_position(f64::from(x), f64::from(y));
