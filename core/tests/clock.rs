@@ -4,6 +4,9 @@
 
 use std::cell::Cell;
 
+use gyrolens_core::clip::Clip;
+use gyrolens_core::fix::apply::apply;
+use gyrolens_core::fix::corrections::Corrections;
 use gyrolens_core::images::gray::GrayImage;
 use gyrolens_core::render::Renderer;
 use gyrolens_core::verify::clock::ClockKind;
@@ -34,9 +37,20 @@ fn sampled_within(
     let config = render_kit::config(faults, (320, 180), seconds * 30, seed);
     let clip = render_kit::telemetry_clip(&config, "long.mp4");
     let mut renderer = Renderer::new(&config);
+    verify_rendered(&clip, &mut renderer, windows, range_ms)
+}
+
+/// `clip` verified over `windows` sampled windows of the renderer's frames;
+/// the report and how many frames were decoded.
+fn verify_rendered(
+    clip: &Clip,
+    renderer: &mut Renderer,
+    windows: usize,
+    range_ms: f64,
+) -> (VerifyReport, usize) {
     let decoded = Cell::new(0);
     let report = verify_clip(
-        &clip,
+        clip,
         &mut |n| {
             decoded.set(decoded.get() + 1);
             Ok(GrayImage::from_rgba(&renderer.render_frame(n)))
@@ -130,4 +144,61 @@ fn a_steady_clock_on_a_long_clip_is_a_constant() {
     let codes: Vec<_> = findings(&r).iter().map(|f| f.code).collect();
     assert!(!codes.contains(&"OPTICAL_CLOCK_DRIFT"), "{codes:?}");
     assert!(codes.contains(&"OPTICAL_TIME_OFFSET"), "{codes:?}");
+}
+
+#[test]
+fn a_clock_that_steps_is_two_pieces_and_is_restamped_away() {
+    // 2 ms late, then the clock is reset 6 ms later at 20 s of a 40 s clip:
+    // two flat pieces, the step found between the windows either side of it.
+    let config = render_kit::config(
+        &["gyro_offset_ms=2", "clock_step_ms=6@20"],
+        (320, 180),
+        40 * 30,
+        34,
+    );
+    let mut clip = render_kit::telemetry_clip(&config, "step.mp4");
+    let mut renderer = Renderer::new(&config);
+    let range = VerifySettings::default().range_ms;
+    let (r, _) = verify_rendered(&clip, &mut renderer, 16, range);
+    let c = r.clock.as_ref().expect("a clock model");
+    assert_eq!(c.kind, ClockKind::Piecewise, "{c:?}");
+    assert_eq!(c.pieces.len(), 2, "{c:?}");
+    let (a, b) = (&c.pieces[0], &c.pieces[1]);
+    let before_step = r.windows.iter().filter(|w| w.middle_s < 20.0);
+    let last_before = before_step.map(|w| w.middle_s).fold(f64::MIN, f64::max);
+    let first_after = r
+        .windows
+        .iter()
+        .map(|w| w.middle_s)
+        .filter(|t| *t >= 20.0)
+        .fold(f64::MAX, f64::min);
+    assert!(
+        a.to_s >= last_before - 1e-6 && b.from_s <= first_after + 1e-6,
+        "the break is not between {last_before:.1} s and {first_after:.1} s: {c:?}"
+    );
+    for (piece, truth) in [(a, 2.0), (b, 8.0)] {
+        let mid = (piece.from_s + piece.to_s) / 2.0;
+        let at_mid = c.offset_ms_at(mid);
+        assert!((at_mid - truth).abs() < 0.3, "{truth} ms piece: {piece:?}");
+        assert!(
+            piece.ms_per_min.abs() < 4.0 * piece.sigma_ms_per_min.max(0.05),
+            "a flat piece drifts: {piece:?}"
+        );
+    }
+    let codes: Vec<_> = findings(&r).iter().map(|f| f.code).collect();
+    assert!(codes.contains(&"OPTICAL_CLOCK_DRIFT"), "{codes:?}");
+
+    // The fix restamps both pieces: verified again, the clock is one
+    // constant near zero.
+    let corrections = Corrections::from_report(&r);
+    apply(&mut clip, &corrections).unwrap();
+    let (after, _) = verify_rendered(&clip, &mut renderer, 16, range);
+    let c = after.clock.as_ref().expect("a clock model");
+    assert_eq!(c.kind, ClockKind::Constant, "after {corrections:?}: {c:?}");
+    assert!(c.first().offset_ms.abs() < 0.3, "{c:?}");
+    let codes: Vec<_> = findings(&after).iter().map(|f| f.code).collect();
+    assert!(
+        !codes.contains(&"OPTICAL_CLOCK_DRIFT") && !codes.contains(&"OPTICAL_TIME_OFFSET"),
+        "{codes:?}"
+    );
 }

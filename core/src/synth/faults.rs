@@ -14,6 +14,14 @@ pub enum Fault {
     GyroOffsetMs(f64),
     /// The IMU clock runs fast by this many ppm from the first frame on.
     ClockDriftPpm(f64),
+    /// The IMU clock steps by `ms` (later if positive) `at_s` seconds after the
+    /// first frame, as a clock that is reset or resynchronised does.
+    ClockStep {
+        /// The step, ms.
+        ms: f64,
+        /// When, seconds after the first frame.
+        at_s: f64,
+    },
     /// The IMU is mounted so that this orientation string, not the declared one,
     /// maps its raw axes to the body (raw gyro, accelerometer and magnetometer remapped).
     ImuAxes(AxisMapping),
@@ -52,7 +60,8 @@ pub struct BadFault {
 }
 
 /// The names of every fault, with the value each takes, for help texts.
-pub const FAULT_NAMES: &str = "gyro_offset_ms=MS, clock_drift_ppm=PPM, imu_axes=STRING, \
+pub const FAULT_NAMES: &str = "gyro_offset_ms=MS, clock_drift_ppm=PPM, clock_step_ms=MS@S, \
+imu_axes=STRING, \
 imu_orientation=STRING, gyro_scale=FACTOR, gyro_rad_s, readout_us=US, \
 readout_direction=TopToBottom|BottomToTop|LeftToRight|RightToLeft, ois_sign, ois_scale=FACTOR, \
 ois_lag_ms=MS, ibis_sign, lens_lag_frames=N, drop_imu=N";
@@ -102,6 +111,19 @@ impl Fault {
         let fault = match name {
             "gyro_offset_ms" => Fault::GyroOffsetMs(number()?),
             "clock_drift_ppm" => Fault::ClockDriftPpm(number()?),
+            "clock_step_ms" => {
+                let v = value.unwrap_or_default();
+                let parsed = v.split_once('@').and_then(|(ms, at)| {
+                    let ms = ms.trim().parse::<f64>().ok().filter(|x| x.is_finite())?;
+                    let at_s = at.trim().parse::<f64>().ok().filter(|x| x.is_finite())?;
+                    Some(Fault::ClockStep { ms, at_s })
+                });
+                parsed.ok_or_else(|| {
+                    bad(format!(
+                        "{name} takes the step and when (clock_step_ms=MS@SECONDS), got {v:?}"
+                    ))
+                })?
+            }
             "imu_axes" => Fault::ImuAxes(mapping()?),
             "imu_orientation" => Fault::ImuOrientation(mapping()?),
             "gyro_scale" => Fault::GyroScale(number()?),
@@ -137,6 +159,7 @@ impl Fault {
         match self {
             Fault::GyroOffsetMs(_) => "gyro_offset_ms",
             Fault::ClockDriftPpm(_) => "clock_drift_ppm",
+            Fault::ClockStep { .. } => "clock_step_ms",
             Fault::ImuAxes(_) => "imu_axes",
             Fault::ImuOrientation(_) => "imu_orientation",
             Fault::GyroScale(_) => "gyro_scale",
@@ -155,7 +178,7 @@ impl Fault {
     /// The telemetry fields the fault changes, as proto field paths.
     pub fn changes(&self) -> &'static str {
         match self {
-            Fault::GyroOffsetMs(_) | Fault::ClockDriftPpm(_) => {
+            Fault::GyroOffsetMs(_) | Fault::ClockDriftPpm(_) | Fault::ClockStep { .. } => {
                 "frame.imu[].sample_timestamp_us and frame.quaternions[].sample_timestamp_us (the IMU clock); the values are the truth at the true time"
             }
             Fault::ImuAxes(_) => {
@@ -181,6 +204,7 @@ impl Fault {
             | Fault::ReadoutUs(v)
             | Fault::OisScale(v)
             | Fault::OisLagMs(v) => v.to_string(),
+            Fault::ClockStep { ms, at_s } => format!("{ms}@{at_s}"),
             Fault::ImuAxes(m) | Fault::ImuOrientation(m) => m.to_string(),
             Fault::ReadoutDirection(d) => d.as_str_name().to_string(),
             Fault::LensLagFrames(n) | Fault::DropImu(n) => n.to_string(),
@@ -241,6 +265,14 @@ impl Faults {
             _ => None,
         })
         .unwrap_or(0.0)
+    }
+
+    /// The IMU clock's step, if any: (µs, seconds after the first frame).
+    pub fn imu_step(&self) -> Option<(f64, f64)> {
+        self.find(|f| match f {
+            Fault::ClockStep { ms, at_s } => Some((ms * 1e3, *at_s)),
+            _ => None,
+        })
     }
 
     /// The mapping the raw IMU data needs (identity unless remapped).
@@ -354,6 +386,8 @@ mod tests {
         for flag in [
             "gyro_offset_ms=4",
             "clock_drift_ppm=-50",
+            "clock_step_ms=6@20",
+            "clock_step_ms=-1.5@2.25",
             "imu_axes=yXZ",
             "imu_orientation=Xyz",
             "gyro_scale=1.05",

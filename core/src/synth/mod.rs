@@ -165,8 +165,22 @@ impl Ticks {
             (0.0, 0.0, 0.0)
         };
         let stamp_us = self.stamp(k);
-        // stamp = t + offset + drift·(t − t₀)  ⇒  t = (stamp − offset + drift·t₀) / (1 + drift)
-        let t = (stamp_us - offset + drift * cfg.start_us) / (1.0 + drift);
+        // stamp = t + offset + drift·(t − t₀) [+ step once t − t₀ ≥ at]
+        //   ⇒  t = (stamp − offset [− step] + drift·t₀) / (1 + drift)
+        let true_time = |offset: f64| (stamp_us - offset + drift * cfg.start_us) / (1.0 + drift);
+        let t = match cfg.faults.imu_step() {
+            None => true_time(offset),
+            Some((step_us, at_s)) => {
+                let at_us = cfg.start_us + at_s * 1e6;
+                let after = true_time(offset + step_us);
+                if after >= at_us {
+                    after
+                } else {
+                    // Before the step, or a stamp the stepped clock skipped.
+                    true_time(offset).min(at_us)
+                }
+            }
+        };
         let gyro = truth.gyro_dps(t).map(|g| g + gn * noise.next_unit());
         let accel = truth.accel_mps2(t).map(|a| a + an * noise.next_unit());
         let mag = truth
