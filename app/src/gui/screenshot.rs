@@ -142,6 +142,11 @@ pub fn harness(source: Source, view: View, frame: usize) -> Harness<'static, Gyr
         }
     }
     if view == View::Optical {
+        let app = harness.state_mut();
+        if let Some(source) = app.doc.as_ref().map(|d| d.source.clone()) {
+            app.optical
+                .request(source, crate::gui::views::optical::Depth::Full);
+        }
         settle(&mut harness);
     }
     if view == View::Calibration {

@@ -486,23 +486,38 @@ fn the_timelines_png_goes_to_a_typed_file_with_the_file_name_on_it() {
     // In the toolbar and over the timelines (inside the exported picture).
     assert_eq!(h.query_all_by_label("demo.mp4 (bundled)").count(), 2);
     h.state_mut().export_entry = path.display().to_string();
+    h.state_mut().png_width = 1200;
+    // The pointer over a plot: its crosshair must not be drawn into the picture.
+    let over = h.get_by_label("Gyroscope").rect().center() + eframe::egui::vec2(200.0, 60.0);
+    h.hover_at(over);
+    h.run_steps(2);
     h.get_by_label("Export").click();
     h.run_steps(2);
     h.get_by_label("Timelines as PNG").click();
-    for _ in 0..10 {
-        h.run_steps(2);
-        if path.exists() {
+    for _ in 0..600 {
+        h.run_steps(1);
+        if h.state()
+            .notice
+            .as_deref()
+            .is_some_and(|n| !n.starts_with("drawing"))
+        {
             break;
         }
+        std::thread::sleep(std::time::Duration::from_millis(100));
     }
     let png = gyrolens_core::images::rgba::RgbaImage::read_png(&path)
         .unwrap_or_else(|e| panic!("{e}; the app says {:?}", h.state().notice));
-    assert!(
-        png.width > 600 && png.height > 300,
-        "{}×{}",
-        png.width,
-        png.height
+    // The chosen width, and the whole stack: taller than the 900-point window
+    // that scrolls it.
+    assert_eq!(png.width, 1200, "{}×{}", png.width, png.height);
+    assert!(png.height > 900, "{}×{}", png.width, png.height);
+    let notice = h.state().notice.clone().unwrap_or_default();
+    assert!(notice.contains("(1200×"), "{notice}");
+    let _ = std::fs::copy(
+        &path,
+        std::env::temp_dir().join("gyrolens-last-timelines.png"),
     );
+    let _ = std::fs::remove_file(&path);
 }
 
 #[test]
@@ -733,4 +748,137 @@ fn an_export_never_writes_over_the_file_it_was_read_from() {
         before,
         "the clip is untouched"
     );
+}
+
+/// The hover text of the plot headed `heading` (its hover starts with
+/// `title`), the pointer `dx` points right of its heading's centre, in a
+/// window tall enough to show every plot.
+fn hover_text_at(
+    h: &mut Harness<'static, GyrolensApp>,
+    heading: &str,
+    title: &str,
+    dx: f32,
+) -> String {
+    let over = h.get_by_label(heading).rect().center() + eframe::egui::vec2(dx, 60.0);
+    for _ in 0..4 {
+        h.hover_at(over);
+        h.run_steps(2);
+    }
+    h.get_by_label_contains(&format!("{title} at "))
+        .accesskit_node()
+        .label()
+        .unwrap_or_default()
+}
+
+#[test]
+fn a_setting_of_one_series_reads_its_value_once_with_its_unit() {
+    let mut h = app_sized([1440.0, 3200.0]);
+    let text = hover_text_at(&mut h, "ISO", "ISO", 300.0);
+    // "ISO at 1.2 s (camera … µs): 100 ISO", never "ISO 100 ISO".
+    let value = text.split("): ").nth(1).unwrap_or_default();
+    assert!(
+        value.ends_with(" ISO") && !value.starts_with("ISO"),
+        "{text:?}"
+    );
+    assert_eq!(value.matches("ISO").count(), 1, "{text:?}");
+}
+
+#[test]
+fn a_derived_series_carries_the_unit_its_expression_has() {
+    use eframe::egui::Key;
+    use eframe::egui::accesskit::Role;
+    let mut h = app(Source::Demo, Settings::default());
+    open_plot_menu(&mut h, "Gyroscope");
+    let typed = |h: &mut Harness<'static, GyrolensApp>, text: &str| {
+        h.get_by_role_and_label(Role::TextInput, "Derived series")
+            .focus();
+        h.run_steps(1);
+        h.key_press_modifiers(eframe::egui::Modifiers::COMMAND, Key::A);
+        h.run_steps(1);
+        h.get_by_role_and_label(Role::TextInput, "Derived series")
+            .type_text(text);
+        h.run_steps(1);
+        h.get_by_label("Add").click();
+        h.run_steps(3);
+    };
+    // A wrong name lists every series, the Euler angles and ISO among them.
+    typed(&mut h, "gyro_q");
+    let error = text_of(&h.get_by_label_contains("no series is called \"gyro_q\""));
+    for name in ["euler_roll", "iso", "ois_x", "gyro_z"] {
+        assert!(error.contains(name), "{error}");
+    }
+    typed(&mut h, "gyro_x_integral - euler_roll");
+    h.key_press(Key::Escape);
+    h.run_steps(2);
+    open_plot_menu(&mut h, "Gyroscope");
+    typed(&mut h, "gyro_x + accel_x");
+    h.key_press(Key::Escape);
+    h.run_steps(2);
+    h.get_by_label("gyro_x_integral - euler_roll is in deg, the axis in deg/s");
+    h.get_by_label("gyro_x + accel_x has no unit (unlike units combined), the axis in deg/s");
+    // The legend, above the plot and outside its data, names each with its unit.
+    h.get_by_label("- - gyro_x_integral - euler_roll (deg)");
+    h.get_by_label("- - gyro_x + accel_x (no unit)");
+    assert!(
+        h.query_all_by_label("— x").count() >= 3,
+        "a legend per plot of axes"
+    );
+    let text = hover_text(&mut h, "Gyroscope");
+    let after = text
+        .split("gyro_x_integral - euler_roll ")
+        .nth(1)
+        .unwrap_or_else(|| panic!("{text:?}"));
+    let mut words = after.split([' ', ';']);
+    assert!(
+        words.next().is_some_and(|v| v.parse::<f64>().is_ok()),
+        "{text:?}"
+    );
+    assert_eq!(words.next(), Some("deg"), "{text:?}");
+}
+
+#[test]
+fn the_severity_filters_reach_the_findings_strip() {
+    use eframe::egui::accesskit::Role;
+    let settings = Settings {
+        left_tab: LeftTab::Findings,
+        ..Settings::default()
+    };
+    let mut h = app(Source::File(workspace_file("assets/broken.mp4")), settings);
+    let placed = |h: &Harness<'static, GyrolensApp>| -> usize {
+        let label = text_of(&h.get_by_label_contains("on the time axis)"));
+        label
+            .trim_start_matches("Findings (")
+            .split(' ')
+            .next()
+            .and_then(|n| n.parse().ok())
+            .unwrap_or_else(|| panic!("{label}"))
+    };
+    let all = placed(&h);
+    let report = &h.state().doc.as_ref().unwrap().report;
+    let counts = [
+        gyrolens_core::check::Severity::Error,
+        gyrolens_core::check::Severity::Warning,
+        gyrolens_core::check::Severity::Info,
+    ]
+    .map(|s| report.count(s));
+    // Counted in the number they need: never "1 infos".
+    assert_eq!(h.query_all_by_label_contains("1 infos").count(), 0);
+    let warnings = crate::gui::widgets::words::counted(counts[1], "warning");
+    h.get_by_role_and_label(Role::CheckBox, &warnings).click();
+    h.run_steps(3);
+    let fewer = placed(&h);
+    assert!(
+        fewer < all,
+        "{fewer} of {all} placed with the warnings hidden"
+    );
+}
+
+/// The text a node shows: its label, or its value when the label is empty.
+fn text_of(node: &egui_kittest::Node<'_>) -> String {
+    let n = node.accesskit_node();
+    n.label()
+        .filter(|l| !l.is_empty())
+        .or_else(|| n.value())
+        .unwrap_or_default()
+        .to_string()
 }

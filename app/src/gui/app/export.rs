@@ -147,47 +147,51 @@ impl GyrolensApp {
         }
     }
 
-    /// Asks where the timelines PNG goes; it is taken of the next frame.
+    /// Writes the timelines as a PNG to the typed path (or one chosen): the
+    /// whole stack of plots drawn apart at [`GyrolensApp::png_width`], without
+    /// the pointer; the outcome shows up as a notice.
     pub(super) fn export_png(&mut self, ctx: &egui::Context) {
-        match self.typed_export("timelines.png").or_else(|| {
+        let Some(doc) = &self.doc else { return };
+        let Some(path) = self.typed_export("timelines.png").or_else(|| {
             rfd::FileDialog::new()
                 .set_file_name("timelines.png")
                 .save_file()
-        }) {
-            Some(path) => {
-                self.pending_png = Some(path);
-                ctx.request_repaint();
-            }
-            None => {
-                self.notice = Some(
-                    "No file was chosen and no file dialog is available here: type a path in the Export menu."
-                        .into(),
-                )
-            }
-        }
-    }
-
-    /// Asks for a screenshot and saves the timelines' part of it to `path`;
-    /// the outcome shows up as a notice.
-    pub(super) fn request_png(&mut self, ctx: &egui::Context, path: PathBuf) {
-        let ppp = ctx.pixels_per_point();
+        }) else {
+            self.notice = Some(
+                "No file was chosen and no file dialog is available here: type a path in the Export menu."
+                    .into(),
+            );
+            return;
+        };
+        let job = PictureJob {
+            source: doc.source.clone(),
+            settings: self.settings.clone(),
+            lens: self.lens.clone(),
+            frame: self.selection.frame,
+            width: self.png_width,
+        };
         let input = self.input_file();
-        let rect = self.inspect.timeline.rect.unwrap_or(egui::Rect::EVERYTHING);
         let outcome = self.png_outcome.clone();
         let repaint = ctx.clone();
-        ctx.request_screenshot(move |image| {
-            let region = image.region(&rect, Some(ppp));
-            let mut out = gyrolens_core::images::rgba::RgbaImage::new(
-                region.size[0] as u32,
-                region.size[1] as u32,
-            );
-            out.data = region.as_raw().to_vec();
+        self.notice = Some(format!("drawing the timelines for {}…", path.display()));
+        std::thread::spawn(move || {
             let inputs: Vec<&Path> = input.iter().map(PathBuf::as_path).collect();
-            let message =
-                match gyrolens_core::partial::write_complete(&path, &out.encode_png(), &inputs) {
-                    Ok(()) => format!("wrote {}", path.display()),
+            let message = match timelines_picture(job) {
+                Ok(picture) => match gyrolens_core::partial::write_complete(
+                    &path,
+                    &picture.encode_png(),
+                    &inputs,
+                ) {
+                    Ok(()) => format!(
+                        "wrote {} ({}×{} px)",
+                        path.display(),
+                        picture.width,
+                        picture.height
+                    ),
                     Err(e) => format!("{}: {e}", path.display()),
-                };
+                },
+                Err(e) => format!("the timelines could not be drawn: {e}"),
+            };
             if let Ok(mut slot) = outcome.lock() {
                 *slot = Some(message);
             }
@@ -201,6 +205,75 @@ impl GyrolensApp {
             self.notice = Some(message);
         }
     }
+}
+
+/// What a timelines picture is drawn from.
+struct PictureJob {
+    source: Source,
+    settings: crate::gui::state::settings::Settings,
+    lens: Option<PathBuf>,
+    frame: usize,
+    width: u32,
+}
+
+/// The timelines of the job's clip, drawn apart in a window of their own
+/// `width` points wide and as tall as the whole stack (the plots shown,
+/// their transforms and overlays as set), with no pointer over them.
+fn timelines_picture(job: PictureJob) -> Result<gyrolens_core::images::rgba::RgbaImage, String> {
+    use crate::gui::state::settings::Mode;
+    let settings = crate::gui::state::settings::Settings {
+        mode: Mode::Inspect,
+        show_left: false,
+        show_right: false,
+        ..job.settings
+    };
+    let (source, lens) = (job.source, job.lens);
+    let width = job.width.clamp(320, 8192) as f32;
+    let mut harness = egui_kittest::Harness::builder()
+        .with_size(egui::vec2(width, 900.0))
+        .wgpu()
+        .build_eframe(move |cc| {
+            GyrolensApp::with_lens(&cc.egui_ctx, settings, source, lens)
+                .with_gpu(cc.wgpu_render_state.as_ref())
+        });
+    harness.state_mut().wait_for_load();
+    harness.state_mut().selection.frame = job.frame;
+    harness.run_steps(3);
+    // Grown until the whole stack fits below the toolbar (the column then
+    // needs no scrolling), and widened by the panel's margins so that the
+    // picture is `width` wide.
+    for _ in 0..4 {
+        let window = harness.ctx.content_rect();
+        let timeline = &harness.state().inspect.timeline;
+        let Some(rect) = timeline.rect else { break };
+        let needed = rect.top() + timeline.stack_height + 40.0;
+        let wide = width + (window.width() - rect.width());
+        if needed <= window.height() && (wide - window.width()).abs() < 0.5 {
+            break;
+        }
+        harness.set_size(egui::vec2(wide, needed.max(window.height()).min(16_000.0)));
+        harness.run_steps(3);
+    }
+    let rect = harness
+        .state()
+        .inspect
+        .timeline
+        .rect
+        .ok_or("the timelines were not drawn")?;
+    let image = harness.render()?;
+    let ppp = harness.ctx.pixels_per_point();
+    let (x0, y0) = ((rect.left() * ppp) as u32, (rect.top() * ppp) as u32);
+    let w = ((rect.width() * ppp) as u32).min(image.width().saturating_sub(x0));
+    let h = ((rect.height() * ppp) as u32).min(image.height().saturating_sub(y0));
+    let mut out = gyrolens_core::images::rgba::RgbaImage::new(w, h);
+    for y in 0..h {
+        for x in 0..w {
+            let p = image.get_pixel(x0 + x, y0 + y).0;
+            let at = ((y * w + x) * 4) as usize;
+            out.data[at..at + 4].copy_from_slice(&p);
+        }
+    }
+    Ok(out)
 }
 
 /// `clip` with `corrections` put on it, written to `path` from the bytes of

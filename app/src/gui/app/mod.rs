@@ -55,8 +55,8 @@ pub struct GyrolensApp {
     /// Why the position box's entry could not be gone to.
     frame_entry_error: Option<String>,
     png_outcome: Arc<Mutex<Option<String>>>,
-    /// A timelines PNG asked for, to be taken of the next frame.
-    pending_png: Option<PathBuf>,
+    /// How wide a timelines PNG is drawn, px.
+    pub png_width: u32,
     /// A corrected clip being written, and where.
     writing: Option<(PathBuf, Task<String>)>,
     /// The lens profile (or a folder of them) every file is read through, if any.
@@ -93,7 +93,7 @@ impl GyrolensApp {
             frame_entry: String::new(),
             frame_entry_error: None,
             png_outcome: Default::default(),
-            pending_png: None,
+            png_width: 1600,
             writing: None,
             lens,
         };
@@ -189,10 +189,16 @@ impl GyrolensApp {
 
     /// The status line: a load's progress, a load's error, a notice.
     fn status(&mut self, ui: &mut egui::Ui) {
+        // The optical check runs on when its view is left: said here, with a way to stop it.
+        let background = self
+            .optical
+            .background()
+            .filter(|_| self.settings.mode != Mode::Optical);
         if self.loading.is_none()
             && self.writing.is_none()
             && self.error.is_none()
             && self.notice.is_none()
+            && background.is_none()
         {
             return;
         }
@@ -216,6 +222,17 @@ impl GyrolensApp {
                 ui.ctx()
                     .request_repaint_after(std::time::Duration::from_millis(100));
             }
+            if let Some(words) = background {
+                ui.horizontal(|ui| {
+                    ui.spinner();
+                    ui.label(words);
+                    if ui.small_button("Cancel").clicked() {
+                        self.optical.cancel_check();
+                    }
+                });
+                ui.ctx()
+                    .request_repaint_after(std::time::Duration::from_millis(250));
+            }
             if let Some(e) = &self.error {
                 ui.colored_label(theme::GAP, format!("Could not open the file: {e}"));
             }
@@ -238,10 +255,6 @@ impl GyrolensApp {
         }
         self.take_png_outcome();
         self.take_written();
-        // Asked for last frame, taken of this one: the menu it was asked from has closed.
-        if let Some(path) = self.pending_png.take() {
-            self.request_png(&ctx, path);
-        }
         let mut commands = self.shortcuts(&ctx);
         egui::Panel::top("toolbar").show(ui, |ui| commands.extend(self.toolbar(ui)));
         self.status(ui);

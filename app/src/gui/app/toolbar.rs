@@ -69,6 +69,11 @@ impl GyrolensApp {
                             .desired_width(280.0),
                     )
                     .labelled_by(label.id);
+                    ui.horizontal(|ui| {
+                        let label = ui.label("PNG width, px");
+                        ui.add(egui::DragValue::new(&mut self.png_width).range(320..=8192))
+                            .labelled_by(label.id);
+                    });
                     if ui.button("Timelines as PNG").clicked() {
                         commands.push(Command::ExportPng);
                         ui.close();

@@ -84,6 +84,14 @@ impl Series {
             .map(|k| (self.time_us[k], f64::from(self.values[k])))
     }
 
+    /// The sample in force at `t` µs on a plot of steps (the last at or
+    /// before it), or the first when `t` is before them all.
+    pub fn held(&self, t: f64) -> Option<(f64, f64)> {
+        let k = self.time_us.partition_point(|&s| s <= t).saturating_sub(1);
+        let v = self.values.get(k)?;
+        Some((self.time_us[k], f64::from(*v)))
+    }
+
     /// This series differentiated or integrated.
     pub fn transformed(&self, t: Transform) -> Series {
         let values = match t {

@@ -7,6 +7,7 @@ use eframe::egui;
 use crate::gui::state::command::Command;
 use crate::gui::state::document::Document;
 use crate::gui::widgets::json_tree::meaningful;
+use crate::gui::widgets::words::counted;
 use crate::theme;
 
 /// Which severities the findings panel lists.
@@ -55,8 +56,8 @@ pub fn findings(ui: &mut egui::Ui, doc: &Document, filter: &mut SeverityFilter) 
             (Warning, &mut filter.warnings),
             (Info, &mut filter.infos),
         ] {
-            let text =
-                egui::RichText::new(format!("{} {s}s", report.count(s))).color(theme::severity(s));
+            let text = egui::RichText::new(counted(report.count(s), &s.to_string()))
+                .color(theme::severity(s));
             ui.checkbox(shown, text);
         }
     });

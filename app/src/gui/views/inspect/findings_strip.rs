@@ -6,6 +6,7 @@ use eframe::egui;
 use egui_plot::{Plot, VLine};
 use gyrolens_core::check::Finding;
 
+use super::findings::SeverityFilter;
 use crate::gui::state::command::Command;
 use crate::gui::state::document::Document;
 use crate::theme;
@@ -23,13 +24,15 @@ pub fn finding_time_us(doc: &Document, finding: &Finding) -> Option<f64> {
     })
 }
 
-/// Every placed finding: (index in the report, time in s since the first frame).
-fn placed(doc: &Document) -> Vec<(usize, f64)> {
+/// Every placed finding the filter shows: (index in the report, time in s
+/// since the first frame).
+fn placed(doc: &Document, filter: &SeverityFilter) -> Vec<(usize, f64)> {
     let origin = doc.origin_us();
     doc.report
         .findings
         .iter()
         .enumerate()
+        .filter(|(_, f)| filter.shows(f.severity))
         .filter_map(|(i, f)| Some((i, (finding_time_us(doc, f)? - origin) * 1e-6)))
         .filter(|(_, t)| t.is_finite())
         .collect()
@@ -47,16 +50,18 @@ fn nearest(placed: &[(usize, f64)], x: f64, radius: f64) -> Option<usize> {
 
 /// Draws the strip linked to the timelines' `group`, spanning the clip's
 /// `span_us`, with the selected frame's cursor at `cursor_s` (s since the
-/// first frame); a click on a tick pushes [`Command::ShowFinding`].
+/// first frame), the findings of the severities `filter` shows; a click on a
+/// tick pushes [`Command::ShowFinding`].
 pub fn findings_strip(
     ui: &mut egui::Ui,
     doc: &Document,
     group: egui::Id,
     span_us: f64,
     cursor_s: Option<f64>,
+    filter: &SeverityFilter,
     commands: &mut Vec<Command>,
 ) {
-    let placed = placed(doc);
+    let placed = placed(doc, filter);
     if placed.is_empty() {
         return;
     }

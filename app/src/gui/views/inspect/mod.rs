@@ -17,6 +17,7 @@ use self::timelines::TimelineState;
 use super::{View, ViewContext};
 use crate::gui::state::settings::{LeftTab, RightTab};
 use crate::gui::widgets::layout;
+use crate::gui::widgets::words::counted;
 
 /// The inspect view's state.
 #[derive(Default)]
@@ -61,7 +62,7 @@ impl View for Inspect {
                     ui.selectable_value(
                         &mut settings.left_tab,
                         LeftTab::Findings,
-                        format!("Findings ({errors} errors)"),
+                        format!("Findings ({})", counted(errors, "error")),
                     );
                 });
                 ui.separator();
@@ -113,6 +114,7 @@ impl View for Inspect {
                 cx.selection.frame,
                 cx.selection.marked_us,
                 cx.residual,
+                &self.findings_filter,
             );
             cx.commands.extend(commands);
         });

@@ -4,12 +4,12 @@
 //! [`gyrolens_core::derived`] and drawn dashed over the plot's own lines.
 
 use eframe::egui;
+use gyrolens_core::derived::unit::unit_of_expression;
 use gyrolens_core::derived::{Sampled, derive};
 
 use crate::gui::state::command::Command;
 use crate::gui::state::document::Document;
-use crate::gui::state::series::{PlotData, Series, transformed_unit};
-use crate::gui::state::settings::Transform;
+use crate::gui::state::series::{PlotData, Series};
 
 /// The name a plot's series goes by in expressions: the plot's id, and the
 /// series' name after an underscore when the plot has several
@@ -32,26 +32,17 @@ pub fn variables(doc: &Document) -> Vec<(&'static str, Vec<String>)> {
         .collect()
 }
 
-/// The unit of `expression` when it is one series (as recorded, integrated
-/// or differentiated) or a series' norm; `None` for anything else, whose
-/// unit this cannot know.
+/// The unit of `expression` worked out from its series' units (sums of like
+/// units, scaling, products, integrals, derivatives, norms); `None` where it
+/// has none, `Some("")` for a pure number.
 pub fn unit_of(doc: &Document, expression: &str) -> Option<String> {
-    let e = expression.trim();
-    let (name, transform) =
-        if let Some(inner) = e.strip_prefix("norm(").and_then(|r| r.strip_suffix(')')) {
-            (format!("{}_x", inner.trim()), Transform::None)
-        } else if let Some(base) = e.strip_suffix("_integral") {
-            (base.to_owned(), Transform::Integral)
-        } else if let Some(base) = e.strip_suffix("_derivative") {
-            (base.to_owned(), Transform::Derivative)
-        } else {
-            (e.to_owned(), Transform::None)
-        };
-    let plot = doc
-        .plots
-        .iter()
-        .find(|p| p.series.iter().any(|s| variable(p, s) == name))?;
-    Some(transformed_unit(plot.unit, transform))
+    let series_unit = |name: &str| {
+        doc.plots
+            .iter()
+            .find(|p| p.series.iter().any(|s| variable(p, s) == name))
+            .map(|p| p.unit.to_owned())
+    };
+    unit_of_expression(expression, &series_unit).map(|u| u.to_string())
 }
 
 /// Evaluates `expression` over the document's series, as a series to draw.
@@ -82,15 +73,9 @@ pub fn menu(
     error: &mut Option<String>,
     commands: &mut Vec<Command>,
 ) {
+    // Long words (every series name, an error) wrap at this width.
+    ui.set_max_width(380.0);
     ui.separator();
-    for (i, expression) in overlaid.iter().enumerate() {
-        ui.horizontal(|ui| {
-            ui.label(format!("overlaid: {expression}"));
-            if ui.small_button("remove").clicked() {
-                commands.push(Command::RemoveOverlay(plot, i));
-            }
-        });
-    }
     ui.menu_button("Add a series from…", |ui| {
         for (title, names) in variables(doc) {
             ui.menu_button(title, |ui| {
@@ -131,12 +116,43 @@ pub fn menu(
         }
     });
     if let Some(e) = error {
-        ui.colored_label(crate::theme::GAP, e.as_str());
+        ui.add(egui::Label::new(egui::RichText::new(e.as_str()).color(crate::theme::GAP)).wrap());
     }
-    ui.label(
-        egui::RichText::new(
-            "names: plot_series (gyro_x, euler_roll, ois_x); _integral, _derivative; norm(gyro); + - * / ^ sqrt abs",
+    // Wrapped to the menu's width, never cut.
+    ui.add(
+        egui::Label::new(
+            egui::RichText::new(
+                "names: plot_series (gyro_x, euler_roll, ois_x); _integral, _derivative; \
+                 norm(gyro); + - * / ^ sqrt abs min max sin cos exp ln",
+            )
+            .small(),
         )
-        .small(),
+        .wrap(),
     );
+    egui::CollapsingHeader::new("Every series name")
+        .id_salt((plot, "names"))
+        .show(ui, |ui| {
+            for (title, names) in variables(doc) {
+                ui.add(
+                    egui::Label::new(
+                        egui::RichText::new(format!("{title}: {}", names.join(", ")))
+                            .small()
+                            .monospace(),
+                    )
+                    .wrap(),
+                );
+            }
+        });
+    // Last, so a series added grows the menu below the pointer, not under it.
+    if !overlaid.is_empty() {
+        ui.separator();
+    }
+    for (i, expression) in overlaid.iter().enumerate() {
+        ui.horizontal(|ui| {
+            ui.label(format!("overlaid: {expression}"));
+            if ui.small_button("remove").clicked() {
+                commands.push(Command::RemoveOverlay(plot, i));
+            }
+        });
+    }
 }

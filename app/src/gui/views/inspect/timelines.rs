@@ -4,13 +4,14 @@
 use std::collections::HashMap;
 
 use eframe::egui;
-use egui_plot::{Legend, Line, Plot, PlotPoints, Points, Span, VLine};
+use egui_plot::{Line, Plot, PlotPoints, Points, Span, VLine};
 
+use super::findings::SeverityFilter;
 use crate::gui::state::command::Command;
 use crate::gui::state::document::Document;
 use crate::gui::state::series::{Series, transformed_title, transformed_unit};
 use crate::gui::state::settings::{Settings, Transform};
-use crate::gui::widgets::plot::{TIME_ONLY, significant};
+use crate::gui::widgets::plot::{TIME_ONLY, show_with_readout, significant, value_at};
 use crate::gui::widgets::ticks;
 use crate::theme;
 
@@ -26,16 +27,51 @@ pub fn stairs(samples: &[(f64, f64)]) -> Vec<[f64; 2]> {
     out
 }
 
-/// Every series' value at the sample nearest `t` µs, with `unit`: "x 1.23, y -0.5, z 0 deg/s".
-fn values_at(series: &[Series], t: f64, unit: &str) -> String {
+/// Every series' value at `t` µs (the sample nearest, or on a plot of steps
+/// the one in force) with `unit`: "x 1.23, y -0.5, z 0 deg/s"; a plot of one
+/// series gives its value alone, "200 ISO".
+fn values_at(series: &[Series], t: f64, unit: &str, steps: bool) -> String {
+    let value = |s: &Series| if steps { s.held(t) } else { s.nearest(t) };
+    let with_unit = |v: String| match unit {
+        "" => v,
+        u => format!("{v} {u}"),
+    };
+    if let [one] = series {
+        return with_unit(value(one).map_or_else(|| "–".into(), |(_, v)| significant(v)));
+    }
     let values: Vec<String> = series
         .iter()
         .filter_map(|s| {
-            let (_, v) = s.nearest(t)?;
+            let (_, v) = value(s)?;
             Some(format!("{} {}", s.name, significant(v)))
         })
         .collect();
-    format!("{} {unit}", values.join(", "))
+    with_unit(values.join(", "))
+}
+
+/// The legend above a plot, outside its data: each series' name in its
+/// colour, then each overlay's (dashed in the plot) with its unit.
+fn legend(ui: &mut egui::Ui, series: &[Series], overlays: &[String]) {
+    if series.len() + overlays.len() < 2 {
+        return;
+    }
+    ui.horizontal_wrapped(|ui| {
+        ui.spacing_mut().item_spacing.x = 10.0;
+        for (i, s) in series.iter().enumerate() {
+            ui.label(
+                egui::RichText::new(format!("— {}", s.name))
+                    .color(theme::series_color(i))
+                    .small(),
+            );
+        }
+        for (k, name) in overlays.iter().enumerate() {
+            ui.label(
+                egui::RichText::new(format!("- - {name}"))
+                    .color(theme::series_color(series.len() + k))
+                    .small(),
+            );
+        }
+    });
 }
 
 /// Transient state of the timelines (caches of transformed series).
@@ -48,6 +84,9 @@ pub struct TimelineState {
     drafts: HashMap<&'static str, (String, Option<String>)>,
     /// Screen rectangle of the timelines, for PNG export.
     pub rect: Option<egui::Rect>,
+    /// Height of the whole stack of plots, points (more than the rectangle
+    /// when the column scrolls), for PNG export.
+    pub stack_height: f32,
     /// The visible time window (camera-clock µs), for CSV export.
     pub visible_us: Option<(f64, f64)>,
 }
@@ -75,6 +114,7 @@ pub fn timelines(
     selected: usize,
     marked_us: Option<f64>,
     residual: &[[f64; 2]],
+    filter: &SeverityFilter,
 ) -> Vec<Command> {
     let mut commands = Vec::new();
     let origin = doc.origin_us();
@@ -94,7 +134,7 @@ pub fn timelines(
             |n| n.to_string_lossy().into_owned(),
         );
     ui.label(egui::RichText::new(name).small());
-    egui::ScrollArea::vertical()
+    let stack = egui::ScrollArea::vertical()
         .id_salt("plots")
         .show(ui, |ui| {
             if !residual.is_empty() {
@@ -108,7 +148,15 @@ pub fn timelines(
                     origin,
                 );
             }
-            super::findings_strip::findings_strip(ui, doc, group, span_us, cursor_s, &mut commands);
+            super::findings_strip::findings_strip(
+                ui,
+                doc,
+                group,
+                span_us,
+                cursor_s,
+                filter,
+                &mut commands,
+            );
             let last_shown = doc
                 .plots
                 .iter()
@@ -150,35 +198,41 @@ pub fn timelines(
                 }
                 // Each overlay's legend name, with its unit where it is not the axis's.
                 let mut overlay_names = Vec::with_capacity(overlaid.len());
+                let mut overlay_units = Vec::with_capacity(overlaid.len());
                 for e in &overlaid {
                     if let Some(Err(why)) = state.derived.get(e) {
                         ui.colored_label(theme::GAP, format!("{e}: {why}"));
                     }
-                    match super::overlays::unit_of(doc, e).filter(|u| *u != unit) {
-                        Some(u) => {
-                            ui.label(
-                                egui::RichText::new(format!("{e} is in {u}, the axis in {unit}"))
-                                    .small()
-                                    .weak(),
-                            );
-                            overlay_names.push(format!("{e} ({u})"));
-                        }
-                        None => overlay_names.push(e.clone()),
+                    let u = super::overlays::unit_of(doc, e);
+                    if u.as_deref() == Some(unit.as_str()) {
+                        overlay_names.push(e.clone());
+                    } else {
+                        let (said, short) = match u.as_deref() {
+                            None => ("has no unit (unlike units combined)".to_owned(), "no unit"),
+                            Some("") => ("is a pure number".to_owned(), "pure number"),
+                            Some(u) => (format!("is in {u}"), u),
+                        };
+                        ui.label(
+                            egui::RichText::new(format!("{e} {said}, the axis in {unit}"))
+                                .small()
+                                .weak(),
+                        );
+                        overlay_names.push(format!("{e} ({short})"));
                     }
+                    overlay_units.push(u.unwrap_or_default());
                 }
+                legend(ui, series, &overlay_names);
                 let derived = &state.derived;
                 let last = Some(plot.id) == last_shown;
                 let response = Plot::new((plot.id, doc.generation))
                     .height(PLOT_HEIGHT)
                     .link_axis(group, [true, false])
                     .link_cursor(group, [true, false])
-                    // In the order the series are recorded: x, y, z; roll, pitch, yaw.
-                    .legend(Legend::default().follow_insertion_order(true))
                     .y_axis_label(unit.clone())
                     // Equal axis widths keep the stacked plots' time axes aligned.
                     .y_axis_min_width(76.0)
-                    .x_grid_spacer(ticks::spacer(8.0))
-                    .y_grid_spacer(ticks::spacer(3.0))
+                    .x_grid_spacer(ticks::spacer_every(ticks::X_LABEL_POINTS))
+                    .y_grid_spacer(ticks::spacer_every(ticks::Y_LABEL_POINTS))
                     .x_axis_formatter(ticks::label)
                     .y_axis_formatter(ticks::label)
                     // One time label for the stack, under the last plot.
@@ -305,13 +359,18 @@ pub fn timelines(
                     && response.response.hovered()
                 {
                     let t = origin + (p.x - offset_s) * 1e6;
-                    let mut values = values_at(series, t, &unit);
+                    let mut values = values_at(series, t, &unit, plot.steps);
                     let recorded = origin + p.x * 1e6;
-                    for e in &overlaid {
+                    for (e, u) in overlaid.iter().zip(&overlay_units) {
                         if let Some(Ok(s)) = derived.get(e)
                             && let Some((_, v)) = s.nearest(recorded)
                         {
-                            values.push_str(&format!("; {e} {}", significant(v)));
+                            let u = if u.is_empty() {
+                                String::new()
+                            } else {
+                                format!(" {u}")
+                            };
+                            values.push_str(&format!("; {e} {}{u}", significant(v)));
                         }
                     }
                     response.response.clone().on_hover_text_at_pointer(format!(
@@ -362,6 +421,7 @@ pub fn timelines(
             }
             gps_track(ui, doc, selected);
         });
+    state.stack_height = stack.content_size.y;
     state.rect = Some(egui::Rect::from_min_max(top, ui.min_rect().max));
     commands
 }
@@ -384,12 +444,17 @@ fn gps_track(ui: &mut egui::Ui, doc: &Document, selected: usize) {
         .rposition(|f| (*f as usize) <= selected)
         .map(|i| [gps.values[i].longitude_deg, gps.values[i].latitude_deg]);
     ui.label(egui::RichText::new("GPS track").strong());
-    Plot::new("gps_track")
+    let plot = Plot::new("gps_track")
         .height(PLOT_HEIGHT * 1.5)
         .data_aspect(1.0)
         .x_axis_label("longitude (deg)")
-        .y_axis_label("latitude (deg)")
-        .show(ui, |plot_ui| {
+        .y_axis_label("latitude (deg)");
+    let readout =
+        |p: egui_plot::PlotPoint| Some(format!("longitude {:.6}°, latitude {:.6}°", p.x, p.y));
+    show_with_readout(
+        ui,
+        plot,
+        |plot_ui| {
             plot_ui
                 .line(Line::new("track", PlotPoints::from(points)).color(theme::series_color(0)));
             if let Some(p) = here {
@@ -399,7 +464,9 @@ fn gps_track(ui: &mut egui::Ui, doc: &Document, selected: usize) {
                         .color(theme::CURSOR),
                 );
             }
-        });
+        },
+        readout,
+    );
 }
 
 /// The stabilized preview's residual motion (s since the first frame, px) on
@@ -414,21 +481,31 @@ fn residual_timeline(
     origin: f64,
 ) {
     ui.label(egui::RichText::new("Stabilized residual motion (Preview)").strong());
-    let response = Plot::new(("stabilized residual", group))
+    let plot = Plot::new(("stabilized residual", group))
         .height(PLOT_HEIGHT)
         .allow_scroll(TIME_ONLY)
         .allow_zoom(TIME_ONLY)
         .allow_drag(TIME_ONLY)
         .link_axis(group, [true, false])
         .link_cursor(group, [true, false])
-        .legend(Legend::default())
         .y_axis_label("px")
         .y_axis_min_width(76.0)
         .x_axis_label("time since the first frame (s)")
         .include_x(-0.02 * span_us * 1e-6)
         .include_x(1.02 * span_us * 1e-6)
-        .include_y(0.0)
-        .show(ui, |plot_ui| {
+        .include_y(0.0);
+    let readout = |p: egui_plot::PlotPoint| {
+        let v = value_at(residual, p.x)?;
+        Some(format!(
+            "stabilized residual motion at {:.4} s: {} px",
+            p.x,
+            significant(v)
+        ))
+    };
+    let (response, pointer) = show_with_readout(
+        ui,
+        plot,
+        |plot_ui| {
             plot_ui.line(
                 Line::new("mean residual motion", PlotPoints::from(residual.to_vec()))
                     .color(theme::series_color(0)),
@@ -436,10 +513,11 @@ fn residual_timeline(
             if let Some(c) = cursor_s {
                 plot_ui.vline(VLine::new("", c).color(theme::CURSOR).width(1.5));
             }
-            plot_ui.pointer_coordinate()
-        });
-    if response.response.clicked()
-        && let Some(p) = response.inner
+        },
+        readout,
+    );
+    if response.clicked()
+        && let Some(p) = pointer
     {
         commands.push(Command::SelectTime(origin + p.x * 1e6));
     }

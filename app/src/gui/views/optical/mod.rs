@@ -20,7 +20,8 @@ use gyrolens_core::images::colormap::colormap;
 use gyrolens_core::images::rgba::RgbaImage;
 use gyrolens_core::media::frames::DecoderPreference;
 
-use self::job::{Verified, VerifyKey, picture, run};
+pub use self::job::Depth;
+use self::job::{PictureKey, Verified, VerifyKey, picture, run};
 use super::{View, ViewContext};
 use crate::gui::state::command::Command;
 use crate::gui::state::document::{Document, Source};
@@ -29,6 +30,7 @@ use crate::gui::task::{Keyed, Task};
 use crate::gui::widgets::colorbar;
 use crate::gui::widgets::layout;
 use crate::gui::widgets::picture::{PictureView, arrow_scale};
+use crate::gui::widgets::plot::{show_with_readout, significant, value_at};
 use crate::theme;
 
 /// The residual (σ) drawn in the brightest colour.
@@ -44,10 +46,16 @@ const AXES: [(&str, Color32); 3] = [
 #[derive(Default)]
 pub struct Optical {
     runs: Keyed<VerifyKey, Verified>,
+    /// The check asked for, and of which clip: nothing starts by itself.
+    requested: Option<(Source, Depth)>,
+    /// When the check under way started, for its estimate.
+    started: Option<std::time::Instant>,
+    /// Whether the last check was cancelled (said until another starts).
+    was_cancelled: bool,
     frames: SharedFrames,
     picture_frames: SharedFrames,
     /// The picture drawn on: the clip and decoder, and the frame.
-    pictures: Keyed<(VerifyKey, usize), Arc<RgbaImage>>,
+    pictures: Keyed<PictureKey, Arc<RgbaImage>>,
     picture: PictureView,
     /// The corrected clip's file, as typed.
     fix_output: String,
@@ -66,19 +74,82 @@ impl Optical {
         self.runs.latest().map(|(_, v)| v)
     }
 
-    /// Takes finished work and starts what the document wants.
+    /// Asks for a check of `source` (it starts when its clip is open).
+    pub fn request(&mut self, source: Source, depth: Depth) {
+        self.requested = Some((source, depth));
+        self.was_cancelled = false;
+        self.runs.retry();
+    }
+
+    /// Stops the check under way; nothing starts again until asked.
+    pub fn cancel_check(&mut self) {
+        if self.runs.running().is_some() {
+            self.was_cancelled = true;
+        }
+        self.runs.cancel();
+        self.requested = None;
+        self.started = None;
+    }
+
+    /// The check under way, in words with its progress and estimate, for
+    /// the status line of the other views.
+    pub fn background(&self) -> Option<String> {
+        let task = self.runs.running()?;
+        let (done, total) = task.progress();
+        Some(format!(
+            "the optical check: {done} of {total} frame pairs{}",
+            self.remaining(done, total)
+        ))
+    }
+
+    /// ", about 1 min 20 s left" from the pace so far (nothing before the
+    /// first pairs are done).
+    fn remaining(&self, done: usize, total: usize) -> String {
+        let Some(started) = self.started else {
+            return String::new();
+        };
+        let elapsed = started.elapsed().as_secs_f64();
+        if done < 2 || total <= done || elapsed < 1.0 {
+            return format!(", {}", duration_words(elapsed));
+        }
+        // The fits after the matching take about a fifth of it again.
+        let left = elapsed / done as f64 * (total - done) as f64 + 0.2 * elapsed;
+        format!(
+            ", {} so far, about {} left",
+            duration_words(elapsed),
+            duration_words(left)
+        )
+    }
+
+    /// Takes finished work and starts the check asked for, if its clip is open.
     fn update(&mut self, ctx: &egui::Context, doc: Option<&Document>, decoder: DecoderPreference) {
         self.runs.poll();
         let Some(doc) = doc else { return };
+        // A verification of the clip open before is dropped, never shown for this one.
+        if self
+            .runs
+            .latest()
+            .is_some_and(|(k, _)| k.source != doc.source || k.decoder != decoder)
+        {
+            self.runs.take();
+        }
+        if self.runs.running().is_none() {
+            self.started = None;
+        }
+        let Some(depth) = self
+            .requested
+            .as_ref()
+            .filter(|(s, _)| *s == doc.source)
+            .map(|(_, d)| *d)
+        else {
+            return;
+        };
         let key = VerifyKey {
             source: doc.source.clone(),
             decoder,
+            depth,
         };
-        // A verification of the clip open before is dropped, never shown for this one.
-        if self.runs.latest().is_some_and(|(k, _)| *k != key) {
-            self.runs.take();
-        }
-        self.runs.want(&key, || {
+        let started = self.runs.want(&key, || {
             let (repaint, clip, frames) =
                 (ctx.clone(), Arc::clone(&doc.clip), Arc::clone(&self.frames));
             let job = key.clone();
@@ -86,34 +157,108 @@ impl Optical {
                 "the optical check (the decoder failed)",
                 move || repaint.request_repaint(),
                 move |progress| {
-                    run(job, &clip, &frames, &mut |done, total| {
-                        progress.set(done, total)
-                    })
+                    run(
+                        job,
+                        &clip,
+                        &frames,
+                        &mut |done, total| progress.set(done, total),
+                        &|| progress.cancelled(),
+                    )
                 },
             )
         });
+        if started {
+            self.started = Some(std::time::Instant::now());
+        }
     }
 
-    /// The report's words, findings, windows and mapping ranking, in a side panel.
-    pub fn controls(&mut self, ui: &mut egui::Ui, selected: usize, commands: &mut Vec<Command>) {
+    /// The buttons that start a check, each with what it will match.
+    fn start_buttons(&mut self, ui: &mut egui::Ui, doc: &Document) {
+        let pairs = doc.clip.frames.len().saturating_sub(1);
+        let Some(video) = doc.clip.video.as_ref() else {
+            ui.label("The clip has no video: there is nothing to check the telemetry against.");
+            return;
+        };
+        let size = format!("{}×{}", video.width, video.height);
+        let current = self.verified().map(|v| v.key.depth);
+        for (depth, name) in [
+            (Depth::Full, "Check every frame pair"),
+            (Depth::Quick, "Quick check"),
+        ] {
+            let n = depth.pairs(pairs);
+            if depth == Depth::Quick && n >= Depth::Full.pairs(pairs) {
+                continue;
+            }
+            let what = match depth {
+                Depth::Full if n < pairs => {
+                    format!("{n} of {pairs} frame pairs, in sampled windows")
+                }
+                Depth::Full => format!("all {pairs} frame pairs"),
+                Depth::Quick => format!(
+                    "{n} of {pairs} frame pairs, in {} windows",
+                    job::QUICK_WINDOWS
+                ),
+            };
+            let label = if current == Some(depth) {
+                format!("{name} again")
+            } else {
+                name.to_owned()
+            };
+            ui.horizontal_wrapped(|ui| {
+                if ui.button(label).clicked() {
+                    self.request(doc.source.clone(), depth);
+                }
+                ui.label(
+                    egui::RichText::new(format!("{what} of {size} decoded and matched")).small(),
+                );
+            });
+        }
+    }
+
+    /// How to start or cancel a check; the report's words, findings, windows
+    /// and mapping ranking, in a side panel.
+    pub fn controls(
+        &mut self,
+        ui: &mut egui::Ui,
+        doc: Option<&Document>,
+        selected: usize,
+        commands: &mut Vec<Command>,
+    ) {
         ui.heading("Optical check");
         ui.label(
             "Each frame matched with the next; the gyro, under each candidate reading \
              of the telemetry, must turn one match into the other.",
         );
         ui.add_space(4.0);
-        if let Some(task) = self.runs.running() {
-            let (done, total) = task.progress();
+        let running = self
+            .runs
+            .running()
+            .map(|task| (task.progress(), task.fraction()));
+        if let Some(((done, total), fraction)) = running {
             ui.add(
-                egui::ProgressBar::new(task.fraction())
+                egui::ProgressBar::new(fraction)
                     .text(format!("matching frame pairs: {done} of {total}")),
             );
+            ui.horizontal_wrapped(|ui| {
+                ui.label(
+                    self.remaining(done, total)
+                        .trim_start_matches(", ")
+                        .to_owned(),
+                );
+                if ui.button("Cancel").clicked() {
+                    self.cancel_check();
+                }
+            });
+            ui.ctx()
+                .request_repaint_after(std::time::Duration::from_millis(250));
+        } else if let Some(doc) = doc {
+            self.start_buttons(ui, doc);
         }
-        if let Some(e) = self.runs.last_error() {
+        if self.was_cancelled {
+            ui.label("The last check was cancelled.");
+        }
+        if let Some(e) = self.runs.last_error().filter(|_| !self.was_cancelled) {
             ui.colored_label(theme::GAP, e);
-            if ui.button("Try again").clicked() {
-                self.runs.retry();
-            }
         }
         if self.verified().is_none() {
             return;
@@ -246,8 +391,13 @@ impl Optical {
             ui.centered_and_justified(|ui| {
                 if self.runs.running().is_some() {
                     ui.spinner();
+                } else if doc.is_none() {
+                    ui.label("Open a clip with video.");
                 } else {
-                    ui.label(self.runs.last_error().unwrap_or("Open a clip with video."));
+                    ui.label(
+                        "The check runs when asked (left): it decodes the clip's frames and \
+                         matches each with the next, which takes a while on a long clip.",
+                    );
                 }
             });
             return;
@@ -275,13 +425,7 @@ impl Optical {
     ) {
         let Some(doc) = doc else { return };
         let wanted = selected + 1;
-        let key = (
-            VerifyKey {
-                source: doc.source.clone(),
-                decoder,
-            },
-            wanted,
-        );
+        let key = (doc.source.clone(), decoder, wanted);
         if wanted < doc.clip.frames.len() {
             self.pictures.want(&key, || {
                 let (repaint, clip, frames) = (
@@ -293,7 +437,7 @@ impl Optical {
                 Task::spawn(
                     "decoding the picture",
                     move || repaint.request_repaint(),
-                    move |_| picture(&job.0, &clip, &frames, job.1),
+                    move |_| picture(&job, &clip, &frames),
                 )
             });
         }
@@ -363,7 +507,8 @@ impl View for Optical {
         let window = ui.max_rect().width();
         let frame = cx.frame();
         layout::side(egui::Panel::left("optical controls"), window, 0.34, 420.0).show(ui, |ui| {
-            egui::ScrollArea::vertical().show(ui, |ui| self.controls(ui, frame, cx.commands));
+            egui::ScrollArea::vertical()
+                .show(ui, |ui| self.controls(ui, cx.doc, frame, cx.commands));
         });
         let decoder = cx.settings.decoder;
         egui::CentralPanel::default().show(ui, |ui| {
@@ -381,7 +526,7 @@ impl View for Optical {
     }
 
     fn cancel(&mut self) {
-        self.runs.cancel();
+        self.cancel_check();
         self.pictures.cancel();
     }
 }
@@ -417,10 +562,53 @@ fn rates_plot(ui: &mut egui::Ui, v: &Verified, selected: usize) -> Option<usize>
         "Rates, body axes, deg/s: gyro (lines, moved by the fitted offset, axes {}) and frame pairs (points)",
         v.report.fitted_mapping
     ));
-    let response = Plot::new("optical rates")
+    let plot = Plot::new("optical rates")
         .legend(Legend::default().position(egui_plot::Corner::LeftBottom))
-        .x_axis_label("s")
-        .show(ui, |plot| {
+        .x_axis_label("s since the first frame pair")
+        .y_axis_label("deg/s");
+    // Under the pointer: the frame pair nearest in time, the pictures' and
+    // the gyro's rate on each axis.
+    let nearest = |x: f64| {
+        v.pixel_rates.iter().min_by(|a, b| {
+            (seconds(a.time_us) - x)
+                .abs()
+                .total_cmp(&(seconds(b.time_us) - x).abs())
+        })
+    };
+    let readout = |p: egui_plot::PlotPoint| {
+        let pair = nearest(p.x)?;
+        let gyro = v
+            .gyro_rates
+            .iter()
+            .min_by(|a, b| {
+                (a.0 - pair.time_us)
+                    .abs()
+                    .total_cmp(&(b.0 - pair.time_us).abs())
+            })
+            .map(|g| g.1)?;
+        let axes: Vec<String> = AXES
+            .iter()
+            .enumerate()
+            .map(|(k, (name, _))| {
+                format!(
+                    "{name}: pictures {}, gyro {}",
+                    significant(pair.body_dps[k]),
+                    significant(gyro[k])
+                )
+            })
+            .collect();
+        Some(format!(
+            "frames {} to {} at {:.3} s, deg/s — {}",
+            pair.frame_a + 1,
+            pair.frame_a + 2,
+            seconds(pair.time_us),
+            axes.join("; ")
+        ))
+    };
+    let (response, pointer) = show_with_readout(
+        ui,
+        plot,
+        |plot| {
             for (k, (name, colour)) in AXES.iter().enumerate() {
                 let gyro: PlotPoints = v
                     .gyro_rates
@@ -447,17 +635,11 @@ fn rates_plot(ui: &mut egui::Ui, v: &Verified, selected: usize) -> Option<usize>
             if let Some(t) = selected_time {
                 plot.vline(VLine::new("selected frame", t).color(theme::CURSOR));
             }
-            plot.pointer_coordinate()
-        });
-    let at = response.inner.filter(|_| response.response.clicked())?;
-    v.pixel_rates
-        .iter()
-        .min_by(|a, b| {
-            (seconds(a.time_us) - at.x)
-                .abs()
-                .total_cmp(&(seconds(b.time_us) - at.x).abs())
-        })
-        .map(|nearest| nearest.frame_a)
+        },
+        readout,
+    );
+    let at = pointer.filter(|_| response.clicked())?;
+    nearest(at.x).map(|pair| pair.frame_a)
 }
 
 /// The robust cost against the time offset, the estimate marked.
@@ -477,11 +659,35 @@ fn cost_plot(ui: &mut egui::Ui, v: &Verified) {
             offset.sigma_ms
         )
     });
-    Plot::new("optical cost")
+    let curve: Vec<[f64; 2]> = offset.curve.iter().map(|&(ms, c)| [ms, c]).collect();
+    let plot = Plot::new("optical cost")
         .x_axis_label("gyro late by, ms")
-        .show(ui, |plot| {
-            let curve: PlotPoints = offset.curve.iter().map(|&(ms, c)| [ms, c]).collect();
-            plot.line(Line::new("cost", curve).color(AXES[2].1));
+        .y_axis_label("robust cost");
+    let readout = |p: egui_plot::PlotPoint| {
+        let c = value_at(&curve, p.x)?;
+        Some(format!(
+            "gyro {} ms late: cost {}",
+            significant(p.x),
+            significant(c)
+        ))
+    };
+    let drawn = curve.clone();
+    show_with_readout(
+        ui,
+        plot,
+        |plot| {
+            plot.line(Line::new("cost", PlotPoints::from(drawn)).color(AXES[2].1));
             plot.vline(VLine::new("estimate", offset.offset_ms).color(theme::CURSOR));
-        });
+        },
+        readout,
+    );
+}
+
+/// Seconds in words: "40 s", "3 min 20 s".
+fn duration_words(seconds: f64) -> String {
+    let s = seconds.max(0.0).round() as u64;
+    match s {
+        0..60 => format!("{s} s"),
+        _ => format!("{} min {} s", s / 60, s % 60),
+    }
 }

@@ -19,6 +19,12 @@ fn the_view_shows_the_demo_verified_and_a_window_selects_its_frame() {
     };
     let mut h = app(Source::Demo, settings);
     h.state_mut().selection.frame = 60;
+    // Nothing starts by itself: the check is asked for.
+    settle(&mut h);
+    assert!(!h.state().optical.busy() && h.state().optical.verified().is_none());
+    h.get_by_label_contains("all 89 frame pairs of 640×360");
+    h.get_by_label("Check every frame pair").click();
+    h.run_steps(2);
     settle(&mut h);
     let v = h.state().optical.verified().expect("a verification");
     let report = &v.report;
@@ -58,12 +64,77 @@ fn the_view_shows_the_demo_verified_and_a_window_selects_its_frame() {
         "the demo's report is shown for the second clip"
     );
     settle(&mut h);
+    assert!(h.state().optical.verified().is_none(), "checked unasked");
+    h.get_by_label("Check every frame pair").click();
+    h.run_steps(2);
+    settle(&mut h);
     let v = h
         .state()
         .optical
         .verified()
         .expect("the second clip verified");
     assert_eq!(v.key.source, second);
+}
+
+#[test]
+fn a_check_under_way_is_cancelled_from_another_view_and_a_quick_one_samples() {
+    use gyrolens_core::render::RenderConfig;
+    use gyrolens_core::render::output::{VideoSettings, write_clip};
+    use gyrolens_core::synth::SynthConfig;
+
+    // A 240-frame clip: a quick check matches 6 windows of 15 frames.
+    let dir = std::env::temp_dir().join(format!("gyrolens-quick-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let input = dir.join("long.mp4");
+    let config = RenderConfig {
+        synth: SynthConfig {
+            frames: 240,
+            width: 320,
+            height: 180,
+            ..SynthConfig::default()
+        },
+        ..RenderConfig::default()
+    };
+    write_clip(
+        &config,
+        &input,
+        None,
+        VideoSettings::default(),
+        &mut |_, _| {},
+    )
+    .unwrap();
+    let settings = Settings {
+        mode: Mode::Optical,
+        ..Settings::default()
+    };
+    let mut h = app(Source::File(input.clone()), settings);
+    h.run_steps(3);
+    h.get_by_label_contains("90 of 239 frame pairs, in 6 windows");
+    h.get_by_label("Check every frame pair").click();
+    h.run_steps(3);
+    assert!(h.state().optical.busy(), "the check started");
+    h.get_by_label("Cancel");
+    // Left for the Inspect view, the check is said in the status line, and cancelled there.
+    h.state_mut().settings.mode = Mode::Inspect;
+    h.run_steps(3);
+    h.get_by_label_contains("the optical check: ");
+    h.get_by_label("Cancel").click();
+    h.run_steps(3);
+    assert!(!h.state().optical.busy(), "still running after Cancel");
+    h.state_mut().settings.mode = Mode::Optical;
+    h.run_steps(3);
+    h.get_by_label("The last check was cancelled.");
+    assert!(h.state().optical.verified().is_none());
+    // The quick check: only the sampled windows' pairs are matched.
+    h.get_by_label("Quick check").click();
+    h.run_steps(2);
+    settle(&mut h);
+    let v = h.state().optical.verified().expect("a quick check");
+    assert_eq!(v.key.depth, super::Depth::Quick);
+    assert_eq!(v.report.windows.len(), 6, "{:?}", v.report.windows);
+    assert!(v.pixel_rates.len() <= 90, "{}", v.pixel_rates.len());
+    h.get_by_label("Quick check again");
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -97,6 +168,9 @@ fn the_corrections_found_are_ticked_and_written_into_a_corrected_clip() {
         ..Settings::default()
     };
     let mut h = app(Source::File(input.clone()), settings);
+    h.run_steps(2);
+    h.get_by_label("Check every frame pair").click();
+    h.run_steps(2);
     settle(&mut h);
     assert!(h.state().optical.verified().is_some(), "verified");
     // Both faults offered; the OIS's left out.

@@ -20,6 +20,7 @@ use super::renderer::LineTable;
 use crate::gui::state::document::{Document, Source};
 use crate::gui::state::frames::{SharedFrames, decode_frame};
 use crate::gui::task::Task;
+use crate::gui::widgets::plot::show_with_readout;
 use crate::theme;
 
 /// Which telemetry the stabilization reads.
@@ -430,15 +431,25 @@ fn residual_plot(ui: &mut egui::Ui, residuals: &[(usize, f64, f64)], frame: usiz
         None => ui.label("this frame: not measured (no matches)"),
     };
     let points: PlotPoints = residuals.iter().map(|r| [(r.0 + 1) as f64, r.1]).collect();
-    Plot::new("residual motion")
+    let plot = Plot::new("residual motion")
         .height(120.0)
         .include_y(0.0)
         .x_axis_label("frame")
-        .y_axis_label("px")
-        .show(ui, |plot| {
+        .y_axis_label("px");
+    let readout = |p: egui_plot::PlotPoint| {
+        let n = p.x.round();
+        let r = residuals.iter().find(|r| (r.0 + 1) as f64 == n)?;
+        Some(format!("frame {n:.0}: {:.3} ± {:.3} px", r.1, r.2))
+    };
+    show_with_readout(
+        ui,
+        plot,
+        |plot| {
             plot.line(Line::new("mean residual px", points).color(theme::READOUT_LINE));
             plot.vline(VLine::new("frame", (frame + 1) as f64));
-        });
+        },
+        readout,
+    );
 }
 
 /// The residual motion on the timelines' time axis: (s since the first frame, mean px).

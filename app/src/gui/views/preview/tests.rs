@@ -416,6 +416,9 @@ mod view {
                 ..Settings::default()
             },
         );
+        h.run_steps(2);
+        h.get_by_label("Check every frame pair").click();
+        h.run_steps(2);
         crate::gui::screenshot::settle(&mut h);
         assert!(
             h.state().optical.verified().is_some(),

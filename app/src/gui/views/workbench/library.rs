@@ -11,7 +11,7 @@ use gyrolens_core::lens::library::{Column, Library, LibraryEntry, scan};
 use gyrolens_core::lens::source::LoadedLens;
 
 use crate::gui::task::Task;
-use crate::gui::widgets::ticks;
+use crate::gui::widgets::plot::{show_with_readout, significant, value_at};
 use crate::theme;
 use gyrolens_core::lens::gyroflow::Reading;
 use gyrolens_core::lens::source::read_profile_file;
@@ -317,22 +317,28 @@ fn preview(ui: &mut egui::Ui, l: &LoadedLens) {
         )
         .small(),
     );
-    Plot::new("library preview")
+    let plot = Plot::new("library preview")
         .height(170.0)
         .x_axis_label("θ, °")
         .y_axis_label("r, px")
-        .x_axis_formatter(ticks::label)
-        .y_axis_formatter(ticks::label)
-        .x_grid_spacer(ticks::spacer(5.0))
-        .y_grid_spacer(ticks::spacer(4.0))
         .include_x(0.0)
         .include_y(0.0)
-        .allow_scroll(false)
-        .show(ui, |plot| {
+        .allow_scroll(false);
+    let readout = |p: egui_plot::PlotPoint| {
+        let r = value_at(&points, p.x)?;
+        Some(format!("θ {}°: r {} px", significant(p.x), significant(r)))
+    };
+    let drawn = points.clone();
+    show_with_readout(
+        ui,
+        plot,
+        |plot| {
             plot.line(
-                Line::new("r(θ)", PlotPoints::from(points))
+                Line::new("r(θ)", PlotPoints::from(drawn))
                     .color(theme::series_color(0))
                     .width(2.0),
             );
-        });
+        },
+        readout,
+    );
 }

@@ -7,7 +7,7 @@ use gyrolens_core::lens::Lens;
 use gyrolens_core::lens::check::Reference;
 use gyrolens_core::lens::refit::FitResult;
 
-use crate::gui::widgets::ticks;
+use crate::gui::widgets::plot::{show_with_readout, significant, value_at};
 use crate::theme;
 
 /// Points along each r(θ) curve.
@@ -21,21 +21,31 @@ pub fn residuals(ui: &mut egui::Ui, fit: &FitResult) {
         .iter()
         .map(|p| [p.radius_px, p.error_px])
         .collect();
-    Plot::new("fit residuals")
+    let plot = Plot::new("fit residuals")
         .height(220.0)
         .x_axis_label("image radius, px")
-        .x_axis_formatter(ticks::label)
-        .y_axis_formatter(ticks::label)
-        .x_grid_spacer(ticks::spacer(5.0))
-        .y_grid_spacer(ticks::spacer(5.0))
-        .y_axis_label("error, px")
-        .show(ui, |plot| {
+        .y_axis_label("error, px");
+    let readout = |p: egui_plot::PlotPoint| {
+        let e = value_at(&points, p.x)?;
+        Some(format!(
+            "at radius {} px: fit − source {} px",
+            significant(p.x),
+            significant(e)
+        ))
+    };
+    let drawn = points.clone();
+    show_with_readout(
+        ui,
+        plot,
+        |plot| {
             plot.line(
-                Line::new("fit − source", PlotPoints::from(points))
+                Line::new("fit − source", PlotPoints::from(drawn))
                     .color(theme::series_color(0))
                     .width(1.5),
             );
-        });
+        },
+        readout,
+    );
 }
 
 /// r(θ) in px (along x) of the source, the fit and the reference projections,
@@ -57,18 +67,28 @@ pub fn radius_curves(ui: &mut egui::Ui, source: &Lens, fit: &Lens, max_deg: f64)
     let source_curve = curve(&|t| Some(sp.radius(t)), source.k.fx);
     let fit_curve = curve(&|t| Some(fp.radius(t)), fit.k.fx);
     let top = source_curve.iter().map(|p| p[1]).fold(0.0, f64::max) * 1.5;
-    Plot::new("radius curves")
+    let plot = Plot::new("radius curves")
         .height(220.0)
         // Top left: the curves rise from the bottom left and part at the right.
         .legend(Legend::default().position(Corner::LeftTop))
         .x_axis_label("θ, °")
-        .x_axis_formatter(ticks::label)
-        .y_axis_formatter(ticks::label)
-        .x_grid_spacer(ticks::spacer(5.0))
-        .y_grid_spacer(ticks::spacer(5.0))
         .y_axis_label("r, px")
-        .include_y(0.0)
-        .show(ui, |plot| {
+        .include_y(0.0);
+    let readout = |p: egui_plot::PlotPoint| {
+        let (s, f) = (value_at(&source_curve, p.x)?, value_at(&fit_curve, p.x)?);
+        Some(format!(
+            "θ {}°: source {} px, fit {} px ({:+.3} px)",
+            significant(p.x),
+            significant(s),
+            significant(f),
+            f - s
+        ))
+    };
+    let (source_line, fit_line) = (source_curve.clone(), fit_curve.clone());
+    show_with_readout(
+        ui,
+        plot,
+        |plot| {
             for (i, reference) in Reference::ALL.iter().enumerate() {
                 // The references at the lens's paraxial focal length, clipped
                 // to the plot (rectilinear runs off to infinity near 90°).
@@ -83,14 +103,16 @@ pub fn radius_curves(ui: &mut egui::Ui, source: &Lens, fit: &Lens, max_deg: f64)
                 );
             }
             plot.line(
-                Line::new("source", PlotPoints::from(source_curve))
+                Line::new("source", PlotPoints::from(source_line))
                     .color(theme::series_color(0))
                     .width(2.5),
             );
             plot.line(
-                Line::new("fit", PlotPoints::from(fit_curve))
+                Line::new("fit", PlotPoints::from(fit_line))
                     .color(theme::series_color(1))
                     .width(1.5),
             );
-        });
+        },
+        readout,
+    );
 }

@@ -3,7 +3,10 @@
 //! input's sample times over the span every input covers, the others read
 //! by linear interpolation. `NAME_integral` and `NAME_derivative` name a
 //! series' running integral (over s) and derivative (per s); `norm(NAME)` is
-//! the length of `NAME_x`, `NAME_y` and (if there is one) `NAME_z`.
+//! the length of `NAME_x`, `NAME_y` and (if there is one) `NAME_z`. The
+//! expression's unit is worked out in [`unit`].
+
+pub mod unit;
 
 use exmex::prelude::*;
 
@@ -25,11 +28,11 @@ pub enum DeriveError {
     #[error("not an expression: {0}")]
     Syntax(String),
     /// A name is no series; `known` lists the names there are.
-    #[error("no series is called {name:?} (try {known})")]
+    #[error("no series is called {name:?}; the series are {known}")]
     Unknown {
         /// The unknown name.
         name: String,
-        /// Some of the known names, joined.
+        /// Every known name, joined.
         known: String,
     },
     /// `norm(NAME)` names no NAME_x and NAME_y.
@@ -67,10 +70,7 @@ fn resolve(name: &str, lookup: &dyn Fn(&str) -> Option<Sampled>) -> Option<Sampl
 
 /// `expression` with every `norm(NAME)` written out as the square root of
 /// its components' squares.
-fn expand_norms(
-    expression: &str,
-    lookup: &dyn Fn(&str) -> Option<Sampled>,
-) -> Result<String, DeriveError> {
+fn expand_norms(expression: &str, exists: &dyn Fn(&str) -> bool) -> Result<String, DeriveError> {
     let mut out = String::with_capacity(expression.len());
     let mut rest = expression;
     while let Some(at) = rest.find("norm(") {
@@ -90,7 +90,7 @@ fn expand_norms(
         let parts: Vec<String> = ["x", "y", "z"]
             .iter()
             .map(|axis| format!("{name}_{axis}"))
-            .filter(|n| resolve(n, lookup).is_some())
+            .filter(|n| exists(n))
             .collect();
         if parts.len() < 2 {
             return Err(DeriveError::NoComponents(name.to_owned()));
@@ -143,7 +143,7 @@ pub fn derive(
     lookup: &dyn Fn(&str) -> Option<Sampled>,
     known: &[String],
 ) -> Result<Sampled, DeriveError> {
-    let text = expand_norms(expression.trim(), lookup)?;
+    let text = expand_norms(expression.trim(), &|n| resolve(n, lookup).is_some())?;
     let parsed = FlatEx::<f64>::parse(&text).map_err(|e| DeriveError::Syntax(e.to_string()))?;
     let inputs: Vec<Sampled> = parsed
         .var_names()
@@ -151,12 +151,7 @@ pub fn derive(
         .map(|name| {
             resolve(name, lookup).ok_or_else(|| DeriveError::Unknown {
                 name: name.clone(),
-                known: known
-                    .iter()
-                    .take(12)
-                    .cloned()
-                    .collect::<Vec<_>>()
-                    .join(", "),
+                known: known.join(", "),
             })
         })
         .collect::<Result<_, _>>()?;
