@@ -280,9 +280,21 @@ fn exported_profiles_load_back_and_keep_their_fields() {
         let written = LensProfile::from_json(&std::fs::read_to_string(&refit).unwrap()).unwrap();
         assert_eq!(written.name, original.name);
         // A refit is another profile: its own identifier, and no path in its note.
+        // Named by its terms, and dated today.
+        let terms = written
+            .lens()
+            .unwrap()
+            .model
+            .projection()
+            .coefficients()
+            .len();
         assert_eq!(
             written.identifier.as_deref(),
-            Some("gopro-hero-2018-1920x1440@59940-generic-polynomial")
+            Some(format!("gopro-hero-2018-1920x1440@59940-generic-polynomial-{terms}").as_str())
+        );
+        assert_eq!(
+            written.date.as_deref(),
+            Some(gyrolens_core::profile::today().as_str())
         );
         assert_eq!(
             written.note.as_deref(),

@@ -229,6 +229,8 @@ impl LoadedLens {
                 p.set_lens(lens, rms_px);
                 p.calibrator_version = Some(format!("gyrolens {}", env!("CARGO_PKG_VERSION")));
                 p.note = Some(self.facts.note.clone());
+                // The profile is made today, whenever its source was.
+                p.date = Some(crate::profile::today());
                 if refit {
                     // Another model is another profile: it gets its own identifier.
                     let base = p
@@ -236,10 +238,7 @@ impl LoadedLens {
                         .clone()
                         .filter(|i| !i.is_empty())
                         .unwrap_or_else(|| crate::profile::identifier(&self.facts, lens));
-                    p.identifier = Some(format!(
-                        "{base}-{}",
-                        crate::profile::profile_model_id(&lens.model).replace('_', "-")
-                    ));
+                    p.identifier = Some(refit_identifier(&base, lens));
                 }
                 prepare_for_export(&mut p, lens);
                 p
@@ -250,9 +249,22 @@ impl LoadedLens {
                     ..self.facts.clone()
                 };
                 let mut p = crate::profile::new_profile(lens, &facts);
+                if lens.model != self.lens.model {
+                    p.identifier = p.identifier.map(|base| refit_identifier(&base, lens));
+                }
                 prepare_for_export(&mut p, lens);
                 p
             }
         }
     }
+}
+
+/// A refit's identifier: `base`, its model and its number of terms (a
+/// 1-term and a 4-term refit are two profiles).
+fn refit_identifier(base: &str, lens: &Lens) -> String {
+    format!(
+        "{base}-{}-{}",
+        crate::profile::profile_model_id(&lens.model).replace('_', "-"),
+        lens.model.projection().coefficients().len()
+    )
 }

@@ -84,10 +84,21 @@ impl Workbench {
             ))
         })();
         self.export_outcome = Some(outcome.unwrap_or_else(|e| format!("not exported: {e}")));
+        self.export_outcome_for = self.planned_profile();
+    }
+
+    /// The profile the export would write now, as JSON: what an export's
+    /// outcome is about (a changed fit makes it stale).
+    fn planned_profile(&self) -> Option<String> {
+        self.export_plan().ok()?.profile.to_json().ok()
     }
 
     pub(super) fn export_section(&mut self, ui: &mut egui::Ui) {
         ui.heading("Export");
+        // What was written (or refused) was another profile once the fit changed.
+        if self.export_outcome.is_some() && self.planned_profile() != self.export_outcome_for {
+            self.export_outcome = None;
+        }
         let plan = self.export_plan();
         let automatic = self
             .source

@@ -87,6 +87,8 @@ pub struct Workbench {
     pub export_identifier: String,
     /// What the last export did.
     pub export_outcome: Option<String>,
+    /// The profile the outcome is about, as JSON.
+    export_outcome_for: Option<String>,
     /// Write an export the plan refuses (a refit over its tolerance or folding over).
     pub export_anyway: bool,
     /// How long the last refit took, ms.
@@ -122,6 +124,7 @@ impl Default for Workbench {
             export_focal_mm: String::new(),
             export_identifier: String::new(),
             export_outcome: None,
+            export_outcome_for: None,
             export_anyway: false,
             refit_ms: None,
             calibrator: Calibrator::default(),

@@ -446,3 +446,38 @@ fn a_refit_over_its_tolerance_is_refused_as_the_cli_refuses_it_unless_forced() {
     h.run_steps(2);
     assert!(out.exists(), "{:?}", h.state().workbench.export_outcome);
 }
+
+#[test]
+fn refits_of_other_terms_are_other_profiles_dated_today_and_an_old_outcome_goes() {
+    let mut h = app(Source::Demo, workbench_settings());
+    h.get_by_label("From the clip at this frame").click();
+    h.run_steps(2);
+    h.state_mut().workbench.auto_terms = false;
+    let planned = |h: &mut egui_kittest::Harness<'static, crate::gui::app::GyrolensApp>, terms: usize| {
+        h.state_mut().workbench.terms = terms;
+        h.run_steps(3);
+        h.state().workbench.export_plan().unwrap().profile
+    };
+    let (one, four) = (planned(&mut h, 1), planned(&mut h, 4));
+    assert_ne!(one.identifier, four.identifier);
+    assert!(
+        four.identifier.as_deref().is_some_and(|i| i.ends_with("-4")),
+        "{:?}",
+        four.identifier
+    );
+    assert_eq!(
+        four.date.as_deref(),
+        Some(gyrolens_core::profile::today().as_str())
+    );
+    let out = temp("four-terms.json");
+    let _ = std::fs::remove_file(&out);
+    h.state_mut().workbench.export_entry = out.display().to_string();
+    h.get_by_label("Export profile").click_accesskit();
+    h.run_steps(2);
+    h.get_by_label_contains("wrote ");
+    // Another fit: the line about the profile written before is gone.
+    h.state_mut().workbench.terms = 5;
+    h.run_steps(3);
+    assert_eq!(h.query_all_by_label_contains("wrote ").count(), 0);
+    let _ = std::fs::remove_file(&out);
+}
