@@ -882,3 +882,25 @@ fn text_of(node: &egui_kittest::Node<'_>) -> String {
         .unwrap_or_default()
         .to_string()
 }
+
+#[test]
+fn a_file_is_opened_by_typing_its_path() {
+    use eframe::egui::accesskit::Role;
+    let mut h = app(Source::Demo, Settings::default());
+    h.get_by_label("Open").click();
+    h.run_steps(2);
+    let path = workspace_file("assets/broken.mp4");
+    h.get_by_role_and_label(Role::TextInput, "file").focus();
+    h.run_steps(1);
+    h.get_by_role_and_label(Role::TextInput, "file")
+        .type_text(&path.display().to_string());
+    h.run_steps(1);
+    h.get_by_label("Open this file").click();
+    h.run_steps(2);
+    h.state_mut().wait_for_load();
+    h.run_steps(2);
+    assert_eq!(
+        h.state().doc.as_ref().map(|d| d.source.clone()),
+        Some(Source::File(path))
+    );
+}

@@ -20,7 +20,7 @@ impl GyrolensApp {
                 Some(path) => self.load(ctx, Source::File(path)),
                 None => {
                     self.notice = Some(
-                        "No file was chosen (or no file dialog is available here: drop a file on the window, or pass it on the command line)."
+                        "No file was chosen (or no file dialog is available here): type its path in the Open menu, drop it on the window, or pass it on the command line."
                             .into(),
                     )
                 }

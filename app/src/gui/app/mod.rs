@@ -51,6 +51,8 @@ pub struct GyrolensApp {
     pub optical: Optical,
     /// Where exports go when typed: a PNG file or a folder for the CSV files.
     pub export_entry: String,
+    /// The path typed in the Open menu.
+    pub open_entry: String,
     frame_entry: String,
     /// Why the position box's entry could not be gone to.
     frame_entry_error: Option<String>,
@@ -90,6 +92,7 @@ impl GyrolensApp {
             matching: Matching::default(),
             optical: Optical::default(),
             export_entry: String::new(),
+            open_entry: String::new(),
             frame_entry: String::new(),
             frame_entry_error: None,
             png_outcome: Default::default(),

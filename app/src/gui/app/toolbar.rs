@@ -1,6 +1,8 @@
 //! The toolbar (views, files, menus, the frame selector) and the keyboard
 //! shortcuts: each returns commands, applied after drawing.
 
+use std::path::PathBuf;
+
 use eframe::egui;
 
 use super::GyrolensApp;
@@ -25,9 +27,31 @@ impl GyrolensApp {
                 ui.selectable_value(&mut self.settings.mode, mode, label);
             }
             ui.separator();
-            if ui.button("Open…").on_hover_text("Ctrl+O").clicked() {
-                commands.push(Command::OpenDialog);
-            }
+            // A path typed (no file dialog exists on many Linux set-ups), or a dialog.
+            let stay_open = egui::containers::menu::MenuConfig::new()
+                .close_behavior(egui::PopupCloseBehavior::CloseOnClickOutside);
+            egui::containers::menu::MenuButton::new("Open")
+                .config(stay_open)
+                .ui(ui, |ui| {
+                    let label = ui.label("file");
+                    let entry = ui
+                        .add(
+                            egui::TextEdit::singleline(&mut self.open_entry)
+                                .hint_text("path of a clip (.mp4, .mov)")
+                                .desired_width(320.0),
+                        )
+                        .labelled_by(label.id);
+                    let typed = entry.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+                    let path = self.open_entry.trim();
+                    if (ui.button("Open this file").clicked() || typed) && !path.is_empty() {
+                        commands.push(Command::Open(PathBuf::from(path)));
+                        ui.close();
+                    }
+                    if ui.button("Choose in a dialog… (Ctrl+O)").clicked() {
+                        commands.push(Command::OpenDialog);
+                        ui.close();
+                    }
+                });
             ui.menu_button("Recent", |ui| {
                 if self.settings.recent.is_empty() {
                     ui.label("No recent files.");
