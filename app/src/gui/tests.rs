@@ -124,8 +124,46 @@ fn a_frames_samples_show_as_a_table_with_their_offsets() {
     h.run_steps(3);
     h.get_by_label_contains("imu [");
     h.get_by_label("Δt µs");
-    h.get_by_label("gyroscopeX deg/s");
-    h.get_by_label("sampleTimestampUs µs");
+    h.get_by_label("gyroscopeX\ndeg/s");
+    h.get_by_label("sampleTimestampUs\nµs");
+}
+
+#[test]
+fn small_windows_wrap_their_side_panels_rows_instead_of_cutting_them() {
+    use crate::gui::state::settings::Mode;
+    // 800×600: every button of the side panels' rows lies inside its panel.
+    for mode in [
+        Mode::Preview,
+        Mode::Workbench,
+        Mode::Optical,
+        Mode::Matching,
+    ] {
+        let mut h = app_sized([800.0, 600.0]);
+        h.state_mut().settings.mode = mode;
+        if mode == Mode::Preview {
+            h.state_mut().preview.stabilized.on = true;
+        }
+        h.run_steps(4);
+        let panel = h.ctx.content_rect().width() * 0.34 + 1.0;
+        for name in [
+            "Browse…",
+            "Show",
+            "Load profile",
+            "Scan",
+            "Folder…",
+            "Check every frame pair",
+            "lock here",
+        ] {
+            for node in h.query_all_by_label(name) {
+                let r = node.rect();
+                assert!(
+                    r.right() <= panel,
+                    "{mode:?}: {name:?} ends at {} of a {panel} point panel",
+                    r.right()
+                );
+            }
+        }
+    }
 }
 
 #[test]

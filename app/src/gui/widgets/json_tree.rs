@@ -121,8 +121,13 @@ fn sample_table(
             if timed {
                 ui.strong("Δt µs");
             }
+            // Name over unit, never cut to the column's width ("gyroscopeX deg/").
             for c in columns {
-                ui.strong(format!("{c}{}", unit_of(c)));
+                let text = match unit_of(c).trim() {
+                    "" => (*c).to_owned(),
+                    u => format!("{c}\n{u}"),
+                };
+                ui.add(egui::Label::new(egui::RichText::new(text).strong()).extend());
             }
             ui.end_row();
             for (i, item) in items.iter().enumerate() {

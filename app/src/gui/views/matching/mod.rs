@@ -228,7 +228,7 @@ impl Matching {
             ui.colored_label(theme::GAP, e);
         }
         if self.fields.running().is_some() {
-            ui.horizontal(|ui| {
+            ui.horizontal_wrapped(|ui| {
                 ui.spinner();
                 ui.label("Matching…");
             });
@@ -420,7 +420,7 @@ fn sigma_legend(ui: &mut egui::Ui, full: f64) {
         egui::Sense::hover(),
     );
     colorbar::paint(&ui.painter_at(rect), rect, |t| sigma_colour(t * full, full));
-    ui.horizontal(|ui| {
+    ui.horizontal_wrapped(|ui| {
         ui.label("σ 0 px");
         ui.label(format!("… {full:.3} px and more; red ×: rejected"));
     });

@@ -359,12 +359,12 @@ impl Optical {
             }
         }
         let chosen = found.without(left_out);
-        ui.horizontal(|ui| {
+        ui.horizontal_wrapped(|ui| {
             ui.label("to");
             ui.add(
                 egui::TextEdit::singleline(&mut self.fix_output)
                     .hint_text("corrected.mp4")
-                    .desired_width(220.0),
+                    .desired_width(ui.available_width().min(220.0)),
             );
         });
         let typed = self.fix_output.trim();

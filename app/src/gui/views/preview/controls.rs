@@ -50,11 +50,11 @@ impl Preview {
                 }
             }
         });
-        ui.horizontal(|ui| {
+        ui.horizontal_wrapped(|ui| {
             ui.add(
                 egui::TextEdit::singleline(&mut self.still_entry)
                     .hint_text("still image (PNG, JPEG)")
-                    .desired_width(170.0),
+                    .desired_width(ui.available_width().min(170.0)),
             );
             if ui.button("Show").clicked() && !self.still_entry.trim().is_empty() {
                 self.choice = PictureChoice::Still(self.still_entry.trim().into());
@@ -68,7 +68,7 @@ impl Preview {
                 self.choice = PictureChoice::Still(path);
             }
         });
-        ui.horizontal(|ui| {
+        ui.horizontal_wrapped(|ui| {
             egui::ComboBox::new("decoder", "decoder")
                 .selected_text(match decoder {
                     DecoderPreference::Auto => "Auto",
@@ -117,7 +117,7 @@ impl Preview {
         if self.shutter {
             shutter_legend(ui);
         }
-        ui.horizontal(|ui| {
+        ui.horizontal_wrapped(|ui| {
             ui.add(
                 egui::Slider::new(&mut self.zoom, 0.25..=32.0)
                     .logarithmic(true)
@@ -144,7 +144,7 @@ impl Preview {
             return;
         };
         let last = doc.clip.frames.len().saturating_sub(1);
-        ui.horizontal(|ui| {
+        ui.horizontal_wrapped(|ui| {
             if ui.button("|<").on_hover_text("first frame").clicked() {
                 commands.push(Command::SelectFrame(0));
             }

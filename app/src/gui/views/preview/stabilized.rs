@@ -320,7 +320,7 @@ impl Stabilized {
         if !self.on {
             return;
         }
-        ui.horizontal(|ui| {
+        ui.horizontal_wrapped(|ui| {
             ui.label("orientation");
             ui.selectable_value(
                 &mut self.source,
@@ -329,7 +329,7 @@ impl Stabilized {
             );
             ui.selectable_value(&mut self.source, OrientationSource::Gyro, "integrated gyro");
         });
-        ui.horizontal(|ui| {
+        ui.horizontal_wrapped(|ui| {
             ui.selectable_value(&mut self.smooth, false, "locked");
             ui.selectable_value(&mut self.smooth, true, "smoothed");
             if self.smooth {
@@ -341,14 +341,14 @@ impl Stabilized {
             }
         });
         if !self.smooth {
-            ui.horizontal(|ui| {
+            ui.horizontal_wrapped(|ui| {
                 ui.label(format!("locked to frame {}", self.lock_frame + 1));
                 if ui.button("lock here").clicked() {
                     self.lock_frame = frame;
                 }
             });
         }
-        ui.horizontal(|ui| {
+        ui.horizontal_wrapped(|ui| {
             ui.label("telemetry");
             ui.selectable_value(&mut self.telemetry, Telemetry::Declared, "declared");
             ui.add_enabled_ui(report.is_some(), |ui| {
@@ -378,7 +378,7 @@ impl Stabilized {
             .as_ref()
             .is_some_and(|r| Some(&r.key) != current.as_ref());
         let running = self.measuring();
-        ui.horizontal(|ui| {
+        ui.horizontal_wrapped(|ui| {
             let label = if running && !stale {
                 "measuring…"
             } else {

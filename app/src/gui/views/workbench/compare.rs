@@ -61,7 +61,7 @@ impl Workbench {
                 ui.add(
                     egui::TextEdit::singleline(&mut self.compare_entry)
                         .hint_text("second profile path")
-                        .desired_width(220.0),
+                        .desired_width(ui.available_width().min(220.0)),
                 );
                 let mut chosen = ui
                     .button("Load second")

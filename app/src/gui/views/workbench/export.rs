@@ -126,7 +126,7 @@ impl Workbench {
                     ui.add(
                         egui::TextEdit::singleline(text)
                             .hint_text(hint)
-                            .desired_width(260.0),
+                            .desired_width(ui.available_width().min(260.0)),
                     )
                     .labelled_by(label.id);
                     ui.end_row();
@@ -150,12 +150,12 @@ impl Workbench {
                 ui.colored_label(theme::GAP, e);
             }
         }
-        ui.horizontal(|ui| {
+        ui.horizontal_wrapped(|ui| {
             let label = ui.label("to");
             ui.add(
                 egui::TextEdit::singleline(&mut self.export_entry)
                     .hint_text("output .json path")
-                    .desired_width(260.0),
+                    .desired_width(ui.available_width().min(260.0)),
             )
             .labelled_by(label.id);
             if ui.button("Export profile").clicked() && !self.export_entry.trim().is_empty() {

@@ -109,11 +109,11 @@ impl LibraryState {
             self.landed(result);
         }
         ui.label("Browse a folder of profiles");
-        ui.horizontal(|ui| {
+        ui.horizontal_wrapped(|ui| {
             ui.add(
                 egui::TextEdit::singleline(&mut self.folder_entry)
                     .hint_text("folder of .json profiles")
-                    .desired_width(180.0),
+                    .desired_width(ui.available_width().min(180.0)),
             );
             if ui.button("Scan").clicked() && !self.folder_entry.trim().is_empty() {
                 let dir = PathBuf::from(self.folder_entry.trim());
@@ -126,7 +126,7 @@ impl LibraryState {
             }
         });
         if let Some(task) = &self.scanning {
-            ui.horizontal(|ui| {
+            ui.horizontal_wrapped(|ui| {
                 ui.spinner();
                 ui.label(format!("read {} profiles…", task.progress().0));
             });

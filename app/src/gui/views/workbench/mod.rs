@@ -242,11 +242,11 @@ impl Workbench {
         {
             self.load_from_clip(doc, frame);
         }
-        ui.horizontal(|ui| {
+        ui.horizontal_wrapped(|ui| {
             ui.add(
                 egui::TextEdit::singleline(&mut self.profile_entry)
                     .hint_text("profile JSON path")
-                    .desired_width(180.0),
+                    .desired_width(ui.available_width().min(180.0)),
             );
             if ui.button("Load profile").clicked() {
                 let path = PathBuf::from(self.profile_entry.trim());
@@ -285,7 +285,7 @@ impl Workbench {
             self.calibrator.result.is_some(),
         );
         if has_library || has_calibration {
-            ui.horizontal(|ui| {
+            ui.horizontal_wrapped(|ui| {
                 let (library, calibration) = (self.library.showing, self.calibrator.showing);
                 if ui
                     .selectable_label(!library && !calibration, "Lens")

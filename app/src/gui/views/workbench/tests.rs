@@ -453,7 +453,8 @@ fn refits_of_other_terms_are_other_profiles_dated_today_and_an_old_outcome_goes(
     h.get_by_label("From the clip at this frame").click();
     h.run_steps(2);
     h.state_mut().workbench.auto_terms = false;
-    let planned = |h: &mut egui_kittest::Harness<'static, crate::gui::app::GyrolensApp>, terms: usize| {
+    let planned = |h: &mut egui_kittest::Harness<'static, crate::gui::app::GyrolensApp>,
+                   terms: usize| {
         h.state_mut().workbench.terms = terms;
         h.run_steps(3);
         h.state().workbench.export_plan().unwrap().profile
@@ -461,7 +462,9 @@ fn refits_of_other_terms_are_other_profiles_dated_today_and_an_old_outcome_goes(
     let (one, four) = (planned(&mut h, 1), planned(&mut h, 4));
     assert_ne!(one.identifier, four.identifier);
     assert!(
-        four.identifier.as_deref().is_some_and(|i| i.ends_with("-4")),
+        four.identifier
+            .as_deref()
+            .is_some_and(|i| i.ends_with("-4")),
         "{:?}",
         four.identifier
     );

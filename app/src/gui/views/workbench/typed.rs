@@ -90,8 +90,10 @@ impl TypedLens {
                 ("width height", &mut self.size),
             ] {
                 let name = ui.label(label).id;
-                ui.add(egui::TextEdit::singleline(text).desired_width(200.0))
-                    .labelled_by(name);
+                ui.add(
+                    egui::TextEdit::singleline(text).desired_width(ui.available_width().min(200.0)),
+                )
+                .labelled_by(name);
                 ui.end_row();
             }
         });

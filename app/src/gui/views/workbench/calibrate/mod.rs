@@ -244,15 +244,21 @@ impl Calibrator {
                 ui.add(
                     egui::TextEdit::singleline(&mut self.input_entry)
                         .hint_text("video or folder of stills")
-                        .desired_width(220.0),
+                        .desired_width(ui.available_width().min(220.0)),
                 );
-                ui.horizontal(|ui| {
+                ui.horizontal_wrapped(|ui| {
                     let label = ui.label("board");
-                    ui.add(egui::TextEdit::singleline(&mut self.board_entry).desired_width(50.0))
-                        .labelled_by(label.id);
+                    ui.add(
+                        egui::TextEdit::singleline(&mut self.board_entry)
+                            .desired_width(ui.available_width().min(50.0)),
+                    )
+                    .labelled_by(label.id);
                     let label = ui.label("square");
-                    ui.add(egui::TextEdit::singleline(&mut self.square_entry).desired_width(60.0))
-                        .labelled_by(label.id);
+                    ui.add(
+                        egui::TextEdit::singleline(&mut self.square_entry)
+                            .desired_width(ui.available_width().min(60.0)),
+                    )
+                    .labelled_by(label.id);
                 });
                 ui.horizontal_wrapped(|ui| {
                     ui.checkbox(&mut self.fisheye, "OpenCVFisheye");
@@ -289,7 +295,7 @@ impl Calibrator {
                         c.rms_px,
                         c.views.len()
                     ));
-                    ui.horizontal(|ui| {
+                    ui.horizontal_wrapped(|ui| {
                         if ui.button("Work on this lens").clicked() {
                             chosen = self.lens();
                         }
@@ -344,11 +350,11 @@ impl Calibrator {
                 draw::frame(ui, &done.report, &drawing, &mut self.picture);
             }
             ui.separator();
-            ui.horizontal(|ui| {
+            ui.horizontal_wrapped(|ui| {
                 ui.add(
                     egui::TextEdit::singleline(&mut self.export_entry)
                         .hint_text("profile JSON path")
-                        .desired_width(260.0),
+                        .desired_width(ui.available_width().min(260.0)),
                 );
                 if ui.button("Export profile").clicked() {
                     let path = PathBuf::from(self.export_entry.trim());
