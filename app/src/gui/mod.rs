@@ -5,6 +5,7 @@
 // type at the bottom, the widgets above them, the views above those, and
 // the app shell (and the headless screenshots of it) on top.
 pub mod app;
+pub mod fonts;
 pub mod screenshot;
 pub mod state;
 pub mod task;

@@ -79,6 +79,8 @@ impl GyrolensApp {
         source: Source,
         lens: Option<PathBuf>,
     ) -> Self {
+        // Camera and lens names in CJK, drawn with the system's font where there is one.
+        crate::gui::fonts::install(ctx);
         let mut app = Self {
             settings,
             doc: None,
