@@ -172,6 +172,20 @@ pub fn settle_calibration(harness: &mut Harness<'static, GyrolensApp>) {
     calibrator.start(&ctx);
     calibrator.finish();
     calibrator.overlay = crate::gui::views::workbench::calibrate::Overlay::Uncertainty;
+    // The picture names the stills by what they are, never by the temporary
+    // folder they were written to.
+    let folder = dir.display().to_string();
+    let name = dir
+        .file_name()
+        .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    calibrator.input_entry = "demo-stills/".into();
+    if let Some(done) = &mut calibrator.result {
+        for line in &mut done.lines {
+            *line = line
+                .replace(&folder, "demo-stills")
+                .replace(&name, "demo-stills");
+        }
+    }
     settle(harness);
 }
 

@@ -390,6 +390,8 @@ fn snapshots_of_the_main_views() {
         ("stabilized", Source::Demo, View::Stabilized),
         ("workbench", Source::Demo, View::Workbench),
         ("matching", Source::Demo, View::Matching),
+        ("optical", Source::Demo, View::Optical),
+        ("calibration", Source::Demo, View::Calibration),
         (
             "findings",
             Source::File(workspace_file("assets/broken.mp4")),

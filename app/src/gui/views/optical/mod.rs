@@ -14,7 +14,7 @@ mod tests;
 use std::sync::Arc;
 
 use eframe::egui::{self, Color32, Rect, Stroke, vec2};
-use egui_plot::{Legend, Line, Plot, PlotPoints, Points, VLine};
+use egui_plot::{Line, Plot, PlotPoints, Points, VLine};
 use gyrolens_core::fix::corrections::{Correction, Corrections};
 use gyrolens_core::images::colormap::colormap;
 use gyrolens_core::images::rgba::RgbaImage;
@@ -562,8 +562,17 @@ fn rates_plot(ui: &mut egui::Ui, v: &Verified, selected: usize) -> Option<usize>
         "Rates, body axes, deg/s: gyro (lines, moved by the fitted offset, axes {}) and frame pairs (points)",
         v.report.fitted_mapping
     ));
+    // The legend above the plot, outside its data.
+    ui.horizontal_wrapped(|ui| {
+        for (name, colour) in AXES {
+            ui.label(
+                egui::RichText::new(format!("— gyro {name}  ● pictures {name}"))
+                    .color(colour)
+                    .small(),
+            );
+        }
+    });
     let plot = Plot::new("optical rates")
-        .legend(Legend::default().position(egui_plot::Corner::LeftBottom))
         .x_axis_label("s since the first frame pair")
         .y_axis_label("deg/s");
     // Under the pointer: the frame pair nearest in time, the pictures' and

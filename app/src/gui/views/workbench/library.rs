@@ -16,7 +16,7 @@ use crate::theme;
 use gyrolens_core::lens::gyroflow::Reading;
 use gyrolens_core::lens::source::read_profile_file;
 
-/// Rows of search results shown.
+/// Rows of search results on a page.
 const SHOWN: usize = 500;
 /// Points along the preview's r(θ).
 const PREVIEW_POINTS: usize = 120;
@@ -49,6 +49,8 @@ pub struct LibraryState {
     /// The rows of the last search and order (indices into the entries), so
     /// that 9,810 profiles are not searched and sorted again every frame.
     rows: Option<(String, (Column, bool), Vec<usize>)>,
+    /// Which page of [`SHOWN`] rows is shown (0: the first).
+    page: usize,
     scanning: Option<Task<Library>>,
     /// Why the last scan stopped without a library.
     error: Option<String>,
@@ -166,23 +168,45 @@ impl LibraryState {
         if stale {
             let rows = library.rows(&self.search, order.0, order.1);
             self.rows = Some((self.search.clone(), order, rows));
+            self.page = 0;
         }
         let rows = self.rows.as_ref().map_or(&[][..], |(_, _, r)| r);
         let total = rows.len();
+        let pages = total.div_ceil(SHOWN).max(1);
+        self.page = self.page.min(pages - 1);
+        let first = self.page * SHOWN;
         let hits: Vec<&LibraryEntry> = rows
             .iter()
+            .skip(first)
             .take(SHOWN)
             .map(|&i| &library.entries[i])
             .collect();
-        ui.label(format!(
-            "{total} of {} profiles match{}",
-            library.entries.len(),
-            if total > SHOWN {
-                format!(" (first {SHOWN} shown)")
-            } else {
-                String::new()
-            },
-        ));
+        ui.horizontal_wrapped(|ui| {
+            ui.label(format!(
+                "{total} of {} profiles match",
+                library.entries.len()
+            ));
+            if pages > 1 {
+                ui.label(format!(
+                    "· rows {}–{} (page {} of {pages})",
+                    first + 1,
+                    first + hits.len(),
+                    self.page + 1
+                ));
+                if ui
+                    .add_enabled(self.page > 0, egui::Button::new("◀ previous"))
+                    .clicked()
+                {
+                    self.page -= 1;
+                }
+                if ui
+                    .add_enabled(self.page + 1 < pages, egui::Button::new("next ▶"))
+                    .clicked()
+                {
+                    self.page += 1;
+                }
+            }
+        });
         let mut clicked = None;
         let mut pick = None;
         let preview_height = if self.selected.is_some() { 230.0 } else { 0.0 };

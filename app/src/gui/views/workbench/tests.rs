@@ -484,3 +484,29 @@ fn refits_of_other_terms_are_other_profiles_dated_today_and_an_old_outcome_goes(
     assert_eq!(h.query_all_by_label_contains("wrote ").count(), 0);
     let _ = std::fs::remove_file(&out);
 }
+
+#[test]
+fn a_library_of_more_rows_than_a_page_is_paged_through() {
+    // 1,050 copies of the demo's profile: three pages of 500.
+    let dir = temp("paged-library");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let profile = std::fs::read(workspace_file("assets/demo_lens.json")).unwrap();
+    for i in 0..1050 {
+        std::fs::write(dir.join(format!("p{i:04}.json")), &profile).unwrap();
+    }
+    let mut h = app(Source::Demo, workbench_settings());
+    h.state_mut().workbench.library.folder_entry = dir.display().to_string();
+    h.get_by_label("Scan").click();
+    h.run_steps(1);
+    h.state_mut().workbench.library.wait();
+    h.run_steps(2);
+    h.get_by_label_contains("1050 of 1050 profiles match");
+    h.get_by_label_contains("rows 1–500 (page 1 of 3)");
+    h.get_by_label("next ▶").click();
+    h.run_steps(2);
+    h.get_by_label("next ▶").click();
+    h.run_steps(2);
+    h.get_by_label_contains("rows 1001–1050 (page 3 of 3)");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -143,6 +143,10 @@ impl Calibrator {
             self.error = Some("choose at least one model".into());
             return;
         }
+        if self.input_entry.trim().is_empty() {
+            self.error = Some("type a folder of stills or a video of the board".into());
+            return;
+        }
         let input = PathBuf::from(self.input_entry.trim());
         if !input.exists() {
             self.error = Some(format!("{} does not exist", input.display()));

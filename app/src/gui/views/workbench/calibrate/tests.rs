@@ -107,3 +107,12 @@ fn a_board_that_does_not_parse_is_named() {
     assert!(error.contains('9'), "{error}");
     assert!(h.state().workbench.calibrator.job.is_none());
 }
+
+#[test]
+fn an_empty_input_asks_for_a_folder_or_a_video() {
+    let mut h = workbench();
+    h.get_by_label("Calibrate").click();
+    h.run_steps(2);
+    h.get_by_label("type a folder of stills or a video of the board");
+    assert!(h.state().workbench.calibrator.job.is_none());
+}
