@@ -693,8 +693,92 @@ fn real_photographs_are_all_used_and_their_halves_compared_aligned() {
         cv.ratio_seen.unwrap_or(f64::NAN)
     );
     // How far apart the halves are depends on the set (OpenCV's 12 views:
-    // 0.09 px, 0.8×; a 16-view stereo set whose halves OpenCV also fits
-    // 55 px apart in fx: 1.9 px, 4.9×); aligned they are never further
-    // apart than as fitted.
-    assert!(aligned <= cv.ratio_seen.expect("a ratio") * 1.01);
+    // 0.09 px aligned, 3.3 px as fitted); aligned they are never further
+    // apart than as fitted, and with the views' spread in the σ they differ
+    // by less than 2σ (OpenCV's set: 0.76× as fitted, 28.7× on the noise's σ).
+    let ratio = cv.ratio_seen.expect("a ratio");
+    assert!(aligned <= ratio * 1.01);
+    assert!(ratio < 2.0, "the halves differ {ratio}× their σ as fitted");
+    let fit = report.exported().expect("a fit");
+    println!(
+        "fx {:.2} ± {:.2} (the noise alone ± {:.3})",
+        fit.intrinsics[0],
+        fit.calibration.sigma(0),
+        fit.calibration.noise_sigma(0)
+    );
+}
+
+/// The views of [`CALIBRATION_POSES`], rendered with noise and found.
+fn calibration_views() -> Vec<BoardView> {
+    (0..CALIBRATION_POSES.len())
+        .map(|k| {
+            let (image, _) = view(&calibration_target(k), 2.0, 40 + k as u64);
+            find_board(&image, &board(), &ViewSettings::default()).expect("a board")
+        })
+        .collect()
+}
+
+#[test]
+fn corners_worse_than_their_sigma_say_get_the_sigma_their_views_support() {
+    use gyrolens_core::calibrate::spread::view_spread;
+    let truth = truth_lens();
+    let honest = calibration_views();
+    let covered = |fitted: &gyrolens_core::calibrate::fit::Calibration| {
+        let k = fitted.lens.k;
+        for (name, i, got, want) in [
+            ("fx", 0, k.fx, truth.k.fx),
+            ("fy", 1, k.fy, truth.k.fy),
+            ("cx", 2, k.cx, truth.k.cx),
+            ("cy", 3, k.cy, truth.k.cy),
+        ] {
+            let sigma = fitted.sigma(i);
+            assert!(
+                (got - want).abs() < 4.0 * sigma,
+                "{name} {got:.4} ± {sigma:.4}, truth {want:.4} (noise σ {:.4})",
+                fitted.noise_sigma(i)
+            );
+        }
+    };
+    let mut fitted = calibrate(&honest, &board(), [640, 360], Kind::Fisheye).expect("a lens");
+    let spread = view_spread(&honest, &board(), Kind::Fisheye, &fitted).expect("a spread");
+    // Rendered corners carry the noise their σ claim and the corner model's
+    // own small bias, fixed in each view: the views move the lens by both
+    // (measured 2.9× the noise's σ in fx), and the σ that say so cover the truth.
+    assert_eq!(spread.fits, 8);
+    assert!(spread.ratio < 6.0, "{spread:?}");
+    let honest_ratio = spread.ratio;
+    fitted.view_covariance = Some(spread.covariance.clone());
+    covered(&fitted);
+
+    // The same corners each moved by 0.25 px more than their σ say (as a
+    // detector's bias or a board that is not flat move them), in a
+    // pseudo-random direction.
+    let mut state = 0x9E37_79B9_7F4A_7C15u64;
+    let mut next = || {
+        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut biased = honest.clone();
+    for v in &mut biased {
+        for c in &mut v.corners {
+            let a = next() * std::f64::consts::TAU;
+            c.corner.position[0] += 0.25 * a.cos();
+            c.corner.position[1] += 0.25 * a.sin();
+        }
+    }
+    let mut fitted = calibrate(&biased, &board(), [640, 360], Kind::Fisheye).expect("a lens");
+    let spread = view_spread(&biased, &board(), Kind::Fisheye, &fitted).expect("a spread");
+    assert!(spread.ratio > 3.0 * honest_ratio, "{spread:?}");
+    fitted.view_covariance = Some(spread.covariance.clone());
+    // The σ reported now cover the truth; the noise's alone are far smaller.
+    covered(&fitted);
+    for i in 0..4 {
+        assert!(
+            fitted.sigma(i) > 5.0 * fitted.noise_sigma(i),
+            "{i}: {spread:?}"
+        );
+    }
 }

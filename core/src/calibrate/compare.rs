@@ -77,13 +77,16 @@ pub struct CrossValidation {
 
 /// Fits `kind` to two halves of `views` (alternate views, so that each half
 /// spans the recording) and compares them over `grid`; `seen` marks the
-/// cells where corners were seen.
+/// cells where corners were seen; each half's σ hold its noise's and, when
+/// measured, the whole set's spread over the views (`view_covariance`,
+/// [`super::spread`]) twice over (half the views).
 pub fn cross_validate(
     views: &[BoardView],
     board: &Board,
     kind: Kind,
     grid: FrameGrid,
     seen: &FrameMap,
+    view_covariance: Option<&nalgebra::DMatrix<f64>>,
 ) -> Result<CrossValidation, CalibrationError> {
     if views.len() < 2 * MIN_VIEWS {
         return Err(CalibrationError::TooFewViews {
@@ -97,7 +100,9 @@ pub fn cross_validate(
         calibrate(&mine, board, grid.size, kind)
     };
     let (a, b) = rayon::join(|| fit(&halves[0]), || fit(&halves[1]));
-    let (a, b) = (a?, b?);
+    let (mut a, mut b) = (a?, b?);
+    a.view_covariance = view_covariance.map(|c| c * 2.0);
+    b.view_covariance = a.view_covariance.clone();
     // As fitted, as the σ that says what the halves may differ by (the σ
     // are as fitted too, so they also hold the rotation's share: the aligned
     // ratio is the gentler of the two).

@@ -76,6 +76,13 @@ pub struct Calibration {
     /// corners' noise carried through the fit.
     #[serde(skip)]
     pub covariance: DMatrix<f64>,
+    /// The covariance of the parameters' spread over the views (when each
+    /// view is left out in turn, [`super::spread`]), when a session measured
+    /// it: what the noise does not explain (a detector's bias, a board that
+    /// is not flat, a model too simple). The σ reported are those of the
+    /// two covariances' sum.
+    #[serde(skip)]
+    pub view_covariance: Option<DMatrix<f64>>,
 }
 
 /// Why no lens could be fitted.
@@ -305,6 +312,7 @@ fn summarize(
         outliers: keep.iter().filter(|&&k| !k).count(),
         residual_variance,
         covariance,
+        view_covariance: None,
     })
 }
 
@@ -312,6 +320,46 @@ impl Calibration {
     /// The 1σ of the projection (px) of the ray the fitted lens sees at
     /// pixel `px` ([`projection_sigma_px`]).
     pub fn projection_sigma_px(&self, px: [f64; 2]) -> Option<f64> {
-        projection_sigma_px(self.kind, &self.lens, &self.covariance, px)
+        projection_sigma_px(self.kind, &self.lens, &self.reported_covariance(), px)
+    }
+
+    /// The covariance the σ reported come from: the noise's, and the
+    /// views' spread when it was measured.
+    pub fn reported_covariance(&self) -> DMatrix<f64> {
+        match &self.view_covariance {
+            Some(v) if v.shape() == self.covariance.shape() => &self.covariance + v,
+            _ => self.covariance.clone(),
+        }
+    }
+
+    /// The fitted parameters in the covariance's order: fx, fy, cx, cy and
+    /// the varied coefficients.
+    pub fn parameters(&self) -> Vec<f64> {
+        let k = self.lens.k;
+        let coefficients = self.lens.model.projection().coefficients();
+        let fixed = coefficients.len().saturating_sub(self.kind.free());
+        [k.fx, k.fy, k.cx, k.cy]
+            .into_iter()
+            .chain(coefficients.into_iter().skip(fixed))
+            .collect()
+    }
+
+    /// Parameter `k`'s σ as reported (from [`Calibration::reported_covariance`]).
+    pub fn sigma(&self, k: usize) -> f64 {
+        let c = self.reported_covariance();
+        if k < c.nrows() {
+            c[(k, k)].max(0.0).sqrt()
+        } else {
+            f64::NAN
+        }
+    }
+
+    /// Parameter `k`'s σ from the corners' noise alone.
+    pub fn noise_sigma(&self, k: usize) -> f64 {
+        if k < self.covariance.nrows() {
+            self.covariance[(k, k)].max(0.0).sqrt()
+        } else {
+            f64::NAN
+        }
     }
 }

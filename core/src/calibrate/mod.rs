@@ -2,7 +2,8 @@
 //! views chosen among them ([`sample`]), the board found in each view
 //! ([`detect`]), its corners refined with a covariance each ([`corner`]), the
 //! lens fitted to them jointly with every view's pose ([`fit`]), judged over
-//! the frame ([`maps`], [`compare`]), and the whole run with its report and
+//! the frame ([`maps`], [`compare`]), its σ grown to what the views'
+//! spread supports ([`spread`]), and the whole run with its report and
 //! profile ([`session`]).
 
 pub mod board;
@@ -19,4 +20,5 @@ pub mod problem;
 pub mod sample;
 pub mod seed;
 pub mod session;
+pub mod spread;
 pub mod words;

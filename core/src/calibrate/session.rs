@@ -12,6 +12,7 @@ use super::input::Pictures;
 use super::kind::Kind;
 use super::maps::{FrameGrid, FrameMap, GRID_COLUMNS};
 use super::sample::{choose_views, runs, sharpness};
+use super::spread::{ViewSpread, view_spread};
 use crate::images::gray::GrayImage;
 use crate::images::limits::PixelLimit;
 use crate::lens::diff::Frames;
@@ -140,6 +141,9 @@ pub struct SessionReport {
     pub coverage: FrameMap,
     /// Each model's fit, the exported one first.
     pub fits: Vec<ModelFit>,
+    /// How far the first model moves when each view is left out (its σ
+    /// hold it), or why it was not measured.
+    pub spread: Result<ViewSpread, String>,
     /// The first model fitted to two halves of the views apart, or why not.
     pub cross_validation: Result<CrossValidation, String>,
 }
@@ -299,21 +303,41 @@ pub fn run_session(
     );
     let steps = settings.kinds.len() + 1;
     let mut fits: Vec<ModelFit> = Vec::new();
+    let mut spread: Result<ViewSpread, String> = Err("not done: no model was fitted".into());
     for (k, &kind) in settings.kinds.iter().enumerate() {
         progress(Stage::Fitting, k, steps);
         let first = fits.first().and_then(|f: &ModelFit| f.result.as_ref().ok());
         let result = calibrate(&views, &settings.board, size, kind)
-            .map(|c| fitted(c, grid, &coverage, first))
+            .map(|mut c| {
+                // The views' spread, measured on the exported (first) model,
+                // joins its σ (the others' are the noise's alone).
+                if k == 0 {
+                    spread = view_spread(&views, &settings.board, kind, &c)
+                        .map_err(|e| format!("not done: {e}"));
+                }
+                if let (0, Ok(s)) = (k, &spread) {
+                    c.view_covariance = Some(s.covariance.clone());
+                }
+                fitted(c, grid, &coverage, first)
+            })
             .map_err(|e| e.to_string());
         fits.push(ModelFit { kind, result });
     }
+    let view_covariance = spread.as_ref().ok().map(|s| &s.covariance);
     progress(Stage::Fitting, steps - 1, steps);
     // Halves are fitted only when the whole set fits: a fit that failed
     // (or ran out of time) would fail again, twice.
     let cross_validation = match fits.first().map(|f| &f.result) {
         Some(Err(e)) => Err(format!("not done: the fit of all the views failed ({e})")),
-        _ => cross_validate(&views, &settings.board, first_kind, grid, &coverage)
-            .map_err(|e| format!("not done: {e}")),
+        _ => cross_validate(
+            &views,
+            &settings.board,
+            first_kind,
+            grid,
+            &coverage,
+            view_covariance,
+        )
+        .map_err(|e| format!("not done: {e}")),
     };
     progress(Stage::Fitting, steps, steps);
     Ok(SessionReport {
@@ -327,6 +351,7 @@ pub fn run_session(
         view_pictures,
         coverage,
         fits,
+        spread,
         cross_validation,
     })
 }
@@ -374,7 +399,7 @@ impl SessionReport {
 
     /// Whether the exported fit's principal point is off the frame's centre
     /// by more than [`ASYMMETRY_SIGMAS`] of its σ (the noise's σ grown by
-    /// the residual scatter when the corners scatter more than their own σ:
+    /// the views' spread, or by the residual scatter when that is larger:
     /// an off-centre claim must survive what the noise does not explain).
     pub fn asymmetrical(&self) -> Option<bool> {
         let fit = self.exported()?;
@@ -383,7 +408,9 @@ impl SessionReport {
         let off = [c.lens.k.cx - centre[0], c.lens.k.cy - centre[1]];
         let scatter = c.residual_variance.max(1.0);
         Some((0..2).any(|a| {
-            let sigma = (scatter * c.covariance[(2 + a, 2 + a)]).max(0.0).sqrt();
+            let sigma = (scatter * c.covariance[(2 + a, 2 + a)])
+                .max(c.sigma(2 + a).powi(2))
+                .sqrt();
             off[a].abs() > ASYMMETRY_SIGMAS * sigma
         }))
     }

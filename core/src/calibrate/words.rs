@@ -95,11 +95,30 @@ fn describe_fit(fit: &ModelFit, first: bool, report: &SessionReport) -> Vec<Stri
     )];
     if c.residual_variance > 4.0 {
         lines.push(format!(
-            "  the corners scatter {:.1}× more than their σ (compression, the corner model's own bias, a lens model too simple): the σ below are the noise's alone; the cross-validation shows what else moves the lens",
+            "  the corners scatter {:.1}× more than their σ (compression, the corner model's own bias, a lens model too simple)",
             c.residual_variance.sqrt()
         ));
     }
-    let sigma = |k: usize| c.covariance[(k, k)].max(0.0).sqrt();
+    match (&report.spread, &c.view_covariance) {
+        (Ok(s), Some(_)) => lines.push(format!(
+            "  σ below: the noise's and the views' spread (leaving each of {} out moves fx ± {:.3}, where the noise alone allows ± {:.3}; the parameters {:.1}× in the median)",
+            if s.left_out > 1 {
+                format!("{} groups of views", s.fits)
+            } else {
+                format!("the {} views", s.fits)
+            },
+            s.sigma.first().copied().unwrap_or(f64::NAN),
+            c.noise_sigma(0),
+            s.ratio
+        )),
+        (Ok(_), None) => lines.push(
+            "  σ below: the noise's alone (the views' spread is measured on the first model)".into(),
+        ),
+        (Err(why), _) => lines.push(format!(
+            "  σ below: the noise's alone (the views' spread: {why})"
+        )),
+    }
+    let sigma = |k: usize| c.sigma(k);
     let names = ["fx", "fy", "cx", "cy"];
     let intrinsics: Vec<String> = (0..4)
         .map(|k| format!("{} {}", names[k], plus_minus(f.intrinsics[k], sigma(k))))

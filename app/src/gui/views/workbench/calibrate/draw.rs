@@ -65,38 +65,73 @@ pub fn frame(
         residuals(ui, &shown.painter, report, drawing, &shown.placement);
         return;
     }
-    let (rect, _) = ui.allocate_exact_size(size, egui::Sense::hover());
+    // The maps with pixel axes round them and the value under the pointer,
+    // as the lens comparison's map has.
+    let map_size = size * ((size.x - heat::AXIS_ROOM.x).max(60.0) / size.x);
+    let (rect, response) = ui.allocate_exact_size(
+        map_size + heat::AXIS_ROOM + Vec2::new(0.0, heat::AXIS_TOP),
+        egui::Sense::hover(),
+    );
+    let map_rect = Rect::from_min_max(
+        rect.min + Vec2::new(heat::AXIS_ROOM.x, heat::AXIS_TOP),
+        rect.max - Vec2::new(0.0, heat::AXIS_ROOM.y),
+    );
     let painter = ui.painter_at(rect);
-    painter.rect_filled(rect, 0.0, Color32::from_gray(30));
-    match drawing.overlay {
-        Overlay::Residuals => {}
-        Overlay::Coverage => {
-            let map = &report.coverage;
-            cells(ui, &painter, rect, map, None, "corners in a cell");
-        }
+    painter.rect_filled(map_rect, 0.0, Color32::from_gray(30));
+    let frame_size = report.size.map(|v| f64::from(v.max(1)));
+    heat::pixel_axes(&painter, map_rect, frame_size);
+    let shown = match drawing.overlay {
+        Overlay::Residuals => None,
+        Overlay::Coverage => Some((&report.coverage, None, "corners in a cell")),
         Overlay::Uncertainty => match report.exported() {
-            Some(f) => cells(
-                ui,
-                &painter,
-                rect,
-                &f.uncertainty,
-                Some(&report.coverage),
-                "px, projection 1σ",
-            ),
-            None => no_map(&painter, rect, "no lens was fitted"),
+            Some(f) => Some((&f.uncertainty, Some(&report.coverage), "px, projection 1σ")),
+            None => {
+                no_map(&painter, map_rect, "no lens was fitted");
+                None
+            }
         },
         Overlay::CrossValidation => match &report.cross_validation {
-            Ok(cv) => cells(
-                ui,
-                &painter,
-                rect,
+            Ok(cv) => Some((
                 &cv.aligned,
                 Some(&report.coverage),
                 "px between the halves (frames aligned)",
-            ),
-            Err(why) => no_map(&painter, rect, why),
+            )),
+            Err(why) => {
+                no_map(&painter, map_rect, why);
+                None
+            }
         },
+    };
+    let Some((map, seen, unit)) = shown else {
+        return;
+    };
+    cells(ui, &painter, map_rect, map, seen, unit);
+    if let Some(p) = response.hover_pos().filter(|p| map_rect.contains(*p)) {
+        response.on_hover_text_at_pointer(value_under(map, map_rect, p, frame_size, unit));
     }
+}
+
+/// "at (x, y) px: value unit" for the cell of `map` under `pointer` in `rect`.
+fn value_under(
+    map: &FrameMap,
+    rect: Rect,
+    pointer: egui::Pos2,
+    size: [f64; 2],
+    unit: &str,
+) -> String {
+    let u = ((pointer - rect.min) / rect.size()).clamp(Vec2::ZERO, Vec2::splat(0.999));
+    let (columns, rows) = (map.grid.columns.max(1), map.grid.rows.max(1));
+    let (c, r) = (
+        (u.x * columns as f32) as usize,
+        (u.y * rows as f32) as usize,
+    );
+    let value = map.values.get(r * columns + c).copied().flatten();
+    format!(
+        "at ({:.0}, {:.0}) px: {}",
+        f64::from(u.x) * size[0],
+        f64::from(u.y) * size[1],
+        value.map_or_else(|| "no value here".to_owned(), |v| format!("{v:.4} {unit}"))
+    )
 }
 
 /// A message where the map would be.

@@ -2,7 +2,8 @@
 //! chessboard stills calibrated, its maps shown, its lens handed to the
 //! workbench and its profile exported and read back; a bad board is named.
 
-use egui_kittest::kittest::Queryable as _;
+use eframe::egui;
+use egui_kittest::kittest::{NodeT as _, Queryable as _};
 use gyrolens_core::profile::LensProfile;
 
 use crate::gui::state::document::Source;
@@ -53,6 +54,22 @@ fn stills_are_calibrated_shown_and_handed_to_the_workbench() {
         h.run_steps(2);
     }
     h.get_by_label_contains("px between the halves");
+    // The map has pixel axes and reads its value under the pointer (past
+    // egui's tooltip delay).
+    let below = h.get_by_label("Cross-validation").rect().left_bottom();
+    h.hover_at(below + egui::vec2(120.0, 120.0));
+    h.run_steps(45);
+    let read = h
+        .get_by_label_contains(") px: ")
+        .accesskit_node()
+        .value()
+        .unwrap_or_default()
+        .to_string();
+    assert!(
+        read.starts_with("at (")
+            && (read.contains("px between the halves") || read.contains("no value")),
+        "{read}"
+    );
     h.get_by_label_contains("view3.png").click();
     h.run_steps(2);
     h.get_by_label_contains("view 4 of 6");
