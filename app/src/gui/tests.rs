@@ -142,9 +142,21 @@ fn small_windows_wrap_their_side_panels_rows_instead_of_cutting_them() {
         h.state_mut().settings.mode = mode;
         if mode == Mode::Preview {
             h.state_mut().preview.stabilized.on = true;
+            h.state_mut().preview.stabilized.smooth = true;
         }
         h.run_steps(4);
         let panel = h.ctx.content_rect().width() * 0.34 + 1.0;
+        // Sliders (with their value boxes) too.
+        for node in h.query_all_by_role(eframe::egui::accesskit::Role::Slider) {
+            let r = node.rect();
+            if r.left() < panel {
+                assert!(
+                    r.right() <= panel,
+                    "{mode:?}: a slider ends at {}",
+                    r.right()
+                );
+            }
+        }
         for name in [
             "Browse…",
             "Show",

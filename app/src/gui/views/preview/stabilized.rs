@@ -332,14 +332,13 @@ impl Stabilized {
         ui.horizontal_wrapped(|ui| {
             ui.selectable_value(&mut self.smooth, false, "locked");
             ui.selectable_value(&mut self.smooth, true, "smoothed");
-            if self.smooth {
-                ui.add(
-                    egui::Slider::new(&mut self.time_constant_s, 0.02..=5.0)
-                        .logarithmic(true)
-                        .text("τ s"),
-                );
-            }
         });
+        // Sliders on lines of their own, their names above: a narrow panel
+        // cuts nothing and does not widen when smoothing is picked.
+        if self.smooth {
+            ui.label("smoothing time constant τ, s");
+            ui.add(egui::Slider::new(&mut self.time_constant_s, 0.02..=5.0).logarithmic(true));
+        }
         if !self.smooth {
             ui.horizontal_wrapped(|ui| {
                 ui.label(format!("locked to frame {}", self.lock_frame + 1));
@@ -364,11 +363,8 @@ impl Stabilized {
             };
             ui.label(egui::RichText::new(text).small());
         }
-        ui.add(
-            egui::Slider::new(&mut self.offset_ms, -50.0..=50.0)
-                .step_by(0.1)
-                .text("extra gyro offset ms"),
-        );
+        ui.label("extra gyro offset, ms");
+        ui.add(egui::Slider::new(&mut self.offset_ms, -50.0..=50.0).step_by(0.1));
         ui.checkbox(&mut self.stabilizers, "take the OIS/IBIS shifts out");
         let Some(doc) = doc else { return };
         ui.separator();
