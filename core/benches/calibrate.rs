@@ -5,13 +5,19 @@
 //! Run with `cargo bench -p gyrolens-core --bench calibrate`; with
 //! `CALIBRATE_VIEWS=DIR` the views and the truth's lens are also written
 //! there, for `core/benches/opencv_fisheye.py` to calibrate with OpenCV.
+//! With `GYROLENS_CALIBRATION_STILLS=DIR:COLSxROWS:SQUARE[:MODEL]` (real
+//! photographs fetched by hand, e.g. OpenCV's `left*.jpg` as
+//! `DIR:9x6:25mm:standard`) the whole session is also run on them and timed:
+//! the views used, the halves' difference over their σ, fx with its σ.
 
 use std::time::Instant;
 
 use gyrolens_core::calibrate::board::Board;
 use gyrolens_core::calibrate::detect::{ViewSettings, find_board};
 use gyrolens_core::calibrate::fit::calibrate;
+use gyrolens_core::calibrate::input::Pictures;
 use gyrolens_core::calibrate::kind::Kind;
+use gyrolens_core::calibrate::session::{Outcome, SessionSettings, run_session};
 use gyrolens_core::images::gray::GrayImage;
 use gyrolens_core::render::scene::Target;
 use gyrolens_core::render::still::still_view;
@@ -19,6 +25,7 @@ use gyrolens_core::synth::SynthConfig;
 use gyrolens_core::synth::truth::Truth;
 
 fn main() {
+    real_stills();
     let board = Board::parse("9x6", "30mm").expect("board");
     println!(
         "calibrate: 40 views of a 9x6 board at 1920×1080, noise σ 2 levels (rendering excluded)"
@@ -144,4 +151,76 @@ fn main() {
         "  OpenCVFisheye fit: {seconds:.2} s; rms {:.4} px, worst {:.4} px, {} outliers; worst miss of the truth where corners were seen {worst:.4} px",
         fitted.rms_px, fitted.worst_px, fitted.outliers
     );
+}
+
+/// The session on the real stills `GYROLENS_CALIBRATION_STILLS` names, if any.
+fn real_stills() {
+    let Some(spec) = std::env::var_os("GYROLENS_CALIBRATION_STILLS") else {
+        println!(
+            "real stills: GYROLENS_CALIBRATION_STILLS is not set (DIR:9x6:25mm[:standard]); skipped"
+        );
+        return;
+    };
+    let spec = spec.to_string_lossy().into_owned();
+    let parts: Vec<&str> = spec.split(':').collect();
+    let (dir, corners, square) = match parts.as_slice() {
+        [dir, corners, square, ..] => (*dir, *corners, *square),
+        _ => {
+            println!("real stills: {spec:?} is not DIR:COLSxROWS:SQUARE[:MODEL]");
+            return;
+        }
+    };
+    let kind = parts
+        .get(3)
+        .map_or(Ok(Kind::Standard), |m| Kind::parse(m))
+        .unwrap_or(Kind::Standard);
+    let (Ok(board), Ok(mut pictures)) = (
+        Board::parse(corners, square),
+        Pictures::open(std::path::Path::new(dir)),
+    ) else {
+        println!("real stills: {spec:?}: no board or no stills");
+        return;
+    };
+    let start = Instant::now();
+    let report = match run_session(
+        &mut pictures,
+        &SessionSettings::new(board, vec![kind]),
+        &mut |_, _, _| {},
+    ) {
+        Ok(r) => r,
+        Err(e) => {
+            println!("real stills: {e}");
+            return;
+        }
+    };
+    let seconds = start.elapsed().as_secs_f64();
+    let used = report
+        .searched
+        .iter()
+        .filter(|s| matches!(s.outcome, Outcome::Found { chosen: true, .. }))
+        .count();
+    println!(
+        "real stills {dir}: {used} of {} views used, session {seconds:.2} s ({})",
+        report.searched.len(),
+        kind.name()
+    );
+    if let Some(fit) = report.exported() {
+        let c = &fit.calibration;
+        println!(
+            "  rms {:.4} px; fx {:.2} ± {:.2} px (the noise alone ± {:.3})",
+            c.rms_px,
+            fit.intrinsics[0],
+            c.sigma(0),
+            c.noise_sigma(0)
+        );
+    }
+    if let Ok(cv) = &report.cross_validation {
+        println!(
+            "  halves: {:.3} px aligned ({:.2}× their σ), {:.3} px as fitted ({:.2}×)",
+            cv.median_seen_aligned_px.unwrap_or(f64::NAN),
+            cv.ratio_seen_aligned.unwrap_or(f64::NAN),
+            cv.median_seen_px.unwrap_or(f64::NAN),
+            cv.ratio_seen.unwrap_or(f64::NAN)
+        );
+    }
 }

@@ -956,3 +956,38 @@ fn a_file_is_opened_by_typing_its_path() {
         Some(Source::File(path))
     );
 }
+
+#[test]
+fn work_left_running_in_another_view_is_said_and_cancelled_from_any_view() {
+    use crate::gui::state::settings::Mode;
+    // A library scan of 3,000 profiles, started in the workbench.
+    let dir = std::env::temp_dir().join(format!("gyrolens-scan-cancel-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let profile = std::fs::read(workspace_file("assets/demo_lens.json")).unwrap();
+    for i in 0..3000 {
+        std::fs::write(dir.join(format!("p{i:04}.json")), &profile).unwrap();
+    }
+    let mut h = app(
+        Source::Demo,
+        Settings {
+            mode: Mode::Workbench,
+            ..Settings::default()
+        },
+    );
+    let ctx = h.ctx.clone();
+    h.state_mut().workbench.library.scan(&ctx, dir.clone());
+    assert!(h.state().workbench.busy());
+    h.state_mut().settings.mode = Mode::Inspect;
+    h.run_steps(3);
+    h.get_by_label("the Lens workbench view is still working");
+    h.get_by_label("Cancel (Lens workbench)").click();
+    h.run_steps(3);
+    assert!(!h.state().workbench.busy(), "the scan still runs");
+    assert_eq!(
+        h.query_all_by_label("the Lens workbench view is still working")
+            .count(),
+        0
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -182,14 +182,33 @@ impl GyrolensApp {
     pub fn wait_for_work(&mut self) {
         self.wait_for_load();
         self.wait_for_writing();
-        let view: &mut dyn View = match self.settings.mode {
+        self.view_mut(self.settings.mode).wait();
+    }
+
+    /// The view of `mode`.
+    fn view_mut(&mut self, mode: Mode) -> &mut dyn View {
+        match mode {
             Mode::Inspect => &mut self.inspect,
             Mode::Preview => &mut self.preview,
             Mode::Workbench => &mut self.workbench,
             Mode::Matching => &mut self.matching,
             Mode::Optical => &mut self.optical,
-        };
-        view.wait();
+        }
+    }
+
+    /// The views other than the one shown (and the optical check, said on
+    /// its own) with work under way: their names, for the status line.
+    fn working_elsewhere(&mut self) -> Vec<(Mode, &'static str)> {
+        let shown = self.settings.mode;
+        [
+            (Mode::Preview, "Preview"),
+            (Mode::Workbench, "Lens workbench"),
+            (Mode::Matching, "Matching"),
+        ]
+        .into_iter()
+        .filter(|(m, _)| *m != shown)
+        .filter(|(m, _)| self.view_mut(*m).busy())
+        .collect()
     }
 
     /// The status line: a load's progress, a load's error, a notice.
@@ -199,11 +218,13 @@ impl GyrolensApp {
             .optical
             .background()
             .filter(|_| self.settings.mode != Mode::Optical);
+        let elsewhere = self.working_elsewhere();
         if self.loading.is_none()
             && self.writing.is_none()
             && self.error.is_none()
             && self.notice.is_none()
             && background.is_none()
+            && elsewhere.is_empty()
         {
             return;
         }
@@ -233,6 +254,18 @@ impl GyrolensApp {
                     ui.label(words);
                     if ui.small_button("Cancel").clicked() {
                         self.optical.cancel_check();
+                    }
+                });
+                ui.ctx()
+                    .request_repaint_after(std::time::Duration::from_millis(250));
+            }
+            // Work another view started runs on when it is left: said, with a way to stop it.
+            for (mode, name) in elsewhere {
+                ui.horizontal(|ui| {
+                    ui.spinner();
+                    ui.label(format!("the {name} view is still working"));
+                    if ui.small_button(format!("Cancel ({name})")).clicked() {
+                        self.view_mut(mode).cancel();
                     }
                 });
                 ui.ctx()

@@ -45,6 +45,13 @@ fn the_view_shows_the_demo_verified_and_a_window_selects_its_frame() {
         v.findings
     );
     h.get_by_label("OPTICAL_SUMMARY");
+    // The cost curve reads its value under the pointer (past egui's tooltip delay).
+    let heading = h
+        .get_by_label_contains("Cost against the gyro's lateness")
+        .rect();
+    h.hover_at(heading.center() + eframe::egui::vec2(0.0, 120.0));
+    h.run_steps(45);
+    assert!(h.query_all_by_label_contains(" ms late: cost ").count() > 0);
     h.get_by_label("1–46").click();
     h.run_steps(2);
     assert_eq!(h.state().selection.frame, 0);

@@ -83,6 +83,13 @@ impl LibraryState {
         self.scanning.is_some()
     }
 
+    /// Stops the scan under way (it ends at its next check).
+    pub fn cancel(&mut self) {
+        if let Some(task) = self.scanning.take() {
+            task.cancel();
+        }
+    }
+
     /// Waits for a scan to finish (tests).
     pub fn wait(&mut self) {
         if let Some(task) = self.scanning.take() {

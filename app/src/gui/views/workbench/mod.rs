@@ -380,6 +380,11 @@ impl View for Workbench {
         self.library.wait();
         self.calibrator.finish();
     }
+
+    fn cancel(&mut self) {
+        self.library.cancel();
+        self.calibrator.cancel();
+    }
 }
 
 impl Workbench {

@@ -162,15 +162,23 @@ fn row_brands(h: &egui_kittest::Harness<'static, crate::gui::app::GyrolensApp>) 
     rows.into_iter().map(|(_, b)| b).collect()
 }
 
-#[test]
-fn a_folder_of_profiles_is_a_sortable_table_whose_rows_load_or_compare() {
-    let dir = library_folder();
-    let mut h = app(Source::Demo, workbench_settings());
+/// Types `dir` in the library's box, clicks Scan and waits for the scan.
+fn scan_by_hand(
+    h: &mut egui_kittest::Harness<'static, crate::gui::app::GyrolensApp>,
+    dir: &std::path::Path,
+) {
     h.state_mut().workbench.library.folder_entry = dir.display().to_string();
     h.get_by_label("Scan").click();
     h.run_steps(1);
     h.state_mut().workbench.library.wait();
     h.run_steps(2);
+}
+
+#[test]
+fn a_folder_of_profiles_is_a_sortable_table_whose_rows_load_or_compare() {
+    let dir = library_folder();
+    let mut h = app(Source::Demo, workbench_settings());
+    scan_by_hand(&mut h, &dir);
     // The scan opens the Library tab, the rows in brand order.
     assert!(h.state().workbench.library.showing);
     h.get_by_label_contains("3 of 3 profiles match");
@@ -496,11 +504,7 @@ fn a_library_of_more_rows_than_a_page_is_paged_through() {
         std::fs::write(dir.join(format!("p{i:04}.json")), &profile).unwrap();
     }
     let mut h = app(Source::Demo, workbench_settings());
-    h.state_mut().workbench.library.folder_entry = dir.display().to_string();
-    h.get_by_label("Scan").click();
-    h.run_steps(1);
-    h.state_mut().workbench.library.wait();
-    h.run_steps(2);
+    scan_by_hand(&mut h, &dir);
     h.get_by_label_contains("1050 of 1050 profiles match");
     h.get_by_label_contains("rows 1–500 (page 1 of 3)");
     h.get_by_label("next ▶").click();

@@ -462,6 +462,17 @@ impl Calibrator {
         self.job.is_some() || self.pictures.running().is_some()
     }
 
+    /// Drops the run and the picture under way: the view is free at once
+    /// and nothing the run still sends is shown (the session itself has no
+    /// point to stop at and runs to its end on its own thread).
+    pub fn cancel(&mut self) {
+        if let Some(job) = self.job.take() {
+            job.cancel();
+            self.error = Some("the calibration was cancelled".into());
+        }
+        self.pictures.cancel();
+    }
+
     /// Where the selected view's picture was drawn last (tests).
     pub fn placement(&self) -> Option<crate::gui::widgets::picture::Placement> {
         self.picture.placement()
