@@ -346,12 +346,14 @@ impl Calibration {
 
     /// Parameter `k`'s σ as reported (from [`Calibration::reported_covariance`]).
     pub fn sigma(&self, k: usize) -> f64 {
-        let c = self.reported_covariance();
-        if k < c.nrows() {
-            c[(k, k)].max(0.0).sqrt()
-        } else {
-            f64::NAN
+        if k >= self.covariance.nrows() {
+            return f64::NAN;
         }
+        let views = match &self.view_covariance {
+            Some(v) if v.shape() == self.covariance.shape() => v[(k, k)],
+            _ => 0.0,
+        };
+        (self.noise_sigma(k).powi(2) + views).max(0.0).sqrt()
     }
 
     /// Parameter `k`'s σ from the corners' noise alone.

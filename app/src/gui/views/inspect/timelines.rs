@@ -80,6 +80,8 @@ pub struct TimelineState {
     transformed: HashMap<(&'static str, Transform), Vec<Series>>,
     /// Overlaid series by expression, evaluated once per file.
     derived: HashMap<String, Result<Series, String>>,
+    /// Each overlaid expression's unit (`None`: it has none), worked out once per file.
+    units: HashMap<String, Option<String>>,
     /// Per plot: the expression being typed in its menu, and why the last was refused.
     drafts: HashMap<&'static str, (String, Option<String>)>,
     /// Screen rectangle of the timelines, for PNG export.
@@ -203,7 +205,11 @@ pub fn timelines(
                     if let Some(Err(why)) = state.derived.get(e) {
                         ui.colored_label(theme::GAP, format!("{e}: {why}"));
                     }
-                    let u = super::overlays::unit_of(doc, e);
+                    let u = state
+                        .units
+                        .entry(e.clone())
+                        .or_insert_with(|| super::overlays::unit_of(doc, e))
+                        .clone();
                     if u.as_deref() == Some(unit.as_str()) {
                         overlay_names.push(e.clone());
                     } else {

@@ -95,11 +95,14 @@ impl Workbench {
 
     pub(super) fn export_section(&mut self, ui: &mut egui::Ui) {
         ui.heading("Export");
-        // What was written (or refused) was another profile once the fit changed.
-        if self.export_outcome.is_some() && self.planned_profile() != self.export_outcome_for {
-            self.export_outcome = None;
-        }
         let plan = self.export_plan();
+        // What was written (or refused) was another profile once the fit changed.
+        if self.export_outcome.is_some() {
+            let planned = plan.as_ref().ok().and_then(|p| p.profile.to_json().ok());
+            if planned != self.export_outcome_for {
+                self.export_outcome = None;
+            }
+        }
         let automatic = self
             .source
             .as_ref()
