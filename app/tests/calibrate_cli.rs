@@ -234,6 +234,77 @@ fn the_sharpest_frame_of_each_run_is_searched() {
 }
 
 #[test]
+fn a_rolling_shutter_is_fitted_and_written_unless_turned_off() {
+    // 1 s of the board swung before a camera reading its rows over 20 ms.
+    let dir = scratch("rolling");
+    let clip = dir.join("rolling.mp4");
+    let r = run(&[
+        "render",
+        "--preset",
+        "vibration:0.5:20",
+        "--target",
+        "chessboard:9x6:30mm:0.4",
+        "--no-texture",
+        "--no-ois",
+        "--no-ibis",
+        "--readout",
+        "20000",
+        "--seconds",
+        "1",
+        "--noise",
+        "2",
+        "--crf",
+        "0",
+        "-o",
+        clip.to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    let calibrate = |mode: &str, profile: &Path| {
+        let r = run_with_limit(
+            &[
+                "calibrate",
+                clip.to_str().unwrap(),
+                "--board",
+                "9x6",
+                "--square",
+                "30mm",
+                "--rolling-shutter",
+                mode,
+                "-o",
+                profile.to_str().unwrap(),
+            ],
+            std::time::Duration::from_secs(300),
+        );
+        assert_eq!(r.code, Some(0), "{}\n{}", r.stdout, r.stderr);
+        let written = LensProfile::from_json(&std::fs::read_to_string(profile).unwrap()).unwrap();
+        (r.stdout, written)
+    };
+    let (out, fitted) = calibrate("auto", &dir.join("auto.json"));
+    assert!(out.contains("runs of consecutive frames"), "{out}");
+    assert!(out.contains("  rolling shutter: readout "), "{out}");
+    assert!(out.contains(" ms as measured)"), "{out}");
+    let measured = fitted.frame_readout_time.flatten().unwrap();
+    assert!((measured - 20.0).abs() < 0.2, "{measured} ms");
+
+    // Off: every line read at once, the readout the header's.
+    let (out, still) = calibrate("off", &dir.join("off.json"));
+    assert!(!out.contains("rolling shutter"), "{out}");
+    assert!(
+        out.contains("readout 20.000 ms from the clip's header"),
+        "{out}"
+    );
+    assert_eq!(still.frame_readout_time, Some(Some(20.0)));
+    // Fitted as if still, the lens is far off the rendering's (fx 289.03).
+    let (a, b) = (fitted.lens().unwrap(), still.lens().unwrap());
+    eprintln!(
+        "fx {:.3} fitted with the rolling shutter, {:.3} without",
+        a.k.fx, b.k.fx
+    );
+    assert!((a.k.fx - 289.03).abs() < 0.2, "fx {}", a.k.fx);
+    assert!((b.k.fx - 289.03).abs() > 10.0, "fx {}", b.k.fx);
+}
+
+#[test]
 fn usage_errors_say_what_is_wrong() {
     let dir = scratch("usage");
     let empty = dir.join("empty");

@@ -513,7 +513,7 @@ fn distinct_poses_are_chosen_over_repeats_of_one() {
     // Eight copies of the first pose come first among the candidates.
     let mut candidates: Vec<&BoardView> = vec![&distinct[0]; 8];
     candidates.extend(distinct.iter().skip(1));
-    let chosen = choose_views(&candidates, &FrameGrid::new([640, 360], 16), 8);
+    let chosen = choose_views(&candidates, &FrameGrid::new([640, 360], 16), 8, None);
     assert_eq!(chosen.iter().filter(|&&k| k < 8).count(), 1, "{chosen:?}");
     assert_eq!(chosen.len(), 8);
 }
@@ -740,7 +740,7 @@ fn corners_worse_than_their_sigma_say_get_the_sigma_their_views_support() {
         }
     };
     let mut fitted = calibrate(&honest, &board(), [640, 360], Kind::Fisheye).expect("a lens");
-    let spread = view_spread(&honest, &board(), Kind::Fisheye, &fitted).expect("a spread");
+    let spread = view_spread(&honest, None, &board(), Kind::Fisheye, &fitted).expect("a spread");
     // Rendered corners carry the noise their σ claim and the corner model's
     // own small bias, fixed in each view: the views move the lens by both
     // (measured 2.9× the noise's σ in fx), and the σ that say so cover the truth.
@@ -770,7 +770,7 @@ fn corners_worse_than_their_sigma_say_get_the_sigma_their_views_support() {
         }
     }
     let mut fitted = calibrate(&biased, &board(), [640, 360], Kind::Fisheye).expect("a lens");
-    let spread = view_spread(&biased, &board(), Kind::Fisheye, &fitted).expect("a spread");
+    let spread = view_spread(&biased, None, &board(), Kind::Fisheye, &fitted).expect("a spread");
     assert!(spread.ratio > 3.0 * honest_ratio, "{spread:?}");
     fitted.view_covariance = Some(spread.covariance.clone());
     // The σ reported now cover the truth; the noise's alone are far smaller.

@@ -8,7 +8,7 @@ use anyhow::anyhow;
 use gyrolens_core::calibrate::board::Board;
 use gyrolens_core::calibrate::input::{InputError, Pictures};
 use gyrolens_core::calibrate::kind::Kind;
-use gyrolens_core::calibrate::session::{SessionSettings, Stage, run_session};
+use gyrolens_core::calibrate::session::{RollingShutter, SessionSettings, Stage, run_session};
 use gyrolens_core::calibrate::words::describe;
 use gyrolens_core::profile::ProfileFacts;
 
@@ -37,6 +37,13 @@ pub struct CalibrateArgs {
     /// into this many runs and the sharpest of each is searched.
     #[arg(long, default_value_t = 120, value_parser = clap::value_parser!(u64).range(1..=100_000))]
     pub searched: u64,
+    /// Whether a video's rolling shutter is fitted with the lens (each
+    /// corner projected at its row's instant, the board's pose a smooth
+    /// function of time, the readout measured and written into the
+    /// profile): auto (unless the clip's telemetry header says its readout
+    /// is 0), on or off. Stills are never timed.
+    #[arg(long, default_value = "auto", value_parser = ["auto", "on", "off"])]
+    pub rolling_shutter: String,
     /// Camera brand written into the profile.
     #[arg(long, default_value = "")]
     pub camera_brand: String,
@@ -91,6 +98,8 @@ pub fn run(args: &CalibrateArgs) -> Result<(), Failure> {
     settings.max_views = args.max_views as usize;
     settings.max_searched = args.searched as usize;
     settings.pixel_limit = args.max_pixels;
+    settings.rolling_shutter =
+        RollingShutter::parse(&args.rolling_shutter).unwrap_or(RollingShutter::Auto);
     let mut reading = Reporter::with_unit("reading", "pictures");
     let mut fitting = Reporter::with_unit("fitting", "steps");
     let report = run_session(
@@ -139,8 +148,16 @@ pub fn run(args: &CalibrateArgs) -> Result<(), Failure> {
     if let Some(path) = &args.output {
         let json = profile.to_json().map_err(|e| Failure::Usage(e.into()))?;
         super::write_file(path, json.as_bytes(), &inputs)?;
+        let readout = match (
+            report.measured_readout(),
+            profile.frame_readout_time.flatten(),
+        ) {
+            (Some(_), Some(ms)) => format!(", readout {ms:.3} ms as measured"),
+            (None, Some(ms)) => format!(", readout {ms:.3} ms from the clip's header"),
+            _ => String::new(),
+        };
         println!(
-            "profile written to {} ({}, asymmetrical: {})",
+            "profile written to {} ({}, asymmetrical: {}{readout})",
             path.display(),
             settings.kinds[0].name(),
             profile.asymmetrical.unwrap_or(false)

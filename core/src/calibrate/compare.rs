@@ -14,9 +14,10 @@ use serde::Serialize;
 
 use super::board::Board;
 use super::detect::BoardView;
-use super::fit::{Calibration, CalibrationError, calibrate};
+use super::fit::{Calibration, CalibrationError, FIT_BUDGET, calibrate_timed};
 use super::kind::Kind;
 use super::maps::{FrameGrid, FrameMap};
+use super::motion::{Timing, units};
 use super::problem::MIN_VIEWS;
 use crate::lens::Lens;
 use crate::lens::diff::{Frames, alignment, difference_at};
@@ -75,13 +76,15 @@ pub struct CrossValidation {
     pub ratio_seen_aligned: Option<f64>,
 }
 
-/// Fits `kind` to two halves of `views` (alternate views, so that each half
-/// spans the recording) and compares them over `grid`; `seen` marks the
+/// Fits `kind` to two halves of `views` (alternate views, or with `timing`
+/// alternate runs of consecutive frames, so that each half spans the
+/// recording) and compares them over `grid`; `seen` marks the
 /// cells where corners were seen; each half's σ hold its noise's and, when
 /// measured, the whole set's spread over the views (`view_covariance`,
 /// [`super::spread`]) twice over (half the views).
 pub fn cross_validate(
     views: &[BoardView],
+    timing: Option<&Timing>,
     board: &Board,
     kind: Kind,
     grid: FrameGrid,
@@ -94,10 +97,22 @@ pub fn cross_validate(
             needed: 2 * MIN_VIEWS,
         });
     }
-    let halves: [Vec<usize>; 2] = [0, 1].map(|h| (h..views.len()).step_by(2).collect());
+    let units = units(views.len(), timing);
+    let halves: [Vec<usize>; 2] = [0, 1].map(|h| {
+        let mut half: Vec<usize> = units.iter().skip(h).step_by(2).flatten().copied().collect();
+        half.sort_unstable();
+        half
+    });
+    if halves.iter().any(|h| h.len() < MIN_VIEWS) {
+        return Err(CalibrationError::TooFewViews {
+            views: halves[0].len().min(halves[1].len()),
+            needed: MIN_VIEWS,
+        });
+    }
     let fit = |half: &[usize]| -> Result<Calibration, CalibrationError> {
         let mine: Vec<BoardView> = half.iter().map(|&k| views[k].clone()).collect();
-        calibrate(&mine, board, grid.size, kind)
+        let timing = timing.map(|t| t.subset(half));
+        calibrate_timed(&mine, timing.as_ref(), board, grid.size, kind, FIT_BUDGET)
     };
     let (a, b) = rayon::join(|| fit(&halves[0]), || fit(&halves[1]));
     let (mut a, mut b) = (a?, b?);

@@ -9,12 +9,13 @@ use super::problem::Problem;
 use crate::lens::{Intrinsics, Lens};
 
 /// The intrinsics' covariance (fx, fy, cx, cy, then the coefficients) at the
-/// solution `x` of `problem`, and the residual variance; `None` when the
-/// information matrix cannot be inverted.
+/// solution `x` of `problem`, the residual variance, and the line delay's
+/// variance when it is fitted (µs²); `None` when the information matrix
+/// cannot be inverted.
 pub(super) fn intrinsics_covariance(
     problem: &Problem<'_>,
     x: &DVector<f64>,
-) -> Option<(DMatrix<f64>, f64)> {
+) -> Option<(DMatrix<f64>, f64, Option<f64>)> {
     let j = problem.jacobian()?;
     let r = problem.all_residuals(x);
     let dof = (r.len() as f64 - x.len() as f64).max(1.0);
@@ -34,7 +35,8 @@ pub(super) fn intrinsics_covariance(
     // the noise's); what the model or the corners miss beyond the noise
     // shows in the residual variance and in the cross-validation, not here.
     let covariance = inverse.view((0, 0), (n, n)).into_owned();
-    Some((covariance, residual_variance))
+    let line_delay = problem.line_delay_index().map(|k| inverse[(k, k)]);
+    Some((covariance, residual_variance, line_delay))
 }
 
 /// The 1σ of the projection (px, the root of the covariance's trace) of the

@@ -5,6 +5,8 @@
 //! corners the fit cannot explain are rejected by a stated rule and listed
 //! ([`super::outliers`]); the covariance of the intrinsics gives the
 //! projection's uncertainty anywhere in the frame ([`super::covariance`]).
+//! Timed views of a rolling-shutter video are fitted with the board moving
+//! within each frame and the line delay beside the lens ([`super::motion`]).
 
 use std::time::{Duration, Instant};
 
@@ -16,6 +18,7 @@ use super::board::Board;
 use super::covariance::{intrinsics_covariance, projection_sigma_px};
 use super::detect::BoardView;
 use super::kind::Kind;
+use super::motion::{Motion, Timing};
 use super::outliers::{self, REJECTION_ROUNDS, kept_corners};
 use super::problem::{MIN_VIEWS, Problem, Seen, whitening};
 use super::seed::start;
@@ -51,6 +54,55 @@ pub struct CornerResidual {
     pub outlier: bool,
 }
 
+/// A rolling shutter's line delay, fitted with the lens.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LineDelay {
+    /// The time from one line's reading to the next's, µs; negative when
+    /// the lines are read in the order opposite to the one assumed.
+    pub us: f64,
+    /// Its σ from the corners' noise, µs.
+    pub noise_sigma_us: f64,
+    /// Its σ from the views' spread (when each group of views is left out,
+    /// [`super::spread`]), µs, when it was measured.
+    pub views_sigma_us: Option<f64>,
+    /// The lines a frame has in the order assumed.
+    pub lines: u32,
+    /// The frame period, ms.
+    pub period_ms: f64,
+    /// How many views had a neighbouring frame to tell their motion.
+    pub moving_views: usize,
+}
+
+/// How small the readout's σ must be, as a share of the frame period, for
+/// the readout to be stated: past it the views did not move enough to
+/// tell it, and it is "not observable".
+pub const READOUT_OBSERVABLE_PERIODS: f64 = 0.1;
+
+impl LineDelay {
+    /// Its σ as reported: the noise's and the views' spread, µs.
+    pub fn sigma_us(&self) -> f64 {
+        self.noise_sigma_us
+            .hypot(self.views_sigma_us.unwrap_or(0.0))
+    }
+
+    /// The frame's readout time (first line to last), ms, signed as [`Self::us`].
+    pub fn readout_ms(&self) -> f64 {
+        self.us * f64::from(self.lines.max(1) - 1) * 1e-3
+    }
+
+    /// The readout's σ, ms.
+    pub fn readout_sigma_ms(&self) -> f64 {
+        self.sigma_us() * f64::from(self.lines.max(1) - 1) * 1e-3
+    }
+
+    /// Whether the views tell the readout: its σ under
+    /// [`READOUT_OBSERVABLE_PERIODS`] of the frame period.
+    pub fn observable(&self) -> bool {
+        self.readout_sigma_ms() < READOUT_OBSERVABLE_PERIODS * self.period_ms
+            && self.readout_ms().is_finite()
+    }
+}
+
 /// A fitted lens.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Calibration {
@@ -83,6 +135,8 @@ pub struct Calibration {
     /// two covariances' sum.
     #[serde(skip)]
     pub view_covariance: Option<DMatrix<f64>>,
+    /// The line delay, when the views were timed (a rolling-shutter fit).
+    pub line_delay: Option<LineDelay>,
 }
 
 /// Why no lens could be fitted.
@@ -177,12 +231,29 @@ pub fn calibrate_within(
     kind: Kind,
     budget: Duration,
 ) -> Result<Calibration, CalibrationError> {
+    calibrate_timed(views, None, board, size, kind, budget)
+}
+
+/// [`calibrate_within`], and with `timing` (each view's frame time) the
+/// board's motion within each frame and the line delay fitted too: first
+/// as if every line were read at once, then from there with the motion.
+pub fn calibrate_timed(
+    views: &[BoardView],
+    timing: Option<&Timing>,
+    board: &Board,
+    size: [u32; 2],
+    kind: Kind,
+    budget: Duration,
+) -> Result<Calibration, CalibrationError> {
     if views.len() < MIN_VIEWS {
         return Err(CalibrationError::TooFewViews {
             views: views.len(),
             needed: MIN_VIEWS,
         });
     }
+    let timing = timing.filter(|t| t.times_s.len() == views.len());
+    let lines = timing.map_or(0, |t| t.order.lines(size[0], size[1]));
+    let middle = f64::from(lines.max(1) - 1) / 2.0;
     let all: Vec<Seen> = views
         .iter()
         .enumerate()
@@ -192,19 +263,22 @@ pub fn calibrate_within(
                 grid: c.grid,
                 board: Vector3::from(board.point(c.grid[0], c.grid[1])),
                 px: c.corner.position,
+                line: timing.map_or(0.0, |t| t.order.position(c.corner.position, lines) - middle),
                 whiten: whitening(c.corner.covariance),
             })
         })
         .collect();
     let x = start(kind, size, &all, views.len()).ok_or(CalibrationError::NoStart)?;
     let deadline = Instant::now() + budget;
-    let solve = |seen: &[Seen], x: DVector<f64>| {
+    let motion = timing.map(Motion::new);
+    let solve = |seen: &[Seen], x: DVector<f64>, motion: Option<&Motion>| {
         let problem = Budgeted {
             problem: Problem {
                 kind,
                 size,
                 seen,
                 x,
+                motion,
             },
             deadline,
         };
@@ -224,7 +298,12 @@ pub fn calibrate_within(
         }
         Ok(solved.problem.x)
     };
-    let mut x = solve(&all, x)?;
+    let mut x = solve(&all, x, None)?;
+    if let Some(motion) = motion.as_ref() {
+        // From the still fit, the line delay (µs) starting at none.
+        x = x.push(0.0);
+        x = solve(&all, x, Some(motion))?;
+    }
     // Rejected by the rule of [`super::outliers`], refitted until the rejections settle.
     let mut keep = vec![true; all.len()];
     for _ in 0..REJECTION_ROUNDS {
@@ -233,6 +312,7 @@ pub fn calibrate_within(
             size,
             seen: &all,
             x: x.clone(),
+            motion: motion.as_ref(),
         }
         .all_residuals(&x);
         let next = outliers::keep(&all, &r, &keep, views.len());
@@ -241,13 +321,19 @@ pub fn calibrate_within(
         }
         keep = next;
         let kept: Vec<Seen> = kept_corners(&all, &keep);
-        x = solve(&kept, x)?;
+        x = solve(&kept, x, motion.as_ref())?;
     }
     let kept = kept_corners(&all, &keep);
-    summarize(kind, size, views.len(), &all, &kept, &keep, x)
+    let timed = match (timing, motion.as_ref()) {
+        (Some(t), Some(m)) => Some((t, m)),
+        _ => None,
+    };
+    summarize(kind, size, views.len(), &all, &kept, &keep, x, timed)
 }
 
-/// The calibration's results at the solution `x`.
+/// The calibration's results at the solution `x` (with `timed`, of a fit
+/// with motion).
+#[allow(clippy::too_many_arguments)]
 fn summarize(
     kind: Kind,
     size: [u32; 2],
@@ -256,12 +342,14 @@ fn summarize(
     kept: &[Seen],
     keep: &[bool],
     x: DVector<f64>,
+    timed: Option<(&Timing, &Motion)>,
 ) -> Result<Calibration, CalibrationError> {
     let problem = Problem {
         kind,
         size,
         seen: kept,
         x: x.clone(),
+        motion: timed.map(|(_, m)| m),
     };
     let lens = problem.lens(&x).ok_or(CalibrationError::Diverged)?;
     let mut residuals = Vec::with_capacity(all.len());
@@ -300,8 +388,16 @@ fn summarize(
             }
         })
         .collect();
-    let (covariance, residual_variance) =
+    let (covariance, residual_variance, line_variance) =
         intrinsics_covariance(&problem, &x).ok_or(CalibrationError::Diverged)?;
+    let line_delay = timed.map(|(timing, motion)| LineDelay {
+        us: x[x.len() - 1],
+        noise_sigma_us: line_variance.unwrap_or(f64::NAN).max(0.0).sqrt(),
+        views_sigma_us: None,
+        lines: timing.order.lines(size[0], size[1]),
+        period_ms: timing.period_s * 1e3,
+        moving_views: motion.moving_views(),
+    });
     Ok(Calibration {
         kind,
         lens,
@@ -313,6 +409,7 @@ fn summarize(
         residual_variance,
         covariance,
         view_covariance: None,
+        line_delay,
     })
 }
 

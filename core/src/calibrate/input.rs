@@ -4,6 +4,8 @@
 
 use std::path::{Path, PathBuf};
 
+use super::motion::Timing;
+use crate::camera::timing::{ReadoutOrder, median_step};
 use crate::clip::{Clip, VideoInfo};
 use crate::container::Movie;
 use crate::container::tree::BoxTree;
@@ -13,6 +15,7 @@ use crate::lens::source::clip_facts;
 use crate::media::frames::{DecoderPreference, FrameReader};
 use crate::media::still::read_still;
 use crate::profile::ProfileFacts;
+use crate::schema::header::clip_metadata::ReadoutDirection;
 use crate::source::FileSource;
 
 /// Why the pictures cannot be read.
@@ -57,6 +60,8 @@ pub struct VideoPictures {
     video: VideoInfo,
     frames: FrameReader,
     camera: Option<ProfileFacts>,
+    /// The readout the telemetry header states, ms (0 for a global shutter).
+    stated_readout_ms: Option<f64>,
 }
 
 /// Whether a file name is a still this reads.
@@ -126,10 +131,12 @@ impl Pictures {
             });
         };
         // A Gyroflow clip's header names the camera and its readout.
-        let camera = Clip::read(&path.display().to_string(), &source, &mut |_| {})
-            .ok()
+        let clip = Clip::read(&path.display().to_string(), &source, &mut |_| {}).ok();
+        let camera = clip.as_ref().and_then(clip_facts);
+        let stated_readout_ms = clip
             .as_ref()
-            .and_then(clip_facts);
+            .and_then(|c| c.header()?.clip.as_ref())
+            .map(|m| m.frame_readout_time_us / 1000.0);
         let frames = FrameReader::new(
             Box::new(source),
             Some(path.to_path_buf()),
@@ -143,6 +150,7 @@ impl Pictures {
             video,
             frames,
             camera,
+            stated_readout_ms,
         })))
     }
 
@@ -188,6 +196,43 @@ impl Pictures {
             Self::Video(v) => v.camera.as_ref(),
             Self::Stills(_) => None,
         }
+    }
+
+    /// The readout a video's telemetry header states, ms (0: a global
+    /// shutter), when it has one.
+    pub fn stated_readout_ms(&self) -> Option<f64> {
+        match self {
+            Self::Video(v) => v.stated_readout_ms,
+            Self::Stills(_) => None,
+        }
+    }
+
+    /// The timing of a video's frames `indices` (`None` for stills): their
+    /// presentation times, the frame period, and the readout order the
+    /// telemetry header names (top row first when it names none).
+    pub fn timing(&self, indices: &[usize]) -> Option<Timing> {
+        let Self::Video(v) = self else { return None };
+        let times = &v.video.frame_times_us;
+        let period_s = v
+            .video
+            .frame_rate
+            .filter(|f| *f > 0.0)
+            .map(|f| 1.0 / f)
+            .or_else(|| median_step(times).map(|us| us * 1e-6))?;
+        let direction = v
+            .camera
+            .as_ref()
+            .and_then(|c| c.frame_readout_direction.as_deref())
+            .and_then(ReadoutDirection::from_str_name)
+            .unwrap_or(ReadoutDirection::TopToBottom);
+        Some(Timing {
+            times_s: indices
+                .iter()
+                .map(|&k| times.get(k).map_or(f64::NAN, |t| t * 1e-6))
+                .collect(),
+            period_s,
+            order: ReadoutOrder::of(direction),
+        })
     }
 
     /// Picture `index` named for a person: "frame 12 (0.400 s)" or a file name.

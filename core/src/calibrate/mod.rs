@@ -15,6 +15,7 @@ pub mod fit;
 pub mod input;
 pub mod kind;
 pub mod maps;
+pub mod motion;
 pub mod outliers;
 pub mod problem;
 pub mod sample;

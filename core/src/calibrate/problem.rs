@@ -1,12 +1,14 @@
 //! The calibration's least-squares problem for the `levenberg-marquardt`
 //! crate: x = fx, fy, cx, cy, the model's coefficients, then each view's
-//! rotation vector and translation; each corner's residual whitened by its
+//! rotation vector and translation (then, for a rolling shutter, the line
+//! delay, µs: [`super::motion`]); each corner's residual whitened by its
 //! covariance, so a unit residual is one σ.
 
 use levenberg_marquardt::LeastSquaresProblem;
 use nalgebra::{DMatrix, DVector, Dyn, Owned, Rotation3, Vector3};
 
 use super::kind::Kind;
+use super::motion::Motion;
 use crate::lens::{Intrinsics, Lens};
 
 /// The fewest views a calibration takes.
@@ -19,18 +21,25 @@ pub(super) struct Seen {
     pub(super) grid: [u32; 2],
     pub(super) board: Vector3<f64>,
     pub(super) px: [f64; 2],
+    /// Its line's readout position from the frame's middle line, lines (0
+    /// when the views are not timed).
+    pub(super) line: f64,
     /// W with WᵀW = Σ⁻¹: the residual whitened is W·e.
     pub(super) whiten: [[f64; 2]; 2],
 }
 
 /// The least-squares problem: x = fx, fy, cx, cy, coefficients, then each
-/// view's rotation vector and translation.
+/// view's rotation vector and translation, and with `motion` the line
+/// delay last.
 #[derive(Clone)]
 pub(super) struct Problem<'a> {
     pub(super) kind: Kind,
     pub(super) size: [u32; 2],
     pub(super) seen: &'a [Seen],
     pub(super) x: DVector<f64>,
+    /// How the views move within their frames (a rolling shutter), or
+    /// `None` when every line of a view sees one pose.
+    pub(super) motion: Option<&'a Motion>,
 }
 
 /// A residual for a corner the lens cannot project: large, finite.
@@ -65,9 +74,25 @@ impl Problem<'_> {
         (Rotation3::new(r), t)
     }
 
+    /// Where the line delay (µs) is in x, when it is fitted.
+    pub(super) fn line_delay_index(&self) -> Option<usize> {
+        self.motion.map(|_| self.x.len() - 1)
+    }
+
+    /// The board's pose when the line of `s` was read.
+    fn pose_seen(&self, x: &DVector<f64>, s: &Seen) -> (Rotation3<f64>, Vector3<f64>) {
+        match self.motion {
+            Some(motion) => {
+                let tau = x[x.len() - 1] * 1e-6 * s.line;
+                motion.pose_at(s.view, tau, |v| self.pose(x, v))
+            }
+            None => self.pose(x, s.view),
+        }
+    }
+
     /// The projection of `s` under `x`, px.
     pub(super) fn project(&self, x: &DVector<f64>, lens: &Lens, s: &Seen) -> Option<[f64; 2]> {
-        let (r, t) = self.pose(x, s.view);
+        let (r, t) = self.pose_seen(x, s);
         let p = r * s.board + t;
         if !(p.z > 0.0) {
             return None;
@@ -104,6 +129,8 @@ impl Problem<'_> {
         let n = self.intrinsics();
         if j < 4 {
             1e-6 * self.x[j].abs().max(1.0)
+        } else if Some(j) == self.line_delay_index() {
+            1e-3
         } else if j < n {
             1e-7
         } else {
@@ -134,8 +161,9 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
         let n = self.x.len();
         let base = self.all_residuals(&self.x);
         let mut j = DMatrix::zeros(m, n);
-        // The intrinsics move every corner; a view's pose only its own.
-        for p in 0..self.intrinsics() {
+        // The intrinsics and the line delay move every corner; a view's
+        // pose only its own and (moving) its neighbours' in time.
+        for p in (0..self.intrinsics()).chain(self.line_delay_index()) {
             let h = self.step(p);
             let mut x = self.x.clone();
             x[p] += h;
@@ -147,8 +175,15 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
         let lens = self.lens(&self.x);
         let mut x = self.x.clone();
         for (k, s) in self.seen.iter().enumerate() {
-            let first = self.intrinsics() + 6 * s.view;
-            for p in first..first + 6 {
+            let knots: Vec<usize> = match self.motion {
+                Some(motion) => motion.knots(s.view).collect(),
+                None => vec![s.view],
+            };
+            let columns = knots.iter().flat_map(|v| {
+                let first = self.intrinsics() + 6 * v;
+                first..first + 6
+            });
+            for p in columns {
                 let h = self.step(p);
                 x[p] += h;
                 let moved = self.residual(&x, lens.as_ref(), s);

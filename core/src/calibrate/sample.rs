@@ -83,8 +83,20 @@ const NEW_LEAN: f64 = 0.15;
 /// Picks at most `at_most` of `views` (frames of `size`): first the view
 /// with the most corners, then each time the one adding most to the
 /// coverage of the frame (`grid`'s cells) and to the leans, the sharper of
-/// equals. Returns the chosen positions in `views`, in their order.
-pub fn choose_views(views: &[&BoardView], grid: &FrameGrid, at_most: usize) -> Vec<usize> {
+/// equals. With `apart`, each view's frame index and a gap, no two chosen
+/// are fewer than the gap frames apart. Returns the chosen positions in
+/// `views`, in their order.
+pub fn choose_views(
+    views: &[&BoardView],
+    grid: &FrameGrid,
+    at_most: usize,
+    apart: Option<(&[usize], usize)>,
+) -> Vec<usize> {
+    let near_chosen = |k: usize, chosen: &[usize]| {
+        apart.is_some_and(|(frames, gap)| {
+            chosen.iter().any(|&c| frames[c].abs_diff(frames[k]) < gap)
+        })
+    };
     let cells: Vec<Vec<usize>> = views
         .iter()
         .map(|v| {
@@ -116,7 +128,7 @@ pub fn choose_views(views: &[&BoardView], grid: &FrameGrid, at_most: usize) -> V
             (coverage + lean) * (1.0 - 0.1 * views[k].blur_px.clamp(0.0, 5.0))
         };
         let best = (0..views.len())
-            .filter(|k| !chosen.contains(k))
+            .filter(|&k| !chosen.contains(&k) && !near_chosen(k, &chosen))
             .map(|k| (k, worth(k)))
             .fold(None, |best: Option<(usize, f64)>, (k, w)| match best {
                 Some((_, b)) if b >= w => best,

@@ -105,6 +105,7 @@ pub(super) fn start(
             size,
             seen,
             x: x.clone(),
+            motion: None,
         };
         let lens = problem.lens(&x)?;
         // A view whose homography fails here starts a metre ahead, facing

@@ -7,16 +7,19 @@ use serde::Serialize;
 use super::board::Board;
 use super::compare::{CrossValidation, cross_validate, projection_difference};
 use super::detect::{BoardView, REPEATED_VIEW_PX, ViewRejection, ViewSettings, find_board};
-use super::fit::{Calibration, calibrate};
+use super::fit::{Calibration, FIT_BUDGET, calibrate_timed};
 use super::input::Pictures;
 use super::kind::Kind;
 use super::maps::{FrameGrid, FrameMap, GRID_COLUMNS};
+use super::motion::{KNOTS, Timing};
 use super::sample::{choose_views, runs, sharpness};
 use super::spread::{ViewSpread, view_spread};
+use crate::camera::timing::ReadoutOrder;
 use crate::images::gray::GrayImage;
 use crate::images::limits::PixelLimit;
 use crate::lens::diff::Frames;
 use crate::profile::{LensProfile, ProfileFacts, new_profile};
+use crate::schema::header::clip_metadata::ReadoutDirection;
 
 /// What a run is asked.
 #[derive(Debug, Clone)]
@@ -33,7 +36,39 @@ pub struct SessionSettings {
     pub view: ViewSettings,
     /// The largest still decoded.
     pub pixel_limit: PixelLimit,
+    /// Whether a video's rolling shutter is fitted.
+    pub rolling_shutter: RollingShutter,
 }
+
+/// Whether a video's views are timed and its readout fitted with the lens
+/// ([`super::motion`]); stills are never timed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+pub enum RollingShutter {
+    /// Unless the video's telemetry header says its readout is none.
+    #[default]
+    Auto,
+    /// Always, for a video.
+    On,
+    /// Never: every line of a frame read at once.
+    Off,
+}
+
+impl RollingShutter {
+    /// Reads "auto", "on" or "off".
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "auto" => Some(Self::Auto),
+            "on" => Some(Self::On),
+            "off" => Some(Self::Off),
+            _ => None,
+        }
+    }
+}
+
+/// Each run of a rolling-shutter fit is a chosen frame and the frames
+/// either side, as many as its motion is interpolated through: a fifth as
+/// many runs as views asked.
+const FRAMES_PER_RUN: usize = KNOTS;
 
 impl SessionSettings {
     /// `board`, fitted by `kinds`, with the usual limits (40 views of at
@@ -46,6 +81,7 @@ impl SessionSettings {
             max_searched: 120,
             view: ViewSettings::default(),
             pixel_limit: PixelLimit::default(),
+            rolling_shutter: RollingShutter::Auto,
         }
     }
 }
@@ -146,6 +182,9 @@ pub struct SessionReport {
     pub spread: Result<ViewSpread, String>,
     /// The first model fitted to two halves of the views apart, or why not.
     pub cross_validation: Result<CrossValidation, String>,
+    /// The views' timing, when a rolling shutter was fitted.
+    #[serde(skip)]
+    pub timing: Option<Timing>,
 }
 
 /// Why a run gave no lens.
@@ -287,14 +326,74 @@ pub fn run_session(
     })?;
     let grid = FrameGrid::new(size, GRID_COLUMNS);
     let candidates: Vec<&BoardView> = found_views.iter().map(|(_, v)| v).collect();
-    let chosen = choose_views(&candidates, &grid, settings.max_views);
-    let view_pictures: Vec<usize> = chosen.iter().map(|&k| found_views[k].0).collect();
+    let timed = pictures.is_video()
+        && match settings.rolling_shutter {
+            RollingShutter::On => true,
+            RollingShutter::Off => false,
+            RollingShutter::Auto => pictures.stated_readout_ms().is_none_or(|ms| ms != 0.0),
+        };
+    let at_most = if timed {
+        settings.max_views.div_ceil(FRAMES_PER_RUN)
+    } else {
+        settings.max_views
+    };
+    // A run's frames are its own: runs do not overlap.
+    let frames: Vec<usize> = found_views.iter().map(|(i, _)| *i).collect();
+    let apart = timed.then_some((frames.as_slice(), FRAMES_PER_RUN + 1));
+    let chosen = choose_views(&candidates, &grid, at_most, apart);
+    let mut chosen: Vec<(usize, BoardView)> =
+        chosen.iter().map(|&k| found_views[k].clone()).collect();
+    if timed {
+        let centres: Vec<usize> = chosen.iter().map(|(i, _)| *i).collect();
+        for index in neighbours(&centres, pictures.len()) {
+            progress(Stage::Reading, index, pictures.len());
+            // Found before (a repeat of its neighbour counts now), or searched.
+            let view = match found_views.iter().find(|(i, _)| *i == index) {
+                Some((_, view)) => Ok(view.clone()),
+                None => match pictures.gray(index, settings.pixel_limit) {
+                    Err(e) => Err(Outcome::Unreadable(e)),
+                    Ok(image) if size_of(&image) != size => Err(Outcome::Unreadable(format!(
+                        "{}: {:?} px, the first picture {size:?} px",
+                        labels[index],
+                        size_of(&image)
+                    ))),
+                    Ok(image) => find_board(&image, &settings.board, &settings.view)
+                        .map_err(Outcome::Rejected),
+                },
+            };
+            let outcome = match view {
+                Ok(view) => {
+                    let found = Outcome::Found {
+                        corners: view.corners.len(),
+                        blur_px: view.blur_px,
+                        chosen: false,
+                    };
+                    chosen.push((index, view));
+                    found
+                }
+                Err(outcome) => outcome,
+            };
+            match searched.iter_mut().find(|s| s.index == index) {
+                Some(s) => s.outcome = outcome,
+                None => searched.push(Searched {
+                    index,
+                    label: labels[index].clone(),
+                    outcome,
+                }),
+            }
+        }
+        searched.sort_by_key(|s| s.index);
+    }
+    chosen.sort_by_key(|(i, _)| *i);
+    chosen.dedup_by_key(|(i, _)| *i);
+    let view_pictures: Vec<usize> = chosen.iter().map(|(i, _)| *i).collect();
     for s in &mut searched {
         if let Outcome::Found { chosen, .. } = &mut s.outcome {
             *chosen = view_pictures.contains(&s.index);
         }
     }
-    let views: Vec<BoardView> = chosen.iter().map(|&k| found_views[k].1.clone()).collect();
+    let views: Vec<BoardView> = chosen.into_iter().map(|(_, v)| v).collect();
+    let timing = timed.then(|| pictures.timing(&view_pictures)).flatten();
     let coverage = FrameMap::counts(
         grid,
         views
@@ -307,20 +406,30 @@ pub fn run_session(
     for (k, &kind) in settings.kinds.iter().enumerate() {
         progress(Stage::Fitting, k, steps);
         let first = fits.first().and_then(|f: &ModelFit| f.result.as_ref().ok());
-        let result = calibrate(&views, &settings.board, size, kind)
-            .map(|mut c| {
-                // The views' spread, measured on the exported (first) model,
-                // joins its σ (the others' are the noise's alone).
-                if k == 0 {
-                    spread = view_spread(&views, &settings.board, kind, &c)
-                        .map_err(|e| format!("not done: {e}"));
+        let result = calibrate_timed(
+            &views,
+            timing.as_ref(),
+            &settings.board,
+            size,
+            kind,
+            FIT_BUDGET,
+        )
+        .map(|mut c| {
+            // The views' spread, measured on the exported (first) model,
+            // joins its σ (the others' are the noise's alone).
+            if k == 0 {
+                spread = view_spread(&views, timing.as_ref(), &settings.board, kind, &c)
+                    .map_err(|e| format!("not done: {e}"));
+            }
+            if let (0, Ok(s)) = (k, &spread) {
+                c.view_covariance = Some(s.covariance.clone());
+                if let Some(d) = c.line_delay.as_mut() {
+                    d.views_sigma_us = s.line_delay_sigma_us;
                 }
-                if let (0, Ok(s)) = (k, &spread) {
-                    c.view_covariance = Some(s.covariance.clone());
-                }
-                fitted(c, grid, &coverage, first)
-            })
-            .map_err(|e| e.to_string());
+            }
+            fitted(c, grid, &coverage, first)
+        })
+        .map_err(|e| e.to_string());
         fits.push(ModelFit { kind, result });
     }
     let view_covariance = spread.as_ref().ok().map(|s| &s.covariance);
@@ -331,6 +440,7 @@ pub fn run_session(
         Some(Err(e)) => Err(format!("not done: the fit of all the views failed ({e})")),
         _ => cross_validate(
             &views,
+            timing.as_ref(),
             &settings.board,
             first_kind,
             grid,
@@ -353,7 +463,32 @@ pub fn run_session(
         fits,
         spread,
         cross_validation,
+        timing,
     })
+}
+
+/// The direction that reads lines in `order`.
+fn direction(order: ReadoutOrder) -> ReadoutDirection {
+    match (order.vertical, order.reversed) {
+        (true, false) => ReadoutDirection::TopToBottom,
+        (true, true) => ReadoutDirection::BottomToTop,
+        (false, false) => ReadoutDirection::LeftToRight,
+        (false, true) => ReadoutDirection::RightToLeft,
+    }
+}
+
+/// The frames either side of each of `centres` (of `frames`), up to half a
+/// run's, that are not centres themselves, in order.
+fn neighbours(centres: &[usize], frames: usize) -> Vec<usize> {
+    let reach = FRAMES_PER_RUN / 2;
+    let mut out: Vec<usize> = centres
+        .iter()
+        .flat_map(|&c| c.saturating_sub(reach)..(c + reach + 1).min(frames))
+        .filter(|n| !centres.contains(n))
+        .collect();
+    out.sort_unstable();
+    out.dedup();
+    out
 }
 
 /// A fit with its maps over `grid` (`seen` marks where corners were seen),
@@ -415,12 +550,33 @@ impl SessionReport {
         }))
     }
 
+    /// The readout the exported fit measured, ms, and its direction, when
+    /// the views tell it: none when within 2σ of none.
+    pub fn measured_readout(&self) -> Option<(f64, ReadoutDirection)> {
+        let d = self.exported()?.calibration.line_delay.as_ref()?;
+        let order = self.timing.as_ref()?.order;
+        if !d.observable() {
+            return None;
+        }
+        let (ms, sigma) = (d.readout_ms(), d.readout_sigma_ms());
+        if ms.abs() < 2.0 * sigma {
+            return Some((0.0, direction(order)));
+        }
+        let order = ReadoutOrder {
+            reversed: order.reversed != (ms < 0.0),
+            ..order
+        };
+        Some((ms.abs(), direction(order)))
+    }
+
     /// The exported fit as a Gyroflow lens profile; `facts` name the camera
-    /// (what they leave empty comes from the clip's header, when there is
-    /// one: names, readout, crop factor; their RMS is replaced by the fit's).
+    /// (what they leave empty comes from the fit's readout when it measured
+    /// one, and from the clip's header when there is one: names, readout,
+    /// crop factor; their RMS is replaced by the fit's).
     pub fn profile(&self, facts: &ProfileFacts) -> Option<LensProfile> {
         let fit = self.exported()?;
         let header = self.camera.clone().unwrap_or_default();
+        let measured = self.measured_readout();
         let or = |given: &String, known: String| {
             if given.trim().is_empty() {
                 known
@@ -432,10 +588,14 @@ impl SessionReport {
             camera_brand: or(&facts.camera_brand, header.camera_brand),
             camera_model: or(&facts.camera_model, header.camera_model),
             lens_model: or(&facts.lens_model, header.lens_model),
-            frame_readout_time_ms: facts.frame_readout_time_ms.or(header.frame_readout_time_ms),
+            frame_readout_time_ms: facts
+                .frame_readout_time_ms
+                .or(measured.map(|m| m.0))
+                .or(header.frame_readout_time_ms),
             frame_readout_direction: facts
                 .frame_readout_direction
                 .clone()
+                .or(measured.map(|m| m.1.as_str_name().to_owned()))
                 .or(header.frame_readout_direction),
             crop_factor: facts.crop_factor.or(header.crop_factor),
             rms_error: fit.calibration.rms_px,

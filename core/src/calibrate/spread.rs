@@ -7,7 +7,9 @@
 //! jackknife measures that spread from the views themselves, as a covariance
 //! of the parameters (their correlations kept, so the projection's σ, a
 //! combination of them, is not inflated by parameters that trade against
-//! each other), which the fit adds to the noise's.
+//! each other), which the fit adds to the noise's. A rolling-shutter fit's
+//! views are left out a run of consecutive frames at a time (a run's frames
+//! share its motion), and its line delay gets the σ their spread supports.
 
 use nalgebra::DMatrix;
 use rayon::prelude::*;
@@ -15,8 +17,9 @@ use serde::Serialize;
 
 use super::board::Board;
 use super::detect::BoardView;
-use super::fit::{Calibration, CalibrationError, calibrate};
+use super::fit::{Calibration, CalibrationError, FIT_BUDGET, calibrate_timed};
 use super::kind::Kind;
+use super::motion::{Timing, units};
 use super::problem::MIN_VIEWS;
 
 /// The most fits a spread takes: past this many views, views are left out
@@ -29,8 +32,11 @@ pub const MAX_GROUPS: usize = 8;
 pub struct ViewSpread {
     /// How many fits, one without each view or group of views.
     pub fits: usize,
-    /// How many views each fit leaves out (the most; 1 below [`MAX_GROUPS`] views).
+    /// How many views (or runs) each fit leaves out (the most; 1 below
+    /// [`MAX_GROUPS`]).
     pub left_out: usize,
+    /// Whether runs of consecutive frames were left out, not views.
+    pub runs: bool,
     /// Each parameter's jackknife σ (fx, fy, cx, cy, the varied coefficients).
     pub sigma: Vec<f64>,
     /// Each parameter's σ from the corners' noise alone.
@@ -41,22 +47,38 @@ pub struct ViewSpread {
     /// The parameters' jackknife covariance.
     #[serde(skip)]
     pub covariance: DMatrix<f64>,
+    /// The line delay's jackknife σ, µs, for a rolling-shutter fit.
+    pub line_delay_sigma_us: Option<f64>,
 }
 
-/// Fits `kind` to `views` without each view (or group) in turn, on both
-/// cores, and compares the parameters' jackknife spread with `full`'s noise σ.
+/// Fits `kind` to `views` (timed by `timing` for a rolling shutter) without
+/// each view or run (or group of them) in turn, on both cores, and compares
+/// the parameters' jackknife spread with `full`'s noise σ.
 pub fn view_spread(
     views: &[BoardView],
+    timing: Option<&Timing>,
     board: &Board,
     kind: Kind,
     full: &Calibration,
 ) -> Result<ViewSpread, CalibrationError> {
-    let n = views.len();
+    let units = units(views.len(), timing);
+    let n = units.len();
     let groups = n.min(MAX_GROUPS);
     let left_out = n.div_ceil(groups.max(1));
-    if n <= MIN_VIEWS || n - left_out < MIN_VIEWS {
+    let fewest_left = (0..groups)
+        .map(|g| {
+            units
+                .iter()
+                .enumerate()
+                .filter(|(u, _)| u % groups != g)
+                .map(|(_, unit)| unit.len())
+                .sum::<usize>()
+        })
+        .min()
+        .unwrap_or(0);
+    if n <= MIN_VIEWS || fewest_left < MIN_VIEWS {
         return Err(CalibrationError::TooFewViews {
-            views: n,
+            views: views.len(),
             needed: MIN_VIEWS + 1,
         });
     }
@@ -64,20 +86,29 @@ pub fn view_spread(
     let fits: Vec<Result<Vec<f64>, CalibrationError>> = (0..groups)
         .into_par_iter()
         .map(|out| {
-            let rest: Vec<BoardView> = views
+            let mut rest: Vec<usize> = units
                 .iter()
                 .enumerate()
-                .filter(|(k, _)| k % groups != out)
-                .map(|(_, v)| v.clone())
+                .filter(|(u, _)| u % groups != out)
+                .flat_map(|(_, unit)| unit.iter().copied())
                 .collect();
-            calibrate(&rest, board, size, kind).map(|c| c.parameters())
+            rest.sort_unstable();
+            let mine: Vec<BoardView> = rest.iter().map(|&k| views[k].clone()).collect();
+            let timing = timing.map(|t| t.subset(&rest));
+            calibrate_timed(&mine, timing.as_ref(), board, size, kind, FIT_BUDGET).map(|c| {
+                let mut p = c.parameters();
+                p.extend(c.line_delay.map(|d| d.us));
+                p
+            })
         })
         .collect();
     let fits: Vec<Vec<f64>> = fits.into_iter().collect::<Result<_, _>>()?;
-    let noise_sigma: Vec<f64> = (0..full.parameters().len())
-        .map(|k| full.noise_sigma(k))
-        .collect();
-    let covariance = jackknife_covariance(&fits);
+    let parameters = full.parameters().len();
+    let noise_sigma: Vec<f64> = (0..parameters).map(|k| full.noise_sigma(k)).collect();
+    let all = jackknife_covariance(&fits);
+    let line_delay_sigma_us =
+        (all.nrows() > parameters).then(|| all[(parameters, parameters)].max(0.0).sqrt());
+    let covariance = all.view((0, 0), (parameters, parameters)).into_owned();
     let sigma: Vec<f64> = (0..covariance.nrows())
         .map(|k| covariance[(k, k)].max(0.0).sqrt())
         .collect();
@@ -97,10 +128,12 @@ pub fn view_spread(
     Ok(ViewSpread {
         fits: groups,
         left_out,
+        runs: timing.is_some(),
         sigma,
         noise_sigma,
         ratio,
         covariance,
+        line_delay_sigma_us,
     })
 }
 

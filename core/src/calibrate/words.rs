@@ -1,8 +1,10 @@
 //! A calibration in words, a line each: what `gyrolens calibrate` prints and
 //! the app's calibration view shows, written once for both.
 
+use super::fit::LineDelay;
 use super::kind::Kind;
 use super::session::{FittedModel, ModelFit, Outcome, SessionReport};
+use crate::camera::timing::ReadoutOrder;
 
 /// "a ± b" with b's precision.
 pub fn plus_minus(value: f64, sigma: f64) -> String {
@@ -38,15 +40,22 @@ pub fn describe(name: &str, report: &SessionReport) -> Vec<String> {
         }
     }
     let turned: Vec<String> = why.iter().map(|(k, n)| format!("{n} {k}")).collect();
+    let chosen = match &report.timing {
+        Some(t) => format!(
+            "{} views in {} runs of consecutive frames (chosen by coverage and tilt, with the frames either side), their rolling shutter fitted",
+            report.views.len(),
+            t.runs().len()
+        ),
+        None => format!("{} chosen by coverage and tilt", report.views.len()),
+    };
     lines.push(format!(
-        "views: {} pictures searched, {found} with a usable board{}; {} chosen by coverage and tilt",
+        "views: {} pictures searched, {found} with a usable board{}; {chosen}",
         report.searched.len(),
         if turned.is_empty() {
             String::new()
         } else {
             format!(" (turned down: {})", turned.join(", "))
         },
-        report.views.len()
     ));
     let corners: usize = report.views.iter().map(|v| v.corners.len()).sum();
     lines.push(format!(
@@ -102,10 +111,11 @@ fn describe_fit(fit: &ModelFit, first: bool, report: &SessionReport) -> Vec<Stri
     match (&report.spread, &c.view_covariance) {
         (Ok(s), Some(_)) => lines.push(format!(
             "  σ below: the noise's and the views' spread (leaving each of {} out moves fx ± {:.3}, where the noise alone allows ± {:.3}; the parameters {:.1}× in the median)",
-            if s.left_out > 1 {
-                format!("{} groups of views", s.fits)
-            } else {
-                format!("the {} views", s.fits)
+            match (s.left_out > 1, s.runs) {
+                (true, false) => format!("{} groups of views", s.fits),
+                (false, false) => format!("the {} views", s.fits),
+                (true, true) => format!("{} groups of runs", s.fits),
+                (false, true) => format!("the {} runs", s.fits),
             },
             s.sigma.first().copied().unwrap_or(f64::NAN),
             c.noise_sigma(0),
@@ -140,6 +150,9 @@ fn describe_fit(fit: &ModelFit, first: bool, report: &SessionReport) -> Vec<Stri
         })
         .collect();
     lines.push(format!("  {}", coefficients.join(", ")));
+    if let (Some(d), Some(t)) = (&c.line_delay, &report.timing) {
+        lines.push(describe_readout(d, t.order));
+    }
     let frame_worst = f
         .uncertainty
         .values
@@ -177,4 +190,33 @@ fn describe_fit(fit: &ModelFit, first: bool, report: &SessionReport) -> Vec<Stri
         ));
     }
     lines
+}
+
+/// A fitted rolling shutter in a line: the readout with its σ, or that the
+/// views do not tell it.
+pub fn describe_readout(d: &LineDelay, order: ReadoutOrder) -> String {
+    let (ms, sigma) = (d.readout_ms(), d.readout_sigma_ms());
+    if !d.observable() {
+        return format!(
+            "  rolling shutter: readout not observable (± {sigma:.2} ms: the board moved too little between frames to tell), from {} views with a neighbouring frame",
+            d.moving_views
+        );
+    }
+    let first = if ms < -2.0 * sigma {
+        ReadoutOrder {
+            reversed: !order.reversed,
+            ..order
+        }
+        .first_line()
+    } else {
+        order.first_line()
+    };
+    format!(
+        "  rolling shutter: readout {} ms ({first}; line delay {} µs over {} {}s), from {} views with a neighbouring frame",
+        plus_minus(ms.abs(), sigma),
+        plus_minus(d.us.abs(), d.sigma_us()),
+        d.lines,
+        order.line_name(),
+        d.moving_views
+    )
 }

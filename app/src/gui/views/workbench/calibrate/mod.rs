@@ -15,7 +15,8 @@ use std::sync::Arc;
 use eframe::egui::{self, RichText};
 use gyrolens_core::calibrate::board::Board;
 use gyrolens_core::calibrate::kind::Kind;
-use gyrolens_core::calibrate::session::{FittedModel, Outcome, SessionSettings};
+use gyrolens_core::calibrate::session::{FittedModel, Outcome, RollingShutter, SessionSettings};
+use gyrolens_core::calibrate::words::describe_readout;
 use gyrolens_core::lens::source::{LoadedLens, lens_from_profile};
 use gyrolens_core::profile::ProfileFacts;
 
@@ -63,6 +64,8 @@ pub struct Calibrator {
     pub generic_terms: usize,
     /// Whether to fit OpenCVStandard too.
     pub standard: bool,
+    /// Whether a video's rolling shutter is fitted with the lens.
+    pub rolling_shutter: RollingShutter,
     /// Why the last run could not start or failed.
     pub error: Option<String>,
     /// The run under way.
@@ -96,6 +99,7 @@ impl Default for Calibrator {
             generic: false,
             generic_terms: 5,
             standard: false,
+            rolling_shutter: RollingShutter::Auto,
             error: None,
             job: None,
             result: None,
@@ -154,7 +158,8 @@ impl Calibrator {
         }
         self.error = None;
         let ctx = ctx.clone();
-        let settings = SessionSettings::new(board, kinds);
+        let mut settings = SessionSettings::new(board, kinds);
+        settings.rolling_shutter = self.rolling_shutter;
         self.job = Some(Task::spawn(
             "the calibration",
             move || ctx.request_repaint(),
@@ -227,8 +232,12 @@ impl Calibrator {
             let input = PathBuf::from(self.input_entry.trim());
             gyrolens_core::partial::write_complete(path, (text + "\n").as_bytes(), &[&input])
                 .map_err(|e| format!("{}: {e}", path.display()))?;
+            let readout = match (done.report.measured_readout(), profile.frame_readout_time) {
+                (Some(_), Some(Some(ms))) => format!(", readout {ms:.3} ms as measured"),
+                _ => String::new(),
+            };
             Ok::<_, String>(format!(
-                "wrote {} ({} views, asymmetrical: {})",
+                "wrote {} ({} views, asymmetrical: {}{readout})",
                 path.display(),
                 done.report.views.len(),
                 profile.asymmetrical.unwrap_or(false)
@@ -272,6 +281,21 @@ impl Calibrator {
                         ui.add(egui::Slider::new(&mut self.generic_terms, 2..=12).text("terms"));
                     }
                 });
+                ui.horizontal_wrapped(|ui| {
+                    ui.label("rolling shutter").on_hover_text(
+                        "A video's readout fitted with the lens: each corner projected at its \
+                         row's instant, the board's pose a smooth function of time through runs \
+                         of five consecutive frames. Auto fits it unless the clip's telemetry \
+                         says its readout is 0. Stills are never timed.",
+                    );
+                    for (mode, name) in [
+                        (RollingShutter::Auto, "auto"),
+                        (RollingShutter::On, "fit"),
+                        (RollingShutter::Off, "off"),
+                    ] {
+                        ui.selectable_value(&mut self.rolling_shutter, mode, name);
+                    }
+                });
                 match &self.job {
                     Some(job) => {
                         let (done, total) = job.progress();
@@ -299,6 +323,13 @@ impl Calibrator {
                         c.rms_px,
                         c.views.len()
                     ));
+                    let order = self
+                        .result
+                        .as_ref()
+                        .and_then(|d| Some(d.report.timing.as_ref()?.order));
+                    if let (Some(d), Some(order)) = (&c.line_delay, order) {
+                        ui.label(describe_readout(d, order).trim());
+                    }
                     ui.horizontal_wrapped(|ui| {
                         if ui.button("Work on this lens").clicked() {
                             chosen = self.lens();

@@ -104,6 +104,101 @@ fn stills_are_calibrated_shown_and_handed_to_the_workbench() {
     h.get_by_label_contains("Refit");
 }
 
+/// A 1 s 640×360 rendered video of a 9×6 board of 30 mm squares swung
+/// before a camera that reads its rows over 20 ms, lossless.
+fn rolling_video(dir: &std::path::Path) -> std::path::PathBuf {
+    use gyrolens_core::render::RenderConfig;
+    use gyrolens_core::render::output::{VideoSettings, write_clip};
+    use gyrolens_core::render::scene::Target;
+    use gyrolens_core::synth::motion::MotionPreset;
+    use gyrolens_core::synth::truth::Stabilizer;
+    std::fs::create_dir_all(dir).unwrap();
+    let none = Stabilizer::Fixed {
+        x_px: 0.0,
+        y_px: 0.0,
+        roll_deg: 0.0,
+    };
+    let mut config = RenderConfig {
+        noise_sigma: 2.0,
+        ..RenderConfig::default()
+    };
+    config.synth.frames = 30;
+    config.synth.fps = 30.0;
+    config.synth.width = 640;
+    config.synth.height = 360;
+    config.synth.readout_us = 20_000.0;
+    config.synth.motion = MotionPreset::Vibration {
+        hz: 0.5,
+        amplitude_deg: 20.0,
+    };
+    config.synth.ois = none;
+    config.synth.ibis = none;
+    config.scene.texture = false;
+    config.scene.targets = vec![Target::parse("chessboard:9x6:30mm:0.4").unwrap()];
+    let clip = dir.join("rolling.mp4");
+    let video = VideoSettings {
+        crf: 0,
+        ..VideoSettings::default()
+    };
+    write_clip(&config, &clip, None, video, &mut |_, _| {}).unwrap();
+    clip
+}
+
+#[test]
+fn a_rolling_shutter_video_gives_its_readout_shown_and_exported() {
+    let dir = std::env::temp_dir().join(format!("gyrolens-gui-rolling-{}", std::process::id()));
+    let clip = rolling_video(&dir);
+    let mut h = workbench();
+    {
+        let c = &mut h.state_mut().workbench.calibrator;
+        c.input_entry = clip.display().to_string();
+        c.square_entry = "30mm".into();
+    }
+    // Auto: the clip's header states a readout, so it is fitted.
+    h.get_by_label("auto");
+    h.get_by_label("Calibrate").click();
+    h.run_steps(2);
+    h.state_mut().workbench.calibrator.finish();
+    h.run_steps(3);
+    let c = &h.state().workbench.calibrator;
+    assert!(c.error.is_none(), "{:?}", c.error);
+    // In the section and in the report's lines.
+    let lines: Vec<String> = h
+        .get_all_by_label_contains("rolling shutter: readout ")
+        .map(|n| {
+            n.accesskit_node()
+                .value()
+                .unwrap_or_default()
+                .trim()
+                .to_string()
+        })
+        .collect();
+    assert_eq!(lines.len(), 2, "{lines:?}");
+    let line = &lines[0];
+    let ms: f64 = line
+        .trim_start_matches("rolling shutter: readout ")
+        .split(' ')
+        .next()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(f64::NAN);
+    assert!((ms - 20.0).abs() < 0.2, "{line}");
+    h.get_by_label_contains("runs of consecutive frames");
+
+    let profile = dir.join("rolling.json");
+    h.state_mut().workbench.calibrator.export_entry = profile.display().to_string();
+    h.get_by_label("Export profile").click();
+    h.run_steps(2);
+    h.get_by_label_contains(" ms as measured)");
+    let written = LensProfile::from_json(&std::fs::read_to_string(&profile).unwrap()).unwrap();
+    let readout = written.frame_readout_time.flatten().unwrap_or(f64::NAN);
+    assert!((readout - 20.0).abs() < 0.2, "{readout} ms");
+    assert_eq!(
+        written.frame_readout_direction,
+        Some(Some("TopToBottom".into()))
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 #[test]
 fn a_board_that_does_not_parse_is_named() {
     let mut h = workbench();
