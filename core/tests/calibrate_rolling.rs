@@ -94,22 +94,28 @@ fn recording(readout_ms: f64) -> (Vec<BoardView>, Timing, Lens) {
 
 /// Where the truth of [`config`] puts each corner of the board in the frames
 /// of the runs, no picture drawn: the row each corner lands on, read at that
-/// row's instant (solved by iterating), every corner with σ 0.01 px.
-fn exact_views(readout_ms: f64) -> (Vec<BoardView>, Timing, Lens) {
+/// row's instant (solved by iterating), every corner with σ 0.01 px. With
+/// `frozen`, the camera holds still through each run (at its centre frame's
+/// pose) and jumps between runs.
+fn exact_views(readout_ms: f64, frozen: bool) -> (Vec<BoardView>, Timing, Lens) {
     let config = config(readout_ms);
     let truth = Truth::new(&config.synth);
     let target = &config.scene.targets[0];
     let lens = truth.lens_at(0);
     let mut views = Vec::new();
     let mut times = Vec::new();
-    for frame in frames() {
+    for (k, frame) in frames().enumerate() {
         let mut corners = Vec::new();
         for (i, j) in (0..6).flat_map(|j| (0..9).map(move |i| (i, j))) {
             let x = target.point(i, j);
             let mut at = Some([320.0, 180.0]);
             for _ in 0..20 {
                 at = at.and_then(|q| {
-                    let t = truth.readout_instant_us(frame, q[1]) - config.synth.exposure_us / 2.0;
+                    let t = if frozen {
+                        truth.frame_start_us(CENTRES[k / 5])
+                    } else {
+                        truth.readout_instant_us(frame, q[1]) - config.synth.exposure_us / 2.0
+                    };
                     let p = truth.camera_to_world(t).inverse() * (x - truth.position_m(t));
                     lens.project_px([p.x, p.y, p.z])
                 });
@@ -240,7 +246,7 @@ fn exact_projections_give_the_readout_and_the_lens_exactly() {
     // The fit's own model error: corners where the truth puts them, no
     // detector. The local polynomial through five frames follows the swing
     // to well under 0.1 % of the readout (through three it erred by 0.2 %).
-    let (views, timing, truth) = exact_views(20.0);
+    let (views, timing, truth) = exact_views(20.0, false);
     let fit = calibrate_timed(
         &views,
         Some(&timing),
@@ -258,4 +264,28 @@ fn exact_projections_give_the_readout_and_the_lens_exactly() {
     );
     assert!((readout - 20.0).abs() < 0.01, "readout {readout} ms");
     assert!(miss < 0.005, "{miss} px");
+}
+
+#[test]
+fn a_board_that_does_not_move_within_its_runs_leaves_the_readout_not_observable() {
+    // Eight poses, each held through its five frames: no motion within a
+    // run tells the rows' instants apart.
+    let (views, timing, truth) = exact_views(20.0, true);
+    let fit = calibrate_timed(
+        &views,
+        Some(&timing),
+        &board(),
+        [640, 360],
+        Kind::Fisheye,
+        FIT_BUDGET,
+    )
+    .expect("a fit");
+    let delay = fit.line_delay.as_ref().expect("a line delay");
+    println!(
+        "readout {:.3} ± {:.3} ms",
+        delay.readout_ms(),
+        delay.readout_sigma_ms()
+    );
+    assert!(!delay.observable(), "{delay:?}");
+    assert!(worst_miss(&fit.lens, &truth, &views) < 0.005);
 }

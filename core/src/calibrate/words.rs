@@ -197,8 +197,13 @@ fn describe_fit(fit: &ModelFit, first: bool, report: &SessionReport) -> Vec<Stri
 pub fn describe_readout(d: &LineDelay, order: ReadoutOrder) -> String {
     let (ms, sigma) = (d.readout_ms(), d.readout_sigma_ms());
     if !d.observable() {
+        let spread = if sigma < 1e3 {
+            format!("± {sigma:.2} ms")
+        } else {
+            "± more than a second".into()
+        };
         return format!(
-            "  rolling shutter: readout not observable (± {sigma:.2} ms: the board moved too little between frames to tell), from {} views with a neighbouring frame",
+            "  rolling shutter: readout not observable ({spread}: the board moved too little between frames to tell), from {} views with a neighbouring frame",
             d.moving_views
         );
     }
