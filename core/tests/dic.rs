@@ -173,9 +173,9 @@ fn refined_matches_of_a_rendered_scene_are_unbiased() {
         "rendered scene: bias {bias:.4}, RMS {rms:.4} px"
     );
     // The renderer's texture is bilinear between texels: that sub-pixel structure is
-    // an error the noise model does not cover, so σ comes out about 1.27× too small
-    // here (it is honest on the continuous speckle above). Keep it from growing.
-    assert!(sd < 1.45, "rendered scene: sd(error/σ) = {sd:.3}");
+    // an error the noise model does not cover, so σ comes out about 1.22× too small
+    // here (1.27× through a cubic spline; honest on the continuous speckle above).
+    assert!(sd < 1.3, "rendered scene: sd(error/σ) = {sd:.3}");
 }
 
 #[test]
@@ -236,4 +236,96 @@ fn flat_periodic_and_edge_of_window_matches_are_rejected_with_the_reason() {
     // A template that does not fit in the image.
     let r = match_point(&a, &b, [3, 32], [0, 0], &settings);
     assert!(matches!(r, Err(Rejection::OffImage)), "{r:?}");
+}
+
+/// A band-limited texture: random plane waves up to `f_max` cycles/px, a
+/// continuous function, so a shifted image is exact.
+struct Waves(Vec<([f64; 2], f64, f64)>);
+
+impl Waves {
+    fn new(rng: &mut NoiseSource, f_max: f64, count: usize, contrast: f64) -> Self {
+        let amplitude = contrast * (2.0 / count as f64).sqrt();
+        Self(
+            (0..count)
+                .map(|_| {
+                    let (f, angle) = (
+                        f_max * rng.uniform().sqrt(),
+                        rng.uniform() * std::f64::consts::TAU,
+                    );
+                    (
+                        [f * angle.cos(), f * angle.sin()],
+                        rng.uniform() * std::f64::consts::TAU,
+                        amplitude,
+                    )
+                })
+                .collect(),
+        )
+    }
+
+    fn image(&self, size: usize, shift: [f64; 2], noise: f64, rng: &mut NoiseSource) -> GrayImage {
+        let mut values = Vec::with_capacity(size * size);
+        for y in 0..size {
+            for x in 0..size {
+                let (u, v) = (x as f64 - shift[0], y as f64 - shift[1]);
+                let s: f64 = self
+                    .0
+                    .iter()
+                    .map(|(k, phase, a)| {
+                        a * (std::f64::consts::TAU * (k[0] * u + k[1] * v) + phase).cos()
+                    })
+                    .sum();
+                values.push((128.0 + s + noise * rng.normal()) as f32);
+            }
+        }
+        GrayImage::from_fn(size, size, |x, y| values[y * size + x])
+    }
+}
+
+/// Exactly shifted band-limited textures (60 plane waves up to `f_max`
+/// cycles/px, contrast 30 levels, noise σ 2 in both), 300 each: the error
+/// against the σ claimed. Through the cubic B-spline sd(error/σ) was 1.13,
+/// 1.05 and 1.79 at 0.15, 0.25 and 0.35 cycles/px; through the quintic it is
+/// within [0.8, 1.25] to 0.35 (at 0.42, nearer Nyquist than a camera's optics
+/// pass, 1.76).
+#[test]
+fn band_limited_shifts_get_an_honest_sigma() {
+    for f_max in [0.15, 0.25, 0.35] {
+        let mut rng = NoiseSource::new(11);
+        let settings = Settings {
+            search: 6,
+            ..Settings::default()
+        };
+        let (mut errors, mut normalized) = (Vec::new(), Vec::new());
+        for _ in 0..300 {
+            let waves = Waves::new(&mut rng, f_max, 60, 30.0);
+            let d = [rng.uniform() * 4.0 - 2.0, rng.uniform() * 4.0 - 2.0];
+            let a = Prepared::new(waves.image(64, [0.0, 0.0], 2.0, &mut rng));
+            let b = Prepared::new(waves.image(64, d, 2.0, &mut rng));
+            let Ok(m) = match_point(&a, &b, [32, 32], [0, 0], &settings) else {
+                continue;
+            };
+            for k in 0..2 {
+                errors.push(m.displacement[k] - d[k]);
+                normalized.push((m.displacement[k] - d[k]) / m.sigma[k]);
+            }
+        }
+        let n = normalized.len() as f64;
+        let mean = normalized.iter().sum::<f64>() / n;
+        let sd = (normalized.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt();
+        let rms = (errors.iter().map(|e| e * e).sum::<f64>() / errors.len() as f64).sqrt();
+        let bias = errors.iter().sum::<f64>() / errors.len() as f64;
+        eprintln!(
+            "f_max {f_max}: {} coordinates, bias {bias:+.4} px, RMS {rms:.4} px, sd(error/σ) {sd:.3}",
+            errors.len()
+        );
+        assert!(errors.len() >= 500, "{} coordinates matched", errors.len());
+        assert!(
+            bias.abs() < 0.002 && rms < 0.02,
+            "f_max {f_max}: bias {bias}, RMS {rms}"
+        );
+        assert!(
+            (0.8..=1.25).contains(&sd),
+            "f_max {f_max}: sd(error/σ) {sd:.3}"
+        );
+    }
 }
