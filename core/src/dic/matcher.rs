@@ -34,7 +34,7 @@ impl Prepared {
         }
     }
 
-    /// The image's quintic B-spline.
+    /// The image's cubic B-spline.
     pub fn spline(&self) -> &Spline {
         self.spline.get_or_init(|| Spline::new(&self.image))
     }

@@ -3,7 +3,7 @@
 //!
 //! C(p) = Σ [ (f(x) − f̄) − k·(g(x + p) − ḡ) ]²,  k = Δf / Δg,
 //!
-//! f the template (image A at whole pixels), g image B read through its quintic
+//! f the template (image A at whole pixels), g image B read through its cubic
 //! B-spline at x + p, f̄ and ḡ the means and Δf, Δg the root sums of squared
 //! deviations. The closed-form gain k and the removed means make
 //! C = 2Δf²(1 − ZNCC): the criterion ZNCC maximizes, free of gain and offset.
@@ -30,7 +30,7 @@
 //! (n pixels; two translations, gain and offset fitted; r holds the noise of
 //! both images as seen through the fit) and H_f = Σ ∇f ∇fᵀ the template's own
 //! gradients at whole pixels (at the optimum k∇g(x + p) ≈ ∇f(x)). Measured on
-//! exactly shifted speckle, error/σ has a standard deviation of 0.98.
+//! exactly shifted speckle, error/σ has a standard deviation of 1.02.
 
 use nalgebra::{Matrix2, Vector2};
 

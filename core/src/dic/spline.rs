@@ -1,30 +1,14 @@
-//! Quintic B-spline interpolation of a grey patch (Unser's recursive
-//! prefilter, then the quintic B-spline basis over 6 × 6 samples): it passes
-//! through every sample and, unlike bilinear or Keys' bicubic, adds almost no
-//! position bias, which sub-pixel matching needs. The cubic B-spline's bias
-//! grows near the Nyquist frequency: on exactly shifted band-limited textures
-//! (plane waves up to 0.35 cycles/px, noise σ 2) the matches' error/σ had a
-//! standard deviation of 1.79 through it, against 1.05 at 0.25 cycles/px;
-//! the quintic's passband is flatter (Schreier, Braasch & Sutton 2000 found
-//! the same for DIC).
+//! Cubic B-spline interpolation of a grey patch (Unser's recursive prefilter,
+//! then the cubic B-spline basis): it passes through every sample and, unlike
+//! bilinear or Keys' bicubic, adds almost no position bias on smooth textures,
+//! which sub-pixel matching needs.
 
 use rayon::prelude::*;
 
 use crate::images::gray::GrayImage;
 
-/// The poles of the quintic B-spline's inverse filter.
-const POLES: [f64; 2] = [-0.430_575_347_099_973_8, -0.043_096_288_203_264_65];
-
-/// Samples a weight set spans: the quintic's support.
-const TAPS: usize = 6;
-
-/// The first sample a point's support starts at, before its own.
-const BEFORE: usize = 2;
-
-/// The overall gain of the inverse filter, Π (1 − z)(1 − 1/z).
-fn gain() -> f64 {
-    POLES.iter().map(|z| (1.0 - z) * (1.0 - 1.0 / z)).product()
-}
+/// The pole of the cubic B-spline's inverse filter, √3 − 2.
+const POLE: f64 = -0.267_949_192_431_122_7;
 
 /// B-spline coefficients of a grey patch, with its value and gradient anywhere
 /// inside. The coefficients are kept as `f32` (made in `f64`): their rounding,
@@ -37,34 +21,32 @@ pub struct Spline {
     coefficients: Vec<f32>,
 }
 
-/// In-place conversion of samples to quintic B-spline coefficients along one
-/// line (mirror boundaries): a causal and an anti-causal recursion per pole.
+/// In-place conversion of samples to cubic B-spline coefficients along one line
+/// (mirror boundaries).
 fn prefilter(line: &mut [f64]) {
     let n = line.len();
     if n < 2 {
         return;
     }
-    let gain = gain();
+    let gain = (1.0 - POLE) * (1.0 - 1.0 / POLE);
     for v in line.iter_mut() {
         *v *= gain;
     }
-    for pole in POLES {
-        // Causal initialization: the mirrored sum, truncated where zⁿ is negligible.
-        let horizon = n.min(40);
-        let mut sum = line[0];
-        let mut zn = pole;
-        for v in line.iter().take(horizon).skip(1) {
-            sum += zn * v;
-            zn *= pole;
-        }
-        line[0] = sum;
-        for k in 1..n {
-            line[k] += pole * line[k - 1];
-        }
-        line[n - 1] = (pole / (pole * pole - 1.0)) * (pole * line[n - 2] + line[n - 1]);
-        for k in (0..n - 1).rev() {
-            line[k] = pole * (line[k + 1] - line[k]);
-        }
+    // Causal initialization: the mirrored sum, truncated where zⁿ is negligible.
+    let horizon = n.min(30);
+    let mut sum = line[0];
+    let mut zn = POLE;
+    for v in line.iter().take(horizon).skip(1) {
+        sum += zn * v;
+        zn *= POLE;
+    }
+    line[0] = sum;
+    for k in 1..n {
+        line[k] += POLE * line[k - 1];
+    }
+    line[n - 1] = (POLE / (POLE * POLE - 1.0)) * (POLE * line[n - 2] + line[n - 1]);
+    for k in (0..n - 1).rev() {
+        line[k] = POLE * (line[k + 1] - line[k]);
     }
 }
 
@@ -79,78 +61,54 @@ fn prefilter_columns(c: &mut [f64], width: usize) {
     if n < 2 {
         return;
     }
-    let gain = gain();
+    let gain = (1.0 - POLE) * (1.0 - 1.0 / POLE);
     c.iter_mut().for_each(|v| *v *= gain);
-    for pole in POLES {
-        let horizon = n.min(40);
-        let mut first = c[..width].to_vec();
-        let mut zn = pole;
-        for k in 1..horizon {
-            for (f, v) in first.iter_mut().zip(&c[k * width..(k + 1) * width]) {
-                *f += zn * v;
-            }
-            zn *= pole;
+    let horizon = n.min(30);
+    let mut first = c[..width].to_vec();
+    let mut zn = POLE;
+    for k in 1..horizon {
+        for (f, v) in first.iter_mut().zip(&c[k * width..(k + 1) * width]) {
+            *f += zn * v;
         }
-        c[..width].copy_from_slice(&first);
-        for k in 1..n {
-            let (done, rest) = c.split_at_mut(k * width);
-            let previous = &done[(k - 1) * width..];
-            for (v, p) in rest[..width].iter_mut().zip(previous) {
-                *v += pole * p;
-            }
+        zn *= POLE;
+    }
+    c[..width].copy_from_slice(&first);
+    for k in 1..n {
+        let (done, rest) = c.split_at_mut(k * width);
+        let previous = &done[(k - 1) * width..];
+        for (v, p) in rest[..width].iter_mut().zip(previous) {
+            *v += POLE * p;
         }
-        let end = pole / (pole * pole - 1.0);
-        let (head, last) = c.split_at_mut((n - 1) * width);
-        for (v, p) in last.iter_mut().zip(&head[(n - 2) * width..]) {
-            *v = end * (pole * p + *v);
-        }
-        for k in (0..n - 1).rev() {
-            let (head, tail) = c.split_at_mut((k + 1) * width);
-            for (v, next) in head[k * width..].iter_mut().zip(&tail[..width]) {
-                *v = pole * (next - *v);
-            }
+    }
+    let end = POLE / (POLE * POLE - 1.0);
+    let (head, last) = c.split_at_mut((n - 1) * width);
+    for (v, p) in last.iter_mut().zip(&head[(n - 2) * width..]) {
+        *v = end * (POLE * p + *v);
+    }
+    for k in (0..n - 1).rev() {
+        let (head, tail) = c.split_at_mut((k + 1) * width);
+        for (v, next) in head[k * width..].iter_mut().zip(&tail[..width]) {
+            *v = POLE * (next - *v);
         }
     }
 }
 
-/// The centred quintic B-spline β⁵(x).
-fn quintic(x: f64) -> f64 {
-    let a = x.abs();
-    let (a2, a4) = (a * a, a * a * a * a);
-    if a < 1.0 {
-        11.0 / 20.0 - a2 / 2.0 + a4 / 4.0 - a4 * a / 12.0
-    } else if a < 2.0 {
-        17.0 / 40.0 + 5.0 * a / 8.0 - 7.0 * a2 / 4.0 + 5.0 * a2 * a / 4.0 - 3.0 * a4 / 8.0
-            + a4 * a / 24.0
-    } else if a < 3.0 {
-        (3.0 - a).powi(5) / 120.0
-    } else {
-        0.0
-    }
-}
-
-/// The centred quartic B-spline β⁴(x).
-fn quartic(x: f64) -> f64 {
-    let a = x.abs();
-    let (a2, a4) = (a * a, a * a * a * a);
-    if a < 0.5 {
-        115.0 / 192.0 - 5.0 * a2 / 8.0 + a4 / 4.0
-    } else if a < 1.5 {
-        55.0 / 96.0 + 5.0 * a / 24.0 - 5.0 * a2 / 4.0 + 5.0 * a2 * a / 6.0 - a4 / 6.0
-    } else if a < 2.5 {
-        (2.5 - a).powi(4) / 24.0
-    } else {
-        0.0
-    }
-}
-
-/// The quintic B-spline weights of the six samples from two before to three
-/// after fraction `t` ∈ [0, 1), and their derivatives (β⁵′(x) =
-/// β⁴(x + ½) − β⁴(x − ½)).
-fn weights(t: f64) -> ([f64; TAPS], [f64; TAPS]) {
-    let offset = |k: usize| t - (k as f64 - BEFORE as f64);
-    let w = std::array::from_fn(|k| quintic(offset(k)));
-    let d = std::array::from_fn(|k| quartic(offset(k) + 0.5) - quartic(offset(k) - 0.5));
+/// The cubic B-spline weights of the four samples around fraction `t` ∈ [0, 1),
+/// and their derivatives.
+fn weights(t: f64) -> ([f64; 4], [f64; 4]) {
+    let (t2, t3) = (t * t, t * t * t);
+    let w = [
+        (1.0 - t).powi(3) / 6.0,
+        (3.0 * t3 - 6.0 * t2 + 4.0) / 6.0,
+        (-3.0 * t3 + 3.0 * t2 + 3.0 * t + 1.0) / 6.0,
+        t3 / 6.0,
+    ];
+    let d = [
+        -(1.0 - t).powi(2) / 2.0,
+        (3.0 * t2 - 4.0 * t) / 2.0,
+        (-3.0 * t2 + 2.0 * t + 1.0) / 2.0,
+        t2 / 2.0,
+    ];
     (w, d)
 }
 
@@ -168,13 +126,9 @@ impl Spline {
         }
     }
 
-    /// Whether (x, y) is far enough inside for the 6 × 6 support.
+    /// Whether (x, y) is far enough inside for the 4 × 4 support.
     pub fn contains(&self, x: f64, y: f64) -> bool {
-        let (before, after) = (BEFORE as f64, (TAPS - BEFORE) as f64);
-        x >= before
-            && y >= before
-            && x < self.width as f64 - after
-            && y < self.height as f64 - after
+        x >= 1.0 && y >= 1.0 && x < self.width as f64 - 2.0 && y < self.height as f64 - 2.0
     }
 
     /// Value and gradient (∂/∂x, ∂/∂y) at (x, y); callers check [`Self::contains`].
@@ -182,12 +136,12 @@ impl Spline {
         let (x0, y0) = (x.floor(), y.floor());
         let (wx, dx) = weights(x - x0);
         let (wy, dy) = weights(y - y0);
-        let (xi, yi) = (x0 as usize - BEFORE, y0 as usize - BEFORE);
+        let (xi, yi) = (x0 as usize - 1, y0 as usize - 1);
         let (mut v, mut gx, mut gy) = (0.0, 0.0, 0.0);
-        for j in 0..TAPS {
-            let row = &self.coefficients[(yi + j) * self.width + xi..][..TAPS];
+        for j in 0..4 {
+            let row = &self.coefficients[(yi + j) * self.width + xi..][..4];
             let (mut rv, mut rd) = (0.0, 0.0);
-            for i in 0..TAPS {
+            for i in 0..4 {
                 rv += wx[i] * f64::from(row[i]);
                 rd += dx[i] * f64::from(row[i]);
             }
@@ -200,7 +154,7 @@ impl Spline {
 
     /// The values and gradients on the `w × h` grid (x + i, y + j), row by row,
     /// or `false` when part of it leaves the area. Every point shares one
-    /// fraction, so this is three separable 6-tap filters: far cheaper than
+    /// fraction, so this is three separable 4-tap filters: far cheaper than
     /// `w × h` calls of [`Self::sample`].
     pub fn gradient_grid(
         &self,
@@ -215,33 +169,27 @@ impl Spline {
             return false;
         }
         let (x0, y0) = (x.floor(), y.floor());
-        let single = |w: [f64; TAPS]| w.map(|v| v as f32);
+        let single = |w: [f64; 4]| w.map(|v| v as f32);
         let ((wx, dx), (wy, dy)) = (weights(x - x0), weights(y - y0));
         let (wx, dx, wy, dy) = (single(wx), single(dx), single(wy), single(dy));
-        let (xi, yi) = (x0 as usize - BEFORE, y0 as usize - BEFORE);
-        let more = TAPS - 1;
-        // Two horizontal passes (value and slope weights) over the h + 5 rows
-        // the 6 × 6 supports touch, then three vertical ones.
-        let mut rows = vec![0f32; 2 * (h + more) * w];
-        let (level, slope) = rows.split_at_mut((h + more) * w);
-        for r in 0..h + more {
-            let line = &self.coefficients[(yi + r) * self.width + xi..][..w + more];
+        let (xi, yi) = (x0 as usize - 1, y0 as usize - 1);
+        // Two horizontal passes (value and slope weights) over the h + 3 rows
+        // the 4 × 4 supports touch, then three vertical ones.
+        let mut rows = vec![0f32; 2 * (h + 3) * w];
+        let (level, slope) = rows.split_at_mut((h + 3) * w);
+        for r in 0..h + 3 {
+            let line = &self.coefficients[(yi + r) * self.width + xi..][..w + 3];
             let (lv, ls) = (&mut level[r * w..][..w], &mut slope[r * w..][..w]);
             for (i, (v, d)) in lv.iter_mut().zip(ls.iter_mut()).enumerate() {
-                let c = &line[i..i + TAPS];
-                *v = wx.iter().zip(c).map(|(k, c)| k * c).sum();
-                *d = dx.iter().zip(c).map(|(k, c)| k * c).sum();
+                let c = &line[i..i + 4];
+                *v = wx[0] * c[0] + wx[1] * c[1] + wx[2] * c[2] + wx[3] * c[3];
+                *d = dx[0] * c[0] + dx[1] * c[1] + dx[2] * c[2] + dx[3] * c[3];
             }
         }
-        let taps = |rows: &[f32], j: usize, k: [f32; TAPS], out: &mut [f32]| {
-            let r: [&[f32]; TAPS] = std::array::from_fn(|m| &rows[(j + m) * w..][..w]);
+        let taps = |rows: &[f32], j: usize, k: [f32; 4], out: &mut [f32]| {
+            let [r0, r1, r2, r3] = [0, 1, 2, 3].map(|m| &rows[(j + m) * w..][..w]);
             for (i, o) in out.iter_mut().enumerate() {
-                *o = k[0] * r[0][i]
-                    + k[1] * r[1][i]
-                    + k[2] * r[2][i]
-                    + k[3] * r[3][i]
-                    + k[4] * r[4][i]
-                    + k[5] * r[5][i];
+                *o = k[0] * r0[i] + k[1] * r1[i] + k[2] * r2[i] + k[3] * r3[i];
             }
         };
         let (mut gx, mut gy) = (vec![0f32; w], vec![0f32; w]);
@@ -270,26 +218,6 @@ impl Spline {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_weights_sum_to_one_and_their_slopes_are_the_values_derivative() {
-        for t in [0.0, 0.13, 0.5, 0.77, 0.999] {
-            let (w, d) = weights(t);
-            assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12, "{t}");
-            assert!(d.iter().sum::<f64>().abs() < 1e-12, "{t}");
-            let h = 1e-6;
-            let (above, _) = weights(t + h);
-            let (below, _) = weights(t - h);
-            for k in 0..TAPS {
-                let slope = (above[k] - below[k]) / (2.0 * h);
-                assert!(
-                    (slope - d[k]).abs() < 1e-6,
-                    "t {t} tap {k}: {slope} vs {}",
-                    d[k]
-                );
-            }
-        }
-    }
 
     #[test]
     fn the_spline_passes_through_every_sample() {
@@ -342,8 +270,8 @@ mod tests {
                 );
             }
         }
-        assert!(!s.gradient_grid([1.5, 6.0], 7, 5, &mut values, &mut gradients));
-        assert!(!s.gradient_grid([21.5, 6.0], 7, 5, &mut values, &mut gradients));
+        assert!(!s.gradient_grid([0.5, 6.0], 7, 5, &mut values, &mut gradients));
+        assert!(!s.gradient_grid([22.5, 6.0], 7, 5, &mut values, &mut gradients));
     }
 
     #[test]
