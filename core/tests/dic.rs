@@ -305,9 +305,9 @@ fn band_limited_shifts_get_an_honest_sigma() {
             let Ok(m) = match_point(&a, &b, [32, 32], [0, 0], &settings) else {
                 continue;
             };
-            for k in 0..2 {
-                errors.push(m.displacement[k] - d[k]);
-                normalized.push((m.displacement[k] - d[k]) / m.sigma[k]);
+            for ((found, truth), sigma) in m.displacement.iter().zip(d).zip(m.sigma) {
+                errors.push(found - truth);
+                normalized.push((found - truth) / sigma);
             }
         }
         let n = normalized.len() as f64;
