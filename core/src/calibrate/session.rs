@@ -113,6 +113,17 @@ pub enum Outcome {
     },
 }
 
+impl Outcome {
+    /// A usable board, not (yet) chosen.
+    fn found(view: &BoardView) -> Self {
+        Self::Found {
+            corners: view.corners.len(),
+            blur_px: view.blur_px,
+            chosen: false,
+        }
+    }
+}
+
 /// One picture searched for the board.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Searched {
@@ -294,11 +305,7 @@ pub fn run_session(
                     .and_then(|view| repeat(&view).map_or(Ok(view), Err))
                 {
                     Ok(view) => {
-                        let outcome = Outcome::Found {
-                            corners: view.corners.len(),
-                            blur_px: view.blur_px,
-                            chosen: false,
-                        };
+                        let outcome = Outcome::found(&view);
                         found_views.push((index, view));
                         outcome
                     }
@@ -363,11 +370,7 @@ pub fn run_session(
             };
             let outcome = match view {
                 Ok(view) => {
-                    let found = Outcome::Found {
-                        corners: view.corners.len(),
-                        blur_px: view.blur_px,
-                        chosen: false,
-                    };
+                    let found = Outcome::found(&view);
                     chosen.push((index, view));
                     found
                 }

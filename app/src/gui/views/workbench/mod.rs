@@ -249,8 +249,13 @@ impl Workbench {
                     .desired_width(ui.available_width().min(180.0)),
             );
             if ui.button("Load profile").clicked() {
-                let path = PathBuf::from(self.profile_entry.trim());
-                self.load_profile(&path);
+                if self.profile_entry.trim().is_empty() {
+                    self.source_error =
+                        Some("type the path of a lens profile (.json), or Browse…".into());
+                } else {
+                    let path = PathBuf::from(self.profile_entry.trim());
+                    self.load_profile(&path);
+                }
             }
             if ui.button("Browse…").clicked() {
                 match rfd::FileDialog::new()

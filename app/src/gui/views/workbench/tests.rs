@@ -51,6 +51,15 @@ fn shown_worst(h: &egui_kittest::Harness<'static, crate::gui::app::GyrolensApp>)
 }
 
 #[test]
+fn loading_an_empty_path_asks_for_one() {
+    let mut h = app(Source::Demo, workbench_settings());
+    h.get_by_label("Load profile").click();
+    h.run_steps(2);
+    h.get_by_label("type the path of a lens profile (.json), or Browse…");
+    assert!(h.state().workbench.source.is_none());
+}
+
+#[test]
 fn a_profile_is_refit_as_the_terms_change_and_exported() {
     let mut h = app(Source::Demo, workbench_settings());
     h.get_by_label_contains("Load a lens on the left");
