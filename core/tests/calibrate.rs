@@ -446,6 +446,19 @@ fn a_folder_of_stills_is_calibrated_judged_and_exported() {
     let generic = report.fits[1].result.as_ref().expect("a polynomial");
     let apart = generic.against_first_seen_px.expect("compared");
     assert!(apart < 0.05, "the models differ by {apart} px");
+    // Its σ are not the noise's alone either: the views' spread is measured
+    // on every model (the renders' per-view corner bias moves fx past the
+    // noise's σ).
+    let spread = report.fits[1].spread.as_ref().expect("measured");
+    assert_eq!(spread.sigma.len(), generic.calibration.parameters().len());
+    let (sigma, noise) = (
+        generic.calibration.sigma(0),
+        generic.calibration.noise_sigma(0),
+    );
+    assert!(
+        sigma > 1.2 * noise,
+        "fx ± {sigma}, the noise alone ± {noise}"
+    );
     // Halves of 4 views each differ by about what their σ allow.
     let cv = report.cross_validation.as_ref().expect("cross-validated");
     assert_eq!((cv.halves[0].len(), cv.halves[1].len()), (4, 4));

@@ -142,6 +142,9 @@ pub struct ModelFit {
     pub kind: Kind,
     /// The fit, or why there is none.
     pub result: Result<FittedModel, String>,
+    /// How far this model moves when each view (or group) is left out (its
+    /// σ hold it), or why it was not measured.
+    pub spread: Result<ViewSpread, String>,
 }
 
 /// A fitted model with what it says over the frame.
@@ -188,9 +191,6 @@ pub struct SessionReport {
     pub coverage: FrameMap,
     /// Each model's fit, the exported one first.
     pub fits: Vec<ModelFit>,
-    /// How far the first model moves when each view is left out (its σ
-    /// hold it), or why it was not measured.
-    pub spread: Result<ViewSpread, String>,
     /// The first model fitted to two halves of the views apart, or why not.
     pub cross_validation: Result<CrossValidation, String>,
     /// The views' timing, when a rolling shutter was fitted.
@@ -405,10 +405,10 @@ pub fn run_session(
     );
     let steps = settings.kinds.len() + 1;
     let mut fits: Vec<ModelFit> = Vec::new();
-    let mut spread: Result<ViewSpread, String> = Err("not done: no model was fitted".into());
     for (k, &kind) in settings.kinds.iter().enumerate() {
         progress(Stage::Fitting, k, steps);
         let first = fits.first().and_then(|f: &ModelFit| f.result.as_ref().ok());
+        let mut spread: Result<ViewSpread, String> = Err("not done: the fit failed".into());
         let result = calibrate_timed(
             &views,
             timing.as_ref(),
@@ -418,13 +418,10 @@ pub fn run_session(
             FIT_BUDGET,
         )
         .map(|mut c| {
-            // The views' spread, measured on the exported (first) model,
-            // joins its σ (the others' are the noise's alone).
-            if k == 0 {
-                spread = view_spread(&views, timing.as_ref(), &settings.board, kind, &c)
-                    .map_err(|e| format!("not done: {e}"));
-            }
-            if let (0, Ok(s)) = (k, &spread) {
+            // The views' spread joins the model's σ.
+            spread = view_spread(&views, timing.as_ref(), &settings.board, kind, &c)
+                .map_err(|e| format!("not done: {e}"));
+            if let Ok(s) = &spread {
                 c.view_covariance = Some(s.covariance.clone());
                 if let Some(d) = c.line_delay.as_mut() {
                     d.views_sigma_us = s.line_delay_sigma_us;
@@ -433,9 +430,16 @@ pub fn run_session(
             fitted(c, grid, &coverage, first)
         })
         .map_err(|e| e.to_string());
-        fits.push(ModelFit { kind, result });
+        fits.push(ModelFit {
+            kind,
+            result,
+            spread,
+        });
     }
-    let view_covariance = spread.as_ref().ok().map(|s| &s.covariance);
+    let view_covariance = fits
+        .first()
+        .and_then(|f| f.spread.as_ref().ok())
+        .map(|s| &s.covariance);
     progress(Stage::Fitting, steps - 1, steps);
     // Halves are fitted only when the whole set fits: a fit that failed
     // (or ran out of time) would fail again, twice.
@@ -464,7 +468,6 @@ pub fn run_session(
         view_pictures,
         coverage,
         fits,
-        spread,
         cross_validation,
         timing,
     })

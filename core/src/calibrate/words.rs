@@ -108,8 +108,8 @@ fn describe_fit(fit: &ModelFit, first: bool, report: &SessionReport) -> Vec<Stri
             c.residual_variance.sqrt()
         ));
     }
-    match (&report.spread, &c.view_covariance) {
-        (Ok(s), Some(_)) => lines.push(format!(
+    match &fit.spread {
+        Ok(s) => lines.push(format!(
             "  σ below: the noise's and the views' spread (leaving each of {} out moves fx ± {:.3}, where the noise alone allows ± {:.3}; the parameters {:.1}× in the median)",
             match (s.left_out > 1, s.runs) {
                 (true, false) => format!("{} groups of views", s.fits),
@@ -121,10 +121,7 @@ fn describe_fit(fit: &ModelFit, first: bool, report: &SessionReport) -> Vec<Stri
             c.noise_sigma(0),
             s.ratio
         )),
-        (Ok(_), None) => lines.push(
-            "  σ below: the noise's alone (the views' spread is measured on the first model)".into(),
-        ),
-        (Err(why), _) => lines.push(format!(
+        Err(why) => lines.push(format!(
             "  σ below: the noise's alone (the views' spread: {why})"
         )),
     }
