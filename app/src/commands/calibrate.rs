@@ -9,11 +9,22 @@ use gyrolens_core::calibrate::board::Board;
 use gyrolens_core::calibrate::input::{InputError, Pictures};
 use gyrolens_core::calibrate::kind::Kind;
 use gyrolens_core::calibrate::session::{RollingShutter, SessionSettings, Stage, run_session};
-use gyrolens_core::calibrate::words::describe;
+use gyrolens_core::calibrate::words::{describe, describe_written_readout};
 use gyrolens_core::profile::ProfileFacts;
 
 use crate::Failure;
 use crate::progress::Reporter;
+
+/// Whether a video's rolling shutter is fitted (`--rolling-shutter`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RollingShutterArg {
+    /// Unless the clip's telemetry header says its readout is 0.
+    Auto,
+    /// Always, for a video.
+    On,
+    /// Never: every line of a frame read at once.
+    Off,
+}
 
 /// What `gyrolens calibrate` was asked.
 #[derive(Debug, clap::Args)]
@@ -40,10 +51,9 @@ pub struct CalibrateArgs {
     /// Whether a video's rolling shutter is fitted with the lens (each
     /// corner projected at its row's instant, the board's pose a smooth
     /// function of time, the readout measured and written into the
-    /// profile): auto (unless the clip's telemetry header says its readout
-    /// is 0), on or off. Stills are never timed.
-    #[arg(long, default_value = "auto", value_parser = ["auto", "on", "off"])]
-    pub rolling_shutter: String,
+    /// profile). Stills are never timed.
+    #[arg(long, value_enum, default_value_t = RollingShutterArg::Auto)]
+    pub rolling_shutter: RollingShutterArg,
     /// Camera brand written into the profile.
     #[arg(long, default_value = "")]
     pub camera_brand: String,
@@ -98,8 +108,11 @@ pub fn run(args: &CalibrateArgs) -> Result<(), Failure> {
     settings.max_views = args.max_views as usize;
     settings.max_searched = args.searched as usize;
     settings.pixel_limit = args.max_pixels;
-    settings.rolling_shutter =
-        RollingShutter::parse(&args.rolling_shutter).unwrap_or(RollingShutter::Auto);
+    settings.rolling_shutter = match args.rolling_shutter {
+        RollingShutterArg::Auto => RollingShutter::Auto,
+        RollingShutterArg::On => RollingShutter::On,
+        RollingShutterArg::Off => RollingShutter::Off,
+    };
     let mut reading = Reporter::with_unit("reading", "pictures");
     let mut fitting = Reporter::with_unit("fitting", "steps");
     let report = run_session(
@@ -148,14 +161,7 @@ pub fn run(args: &CalibrateArgs) -> Result<(), Failure> {
     if let Some(path) = &args.output {
         let json = profile.to_json().map_err(|e| Failure::Usage(e.into()))?;
         super::write_file(path, json.as_bytes(), &inputs)?;
-        let readout = match (
-            report.measured_readout(),
-            profile.frame_readout_time.flatten(),
-        ) {
-            (Some(_), Some(ms)) => format!(", readout {ms:.3} ms as measured"),
-            (None, Some(ms)) => format!(", readout {ms:.3} ms from the clip's header"),
-            _ => String::new(),
-        };
+        let readout = describe_written_readout(&report, &profile);
         println!(
             "profile written to {} ({}, asymmetrical: {}{readout})",
             path.display(),

@@ -22,6 +22,7 @@ use super::motion::{Motion, Timing};
 use super::outliers::{self, REJECTION_ROUNDS, kept_corners};
 use super::problem::{MIN_VIEWS, Problem, Seen, whitening};
 use super::seed::start;
+use crate::camera::timing::ReadoutOrder;
 use crate::lens::Lens;
 
 /// One view's part of the fit.
@@ -93,6 +94,20 @@ impl LineDelay {
     /// The readout's σ, ms.
     pub fn readout_sigma_ms(&self) -> f64 {
         self.sigma_us() * f64::from(self.lines.max(1) - 1) * 1e-3
+    }
+
+    /// Whether the readout is within 2σ of none: as a global shutter reads.
+    pub fn none_within_noise(&self) -> bool {
+        self.readout_ms().abs() < 2.0 * self.readout_sigma_ms()
+    }
+
+    /// The order the lines were read in, as measured: `assumed`, the other
+    /// way round when the line delay came out negative beyond 2σ.
+    pub fn measured_order(&self, assumed: ReadoutOrder) -> ReadoutOrder {
+        ReadoutOrder {
+            reversed: assumed.reversed != (self.us < -2.0 * self.sigma_us()),
+            ..assumed
+        }
     }
 
     /// Whether the views tell the readout: its σ under

@@ -53,18 +53,6 @@ pub enum RollingShutter {
     Off,
 }
 
-impl RollingShutter {
-    /// Reads "auto", "on" or "off".
-    pub fn parse(s: &str) -> Option<Self> {
-        match s {
-            "auto" => Some(Self::Auto),
-            "on" => Some(Self::On),
-            "off" => Some(Self::Off),
-            _ => None,
-        }
-    }
-}
-
 /// Each run of a rolling-shutter fit is a chosen frame and the frames
 /// either side, as many as its motion is interpolated through: a fifth as
 /// many runs as views asked.
@@ -564,15 +552,10 @@ impl SessionReport {
         if !d.observable() {
             return None;
         }
-        let (ms, sigma) = (d.readout_ms(), d.readout_sigma_ms());
-        if ms.abs() < 2.0 * sigma {
+        if d.none_within_noise() {
             return Some((0.0, direction(order)));
         }
-        let order = ReadoutOrder {
-            reversed: order.reversed != (ms < 0.0),
-            ..order
-        };
-        Some((ms.abs(), direction(order)))
+        Some((d.readout_ms().abs(), direction(d.measured_order(order))))
     }
 
     /// The exported fit as a Gyroflow lens profile; `facts` name the camera

@@ -5,6 +5,7 @@ use super::fit::LineDelay;
 use super::kind::Kind;
 use super::session::{FittedModel, ModelFit, Outcome, SessionReport};
 use crate::camera::timing::ReadoutOrder;
+use crate::profile::LensProfile;
 
 /// "a ± b" with b's precision.
 pub fn plus_minus(value: f64, sigma: f64) -> String {
@@ -200,19 +201,11 @@ pub fn describe_readout(d: &LineDelay, order: ReadoutOrder) -> String {
             "± more than a second".into()
         };
         return format!(
-            "  rolling shutter: readout not observable ({spread}: the board moved too little between frames to tell), from {} views with a neighbouring frame",
+            "  rolling shutter: readout not observable ({spread}: the views do not tell it; the board moved too little between frames, or its corners are too few or too noisy), from {} views with a neighbouring frame",
             d.moving_views
         );
     }
-    let first = if ms < -2.0 * sigma {
-        ReadoutOrder {
-            reversed: !order.reversed,
-            ..order
-        }
-        .first_line()
-    } else {
-        order.first_line()
-    };
+    let first = d.measured_order(order).first_line();
     format!(
         "  rolling shutter: readout {} ms ({first}; line delay {} µs over {} {}s), from {} views with a neighbouring frame",
         plus_minus(ms.abs(), sigma),
@@ -221,4 +214,18 @@ pub fn describe_readout(d: &LineDelay, order: ReadoutOrder) -> String {
         order.line_name(),
         d.moving_views
     )
+}
+
+/// Where `profile`'s readout came from, for the line saying it was written:
+/// ", readout X ms as measured", ", readout X ms from the clip's header", or
+/// nothing when it has none.
+pub fn describe_written_readout(report: &SessionReport, profile: &LensProfile) -> String {
+    match (
+        report.measured_readout(),
+        profile.frame_readout_time.flatten(),
+    ) {
+        (Some(_), Some(ms)) => format!(", readout {ms:.3} ms as measured"),
+        (None, Some(ms)) => format!(", readout {ms:.3} ms from the clip's header"),
+        _ => String::new(),
+    }
 }

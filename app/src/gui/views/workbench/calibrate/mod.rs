@@ -16,7 +16,7 @@ use eframe::egui::{self, RichText};
 use gyrolens_core::calibrate::board::Board;
 use gyrolens_core::calibrate::kind::Kind;
 use gyrolens_core::calibrate::session::{FittedModel, Outcome, RollingShutter, SessionSettings};
-use gyrolens_core::calibrate::words::describe_readout;
+use gyrolens_core::calibrate::words::{describe_readout, describe_written_readout};
 use gyrolens_core::lens::source::{LoadedLens, lens_from_profile};
 use gyrolens_core::profile::ProfileFacts;
 
@@ -232,10 +232,7 @@ impl Calibrator {
             let input = PathBuf::from(self.input_entry.trim());
             gyrolens_core::partial::write_complete(path, (text + "\n").as_bytes(), &[&input])
                 .map_err(|e| format!("{}: {e}", path.display()))?;
-            let readout = match (done.report.measured_readout(), profile.frame_readout_time) {
-                (Some(_), Some(Some(ms))) => format!(", readout {ms:.3} ms as measured"),
-                _ => String::new(),
-            };
+            let readout = describe_written_readout(&done.report, &profile);
             Ok::<_, String>(format!(
                 "wrote {} ({} views, asymmetrical: {}{readout})",
                 path.display(),

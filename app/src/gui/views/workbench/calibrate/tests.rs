@@ -196,6 +196,22 @@ fn a_rolling_shutter_video_gives_its_readout_shown_and_exported() {
         written.frame_readout_direction,
         Some(Some("TopToBottom".into()))
     );
+
+    // Off: nothing is measured, and the export says the readout written is
+    // the clip header's.
+    h.get_by_label("off").click();
+    h.get_by_label("Calibrate").click();
+    h.run_steps(2);
+    h.state_mut().workbench.calibrator.finish();
+    h.run_steps(3);
+    assert!(
+        h.query_all_by_label_contains("rolling shutter: readout ")
+            .next()
+            .is_none()
+    );
+    h.get_by_label("Export profile").click();
+    h.run_steps(2);
+    h.get_by_label_contains("readout 20.000 ms from the clip's header)");
     std::fs::remove_dir_all(&dir).ok();
 }
 
