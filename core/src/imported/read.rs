@@ -137,6 +137,7 @@ impl Seek for Reader {
 /// movie whose metadata samples reach past the file or are huge, a log too
 /// large to read whole.
 fn screen(name: &str, source: &dyn ByteSource) -> Result<(), ImportError> {
+    screen_insta360_trailer(name, source)?;
     let tree = BoxTree::read(source);
     let movie = Movie::read(source, &tree);
     if movie.moov_offset.is_none() {
@@ -178,6 +179,73 @@ fn screen(name: &str, source: &dyn ByteSource) -> Result<(), ImportError> {
         return Err(ImportError::TooLarge(format!(
             "{name} holds {total} bytes of metadata samples, more than the {MAX_METADATA_BYTES}-byte limit"
         )));
+    }
+    Ok(())
+}
+
+/// The magic an Insta360 file ends with, after its trailer of records.
+const INSTA360_MAGIC: &[u8; 32] = b"8db42d694ccc418790edff439fe026bf";
+/// The trailer's header: padding (32), the trailer's size (4), its version
+/// (4), the magic (32).
+const INSTA360_HEADER: u64 = 72;
+/// The most records an Insta360 trailer is walked through (real ones hold
+/// tens).
+const INSTA360_MAX_RECORDS: usize = 4096;
+
+/// Walks an Insta360 trailer's records (a format byte, an id byte and a
+/// little-endian u32 size before each record, read backwards from the end)
+/// as telemetry-parser will, and refuses a trailer whose size or records
+/// reach past the start of the file: the parser allocates each record's
+/// claimed size before it reads, 4 GB for a 96-byte file.
+fn screen_insta360_trailer(name: &str, source: &dyn ByteSource) -> Result<(), ImportError> {
+    let len = source.len();
+    let mut tail = [0u8; INSTA360_HEADER as usize];
+    if len < INSTA360_HEADER
+        || source
+            .read_exact_at(len - INSTA360_HEADER, &mut tail)
+            .is_err()
+    {
+        return Ok(());
+    }
+    if &tail[40..] != INSTA360_MAGIC {
+        return Ok(());
+    }
+    let unsafe_trailer = |what: String| {
+        ImportError::Unsafe(format!(
+            "{name}: its Insta360 trailer (ending at byte {len}) {what}"
+        ))
+    };
+    let trailer = u64::from(u32::from_le_bytes([tail[32], tail[33], tail[34], tail[35]]));
+    if trailer > len {
+        return Err(unsafe_trailer(format!(
+            "claims {trailer} bytes, more than the file's {len}"
+        )));
+    }
+    // The parser's walk: the record header `offset` bytes before the end,
+    // its data just before that.
+    let mut offset = INSTA360_HEADER + 6;
+    let mut records = 0;
+    while offset < trailer {
+        let mut head = [0u8; 6];
+        if offset > len || source.read_exact_at(len - offset, &mut head).is_err() {
+            return Err(unsafe_trailer(format!(
+                "has a record header {offset} bytes before the end, before the file's start"
+            )));
+        }
+        let size = u64::from(u32::from_le_bytes([head[2], head[3], head[4], head[5]]));
+        if offset + size > len {
+            return Err(unsafe_trailer(format!(
+                "has a record of {size} bytes at byte {} that starts before the file does",
+                len - offset
+            )));
+        }
+        records += 1;
+        if records > INSTA360_MAX_RECORDS {
+            return Err(unsafe_trailer(format!(
+                "holds more than {INSTA360_MAX_RECORDS} records"
+            )));
+        }
+        offset += size + 6;
     }
     Ok(())
 }
@@ -392,4 +460,55 @@ fn exposures_and_settings(input: &telemetry_parser::Input) -> (Exposures, Settin
     }
     exposures.sort_by(|a, b| a.0.total_cmp(&b.0));
     (exposures, settings)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An Insta360 trailer: `records` (format, id, data) laid out as the
+    /// camera writes them, ending in the header and the magic.
+    fn trailer(prefix: usize, records: &[(u8, u8, Vec<u8>)], claimed: Option<u32>) -> Vec<u8> {
+        let mut bytes = vec![0u8; prefix];
+        for (format, id, data) in records {
+            bytes.extend_from_slice(data);
+            bytes.extend_from_slice(&[*format, *id]);
+            bytes.extend_from_slice(&(data.len() as u32).to_le_bytes());
+        }
+        let size = records.iter().map(|r| r.2.len() + 6).sum::<usize>() + 72;
+        bytes.extend_from_slice(&[0u8; 32]);
+        bytes.extend_from_slice(&claimed.unwrap_or(size as u32).to_le_bytes());
+        bytes.extend_from_slice(&3u32.to_le_bytes());
+        bytes.extend_from_slice(INSTA360_MAGIC);
+        bytes
+    }
+
+    #[test]
+    fn an_insta360_trailer_claiming_more_than_the_file_is_refused_before_parsing() {
+        // The fuzzer's 96-byte input made the parser zero 4 GB for a record.
+        let mut bytes = trailer(16, &[], Some(1000));
+        let record = bytes.len() - 78;
+        bytes[record..record + 6].copy_from_slice(&[1, 2, 0xf0, 0xff, 0xff, 0xff]);
+        let source: &[u8] = &bytes;
+        match read_camera("fuzz.mp4", &source) {
+            Err(ImportError::Unsafe(why)) => assert!(why.contains("Insta360 trailer"), "{why}"),
+            other => panic!("{other:?}"),
+        }
+        // A trailer that claims more than the file holds.
+        let bytes = trailer(16, &[], Some(1 << 20));
+        match screen_insta360_trailer("x", &&bytes[..]) {
+            Err(ImportError::Unsafe(why)) => assert!(why.contains("more than the file's"), "{why}"),
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_sound_insta360_trailer_passes_the_screen() {
+        let records = [(0, 1, vec![7u8; 40]), (0, 3, vec![9u8; 100])];
+        let bytes = trailer(200, &records, None);
+        assert!(screen_insta360_trailer("x", &&bytes[..]).is_ok());
+        // One record more than the trailer's size says is not walked.
+        let bytes = trailer(0, &records, Some(72 + 46));
+        assert!(screen_insta360_trailer("x", &&bytes[..]).is_ok());
+    }
 }
