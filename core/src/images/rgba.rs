@@ -190,23 +190,53 @@ impl RgbaImage {
         if !(fx >= -0.5 && fy >= -0.5 && fx <= w - 0.5 && fy <= h - 0.5) {
             return None;
         }
-        let x0 = fx.floor().clamp(0.0, w - 1.0);
-        let y0 = fy.floor().clamp(0.0, h - 1.0);
+        // Truncation is the floor here: below 0 (down to −0.5) both clamp
+        // to 0. (`floor` and `round` are library calls on baseline x86-64,
+        // and this runs for every pixel of a remap.)
+        let x0 = (fx as i64 as f64).clamp(0.0, w - 1.0);
+        let y0 = (fy as i64 as f64).clamp(0.0, h - 1.0);
         let (tx, ty) = ((fx - x0).clamp(0.0, 1.0), (fy - y0).clamp(0.0, 1.0));
-        let (x0, y0) = (x0 as u32, y0 as u32);
-        let (x1, y1) = ((x0 + 1).min(self.width - 1), (y0 + 1).min(self.height - 1));
-        let (a, b, c, d) = (
-            self.pixel(x0, y0),
-            self.pixel(x1, y0),
-            self.pixel(x0, y1),
-            self.pixel(x1, y1),
+        let (x0, y0) = (x0 as usize, y0 as usize);
+        let (x1, y1) = (
+            (x0 + 1).min(self.width as usize - 1),
+            (y0 + 1).min(self.height as usize - 1),
         );
+        let row = self.width as usize * 4;
+        let at = |x: usize, y: usize| &self.data[y * row + x * 4..y * row + x * 4 + 4];
+        let (a, b, c, d) = (at(x0, y0), at(x1, y0), at(x0, y1), at(x1, y1));
         let mut out = [0u8; 4];
         for k in 0..4 {
             let top = f64::from(a[k]) * (1.0 - tx) + f64::from(b[k]) * tx;
             let bottom = f64::from(c[k]) * (1.0 - tx) + f64::from(d[k]) * tx;
-            out[k] = (top * (1.0 - ty) + bottom * ty).round() as u8;
+            // A weighted mean of levels in 0..=255: half up is `round`.
+            out[k] = (top * (1.0 - ty) + bottom * ty + 0.5) as u8;
         }
         Some(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bilinear_sampling_rounds_half_up_and_holds_the_edge_half_a_pixel_out() {
+        let mut image = RgbaImage::new(3, 2);
+        image.put(0, 0, [0, 10, 255, 1]);
+        image.put(1, 0, [255, 11, 0, 2]);
+        image.put(0, 1, [255, 20, 255, 3]);
+        // Halfway between 0 and 255 is 127.5: up to 128, as `round` has it.
+        assert_eq!(image.sample_bilinear(0.5, 0.0), Some([128, 11, 128, 2]));
+        // A quarter of the way: 63.75 → 64; 10.25 → 10.
+        assert_eq!(image.sample_bilinear(0.25, 0.0).unwrap()[..2], [64, 10]);
+        // Within half a pixel outside, the edge pixel; beyond, nothing.
+        assert_eq!(image.sample_bilinear(-0.4, -0.5), Some([0, 10, 255, 1]));
+        assert_eq!(image.sample_bilinear(2.5, 1.5), Some([0, 0, 0, 0]));
+        assert_eq!(image.sample_bilinear(-0.51, 0.0), None);
+        assert_eq!(image.sample_bilinear(0.0, 1.6), None);
+        assert_eq!(image.sample_bilinear(f64::NAN, 0.0), None);
+        assert_eq!(image.sample_bilinear(1e300, 0.0), None);
+        // Exactly on a pixel, its own value.
+        assert_eq!(image.sample_bilinear(0.0, 1.0), Some([255, 20, 255, 3]));
     }
 }

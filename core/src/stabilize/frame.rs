@@ -34,15 +34,7 @@ pub fn stabilize_picture(
     }
     let mesh = SourceMesh::new(plan, MESH_STEP);
     let mut out = RgbaImage::new(got.0, got.1);
-    out.fill_rows(threads, |y, row| {
-        for x in 0..got.0 {
-            let color = mesh
-                .position(plan, x, y)
-                .and_then(|p| picture.sample_bilinear(p[0], p[1]))
-                .unwrap_or([0, 0, 0, 0]);
-            row[x as usize * 4..x as usize * 4 + 4].copy_from_slice(&color);
-        }
-    });
+    out.fill_rows(threads, |y, row| mesh.fill_row(plan, picture, y, row));
     Ok(out)
 }
 
@@ -82,36 +74,62 @@ impl SourceMesh {
         }
     }
 
-    /// Where output pixel (x, y) samples: interpolated between its cell's
-    /// corners, or exact when a corner misses the lens.
-    fn position(&self, plan: &FramePlan, x: u32, y: u32) -> Option<[f64; 2]> {
+    /// Where each pixel of output row `y` samples, in order, handed to
+    /// `each` with its column: interpolated between its cell's corners, or
+    /// exact where a corner misses the lens (`None` where the ray misses
+    /// it). The cell and its corners are looked up once per cell.
+    fn row_positions(&self, plan: &FramePlan, y: u32, mut each: impl FnMut(u32, Option<[f64; 2]>)) {
+        let width = plan.size.0;
+        let exact = |xs: std::ops::Range<u32>, each: &mut dyn FnMut(u32, Option<[f64; 2]>)| {
+            for x in xs {
+                each(x, plan.source_position(f64::from(x), f64::from(y)));
+            }
+        };
         // Nodes lie every `step` px but the last (at the edge): a division
         // finds the cell, the last cell taking the remainder.
-        let cell =
-            |nodes: &[u32], p: u32| ((p / self.step) as usize).min(nodes.len().saturating_sub(2));
-        let (i, j) = (cell(&self.xs, x), cell(&self.ys, y));
-        let (Some(&x1), Some(&y1)) = (self.xs.get(i + 1), self.ys.get(j + 1)) else {
-            return plan.source_position(f64::from(x), f64::from(y));
-        };
-        let (x0, y0) = (self.xs[i], self.ys[j]);
+        let j = ((y / self.step) as usize).min(self.ys.len().saturating_sub(2));
         let w = self.xs.len();
-        let corners = [
-            self.nodes[j * w + i],
-            self.nodes[j * w + i + 1],
-            self.nodes[(j + 1) * w + i],
-            self.nodes[(j + 1) * w + i + 1],
-        ];
-        let [Some(a), Some(b), Some(c), Some(d)] = corners else {
-            return plan.source_position(f64::from(x), f64::from(y));
+        let (Some(&y1), true) = (self.ys.get(j + 1), w >= 2) else {
+            return exact(0..width, &mut each);
         };
-        let tx = f64::from(x - x0) / f64::from((x1 - x0).max(1));
+        let y0 = self.ys[j];
         let ty = f64::from(y - y0) / f64::from((y1 - y0).max(1));
-        let mix = |k: usize| {
-            let top = a[k] + (b[k] - a[k]) * tx;
-            let bottom = c[k] + (d[k] - c[k]) * tx;
-            top + (bottom - top) * ty
-        };
-        Some([mix(0), mix(1)])
+        for i in 0..w - 1 {
+            let (x0, x1) = (self.xs[i], self.xs[i + 1]);
+            // The last cell holds its right edge too.
+            let end = if i + 2 == w { width } else { x1 };
+            let corners = [
+                self.nodes[j * w + i],
+                self.nodes[j * w + i + 1],
+                self.nodes[(j + 1) * w + i],
+                self.nodes[(j + 1) * w + i + 1],
+            ];
+            let [Some(a), Some(b), Some(c), Some(d)] = corners else {
+                exact(x0..end, &mut each);
+                continue;
+            };
+            let span = f64::from((x1 - x0).max(1));
+            for x in x0..end {
+                let tx = f64::from(x - x0) / span;
+                let mix = |k: usize| {
+                    let top = a[k] + (b[k] - a[k]) * tx;
+                    let bottom = c[k] + (d[k] - c[k]) * tx;
+                    top + (bottom - top) * ty
+                };
+                each(x, Some([mix(0), mix(1)]));
+            }
+        }
+    }
+
+    /// Output row `y` (RGBA, `row`): each pixel sampled from `picture`
+    /// where it lands, transparent where that is off the lens or picture.
+    fn fill_row(&self, plan: &FramePlan, picture: &RgbaImage, y: u32, row: &mut [u8]) {
+        self.row_positions(plan, y, |x, p| {
+            let color = p
+                .and_then(|p| picture.sample_bilinear(p[0], p[1]))
+                .unwrap_or([0, 0, 0, 0]);
+            row[x as usize * 4..x as usize * 4 + 4].copy_from_slice(&color);
+        });
     }
 }
 
@@ -135,18 +153,23 @@ mod tests {
         let plan = s.plan(&clip, 3).unwrap();
         let mesh = SourceMesh::new(&plan, MESH_STEP);
         let mut worst = 0.0f64;
+        let mut seen = 0;
         for y in (0..size.1).step_by(3) {
-            for x in (0..size.0).step_by(3) {
-                match (
-                    mesh.position(&plan, x, y),
-                    plan.source_position(f64::from(x), f64::from(y)),
-                ) {
+            let mut next = 0;
+            mesh.row_positions(&plan, y, |x, p| {
+                // Every pixel of the row, once, in order.
+                assert_eq!(x, next);
+                next += 1;
+                seen += 1;
+                match (p, plan.source_position(f64::from(x), f64::from(y))) {
                     (Some(a), Some(b)) => worst = worst.max((a[0] - b[0]).hypot(a[1] - b[1])),
                     (None, None) => {}
                     other => panic!("({x}, {y}): {other:?}"),
                 }
-            }
+            });
+            assert_eq!(next, size.0);
         }
+        assert!(seen > 0);
         assert!(
             worst < 0.01,
             "the mesh is {worst} px from the exact position"
