@@ -152,15 +152,25 @@ pub fn pixel_axes(painter: &egui::Painter, rect: Rect, size: [f64; 2]) {
     }
 }
 
+/// A map's value in words: a count as the whole number it is, anything else
+/// to four significant digits.
+pub fn value_text(v: f64) -> String {
+    if v.is_finite() && v.fract() == 0.0 && v.abs() < 1e9 {
+        format!("{v:.0}")
+    } else {
+        super::plot::significant(v)
+    }
+}
+
 /// A horizontal colour bar over `scale`, its ends labelled in `unit`.
 pub fn colour_bar(ui: &mut egui::Ui, scale: Scale, unit: &str) {
     let low = if scale.log {
-        format!("≤ {:.4}", scale.low)
+        format!("≤ {}", value_text(scale.low))
     } else {
         "0".to_owned()
     };
     let kind = if scale.log { "logarithmic" } else { "linear" };
-    let high = format!("≥ {:.4} {unit} ({kind})", scale.high);
+    let high = format!("≥ {} {unit} ({kind})", value_text(scale.high));
     colorbar::bar(ui, 200.0, map_colour, &low, &high);
 }
 
@@ -173,6 +183,15 @@ pub fn map_colour(t: f64) -> Color32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn counts_read_as_whole_numbers_and_the_rest_to_four_digits() {
+        assert_eq!(value_text(13.0), "13");
+        assert_eq!(value_text(0.0), "0");
+        assert_eq!(value_text(2.2696), "2.270");
+        assert_eq!(value_text(0.012345), "0.01235");
+        assert_eq!(value_text(f64::NAN), "–");
+    }
 
     #[test]
     fn the_log_scale_spans_the_middle_of_the_values_and_places_them_in_order() {

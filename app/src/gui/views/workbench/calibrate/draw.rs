@@ -130,7 +130,10 @@ fn value_under(
         "at ({:.0}, {:.0}) px: {}",
         f64::from(u.x) * size[0],
         f64::from(u.y) * size[1],
-        value.map_or_else(|| "no value here".to_owned(), |v| format!("{v:.4} {unit}"))
+        value.map_or_else(
+            || "no value here".to_owned(),
+            |v| format!("{} {unit}", heat::value_text(v))
+        )
     )
 }
 
