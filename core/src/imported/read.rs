@@ -483,23 +483,42 @@ mod tests {
         bytes
     }
 
+    /// The refusal `bytes` gets from the screen, in words.
+    fn refusal(bytes: &[u8]) -> String {
+        match screen_insta360_trailer("x", &bytes) {
+            Err(ImportError::Unsafe(why)) => why,
+            other => panic!("{other:?}"),
+        }
+    }
+
     #[test]
     fn an_insta360_trailer_claiming_more_than_the_file_is_refused_before_parsing() {
-        // The fuzzer's 96-byte input made the parser zero 4 GB for a record.
-        let mut bytes = trailer(16, &[], Some(1000));
-        let record = bytes.len() - 78;
-        bytes[record..record + 6].copy_from_slice(&[1, 2, 0xf0, 0xff, 0xff, 0xff]);
+        // The fuzzer's 96-byte inputs: a trailer size past the file, and a
+        // record claiming 4 GB, which the parser would zero before reading.
+        let bytes = trailer(16, &[], Some(1000));
         let source: &[u8] = &bytes;
         match read_camera("fuzz.mp4", &source) {
             Err(ImportError::Unsafe(why)) => assert!(why.contains("Insta360 trailer"), "{why}"),
             other => panic!("{other:?}"),
         }
-        // A trailer that claims more than the file holds.
-        let bytes = trailer(16, &[], Some(1 << 20));
-        match screen_insta360_trailer("x", &&bytes[..]) {
-            Err(ImportError::Unsafe(why)) => assert!(why.contains("more than the file's"), "{why}"),
-            other => panic!("{other:?}"),
-        }
+        assert!(refusal(&bytes).contains("claims 1000 bytes, more than the file's 88"));
+        // A trailer size within the file, its first record's size past it.
+        let mut bytes = trailer(200, &[], Some(150));
+        let record = bytes.len() - 78;
+        bytes[record..record + 6].copy_from_slice(&[1, 2, 0xf0, 0xff, 0xff, 0xff]);
+        let why = refusal(&bytes);
+        assert!(
+            why.contains("has a record of 4294967280 bytes at byte 194"),
+            "{why}"
+        );
+        // Records of no size, more of them than any camera writes (the walk,
+        // like the parser's, stops one record short of the trailer size this
+        // fixture writes, hence two past the limit).
+        let empty: Vec<(u8, u8, Vec<u8>)> = (0..INSTA360_MAX_RECORDS + 2)
+            .map(|_| (0, 0, vec![]))
+            .collect();
+        let why = refusal(&trailer(0, &empty, None));
+        assert!(why.contains("more than 4096 records"), "{why}");
     }
 
     #[test]
