@@ -7,9 +7,9 @@
 
 use std::time::Instant;
 
-use gyrolens::gui::views::preview::renderer::{
-    LineTable, Offscreen, Overlay, UndistortRenderer, Uniforms, headless_render_state,
-};
+use gyrolens::gpu::device::{Preference, open};
+use gyrolens::gpu::offscreen::Offscreen;
+use gyrolens::gpu::pipeline::{LineTable, Overlay, UndistortRenderer, Uniforms};
 use gyrolens_core::lens::{Intrinsics, Lens, Model};
 use gyrolens_core::render::target::{FlatTarget, synthetic_target};
 use gyrolens_core::stabilize::plan::{StabilizeSettings, Stabilizer};
@@ -29,7 +29,7 @@ fn median(runs: usize, mut f: impl FnMut()) -> f64 {
 }
 
 fn main() {
-    let state = match headless_render_state() {
+    let state = match open(Preference::Software) {
         Ok(s) => s,
         Err(e) => {
             println!("notice: {e}; the preview benchmark is skipped");

@@ -6,6 +6,7 @@
 
 pub mod cli;
 pub mod commands;
+pub mod gpu;
 pub mod gui;
 pub mod progress;
 pub mod theme;

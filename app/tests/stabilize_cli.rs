@@ -149,3 +149,77 @@ fn frames_go_to_a_folder_of_pngs_and_the_arguments_are_checked() {
         "the clip is untouched"
     );
 }
+
+#[test]
+fn the_gpu_stabilizes_a_clip_as_the_cpu_does() {
+    use gyrolens::gpu::device::{Preference, open};
+    use gyrolens_core::images::rgba::RgbaImage;
+
+    if let Err(e) = open(Preference::Hardware) {
+        // `.ci/run` installs Mesa's lavapipe: there the GPU path is always tried.
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "no wgpu adapter on CI: {e}"
+        );
+        println!("notice: {e}; the GPU remap is not tried here");
+        return;
+    }
+    let d = dir().join("devices");
+    std::fs::create_dir_all(&d).unwrap();
+    let clip = d.join("vibrating.mp4");
+    render(&clip, &[]);
+    let mut residuals = Vec::new();
+    for device in ["gpu", "cpu"] {
+        let out = d.join(format!("{device}/"));
+        let r = run(&[
+            "stabilize",
+            clip.to_str().unwrap(),
+            "--device",
+            device,
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(r.code, Some(0), "{device}: {}", r.stderr);
+        let says = format!("remapping on the {}", device.to_uppercase());
+        assert!(r.stdout.contains(&says), "{device}: {}", r.stdout);
+        residuals.push(residual(&r.stdout));
+    }
+    // Every frame: the colours where both cover within half a level on
+    // average, and the coverage edge (rays that leave the lens or picture)
+    // at most a line of pixels apart.
+    let (mut frames, mut worst) = (0, (0.0f64, 0usize));
+    for entry in std::fs::read_dir(d.join("cpu")).unwrap() {
+        let path = entry.unwrap().path();
+        let cpu = RgbaImage::read_png(&path).unwrap();
+        let gpu = RgbaImage::read_png(&d.join("gpu").join(path.file_name().unwrap())).unwrap();
+        assert_eq!((cpu.width, cpu.height), (gpu.width, gpu.height));
+        let (mut sum, mut both, mut one) = (0u64, 0usize, 0usize);
+        for (a, b) in cpu.data.chunks_exact(4).zip(gpu.data.chunks_exact(4)) {
+            match (a[3] > 0, b[3] > 0) {
+                (true, true) => {
+                    both += 1;
+                    sum += (0..3).map(|k| u64::from(a[k].abs_diff(b[k]))).sum::<u64>();
+                }
+                (false, false) => {}
+                _ => one += 1,
+            }
+        }
+        let mean = sum as f64 / (3.0 * both as f64);
+        let name = path.display();
+        assert!(both > 320 * 240 / 2, "{name}: {both} px covered by both");
+        assert!(mean < 0.5, "{name}: mean difference {mean:.3}/255");
+        assert!(one < 320 + 240, "{name}: {one} px covered by one only");
+        frames += 1;
+        worst = (worst.0.max(mean), worst.1.max(one));
+    }
+    println!(
+        "GPU against CPU: worst frame's mean difference {:.4}/255, at most {} px covered by one",
+        worst.0, worst.1
+    );
+    assert_eq!(frames, 15);
+    // The residual motion measured on either's frames agrees.
+    assert!(
+        (residuals[0] - residuals[1]).abs() < 0.02,
+        "residual {residuals:?} px"
+    );
+}

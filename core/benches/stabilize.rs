@@ -10,7 +10,7 @@ use gyrolens_core::dic::matcher::Settings;
 use gyrolens_core::render::{RenderConfig, Renderer};
 use gyrolens_core::stabilize::frame::stabilize_picture;
 use gyrolens_core::stabilize::plan::{StabilizeSettings, Stabilizer, virtual_turn};
-use gyrolens_core::stabilize::residual::residual_motion;
+use gyrolens_core::stabilize::residual::{ResidualFrame, residual_motion};
 use gyrolens_core::synth::{SynthConfig, synthesize_clip};
 
 /// Median of `runs` timings of `f`, seconds.
@@ -73,8 +73,20 @@ fn main() {
     );
     let turn = virtual_turn(&s, 100, 101).expect("a turn");
     let settings = Settings::default();
+    // Each frame is made ready once and matched against the frames either
+    // side: a frame's cost is making the new one ready and one pair's matches
+    // (the frame before is ready, its spline made by the pair before it).
+    let before = ResidualFrame::new(&sa);
+    residual_motion(
+        &before,
+        &ResidualFrame::new(&sb),
+        &pb.output,
+        &turn,
+        &settings,
+    );
     let residual = median(7, || {
-        residual_motion(&sa, &sb, &pb.output, &turn, &settings).expect("matches");
+        let after = ResidualFrame::new(&sb);
+        residual_motion(&before, &after, &pb.output, &turn, &settings).expect("matches");
     });
     println!("stabilize, {w}×{h}, {threads} threads:");
     println!(
@@ -90,7 +102,7 @@ fn main() {
         1.0 / exact
     );
     println!(
-        "  residual motion of a frame pair: {:.1} ms",
+        "  residual motion of a frame pair (the new frame made ready, then matched): {:.1} ms",
         residual * 1e3
     );
 }

@@ -11,7 +11,7 @@ use gyrolens_core::images::rgba::RgbaImage;
 use gyrolens_core::render::{RenderConfig, Renderer};
 use gyrolens_core::stabilize::frame::stabilize_picture;
 use gyrolens_core::stabilize::plan::{FramePlan, StabilizeSettings, Stabilizer};
-use gyrolens_core::stabilize::residual::{ResidualMotion, residual_motion};
+use gyrolens_core::stabilize::residual::{ResidualFrame, ResidualMotion, residual_motion};
 use gyrolens_core::synth::SynthConfig;
 use gyrolens_core::synth::faults::{Fault, Faults};
 use gyrolens_core::synth::motion::MotionPreset;
@@ -72,6 +72,7 @@ impl Rendered {
         let first = stabilize_picture(&self.pictures[0], &self.plan(s, 0), 2).unwrap();
         let plan = self.plan(s, n);
         let later = stabilize_picture(&self.pictures[n], &plan, 2).unwrap();
+        let (first, later) = (ResidualFrame::new(&first), ResidualFrame::new(&later));
         residual_motion(&first, &later, &plan.output, turn, &Settings::default()).expect("matches")
     }
 
@@ -96,8 +97,8 @@ impl Rendered {
         };
         let output = self.plan(s, n).output;
         residual_motion(
-            &crop(0),
-            &crop(n),
+            &ResidualFrame::new(&crop(0)),
+            &ResidualFrame::new(&crop(n)),
             &output,
             &UnitQuaternion::identity(),
             &Settings::default(),

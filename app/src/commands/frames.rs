@@ -8,7 +8,7 @@ use anyhow::anyhow;
 use gyrolens_core::clip::Clip;
 use gyrolens_core::images::rgba::RgbaImage;
 use gyrolens_core::partial::Partial;
-use gyrolens_core::render::encode::{EncoderChoice, VideoWriter};
+use gyrolens_core::render::encode::{EncoderChoice, Preset, VideoWriter};
 
 use crate::Failure;
 
@@ -42,12 +42,12 @@ impl FrameSink {
     }
 
     /// Starts writing pictures of `size` at `fps` to `out`, encoded at
-    /// (crf, encoder) when it is a video.
+    /// (crf, libx264 preset, encoder) when it is a video.
     pub fn open(
         out: &Path,
         size: (u32, u32),
         fps: f64,
-        (crf, encoder): (u8, EncoderChoice),
+        (crf, preset, encoder): (u8, Preset, EncoderChoice),
     ) -> Result<Self, Failure> {
         if Self::is_folder(out)? {
             std::fs::create_dir_all(out)
@@ -56,7 +56,7 @@ impl FrameSink {
         }
         let partial = Partial::reserve(out, "part.mp4")
             .map_err(|e| usage(format!("cannot write beside {}: {e}", out.display())))?;
-        let writer = VideoWriter::create(partial.path(), size.0, size.1, fps, crf, encoder)
+        let writer = VideoWriter::create(partial.path(), size, fps, (crf, preset), encoder)
             .map_err(|e| usage(e.to_string()))?;
         Ok(FrameSink::Video(Box::new(writer), partial))
     }

@@ -470,7 +470,11 @@ pub fn run_undistort_clip(
                 out_path,
                 (out.width, out.height),
                 super::frames::frame_rate(&clip),
-                (18, gyrolens_core::render::encode::EncoderChoice::Auto),
+                (
+                    18,
+                    gyrolens_core::render::encode::Preset::Medium,
+                    gyrolens_core::render::encode::EncoderChoice::Auto,
+                ),
             )?);
         }
         if let Some(sink) = sink.as_mut() {

@@ -8,7 +8,9 @@ use std::path::PathBuf;
 use anyhow::anyhow;
 use gyrolens_core::camera::axes::AxisMapping;
 use gyrolens_core::camera::orientation::OrientationSource;
+use gyrolens_core::render::encode::Preset;
 use gyrolens_core::stabilize::estimates::with_estimates;
+use gyrolens_core::stabilize::frame::{CpuRemap, Remap};
 use gyrolens_core::stabilize::plan::{Readout, StabilizeSettings, Stabilizer};
 use gyrolens_core::stabilize::run::{FrameResidual, stabilize_frames};
 use gyrolens_core::stabilize::smooth::Smoothing;
@@ -17,6 +19,9 @@ use gyrolens_core::verify::pipeline::VerifySettings;
 use super::frames::{FrameSink, frame_rate};
 use super::render::{EncoderArg, direction};
 use crate::Failure;
+use crate::gpu;
+use crate::gpu::device::Preference;
+use crate::gpu::remap::GpuRemap;
 use crate::progress::Reporter;
 
 /// How the virtual camera follows the real one.
@@ -35,6 +40,19 @@ pub enum SourceArg {
     Quaternions,
     /// The raw gyro, integrated under the IMU orientation.
     Gyro,
+}
+
+/// Where the frames are remapped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum DeviceArg {
+    /// A hardware GPU through wgpu when there is one, else the CPU (a
+    /// software rasterizer is slower than the CPU's remap).
+    Auto,
+    /// wgpu on whatever adapter there is, a software rasterizer too (an
+    /// error when there is none).
+    Gpu,
+    /// The CPU.
+    Cpu,
 }
 
 /// What the command line asked for.
@@ -97,10 +115,13 @@ pub struct StabilizeArgs {
     /// Print each frame's residual motion.
     #[arg(long)]
     pub per_frame: bool,
+    /// Where the frames are remapped.
+    #[arg(long, value_enum, default_value_t = DeviceArg::Auto)]
+    pub device: DeviceArg,
     /// Video encoder (for an .mp4 output).
     #[arg(long, value_enum, default_value_t = EncoderArg::Auto)]
     pub encoder: EncoderArg,
-    /// libx264 quality (lower is better).
+    /// libx264 quality (lower is better; its veryfast preset).
     #[arg(long, default_value_t = 18, value_parser = clap::value_parser!(u8).range(0..=51))]
     pub crf: u8,
     /// The video to write (.mp4), or a folder (ending in /, or existing) for PNGs.
@@ -298,6 +319,35 @@ fn summary(residuals: &[FrameResidual], per_frame: bool) -> Vec<String> {
     lines
 }
 
+/// The remap `device` asks for, said on stdout.
+fn remap_on(device: DeviceArg) -> Result<Box<dyn Remap>, Failure> {
+    let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
+    let cpu = || -> Box<dyn Remap> { Box::new(CpuRemap { threads }) };
+    if device == DeviceArg::Cpu {
+        println!("remapping on the CPU ({threads} threads)");
+        return Ok(cpu());
+    }
+    match (device, gpu::device::open(Preference::Hardware)) {
+        (DeviceArg::Auto, Ok(state)) if gpu::device::is_software(&state) => {
+            println!(
+                "remapping on the CPU ({threads} threads): the only GPU adapter, {}, is slower",
+                gpu::device::describe(&state)
+            );
+            Ok(cpu())
+        }
+        (DeviceArg::Auto, Err(e)) => {
+            println!("remapping on the CPU ({threads} threads): {e}");
+            Ok(cpu())
+        }
+        (_, Ok(state)) => {
+            let remap = GpuRemap::new(state);
+            println!("remapping on the GPU ({})", remap.describe());
+            Ok(Box::new(remap))
+        }
+        (_, Err(e)) => Err(Failure::Unreadable(anyhow!("--device gpu: {e}"))),
+    }
+}
+
 /// Runs `gyrolens stabilize`.
 pub fn run(args: &StabilizeArgs) -> Result<(), Failure> {
     super::refuse_overwriting(&args.output, &[&args.clip])?;
@@ -357,11 +407,13 @@ pub fn run(args: &StabilizeArgs) -> Result<(), Failure> {
         &args.output,
         size,
         frame_rate(&clip),
-        (args.crf, args.encoder.choice()),
+        // Written as fast as frames are made: the stabilized clip is a
+        // diagnostic view, and medium would take more than the remap.
+        (args.crf, Preset::VeryFast, args.encoder.choice()),
     )?;
+    let mut remap = remap_on(args.device)?;
     let mut first = Some(first);
     let mut reporter = Reporter::with_unit("stabilizing", "frames");
-    let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
     let residuals = stabilize_frames(
         &clip,
         &stabilizer,
@@ -372,7 +424,7 @@ pub fn run(args: &StabilizeArgs) -> Result<(), Failure> {
         },
         &mut |n, picture| sink.write(n, picture),
         &mut |done, total, _| reporter.count(done, total),
-        threads,
+        remap.as_mut(),
     )
     .map_err(|e| Failure::Unreadable(anyhow!("{name}: {e}")))?;
     drop(reporter);

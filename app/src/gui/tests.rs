@@ -336,7 +336,7 @@ fn recent_files_remember_what_was_opened() {
 /// A wgpu device when an adapter can be had here; image tests skip without
 /// one, but never on CI, where `.ci/run` installs Mesa's software rasterizer.
 pub(crate) fn render_state() -> Option<eframe::egui_wgpu::RenderState> {
-    match crate::gui::views::preview::renderer::headless_render_state() {
+    match crate::gpu::device::open(crate::gpu::device::Preference::Software) {
         Ok(state) => Some(state),
         Err(e) => {
             assert!(

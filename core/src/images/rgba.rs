@@ -195,21 +195,33 @@ impl RgbaImage {
         // and this runs for every pixel of a remap.)
         let x0 = (fx as i64 as f64).clamp(0.0, w - 1.0);
         let y0 = (fy as i64 as f64).clamp(0.0, h - 1.0);
-        let (tx, ty) = ((fx - x0).clamp(0.0, 1.0), (fy - y0).clamp(0.0, 1.0));
-        let (x0, y0) = (x0 as usize, y0 as usize);
-        let (x1, y1) = (
-            (x0 + 1).min(self.width as usize - 1),
-            (y0 + 1).min(self.height as usize - 1),
+        // Single precision from here: the weights' rounding is under 1e-7 of
+        // a level, far below the half level the result is rounded to.
+        let (tx, ty) = (
+            (fx - x0).clamp(0.0, 1.0) as f32,
+            (fy - y0).clamp(0.0, 1.0) as f32,
         );
+        let (x0, y0) = (x0 as usize, y0 as usize);
         let row = self.width as usize * 4;
-        let at = |x: usize, y: usize| &self.data[y * row + x * 4..y * row + x * 4 + 4];
-        let (a, b, c, d) = (at(x0, y0), at(x1, y0), at(x0, y1), at(x1, y1));
+        let (dx, dy) = (
+            if x0 + 1 < self.width as usize { 4 } else { 0 },
+            if y0 + 1 < self.height as usize {
+                row
+            } else {
+                0
+            },
+        );
+        let i = y0 * row + x0 * 4;
+        // One slice, checked once, holds the four neighbours.
+        let block = &self.data[i..i + dy + dx + 4];
+        let texel = |at: usize| -> [f32; 4] { [0, 1, 2, 3].map(|k| f32::from(block[at + k])) };
+        let (a, b, c, d) = (texel(0), texel(dx), texel(dy), texel(dy + dx));
         let mut out = [0u8; 4];
         for k in 0..4 {
-            let top = f64::from(a[k]) * (1.0 - tx) + f64::from(b[k]) * tx;
-            let bottom = f64::from(c[k]) * (1.0 - tx) + f64::from(d[k]) * tx;
+            let top = a[k] + (b[k] - a[k]) * tx;
+            let bottom = c[k] + (d[k] - c[k]) * tx;
             // A weighted mean of levels in 0..=255: half up is `round`.
-            out[k] = (top * (1.0 - ty) + bottom * ty + 0.5) as u8;
+            out[k] = (top + (bottom - top) * ty + 0.5) as u8;
         }
         Some(out)
     }

@@ -34,6 +34,29 @@ pub enum EncoderChoice {
     OpenH264,
 }
 
+/// How hard libx264 works on each frame (OpenH264 has one speed).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Preset {
+    /// libx264's `medium`: the smallest file at the quality (rendered
+    /// ground truth, undistorted clips).
+    #[default]
+    Medium,
+    /// libx264's `veryfast`: under half medium's work per frame at the same
+    /// quality (a tenth larger, about), for outputs written as fast as they
+    /// are made (a stabilized clip: 720p medium takes 88 ms of a core a frame,
+    /// veryfast 39 ms).
+    VeryFast,
+}
+
+impl Preset {
+    fn x264(self) -> &'static str {
+        match self {
+            Preset::Medium => "medium",
+            Preset::VeryFast => "veryfast",
+        }
+    }
+}
+
 /// Why the video could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum EncodeError {
@@ -125,14 +148,13 @@ pub struct VideoWriter {
 
 impl VideoWriter {
     /// Starts writing `path` for frames of `width × height` at `fps`. `crf` is
-    /// libx264's quality (lower is better; 18 is visually lossless); OpenH264
-    /// encodes at the same constant quantizer.
+    /// libx264's quality (lower is better; 18 is visually lossless) at
+    /// `preset`; OpenH264 encodes at the same constant quantizer.
     pub fn create(
         path: &Path,
-        width: u32,
-        height: u32,
+        (width, height): (u32, u32),
         fps: f64,
-        crf: u8,
+        (crf, preset): (u8, Preset),
         choice: EncoderChoice,
     ) -> Result<Self, EncodeError> {
         let ffmpeg = match choice {
@@ -160,7 +182,7 @@ impl VideoWriter {
                         "-c:v",
                         "libx264",
                         "-preset",
-                        "medium",
+                        preset.x264(),
                         "-crf",
                         &crf.to_string(),
                     ])
@@ -176,7 +198,11 @@ impl VideoWriter {
                 let stdin = child.stdin.take();
                 (
                     Backend::Ffmpeg(FfmpegWriter { child, stdin }),
-                    format!("libx264 through {} (crf {crf})", ffmpeg.display()),
+                    format!(
+                        "libx264 through {} (crf {crf}, {})",
+                        ffmpeg.display(),
+                        preset.x264()
+                    ),
                 )
             }
             None => {

@@ -6,7 +6,7 @@
 use std::io::{BufWriter, Write};
 use std::path::Path;
 
-use super::encode::{EncodeError, EncoderChoice, VideoWriter};
+use super::encode::{EncodeError, EncoderChoice, Preset, VideoWriter};
 use super::record::TruthRecord;
 use super::{RenderConfig, Renderer};
 use crate::container::{WriteError, inject};
@@ -83,10 +83,9 @@ pub fn write_clip(
     let video_path = Partial::reserve(out, "video.mp4").map_err(io_err(out))?;
     let mut writer = VideoWriter::create(
         video_path.path(),
-        synth.width,
-        synth.height,
+        (synth.width, synth.height),
         synth.fps,
-        video.crf,
+        (video.crf, Preset::Medium),
         video.encoder,
     )?;
     let encoder = writer.description().to_string();

@@ -18,6 +18,27 @@ use super::plan::{FramePlan, StabilizeError};
 /// rolling shutter: `stabilize::frame::tests`).
 pub const MESH_STEP: u32 = 4;
 
+/// What turns a recorded picture into its stabilized one through a plan: the
+/// CPU here ([`CpuRemap`]), a GPU in the app.
+pub trait Remap {
+    /// `picture` stabilized through `plan` (the same size); output pixels
+    /// whose ray misses the lens or the picture are transparent.
+    fn remap(&mut self, picture: &RgbaImage, plan: &FramePlan) -> Result<RgbaImage, String>;
+}
+
+/// [`stabilize_picture`] on `threads` threads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CpuRemap {
+    /// Threads the rows are shared among.
+    pub threads: usize,
+}
+
+impl Remap for CpuRemap {
+    fn remap(&mut self, picture: &RgbaImage, plan: &FramePlan) -> Result<RgbaImage, String> {
+        stabilize_picture(picture, plan, self.threads).map_err(|e| e.to_string())
+    }
+}
+
 /// `picture` stabilized through `plan`; output pixels whose ray misses the
 /// lens or the picture are transparent.
 pub fn stabilize_picture(

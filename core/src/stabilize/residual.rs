@@ -11,8 +11,57 @@ use crate::images::gray::GrayImage;
 use crate::images::rgba::RgbaImage;
 use crate::lens::Intrinsics;
 
-/// The grid spacing of the matches, px.
+/// The finest grid spacing of the matches, px.
 pub const GRID_SPACING: usize = 40;
+
+/// About how many grid points a frame pair is matched on: pictures larger
+/// than `GRID_SPACING` px apart would give are matched on a coarser grid
+/// (a 1280×720 frame on 78 px). The mean's σ grows as 1/√points, so 150
+/// leave it at a twelfth of the matches' spread, and the matching's cost
+/// stays the same at any resolution.
+pub const GRID_POINTS: usize = 150;
+
+/// The grid spacing for a `width × height` picture, px.
+pub fn grid_spacing(width: usize, height: usize) -> usize {
+    let even = ((width as f64 * height as f64) / GRID_POINTS as f64).sqrt();
+    GRID_SPACING.max(even as usize)
+}
+
+/// A stabilized frame made ready for matching: its levels, their
+/// tables and spline (made once, shared by the pair before and the pair
+/// after), and where it is opaque.
+#[derive(Debug)]
+pub struct ResidualFrame {
+    prepared: Prepared,
+    alpha: Vec<u8>,
+}
+
+impl ResidualFrame {
+    /// `picture` made ready for matching.
+    pub fn new(picture: &RgbaImage) -> Self {
+        Self {
+            prepared: Prepared::new(GrayImage::from_rgba(picture)),
+            alpha: picture.data.chunks_exact(4).map(|p| p[3]).collect(),
+        }
+    }
+
+    fn size(&self) -> (usize, usize) {
+        (self.prepared.image.width, self.prepared.image.height)
+    }
+
+    /// Whether the `side × side` square around `(x, y)` is all opaque.
+    fn opaque(&self, [x, y]: [usize; 2], side: usize) -> bool {
+        let half = side / 2;
+        let (w, h) = self.size();
+        if x < half || y < half || x + half >= w || y + half >= h {
+            return false;
+        }
+        (y - half..=y + half).all(|row| {
+            let start = row * w + x - half;
+            self.alpha[start..start + side].iter().all(|&a| a == 255)
+        })
+    }
+}
 
 /// What the matches between two stabilized frames came to.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -34,21 +83,6 @@ pub struct ResidualMotion {
     pub matched: usize,
     /// Grid points tried (inside both pictures).
     pub points: usize,
-}
-
-/// Whether the `side × side` square around `(x, y)` is all opaque.
-fn opaque(image: &RgbaImage, [x, y]: [usize; 2], side: usize) -> bool {
-    let half = side / 2;
-    let (w, h) = (image.width as usize, image.height as usize);
-    if x < half || y < half || x + half >= w || y + half >= h {
-        return false;
-    }
-    (y - half..=y + half).all(|row| {
-        let start = (row * w + x - half) * 4;
-        image.data[start..start + side * 4]
-            .chunks_exact(4)
-            .all(|p| p[3] == 255)
-    })
 }
 
 /// Where the virtual camera's `turn` (a ray of the first frame to the
@@ -75,28 +109,24 @@ fn expected_displacement(
 /// The residual motion from stabilized frame `a` to `b` (same size), whose
 /// virtual cameras differ by `turn`; `None` when nothing matched.
 pub fn residual_motion(
-    a: &RgbaImage,
-    b: &RgbaImage,
+    a: &ResidualFrame,
+    b: &ResidualFrame,
     output: &Intrinsics,
     turn: &UnitQuaternion<f64>,
     settings: &Settings,
 ) -> Option<ResidualMotion> {
-    if (a.width, a.height) != (b.width, b.height) {
+    if a.size() != b.size() {
         return None;
     }
-    let (w, h) = (a.width as usize, a.height as usize);
-    let points: Vec<[usize; 2]> = grid_points(w, h, GRID_SPACING, settings)
+    let (w, h) = a.size();
+    let points: Vec<[usize; 2]> = grid_points(w, h, grid_spacing(w, h), settings)
         .into_iter()
-        .filter(|&p| opaque(a, p, settings.template) && opaque(b, p, settings.template))
+        .filter(|&p| a.opaque(p, settings.template) && b.opaque(p, settings.template))
         .collect();
     let predicted = |p: [usize; 2]| expected_displacement(output, turn, [p[0] as f64, p[1] as f64]);
-    let (fa, fb) = (
-        Prepared::new(GrayImage::from_rgba(a)),
-        Prepared::new(GrayImage::from_rgba(b)),
-    );
     let field = match_field(
-        &fa,
-        &fb,
+        &a.prepared,
+        &b.prepared,
         &points,
         |p| predicted(p).map_or([0, 0], |d| d.map(|v| v.round() as i64)),
         settings,
@@ -207,7 +237,10 @@ mod tests {
 
     #[test]
     fn a_shift_is_residual_unless_the_virtual_camera_turned_by_it() {
-        let (a, b) = (speckle(320, 240, 0.0), speckle(320, 240, 1.5));
+        let (a, b) = (
+            ResidualFrame::new(&speckle(320, 240, 0.0)),
+            ResidualFrame::new(&speckle(320, 240, 1.5)),
+        );
         let settings = Settings::default();
         let still = UnitQuaternion::identity();
         let r = residual_motion(&a, &b, &output(), &still, &settings).unwrap();
@@ -226,24 +259,47 @@ mod tests {
     fn a_turn_about_the_centre_is_measured_as_roll() {
         let settings = Settings::default();
         let still = UnitQuaternion::identity();
-        let a = speckle(320, 240, 0.0);
+        let a = ResidualFrame::new(&speckle(320, 240, 0.0));
         for turn in [-1.0, 0.6] {
-            let b = speckle_turned(320, 240, 0.0, turn);
+            let b = ResidualFrame::new(&speckle_turned(320, 240, 0.0, turn));
             let r = residual_motion(&a, &b, &output(), &still, &settings).unwrap();
             assert!((r.roll_deg - turn).abs() < 0.03, "{turn}: {r:?}");
             assert!(r.mean_vector_px[0].abs() < 0.05 && r.mean_vector_px[1].abs() < 0.05);
         }
-        let shifted = residual_motion(&a, &speckle(320, 240, 1.5), &output(), &still, &settings);
+        let shifted = residual_motion(
+            &a,
+            &ResidualFrame::new(&speckle(320, 240, 1.5)),
+            &output(),
+            &still,
+            &settings,
+        );
         assert!(shifted.unwrap().roll_deg.abs() < 0.01);
     }
 
     #[test]
+    fn large_pictures_are_matched_on_a_grid_of_about_the_same_count() {
+        assert_eq!(grid_spacing(320, 240), GRID_SPACING);
+        for (w, h) in [(1280, 720), (1920, 1080), (3840, 2160)] {
+            let spacing = grid_spacing(w, h);
+            let points = grid_points(w, h, spacing, &Settings::default()).len();
+            assert!(
+                (GRID_POINTS * 2 / 3..=GRID_POINTS * 4 / 3).contains(&points),
+                "{w}×{h}: {points} points {spacing} px apart"
+            );
+        }
+    }
+
+    #[test]
     fn transparent_borders_are_not_matched() {
-        let a = speckle(320, 240, 0.0);
-        let mut b = a.clone();
-        for p in b.data.chunks_exact_mut(4).take(320 * 120) {
+        let picture = speckle(320, 240, 0.0);
+        let mut half_clear = picture.clone();
+        for p in half_clear.data.chunks_exact_mut(4).take(320 * 120) {
             p[3] = 0;
         }
+        let (a, b) = (
+            ResidualFrame::new(&picture),
+            ResidualFrame::new(&half_clear),
+        );
         let all = residual_motion(
             &a,
             &a,
@@ -269,7 +325,7 @@ mod tests {
         assert!(
             residual_motion(
                 &a,
-                &RgbaImage::new(10, 10),
+                &ResidualFrame::new(&RgbaImage::new(10, 10)),
                 &output(),
                 &UnitQuaternion::identity(),
                 &Settings::default()

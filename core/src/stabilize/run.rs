@@ -6,9 +6,9 @@ use crate::clip::Clip;
 use crate::dic::matcher::Settings;
 use crate::images::rgba::RgbaImage;
 
-use super::frame::stabilize_picture;
+use super::frame::Remap;
 use super::plan::{StabilizeError, Stabilizer, virtual_turn};
-use super::residual::{ResidualMotion, residual_motion};
+use super::residual::{ResidualFrame, ResidualMotion, residual_motion};
 
 /// One stabilized frame's residual motion against the one before.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -33,6 +33,14 @@ pub enum RunError {
         /// What went wrong.
         message: String,
     },
+    /// The frame could not be remapped (the GPU failed, say).
+    #[error("frame {frame}: remapping: {message}")]
+    Remap {
+        /// The frame, 1-based.
+        frame: usize,
+        /// What went wrong.
+        message: String,
+    },
     /// The stabilized frame could not be handed on.
     #[error("frame {frame}: {message}")]
     Output {
@@ -44,7 +52,7 @@ pub enum RunError {
 }
 
 /// Stabilizes `frames` (0-based) of `clip`, whose pictures `picture(n)`
-/// supplies, handing each to `output(n, picture)` and calling
+/// supplies, through `remap`, handing each to `output(n, picture)` and calling
 /// `progress(done, total, residual)` after each (the residual motion against
 /// the frame before; `None` for the first); the residual motions, in order.
 #[allow(clippy::too_many_arguments)]
@@ -55,11 +63,12 @@ pub fn stabilize_frames(
     picture: &mut dyn FnMut(usize) -> Result<RgbaImage, String>,
     output: &mut dyn FnMut(usize, &RgbaImage) -> Result<(), String>,
     progress: &mut dyn FnMut(usize, usize, Option<&FrameResidual>),
-    threads: usize,
+    remap: &mut dyn Remap,
 ) -> Result<Vec<FrameResidual>, RunError> {
     let total = frames.len();
     let mut residuals = Vec::new();
-    let mut previous: Option<(usize, RgbaImage)> = None;
+    // The frame before, made ready for matching once for both its pairs.
+    let mut previous: Option<(usize, ResidualFrame)> = None;
     let settings = Settings::default();
     for (done, n) in frames.enumerate() {
         let recorded = picture(n).map_err(|message| RunError::Decode {
@@ -67,20 +76,25 @@ pub fn stabilize_frames(
             message,
         })?;
         let plan = stabilizer.plan(clip, n)?;
-        let stabilized = stabilize_picture(&recorded, &plan, threads)?;
+        let stabilized = remap
+            .remap(&recorded, &plan)
+            .map_err(|message| RunError::Remap {
+                frame: n + 1,
+                message,
+            })?;
         output(n, &stabilized).map_err(|message| RunError::Output {
             frame: n + 1,
             message,
         })?;
+        let frame = ResidualFrame::new(&stabilized);
         let residual = previous.as_ref().map(|(p, before)| FrameResidual {
             frame: n,
-            motion: virtual_turn(stabilizer, *p, n).and_then(|turn| {
-                residual_motion(before, &stabilized, &plan.output, &turn, &settings)
-            }),
+            motion: virtual_turn(stabilizer, *p, n)
+                .and_then(|turn| residual_motion(before, &frame, &plan.output, &turn, &settings)),
         });
         progress(done + 1, total, residual.as_ref());
         residuals.extend(residual);
-        previous = Some((n, stabilized));
+        previous = Some((n, frame));
     }
     Ok(residuals)
 }

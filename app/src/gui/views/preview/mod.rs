@@ -21,9 +21,10 @@ use gyrolens_core::lens::undistort::{output_intrinsics, source_position};
 use gyrolens_core::media::frames::DecoderPreference;
 
 use self::picture::{Made, PictureChoice, PictureKey, make};
-use self::renderer::{Overlay, PreviewCallback, Uniforms};
+use self::renderer::PreviewCallback;
 use self::stabilized::{Ready, Stabilized};
 use super::{View, ViewContext};
+use crate::gpu::pipeline::{Overlay, Uniforms};
 use crate::gui::state::document::Document;
 use crate::gui::task::{Keyed, Task};
 use crate::gui::widgets::layout;

@@ -11,12 +11,13 @@ use egui_plot::{Line, Plot, PlotPoints, VLine};
 use gyrolens_core::camera::orientation::OrientationSource;
 use gyrolens_core::media::frames::DecoderPreference;
 use gyrolens_core::stabilize::estimates::with_estimates;
+use gyrolens_core::stabilize::frame::CpuRemap;
 use gyrolens_core::stabilize::plan::{FramePlan, StabilizeSettings, Stabilizer};
 use gyrolens_core::stabilize::run::{FrameResidual, stabilize_frames};
 use gyrolens_core::stabilize::smooth::Smoothing;
 use gyrolens_core::verify::pipeline::VerifyReport;
 
-use super::renderer::LineTable;
+use crate::gpu::pipeline::LineTable;
 use crate::gui::state::document::{Document, Source};
 use crate::gui::state::frames::{SharedFrames, decode_frame};
 use crate::gui::task::Task;
@@ -286,7 +287,7 @@ impl Stabilized {
                         progress.set(n + 1, count);
                         repaint.request_repaint();
                     },
-                    threads,
+                    &mut CpuRemap { threads },
                 )
                 .map(|_| ())
                 .map_err(|e| {

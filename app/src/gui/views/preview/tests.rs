@@ -6,7 +6,8 @@ use gyrolens_core::lens::projection::angle_of;
 use gyrolens_core::lens::undistort::{output_intrinsics, source_position, undistort};
 use gyrolens_core::lens::{Intrinsics, Lens, Model};
 
-use super::renderer::{Overlay, Uniforms, render_offscreen};
+use crate::gpu::offscreen::render_offscreen;
+use crate::gpu::pipeline::{Overlay, Uniforms};
 use crate::gui::tests::render_state;
 
 /// A 640×360 picture with detail at every scale: the demo clip's first frame.
@@ -159,7 +160,7 @@ fn the_shader_stabilizes_as_the_cpu_does() {
     use gyrolens_core::synth::motion::MotionPreset;
     use gyrolens_core::synth::{SynthConfig, synthesize_clip};
 
-    use super::renderer::LineTable;
+    use crate::gpu::pipeline::LineTable;
 
     let Some(state) = render_state() else { return };
     let (w, h) = (320, 240);
