@@ -69,11 +69,14 @@ impl Partial {
             Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
             _ => PathBuf::from("."),
         };
-        let file = tempfile::Builder::new()
-            .prefix(&format!(".{name}."))
-            .suffix(&format!(".{suffix}"))
-            .rand_bytes(8)
-            .tempfile_in(folder)?;
+        let (prefix, suffix) = (format!(".{name}."), format!(".{suffix}"));
+        let mut builder = tempfile::Builder::new();
+        builder.prefix(&prefix).suffix(&suffix).rand_bytes(8);
+        // A temporary file is made private (0600); the output it becomes is
+        // created as any other, 0666 under the user's umask (0644, mostly).
+        #[cfg(unix)]
+        builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
+        let file = builder.tempfile_in(folder)?;
         let (file, path) = file.into_parts();
         if let Ok(mut open) = UNFINISHED.lock() {
             open.push(path.to_path_buf());
@@ -190,6 +193,22 @@ mod tests {
             .map(|e| e.file_name().to_string_lossy().into_owned())
             .filter(|n| n.starts_with('.'))
             .collect()
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn an_output_is_as_readable_as_any_new_file() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = std::env::temp_dir().join(format!("gyrolens-mode-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+        let plain = dir.join("plain.txt");
+        std::fs::File::create(&plain).unwrap();
+        let written = dir.join("written.json");
+        write_complete(&written, b"{}", &[]).unwrap();
+        // Under the usual umask (022) both are 0644; a temporary file is 0600.
+        assert_eq!(mode(&written), mode(&plain), "{:o}", mode(&written));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
