@@ -184,6 +184,7 @@ impl RgbaImage {
 
     /// Bilinear sample in OpenCV's pixel convention (pixel (i, j)'s centre is at
     /// (i, j)); `None` more than half a pixel outside the image.
+    #[inline]
     pub fn sample_bilinear(&self, x: f64, y: f64) -> Option<[u8; 4]> {
         let (fx, fy) = (x, y);
         let (w, h) = (f64::from(self.width), f64::from(self.height));
@@ -214,7 +215,15 @@ impl RgbaImage {
         let i = y0 * row + x0 * 4;
         // One slice, checked once, holds the four neighbours.
         let block = &self.data[i..i + dy + dx + 4];
-        let texel = |at: usize| -> [f32; 4] { [0, 1, 2, 3].map(|k| f32::from(block[at + k])) };
+        // Written out: an array `map` here is a call per texel, not inlined.
+        let texel = |at: usize| -> [f32; 4] {
+            [
+                f32::from(block[at]),
+                f32::from(block[at + 1]),
+                f32::from(block[at + 2]),
+                f32::from(block[at + 3]),
+            ]
+        };
         let (a, b, c, d) = (texel(0), texel(dx), texel(dy), texel(dy + dx));
         let mut out = [0u8; 4];
         for k in 0..4 {

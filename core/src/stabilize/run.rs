@@ -55,6 +55,11 @@ pub enum RunError {
 /// supplies, through `remap`, handing each to `output(n, picture)` and calling
 /// `progress(done, total, residual)` after each (the residual motion against
 /// the frame before; `None` for the first); the residual motions, in order.
+///
+/// A frame's residual is measured on a thread of its own while the next
+/// frame is decoded and remapped (the two overlap; each waits for the other
+/// at most once a frame), so `progress` hears of a frame once the next one
+/// is remapped, or at the end.
 #[allow(clippy::too_many_arguments)]
 pub fn stabilize_frames(
     clip: &Clip,
@@ -67,34 +72,66 @@ pub fn stabilize_frames(
 ) -> Result<Vec<FrameResidual>, RunError> {
     let total = frames.len();
     let mut residuals = Vec::new();
-    // The frame before, made ready for matching once for both its pairs.
-    let mut previous: Option<(usize, ResidualFrame)> = None;
     let settings = Settings::default();
-    for (done, n) in frames.enumerate() {
-        let recorded = picture(n).map_err(|message| RunError::Decode {
-            frame: n + 1,
-            message,
-        })?;
-        let plan = stabilizer.plan(clip, n)?;
-        let stabilized = remap
-            .remap(&recorded, &plan)
-            .map_err(|message| RunError::Remap {
+    std::thread::scope(|scope| {
+        // The frame before's matching: its residual, and the frame made ready
+        // for matching once for both its pairs.
+        let mut pending: Option<std::thread::ScopedJoinHandle<'_, Measured>> = None;
+        let mut finish = |pending: Option<std::thread::ScopedJoinHandle<'_, Measured>>,
+                          residuals: &mut Vec<FrameResidual>|
+         -> Option<(usize, ResidualFrame)> {
+            let measured = pending?.join().ok()?;
+            progress(measured.done, total, measured.residual.as_ref());
+            residuals.extend(measured.residual);
+            Some(measured.frame)
+        };
+        for (done, n) in frames.enumerate() {
+            let recorded = picture(n).map_err(|message| RunError::Decode {
                 frame: n + 1,
                 message,
             })?;
-        output(n, &stabilized).map_err(|message| RunError::Output {
-            frame: n + 1,
-            message,
-        })?;
-        let frame = ResidualFrame::new(&stabilized);
-        let residual = previous.as_ref().map(|(p, before)| FrameResidual {
-            frame: n,
-            motion: virtual_turn(stabilizer, *p, n)
-                .and_then(|turn| residual_motion(before, &frame, &plan.output, &turn, &settings)),
-        });
-        progress(done + 1, total, residual.as_ref());
-        residuals.extend(residual);
-        previous = Some((n, frame));
-    }
-    Ok(residuals)
+            let plan = stabilizer.plan(clip, n)?;
+            let stabilized = remap
+                .remap(&recorded, &plan)
+                .map_err(|message| RunError::Remap {
+                    frame: n + 1,
+                    message,
+                })?;
+            output(n, &stabilized).map_err(|message| RunError::Output {
+                frame: n + 1,
+                message,
+            })?;
+            let previous = finish(pending.take(), &mut residuals);
+            let turn = previous
+                .as_ref()
+                .map(|(p, _)| virtual_turn(stabilizer, *p, n));
+            let output_camera = plan.output;
+            pending = Some(scope.spawn(move || {
+                let frame = ResidualFrame::new(&stabilized);
+                let residual = previous.zip(turn).map(|((_, before), turn)| FrameResidual {
+                    frame: n,
+                    motion: turn.and_then(|turn| {
+                        residual_motion(&before, &frame, &output_camera, &turn, &settings)
+                    }),
+                });
+                Measured {
+                    done: done + 1,
+                    residual,
+                    frame: (n, frame),
+                }
+            }));
+        }
+        finish(pending.take(), &mut residuals);
+        Ok(residuals)
+    })
+}
+
+/// A frame's matching, done.
+struct Measured {
+    /// Frames done with it.
+    done: usize,
+    /// Its residual against the frame before (`None` for the first).
+    residual: Option<FrameResidual>,
+    /// The frame (0-based), ready for the next pair.
+    frame: (usize, ResidualFrame),
 }
