@@ -403,6 +403,8 @@ pub fn run(args: &StabilizeArgs) -> Result<(), Failure> {
         range.end,
         describe(stabilizer.settings())
     );
+    // The device first: a GPU asked for and missing leaves no output behind.
+    let mut remap = remap_on(args.device)?;
     let mut sink = FrameSink::open(
         &args.output,
         size,
@@ -411,7 +413,6 @@ pub fn run(args: &StabilizeArgs) -> Result<(), Failure> {
         // diagnostic view, and medium would take more than the remap.
         (args.crf, Preset::VeryFast, args.encoder.choice()),
     )?;
-    let mut remap = remap_on(args.device)?;
     let mut first = Some(first);
     let mut reporter = Reporter::with_unit("stabilizing", "frames");
     let residuals = stabilize_frames(
