@@ -397,6 +397,17 @@ fn a_folder_of_stills_is_calibrated_judged_and_exported() {
     let settings = SessionSettings::new(board(), vec![Kind::Fisheye, Kind::Generic { terms: 5 }]);
     let mut steps = 0;
     let report = run_session(&mut pictures, &settings, &mut |_, _, _| steps += 1).expect("a run");
+    // Stills carry no times: a rolling-shutter fit asked of them is refused,
+    // not quietly skipped.
+    let timed = SessionSettings {
+        rolling_shutter: gyrolens_core::calibrate::session::RollingShutter::On,
+        ..settings.clone()
+    };
+    let refused = run_session(&mut pictures, &timed, &mut |_, _, _| ()).unwrap_err();
+    assert!(
+        refused.to_string().contains("cannot be fitted from stills"),
+        "{refused}"
+    );
     assert!(steps >= 11);
     assert_eq!(report.size, [640, 360]);
     assert_eq!(report.views.len(), 8);

@@ -207,6 +207,11 @@ pub enum SessionError {
     /// No model was asked for.
     #[error("no model to fit")]
     NoModel,
+    /// A rolling shutter was to be fitted from stills.
+    #[error(
+        "a rolling shutter cannot be fitted from stills: they carry no capture times (calibrate from a video, or leave the rolling shutter on auto or off)"
+    )]
+    StillsHaveNoTimes,
 }
 
 /// A picture's size, px.
@@ -262,6 +267,9 @@ pub fn run_session(
     progress: &mut dyn FnMut(Stage, usize, usize),
 ) -> Result<SessionReport, SessionError> {
     let first_kind = *settings.kinds.first().ok_or(SessionError::NoModel)?;
+    if settings.rolling_shutter == RollingShutter::On && !pictures.is_video() {
+        return Err(SessionError::StillsHaveNoTimes);
+    }
     let mut size: Option<[u32; 2]> = None;
     let mut searched = Vec::new();
     let mut found_views: Vec<(usize, BoardView)> = Vec::new();
