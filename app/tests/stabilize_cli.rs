@@ -192,19 +192,8 @@ fn the_gpu_stabilizes_a_clip_as_the_cpu_does() {
         let path = entry.unwrap().path();
         let cpu = RgbaImage::read_png(&path).unwrap();
         let gpu = RgbaImage::read_png(&d.join("gpu").join(path.file_name().unwrap())).unwrap();
-        assert_eq!((cpu.width, cpu.height), (gpu.width, gpu.height));
-        let (mut sum, mut both, mut one) = (0u64, 0usize, 0usize);
-        for (a, b) in cpu.data.chunks_exact(4).zip(gpu.data.chunks_exact(4)) {
-            match (a[3] > 0, b[3] > 0) {
-                (true, true) => {
-                    both += 1;
-                    sum += (0..3).map(|k| u64::from(a[k].abs_diff(b[k]))).sum::<u64>();
-                }
-                (false, false) => {}
-                _ => one += 1,
-            }
-        }
-        let mean = sum as f64 / (3.0 * both as f64);
+        let gyrolens_testkit::compare::Agreement { mean, both, one } =
+            gyrolens_testkit::compare::agreement(&cpu, &gpu);
         let name = path.display();
         assert!(both > 320 * 240 / 2, "{name}: {both} px covered by both");
         assert!(mean < 0.5, "{name}: mean difference {mean:.3}/255");

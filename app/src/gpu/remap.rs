@@ -11,7 +11,7 @@ use super::offscreen::Offscreen;
 use super::pipeline::{LineTable, UndistortRenderer, Uniforms};
 
 /// Stabilizes frames on a wgpu device (f32 where the CPU remap works in f64:
-/// the two agree within half a level on average, `app/tests/stabilize_gpu.rs`).
+/// the two agree within half a level on average, `app/tests/stabilize_cli.rs`).
 pub struct GpuRemap {
     state: egui_wgpu::RenderState,
     renderer: UndistortRenderer,

@@ -212,21 +212,8 @@ fn the_shader_stabilizes_as_the_cpu_does() {
         )
         .unwrap();
         // Pixels both cover, and how many only one does (the coverage edge).
-        let (mut sum, mut both, mut one) = (0u64, 0usize, 0usize);
-        for y in 0..h {
-            for x in 0..w {
-                let (a, b) = (cpu.pixel(x, y), gpu.pixel(x, y));
-                match (a[3] > 0, b[3] > 0) {
-                    (true, true) => {
-                        both += 1;
-                        sum += (0..3).map(|k| u64::from(a[k].abs_diff(b[k]))).sum::<u64>();
-                    }
-                    (false, false) => {}
-                    _ => one += 1,
-                }
-            }
-        }
-        let mean = sum as f64 / (both as f64 * 3.0);
+        let gyrolens_testkit::compare::Agreement { mean, both, one } =
+            gyrolens_testkit::compare::agreement(&cpu, &gpu);
         println!(
             "{smoothing:?}, fov {fov}: mean {mean:.4}/255 over {both} px, {one} on one side only"
         );
