@@ -112,6 +112,11 @@ impl GyrolensApp {
         if let Some(state) = render_state {
             super::views::preview::renderer::install(state);
             self.preview.max_texture_side = state.device.limits().max_texture_dimension_2d;
+            // A software rasterizer remaps slower than the CPU's own threads
+            // (docs/benchmarks.md), as the stabilize command's --device auto has it.
+            if !crate::gpu::device::is_software(state) {
+                self.preview.stabilized.remap_device = Some(state.clone());
+            }
         }
         self
     }

@@ -6,18 +6,20 @@
 
 use std::sync::{Arc, Mutex};
 
-use eframe::egui;
+use eframe::{egui, egui_wgpu};
 use egui_plot::{Line, Plot, PlotPoints, VLine};
 use gyrolens_core::camera::orientation::OrientationSource;
 use gyrolens_core::media::frames::DecoderPreference;
 use gyrolens_core::stabilize::estimates::with_estimates;
-use gyrolens_core::stabilize::frame::CpuRemap;
+use gyrolens_core::stabilize::frame::{CpuRemap, Remap};
 use gyrolens_core::stabilize::plan::{FramePlan, StabilizeSettings, Stabilizer};
 use gyrolens_core::stabilize::run::{FrameResidual, stabilize_frames};
 use gyrolens_core::stabilize::smooth::Smoothing;
 use gyrolens_core::verify::pipeline::VerifyReport;
 
+use crate::gpu;
 use crate::gpu::pipeline::LineTable;
+use crate::gpu::remap::GpuRemap;
 use crate::gui::state::document::{Document, Source};
 use crate::gui::state::frames::{SharedFrames, decode_frame};
 use crate::gui::task::Task;
@@ -53,6 +55,9 @@ pub struct Stabilized {
     pub stabilizers: bool,
     /// What the settings in use changed from the declared telemetry, in words.
     pub changes: Vec<String>,
+    /// The GPU "Measure residual motion" remaps on (a hardware adapter);
+    /// `None`: the CPU.
+    pub remap_device: Option<egui_wgpu::RenderState>,
     stabilizer: Option<(StabilizerKey, Result<Arc<Stabilizer>, String>)>,
     plan: Option<(StabilizerKey, usize, Result<Planned, String>)>,
     generation: u64,
@@ -71,6 +76,7 @@ impl Default for Stabilized {
             telemetry: Telemetry::Declared,
             stabilizers: true,
             changes: Vec::new(),
+            remap_device: None,
             stabilizer: None,
             plan: None,
             generation: 0,
@@ -105,6 +111,8 @@ pub struct Ready {
 /// thread: each frame's as it comes, and the task (its error, if it fails).
 struct ResidualRun {
     key: (StabilizerKey, DecoderPreference),
+    /// Where the frames are remapped, in words.
+    device: String,
     found: Arc<Mutex<Vec<FrameResidual>>>,
     task: Task<()>,
     error: Option<String>,
@@ -260,13 +268,22 @@ impl Stabilized {
             Arc::clone(&found),
         );
         let wake = ctx.clone();
+        let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
+        let device = match &self.remap_device {
+            Some(state) => format!("remapped on the GPU ({})", gpu::device::describe(state)),
+            None => "remapped on the CPU".to_string(),
+        };
+        let gpu = self.remap_device.clone();
         let task = Task::spawn(
             "measuring the residual motion",
             move || wake.request_repaint(),
             move |progress| {
                 let frames = SharedFrames::default();
                 let count = clip.frames.len();
-                let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
+                let mut remap: Box<dyn Remap> = match gpu {
+                    Some(state) => Box::new(GpuRemap::new(state)),
+                    None => Box::new(CpuRemap { threads }),
+                };
                 stabilize_frames(
                     &clip,
                     &stabilizer,
@@ -287,7 +304,7 @@ impl Stabilized {
                         progress.set(n + 1, count);
                         repaint.request_repaint();
                     },
-                    &mut CpuRemap { threads },
+                    remap.as_mut(),
                 )
                 .map(|_| ())
                 .map_err(|e| {
@@ -301,6 +318,7 @@ impl Stabilized {
         );
         let run = ResidualRun {
             key: (key.clone(), decoder),
+            device,
             found,
             task,
             error: None,
@@ -383,7 +401,7 @@ impl Stabilized {
             };
             if ui
                 .add_enabled(!running || stale, egui::Button::new(label))
-                .on_hover_text("every frame stabilized on the CPU and matched with the one before")
+                .on_hover_text("every frame stabilized (on a hardware GPU when there is one, else the CPU) and matched with the one before")
                 .clicked()
             {
                 self.measure(ui.ctx(), doc, decoder);
@@ -400,6 +418,9 @@ impl Stabilized {
         }
         if let Some(e) = self.residual_error() {
             ui.colored_label(theme::GAP, e);
+        }
+        if let Some(run) = &self.residuals {
+            ui.label(egui::RichText::new(&run.device).small());
         }
         residual_plot(ui, &self.residuals(), frame);
     }
