@@ -28,6 +28,7 @@ use crate::gpu::pipeline::{Overlay, Uniforms};
 use crate::gui::state::document::Document;
 use crate::gui::task::{Keyed, Task};
 use crate::gui::widgets::layout;
+use crate::gui::widgets::picture::PictureView;
 use crate::theme;
 
 /// How near the divider (points) a drag must start to move it.
@@ -101,7 +102,13 @@ pub struct Preview {
     cpu_renderings: Keyed<Vec<u8>, RgbaImage>,
     frames: crate::gui::state::frames::SharedFrames,
     dragging_divider: bool,
+    /// The picture as recorded, shown while there is no lens to undistort it.
+    recorded: PictureView,
 }
+
+/// Where a lens comes from, said when the preview has none.
+const NO_LENS_HINT: &str = "Shown as recorded. To undistort or stabilize it, load a lens profile \
+     in the Workbench (Lens: Load profile, or From the clip) and choose \"Workbench lens\" above.";
 
 impl Default for Preview {
     fn default() -> Self {
@@ -127,6 +134,7 @@ impl Default for Preview {
             cpu_renderings: Keyed::default(),
             frames: Default::default(),
             dragging_divider: false,
+            recorded: PictureView::default(),
         }
     }
 }
@@ -281,6 +289,14 @@ impl Preview {
             Ok(l) => l,
             Err(e) => {
                 ui.colored_label(theme::GAP, format!("No lens: {e}"));
+                // The picture needs no lens to be seen: show it as recorded,
+                // and say where a lens comes from.
+                if let Some((_, made)) = self.picture() {
+                    let image = Arc::clone(&made.image);
+                    ui.label(NO_LENS_HINT);
+                    self.recorded
+                        .show(ui, "recorded picture", &image, Color32::WHITE, None);
+                }
                 return;
             }
         };

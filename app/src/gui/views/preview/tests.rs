@@ -304,6 +304,16 @@ mod view {
         h.get_by_label("Current fit").click();
         h.run_steps(2);
         h.get_by_label_contains("No lens: the workbench has no fit");
+        // The still is shown as recorded, and the way to a lens is named.
+        h.get_by_label_contains("Shown as recorded. To undistort or stabilize it, load a lens");
+        let placed = h.state_mut().preview.recorded.placement().expect("drawn");
+        assert!(placed.image.width() > 100.0, "{placed:?}");
+        // The same for the clip's frame under a lens not loaded.
+        h.state_mut().preview.choice = PictureChoice::VideoFrame;
+        h.get_by_label("Workbench lens").click();
+        settle(&mut h);
+        h.get_by_label_contains("No lens: no lens is loaded in the workbench");
+        h.get_by_label_contains("Shown as recorded.");
     }
 
     #[test]
@@ -390,9 +400,62 @@ mod view {
         );
         h.get_by_label_contains("residual motion: mean");
         h.get_by_label_contains("this frame: ");
+        h.get_by_label("remapped on the CPU");
         h.state_mut().settings.mode = Mode::Inspect;
         h.run_steps(3);
         h.get_by_label("Stabilized residual motion (Preview)");
+        // On a GPU, the same residuals. A frame's mean length moves by up to
+        // a quarter pixel when one of its ~70 matches jumps to another peak
+        // on one side only (its σ then grows to 0.2 px): every frame agrees
+        // within 3σ of the two, and the frames whose σ is under 0.05 px on
+        // both sides (75 of 89 here) within 0.02 px.
+        let state = match crate::gpu::device::open(crate::gpu::device::Preference::Software) {
+            Ok(state) => state,
+            Err(e) => {
+                assert!(
+                    std::env::var_os("CI").is_none(),
+                    "no wgpu adapter on CI: {e}"
+                );
+                println!("notice: no wgpu adapter ({e}); the GPU measurement is skipped");
+                return;
+            }
+        };
+        h.state_mut().settings.mode = Mode::Preview;
+        h.state_mut().preview.stabilized.remap_device = Some(state);
+        h.run_steps(3);
+        h.get_by_label("Measure residual motion").click();
+        h.run_steps(2);
+        let start = std::time::Instant::now();
+        while h.state_mut().preview.stabilized.measuring() {
+            assert!(
+                start.elapsed().as_secs() < 300,
+                "the measurement never ended"
+            );
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
+        h.run_steps(3);
+        h.get_by_label_contains("remapped on the GPU (");
+        let on_gpu = h.state().preview.stabilized.residuals();
+        assert_eq!(on_gpu.len(), residuals.len());
+        let mut clean = 0;
+        for (cpu, gpu) in residuals.iter().zip(&on_gpu) {
+            assert_eq!(cpu.0, gpu.0);
+            let (d, sigma) = ((cpu.1 - gpu.1).abs(), cpu.2.hypot(gpu.2));
+            let frame = cpu.0 + 1;
+            assert!(
+                d < 3.0 * sigma + 0.02,
+                "frame {frame}: {cpu:?} against {gpu:?}"
+            );
+            if cpu.2.max(gpu.2) < 0.05 {
+                clean += 1;
+                assert!(d < 0.02, "frame {frame}: {cpu:?} against {gpu:?}");
+            }
+        }
+        assert!(
+            clean * 4 >= residuals.len() * 3,
+            "{clean} of {} frames clean",
+            residuals.len()
+        );
     }
 
     #[test]
