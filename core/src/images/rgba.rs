@@ -213,27 +213,129 @@ impl RgbaImage {
             },
         );
         let i = y0 * row + x0 * 4;
-        // One slice, checked once, holds the four neighbours.
-        let block = &self.data[i..i + dy + dx + 4];
-        // Written out: an array `map` here is a call per texel, not inlined.
-        let texel = |at: usize| -> [f32; 4] {
-            [
-                f32::from(block[at]),
-                f32::from(block[at + 1]),
-                f32::from(block[at + 2]),
-                f32::from(block[at + 3]),
-            ]
+        let texel = |at: usize| -> [u8; 4] {
+            let mut t = [0; 4];
+            t.copy_from_slice(&self.data[at..at + 4]);
+            t
         };
-        let (a, b, c, d) = (texel(0), texel(dx), texel(dy), texel(dy + dx));
-        let mut out = [0u8; 4];
-        for k in 0..4 {
-            let top = a[k] + (b[k] - a[k]) * tx;
-            let bottom = c[k] + (d[k] - c[k]) * tx;
-            // A weighted mean of levels in 0..=255: half up is `round`.
-            out[k] = (top + (bottom - top) * ty + 0.5) as u8;
-        }
-        Some(out)
+        Some(blend(
+            [texel(i), texel(i + dx)],
+            [texel(i + dy), texel(i + dy + dx)],
+            tx,
+            ty,
+        ))
     }
+
+    /// The points `start + k · step` (k = 0, 1, …) sampled into `out`, one
+    /// RGBA pixel each, as [`sample_bilinear`](Self::sample_bilinear) gives
+    /// them to within a level (the positions stepped in 32.32 fixed point,
+    /// the weights 14-bit integers: [`blend_fixed`]): the remap's fast path
+    /// for a stretch of row whose positions lie on a line. `false`, with nothing written, unless both
+    /// ends' four neighbours lie inside the picture (then every point's do).
+    pub fn sample_line_inside(&self, start: [f64; 2], step: [f64; 2], out: &mut [u8]) -> bool {
+        const ONE: f64 = 4_294_967_296.0;
+        let n = out.len() / 4;
+        let (w, h) = (f64::from(self.width), f64::from(self.height));
+        let last = [
+            start[0] + step[0] * n.saturating_sub(1) as f64,
+            start[1] + step[1] * n.saturating_sub(1) as f64,
+        ];
+        // A margin far above the fixed point's drift keeps every point's
+        // right and lower neighbours inside.
+        let inside = |p: [f64; 2]| {
+            p[0] >= 0.0 && p[1] >= 0.0 && p[0] < w - 1.0 - 1e-6 && p[1] < h - 1.0 - 1e-6
+        };
+        if !(inside(start) && inside(last) && step[0].abs() < w && step[1].abs() < h) {
+            return false;
+        }
+        let (mut x, mut y) = ((start[0] * ONE) as i64, (start[1] * ONE) as i64);
+        let (dx, dy) = ((step[0] * ONE) as i64, (step[1] * ONE) as i64);
+        let row = self.width as usize * 4;
+        // Two texels side by side, each read as one little-endian word.
+        let pair = |at: usize| -> Option<[u32; 2]> {
+            let bytes = self.data.get(at..at + 8)?;
+            let word =
+                |k: usize| u32::from_le_bytes([bytes[k], bytes[k + 1], bytes[k + 2], bytes[k + 3]]);
+            Some([word(0), word(4)])
+        };
+        for pixel in out.chunks_exact_mut(4) {
+            // Both are ≥ 0: the shift is the floor, the low word the fraction.
+            let i = (y >> 32) as usize * row + (x >> 32) as usize * 4;
+            let color = match (pair(i), pair(i + row)) {
+                (Some(top), Some(bottom)) => blend_fixed(top, bottom, x as u32, y as u32),
+                _ => [0; 4],
+            };
+            pixel.copy_from_slice(&color);
+            x += dx;
+            y += dy;
+        }
+        true
+    }
+}
+
+/// Bits of [`blend_fixed`]'s weights.
+const WEIGHT_BITS: u32 = 14;
+
+/// The bilinear mix of RGBA texels (little-endian words: red in the low
+/// byte) `top` (left, right) and `bottom`, at fractions `fx`, `fy` of 2³² px
+/// across and down, in integers: the four weights are 14-bit and sum to
+/// 2¹⁴ exactly, so the result is within 0.03 of a level of the real mix
+/// before its rounding half up, and never above 255. The channels are
+/// worked two at a time, in the 32-bit halves of a 64-bit word (red and
+/// blue, green and alpha), where no sum can overflow (255 · 2¹⁴ < 2²²).
+#[inline]
+fn blend_fixed(top: [u32; 2], bottom: [u32; 2], fx: u32, fy: u32) -> [u8; 4] {
+    const ONE: u64 = 1 << WEIGHT_BITS;
+    let (fx, fy) = (
+        u64::from(fx >> (32 - WEIGHT_BITS)),
+        u64::from(fy >> (32 - WEIGHT_BITS)),
+    );
+    let w11 = (fx * fy + ONE / 2) >> WEIGHT_BITS;
+    let (w01, w10) = (fx - w11, fy - w11);
+    // (1 − fx)(1 − fy) ≥ 0, in this order so no step goes below 0.
+    let w00 = ONE + w11 - fx - fy;
+    // Red and blue, and green and alpha, 32 bits apart.
+    let (red_blue, green_alpha) = (
+        |p: u32| {
+            let p = u64::from(p);
+            (p & 0xff) | ((p & 0x00ff_0000) << 16)
+        },
+        |p: u32| {
+            let p = u64::from(p);
+            ((p >> 8) & 0xff) | ((p & 0xff00_0000) << 8)
+        },
+    );
+    let half = (ONE / 2) | ((ONE / 2) << 32);
+    let rb = (red_blue(top[0]) * w00
+        + red_blue(top[1]) * w01
+        + red_blue(bottom[0]) * w10
+        + red_blue(bottom[1]) * w11
+        + half)
+        >> WEIGHT_BITS;
+    let ga = (green_alpha(top[0]) * w00
+        + green_alpha(top[1]) * w01
+        + green_alpha(bottom[0]) * w10
+        + green_alpha(bottom[1]) * w11
+        + half)
+        >> WEIGHT_BITS;
+    [rb as u8, ga as u8, (rb >> 32) as u8, (ga >> 32) as u8]
+}
+
+/// The bilinear mix of two texels above (`top`, left and right) and two
+/// below (`bottom`), weights `tx` across and `ty` down in 0..=1, rounded
+/// half up.
+#[inline]
+fn blend(top: [[u8; 4]; 2], bottom: [[u8; 4]; 2], tx: f32, ty: f32) -> [u8; 4] {
+    let mut out = [0u8; 4];
+    for k in 0..4 {
+        let [a, b] = [f32::from(top[0][k]), f32::from(top[1][k])];
+        let [c, d] = [f32::from(bottom[0][k]), f32::from(bottom[1][k])];
+        let upper = a + (b - a) * tx;
+        let lower = c + (d - c) * tx;
+        // A weighted mean of levels in 0..=255: half up is `round`.
+        out[k] = (upper + (lower - upper) * ty + 0.5) as u8;
+    }
+    out
 }
 
 #[cfg(test)]
@@ -259,5 +361,68 @@ mod tests {
         assert_eq!(image.sample_bilinear(1e300, 0.0), None);
         // Exactly on a pixel, its own value.
         assert_eq!(image.sample_bilinear(0.0, 1.0), Some([255, 20, 255, 3]));
+    }
+
+    #[test]
+    fn a_line_of_samples_is_the_bilinear_sample_within_a_level_and_refuses_the_edge() {
+        // Random texels, every channel its own.
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let (w, h) = (37, 23);
+        let mut image = RgbaImage::new(w, h);
+        for byte in &mut image.data {
+            *byte = next() as u8;
+        }
+        let (mut worst, mut total, mut count) = (0i32, 0i64, 0i64);
+        for _ in 0..400 {
+            let unit = |r: u64| (r >> 11) as f64 / (1u64 << 53) as f64;
+            let start = [unit(next()) * 35.0, unit(next()) * 21.0];
+            let step = [unit(next()) * 0.6 - 0.3, unit(next()) * 0.6 - 0.3];
+            let n = 1 + (next() % 12) as usize;
+            let mut out = vec![7; n * 4];
+            let last = [
+                start[0] + step[0] * (n - 1) as f64,
+                start[1] + step[1] * (n - 1) as f64,
+            ];
+            let inside = last[0] >= 0.0 && last[1] >= 0.0 && last[0] < 35.99 && last[1] < 21.99;
+            if !image.sample_line_inside(start, step, &mut out) {
+                // Refused only for an end off the inside, and untouched.
+                assert!(
+                    !inside || last[0] >= 35.0 || last[1] >= 21.0,
+                    "{start:?} {step:?} {n}"
+                );
+                assert!(out.iter().all(|&b| b == 7));
+                continue;
+            }
+            for (k, got) in out.chunks_exact(4).enumerate() {
+                let p = [start[0] + step[0] * k as f64, start[1] + step[1] * k as f64];
+                let want = image.sample_bilinear(p[0], p[1]).unwrap();
+                for (g, r) in got.iter().zip(want) {
+                    let d = i32::from(*g) - i32::from(r);
+                    worst = worst.max(d.abs());
+                    total += i64::from(d.abs());
+                    count += 1;
+                }
+            }
+        }
+        assert!(count > 4000, "{count} channels compared");
+        assert!(worst <= 1, "a channel {worst} levels off");
+        let mean = total as f64 / count as f64;
+        // 0.0034 here: a flip only where the mix lies within 0.03 of a half.
+        assert!(mean < 0.01, "mean difference {mean} levels");
+        // An end at the last column or row (its right or lower neighbour
+        // outside) is refused, as is a NaN.
+        let mut out = [0; 8];
+        assert!(image.sample_line_inside([35.5, 3.0], [0.2, 0.0], &mut out));
+        assert!(!image.sample_line_inside([35.5, 3.0], [0.5, 0.0], &mut out));
+        assert!(!image.sample_line_inside([3.0, 22.0], [0.0, 0.0], &mut out));
+        assert!(!image.sample_line_inside([-0.1, 3.0], [0.2, 0.0], &mut out));
+        assert!(!image.sample_line_inside([f64::NAN, 3.0], [0.2, 0.0], &mut out));
+        assert!(!image.sample_line_inside([3.0, 3.0], [f64::INFINITY, 0.0], &mut out));
     }
 }

@@ -4,8 +4,13 @@
 //!
 //! Where a pixel samples is a smooth function of the pixel (a lens, a
 //! rotation per line), so it is worked out exactly on a mesh every
-//! [`MESH_STEP`] pixels and interpolated between (as a remap table is), and
-//! exactly at every pixel of a cell whose corners do not all see the lens.
+//! [`MESH_STEP`] pixels (each node started from its neighbour's line) and
+//! interpolated between (as a remap table is), and exactly at every pixel of
+//! a cell whose corners do not all see the lens. Along a row a cell's
+//! positions lie on a line: where both its ends are inside the picture, the
+//! stretch is sampled in fixed point without the edge's checks
+//! ([`RgbaImage::sample_line_inside`], within a level of
+//! [`RgbaImage::sample_bilinear`]).
 
 use rayon::prelude::*;
 
@@ -83,8 +88,12 @@ impl SourceMesh {
         let nodes = ys
             .par_iter()
             .flat_map_iter(|&y| {
-                xs.iter()
-                    .map(move |&x| plan.source_position(f64::from(x), f64::from(y)))
+                // Each node starts from the one before it in the row.
+                let mut near = None;
+                xs.iter().map(move |&x| {
+                    near = plan.source_position_near(f64::from(x), f64::from(y), near);
+                    near
+                })
             })
             .collect();
         Self {
@@ -95,23 +104,17 @@ impl SourceMesh {
         }
     }
 
-    /// Where each pixel of output row `y` samples, in order, handed to
-    /// `each` with its column: interpolated between its cell's corners, or
-    /// exact where a corner misses the lens (`None` where the ray misses
-    /// it). The cell and its corners are looked up once per cell.
-    fn row_positions(&self, plan: &FramePlan, y: u32, mut each: impl FnMut(u32, Option<[f64; 2]>)) {
-        let width = plan.size.0;
-        let exact = |xs: std::ops::Range<u32>, each: &mut dyn FnMut(u32, Option<[f64; 2]>)| {
-            for x in xs {
-                each(x, plan.source_position(f64::from(x), f64::from(y)));
-            }
-        };
+    /// Output row `y` cut into spans in order: the cells whose four corners
+    /// see the lens (their positions interpolated), and the pixels between
+    /// that do not (worked out exactly). The cell and its corners are looked
+    /// up once per cell.
+    fn row_spans(&self, width: u32, y: u32, mut each: impl FnMut(Span)) {
         // Nodes lie every `step` px but the last (at the edge): a division
         // finds the cell, the last cell taking the remainder.
         let j = ((y / self.step) as usize).min(self.ys.len().saturating_sub(2));
         let w = self.xs.len();
         let (Some(&y1), true) = (self.ys.get(j + 1), w >= 2) else {
-            return exact(0..width, &mut each);
+            return each(Span::Exact(0..width));
         };
         let y0 = self.ys[j];
         let ty = f64::from(y - y0) / f64::from((y1 - y0).max(1));
@@ -125,32 +128,103 @@ impl SourceMesh {
                 self.nodes[(j + 1) * w + i],
                 self.nodes[(j + 1) * w + i + 1],
             ];
-            let [Some(a), Some(b), Some(c), Some(d)] = corners else {
-                exact(x0..end, &mut each);
-                continue;
-            };
-            let span = f64::from((x1 - x0).max(1));
-            for x in x0..end {
-                let tx = f64::from(x - x0) / span;
-                let mix = |k: usize| {
-                    let top = a[k] + (b[k] - a[k]) * tx;
-                    let bottom = c[k] + (d[k] - c[k]) * tx;
-                    top + (bottom - top) * ty
-                };
-                each(x, Some([mix(0), mix(1)]));
-            }
+            each(match corners {
+                [Some(a), Some(b), Some(c), Some(d)] => Span::Cell(Cell::new(
+                    x0..end,
+                    f64::from((x1 - x0).max(1)),
+                    [a, b, c, d],
+                    ty,
+                )),
+                _ => Span::Exact(x0..end),
+            });
         }
+    }
+
+    /// Where each pixel of output row `y` samples, in order, handed to
+    /// `each` with its column (`None` where the ray misses the lens).
+    #[cfg(test)]
+    fn row_positions(&self, plan: &FramePlan, y: u32, mut each: impl FnMut(u32, Option<[f64; 2]>)) {
+        self.row_spans(plan.size.0, y, |span| match span {
+            Span::Cell(cell) => cell.columns.clone().for_each(|x| each(x, Some(cell.at(x)))),
+            Span::Exact(columns) => columns.for_each(|x| {
+                each(x, plan.source_position(f64::from(x), f64::from(y)));
+            }),
+        });
     }
 
     /// Output row `y` (RGBA, `row`): each pixel sampled from `picture`
     /// where it lands, transparent where that is off the lens or picture.
     fn fill_row(&self, plan: &FramePlan, picture: &RgbaImage, y: u32, row: &mut [u8]) {
-        self.row_positions(plan, y, |x, p| {
-            let color = p
-                .and_then(|p| picture.sample_bilinear(p[0], p[1]))
-                .unwrap_or([0, 0, 0, 0]);
-            row[x as usize * 4..x as usize * 4 + 4].copy_from_slice(&color);
+        let put = |row: &mut [u8], x: u32, color: Option<[u8; 4]>| {
+            let at = x as usize * 4;
+            row[at..at + 4].copy_from_slice(&color.unwrap_or([0, 0, 0, 0]));
+        };
+        self.row_spans(plan.size.0, y, |span| match span {
+            // The stretch's positions lie on a line: when both its ends are
+            // inside the picture, no pixel needs the edge's care.
+            Span::Cell(cell)
+                if picture.sample_line_inside(
+                    cell.start,
+                    cell.per_column,
+                    &mut row[cell.columns.start as usize * 4..cell.columns.end as usize * 4],
+                ) => {}
+            Span::Cell(cell) => {
+                for x in cell.columns.clone() {
+                    let p = cell.at(x);
+                    put(row, x, picture.sample_bilinear(p[0], p[1]));
+                }
+            }
+            Span::Exact(columns) => {
+                for x in columns {
+                    let p = plan.source_position(f64::from(x), f64::from(y));
+                    put(row, x, p.and_then(|p| picture.sample_bilinear(p[0], p[1])));
+                }
+            }
         });
+    }
+}
+
+/// A stretch of an output row: see [`SourceMesh::row_spans`].
+enum Span {
+    /// Inside a mesh cell whose corners all see the lens.
+    Cell(Cell),
+    /// Columns whose positions are worked out one by one.
+    Exact(std::ops::Range<u32>),
+}
+
+/// One row's stretch through a mesh cell.
+struct Cell {
+    /// The output columns.
+    columns: std::ops::Range<u32>,
+    /// The source position of the stretch's first column.
+    start: [f64; 2],
+    /// How far the source position moves per column.
+    per_column: [f64; 2],
+}
+
+impl Cell {
+    /// The stretch of row `ty` (0..1 down the cell) through a cell `span`
+    /// px wide whose corners' source positions are `[top left, top right,
+    /// bottom left, bottom right]`.
+    fn new(columns: std::ops::Range<u32>, span: f64, corners: [[f64; 2]; 4], ty: f64) -> Self {
+        let [a, b, c, d] = corners;
+        let left = [a[0] + (c[0] - a[0]) * ty, a[1] + (c[1] - a[1]) * ty];
+        let right = [b[0] + (d[0] - b[0]) * ty, b[1] + (d[1] - b[1]) * ty];
+        Self {
+            columns,
+            start: left,
+            per_column: [(right[0] - left[0]) / span, (right[1] - left[1]) / span],
+        }
+    }
+
+    /// The source position of column `x`, bilinear between the corners.
+    #[inline]
+    fn at(&self, x: u32) -> [f64; 2] {
+        let dx = f64::from(x - self.columns.start);
+        [
+            self.start[0] + self.per_column[0] * dx,
+            self.start[1] + self.per_column[1] * dx,
+        ]
     }
 }
 

@@ -351,12 +351,25 @@ impl FramePlan {
     /// Where output pixel (u, v) samples the recorded picture, px; `None` when
     /// its ray misses the lens.
     pub fn source_position(&self, u: f64, v: f64) -> Option<[f64; 2]> {
+        self.source_position_near(u, v, None)
+    }
+
+    /// [`source_position`](Self::source_position) started from `near`, the
+    /// source position of a neighbouring output pixel: its line is a far
+    /// better first guess than the output's own, so one round fewer brings
+    /// the same precision (the remap's mesh, node after node along a row).
+    pub fn source_position_near(&self, u: f64, v: f64, near: Option<[f64; 2]>) -> Option<[f64; 2]> {
         let o = &self.output;
         let ray = Vector3::new((u - o.cx) / o.fx, (v - o.cy) / o.fy, 1.0);
         let (cx, cy) = (self.lens.k.cx, self.lens.k.cy);
-        let mut line = if self.along_rows { v } else { u };
+        // The coordinate the lines are read along.
+        let k = usize::from(self.along_rows);
+        let (mut line, rounds) = match near {
+            Some(p) => (p[k], LINE_ROUNDS - 1),
+            None => ([u, v][k], LINE_ROUNDS),
+        };
         let mut seen = None;
-        for _ in 0..LINE_ROUNDS {
+        for _ in 0..rounds {
             let t = self.line_at(line);
             let r = t.rotation * ray;
             let [px, py] = self.lens.project_px([r.x, r.y, r.z])?;
@@ -366,7 +379,7 @@ impl FramePlan {
                 cos * dx + sin * dy + cx + t.shift_px[0],
                 -sin * dx + cos * dy + cy + t.shift_px[1],
             ];
-            line = if self.along_rows { s[1] } else { s[0] };
+            line = s[k];
             seen = Some(s);
         }
         seen
@@ -459,6 +472,46 @@ mod tests {
                 seen[1]
             );
         }
+    }
+
+    #[test]
+    fn a_start_from_the_neighbour_is_as_close_to_the_fixed_point_with_a_round_fewer() {
+        // Rolling shutter 4× the default, the camera shaking.
+        let base = SynthConfig::default();
+        let config = SynthConfig {
+            frames: 6,
+            readout_us: base.readout_us * 4.0,
+            ..base
+        };
+        let clip = clip(&config);
+        let size = (config.width, config.height);
+        let s = Stabilizer::new(&clip, size, StabilizeSettings::default()).unwrap();
+        let plan = s.plan(&clip, 4).unwrap();
+        // The fixed point: rounds until nothing moves.
+        let converged = |u: f64, v: f64| {
+            let mut p = plan.source_position(u, v);
+            for _ in 0..8 {
+                p = plan.source_position_near(u, v, p);
+            }
+            p.unwrap()
+        };
+        let (mut cold, mut warm) = (0.0f64, 0.0f64);
+        for v in (0..size.1).step_by(37) {
+            let mut near = None;
+            for u in (0..size.0).step_by(4) {
+                let (u, v) = (f64::from(u), f64::from(v));
+                let truth = converged(u, v);
+                let distance = |p: [f64; 2]| (p[0] - truth[0]).hypot(p[1] - truth[1]);
+                cold = cold.max(distance(plan.source_position(u, v).unwrap()));
+                near = plan.source_position_near(u, v, near);
+                warm = warm.max(distance(near.unwrap()));
+            }
+        }
+        // 5.5e-9 px and 2.0e-7 px here: both far under the mesh's 0.01 px.
+        assert!(
+            cold < 1e-5 && warm < 1e-5,
+            "{cold} px, {warm} px from the fixed point"
+        );
     }
 
     #[test]
