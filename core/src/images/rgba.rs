@@ -120,13 +120,16 @@ impl RgbaImage {
         Self::decode_png(&bytes, &path.display().to_string(), PixelLimit::default())
     }
 
-    /// Encodes as an RGBA8 PNG.
+    /// Encodes as an RGBA8 PNG, with the `png` crate's fast DEFLATE: a
+    /// rendered 720p frame in 25 ms where its default level took 433 ms,
+    /// for a file 40 % larger (docs/benchmarks.md).
     pub fn encode_png(&self) -> Vec<u8> {
         let mut out = Vec::new();
         {
             let mut encoder = png::Encoder::new(BufWriter::new(&mut out), self.width, self.height);
             encoder.set_color(png::ColorType::Rgba);
             encoder.set_depth(png::BitDepth::Eight);
+            encoder.set_compression(png::Compression::Fast);
             // Writing into memory cannot fail once the header is valid.
             if let Ok(mut writer) = encoder.write_header() {
                 let _ = writer.write_image_data(&self.data);
