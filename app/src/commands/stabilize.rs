@@ -276,17 +276,17 @@ fn describe(settings: &StabilizeSettings) -> String {
 fn summary(residuals: &[FrameResidual], per_frame: bool) -> Vec<String> {
     let mut lines = Vec::new();
     if per_frame {
-        lines.push("  frame   mean px   ± px   largest px   matches".to_owned());
+        lines.push("  frame   mean px   ± px   largest px   matches   outliers".to_owned());
         for r in residuals {
             lines.push(match r.motion {
                 Some(m) => format!(
-                    "  {:>5}   {:>7.3}   {:>4.3}   {:>10.3}   {:>4}/{}",
+                    "  {:>5}   {:>7.3}   {:>4.3}   {:>10.3}   {:>7}   {:>8}",
                     r.frame + 1,
                     m.mean_px,
                     m.sigma_px,
                     m.largest_px,
-                    m.matched,
-                    m.points
+                    format!("{}/{}", m.matched, m.points),
+                    m.outliers
                 ),
                 None => format!("  {:>5}   no matches", r.frame + 1),
             });

@@ -6,6 +6,7 @@ pub mod draw;
 pub mod fft;
 pub mod field;
 pub mod matcher;
+pub mod outliers;
 pub mod peak;
 pub mod refine;
 pub mod speckle;

@@ -7,6 +7,7 @@ use nalgebra::{UnitQuaternion, Vector3};
 
 use crate::dic::field::{grid_points, match_field};
 use crate::dic::matcher::{Prepared, Settings};
+use crate::dic::outliers::median_outliers;
 use crate::images::gray::GrayImage;
 use crate::images::rgba::RgbaImage;
 use crate::lens::Intrinsics;
@@ -79,8 +80,11 @@ pub struct ResidualMotion {
     pub roll_deg: f64,
     /// The largest residual, px.
     pub largest_px: f64,
-    /// Matches used.
+    /// Matches used (outliers left out).
     pub matched: usize,
+    /// Matches left out as wrong by the normalized median test
+    /// ([`crate::dic::outliers`]): each far from its grid neighbours.
+    pub outliers: usize,
     /// Grid points tried (inside both pictures).
     pub points: usize,
 }
@@ -119,7 +123,8 @@ pub fn residual_motion(
         return None;
     }
     let (w, h) = a.size();
-    let points: Vec<[usize; 2]> = grid_points(w, h, grid_spacing(w, h), settings)
+    let spacing = grid_spacing(w, h);
+    let points: Vec<[usize; 2]> = grid_points(w, h, spacing, settings)
         .into_iter()
         .filter(|&p| a.opaque(p, settings.template) && b.opaque(p, settings.template))
         .collect();
@@ -131,15 +136,28 @@ pub fn residual_motion(
         |p| predicted(p).map_or([0, 0], |d| d.map(|v| v.round() as i64)),
         settings,
     );
-    let matched: Vec<([f64; 2], [f64; 2])> = field
+    let found: Vec<([usize; 2], [f64; 2])> = field
         .iter()
         .filter_map(|f| {
             let m = f.result.as_ref().ok()?;
             let e = predicted(f.point)?;
-            let p = [f.point[0] as f64, f.point[1] as f64];
-            Some((p, [m.displacement[0] - e[0], m.displacement[1] - e[1]]))
+            Some((
+                f.point,
+                [m.displacement[0] - e[0], m.displacement[1] - e[1]],
+            ))
         })
         .collect();
+    // A match that jumped to another peak would carry the mean by itself
+    // (one 15 px match among 70 adds 0.2 px): the field's outliers are left out.
+    let (at, vectors): (Vec<[usize; 2]>, Vec<[f64; 2]>) = found.iter().copied().unzip();
+    let outlier = median_outliers(&at, &vectors, spacing);
+    let matched: Vec<([f64; 2], [f64; 2])> = found
+        .iter()
+        .zip(&outlier)
+        .filter(|(_, o)| !**o)
+        .map(|((p, r), _)| ([p[0] as f64, p[1] as f64], *r))
+        .collect();
+    let outliers = found.len() - matched.len();
     let residuals: Vec<[f64; 2]> = matched.iter().map(|m| m.1).collect();
     let n = residuals.len();
     if n == 0 {
@@ -168,6 +186,7 @@ pub fn residual_motion(
         },
         largest_px: lengths.iter().copied().fold(0.0, f64::max),
         matched: n,
+        outliers,
         points: points.len(),
     })
 }
