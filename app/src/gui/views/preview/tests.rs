@@ -404,11 +404,9 @@ mod view {
         h.state_mut().settings.mode = Mode::Inspect;
         h.run_steps(3);
         h.get_by_label("Stabilized residual motion (Preview)");
-        // On a GPU, the same residuals. A frame's mean length moves by up to
-        // a quarter pixel when one of its ~70 matches jumps to another peak
-        // on one side only (its σ then grows to 0.2 px): every frame agrees
-        // within 3σ of the two, and the frames whose σ is under 0.05 px on
-        // both sides (75 of 89 here) within 0.02 px.
+        // On a GPU, the same residuals: every frame within 0.02 px (0.0099
+        // here). Before wrong matches were left out, one that jumped to
+        // another peak on one side only moved a frame's mean by up to 0.24 px.
         let state = match crate::gpu::device::open(crate::gpu::device::Preference::Software) {
             Ok(state) => state,
             Err(e) => {
@@ -437,24 +435,17 @@ mod view {
         h.get_by_label_contains("remapped on the GPU (");
         let on_gpu = h.state().preview.stabilized.residuals();
         assert_eq!(on_gpu.len(), residuals.len());
-        let mut clean = 0;
-        for (cpu, gpu) in residuals.iter().zip(&on_gpu) {
-            assert_eq!(cpu.0, gpu.0);
-            let (d, sigma) = ((cpu.1 - gpu.1).abs(), cpu.2.hypot(gpu.2));
-            let frame = cpu.0 + 1;
-            assert!(
-                d < 3.0 * sigma + 0.02,
-                "frame {frame}: {cpu:?} against {gpu:?}"
-            );
-            if cpu.2.max(gpu.2) < 0.05 {
-                clean += 1;
-                assert!(d < 0.02, "frame {frame}: {cpu:?} against {gpu:?}");
-            }
-        }
+        let worst = residuals
+            .iter()
+            .zip(&on_gpu)
+            .map(|(cpu, gpu)| {
+                assert_eq!(cpu.0, gpu.0);
+                (cpu.1 - gpu.1).abs()
+            })
+            .fold(0.0, f64::max);
         assert!(
-            clean * 4 >= residuals.len() * 3,
-            "{clean} of {} frames clean",
-            residuals.len()
+            worst < 0.02,
+            "the GPU's residual is {worst} px from the CPU's"
         );
     }
 
