@@ -102,7 +102,10 @@ impl Preview {
             self.stabilized.controls(ui, doc, frame, *decoder, report);
         } else {
             ui.add_enabled(false, egui::Checkbox::new(&mut false, "Stabilized"))
-                .on_disabled_hover_text("stabilizing takes a video frame and the clip's lens");
+                .on_disabled_hover_text(
+                    "stabilizing takes a video frame and the clip's lens (for a clip that \
+                     records none, open it with gyrolens CLIP --lens PROFILE.json)",
+                );
         }
         ui.separator();
         ui.checkbox(&mut self.split, "Before/after divider");

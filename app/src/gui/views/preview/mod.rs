@@ -107,8 +107,9 @@ pub struct Preview {
 }
 
 /// Where a lens comes from, said when the preview has none.
-const NO_LENS_HINT: &str = "Shown as recorded. To undistort or stabilize it, load a lens profile \
-     in the Workbench (Lens: Load profile, or From the clip) and choose \"Workbench lens\" above.";
+const NO_LENS_HINT: &str = "Shown as recorded. To undistort it, load a lens profile in the \
+     Workbench (Lens: Load profile) and choose \"Workbench lens\" above; to stabilize it, open \
+     the clip with its profile (gyrolens CLIP --lens PROFILE.json).";
 
 impl Default for Preview {
     fn default() -> Self {

@@ -305,7 +305,10 @@ mod view {
         h.run_steps(2);
         h.get_by_label_contains("No lens: the workbench has no fit");
         // The still is shown as recorded, and the way to a lens is named.
-        h.get_by_label_contains("Shown as recorded. To undistort or stabilize it, load a lens");
+        h.get_by_label_contains("Shown as recorded. To undistort it, load a lens profile");
+        h.get_by_label_contains(
+            "to stabilize it, open the clip with its profile (gyrolens CLIP --lens",
+        );
         let placed = h.state_mut().preview.recorded.placement().expect("drawn");
         assert!(placed.image.width() > 100.0, "{placed:?}");
         // The same for the clip's frame under a lens not loaded.
