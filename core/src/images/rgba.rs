@@ -368,13 +368,13 @@ mod tests {
 
     #[test]
     fn a_line_of_samples_is_the_bilinear_sample_within_a_level_and_refuses_the_edge() {
-        // Random texels, every channel its own.
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        // Random texels, every channel its own (Knuth's MMIX generator).
+        let mut state = 1u64;
         let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            state >> 11
         };
         let (w, h) = (37, 23);
         let mut image = RgbaImage::new(w, h);
@@ -383,7 +383,7 @@ mod tests {
         }
         let (mut worst, mut total, mut count) = (0i32, 0i64, 0i64);
         for _ in 0..400 {
-            let unit = |r: u64| (r >> 11) as f64 / (1u64 << 53) as f64;
+            let unit = |r: u64| r as f64 / (1u64 << 53) as f64;
             let start = [unit(next()) * 35.0, unit(next()) * 21.0];
             let step = [unit(next()) * 0.6 - 0.3, unit(next()) * 0.6 - 0.3];
             let n = 1 + (next() % 12) as usize;

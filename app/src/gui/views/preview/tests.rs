@@ -377,12 +377,9 @@ mod view {
         assert!(moved > 0.2, "a 10 ms offset moved the sample by {moved} px");
     }
 
-    #[test]
-    fn residual_motion_is_measured_and_joins_the_timelines() {
-        let mut h = app(Source::Demo, preview_settings());
-        h.state_mut().preview.stabilized.on = true;
-        h.state_mut().selection.frame = 10;
-        settle(&mut h);
+    /// Presses "Measure residual motion" and waits for the run: each
+    /// frame's (frame, mean px, σ).
+    fn measure_residuals(h: &mut App) -> Vec<(usize, f64, f64)> {
         h.get_by_label("Measure residual motion").click();
         h.run_steps(2);
         let start = std::time::Instant::now();
@@ -394,7 +391,16 @@ mod view {
             std::thread::sleep(std::time::Duration::from_millis(50));
         }
         h.run_steps(3);
-        let residuals = h.state().preview.stabilized.residuals();
+        h.state().preview.stabilized.residuals()
+    }
+
+    #[test]
+    fn residual_motion_is_measured_and_joins_the_timelines() {
+        let mut h = app(Source::Demo, preview_settings());
+        h.state_mut().preview.stabilized.on = true;
+        h.state_mut().selection.frame = 10;
+        settle(&mut h);
+        let residuals = measure_residuals(&mut h);
         assert_eq!(residuals.len(), 89, "every frame after the first");
         let mean = residuals.iter().map(|r| r.1).sum::<f64>() / residuals.len() as f64;
         assert!(
@@ -424,19 +430,8 @@ mod view {
         h.state_mut().settings.mode = Mode::Preview;
         h.state_mut().preview.stabilized.remap_device = Some(state);
         h.run_steps(3);
-        h.get_by_label("Measure residual motion").click();
-        h.run_steps(2);
-        let start = std::time::Instant::now();
-        while h.state_mut().preview.stabilized.measuring() {
-            assert!(
-                start.elapsed().as_secs() < 300,
-                "the measurement never ended"
-            );
-            std::thread::sleep(std::time::Duration::from_millis(50));
-        }
-        h.run_steps(3);
+        let on_gpu = measure_residuals(&mut h);
         h.get_by_label_contains("remapped on the GPU (");
-        let on_gpu = h.state().preview.stabilized.residuals();
         assert_eq!(on_gpu.len(), residuals.len());
         let worst = residuals
             .iter()
