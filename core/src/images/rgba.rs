@@ -233,8 +233,9 @@ impl RgbaImage {
     /// RGBA pixel each, as [`sample_bilinear`](Self::sample_bilinear) gives
     /// them to within a level (the positions stepped in 32.32 fixed point,
     /// the weights 14-bit integers: [`blend_fixed`]): the remap's fast path
-    /// for a stretch of row whose positions lie on a line. `false`, with nothing written, unless both
-    /// ends' four neighbours lie inside the picture (then every point's do).
+    /// for a stretch of row whose positions lie on a line. `false`, with
+    /// nothing written, unless both ends' four neighbours lie inside the
+    /// picture (then every point's do).
     pub fn sample_line_inside(&self, start: [f64; 2], step: [f64; 2], out: &mut [u8]) -> bool {
         const ONE: f64 = 4_294_967_296.0;
         let n = out.len() / 4;
@@ -395,10 +396,7 @@ mod tests {
             let inside = last[0] >= 0.0 && last[1] >= 0.0 && last[0] < 35.99 && last[1] < 21.99;
             if !image.sample_line_inside(start, step, &mut out) {
                 // Refused only for an end off the inside, and untouched.
-                assert!(
-                    !inside || last[0] >= 35.0 || last[1] >= 21.0,
-                    "{start:?} {step:?} {n}"
-                );
+                assert!(!inside, "{start:?} {step:?} {n}");
                 assert!(out.iter().all(|&b| b == 7));
                 continue;
             }
