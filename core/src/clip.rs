@@ -625,7 +625,7 @@ fn imported_track(messages: &[Main], times_us: &[f64]) -> Track {
         chunk_count: 0,
         uses_co64: false,
         avc_config: None,
-        avc_entry: None,
+        coded_entry: None,
     }
 }
 

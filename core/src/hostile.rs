@@ -7,13 +7,13 @@ use prost::Message as _;
 
 use crate::check::{Options, check_clip};
 use crate::clip::Clip;
-use crate::container::rebuild::rebuild;
 use crate::container::{BoxTree, Movie, SampleTiming, telemetry_only_mp4};
 use crate::export::csv::{CsvStream, write_csv};
 use crate::export::jsonl::{read_jsonl_numbered, utf8_text, validate_for_inject};
 use crate::lens::gyroflow::as_gyroflow_applies;
 use crate::lens::summary::summarize;
 use crate::profile::LensProfile;
+use crate::rebuild::rebuild;
 use crate::summary::ClipSummary;
 
 /// A whole file: the box tree, its dump, the movie, the clip (with recovery),

@@ -23,6 +23,7 @@ pub mod lens;
 pub mod media;
 pub mod partial;
 pub mod profile;
+pub mod rebuild;
 pub mod render;
 pub mod schema;
 pub mod solve;

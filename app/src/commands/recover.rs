@@ -3,8 +3,8 @@
 use std::path::Path;
 
 use anyhow::Context as _;
-use gyrolens_core::container::rebuild::{ReferenceVideo, rebuild};
 use gyrolens_core::container::{BoxTree, Movie, WriteError};
+use gyrolens_core::rebuild::{ReferenceVideo, rebuild};
 use gyrolens_core::source::FileSource;
 
 use crate::Failure;
@@ -36,8 +36,10 @@ pub fn run(input: &Path, reference: Option<&Path>, out_path: &Path) -> Result<()
     super::finish(out)?;
     let video = match report.video_frames {
         Some(frames) => format!(
-            "{frames} video frames ({} keyframes) with the reference's H.264 setup{}",
+            "{frames} video frames ({} keyframes) with the reference's {} setup ({}){}",
             report.keyframes,
+            report.codec.map_or("video", |c| c.name()),
+            report.proof.as_ref().map_or_else(String::new, |p| p.describe()),
             match report.missing_video_frames {
                 0 => String::new(),
                 n => format!(

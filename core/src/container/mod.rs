@@ -3,7 +3,6 @@
 
 pub mod dump;
 pub mod movie;
-pub mod rebuild;
 pub mod recover;
 pub mod sniff;
 pub mod telemetry;

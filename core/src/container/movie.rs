@@ -281,11 +281,16 @@ impl Movie {
                 SampleEntry::Avc1(b) => b.avcc_box.encode_to_vec().ok().map(|v| v[8..].to_vec()),
                 _ => None,
             }),
-            avc_entry: stbl
+            coded_entry: stbl
                 .stsd_box
                 .entries
                 .iter()
-                .find(|e| matches!(e, SampleEntry::Avc1(_)))
+                .find(|e| {
+                    matches!(
+                        e,
+                        SampleEntry::Avc1(_) | SampleEntry::Hvc1(_) | SampleEntry::Hev1(_)
+                    )
+                })
                 .cloned(),
         };
         track.samples = self.sample_table(stbl, &track.box_path, offset, file_size);

@@ -445,7 +445,7 @@ pub fn recovered_track(samples: &[FoundSample], times_us: &[f64]) -> Track {
         chunk_count: 0,
         uses_co64: false,
         avc_config: None,
-        avc_entry: None,
+        coded_entry: None,
     }
 }
 

@@ -68,7 +68,7 @@ pub struct InjectReport {
     pub replaced: Option<u32>,
 }
 
-pub(super) fn encode_err(what: &'static str) -> impl FnOnce(shiguredo_mp4::Error) -> WriteError {
+pub(crate) fn encode_err(what: &'static str) -> impl FnOnce(shiguredo_mp4::Error) -> WriteError {
     move |e| WriteError::Encode {
         what,
         reason: e.to_string(),
@@ -157,7 +157,7 @@ fn gyrf_entry() -> SampleEntry {
 }
 
 /// What a written track is, beside its samples.
-pub(super) struct TrackSpec<'a> {
+pub(crate) struct TrackSpec<'a> {
     /// `tkhd` track id.
     pub track_id: u32,
     /// `hdlr` handler type: `meta` or `vide`.
@@ -176,7 +176,7 @@ pub(super) struct TrackSpec<'a> {
 
 impl TrackSpec<'static> {
     /// The spec's telemetry track: `meta`, `gyrf`, every sample a sync sample.
-    pub(super) fn telemetry(track_id: u32) -> Self {
+    pub(crate) fn telemetry(track_id: u32) -> Self {
         Self {
             track_id,
             handler: *b"meta",
@@ -190,7 +190,7 @@ impl TrackSpec<'static> {
 }
 
 /// A `trak` for samples of `sizes` at `offsets` (adjacent samples share a chunk).
-pub(super) fn track_box(
+pub(crate) fn track_box(
     spec: &TrackSpec<'_>,
     timing: &SampleTiming,
     sizes: &[u32],
@@ -368,7 +368,7 @@ fn chunks(sizes: &[u32], offsets: &[u64]) -> (Vec<u64>, StscBox) {
 }
 
 /// An `mdat` header for `payload_len` bytes (64-bit when needed).
-pub(super) fn mdat_header(payload_len: u64) -> Vec<u8> {
+pub(crate) fn mdat_header(payload_len: u64) -> Vec<u8> {
     match u32::try_from(payload_len + 8) {
         Ok(size) => [&size.to_be_bytes()[..], b"mdat"].concat(),
         Err(_) => [
@@ -470,7 +470,7 @@ fn timing_matching_video(movie: &Movie, video: usize, count: usize) -> SampleTim
 }
 
 /// Copies `len` bytes at `offset` from `source` to `out`.
-pub(super) fn copy_range(
+pub(crate) fn copy_range(
     source: &dyn ByteSource,
     offset: u64,
     len: u64,
