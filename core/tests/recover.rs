@@ -4,7 +4,7 @@
 
 use gyrolens_core::clip::Clip;
 use gyrolens_core::container::{BoxTree, Movie};
-use gyrolens_core::rebuild::{Proof, ReferenceVideo, rebuild};
+use gyrolens_core::rebuild::{Proof, Reference, rebuild};
 
 fn asset(name: &str) -> Vec<u8> {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -23,9 +23,9 @@ fn both_codecs() -> [(&'static str, Vec<u8>); 2] {
     [("H.264", demo()), ("HEVC", asset("demo_hevc.mp4"))]
 }
 
-fn reference_of(file: &[u8]) -> ReferenceVideo {
+fn reference_of(file: &[u8]) -> Reference {
     let movie = Movie::read(&file, &BoxTree::read(&file));
-    ReferenceVideo::from_movie(&movie).unwrap()
+    Reference::from_movie(&movie).unwrap()
 }
 
 /// The (offset, size) of every sample of the track with handler `handler`, from the index.
@@ -185,15 +185,21 @@ fn surviving_samples_byte_for_byte(codec: &str, file: &[u8]) {
             "{codec}"
         );
     }
-    // Cut inside the video, before any telemetry: nothing to rebuild, and it says so.
-    let error = rebuild(
-        &&file[..end_of(video[50])],
-        Some(&reference),
-        &mut Vec::new(),
-    );
-    assert_eq!(
-        error.unwrap_err().to_string(),
-        "no intact telemetry message was found in the data"
+    // Cut inside the video, before any telemetry: the video alone with a
+    // reference, nothing without one, and it says so.
+    let cut = &file[..end_of(video[50])];
+    let mut out = Vec::new();
+    let report = rebuild(&cut, Some(&reference), &mut out).unwrap();
+    assert_eq!(report.telemetry_samples, 0, "{codec}");
+    assert_eq!(report.video_frames, Some(51), "{codec}");
+    let movie = Movie::read(&&out[..], &BoxTree::read(&&out[..]));
+    assert!(movie.tracks.iter().all(|t| &t.handler_type.0 != b"meta"));
+    let error = rebuild(&cut, None, &mut Vec::new())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        error.starts_with("no intact telemetry message was found in the data"),
+        "{error}"
     );
 }
 
@@ -291,7 +297,7 @@ fn a_reference_from_another_setup_is_refused_not_trusted() {
     .unwrap();
     let reference = {
         let movie = Movie::read(&&other[..], &BoxTree::read(&&other[..]));
-        ReferenceVideo::from_movie(&movie).unwrap()
+        Reference::from_movie(&movie).unwrap()
     };
     let error = rebuild(
         &&file[..moov_offset(file)],
@@ -336,8 +342,9 @@ fn lost_frame_keeps_times(codec: &str, file: &[u8]) {
 }
 
 /// The HEVC demo's NAL units of `nal_type` from its `hvcC`.
-fn hevc_parameter_sets(reference: &ReferenceVideo) -> Vec<Vec<u8>> {
+fn hevc_parameter_sets(reference: &Reference) -> Vec<Vec<u8>> {
     reference
+        .video
         .parameter_sets
         .iter()
         .filter(|n| matches!(n[0] >> 1 & 0x3f, 32..=34))
@@ -482,10 +489,7 @@ fn an_hevc_reference_of_another_size_is_refused_not_trusted() {
     let error = rebuild(&cut, Some(&wrong), &mut Vec::new())
         .unwrap_err()
         .to_string();
-    assert!(
-        error.contains("does not fit this recording: ffmpeg decoded"),
-        "{error}"
-    );
+    assert!(error.contains("does not fit this recording"), "{error}");
     // A recording that carries its own SPS is refused before anything is decoded.
     let own = hevc_parameter_sets(&reference_of(file));
     let first = indexed_samples(file, b"vide")[0].0 as usize;
@@ -524,4 +528,29 @@ fn a_reference_of_the_other_codec_is_named_as_such() {
         .to_string();
         assert!(error.contains(says), "{error}");
     }
+}
+
+#[test]
+fn the_audio_between_the_frames_is_carried_across_frame_for_frame() {
+    let file: &[u8] = &asset("demo_hevc.mp4");
+    let mut out = Vec::new();
+    let report = rebuild(
+        &&file[..moov_offset(file)],
+        Some(&reference_of(file)),
+        &mut out,
+    )
+    .unwrap();
+    let frames = |bytes: &[u8]| -> Vec<Vec<u8>> {
+        indexed_samples(bytes, b"soun")
+            .into_iter()
+            .map(|p| bytes_of(bytes, p).to_vec())
+            .collect()
+    };
+    let (original, rebuilt) = (frames(file), frames(&out));
+    assert_eq!(original.len(), 142);
+    let sizes = |f: &[Vec<u8>]| f.iter().map(|s| s.len()).collect::<Vec<_>>();
+    assert_eq!(sizes(&rebuilt), sizes(&original));
+    assert_eq!(rebuilt, original);
+    assert_eq!(report.audio_frames, Some(142));
+    assert_eq!(report.left_out_bytes, 0);
 }

@@ -4,7 +4,7 @@ use std::path::Path;
 
 use anyhow::Context as _;
 use gyrolens_core::container::{BoxTree, Movie, WriteError};
-use gyrolens_core::rebuild::{ReferenceVideo, rebuild};
+use gyrolens_core::rebuild::{RebuildReport, Reference, rebuild};
 use gyrolens_core::source::FileSource;
 
 use crate::Failure;
@@ -18,7 +18,7 @@ pub fn run(input: &Path, reference: Option<&Path>, out_path: &Path) -> Result<()
             let good = FileSource::open(path)
                 .with_context(|| format!("cannot read the reference {}", path.display()))?;
             let movie = Movie::read(&good, &BoxTree::read(&good));
-            let video = ReferenceVideo::from_movie(&movie)
+            let video = Reference::from_movie(&movie)
                 .map_err(|why| Failure::Unreadable(anyhow::anyhow!("{}: {why}", path.display())))?;
             Some(video)
         }
@@ -59,10 +59,29 @@ pub fn run(input: &Path, reference: Option<&Path>, out_path: &Path) -> Result<()
         String::new()
     };
     eprintln!(
-        "wrote {}: {} telemetry samples and {video}{damaged}; {} bytes",
+        "wrote {}: {} telemetry samples and {video}{}{damaged}; {} bytes",
         out_path.display(),
         report.telemetry_samples,
+        audio(&report),
         report.output_bytes
     );
     Ok(())
+}
+
+/// What became of the reference's audio, for the report's line.
+fn audio(report: &RebuildReport) -> String {
+    let left_out = match report.left_out_bytes {
+        0 => String::new(),
+        n => format!(
+            "; {n} bytes between the samples are neither video, audio nor telemetry (another track's, or damaged) and were left out"
+        ),
+    };
+    match (&report.audio_frames, &report.audio_refused) {
+        (Some(frames), _) => format!(
+            "; {frames} AAC audio frames ({:.3} s) carried across{left_out}",
+            report.audio_seconds
+        ),
+        (None, Some(why)) => format!("; no audio: {why}{left_out}"),
+        (None, None) => left_out,
+    }
 }

@@ -288,7 +288,10 @@ impl Movie {
                 .find(|e| {
                     matches!(
                         e,
-                        SampleEntry::Avc1(_) | SampleEntry::Hvc1(_) | SampleEntry::Hev1(_)
+                        SampleEntry::Avc1(_)
+                            | SampleEntry::Hvc1(_)
+                            | SampleEntry::Hev1(_)
+                            | SampleEntry::Mp4a(_)
                     )
                 })
                 .cloned(),

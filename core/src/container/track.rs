@@ -80,8 +80,8 @@ pub struct Track {
     /// The H.264 decoder configuration (`avcC` payload) of an `avc1`/`avc3` track.
     #[serde(skip)]
     pub avc_config: Option<Vec<u8>>,
-    /// The whole H.264 (`avc1`) or HEVC (`hvc1`, `hev1`) sample entry, for
-    /// rebuilding a video track from this one's setup.
+    /// The whole H.264 (`avc1`), HEVC (`hvc1`, `hev1`) or AAC (`mp4a`) sample
+    /// entry, for rebuilding a track from this one's setup.
     #[serde(skip)]
     pub coded_entry: Option<shiguredo_mp4::boxes::SampleEntry>,
 }

@@ -9,8 +9,8 @@ use prost::Message as _;
 use shiguredo_mp4::boxes::{
     Brand, Co64Box, CttsBox, CttsEntry, DinfBox, DrefBox, EdtsBox, ElstBox, ElstEntry, FtypBox,
     HdlrBox, MdhdBox, MdiaBox, MediaHeader, MinfBox, MoovBox, MvhdBox, NmhdBox, SampleEntry,
-    StblBox, StcoBox, StscBox, StscEntry, StsdBox, StssBox, StszBox, SttsBox, SttsEntry, TkhdBox,
-    TrakBox, UnknownBox, UrlBox, VmhdBox,
+    SmhdBox, StblBox, StcoBox, StscBox, StscEntry, StsdBox, StssBox, StszBox, SttsBox, SttsEntry,
+    TkhdBox, TrakBox, UnknownBox, UrlBox, VmhdBox,
 };
 use shiguredo_mp4::{BoxSize, BoxType, Either, Encode, FixedPointNumber, Mp4FileTime};
 
@@ -242,6 +242,7 @@ pub(crate) fn track_box(
     let mut name = spec.handler_name.as_bytes().to_vec();
     name.push(0);
     let video = &spec.handler == b"vide";
+    let sound = &spec.handler == b"soun";
     TrakBox {
         tkhd_box: TkhdBox {
             flag_track_enabled: true,
@@ -254,7 +255,7 @@ pub(crate) fn track_box(
             duration: track_duration,
             layer: 0,
             alternate_group: 0,
-            volume: FixedPointNumber::new(0, 0),
+            volume: FixedPointNumber::new(i8::from(sound), 0),
             matrix: TkhdBox::DEFAULT_MATRIX,
             width: FixedPointNumber::new(spec.size.0.min(i16::MAX as u16) as i16, 0),
             height: FixedPointNumber::new(spec.size.1.min(i16::MAX as u16) as i16, 0),
@@ -280,6 +281,10 @@ pub(crate) fn track_box(
                     MediaHeader::Vmhd(VmhdBox {
                         graphicsmode: 0,
                         opcolor: [0; 3],
+                    })
+                } else if sound {
+                    MediaHeader::Smhd(SmhdBox {
+                        balance: FixedPointNumber::new(0, 0),
                     })
                 } else {
                     MediaHeader::Nmhd(NmhdBox)

@@ -10,12 +10,12 @@ use super::scan::VideoSample;
 use super::{PROVING_FRAMES, Proof, unfit};
 use crate::source::ByteSource;
 
-/// Whether the reference's parameter sets decode the recovered video: of the
-/// first [`PROVING_FRAMES`] access units from the first keyframe, nine in
-/// ten must decode and give a picture (a frame lost from the data may spoil
-/// the few that refer to it). A reference from another mode of the camera
+/// Whether the reference's parameter sets decode the recovered video: each
+/// of the first [`PROVING_FRAMES`] access units from the first keyframe must
+/// decode and give a picture. A reference from another mode of the camera
 /// (another size, profile or parameter-set id) parses a few slices and then
-/// fails or gives nothing, and a movie rebuilt with it would not play.
+/// fails or gives nothing, and a movie rebuilt with it would not play; bytes
+/// of another track taken for a frame fail too.
 pub fn prove(
     source: &dyn ByteSource,
     video: &[VideoSample],
@@ -47,7 +47,7 @@ pub fn prove(
         }
     }
     pictures += decoder.flush().len();
-    if pictures * 10 < proving.len() * 9 {
+    if pictures < proving.len() || !failures.is_empty() {
         return Err(unfit(format!(
             "{} access units decoded to {pictures} pictures{}",
             proving.len(),
@@ -62,6 +62,40 @@ pub fn prove(
         of: proving.len(),
         by: "the built-in H.264 decoder",
     })
+}
+
+/// Whether a picture's first slice (its NAL unit, header included, perhaps
+/// cut short after the slice header) reads with the reference's first SPS
+/// and PPS: for the scan, to take an access unit found after bytes of
+/// another track. Nothing reads when the parameter sets do not.
+pub fn slice_reader(reference: &ReferenceVideo) -> impl Fn(&[u8]) -> bool + use<> {
+    let sets = parse_avcc_config(&reference.config)
+        .ok()
+        .and_then(|config| {
+            let sps = rust_h264::sps::parse_sps(&config.sps_nals.first()?.rbsp).ok()?;
+            let pps = rust_h264::pps::parse_pps(&config.pps_nals.first()?.rbsp, Some(&sps)).ok()?;
+            Some((sps, pps))
+        });
+    move |nal| {
+        let Some((sps, pps)) = &sets else {
+            return false;
+        };
+        let mut framed = (nal.len() as u32).to_be_bytes().to_vec();
+        framed.extend_from_slice(nal);
+        parse_avcc(&framed, 4).first().is_some_and(|unit| {
+            matches!(
+                unit.nal_unit_type,
+                NalUnitType::Slice | NalUnitType::SliceIdr
+            ) && rust_h264::slice::parse_slice_header(
+                &unit.rbsp,
+                sps,
+                pps,
+                unit.nal_unit_type,
+                unit.nal_ref_idc,
+            )
+            .is_ok()
+        })
+    }
 }
 
 /// Each access unit's display-order key from its first slice's picture

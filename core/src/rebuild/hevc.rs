@@ -252,6 +252,15 @@ fn nal_units(bytes: &[u8], length_size: usize) -> Vec<&[u8]> {
     out
 }
 
+/// Whether a picture's first slice segment (its NAL unit, header included,
+/// perhaps cut short after the slice header) reads with the reference's
+/// parameter sets: for the scan, to take an access unit found after bytes of
+/// another track.
+pub fn slice_reader(reference: &ReferenceVideo) -> impl Fn(&[u8]) -> bool + use<> {
+    let sets = ParameterSets::of(reference);
+    move |nal| sets.slice_start(nal).is_ok()
+}
+
 /// Each access unit's display-order key (8.3.1): an IDR or BLA, and the
 /// first picture (which starts the sequence), reset the count; any other
 /// picture takes its most significant part from the previous picture of
@@ -298,7 +307,7 @@ pub fn order_keys(
 /// recording carries itself must be the reference's; each of the first
 /// [`PROVING_FRAMES`] access units from the first keyframe must begin with a
 /// first slice whose header reads with them; and, when ffmpeg is on PATH,
-/// nine in ten of them must decode with it stopping at the first error
+/// each must decode with it stopping at the first error
 /// (`-err_detect explode -xerror`: a reference from another mode decodes a
 /// few pictures, then fails). Without ffmpeg the proof is the headers alone,
 /// and says so.
@@ -342,7 +351,7 @@ pub fn prove(
         });
     };
     let pictures = ffmpeg_pictures(&ffmpeg, stream).map_err(unfit)?;
-    if pictures * 10 < proving.len() * 9 {
+    if pictures < proving.len() {
         return Err(unfit(format!(
             "ffmpeg decoded {pictures} of its first {} access units before an error",
             proving.len()

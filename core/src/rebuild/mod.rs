@@ -5,6 +5,7 @@
 //! units, as `untrunc` does), put back in display order from their picture
 //! order counts. The samples are copied byte for byte.
 
+pub mod audio;
 pub mod h264;
 pub mod hevc;
 pub mod order;
@@ -23,8 +24,9 @@ use crate::container::writer::{
     SampleTiming, TrackSpec, WriteError, copy_range, encode_err, mdat_header, track_box,
 };
 use crate::source::ByteSource;
+pub use audio::ReferenceAudio;
 pub use reference::{ReferenceVideo, VideoCodec};
-pub use scan::{VideoSample, scan_video};
+pub use scan::{OtherSamples, VideoSample, scan_video};
 
 /// Access units decoded (or read) to prove that the reference's setup fits the data.
 pub const PROVING_FRAMES: usize = 48;
@@ -65,13 +67,85 @@ impl Proof {
     }
 }
 
+/// What a good recording from the same camera and mode supplies.
+#[derive(Debug, Clone)]
+pub struct Reference {
+    /// Its video setup.
+    pub video: ReferenceVideo,
+    /// Its audio setup, when it has an audio track (an error when that
+    /// cannot be carried across: not AAC, or not decodable here).
+    pub audio: Option<Result<ReferenceAudio, String>>,
+    /// The sample sizes of its other tracks whose samples (nine in ten at
+    /// least) have one size (timecode, a camera's fixed-size metadata), which
+    /// lie between the video's and audio's samples and are stepped over.
+    pub fixed_sizes: Vec<u32>,
+}
+
+impl Reference {
+    /// The setup of `movie`'s first video track and first audio track.
+    pub fn from_movie(movie: &crate::container::Movie) -> Result<Self, String> {
+        let mut fixed_sizes: Vec<u32> = movie
+            .tracks
+            .iter()
+            .filter(|t| ![*b"vide", *b"soun"].contains(&t.handler_type.0))
+            .filter_map(|t| {
+                let mut sizes: Vec<u32> = t.samples.iter().map(|s| s.size).collect();
+                sizes.sort_unstable();
+                let (mut best, mut count, mut run) = (0, 0, 0);
+                for (i, &size) in sizes.iter().enumerate() {
+                    run = if i > 0 && sizes[i - 1] == size {
+                        run + 1
+                    } else {
+                        1
+                    };
+                    if run > count {
+                        (best, count) = (size, run);
+                    }
+                }
+                (best > 0 && count * 10 >= sizes.len() * 9).then_some(best)
+            })
+            .collect();
+        fixed_sizes.sort_unstable();
+        fixed_sizes.dedup();
+        let others: Vec<String> = movie
+            .tracks
+            .iter()
+            .filter(|t| ![*b"vide", *b"soun"].contains(&t.handler_type.0))
+            .filter(|t| t.first_entry_fourcc().is_none_or(|f| &f.0 != b"gyrf"))
+            .map(|t| {
+                t.first_entry_fourcc()
+                    .map_or_else(|| t.handler_type.to_string(), |f| f.to_string())
+            })
+            .collect();
+        let audio = ReferenceAudio::from_movie(movie).map(|audio| {
+            // Another track's bytes decode as AAC frames now and then, and
+            // one frame taken wrong shifts every later one in time.
+            if others.is_empty() {
+                audio
+            } else {
+                Err(format!(
+                    "the reference has other tracks ({}) whose samples lie between the audio's, \
+                     and their bytes cannot be told from AAC frames surely enough to keep the \
+                     audio in time",
+                    others.join(", ")
+                ))
+            }
+        });
+        Ok(Self {
+            video: ReferenceVideo::from_movie(movie)?,
+            audio,
+            fixed_sizes,
+        })
+    }
+}
+
 /// The message of a reference whose setup does not fit.
 fn unfit(why: String) -> String {
     format!("the reference's video setup does not fit this recording: {why}")
 }
 
 /// What [`rebuild`] wrote.
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct RebuildReport {
     /// Telemetry samples written.
     pub telemetry_samples: usize,
@@ -83,6 +157,15 @@ pub struct RebuildReport {
     pub codec: Option<VideoCodec>,
     /// How the reference's setup was proven to fit.
     pub proof: Option<Proof>,
+    /// Audio frames written, when the reference has audio that can be carried.
+    pub audio_frames: Option<usize>,
+    /// Their duration in seconds.
+    pub audio_seconds: f64,
+    /// Why the reference's audio was not carried across.
+    pub audio_refused: Option<String>,
+    /// Bytes between the samples that are neither video, telemetry nor
+    /// audio (another track's, or damaged), left out.
+    pub left_out_bytes: u64,
     /// Of those, the ones holding a random access picture.
     pub keyframes: usize,
     /// Video frames lost from the data (places left empty in time).
@@ -92,32 +175,57 @@ pub struct RebuildReport {
 }
 
 /// Writes a movie with what survives of `source`: the telemetry track
-/// always, the video track too when `reference` supplies its setup.
+/// when any message survives, the video track when `reference` supplies its
+/// setup (a camera's own recording without Gyroflow telemetry too), and the
+/// audio when the reference has AAC audio.
 pub fn rebuild(
     source: &dyn ByteSource,
-    reference: Option<&ReferenceVideo>,
+    full_reference: Option<&Reference>,
     out: &mut dyn Write,
 ) -> Result<RebuildReport, WriteError> {
+    let reference = full_reference.map(|r| &r.video);
     let scan = scan_telemetry(source);
-    if scan.samples.is_empty() {
+    if scan.samples.is_empty() && reference.is_none() {
         return Err(WriteError::UnsuitableVideo(
-            "no intact telemetry message was found in the data".into(),
+            "no intact telemetry message was found in the data (a camera's own video and \
+             audio can still be rebuilt: give --reference GOOD.mp4)"
+                .into(),
         ));
     }
     let tree = BoxTree::read(source);
+    let (audio_reference, audio_refused) = match full_reference.and_then(|r| r.audio.as_ref()) {
+        Some(Ok(a)) => (Some(a), None),
+        Some(Err(why)) => (None, Some(why.clone())),
+        None => (None, None),
+    };
+    let finder = audio_reference.and_then(audio::FrameFinder::new);
+    let fixed_sizes = full_reference.map_or(&[][..], |r| &r.fixed_sizes[..]);
+    let audio_at = |offset: u64| finder.as_ref().is_some_and(|f| f.starts_at(source, offset));
+    let box_starts: Vec<u64> = tree.boxes.iter().map(|b| b.offset).collect();
+    let others = scan::OtherSamples {
+        box_starts: &box_starts,
+        fixed_sizes,
+        audio_at: &audio_at,
+    };
     let video = match reference {
-        Some(r) => scan_video(source, &tree, &scan.samples, r.length_size, r.codec),
+        Some(r) => scan_with(source, &tree, &scan, r, &others),
         None => Vec::new(),
     };
-    if let Some(r) = reference {
-        codec_fits(source, &tree, &scan, &video, r).map_err(WriteError::UnsuitableVideo)?;
-    }
     let proof = match reference {
         Some(r) => Some(
-            match r.codec {
-                VideoCodec::H264 => h264::prove(source, &video, r),
-                VideoCodec::Hevc => hevc::prove(source, &video, r),
+            if video.is_empty() {
+                Err(unfit(format!(
+                    "no {} access unit in the data reads with its parameter sets and length \
+                     prefixes",
+                    r.codec.name()
+                )))
+            } else {
+                match r.codec {
+                    VideoCodec::H264 => h264::prove(source, &video, r),
+                    VideoCodec::Hevc => hevc::prove(source, &video, r),
+                }
             }
+            .map_err(|why| other_codec(source, &tree, &scan, &video, r, &others).unwrap_or(why))
             .map_err(WriteError::UnsuitableVideo)?,
         ),
         None => None,
@@ -132,23 +240,54 @@ pub fn rebuild(
     }
     .encode_to_vec()
     .map_err(encode_err("ftyp"))?;
-    // Every sample in file order, as (offset, size, is video).
-    let mut all: Vec<(u64, u32, bool)> = scan
+    let regions = scan::payload_regions(source, &tree);
+    let taken: Vec<(u64, u64)> = scan
         .samples
         .iter()
-        .map(|s| (s.offset, s.size, false))
-        .chain(video.iter().map(|v| (v.offset, v.size, true)))
+        .map(|s| (s.offset, s.offset + u64::from(s.size)))
+        .chain(video.iter().map(|v| (v.offset, v.end())))
+        .collect();
+    let gaps = gaps_between(&regions, taken);
+    let audio = match &finder {
+        Some(f) if reference.is_some() => f.find_frames(source, &gaps, fixed_sizes),
+        _ => Vec::new(),
+    };
+    let gap_bytes: u64 = gaps.iter().map(|(a, b)| b - a).sum();
+    let audio_bytes: u64 = audio.iter().map(|a| u64::from(a.size)).sum();
+    let left_out = gap_bytes.saturating_sub(audio_bytes);
+    let video_bytes: u64 = video.iter().map(|v| u64::from(v.size)).sum();
+    if let Some(r) = reference
+        && left_out > video_bytes
+    {
+        // Most of what lies between the telemetry is unexplained: the few
+        // access units that read are too few to trust the rest to be lost.
+        return Err(WriteError::UnsuitableVideo(unfit(format!(
+            "only {} {} access units ({video_bytes} bytes) read with its parameter sets, and \
+             {left_out} bytes between the samples are neither those, audio nor telemetry \
+             (another mode's video, or tracks the scan cannot tell apart)",
+            video.len(),
+            r.codec.name()
+        ))));
+    }
+    // Every sample in file order, as (offset, size, kind).
+    let mut all: Vec<(u64, u32, Kind)> = scan
+        .samples
+        .iter()
+        .map(|s| (s.offset, s.size, Kind::Telemetry))
+        .chain(video.iter().map(|v| (v.offset, v.size, Kind::Video)))
+        .chain(audio.iter().map(|a| (a.offset, a.size, Kind::Audio)))
         .collect();
     all.sort_unstable();
     let payload: u64 = all.iter().map(|s| u64::from(s.1)).sum();
     let header = mdat_header(payload);
     let mut at = (ftyp.len() + header.len()) as u64;
-    let (mut video_offsets, mut telemetry_offsets) = (Vec::new(), Vec::new());
-    for &(_, size, is_video) in &all {
-        if is_video {
-            video_offsets.push(at);
-        } else {
-            telemetry_offsets.push(at);
+    let (mut video_offsets, mut audio_offsets, mut telemetry_offsets) =
+        (Vec::new(), Vec::new(), Vec::new());
+    for &(_, size, kind) in &all {
+        match kind {
+            Kind::Video => video_offsets.push(at),
+            Kind::Audio => audio_offsets.push(at),
+            Kind::Telemetry => telemetry_offsets.push(at),
         }
         at += u64::from(size);
     }
@@ -211,16 +350,42 @@ pub fn rebuild(
         }
         traks.push(trak);
     }
-    let sizes: Vec<u32> = scan.samples.iter().map(|s| s.size).collect();
-    let timing = telemetry_timing(source, &scan);
-    let spec = TrackSpec::telemetry(traks.len() as u32 + 1);
-    traks.push(track_box(
-        &spec,
-        &timing,
-        &sizes,
-        &telemetry_offsets,
-        movie_timescale,
-    ));
+    if let Some(a) = audio_reference.filter(|_| !audio.is_empty()) {
+        let spec = TrackSpec {
+            track_id: traks.len() as u32 + 1,
+            handler: *b"soun",
+            handler_name: "SoundHandler",
+            entry: a.entry.clone(),
+            size: (0, 0),
+            sync: None,
+            composition_offsets: None,
+        };
+        let timing = SampleTiming {
+            timescale: a.timescale,
+            start: -a.skip,
+            durations: vec![a.frame_duration; audio.len()],
+        };
+        let sizes: Vec<u32> = audio.iter().map(|a| a.size).collect();
+        traks.push(track_box(
+            &spec,
+            &timing,
+            &sizes,
+            &audio_offsets,
+            movie_timescale,
+        ));
+    }
+    if !scan.samples.is_empty() {
+        let sizes: Vec<u32> = scan.samples.iter().map(|s| s.size).collect();
+        let timing = telemetry_timing(source, &scan);
+        let spec = TrackSpec::telemetry(traks.len() as u32 + 1);
+        traks.push(track_box(
+            &spec,
+            &timing,
+            &sizes,
+            &telemetry_offsets,
+            movie_timescale,
+        ));
+    }
     let duration = traks.iter().map(|t| t.tkhd_box.duration).max().unwrap_or(0);
     let moov = MoovBox {
         mvhd_box: MvhdBox {
@@ -249,16 +414,54 @@ pub fn rebuild(
         video_frames: reference.map(|_| video.len()),
         codec: reference.map(|r| r.codec),
         proof,
+        audio_frames: audio_reference
+            .filter(|_| reference.is_some())
+            .map(|_| audio.len()),
+        audio_seconds: audio_reference
+            .map_or(0.0, |a| {
+                (audio.len() as f64 * f64::from(a.frame_duration) - a.skip as f64)
+                    / f64::from(a.timescale.max(1))
+            })
+            .max(0.0),
+        audio_refused,
+        left_out_bytes: left_out,
         keyframes: video.iter().filter(|v| v.keyframe).count(),
         missing_video_frames,
         output_bytes: at + moov.len() as u64,
     })
 }
 
+/// The kinds of samples a rebuilt movie holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+enum Kind {
+    Video,
+    Audio,
+    Telemetry,
+}
+
+/// The parts of `regions` no `taken` range covers, in order.
+fn gaps_between(regions: &[(u64, u64)], mut taken: Vec<(u64, u64)>) -> Vec<(u64, u64)> {
+    taken.sort_unstable();
+    let mut gaps = Vec::new();
+    for &(start, end) in regions {
+        let mut at = start;
+        for &(a, b) in taken.iter().filter(|(a, b)| *b > start && *a < end) {
+            if a > at {
+                gaps.push((at, a.min(end)));
+            }
+            at = at.max(b);
+        }
+        if at < end {
+            gaps.push((at, end));
+        }
+    }
+    gaps
+}
+
 /// Copies the samples, reading each run of adjacent ones at once.
 fn copy_runs(
     source: &dyn ByteSource,
-    samples: &[(u64, u32, bool)],
+    samples: &[(u64, u32, Kind)],
     out: &mut dyn Write,
 ) -> std::io::Result<()> {
     let mut i = 0;
@@ -293,51 +496,61 @@ fn telemetry_timing(source: &dyn ByteSource, scan: &Scan) -> SampleTiming {
     }
 }
 
-/// Whether the video found with the reference's codec is most of what the
-/// data holds besides the telemetry; when it is not, and the other codec's
-/// NAL units frame far more of it, the reference is of the wrong codec and
-/// says so (rather than failing later to decode a handful of chance matches).
-fn codec_fits(
+/// Why a reference whose setup does not fit may be of the other codec: the
+/// other codec's NAL units frame more than twice as many access units in
+/// the data. Asked only once the proof has failed, so a chance framing can
+/// never refuse a good reference.
+fn other_codec(
     source: &dyn ByteSource,
     tree: &BoxTree,
     scan: &Scan,
     video: &[VideoSample],
     reference: &ReferenceVideo,
-) -> Result<(), String> {
+    others: &scan::OtherSamples<'_>,
+) -> Option<String> {
     let name = reference.codec.name();
-    let bytes = |v: &[VideoSample]| v.iter().map(|s| u64::from(s.size)).sum::<u64>();
-    let found = bytes(video);
-    let telemetry: u64 = scan.samples.iter().map(|s| u64::from(s.size)).sum();
-    let rest = source.len().saturating_sub(telemetry);
-    if found * 2 >= rest && !video.is_empty() {
-        return Ok(());
-    }
     let other = match reference.codec {
         VideoCodec::H264 => VideoCodec::Hevc,
         VideoCodec::Hevc => VideoCodec::H264,
     };
-    let theirs = bytes(&scan_video(
-        source,
-        tree,
-        &scan.samples,
-        reference.length_size,
-        other,
-    ));
-    if theirs > found.saturating_mul(4) {
-        return Err(format!(
-            "the recording's video looks like {} ({theirs} of its {rest} bytes besides the \
-             telemetry frame as {} NAL units, {found} as {name}), and the reference's is {name}: \
-             give a reference of the same camera and mode",
+    // Framing alone: the reference's parameter sets are of the other codec.
+    let framing = (reference.length_size, other, reference.longest_unit());
+    let theirs = scan_video(source, tree, &scan.samples, framing, &|_| true, others).len();
+    (theirs > video.len().saturating_mul(2)).then(|| {
+        format!(
+            "the recording's video looks like {}: {theirs} access units frame as its NAL units, \
+             {} as {name}'s, and the reference's is {name}: give a reference of the same camera \
+             and mode",
             other.name(),
-            other.name()
-        ));
+            video.len()
+        )
+    })
+}
+
+/// The access units framed as the reference's, slice headers read with its
+/// parameter sets.
+fn scan_with(
+    source: &dyn ByteSource,
+    tree: &BoxTree,
+    scan: &Scan,
+    reference: &ReferenceVideo,
+    others: &scan::OtherSamples<'_>,
+) -> Vec<VideoSample> {
+    let framing = (
+        reference.length_size,
+        reference.codec,
+        reference.longest_unit(),
+    );
+    match reference.codec {
+        VideoCodec::H264 => {
+            let reads = h264::slice_reader(reference);
+            scan_video(source, tree, &scan.samples, framing, &reads, others)
+        }
+        VideoCodec::Hevc => {
+            let reads = hevc::slice_reader(reference);
+            scan_video(source, tree, &scan.samples, framing, &reads, others)
+        }
     }
-    if video.is_empty() {
-        return Err(format!(
-            "no {name} sample with the reference's length prefixes was found in the data"
-        ));
-    }
-    Ok(())
 }
 
 /// Each access unit's place in display order, in frame periods from the

@@ -39,6 +39,8 @@ pub struct ReferenceVideo {
     pub frame_duration: u32,
     /// Its coded size.
     pub size: (u16, u16),
+    /// Its largest sample, in bytes.
+    pub largest: u32,
     /// The parameter sets of its decoder configuration as NAL units, header
     /// included: SPS then PPS for H.264; VPS, SPS, PPS (and SEI) for HEVC.
     pub parameter_sets: Vec<Vec<u8>>,
@@ -47,6 +49,12 @@ pub struct ReferenceVideo {
 }
 
 impl ReferenceVideo {
+    /// The longest access unit the scan takes: four times the reference's
+    /// largest (a busier scene, a keyframe of a higher quality), at least 64 KiB.
+    pub fn longest_unit(&self) -> u64 {
+        (u64::from(self.largest) * 4).max(64 << 10)
+    }
+
     /// The setup of the first video track of `movie`, which must be H.264 or HEVC.
     pub fn from_movie(movie: &Movie) -> Result<Self, String> {
         let track = movie
@@ -87,6 +95,7 @@ impl ReferenceVideo {
             codec,
             config: track.avc_config.clone().unwrap_or_default(),
             size,
+            largest: track.samples.iter().map(|s| s.size).max().unwrap_or(0),
             entry,
             length_size: usize::from(length_size) + 1,
             timescale: track.timescale,

@@ -27,19 +27,13 @@ impl VideoSample {
     }
 }
 
-/// The access units in the `mdat` payloads (or the whole file when there is
-/// no `mdat` header), around the telemetry samples.
-pub fn scan_video(
-    source: &dyn ByteSource,
-    tree: &BoxTree,
-    telemetry: &[FoundSample],
-    length_size: usize,
-    codec: VideoCodec,
-) -> Vec<VideoSample> {
+/// The byte ranges that hold samples: the `mdat` payloads, or the whole
+/// file when there is no `mdat` header. A camera that lost power leaves the
+/// `mdat` size it wrote first (a placeholder: 8, or a size that ends before
+/// its data does), so a payload runs on to the next sound top-level box, or
+/// the file's end.
+pub fn payload_regions(source: &dyn ByteSource, tree: &BoxTree) -> Vec<(u64, u64)> {
     let len = source.len();
-    // A camera that lost power leaves the `mdat` size it wrote first (a
-    // placeholder: 8, or a size that ends before its data does), so a
-    // payload runs on to the next sound top-level box, or the file's end.
     let mut regions: Vec<(u64, u64)> = tree
         .boxes
         .iter()
@@ -61,13 +55,41 @@ pub fn scan_video(
     if regions.is_empty() {
         regions.push((0, len));
     }
+    regions
+}
+
+/// Bytes of a picture's first slice handed to the header check.
+pub const SLICE_HEAD: usize = 256;
+
+/// The access units in the `mdat` payloads (or the whole file when there is
+/// no `mdat` header), around the telemetry samples.
+///
+/// An access unit is taken when it begins a unit (a delimiter, parameter
+/// set, SEI or a picture's first slice), its first slice's header reads with
+/// the reference's parameter sets (`slice_reads`, given up to [`SLICE_HEAD`]
+/// bytes of that NAL unit), and it is no larger than `largest`. Between the
+/// video's samples lie other tracks' (audio, timecode, a camera's own
+/// metadata), whose bytes can frame a plausible NAL unit by chance; its
+/// slice header then does not read, and its length, with nothing in the
+/// data to stop it, runs far past any real frame's. So an access unit must
+/// also end where something known starts: the next telemetry sample or the
+/// payload's end, a NAL unit, or what `others` knows (an audio frame, or a
+/// sample of a track whose samples all have one size, then one of those).
+pub fn scan_video(
+    source: &dyn ByteSource,
+    tree: &BoxTree,
+    telemetry: &[FoundSample],
+    (length_size, codec, largest): (usize, VideoCodec, u64),
+    slice_reads: &dyn Fn(&[u8]) -> bool,
+    others: &OtherSamples<'_>,
+) -> Vec<VideoSample> {
+    let regions = payload_regions(source, tree);
     let framing = Framing { length_size, codec };
     let mut reader = Peek::new(source);
     let mut found = Vec::new();
     let mut next_telemetry = 0;
     for (start, end) in regions {
         let mut pos = start;
-        let mut synced = true;
         while pos < end {
             while telemetry
                 .get(next_telemetry)
@@ -81,27 +103,79 @@ pub fn scan_video(
             if limit == pos {
                 let t = telemetry[next_telemetry];
                 pos = t.offset + u64::from(t.size);
-                synced = true;
                 continue;
             }
-            match access_unit(&mut reader, pos, limit, framing) {
-                Some(au)
-                    if synced
-                        || au.end() == limit
-                        || nal_at(&mut reader, au.end(), limit, framing).is_some() =>
+            let bounded = limit.min(pos.saturating_add(largest));
+            match access_unit(&mut reader, pos, bounded, framing) {
+                Some((au, Some((at, len))))
+                    if reader.bytes(at, len).is_some_and(slice_reads)
+                        && known_start(&mut reader, au.end(), limit, framing, others) =>
                 {
                     pos = au.end();
                     found.push(au);
-                    synced = true;
                 }
-                _ => {
-                    pos += 1;
-                    synced = false;
-                }
+                _ => pos += 1,
             }
         }
     }
     found
+}
+
+/// What else the data holds between the video's samples, as the reference
+/// tells: for the scan to see where a video sample may end.
+pub struct OtherSamples<'a> {
+    /// Where the file's top-level boxes start (an `mdat` header after a
+    /// placeholder size lies inside the payload before it).
+    pub box_starts: &'a [u64],
+    /// The sizes of the samples of tracks whose samples all have one size
+    /// (timecode, a camera's fixed-size metadata).
+    pub fixed_sizes: &'a [u32],
+    /// Whether an audio frame starts at this offset.
+    pub audio_at: &'a dyn Fn(u64) -> bool,
+}
+
+/// Fixed-size samples stepped over in a row, at most (a camera's layout:
+/// metadata, timecode, metadata, then the audio).
+pub const FIXED_IN_A_ROW: usize = 3;
+
+/// Whether something known starts at `pos`: the limit, a top-level box (one
+/// the tree lists, or a header a placeholder size hid), a NAL unit, an audio
+/// frame, or up to [`FIXED_IN_A_ROW`] fixed-size samples followed by
+/// one of those.
+fn known_start(
+    reader: &mut Peek<'_>,
+    pos: u64,
+    limit: u64,
+    framing: Framing,
+    others: &OtherSamples<'_>,
+) -> bool {
+    let mut starts = vec![pos];
+    for _ in 0..=FIXED_IN_A_ROW {
+        let mut next = Vec::new();
+        for &at in &starts {
+            if at == limit
+                || others.box_starts.contains(&at)
+                || reader.bytes(at + 4, 4).is_some_and(|f| {
+                    [b"mdat", b"moov", b"free", b"skip", b"moof"]
+                        .iter()
+                        .any(|b| &b[..] == f)
+                })
+                || nal_at(reader, at, limit, framing).is_some()
+                || (others.audio_at)(at)
+            {
+                return true;
+            }
+            next.extend(
+                others
+                    .fixed_sizes
+                    .iter()
+                    .map(|&k| at + u64::from(k))
+                    .filter(|&q| q <= limit),
+            );
+        }
+        starts = next;
+    }
+    false
 }
 
 /// How NAL units are framed in the samples.
@@ -113,6 +187,8 @@ struct Framing {
 
 /// A NAL unit found at a position.
 struct Nal {
+    /// Where the unit (its header) starts, past the length prefix.
+    start: u64,
     /// It holds (a slice of) a picture.
     picture: bool,
     /// It is a random access picture's slice.
@@ -152,6 +228,7 @@ fn nal_at(reader: &mut Peek<'_>, pos: u64, limit: u64, framing: Framing) -> Opti
             // first_mb_in_slice = 0 is the ue(v) "1" as the slice header's first bit.
             let first_slice = b1 & 0x80 != 0;
             plausible.then_some(Nal {
+                start: pos + n as u64,
                 picture,
                 random_access: kind == 5,
                 starts_unit: matches!(kind, 6..=9) || (picture && first_slice),
@@ -171,6 +248,7 @@ fn nal_at(reader: &mut Peek<'_>, pos: u64, limit: u64, framing: Framing) -> Opti
             // first_slice_segment_in_pic_flag: the slice header's first bit.
             let first_slice = picture && reader.bytes(pos + n as u64 + 2, 1)?[0] & 0x80 != 0;
             Some(Nal {
+                start: pos + n as u64,
                 picture,
                 random_access: matches!(kind, 16..=21),
                 starts_unit: matches!(kind, 32..=35 | 39) || first_slice,
@@ -181,28 +259,37 @@ fn nal_at(reader: &mut Peek<'_>, pos: u64, limit: u64, framing: Framing) -> Opti
 }
 
 /// The access unit starting at `pos`: NAL units up to the next one that
-/// starts a unit after a picture; it must hold a picture.
+/// starts a unit after a picture; it must hold a picture. With it, where its
+/// first slice's head is (offset, length up to [`SLICE_HEAD`]) when its
+/// first NAL unit starts a unit.
 fn access_unit(
     reader: &mut Peek<'_>,
     pos: u64,
     limit: u64,
     framing: Framing,
-) -> Option<VideoSample> {
+) -> Option<(VideoSample, Option<(u64, usize)>)> {
     let (mut at, mut has_picture, mut keyframe) = (pos, false, false);
+    let (mut begins_unit, mut slice) = (None, None);
     while let Some(nal) = nal_at(reader, at, limit, framing) {
         if has_picture && nal.starts_unit {
             break;
+        }
+        begins_unit.get_or_insert(nal.starts_unit);
+        if nal.picture && slice.is_none() {
+            let len = (nal.end - nal.start).min(SLICE_HEAD as u64) as usize;
+            slice = Some((nal.start, len));
         }
         has_picture |= nal.picture;
         keyframe |= nal.random_access;
         at = nal.end;
     }
     let size = u32::try_from(at - pos).ok()?;
-    has_picture.then_some(VideoSample {
+    let sample = VideoSample {
         offset: pos,
         size,
         keyframe,
-    })
+    };
+    has_picture.then_some((sample, slice.filter(|_| begins_unit == Some(true))))
 }
 
 /// A read-ahead window over a source, so the scan's many small reads are cheap.
