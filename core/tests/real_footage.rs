@@ -526,3 +526,66 @@ fn the_karma_fix_written_back_leaves_nothing_to_fix() {
     assert!(new.is_empty(), "the checker now raises {new:?}");
     std::fs::remove_file(&out).unwrap();
 }
+
+/// Each track's samples (bytes, in decode order) with handler `handler`.
+fn track_bytes(file: &[u8], handler: &[u8; 4]) -> Vec<Vec<u8>> {
+    use gyrolens_core::container::{BoxTree, Movie};
+    let movie = Movie::read(&file, &BoxTree::read(&file));
+    movie
+        .tracks
+        .iter()
+        .find(|t| &t.handler_type.0 == handler)
+        .map(|t| {
+            t.samples
+                .iter()
+                .map(|s| file[s.offset as usize..(s.offset + u64::from(s.size)) as usize].to_vec())
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+#[test]
+fn a_cut_gopro_recording_is_rebuilt_true_or_refused_never_wrong() {
+    use gyrolens_core::container::{BoxTree, Movie};
+    use gyrolens_core::rebuild::{Reference, rebuild};
+    for name in ["gopro_karma.mp4", "gopro_max-heromode.mp4"] {
+        let Some(path) = real_clip(name) else {
+            println!("notice: {name} is absent from ../shared/corpus/real; skipped");
+            continue;
+        };
+        let file = std::fs::read(&path).unwrap();
+        let reference = Reference::from_movie(&Movie::read(&&file[..], &BoxTree::read(&&file[..])))
+            .expect("a reference");
+        // GoPro interleaves tmcd, gpmd and fdsc samples with the audio's.
+        assert!(
+            matches!(&reference.audio, Some(Err(why)) if why.contains("other tracks")),
+            "{name}: {:?}",
+            reference.audio.as_ref().map(|a| a.as_ref().err())
+        );
+        let cut = &file[..file.len() * 6 / 10];
+        let mut out = Vec::new();
+        match rebuild(&cut, Some(&reference), &mut out) {
+            Ok(report) => {
+                // Whatever is written is the original's, frame for frame.
+                let (original, rebuilt) = (track_bytes(&file, b"vide"), track_bytes(&out, b"vide"));
+                assert!(
+                    rebuilt.iter().all(|f| original.contains(f)),
+                    "{name}: {report:?}"
+                );
+                println!(
+                    "{name}: rebuilt {} of {} video frames",
+                    rebuilt.len(),
+                    original.len()
+                );
+            }
+            Err(e) => {
+                let e = e.to_string();
+                assert!(
+                    e.contains("neither those, audio nor telemetry"),
+                    "{name}: {e}"
+                );
+                println!("{name}: refused: {e}");
+            }
+        }
+    }
+}

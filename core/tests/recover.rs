@@ -554,3 +554,37 @@ fn the_audio_between_the_frames_is_carried_across_frame_for_frame() {
     assert_eq!(report.audio_frames, Some(142));
     assert_eq!(report.left_out_bytes, 0);
 }
+
+#[test]
+fn damaged_recordings_are_rebuilt_or_refused_never_a_panic() {
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    };
+    for (codec, file) in both_codecs() {
+        let reference = reference_of(&file);
+        let cut = &file[..moov_offset(&file)];
+        for round in 0..12 {
+            let mut bytes = cut.to_vec();
+            // Bursts of garbage, as a card's bad sectors leave them.
+            for _ in 0..1 + round % 4 {
+                let at = (next() % bytes.len() as u64) as usize;
+                let len = (next() % 2048) as usize;
+                for b in bytes.iter_mut().skip(at).take(len) {
+                    *b = next() as u8;
+                }
+            }
+            let mut out = Vec::new();
+            match rebuild(&&bytes[..], Some(&reference), &mut out) {
+                Ok(report) => {
+                    let clip = Clip::read("rebuilt.mp4", &&out[..], &mut |_| {});
+                    assert!(clip.is_ok(), "{codec} round {round}: {report:?}");
+                }
+                Err(e) => assert!(!e.to_string().is_empty()),
+            }
+        }
+    }
+}

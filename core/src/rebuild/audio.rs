@@ -226,7 +226,12 @@ impl FrameFinder {
         buffer.resize(bytes.len() + SENTINEL, 0);
         decoder.reset();
         let packet = PacketRef::new(0, 0.into(), 0u32.into(), &buffer);
-        decoder.decode_ref(&packet).is_ok()
+        // Another track's bytes are anything: a panic in the decoder is a
+        // frame that does not decode.
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            decoder.decode_ref(&packet).is_ok()
+        }))
+        .unwrap_or(false)
     }
 
     /// The fewest bytes of `bytes` that decode as a frame, when any up to the bound do.

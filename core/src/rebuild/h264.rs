@@ -36,13 +36,23 @@ pub fn prove(
             .read_range(sample.offset, u64::from(sample.size))
             .map_err(|e| unfit(e.to_string()))?;
         for nal in parse_avcc(&bytes, config.length_size) {
-            match decoder.decode_nal(&nal) {
-                Ok(out) => pictures += out.len(),
-                Err(e) => failures.push(format!(
+            let decoded = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                decoder.decode_nal(&nal).map(|out| out.len())
+            }));
+            match decoded {
+                Ok(Ok(n)) => pictures += n,
+                Ok(Err(e)) => failures.push(format!(
                     "video frame {} (at byte {}): {e:?}",
                     first + k + 1,
                     sample.offset
                 )),
+                Err(_) => {
+                    return Err(unfit(format!(
+                        "the decoder failed on video frame {} (at byte {})",
+                        first + k + 1,
+                        sample.offset
+                    )));
+                }
             }
         }
     }
@@ -82,19 +92,24 @@ pub fn slice_reader(reference: &ReferenceVideo) -> impl Fn(&[u8]) -> bool + use<
         };
         let mut framed = (nal.len() as u32).to_be_bytes().to_vec();
         framed.extend_from_slice(nal);
-        parse_avcc(&framed, 4).first().is_some_and(|unit| {
-            matches!(
-                unit.nal_unit_type,
-                NalUnitType::Slice | NalUnitType::SliceIdr
-            ) && rust_h264::slice::parse_slice_header(
-                &unit.rbsp,
-                sps,
-                pps,
-                unit.nal_unit_type,
-                unit.nal_ref_idc,
-            )
-            .is_ok()
+        // Another track's bytes are anything: a panic in the parser is a
+        // header that does not read.
+        std::panic::catch_unwind(|| {
+            parse_avcc(&framed, 4).first().is_some_and(|unit| {
+                matches!(
+                    unit.nal_unit_type,
+                    NalUnitType::Slice | NalUnitType::SliceIdr
+                ) && rust_h264::slice::parse_slice_header(
+                    &unit.rbsp,
+                    sps,
+                    pps,
+                    unit.nal_unit_type,
+                    unit.nal_ref_idc,
+                )
+                .is_ok()
+            })
         })
+        .unwrap_or(false)
     }
 }
 
