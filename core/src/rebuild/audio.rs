@@ -13,6 +13,7 @@
 //! another track's data (timecode, the camera's own metadata) and is left out.
 
 use std::cell::RefCell;
+use std::collections::HashMap;
 
 use shiguredo_mp4::boxes::SampleEntry;
 use symphonia_codec_aac::AacDecoder;
@@ -115,6 +116,9 @@ pub struct FrameFinder {
     decoder: RefCell<AacDecoder>,
     buffer: RefCell<Vec<u8>>,
     bound: usize,
+    /// Frame lengths found by offset (the video's scan steps over the audio
+    /// frames first; each costs about ten decodes).
+    known: RefCell<HashMap<u64, Option<usize>>>,
 }
 
 impl FrameFinder {
@@ -127,15 +131,20 @@ impl FrameFinder {
             decoder: RefCell::new(reference.decoder().ok()?),
             buffer: RefCell::new(Vec::with_capacity(bound + SENTINEL)),
             bound,
+            known: RefCell::new(HashMap::new()),
         })
     }
 
-    /// Whether a frame starts at `offset` of `source`.
-    pub fn starts_at(&self, source: &dyn ByteSource, offset: u64) -> bool {
+    /// The length of the frame that starts at `offset` of `source`, if one does.
+    pub fn length_at(&self, source: &dyn ByteSource, offset: u64) -> Option<u64> {
+        if let Some(known) = self.known.borrow().get(&offset) {
+            return known.map(|n| n as u64);
+        }
         let len = (self.bound as u64).min(source.len().saturating_sub(offset));
-        source
-            .read_range(offset, len)
-            .is_ok_and(|bytes| !bytes.is_empty() && self.decodes(&bytes))
+        let bytes = source.read_range(offset, len).ok()?;
+        let length = self.frame_length(&bytes);
+        self.known.borrow_mut().insert(offset, length);
+        length.map(|n| n as u64)
     }
 
     /// The frames in each gap (`(start, end)` byte ranges holding neither
@@ -153,7 +162,9 @@ impl FrameFinder {
                 continue;
             };
             let mut at = 0usize;
-            while let Some((skip, length)) = self.next_frame(&bytes[at..], fixed_sizes) {
+            while let Some((skip, length)) =
+                self.next_frame(&bytes[at..], start + at as u64, fixed_sizes)
+            {
                 at += skip;
                 if length == 0 {
                     break;
@@ -175,11 +186,17 @@ impl FrameFinder {
     /// fixed-size samples then one of those): another track's bytes decode
     /// as a frame now and then, and a wrong length would lose every frame
     /// after it.
-    fn next_frame(&self, bytes: &[u8], fixed_sizes: &[u32]) -> Option<(usize, usize)> {
-        self.step(bytes, fixed_sizes, &|at, length| {
+    fn next_frame(&self, bytes: &[u8], offset: u64, fixed_sizes: &[u32]) -> Option<(usize, usize)> {
+        self.step(bytes, offset, fixed_sizes, &|at, length| {
+            let after = at + length;
             length == 0
                 || self
-                    .step(&bytes[at + length..], fixed_sizes, &|_, _| true)
+                    .step(
+                        &bytes[after..],
+                        offset + after as u64,
+                        fixed_sizes,
+                        &|_, _| true,
+                    )
                     .is_some()
         })
     }
@@ -189,6 +206,7 @@ impl FrameFinder {
     fn step(
         &self,
         bytes: &[u8],
+        offset: u64,
         fixed_sizes: &[u32],
         accept: &dyn Fn(usize, usize) -> bool,
     ) -> Option<(usize, usize)> {
@@ -202,7 +220,7 @@ impl FrameFinder {
                     }
                     continue;
                 }
-                if let Some(length) = self.frame_length(&bytes[at..])
+                if let Some(length) = self.cached_length(&bytes[at..], offset + at as u64)
                     && accept(at, length)
                 {
                     return Some((at, length));
@@ -232,6 +250,17 @@ impl FrameFinder {
             decoder.decode_ref(&packet).is_ok()
         }))
         .unwrap_or(false)
+    }
+
+    /// [`Self::frame_length`] of `bytes`, found at `offset`: from what the
+    /// video's scan found there when that frame fits in `bytes`.
+    fn cached_length(&self, bytes: &[u8], offset: u64) -> Option<usize> {
+        match self.known.borrow().get(&offset) {
+            Some(None) => return None,
+            Some(Some(n)) if *n <= bytes.len() => return Some(*n),
+            _ => {}
+        }
+        self.frame_length(bytes)
     }
 
     /// The fewest bytes of `bytes` that decode as a frame, when any up to the bound do.

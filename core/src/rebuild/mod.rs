@@ -200,7 +200,7 @@ pub fn rebuild(
     };
     let finder = audio_reference.and_then(audio::FrameFinder::new);
     let fixed_sizes = full_reference.map_or(&[][..], |r| &r.fixed_sizes[..]);
-    let audio_at = |offset: u64| finder.as_ref().is_some_and(|f| f.starts_at(source, offset));
+    let audio_at = |offset: u64| finder.as_ref().and_then(|f| f.length_at(source, offset));
     let box_starts: Vec<u64> = tree.boxes.iter().map(|b| b.offset).collect();
     let others = scan::OtherSamples {
         box_starts: &box_starts,

@@ -75,6 +75,7 @@ pub const SLICE_HEAD: usize = 256;
 /// also end where something known starts: the next telemetry sample or the
 /// payload's end, a NAL unit, or what `others` knows (an audio frame, or a
 /// sample of a track whose samples all have one size, then one of those).
+/// Where no access unit starts, an audio frame is stepped over whole.
 pub fn scan_video(
     source: &dyn ByteSource,
     tree: &BoxTree,
@@ -114,7 +115,13 @@ pub fn scan_video(
                     pos = au.end();
                     found.push(au);
                 }
-                _ => pos += 1,
+                // Over an audio frame whole: stepping a byte at a time through
+                // it would try each of its bytes as a video sample's start.
+                _ => {
+                    pos += (others.audio_at)(pos)
+                        .filter(|&n| pos + n <= limit)
+                        .unwrap_or(1)
+                }
             }
         }
     }
@@ -130,8 +137,8 @@ pub struct OtherSamples<'a> {
     /// The sizes of the samples of tracks whose samples all have one size
     /// (timecode, a camera's fixed-size metadata).
     pub fixed_sizes: &'a [u32],
-    /// Whether an audio frame starts at this offset.
-    pub audio_at: &'a dyn Fn(u64) -> bool,
+    /// The length of the audio frame that starts at this offset, if one does.
+    pub audio_at: &'a dyn Fn(u64) -> Option<u64>,
 }
 
 /// Fixed-size samples stepped over in a row, at most (a camera's layout:
@@ -161,7 +168,7 @@ fn known_start(
                         .any(|b| &b[..] == f)
                 })
                 || nal_at(reader, at, limit, framing).is_some()
-                || (others.audio_at)(at)
+                || (others.audio_at)(at).is_some()
             {
                 return true;
             }
