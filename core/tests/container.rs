@@ -349,13 +349,8 @@ fn hostile_mutations_never_panic() {
         &Layout::default(),
     );
     let moov_start = base.windows(4).position(|w| w == b"moov").unwrap() - 4;
-    let mut state = 0x1234_5678_9abc_def0u64;
-    let mut next = || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        state
-    };
+    let mut random = gyrolens_testkit::random::Xorshift::new(0x1234_5678_9abc_def0u64);
+    let mut next = || random.next();
     for _ in 0..3000 {
         let mut file = base.clone();
         for _ in 0..1 + next() % 4 {

@@ -32,13 +32,8 @@ const NASTY_F64: [f64; 7] = [
 ];
 
 fn poke(messages: &mut [Main], seed: u64) {
-    let mut state = seed | 1;
-    let mut next = || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        state
-    };
+    let mut random = gyrolens_testkit::random::Xorshift::new(seed | 1);
+    let mut next = || random.next();
     for _ in 0..40 {
         let i = (next() as usize) % messages.len();
         let f32v = NASTY_F32[(next() as usize) % NASTY_F32.len()];

@@ -4,7 +4,7 @@
 
 use gyrolens_core::clip::Clip;
 use gyrolens_core::container::{BoxTree, Movie};
-use gyrolens_core::rebuild::{Proof, Reference, rebuild};
+use gyrolens_core::rebuild::{Proof, RebuildReport, Reference, rebuild};
 
 fn asset(name: &str) -> Vec<u8> {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -397,6 +397,19 @@ fn hevc_parameter_sets_carried_in_the_stream_stay_with_their_keyframes() {
     assert_eq!(rebuilt, expected);
 }
 
+/// The HEVC demo, and what `rebuild` makes of it cut before its `moov`.
+fn hevc_demo_rebuilt() -> (Vec<u8>, Vec<u8>, RebuildReport) {
+    let file = asset("demo_hevc.mp4");
+    let mut out = Vec::new();
+    let report = rebuild(
+        &&file[..moov_offset(&file)],
+        Some(&reference_of(&file)),
+        &mut out,
+    )
+    .unwrap();
+    (file, out, report)
+}
+
 /// `ffmpeg` with libx265, or a notice that the test is skipped (CI has both).
 fn ffmpeg_with_x265() -> Option<std::path::PathBuf> {
     let ffmpeg = gyrolens_core::media::ffmpeg::find_ffmpeg();
@@ -441,14 +454,8 @@ fn a_rebuilt_hevc_movie_decodes_to_the_original_pictures() {
     let Some(ffmpeg) = ffmpeg_with_x265() else {
         return;
     };
-    let file: &[u8] = &asset("demo_hevc.mp4");
-    let mut out = Vec::new();
-    let report = rebuild(
-        &&file[..moov_offset(file)],
-        Some(&reference_of(file)),
-        &mut out,
-    )
-    .unwrap();
+    let (file, out, report) = hevc_demo_rebuilt();
+    let file: &[u8] = &file;
     assert!(
         matches!(
             report.proof,
@@ -532,14 +539,8 @@ fn a_reference_of_the_other_codec_is_named_as_such() {
 
 #[test]
 fn the_audio_between_the_frames_is_carried_across_frame_for_frame() {
-    let file: &[u8] = &asset("demo_hevc.mp4");
-    let mut out = Vec::new();
-    let report = rebuild(
-        &&file[..moov_offset(file)],
-        Some(&reference_of(file)),
-        &mut out,
-    )
-    .unwrap();
+    let (file, out, report) = hevc_demo_rebuilt();
+    let file: &[u8] = &file;
     let frames = |bytes: &[u8]| -> Vec<Vec<u8>> {
         indexed_samples(bytes, b"soun")
             .into_iter()
@@ -557,13 +558,8 @@ fn the_audio_between_the_frames_is_carried_across_frame_for_frame() {
 
 #[test]
 fn damaged_recordings_are_rebuilt_or_refused_never_a_panic() {
-    let mut state = 0x2545_f491_4f6c_dd1du64;
-    let mut next = move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        state
-    };
+    let mut random = gyrolens_testkit::random::Xorshift::new(0x2545_f491_4f6c_dd1du64);
+    let mut next = || random.next();
     for (codec, file) in both_codecs() {
         let reference = reference_of(&file);
         let cut = &file[..moov_offset(&file)];

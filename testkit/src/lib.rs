@@ -7,5 +7,6 @@ pub mod compare;
 pub mod examples;
 pub mod mp4;
 pub mod pictures;
+pub mod random;
 pub mod rendered;
 pub mod run;

@@ -160,13 +160,8 @@ mod tests {
 
     #[test]
     fn numbers_are_written_exactly_as_display_writes_them() {
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        let mut random = gyrolens_testkit::random::Xorshift::new(0x9e37_79b9_7f4a_7c15u64);
+        let mut next = || random.next();
         let mut f64s: Vec<f64> = (0..200_000).map(|_| f64::from_bits(next())).collect();
         let mut f32s: Vec<f32> = (0..200_000)
             .map(|_| f32::from_bits(next() as u32))

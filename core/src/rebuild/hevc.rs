@@ -469,13 +469,8 @@ mod tests {
 
     #[test]
     fn any_bytes_are_read_or_refused_without_a_panic() {
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        let mut random = gyrolens_testkit::random::Xorshift::new(0x9e37_79b9_7f4a_7c15u64);
+        let mut next = || random.next();
         for n in 0..20_000 {
             let len = (next() % 40) as usize;
             let mut nal: Vec<u8> = (0..len).map(|_| next() as u8).collect();
