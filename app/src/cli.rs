@@ -221,11 +221,13 @@ enum Command {
         output: PathBuf,
     },
     /// Rebuild a readable movie from a recording cut short (no or a cut moov):
-    /// the telemetry always, the video when a good recording gives its setup.
+    /// the telemetry always, the video (H.264, HEVC) and its AAC audio when a
+    /// good recording gives their setup.
     Recover {
         /// The damaged recording.
         input: PathBuf,
-        /// A complete recording from the same camera and mode (its H.264 setup).
+        /// A complete recording from the same camera and mode (its H.264 or HEVC
+        /// setup, and its AAC audio's).
         #[arg(long)]
         reference: Option<PathBuf>,
         /// The output file.
