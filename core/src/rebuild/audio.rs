@@ -102,6 +102,11 @@ impl ReferenceAudio {
     }
 }
 
+/// The most of a gap read for its audio: a run of AAC frames between two
+/// video samples is seconds long (16 MiB is minutes at 320 kb/s), and a gap
+/// of the data no scan explains may be gigabytes.
+const LONGEST_RUN: u64 = 16 << 20;
+
 /// An audio frame found in the data.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct AudioSample {
@@ -117,8 +122,9 @@ pub struct FrameFinder {
     buffer: RefCell<Vec<u8>>,
     bound: usize,
     /// Frame lengths found by offset (the video's scan steps over the audio
-    /// frames first; each costs about ten decodes).
-    known: RefCell<HashMap<u64, Option<usize>>>,
+    /// frames first; each costs about ten decodes). Only frames are kept, so
+    /// the map grows with the audio, not with every byte tried.
+    known: RefCell<HashMap<u64, usize>>,
 }
 
 impl FrameFinder {
@@ -137,14 +143,14 @@ impl FrameFinder {
 
     /// The length of the frame that starts at `offset` of `source`, if one does.
     pub fn length_at(&self, source: &dyn ByteSource, offset: u64) -> Option<u64> {
-        if let Some(known) = self.known.borrow().get(&offset) {
-            return known.map(|n| n as u64);
+        if let Some(&known) = self.known.borrow().get(&offset) {
+            return Some(known as u64);
         }
         let len = (self.bound as u64).min(source.len().saturating_sub(offset));
         let bytes = source.read_range(offset, len).ok()?;
-        let length = self.frame_length(&bytes);
+        let length = self.frame_length(&bytes)?;
         self.known.borrow_mut().insert(offset, length);
-        length.map(|n| n as u64)
+        Some(length as u64)
     }
 
     /// The frames in each gap (`(start, end)` byte ranges holding neither
@@ -158,7 +164,8 @@ impl FrameFinder {
     ) -> Vec<AudioSample> {
         let mut found = Vec::new();
         for &(start, end) in gaps {
-            let Ok(bytes) = source.read_range(start, end.saturating_sub(start)) else {
+            let len = end.saturating_sub(start).min(LONGEST_RUN);
+            let Ok(bytes) = source.read_range(start, len) else {
                 continue;
             };
             let mut at = 0usize;
@@ -256,11 +263,9 @@ impl FrameFinder {
     /// video's scan found there when that frame fits in `bytes`.
     fn cached_length(&self, bytes: &[u8], offset: u64) -> Option<usize> {
         match self.known.borrow().get(&offset) {
-            Some(None) => return None,
-            Some(Some(n)) if *n <= bytes.len() => return Some(*n),
-            _ => {}
+            Some(&n) if n <= bytes.len() => Some(n),
+            _ => self.frame_length(bytes),
         }
-        self.frame_length(bytes)
     }
 
     /// The fewest bytes of `bytes` that decode as a frame, when any up to the bound do.

@@ -153,6 +153,8 @@ pub struct RebuildReport {
     pub damaged_samples: usize,
     /// Video frames written, when a reference was given.
     pub video_frames: Option<usize>,
+    /// Of those, the ones holding a random access picture.
+    pub keyframes: usize,
     /// The video's codec, when a reference was given.
     pub codec: Option<VideoCodec>,
     /// How the reference's setup was proven to fit.
@@ -166,8 +168,6 @@ pub struct RebuildReport {
     /// Bytes between the samples that are neither video, telemetry nor
     /// audio (another track's, or damaged), left out.
     pub left_out_bytes: u64,
-    /// Of those, the ones holding a random access picture.
-    pub keyframes: usize,
     /// Video frames lost from the data (places left empty in time).
     pub missing_video_frames: usize,
     /// Bytes of the output.
