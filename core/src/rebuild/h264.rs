@@ -5,9 +5,9 @@ use rust_h264::decoder::OrderedDecoder;
 use rust_h264::nal::{NalUnitType, parse_avcc, parse_avcc_config};
 
 use super::order::{OrderKey, order_count_msb};
+use super::proof::{PROVING_FRAMES, Proof, unfit};
 use super::reference::ReferenceVideo;
 use super::scan::VideoSample;
-use super::{PROVING_FRAMES, Proof, unfit};
 use crate::source::ByteSource;
 
 /// Whether the reference's parameter sets decode the recovered video: each

@@ -15,9 +15,9 @@ use std::process::{Command, Stdio};
 use bitreader::BitReader;
 
 use super::order::{OrderKey, order_count_msb};
+use super::proof::{PROVING_FRAMES, Proof, unfit};
 use super::reference::ReferenceVideo;
 use super::scan::VideoSample;
-use super::{PROVING_FRAMES, Proof, unfit};
 use crate::media::ffmpeg::find_ffmpeg;
 use crate::source::ByteSource;
 
